@@ -1,0 +1,213 @@
+"""Channel maps: which column or topic field holds each canonical channel, in
+which unit and sign convention, and how multi-rate signals are aligned.
+
+A map is TOML, given as ``--map FILE`` or as the ``[channels]`` / ``[align]``
+sections of the vehicle file::
+
+    [channels.u]
+    topic = "/vehicle/twist"   # message logs only
+    field = "twist.linear.x"   # dotted message path, or a CSV / Parquet column
+    unit = "m/s"
+    scale = 1.0                # after the unit, e.g. 1 / steering ratio
+    sign = 1                   # -1 flips this channel's convention
+    time = "header"            # header | log | publish (message logs)
+
+    [align]
+    rate_hz = 100              # or base = "u"
+    max_gap_s = 0.05
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..errors import InputError
+from ..vehicle import G, read_toml
+from .raw import CLOCKS
+
+DEG = math.pi / 180.0
+
+#: unit name → factor to SI, per physical dimension
+UNITS: dict[str, dict[str, float]] = {
+    "angle": {"rad": 1.0, "deg": DEG},
+    "speed": {"m/s": 1.0, "km/h": 1.0 / 3.6, "kph": 1.0 / 3.6, "mph": 0.44704},
+    "rate": {"rad/s": 1.0, "deg/s": DEG},
+    "force": {"N": 1.0, "kN": 1000.0},
+    "accel": {"m/s^2": 1.0, "m/s2": 1.0, "g": G},
+    "angacc": {"rad/s^2": 1.0, "rad/s2": 1.0, "deg/s^2": DEG, "deg/s2": DEG},
+    "time": {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9},
+}
+
+#: canonical channel → (dimension, meaning). ``time`` is special.
+CHANNELS: dict[str, tuple[str, str]] = {
+    "time": ("time", "time stamp"),
+    "steer": ("angle", "front road-wheel steer angle"),
+    "steer_rear": ("angle", "rear road-wheel steer angle"),
+    "u": ("speed", "forward velocity at the c.g."),
+    "v": ("speed", "lateral velocity at the c.g."),
+    "yaw_rate": ("rate", "yaw rate"),
+    "fy_front": ("force", "front axle lateral force"),
+    "fy_rear": ("force", "rear axle lateral force"),
+    "ay": ("accel", "lateral acceleration at the c.g."),
+    "yaw_acc": ("angacc", "yaw acceleration"),
+}
+for _corner in ("fl", "fr", "rl", "rr"):
+    CHANNELS[f"fy_{_corner}"] = ("force", f"lateral force, wheel {_corner}")
+    CHANNELS[f"fx_{_corner}"] = ("force", f"longitudinal force, wheel {_corner}")
+    CHANNELS[f"steer_{_corner}"] = ("angle", f"road-wheel steer angle, wheel {_corner}")
+CHANNELS["steering_wheel"] = ("angle", "steering-wheel angle")
+CHANNELS["beta"] = ("angle", "side-slip angle at the c.g.")
+
+#: the channels the measures need when axle forces are logged
+REQUIRED = ("steer", "u", "v", "yaw_rate", "fy_front", "fy_rear")
+
+
+@dataclass(frozen=True)
+class ChannelSpec:
+    """Where one canonical channel comes from and how to convert it to SI."""
+
+    name: str
+    field: str
+    topic: str | None = None
+    unit: str | None = None  # None: already SI
+    scale: float = 1.0
+    sign: float = 1.0
+    time: str = "header"
+
+    @property
+    def factor(self) -> float:
+        """Multiplier from the logged number to the canonical SI value."""
+        dim = CHANNELS[self.name][0]
+        unit = 1.0 if self.unit is None else UNITS[dim][self.unit]
+        return unit * self.scale * self.sign
+
+
+@dataclass(frozen=True)
+class AlignSpec:
+    """The common time base of multi-rate signals."""
+
+    rate_hz: float | None = None
+    base: str | None = None
+    max_gap_s: float | None = None  # None: 5 sample periods of the slowest signal
+
+
+@dataclass
+class ChannelMap:
+    """A parsed channel map; empty means canonical column names."""
+
+    channels: dict[str, ChannelSpec] = field(default_factory=dict)
+    align: AlignSpec = field(default_factory=AlignSpec)
+    source: str = ""
+
+    def spec(self, name: str) -> ChannelSpec:
+        """The spec for ``name``, defaulting to a column of the same name in SI."""
+        return self.channels.get(name, ChannelSpec(name=name, field=name))
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able form for metadata."""
+        return {
+            "channels": {k: _spec_dict(v) for k, v in self.channels.items()},
+            "align": {k: v for k, v in asdict(self.align).items() if v is not None},
+        }
+
+    @property
+    def is_message_map(self) -> bool:
+        """True when channels name topics (MCAP / bags)."""
+        return any(s.topic for s in self.channels.values())
+
+
+def _spec_dict(spec: ChannelSpec) -> dict[str, Any]:
+    d = asdict(spec)
+    d.pop("name")
+    return {k: v for k, v in d.items() if v is not None}
+
+
+def _num(value: Any, what: str, source: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise InputError(f"{what} must be a finite number, got {value!r}", source)
+    return float(value)
+
+
+def parse_channel_map(
+    channels: dict[str, Any], align: dict[str, Any] | None, source: str | Path
+) -> ChannelMap:
+    """Validate the ``[channels]`` and ``[align]`` tables of a map."""
+    src = str(source)
+    specs: dict[str, ChannelSpec] = {}
+    for name, body in channels.items():
+        if name not in CHANNELS:
+            raise InputError(
+                f"unknown channel '{name}' in [channels] (known: {', '.join(CHANNELS)})", src
+            )
+        if isinstance(body, str):  # shorthand: u = "Speed"
+            body = {"field": body}
+        if not isinstance(body, dict):
+            raise InputError(f"[channels.{name}] must be a table or a column name", src)
+        unknown = sorted(set(body) - {"field", "topic", "unit", "scale", "sign", "time"})
+        if unknown:
+            raise InputError(f"[channels.{name}] has unknown key(s) {', '.join(unknown)}", src)
+        fld = body.get("field", name)
+        if not isinstance(fld, str) or not fld:
+            raise InputError(f"channels.{name}.field must be text", src)
+        topic = body.get("topic")
+        if topic is not None and (not isinstance(topic, str) or not topic):
+            raise InputError(f"channels.{name}.topic must be text", src)
+        dim = CHANNELS[name][0]
+        unit = body.get("unit")
+        if unit is not None and unit not in UNITS[dim]:
+            raise InputError(
+                f"channels.{name}.unit '{unit}' is not a unit of {dim} "
+                f"(use {' | '.join(UNITS[dim])})",
+                src,
+            )
+        sign = _num(body.get("sign", 1), f"channels.{name}.sign", src)
+        if sign not in (1.0, -1.0):
+            raise InputError(f"channels.{name}.sign must be 1 or -1, got {sign:g}", src)
+        scale = _num(body.get("scale", 1.0), f"channels.{name}.scale", src)
+        if scale == 0:
+            raise InputError(f"channels.{name}.scale must not be 0", src)
+        clock = body.get("time", "header")
+        if clock not in CLOCKS:
+            raise InputError(
+                f"channels.{name}.time must be one of {' | '.join(CLOCKS)}, got {clock!r}", src
+            )
+        specs[name] = ChannelSpec(name, fld, topic, unit, scale, sign, clock)
+    return ChannelMap(specs, _parse_align(align or {}, specs, src), src)
+
+
+def _parse_align(align: dict[str, Any], specs: dict[str, ChannelSpec], src: str) -> AlignSpec:
+    unknown = sorted(set(align) - {"rate_hz", "base", "max_gap_s"})
+    if unknown:
+        raise InputError(f"[align] has unknown key(s) {', '.join(unknown)}", src)
+    rate = align.get("rate_hz")
+    base = align.get("base")
+    if rate is not None and base is not None:
+        raise InputError("[align] takes rate_hz or base, not both", src)
+    if rate is not None:
+        rate = _num(rate, "align.rate_hz", src)
+        if rate <= 0:
+            raise InputError("align.rate_hz must be positive", src)
+    if base is not None and (not isinstance(base, str) or base not in CHANNELS):
+        raise InputError(f"align.base must name a channel, got {base!r}", src)
+    gap = align.get("max_gap_s")
+    if gap is not None:
+        gap = _num(gap, "align.max_gap_s", src)
+        if gap <= 0:
+            raise InputError("align.max_gap_s must be positive", src)
+    return AlignSpec(rate, base, gap)
+
+
+def load_channel_map(path: str | Path) -> ChannelMap:
+    """Read a map file (``[channels]`` and optional ``[align]``)."""
+    data = read_toml(path, "channel map")
+    unknown = sorted(set(data) - {"channels", "align"})
+    if unknown:
+        raise InputError(f"unknown section(s) {', '.join(unknown)} (use [channels], [align])", path)
+    if not isinstance(data.get("channels", {}), dict) or not isinstance(
+        data.get("align", {}), dict
+    ):
+        raise InputError("[channels] and [align] must be tables", path)
+    return parse_channel_map(data.get("channels", {}), data.get("align"), path)

@@ -1,0 +1,162 @@
+"""One entry point for every log format: :func:`read_log` → :class:`LoadedLog`.
+
+The format comes from ``--format``, else the file name, else the file's
+first bytes. Tabular logs (CSV, Parquet) map columns; message logs (MCAP,
+ROS 1 / ROS 2 bags) map topic fields and are aligned on one time base.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..errors import InputError, UsageError
+from ..signals import Series, Signals, align
+from .mapping import ChannelMap, parse_channel_map
+from .raw import FieldRequest
+from .tabular import (
+    META_MAP,
+    META_VEHICLE,
+    embedded_json,
+    read_csv_table,
+    read_parquet_table,
+    table_to_signals,
+)
+
+FORMATS = ("csv", "parquet", "mcap", "bag", "ros2")
+_SUFFIX = {".csv": "csv", ".txt": "csv", ".parquet": "parquet", ".pq": "parquet",
+           ".mcap": "mcap", ".bag": "bag", ".db3": "ros2"}  # fmt: skip
+_MAGIC = {b"PAR1": "parquet", b"\x89MCAP": "mcap", b"#ROSBAG": "bag", b"SQLite format 3": "ros2"}
+
+
+@dataclass
+class LoadedLog:
+    """Signals of one log plus what the log itself says about the vehicle and map."""
+
+    signals: Signals
+    format: str
+    embedded_vehicle: dict[str, Any] | None = None
+    embedded_map: dict[str, Any] | None = None
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+
+def detect_format(path: str, data: bytes | None = None) -> str:
+    """csv | parquet | mcap | bag | ros2, from the name or the first bytes."""
+    p = Path(path)
+    if data is None:
+        if p.is_dir():
+            if (p / "metadata.yaml").exists() or any(p.glob("*.db3")) or any(p.glob("*.mcap")):
+                return "ros2"
+            raise InputError("is a folder but not a ROS 2 bag (no metadata.yaml)", path)
+        if not p.exists():
+            raise InputError("file not found", path)
+        fmt = _SUFFIX.get(p.suffix.lower())
+        if fmt:
+            return fmt
+        try:
+            with p.open("rb") as fh:
+                head = fh.read(16)
+        except OSError as exc:
+            raise InputError(f"cannot read ({exc.strerror})", path) from None
+    else:
+        head = data[:16]
+    for magic, fmt in _MAGIC.items():
+        if head.startswith(magic):
+            return fmt
+    if data is not None or head[:1].isascii():
+        return "csv"
+    raise InputError("unknown log format (use --format csv|parquet|mcap|bag|ros2)", path)
+
+
+def read_log(
+    path: str,
+    fmt: str | None = None,
+    channel_map: ChannelMap | None = None,
+    sort_time: bool = False,
+    data: bytes | None = None,
+) -> LoadedLog:
+    """Read one log (``data``: its bytes, e.g. from stdin, with ``path`` as its name).
+
+    Without ``channel_map`` the log's embedded map (message logs, Parquet
+    metadata) is used, else canonical names.
+    """
+    if fmt is not None and fmt not in FORMATS:
+        raise UsageError(f"unknown --format '{fmt}' (use {' | '.join(FORMATS)})")
+    fmt = fmt or detect_format(path, data)
+    if fmt in ("csv", "parquet"):
+        if fmt == "csv":
+            table, meta = read_csv_table(path, data), {}
+        else:
+            table, meta = read_parquet_table(path, data)
+        vehicle = embedded_json(meta, META_VEHICLE, path)
+        emb_map = embedded_json(meta, META_MAP, path)
+        cmap = channel_map or _map_from(emb_map, path) or ChannelMap()
+        signals = table_to_signals(table, path, cmap, sort_time)
+        return LoadedLog(signals, fmt, vehicle, emb_map, meta)
+    if data is not None:
+        raise UsageError(f"{fmt} logs cannot be read from stdin; give a file")
+    return _read_message_log(path, fmt, channel_map)
+
+
+def _map_from(d: dict[str, Any] | None, source: str) -> ChannelMap | None:
+    if not d:
+        return None
+    return parse_channel_map(d.get("channels", {}), d.get("align"), f"{source} (embedded map)")
+
+
+def _message_backend(fmt: str) -> Any:
+    if fmt == "mcap":
+        from . import mcap_log
+
+        return mcap_log.read_mcap, mcap_log.mcap_metadata
+    from . import ros_bag
+
+    return ros_bag.read_bag, None
+
+
+def _read_message_log(path: str, fmt: str, channel_map: ChannelMap | None) -> LoadedLog:
+    reader, meta_reader = _message_backend(fmt)
+    metadata: dict[str, Any] = meta_reader(path) if meta_reader else {}
+    emb = metadata.get("yawq", {})
+    vehicle = _json_entry(emb, "vehicle", path)
+    emb_map = _json_entry(emb, "channels", path)
+    cmap = channel_map or _map_from(emb_map, path)
+    if cmap is None or not cmap.is_message_map:
+        raise InputError(
+            "a message log needs a channel map naming topics and fields "
+            "(--map FILE or [channels] in the vehicle file; `yawq inspect` suggests one)",
+            path,
+        )
+    specs = {name: s for name, s in cmap.channels.items() if name != "time"}
+    no_topic = [n for n, s in specs.items() if not s.topic]
+    if no_topic:
+        raise InputError(f"channel map entries without a topic: {', '.join(no_topic)}", cmap.source)
+    requests = {name: FieldRequest(s.topic or "", s.field, s.time) for name, s in specs.items()}
+    raw, warnings = reader(path, list(requests.values()))
+    series = {}
+    clocks = {}
+    for name, req in requests.items():
+        rs = raw[req]
+        series[name] = Series(rs.t_ns, rs.values * specs[name].factor)
+        clocks[name] = rs.clock_used
+    a = cmap.align
+    signals = align(series, path, a.rate_hz, a.base, a.max_gap_s)
+    signals.warnings[:0] = warnings
+    signals.provenance["reader"] = fmt
+    signals.provenance["map"] = cmap.to_dict()
+    signals.provenance["clocks"] = clocks
+    return LoadedLog(signals, fmt, vehicle, emb_map, metadata)
+
+
+def _json_entry(meta: dict[str, str], key: str, path: str) -> dict[str, Any] | None:
+    if key not in meta:
+        return None
+    try:
+        value = json.loads(meta[key])
+    except json.JSONDecodeError:
+        raise InputError(f"embedded '{key}' metadata is not valid JSON", path) from None
+    if not isinstance(value, dict):
+        raise InputError(f"embedded '{key}' metadata must be a JSON object", path)
+    return value

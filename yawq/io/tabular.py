@@ -1,0 +1,205 @@
+"""CSV and Parquet readers: a table of columns → :class:`~yawq.signals.Signals`.
+
+Column names are matched after stripping surrounding spaces (some simulators
+pad CSV headers). Non-canonical names, units and signs come from a channel
+map; without one the canonical names of ``DESIGN.md`` in SI units are used.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.csv as pacsv
+import pyarrow.parquet as pq
+
+from ..errors import InputError
+from ..signals import Signals, check_time
+from .mapping import CHANNELS, UNITS, ChannelMap
+
+#: Parquet key-value metadata keys yawq reads and writes
+META_VEHICLE = "yawq.vehicle"
+META_MAP = "yawq.channels"
+META_PREFIX = "yawq."
+
+
+def read_csv_table(source: str | Path, data: bytes | None = None) -> pa.Table:
+    """Read a CSV file (or ``data`` bytes, e.g. stdin) into an Arrow table."""
+    name = str(source)
+    try:
+        raw = data if data is not None else Path(source).read_bytes()
+    except FileNotFoundError:
+        raise InputError("file not found", name) from None
+    except IsADirectoryError:
+        raise InputError("is a directory, not a CSV file", name) from None
+    except OSError as exc:
+        raise InputError(f"cannot read ({exc.strerror})", name) from None
+    if not raw.strip():
+        raise InputError("file is empty", name)
+    if b"\x00" in raw[:65536]:
+        raise InputError("not a CSV file (binary data)", name)
+    try:
+        table = pacsv.read_csv(
+            io.BytesIO(raw),
+            parse_options=pacsv.ParseOptions(newlines_in_values=False),
+            convert_options=pacsv.ConvertOptions(strings_can_be_null=True),
+        )
+    except (pa.ArrowInvalid, UnicodeDecodeError) as exc:
+        msg = str(exc).splitlines()[0]
+        raise InputError(f"not a readable CSV file ({msg})", name) from None
+    return table.rename_columns([c.strip() for c in table.column_names])
+
+
+def read_parquet_table(
+    source: str | Path, data: bytes | None = None
+) -> tuple[pa.Table, dict[str, str]]:
+    """Read a Parquet file into an Arrow table and its yawq key-value metadata."""
+    name = str(source)
+    try:
+        src: Any = pa.BufferReader(data) if data is not None else str(source)
+        if data is None and Path(source).is_dir():
+            raise InputError("is a directory, not a Parquet file", name)
+        if data is None and not Path(source).exists():
+            raise InputError("file not found", name)
+        table = pq.read_table(src)
+    except InputError:
+        raise
+    except (pa.ArrowException, OSError) as exc:
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise InputError(f"not a readable Parquet file ({msg})", name) from None
+    meta = table.schema.metadata or {}
+    kv = {}
+    for k, v in meta.items():
+        key = k.decode("utf-8", "replace")
+        if key.startswith(META_PREFIX):
+            kv[key] = v.decode("utf-8", "replace")
+    table = table.rename_columns([c.strip() for c in table.column_names])
+    return table.replace_schema_metadata(None), kv
+
+
+def embedded_json(meta: dict[str, str], key: str, source: str) -> dict[str, Any] | None:
+    """Decode one JSON-valued metadata entry (vehicle, map) or None if absent."""
+    if key not in meta:
+        return None
+    try:
+        value = json.loads(meta[key])
+    except json.JSONDecodeError:
+        raise InputError(f"metadata '{key}' is not valid JSON", source) from None
+    if not isinstance(value, dict):
+        raise InputError(f"metadata '{key}' must be a JSON object", source)
+    return value
+
+
+def _column_f64(table: pa.Table, col: str, source: str, what: str) -> np.ndarray:
+    """A column as float64 (nulls → NaN); text that is not a number is an error."""
+    arr = table.column(col)
+    typ = arr.type
+    if pa.types.is_timestamp(typ) or pa.types.is_duration(typ):
+        return arr.cast(pa.int64()).to_numpy(zero_copy_only=False).astype(np.float64)
+    if (
+        pa.types.is_integer(typ)
+        or pa.types.is_floating(typ)
+        or pa.types.is_boolean(typ)
+        or pa.types.is_null(typ)
+    ):
+        return arr.cast(pa.float64()).to_numpy(zero_copy_only=False)
+    if pa.types.is_string(typ) or pa.types.is_large_string(typ):
+        stripped = pc.utf8_trim_whitespace(arr)
+        values = pd_to_numeric(stripped)
+        bad = np.isnan(values) & ~pc.is_null(stripped).to_numpy(zero_copy_only=False)
+        bad &= pc.not_equal(stripped, "").fill_null(False).to_numpy(zero_copy_only=False)
+        if bad.any():
+            row = int(np.argmax(bad))
+            text = stripped[row].as_py()
+            raise InputError(
+                f"column '{col}' ({what}) is not numeric: {text!r} at {_row_desc(source, row)}",
+                source,
+            )
+        return values
+    raise InputError(f"column '{col}' ({what}) is not numeric (type {typ})", source)
+
+
+def pd_to_numeric(arr: pa.ChunkedArray) -> np.ndarray:
+    """Parse text to float64, unparseable → NaN (vectorised, via pandas)."""
+    import pandas as pd
+
+    series = pd.Series(arr.to_numpy(zero_copy_only=False), dtype=object)
+    return pd.to_numeric(series, errors="coerce").to_numpy(dtype=np.float64, na_value=np.nan)
+
+
+def _row_desc(source: str, row: int) -> str:
+    if source.lower().endswith(".csv") or source == "-":
+        return f"row {row + 1} (line {row + 2})"
+    return f"row {row + 1}"
+
+
+def table_to_signals(
+    table: pa.Table,
+    source: str,
+    cmap: ChannelMap,
+    sort_time: bool = False,
+) -> Signals:
+    """Map a table's columns onto canonical channels (units, scale, sign), check time."""
+    if cmap.is_message_map:
+        topics = sorted({s.topic for s in cmap.channels.values() if s.topic})
+        raise InputError(
+            f"channel map names topics ({', '.join(topics)}) but this is a table; "
+            'give columns as field = "name" without topic',
+            source,
+        )
+    have = table.column_names
+    if table.num_rows == 0:
+        raise InputError(f"no data rows (columns: {', '.join(have) or 'none'})", source)
+    tspec = cmap.spec("time")
+    if tspec.field not in have:
+        raise InputError(_missing(tspec.field, "time", have), source)
+    t_raw = table.column(tspec.field)
+    t_unit = UNITS["time"][tspec.unit or "s"]
+    if pa.types.is_timestamp(t_raw.type) or pa.types.is_duration(t_raw.type):
+        t_ns = t_raw.cast(
+            pa.timestamp("ns") if pa.types.is_timestamp(t_raw.type) else pa.duration("ns")
+        )
+        t_int = t_ns.cast(pa.int64()).to_numpy(zero_copy_only=False)
+        t_abs_origin = float(t_int[0]) * 1e-9 if t_int.size else 0.0
+        t = (t_int - t_int[0]).astype(np.float64) * 1e-9
+    else:
+        t_full = _column_f64(table, tspec.field, source, "time") * t_unit * tspec.scale
+        finite = np.isfinite(t_full)
+        t_abs_origin = float(t_full[np.argmax(finite)]) if finite.any() else 0.0
+        t = t_full - t_abs_origin
+    used = {tspec.field}
+    channels: dict[str, np.ndarray] = {}
+    for name in CHANNELS:
+        if name == "time":
+            continue
+        spec = cmap.spec(name)
+        if spec.field not in have:
+            if name in cmap.channels:
+                raise InputError(_missing(spec.field, name, have), source)
+            continue
+        channels[name] = _column_f64(table, spec.field, source, name) * spec.factor
+        used.add(spec.field)
+    passthrough = {c: table.column(c).to_numpy(zero_copy_only=False) for c in have if c not in used}
+    sig = Signals(
+        time=t,
+        channels=channels,
+        source=source,
+        time_origin=t_abs_origin,
+        passthrough=passthrough,
+        provenance={"reader": "table", "map": cmap.to_dict()},
+    )
+    index, warnings = check_time(t, source, sort_time)
+    if index is not None:
+        sig = sig.take(index)
+    sig.warnings.extend(warnings)
+    return sig
+
+
+def _missing(col: str, channel: str, have: list[str]) -> str:
+    shown = ", ".join(have[:30]) + (", ..." if len(have) > 30 else "")
+    return f"column '{col}' ({channel}) missing (have: {shown})"

@@ -1,0 +1,198 @@
+"""Writers: the annotated Parquet file, the summary JSON and Markdown, and
+canonical logs (for simulated runs and sample logs).
+
+Every output is written to a temporary file in the target folder and renamed
+into place only when all outputs of a run are complete, so a failed or
+killed run leaves no partial file, and no output may replace an input.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import tempfile
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.csv as pacsv
+import pyarrow.parquet as pq
+
+from ..errors import InputError, UsageError
+from ..measures import STATES, UNDEFINED
+from ..pipeline import Result
+from ..report import markdown, settings
+from ..signals import Signals
+from .tabular import META_MAP, META_VEHICLE
+
+Writer = Callable[[Path], None]
+
+
+def output_stem(source: str) -> str:
+    """``run.csv`` → ``run``, ``logs/run_ros2/`` → ``run_ros2``, ``-`` → ``stdin``."""
+    if source == "-":
+        return "stdin"
+    p = Path(source.rstrip("/\\"))
+    return p.stem if p.suffix else p.name
+
+
+@contextlib.contextmanager
+def atomic_outputs(inputs: list[str]) -> Iterator[Callable[[Path, Writer], None]]:
+    """Stage outputs as temporary files; rename them all into place on success.
+
+    ``add(path, writer)`` calls ``writer(tmp_path)``. If anything fails, every
+    temporary file is removed and no target is touched.
+    """
+    protected = {_real(p) for p in inputs if p != "-"}
+    staged: list[tuple[Path, Path]] = []
+
+    def add(target: Path, writer: Writer) -> None:
+        if _real(str(target)) in protected:
+            raise UsageError(f"refusing to overwrite the input file {target}")
+        folder = target.parent
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
+            os.close(fd)
+        except OSError as exc:
+            raise InputError(f"cannot write output folder ({exc.strerror})", folder) from None
+        staged.append((Path(tmp), target))
+        try:
+            writer(Path(tmp))
+        except OSError as exc:
+            raise InputError(f"cannot write output ({exc.strerror})", target) from None
+
+    try:
+        yield add
+        for tmp, target in staged:
+            os.replace(tmp, target)
+    except BaseException:
+        for tmp, _ in staged:
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+        raise
+
+
+def _real(path: str) -> str:
+    return os.path.realpath(os.path.abspath(path))
+
+
+def _meta(obj: dict[str, Any]) -> dict[bytes, bytes]:
+    return {
+        k.encode(): (v if isinstance(v, str) else json.dumps(v)).encode() for k, v in obj.items()
+    }
+
+
+def annotated_table(result: Result) -> pa.Table:
+    """Every input channel plus eps_d, eps_n, q, q_s, q_reliable, state, segment."""
+    sig = result.signals
+    cols: dict[str, Any] = {"time": sig.time}
+    cols.update(sig.channels)
+    if result.forces.method != "logged":
+        cols["fy_front"] = result.forces.front
+        cols["fy_rear"] = result.forces.rear
+    for name, values in sig.passthrough.items():
+        if name not in cols:
+            cols[name] = values
+    undefined = np.isnan(result.q_s)
+    # dictionary indices follow STATES: 0 under, 1 neutral, 2 over, 3 undefined
+    state_idx = np.where(result.state == UNDEFINED, 3, result.state + 1).astype(np.int8)
+    cols["eps_d"] = result.eps_d
+    cols["eps_n"] = result.eps_n
+    cols["q"] = result.q
+    cols["q_s"] = pa.array(result.q_s, mask=undefined, type=pa.float64())
+    cols["q_reliable"] = result.q_reliable
+    cols["state"] = pa.DictionaryArray.from_arrays(pa.array(state_idx), pa.array(list(STATES)))
+    cols["segment"] = result.segment.astype(np.int32)
+    table = pa.table(cols)
+    meta = {
+        "yawq.settings": settings(result),
+        META_VEHICLE: result.vehicle.to_dict(),
+        "yawq.version": settings(result)["yawq_version"],
+        "yawq.source": sig.source,
+        "yawq.epsilon": repr(result.options.epsilon),
+        "yawq.units": {
+            "time": "s", "steer": "rad", "steer_rear": "rad", "u": "m/s", "v": "m/s",
+            "yaw_rate": "rad/s", "fy_front": "N", "fy_rear": "N", "ay": "m/s^2",
+            "yaw_acc": "rad/s^2", "eps_d": "-", "eps_n": "-", "q": "-", "q_s": "-",
+        },
+    }  # fmt: skip
+    return table.replace_schema_metadata(_meta(meta))
+
+
+def write_parquet(table: pa.Table, path: Path) -> None:
+    """Parquet with zstd compression."""
+    pq.write_table(table, path, compression="zstd")
+
+
+def write_json(obj: dict[str, Any], path: Path) -> None:
+    """Pretty JSON, UTF-8, NaN written as null."""
+    path.write_text(json.dumps(_nan_to_none(obj), indent=2, ensure_ascii=False) + "\n", "utf-8")
+
+
+def _nan_to_none(obj: Any) -> Any:
+    if isinstance(obj, float) and not np.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _nan_to_none(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_nan_to_none(v) for v in obj]
+    return obj
+
+
+def json_text(obj: dict[str, Any], indent: int | None = None) -> str:
+    """The JSON text of ``obj`` (NaN as null)."""
+    return json.dumps(_nan_to_none(obj), indent=indent, ensure_ascii=False)
+
+
+def write_results(
+    result: Result, summ: dict[str, Any], out_dir: Path, inputs: list[str]
+) -> dict[str, Path]:
+    """``<stem>.yawq.parquet``, ``<stem>.summary.json`` and ``<stem>.summary.md`` in ``out_dir``."""
+    stem = output_stem(result.signals.source)
+    paths = {
+        "parquet": out_dir / f"{stem}.yawq.parquet",
+        "json": out_dir / f"{stem}.summary.json",
+        "markdown": out_dir / f"{stem}.summary.md",
+    }
+    table = annotated_table(result)
+    text = markdown(result, summ)
+    with atomic_outputs(inputs) as add:
+        add(paths["parquet"], lambda p: write_parquet(table, p))
+        add(paths["json"], lambda p: write_json(summ, p))
+        add(paths["markdown"], lambda p: p.write_text(text, "utf-8"))
+    return paths
+
+
+def signals_table(signals: Signals, meta: dict[str, Any]) -> pa.Table:
+    """A canonical log table (time + channels) with yawq metadata."""
+    cols = {"time": signals.time, **signals.channels}
+    return pa.table(cols).replace_schema_metadata(_meta(meta))
+
+
+def write_log(
+    signals: Signals,
+    path: Path,
+    vehicle: dict[str, Any] | None = None,
+    channel_map: dict[str, Any] | None = None,
+    extra: dict[str, Any] | None = None,
+    inputs: list[str] | None = None,
+) -> None:
+    """Write canonical channels as ``.parquet`` (vehicle embedded) or ``.csv``."""
+    meta: dict[str, Any] = dict(extra or {})
+    if vehicle is not None:
+        meta[META_VEHICLE] = vehicle
+    if channel_map is not None:
+        meta[META_MAP] = channel_map
+    table = signals_table(signals, meta)
+    suffix = path.suffix.lower()
+    if suffix not in (".parquet", ".csv"):
+        raise UsageError(f"cannot write '{suffix}' logs: use .parquet or .csv ({path})")
+    with atomic_outputs(inputs or []) as add:
+        if suffix == ".parquet":
+            add(path, lambda p: write_parquet(table, p))
+        else:
+            add(path, lambda p: pacsv.write_csv(table.replace_schema_metadata(None), p))

@@ -1,0 +1,212 @@
+"""Mavros' measures, eqs. (1) and (14)-(19), vectorised over numpy arrays.
+
+Reference: G. Mavros, "On the objective assessment and quantification of the
+transient-handling response of a vehicle", Vehicle System Dynamics 45(2), 2007.
+Equations are re-derived in ``METHOD.md``. Every measure is a ratio whose
+numerator and denominator flip sign together with the lateral axis, so SAE
+and ISO data give the same values as long as all lateral channels agree.
+
+Units: angles rad, velocities m/s, yaw rate rad/s, forces N, lengths m.
+All functions take arrays (or scalars) and return float64 arrays; they never
+raise on zero denominators: the result is then ±inf or NaN, and
+:func:`validity` says which samples are usable.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+F64 = NDArray[np.float64]
+
+#: Integer codes of the four states (``q_s`` values; undefined has no Q_s).
+UNDER, NEUTRAL, OVER, UNDEFINED = -1, 0, 1, 2
+STATE_NAMES = {UNDER: "under", NEUTRAL: "neutral", OVER: "over", UNDEFINED: "undefined"}
+STATES = ("under", "neutral", "over", "undefined")
+
+
+def _f(x: ArrayLike) -> F64:
+    return np.asarray(x, dtype=np.float64)
+
+
+def _ratio(num: F64, den: F64) -> F64:
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return num / den
+
+
+def slip_angles(
+    steer: ArrayLike,
+    u: ArrayLike,
+    v: ArrayLike,
+    yaw_rate: ArrayLike,
+    a: float,
+    b: float,
+    steer_rear: ArrayLike = 0.0,
+    exact: bool = False,
+) -> tuple[F64, F64]:
+    """Axle slip angles α_f, α_r [rad], eqs. (4)-(5).
+
+    Small-angle form (the paper's)::
+
+        α_f = δ − (V + a·r)/U,    α_r = δ_r − (V − b·r)/U
+
+    With ``exact=True`` the kinematic angle is ``atan((V ± a·r)/U)`` instead,
+    for large steer angles and low speeds.
+    """
+    steer, u, v, r, steer_rear = _f(steer), _f(u), _f(v), _f(yaw_rate), _f(steer_rear)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if exact:
+            alpha_f = steer - np.arctan2(v + a * r, u)
+            alpha_r = steer_rear - np.arctan2(v - b * r, u)
+        else:
+            alpha_f = steer - (v + a * r) / u
+            alpha_r = steer_rear - (v - b * r) / u
+    return alpha_f, alpha_r
+
+
+def eps_d(fy_front: ArrayLike, fy_rear: ArrayLike, a: float, b: float) -> F64:
+    """Dynamic normalised yaw impulse ε_d [-], eq. (1), per sample::
+
+        ε_d = (a·F_yf − b·F_yr) / (a·F_yf + b·F_yr)
+
+    F_yf, F_yr: front / rear axle lateral force in the vehicle frame [N];
+    a, b: c.g. to front / rear axle [m].
+    """
+    ff, fr = _f(fy_front), _f(fy_rear)
+    return _ratio(a * ff - b * fr, a * ff + b * fr)
+
+
+def eps_d_denominator(fy_front: ArrayLike, fy_rear: ArrayLike, a: float, b: float) -> F64:
+    """Denominator of eq. (1), a·F_yf + b·F_yr [N·m]."""
+    return a * _f(fy_front) + b * _f(fy_rear)
+
+
+def rho(a: float, b: float, cf: float, cr: float) -> float:
+    """Stiffness-distribution ratio ρ = b·C_r / (a·C_f) [-] (ρ > 1 under-steer)."""
+    return b * cr / (a * cf)
+
+
+def eps_k(
+    steer: ArrayLike,
+    u: ArrayLike,
+    v: ArrayLike,
+    yaw_rate: ArrayLike,
+    a: float,
+    b: float,
+    rho_: float,
+) -> F64:
+    """Kinematic normalised yaw impulse ε_k [-], eq. (14), linear tyres::
+
+        ε_k = (U·δ − (1 − ρ)·V − r·(a + ρ·b)) / (U·δ − (1 + ρ)·V − r·(a − ρ·b))
+
+    Identical to ε_d for the linear bicycle model (front steer only).
+    """
+    d, u, v, r = _f(steer), _f(u), _f(v), _f(yaw_rate)
+    num = u * d - (1.0 - rho_) * v - r * (a + rho_ * b)
+    den = u * d - (1.0 + rho_) * v - r * (a - rho_ * b)
+    return _ratio(num, den)
+
+
+def eps_n(
+    steer: ArrayLike,
+    u: ArrayLike,
+    v: ArrayLike,
+    yaw_rate: ArrayLike,
+    a: float,
+    b: float,
+    steer_rear: ArrayLike = 0.0,
+    exact: bool = False,
+) -> F64:
+    """Neutral kinematic normalised yaw impulse ε_n [-], eq. (15)::
+
+        ε_n = (α_f − α_r) / (α_f + α_r)
+            = (U·δ − r·l) / (U·δ − 2·V − r·(a − b))      (front steer, small angles)
+
+    i.e. ε_k with ρ = 1: the response an assumedly neutral vehicle would need
+    for the actual δ, U, V, r. The slip-angle form extends to rear steer δ_r
+    and to exact kinematics (``exact=True``).
+    """
+    alpha_f, alpha_r = slip_angles(steer, u, v, yaw_rate, a, b, steer_rear, exact)
+    return _ratio(alpha_f - alpha_r, alpha_f + alpha_r)
+
+
+def q_ratio(eps_d_: ArrayLike, eps_n_: ArrayLike) -> F64:
+    """Q = ε_d / ε_n [-], eq. (16): 1 neutral, < 1 under-steer, > 1 over-steer.
+
+    Meaningful only while ε_d and ε_n share a sign and ε_n is away from 0
+    (see :func:`q_reliable`).
+    """
+    return _ratio(_f(eps_d_), _f(eps_n_))
+
+
+def q_reliable(eps_d_: ArrayLike, eps_n_: ArrayLike, min_abs_eps_n: float) -> NDArray[np.bool_]:
+    """Where Q can be read as a ratio: |ε_n| ≥ ``min_abs_eps_n`` and ε_d, ε_n same sign."""
+    ed, en = _f(eps_d_), _f(eps_n_)
+    return (np.abs(en) >= min_abs_eps_n) & (np.sign(ed) == np.sign(en))
+
+
+def q_s(
+    eps_d_: ArrayLike,
+    eps_n_: ArrayLike,
+    epsilon: float = 0.05,
+    floor: float = 1e-9,
+) -> F64:
+    """Q_s ∈ {−1 under, 0 neutral, +1 over} [-], eqs. (17)-(19)::
+
+        Q_s = B1·(ε_d − ε_n) / (|ε_d − ε_n| + B2),  B1 = [|Q − 1| > ε],  B2 = 1 − B1
+
+    i.e. sign(ε_d − ε_n) outside the neutral margin ε, 0 inside it. The margin
+    test is evaluated as |ε_d − ε_n| > max(ε·|ε_n|, floor), which needs no
+    division (ε_n = 0 is fine) and treats differences below ``floor`` — the
+    resolution of the comparison, far below any physical effect — as neutral,
+    so that a neutral vehicle in steady state (ε_d = ε_n = 0 up to rounding)
+    stays neutral. NaN inputs give NaN.
+    """
+    ed, en = _f(eps_d_), _f(eps_n_)
+    diff = ed - en
+    outside = np.abs(diff) > np.maximum(epsilon * np.abs(en), floor)
+    out = np.where(outside, np.sign(diff), 0.0)
+    out[~(np.isfinite(ed) & np.isfinite(en))] = np.nan
+    return out
+
+
+def undefined_reasons(
+    steer: ArrayLike,
+    u: ArrayLike,
+    v: ArrayLike,
+    yaw_rate: ArrayLike,
+    fy_front: ArrayLike,
+    fy_rear: ArrayLike,
+    a: float,
+    b: float,
+    *,
+    min_speed: float,
+    min_slip: float,
+    min_moment: float,
+    steer_rear: ArrayLike = 0.0,
+    exact: bool = False,
+) -> dict[str, NDArray[np.bool_]]:
+    """Masks of samples where the measures are not defined, by reason.
+
+    - ``missing``: a NaN or infinite input (also gaps from alignment);
+    - ``low_speed``: U < ``min_speed`` [m/s] (slip angles undefined; also
+      reversing);
+    - ``no_slip``: |α_f + α_r| < ``min_slip`` [rad], the denominator of ε_n
+      divided by U — straight running, ε_n is 0/0;
+    - ``no_moment``: |a·F_yf + b·F_yr| < ``min_moment`` [N·m], the
+      denominator of ε_d — no lateral load, ε_d is 0/0.
+
+    A sample may have several reasons; the union is the undefined set.
+    """
+    cols = [_f(x) for x in (steer, u, v, yaw_rate, fy_front, fy_rear, steer_rear)]
+    n = np.broadcast_shapes(*(c.shape for c in cols))
+    missing = np.zeros(n, dtype=bool)
+    for c in cols:
+        missing |= ~np.isfinite(c)
+    d, uu, vv, r, ff, fr, dr = cols
+    alpha_f, alpha_r = slip_angles(d, uu, vv, r, a, b, dr, exact)
+    with np.errstate(invalid="ignore"):
+        low_speed = ~missing & ~(uu >= min_speed)
+        no_slip = ~missing & ~low_speed & ~(np.abs(alpha_f + alpha_r) >= min_slip)
+        no_moment = ~missing & ~(np.abs(eps_d_denominator(ff, fr, a, b)) >= min_moment)
+    return {"missing": missing, "low_speed": low_speed, "no_slip": no_slip, "no_moment": no_moment}

@@ -1,0 +1,184 @@
+"""``analyse()``: Signals + Vehicle + Options → Result (pure, no files).
+
+Per sample it computes ε_d, ε_n, Q and Q_s, marks where they are undefined
+and why, and cuts the log into segments of equal state.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, fields, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import measures
+from .errors import InputError
+from .forces import METHODS, AxleForces, axle_forces
+from .measures import NEUTRAL, OVER, UNDEFINED, UNDER
+from .segments import Segment, find_segments, segment_ids, totals
+from .signals import Signals
+from .vehicle import Vehicle
+
+F64 = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Options:
+    """Everything that changes a result; all recorded in the outputs.
+
+    Thresholds are physical quantities; a sample failing any of them is
+    ``undefined``, never ``neutral``.
+    """
+
+    epsilon: float = 0.05  # -, neutral margin on |Q − 1| (eqs. 18-19)
+    min_speed: float = 1.0  # m/s, below it slip angles are not defined
+    min_slip: float = 5e-4  # rad, |α_f + α_r| below it: straight running, ε_n is 0/0
+    min_moment: float = 50.0  # N·m, |a·F_yf + b·F_yr| below it: ε_d is 0/0
+    q_min_eps_n: float = 0.05  # -, |ε_n| below it Q is kept but flagged unreliable
+    compare_floor: float = 1e-9  # -, |ε_d − ε_n| below it counts as equal (rounding)
+    exact_kinematics: bool = False  # α = δ − atan(...) instead of the small-angle form
+    forces: str = "auto"  # auto | logged | wheels | accel
+
+    UNITS = {  # noqa: RUF012 - documentation of the fields' units
+        "epsilon": "-",
+        "min_speed": "m/s",
+        "min_slip": "rad",
+        "min_moment": "N m",
+        "q_min_eps_n": "-",
+        "compare_floor": "-",
+    }
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form."""
+        return asdict(self)
+
+    def updated(self, values: dict[str, Any], source: str) -> Options:
+        """A copy with ``values`` (e.g. a vehicle file's ``[analysis]``) validated and applied."""
+        names = {f.name: f for f in fields(self)}
+        clean: dict[str, Any] = {}
+        for key, value in values.items():
+            if value is None:
+                continue
+            if key not in names:
+                raise InputError(
+                    f"unknown analysis option '{key}' (known: {', '.join(names)})", source
+                )
+            if key == "exact_kinematics":
+                if not isinstance(value, bool):
+                    raise InputError(f"analysis.{key} must be true or false", source)
+            elif key == "forces":
+                if value not in METHODS:
+                    raise InputError(f"analysis.forces must be one of {', '.join(METHODS)}", source)
+            else:
+                if isinstance(value, bool) or not isinstance(value, int | float):
+                    raise InputError(f"analysis.{key} must be a number, got {value!r}", source)
+                value = float(value)
+                if not math.isfinite(value) or value < 0:
+                    raise InputError(f"analysis.{key} must be >= 0, got {value:g}", source)
+            clean[key] = value
+        return replace(self, **clean)
+
+
+@dataclass
+class Result:
+    """Per-sample measures, states and segments of one log."""
+
+    signals: Signals
+    vehicle: Vehicle
+    options: Options
+    forces: AxleForces
+    eps_d: F64
+    eps_n: F64
+    q: F64  # NaN where undefined
+    q_s: F64  # -1, 0, +1; NaN where undefined
+    q_reliable: NDArray[np.bool_]
+    state: NDArray[np.int8]  # UNDER, NEUTRAL, OVER, UNDEFINED
+    segment: NDArray[np.int64]
+    segments: list[Segment]
+    undefined_counts: dict[str, int]
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def duration_s(self) -> float:
+        """Time from the first to the last sample [s]."""
+        t = self.signals.time
+        return float(t[-1] - t[0]) if t.size else 0.0
+
+    @property
+    def n_undefined(self) -> int:
+        """Number of undefined samples."""
+        return int(np.count_nonzero(self.state == UNDEFINED))
+
+    @property
+    def totals_s(self) -> dict[str, float]:
+        """Seconds per state."""
+        return totals(self.segments)
+
+
+def state_codes(q_s: F64) -> NDArray[np.int8]:
+    """Q_s (with NaN for undefined) → state codes."""
+    codes = np.full(q_s.shape, UNDEFINED, dtype=np.int8)
+    codes[q_s == -1] = UNDER
+    codes[q_s == 0] = NEUTRAL
+    codes[q_s == 1] = OVER
+    return codes
+
+
+def analyse(signals: Signals, vehicle: Vehicle, options: Options | None = None) -> Result:
+    """Compute the Mavros measures of one log (see ``METHOD.md``)."""
+    opt = options or Options()
+    if len(signals) == 0:
+        raise InputError("no samples", signals.source)
+    missing = [c for c in ("steer", "u", "v", "yaw_rate") if not signals.has(c)]
+    if missing:
+        raise InputError(
+            f"channel(s) {', '.join(missing)} missing (have: {', '.join(sorted(signals.channels))})",
+            signals.source,
+        )
+    forces = axle_forces(signals, vehicle, opt.forces)
+    a, b = vehicle.a, vehicle.b
+    steer, u, v, r = (signals.get(c) for c in ("steer", "u", "v", "yaw_rate"))
+    steer_rear = signals.get("steer_rear", 0.0)
+
+    ed = measures.eps_d(forces.front, forces.rear, a, b)
+    en = measures.eps_n(steer, u, v, r, a, b, steer_rear, opt.exact_kinematics)
+    reasons = measures.undefined_reasons(
+        steer, u, v, r, forces.front, forces.rear, a, b,
+        min_speed=opt.min_speed, min_slip=opt.min_slip, min_moment=opt.min_moment,
+        steer_rear=steer_rear, exact=opt.exact_kinematics,
+    )  # fmt: skip
+    undefined = np.zeros(len(signals), dtype=bool)
+    for mask in reasons.values():
+        undefined |= mask
+    ed = np.where(undefined, np.nan, ed)
+    en = np.where(undefined, np.nan, en)
+    q = measures.q_ratio(ed, en)
+    qs = measures.q_s(ed, en, opt.epsilon, opt.compare_floor)
+    reliable = measures.q_reliable(ed, en, opt.q_min_eps_n) & ~undefined
+    codes = state_codes(qs)
+    segs = find_segments(signals.time, codes)
+    counts = {k: int(m.sum()) for k, m in reasons.items()}
+    warnings = list(signals.warnings)
+    n_missing = counts["missing"]
+    if n_missing:
+        warnings.append(f"{n_missing} sample(s) with missing or non-finite inputs are undefined")
+    if not (~undefined).any():
+        warnings.append("no sample could be assessed: every sample is undefined")
+    return Result(
+        signals=signals,
+        vehicle=vehicle,
+        options=opt,
+        forces=forces,
+        eps_d=ed,
+        eps_n=en,
+        q=q,
+        q_s=qs,
+        q_reliable=reliable,
+        state=codes,
+        segment=segment_ids(codes),
+        segments=segs,
+        undefined_counts=counts,
+        warnings=warnings,
+    )

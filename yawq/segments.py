@@ -1,0 +1,84 @@
+"""Segments: maximal runs of equal state, with durations from the time stamps.
+
+Segments tile the log: each runs from its first sample to the first sample
+of the next segment (the last one to the last sample), so the per-state
+totals add up to the log's duration whatever the sampling.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .measures import STATE_NAMES, STATES
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One run of equal state."""
+
+    index: int
+    state: str  # under | neutral | over | undefined
+    start_s: float
+    end_s: float
+    first_sample: int
+    n_samples: int
+
+    @property
+    def duration_s(self) -> float:
+        """end_s − start_s [s]."""
+        return self.end_s - self.start_s
+
+    def to_dict(self) -> dict[str, float | int | str]:
+        """JSON form (times in s)."""
+        return {
+            "index": self.index,
+            "state": self.state,
+            "start_s": self.start_s,
+            "end_s": self.end_s,
+            "duration_s": self.duration_s,
+            "samples": self.n_samples,
+        }
+
+
+def segment_ids(codes: NDArray[np.integer]) -> NDArray[np.int64]:
+    """Segment number of every sample (0-based), a new one at each change of code."""
+    if codes.size == 0:
+        return np.zeros(0, dtype=np.int64)
+    change = np.concatenate(([0], (codes[1:] != codes[:-1]).astype(np.int64)))
+    return np.cumsum(change)
+
+
+def find_segments(time: NDArray[np.float64], codes: NDArray[np.integer]) -> list[Segment]:
+    """Maximal runs of equal state code (see :data:`yawq.measures.STATE_NAMES`)."""
+    n = codes.size
+    if n == 0:
+        return []
+    starts = np.flatnonzero(np.concatenate(([True], codes[1:] != codes[:-1])))
+    ends = np.concatenate((starts[1:], [n - 1]))
+    counts = np.diff(np.concatenate((starts, [n])))
+    t_start, t_end = time[starts], time[ends]
+    return [
+        Segment(i, STATE_NAMES[int(codes[s])], float(t0), float(t1), int(s), int(c))
+        for i, (s, t0, t1, c) in enumerate(zip(starts, t_start, t_end, counts, strict=True))
+    ]
+
+
+def totals(segments: list[Segment]) -> dict[str, float]:
+    """Seconds spent in each state (all four keys always present)."""
+    out = dict.fromkeys(STATES, 0.0)
+    for seg in segments:
+        out[seg.state] += seg.duration_s
+    return out
+
+
+def longest(segments: list[Segment]) -> dict[str, Segment | None]:
+    """The longest segment of each state (the first one on ties), or None."""
+    best: dict[str, Segment | None] = dict.fromkeys(STATES)
+    for seg in segments:
+        cur = best[seg.state]
+        if cur is None or seg.duration_s > cur.duration_s:
+            best[seg.state] = seg
+    return best

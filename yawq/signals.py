@@ -1,0 +1,224 @@
+"""The canonical channel set on one time base (:class:`Signals`), its checks,
+and the alignment of multi-rate message-log series onto one time base.
+
+Every reader ends here: whatever the format, the pipeline sees float64 SI
+arrays named as in ``DESIGN.md`` and a strictly increasing ``time`` in
+seconds relative to the log start.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import InputError
+
+F64 = NDArray[np.float64]
+
+
+@dataclass
+class Signals:
+    """Canonical channels of one log, all of the same length as ``time``."""
+
+    time: F64  # s, relative to ``time_origin``
+    channels: dict[str, F64]
+    source: str  # the file they came from
+    time_origin: float = 0.0  # s, the first time stamp in the log's own clock
+    #: other columns of a tabular log, carried through to the annotated output
+    passthrough: dict[str, Any] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+    #: how the signals were produced (reader, mapping, alignment), for metadata
+    provenance: dict[str, Any] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return int(self.time.shape[0])
+
+    def has(self, name: str) -> bool:
+        """True when channel ``name`` is present."""
+        return name in self.channels
+
+    def get(self, name: str, default: float | None = None) -> F64:
+        """Channel ``name``; a constant array of ``default`` if absent and a default is given."""
+        if name in self.channels:
+            return self.channels[name]
+        if default is None:
+            raise KeyError(name)
+        return np.full(len(self), default, dtype=np.float64)
+
+    def take(self, index: NDArray[np.intp]) -> Signals:
+        """A copy restricted / reordered to ``index`` (time is re-based)."""
+        t = self.time[index]
+        t0 = float(t[0]) if t.size else 0.0
+        return Signals(
+            time=t - t0,
+            channels={k: v[index] for k, v in self.channels.items()},
+            source=self.source,
+            time_origin=self.time_origin + t0,
+            passthrough={k: np.asarray(v)[index] for k, v in self.passthrough.items()},
+            warnings=list(self.warnings),
+            provenance=dict(self.provenance),
+        )
+
+
+def check_time(
+    t: F64, source: str, sort: bool, what: str = "row"
+) -> tuple[NDArray[np.intp] | None, list[str]]:
+    """Check that time stamps are finite and strictly increasing.
+
+    Returns ``(index, warnings)``: ``index`` is None when the time is already
+    fine, else the row order that sorts it and drops repeated stamps (only
+    with ``sort=True``; otherwise the problem is an :class:`InputError` that
+    counts the offending steps and names the first one).
+    """
+    bad = ~np.isfinite(t)
+    if bad.any():
+        first = int(np.argmax(bad))
+        raise InputError(
+            f"{int(bad.sum())} time stamp(s) are missing or not finite, first at {what} {first + 1}",
+            source,
+        )
+    if t.size < 2:
+        return None, []
+    dt = np.diff(t)
+    back = dt < 0
+    dup = dt == 0
+    if not (back.any() or dup.any()):
+        return None, []
+    n_back, n_dup = int(back.sum()), int(dup.sum())
+    first = int(np.argmax(back | dup)) + 1
+    desc = f"{n_back} backward step(s) and {n_dup} repeated stamp(s)"
+    if not sort:
+        raise InputError(
+            f"time stamps are not strictly increasing: {desc}, first at {what} {first + 1} "
+            f"(t = {t[first]:.9g}); rejected (use --sort-time to sort them and drop repeats)",
+            source,
+        )
+    order = np.argsort(t, kind="stable")
+    ts = t[order]
+    keep = np.concatenate(([True], np.diff(ts) > 0))
+    index = order[keep]
+    dropped = int((~keep).sum())
+    return index, [f"time stamps sorted ({desc}); {dropped} repeated stamp(s) dropped"]
+
+
+@dataclass
+class Series:
+    """One channel as logged: integer-nanosecond stamps and SI values."""
+
+    t_ns: NDArray[np.int64]
+    values: F64
+
+
+def _clean_series(name: str, s: Series, source: str) -> tuple[Series, list[str]]:
+    """Sort by time, drop repeated stamps (keeping the first) and non-finite stamps."""
+    warnings: list[str] = []
+    t, v = np.asarray(s.t_ns, dtype=np.int64), np.asarray(s.values, dtype=np.float64)
+    if t.size == 0:
+        raise InputError(f"channel '{name}' has no samples", source)
+    if np.any(np.diff(t) < 0):
+        order = np.argsort(t, kind="stable")
+        t, v = t[order], v[order]
+        warnings.append(f"channel '{name}': messages out of time order were sorted")
+    keep = np.concatenate(([True], np.diff(t) > 0))
+    if not keep.all():
+        warnings.append(f"channel '{name}': {int((~keep).sum())} repeated time stamp(s) dropped")
+        t, v = t[keep], v[keep]
+    return Series(t, v), warnings
+
+
+def align(
+    series: dict[str, Series],
+    source: str,
+    rate_hz: float | None = None,
+    base: str | None = None,
+    max_gap_s: float | None = None,
+) -> Signals:
+    """Put multi-rate channels on one time base over the span all of them cover.
+
+    - time base: ``rate_hz`` (a uniform grid), or the stamps of channel
+      ``base``, or by default the stamps of the channel with the most samples
+      in the common span;
+    - linear interpolation, no extrapolation (the span is the intersection);
+    - a base instant whose bracketing samples of a channel are more than
+      ``max_gap_s`` apart (default: 3 median sample periods of that channel)
+      is NaN in that channel — it becomes an undefined sample, never an
+      interpolated one;
+    - stamps are integer nanoseconds until they are re-based on the start of
+      the span; only then are they converted to float seconds.
+    """
+    warnings: list[str] = []
+    clean: dict[str, Series] = {}
+    for name, s in series.items():
+        clean[name], w = _clean_series(name, s, source)
+        warnings += w
+    start = max(int(s.t_ns[0]) for s in clean.values())
+    end = min(int(s.t_ns[-1]) for s in clean.values())
+    if end <= start:
+        spans = ", ".join(
+            f"{k} {s.t_ns[0] * 1e-9:.3f}–{s.t_ns[-1] * 1e-9:.3f} s" for k, s in clean.items()
+        )
+        raise InputError(f"the channels share no common time span ({spans})", source)
+    if base is not None and base not in clean:
+        raise InputError(f"align.base '{base}' is not one of the mapped channels", source)
+    if rate_hz is not None:
+        step = 1e9 / rate_hz
+        n = int(np.floor((end - start) / step + 1e-9)) + 1
+        grid = start + np.round(np.arange(n) * step).astype(np.int64)
+        base_desc = f"uniform {rate_hz:g} Hz"
+    else:
+        if base is None:
+            base = max(
+                clean,
+                key=lambda k: int(
+                    np.count_nonzero((clean[k].t_ns >= start) & (clean[k].t_ns <= end))
+                ),
+            )
+        tb = clean[base].t_ns
+        grid = tb[(tb >= start) & (tb <= end)]
+        base_desc = f"stamps of '{base}'"
+    rel = (grid - start).astype(np.float64) * 1e-9
+    channels: dict[str, F64] = {}
+    gaps: dict[str, float] = {}
+    for name, s in clean.items():
+        ts = (s.t_ns - start).astype(np.float64) * 1e-9
+        periods = np.diff(ts)
+        gap = (
+            max_gap_s
+            if max_gap_s is not None
+            else 3.0 * float(np.median(periods))
+            if periods.size
+            else np.inf
+        )
+        gaps[name] = gap
+        values = np.interp(rel, ts, s.values)
+        if periods.size:
+            # the source interval [ts[hi-1], ts[hi]] that holds each base instant
+            hi = np.searchsorted(ts, rel, side="right").clip(1, ts.size - 1)
+            on_sample = (ts[hi - 1] == rel) | (ts[hi] == rel)
+            holes = (periods[hi - 1] > gap) & ~on_sample
+            values[holes] = np.nan
+            if holes.any():
+                warnings.append(
+                    f"channel '{name}': {int(holes.sum())} sample(s) fall in gaps longer than "
+                    f"{gap:.4g} s and are undefined"
+                )
+        channels[name] = values
+    return Signals(
+        time=rel,
+        channels=channels,
+        source=source,
+        time_origin=start * 1e-9,
+        warnings=warnings,
+        provenance={
+            "align": {
+                "base": base_desc,
+                "interpolation": "linear, no extrapolation",
+                "span_ns": [start, end],
+                "max_gap_s": gaps,
+                "samples": int(grid.size),
+            }
+        },
+    )

@@ -1,0 +1,182 @@
+"""Vehicle parameters and the vehicle file (TOML): loading and validation.
+
+A vehicle file has a ``[vehicle]`` table and may carry, so that one file
+describes a car and its logger, ``[analysis]`` (thresholds, ε), ``[channels]``
+and ``[align]`` (the channel map) and ``[criteria]`` (pass/fail limits)::
+
+    [vehicle]
+    name = "Table 1, under-steer"   # optional
+    mass = 1300.0         # kg
+    yaw_inertia = 2000.0  # kg m^2
+    a = 1.2               # m, c.g. to front axle
+    b = 1.4               # m, c.g. to rear axle
+    cf = 52500.0          # N/rad, optional (eps_k, K_us)
+    cr = 60000.0          # N/rad, optional
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .errors import InputError
+
+G = 9.80665  # m/s^2, standard gravity
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """Rigid-body and axle data of one vehicle (SI units)."""
+
+    mass: float  # kg
+    yaw_inertia: float  # kg m^2
+    a: float  # m, c.g. to front axle
+    b: float  # m, c.g. to rear axle
+    cf: float | None = None  # N/rad, front axle cornering stiffness
+    cr: float | None = None  # N/rad, rear axle cornering stiffness
+    name: str = ""
+
+    @property
+    def wheelbase(self) -> float:
+        """l = a + b [m]."""
+        return self.a + self.b
+
+    @property
+    def rho(self) -> float | None:
+        """ρ = b·C_r / (a·C_f) [-], eq. (14); None without stiffnesses."""
+        if self.cf is None or self.cr is None:
+            return None
+        return self.b * self.cr / (self.a * self.cf)
+
+    @property
+    def k_us(self) -> float | None:
+        """Under-steer coefficient K_us = (m·g/l)·(b/C_f − a/C_r) [rad per g], eq. (13)."""
+        if self.cf is None or self.cr is None:
+            return None
+        return self.mass * G / self.wheelbase * (self.b / self.cf - self.a / self.cr)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict for metadata and JSON (None values dropped)."""
+        return {k: v for k, v in asdict(self).items() if v is not None and v != ""}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], source: str | Path = "<vehicle>") -> Vehicle:
+        """Validate and build; raises :class:`InputError` naming ``source``."""
+        return _parse_vehicle(data, source)
+
+
+_REQUIRED = {"mass": "kg", "yaw_inertia": "kg m^2", "a": "m", "b": "m"}
+_OPTIONAL = {"cf": "N/rad", "cr": "N/rad"}
+
+
+def _number(data: dict[str, Any], key: str, unit: str, source: str | Path) -> float:
+    value = data[key]
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise InputError(f"vehicle.{key} must be a number in {unit}, got {value!r}", source)
+    value = float(value)
+    if not math.isfinite(value) or value <= 0:
+        raise InputError(f"vehicle.{key} must be positive ({unit}), got {value:g}", source)
+    return value
+
+
+def _parse_vehicle(data: dict[str, Any], source: str | Path) -> Vehicle:
+    if not isinstance(data, dict):
+        raise InputError("[vehicle] must be a table", source)
+    missing = [k for k in _REQUIRED if k not in data]
+    if missing:
+        raise InputError(
+            "vehicle is missing " + ", ".join(f"{k} ({_REQUIRED[k]})" for k in missing), source
+        )
+    known = set(_REQUIRED) | set(_OPTIONAL) | {"name"}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise InputError(
+            f"unknown vehicle key(s) {', '.join(unknown)} (known: {', '.join(sorted(known))})",
+            source,
+        )
+    values = {k: _number(data, k, u, source) for k, u in _REQUIRED.items()}
+    for k, u in _OPTIONAL.items():
+        if k in data:
+            values[k] = _number(data, k, u, source)
+    if ("cf" in values) != ("cr" in values):
+        raise InputError("vehicle needs both cf and cr, or neither", source)
+    name = data.get("name", "")
+    if not isinstance(name, str):
+        raise InputError(f"vehicle.name must be text, got {name!r}", source)
+    return Vehicle(name=name, **values)
+
+
+@dataclass
+class VehicleFile:
+    """The parsed vehicle file: the vehicle plus optional sections for later stages."""
+
+    path: str
+    vehicle: Vehicle | None
+    analysis: dict[str, Any] = field(default_factory=dict)
+    channels: dict[str, Any] = field(default_factory=dict)
+    align: dict[str, Any] = field(default_factory=dict)
+    criteria: dict[str, Any] = field(default_factory=dict)
+    derive: dict[str, Any] = field(default_factory=dict)
+
+
+_SECTIONS = {"vehicle", "analysis", "channels", "align", "criteria", "derive"}
+
+
+def read_toml(path: str | Path, what: str) -> dict[str, Any]:
+    """Read a TOML file; any problem is an :class:`InputError` naming it."""
+    p = Path(path)
+    try:
+        text = p.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise InputError(f"{what} file not found", p) from None
+    except IsADirectoryError:
+        raise InputError(f"{what} file is a directory", p) from None
+    except UnicodeDecodeError:
+        raise InputError(f"{what} file is not UTF-8 text", p) from None
+    except OSError as exc:
+        raise InputError(f"cannot read {what} file ({exc.strerror})", p) from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"not valid TOML ({exc})", p) from None
+
+
+def parse_vehicle_file(data: dict[str, Any], source: str | Path) -> VehicleFile:
+    """Split a vehicle-file dict into its sections, validating ``[vehicle]``."""
+    unknown = sorted(set(data) - _SECTIONS)
+    if unknown:
+        raise InputError(
+            f"unknown section(s) {', '.join(unknown)} (known: {', '.join(sorted(_SECTIONS))})",
+            source,
+        )
+    for key in _SECTIONS - {"vehicle"}:
+        if key in data and not isinstance(data[key], dict):
+            raise InputError(f"[{key}] must be a table", source)
+    vehicle = _parse_vehicle(data["vehicle"], source) if "vehicle" in data else None
+    return VehicleFile(
+        path=str(source),
+        vehicle=vehicle,
+        analysis=dict(data.get("analysis", {})),
+        channels=dict(data.get("channels", {})),
+        align=dict(data.get("align", {})),
+        criteria=dict(data.get("criteria", {})),
+        derive=dict(data.get("derive", {})),
+    )
+
+
+def load_vehicle_file(path: str | Path) -> VehicleFile:
+    """Load and validate a vehicle file; it must contain ``[vehicle]``."""
+    vf = parse_vehicle_file(read_toml(path, "vehicle"), path)
+    if vf.vehicle is None:
+        raise InputError("no [vehicle] table", path)
+    return vf
+
+
+def load_vehicle(path: str | Path) -> Vehicle:
+    """Load only the vehicle of a vehicle file."""
+    vehicle = load_vehicle_file(path).vehicle
+    assert vehicle is not None
+    return vehicle
