@@ -131,12 +131,7 @@ def analyse(signals: Signals, vehicle: Vehicle, options: Options | None = None) 
     opt = options or Options()
     if len(signals) == 0:
         raise InputError("no samples", signals.source)
-    missing = [c for c in ("steer", "u", "v", "yaw_rate") if not signals.has(c)]
-    if missing:
-        raise InputError(
-            f"channel(s) {', '.join(missing)} missing (have: {', '.join(sorted(signals.channels))})",
-            signals.source,
-        )
+    signals.require(("steer", "u", "v", "yaw_rate"))
     forces = axle_forces(signals, vehicle, opt.forces)
     a, b = vehicle.a, vehicle.b
     steer, u, v, r = (signals.get(c) for c in ("steer", "u", "v", "yaw_rate"))

@@ -48,6 +48,20 @@ class Signals:
             raise KeyError(name)
         return np.full(len(self), default, dtype=np.float64)
 
+    def require(self, names: list[str] | tuple[str, ...]) -> None:
+        """Raise an :class:`InputError` listing what the log has if a channel is missing."""
+        missing = [n for n in names if n not in self.channels]
+        if not missing:
+            return
+        cols = self.provenance.get("columns")
+        have = ", ".join(cols if cols else sorted(self.channels))
+        what = "column" if cols else "channel"
+        raise InputError(
+            f"{what}{'s' if len(missing) > 1 else ''} {', '.join(repr(m) for m in missing)} "
+            f"missing (have: {have})",
+            self.source,
+        )
+
     def take(self, index: NDArray[np.intp]) -> Signals:
         """A copy restricted / reordered to ``index`` (time is re-based)."""
         t = self.time[index]

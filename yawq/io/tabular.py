@@ -191,7 +191,7 @@ def table_to_signals(
         source=source,
         time_origin=t_abs_origin,
         passthrough=passthrough,
-        provenance={"reader": "table", "map": cmap.to_dict()},
+        provenance={"reader": "table", "map": cmap.to_dict(), "columns": have},
     )
     index, warnings = check_time(t, source, sort_time)
     if index is not None:

@@ -167,6 +167,13 @@ def write_results(
     return paths
 
 
+def write_csv(table: pa.Table, path: Path) -> None:
+    """CSV with a plain (unquoted) header and round-trip float text."""
+    with path.open("wb") as fh:
+        fh.write((",".join(table.column_names) + "\n").encode())
+        pacsv.write_csv(table, fh, pacsv.WriteOptions(include_header=False))
+
+
 def signals_table(signals: Signals, meta: dict[str, Any]) -> pa.Table:
     """A canonical log table (time + channels) with yawq metadata."""
     cols = {"time": signals.time, **signals.channels}
@@ -195,4 +202,4 @@ def write_log(
         if suffix == ".parquet":
             add(path, lambda p: write_parquet(table, p))
         else:
-            add(path, lambda p: pacsv.write_csv(table.replace_schema_metadata(None), p))
+            add(path, lambda p: write_csv(table, p))
