@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .derive import derivative
 from .errors import InputError
 from .signals import Signals
 from .vehicle import Vehicle
@@ -65,21 +66,42 @@ def available(signals: Signals) -> list[str]:
         out.append("logged")
     if all(signals.has(f"fy_{c}") for c in ("fl", "fr", "rl", "rr")):
         out.append("wheels")
-    if signals.has("ay") and signals.has("yaw_acc"):
+    has_ay = signals.has("ay") or all(signals.has(c) for c in ("v", "u", "yaw_rate"))
+    if has_ay and (signals.has("yaw_acc") or signals.has("yaw_rate")):
         out.append("accel")
     return out
 
 
-def axle_forces(signals: Signals, vehicle: Vehicle, method: str = "auto") -> AxleForces:
+def accelerations(signals: Signals, window_s: float) -> tuple[F64, F64, dict[str, Any]]:
+    """a_y and ṙ: logged, or differentiated (zero-phase Savitzky-Golay, ``window_s``)."""
+    details: dict[str, Any] = {}
+    sg = {"method": "Savitzky-Golay derivative, cubic", "window_s": window_s}
+    if signals.has("yaw_acc"):
+        yaw_acc = signals.get("yaw_acc")
+        details["yaw_acc"] = "logged"
+    else:
+        yaw_acc = derivative(signals.time, signals.get("yaw_rate"), window_s)
+        details["yaw_acc"] = {"from": "d(yaw_rate)/dt", **sg}
+    if signals.has("ay"):
+        ay = signals.get("ay")
+        details["ay"] = "logged"
+    else:
+        vdot = derivative(signals.time, signals.get("v"), window_s)
+        ay = vdot + signals.get("u") * signals.get("yaw_rate")
+        details["ay"] = {"from": "dv/dt + u*yaw_rate", **sg}
+    return ay, yaw_acc, details
+
+
+def axle_forces(
+    signals: Signals, vehicle: Vehicle, method: str = "auto", derivative_window_s: float = 0.05
+) -> AxleForces:
     """Axle forces by ``method`` (see module docstring); ``auto`` picks the first available."""
     have = available(signals)
     if method == "auto":
         if not have:
             raise InputError(
                 "no axle forces: the log needs fy_front and fy_rear, per-wheel fy_fl, fy_fr, "
-                "fy_rl, fy_rr, or ay and yaw_acc (have: "
-                + ", ".join(sorted(signals.channels))
-                + ")",
+                "fy_rl, fy_rr, or ay (or v) and yaw_acc (or yaw_rate)",
                 signals.source,
             )
         method = have[0]
@@ -94,5 +116,9 @@ def axle_forces(signals: Signals, vehicle: Vehicle, method: str = "auto") -> Axl
         return AxleForces(signals.get("fy_front"), signals.get("fy_rear"), "logged")
     if method == "wheels":
         return AxleForces(wheel_to_axle(signals, "front"), wheel_to_axle(signals, "rear"), "wheels")
-    front, rear = accel_to_axle(signals.get("ay"), signals.get("yaw_acc"), vehicle)
-    return AxleForces(front, rear, "accel")
+    try:
+        ay, yaw_acc, details = accelerations(signals, derivative_window_s)
+    except InputError as exc:
+        raise InputError(exc.problem, signals.source) from None
+    front, rear = accel_to_axle(ay, yaw_acc, vehicle)
+    return AxleForces(front, rear, "accel", details)

@@ -210,3 +210,36 @@ def undefined_reasons(
         no_slip = ~missing & ~low_speed & ~(np.abs(alpha_f + alpha_r) >= min_slip)
         no_moment = ~missing & ~(np.abs(eps_d_denominator(ff, fr, a, b)) >= min_moment)
     return {"missing": missing, "low_speed": low_speed, "no_slip": no_slip, "no_moment": no_moment}
+
+
+def q_s_hysteresis(
+    eps_d_: ArrayLike,
+    eps_n_: ArrayLike,
+    epsilon: float,
+    hysteresis: float,
+    floor: float = 1e-9,
+) -> F64:
+    """Q_s with a hysteresis band around the neutral margin (a Schmitt trigger).
+
+    Over / under is entered when |Q − 1| > ε + h and neutral re-entered when
+    |Q − 1| < ε − h; inside the band the previous state holds. The first
+    sample after an undefined stretch takes the plain eq. (17) value.
+    Vectorised: trigger samples are forward-filled.
+    """
+    ed, en = _f(eps_d_), _f(eps_n_)
+    plain = q_s(ed, en, epsilon, floor)
+    diff, mag = ed - en, np.abs(en)
+    hi = np.maximum((epsilon + hysteresis) * mag, floor)
+    lo = np.maximum((epsilon - hysteresis) * mag, floor)
+    trig = np.full(ed.shape, np.nan)
+    trig[diff > hi] = 1.0
+    trig[diff < -hi] = -1.0
+    trig[np.abs(diff) <= lo] = 0.0
+    undefined = np.isnan(plain)
+    run_start = ~undefined & np.concatenate(([True], undefined[:-1]))
+    trig[run_start] = plain[run_start]
+    has = ~np.isnan(trig) | undefined
+    idx = np.maximum.accumulate(np.where(has, np.arange(ed.size), 0))
+    out = trig[idx]
+    out[undefined] = np.nan
+    return out

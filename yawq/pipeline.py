@@ -15,9 +15,10 @@ from numpy.typing import NDArray
 
 from . import measures
 from .errors import InputError
+from .derive import CONVENTIONS, derive
 from .forces import METHODS, AxleForces, axle_forces
 from .measures import NEUTRAL, OVER, UNDEFINED, UNDER
-from .segments import Segment, find_segments, segment_ids, totals
+from .segments import Segment, debounce, find_segments, segment_ids, totals
 from .signals import Signals
 from .vehicle import Vehicle
 
@@ -40,6 +41,11 @@ class Options:
     compare_floor: float = 1e-9  # -, |ε_d − ε_n| below it counts as equal (rounding)
     exact_kinematics: bool = False  # α = δ − atan(...) instead of the small-angle form
     forces: str = "auto"  # auto | logged | wheels | accel
+    derivative_window_s: float = 0.05  # s, Savitzky-Golay window for ṙ (and V̇) when not logged
+    convention: str = "iso"  # iso | sae: the log's lateral sign convention
+    lowpass_hz: float = 0.0  # Hz, zero-phase low-pass of the inputs; 0 = off
+    min_segment_s: float = 0.0  # s, shorter over/under/neutral runs join their predecessor; 0 = off
+    hysteresis: float = 0.0  # -, Q_s leaves a state only beyond ε ± hysteresis; 0 = off
 
     UNITS = {  # noqa: RUF012 - documentation of the fields' units
         "epsilon": "-",
@@ -48,6 +54,10 @@ class Options:
         "min_moment": "N m",
         "q_min_eps_n": "-",
         "compare_floor": "-",
+        "derivative_window_s": "s",
+        "lowpass_hz": "Hz",
+        "min_segment_s": "s",
+        "hysteresis": "-",
     }
 
     def to_dict(self) -> dict[str, Any]:
@@ -71,6 +81,9 @@ class Options:
             elif key == "forces":
                 if value not in METHODS:
                     raise InputError(f"analysis.forces must be one of {', '.join(METHODS)}", source)
+            elif key == "convention":
+                if value not in CONVENTIONS:
+                    raise InputError("analysis.convention must be iso or sae", source)
             else:
                 if isinstance(value, bool) or not isinstance(value, int | float):
                     raise InputError(f"analysis.{key} must be a number, got {value!r}", source)
@@ -131,8 +144,9 @@ def analyse(signals: Signals, vehicle: Vehicle, options: Options | None = None) 
     opt = options or Options()
     if len(signals) == 0:
         raise InputError("no samples", signals.source)
+    signals = derive(signals, vehicle, opt.convention, opt.lowpass_hz or None)
     signals.require(("steer", "u", "v", "yaw_rate"))
-    forces = axle_forces(signals, vehicle, opt.forces)
+    forces = axle_forces(signals, vehicle, opt.forces, opt.derivative_window_s)
     a, b = vehicle.a, vehicle.b
     steer, u, v, r = (signals.get(c) for c in ("steer", "u", "v", "yaw_rate"))
     steer_rear = signals.get("steer_rear", 0.0)
@@ -150,9 +164,15 @@ def analyse(signals: Signals, vehicle: Vehicle, options: Options | None = None) 
     ed = np.where(undefined, np.nan, ed)
     en = np.where(undefined, np.nan, en)
     q = measures.q_ratio(ed, en)
-    qs = measures.q_s(ed, en, opt.epsilon, opt.compare_floor)
+    if opt.hysteresis > 0:
+        qs = measures.q_s_hysteresis(ed, en, opt.epsilon, opt.hysteresis, opt.compare_floor)
+    else:
+        qs = measures.q_s(ed, en, opt.epsilon, opt.compare_floor)
     reliable = measures.q_reliable(ed, en, opt.q_min_eps_n) & ~undefined
     codes = state_codes(qs)
+    if opt.min_segment_s > 0:
+        codes = debounce(signals.time, codes, opt.min_segment_s)
+        qs = np.where(codes == UNDEFINED, np.nan, codes.astype(np.float64))
     segs = find_segments(signals.time, codes)
     counts = {k: int(m.sum()) for k, m in reasons.items()}
     warnings = list(signals.warnings)

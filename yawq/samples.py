@@ -11,7 +11,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import json
+
+import numpy as np
+
+from .io.msgwrite import TopicData, write_message_log
 from .io.writers import write_log
+from .signals import Signals
 from .sim import Manoeuvre, simulate
 from .vehicle import Vehicle
 
@@ -42,6 +48,57 @@ STEP = Manoeuvre(speed=10.0, steer="step", amplitude=0.02, duration=3.0, rate=RA
 SINE = Manoeuvre(speed=10.0, steer="sine", amplitude=0.02, duration=4.0, rate=RATE, frequency=0.5)
 
 
+#: the logger of the message-log samples: one topic per signal, each at its own rate
+MESSAGE_MAP = {
+    "channels": {
+        "u": {"topic": "/vehicle/twist", "field": "twist.linear.x"},
+        "v": {"topic": "/vehicle/twist", "field": "twist.linear.y"},
+        "yaw_rate": {"topic": "/vehicle/twist", "field": "twist.angular.z"},
+        "steer": {"topic": "/vehicle/steering_angle", "field": "data"},
+        "fy_front": {"topic": "/axle/front/wrench", "field": "wrench.force.y"},
+        "fy_rear": {"topic": "/axle/rear/wrench", "field": "wrench.force.y"},
+        "ay": {"topic": "/imu", "field": "linear_acceleration.y"},
+    },
+    "align": {"rate_hz": 100.0},
+}
+#: topic → (message type, decimation of the 1 kHz simulation: rate = 1000 / n Hz)
+MESSAGE_TOPICS = {
+    "/vehicle/twist": ("geometry_msgs/msg/TwistStamped", 10),  # 100 Hz
+    "/vehicle/steering_angle": ("std_msgs/msg/Float64", 20),  # 50 Hz, no header: log time
+    "/axle/front/wrench": ("geometry_msgs/msg/WrenchStamped", 5),  # 200 Hz
+    "/axle/rear/wrench": ("geometry_msgs/msg/WrenchStamped", 5),
+    "/imu": ("sensor_msgs/msg/Imu", 10),
+}
+#: when the log starts (ns since the epoch), like a real recording
+EPOCH_NS = 1_765_530_000_000_000_000
+
+
+def message_topics(signals: Signals, cmap: dict | None = None) -> list[TopicData]:
+    """Split canonical signals (sampled at 1 kHz) into topics at their own rates."""
+    cmap = cmap or MESSAGE_MAP
+    t_ns = EPOCH_NS + np.round(signals.time * 1e9).astype(np.int64)
+    topics = []
+    for topic, (msgtype, every) in MESSAGE_TOPICS.items():
+        fields = {
+            spec["field"]: signals.get(name)[::every]
+            for name, spec in cmap["channels"].items()
+            if spec["topic"] == topic
+        }
+        topics.append(TopicData(topic, msgtype, t_ns[::every], fields))
+    return topics
+
+
+MESSAGE_FORMATS = {".mcap": "mcap-ros2", ".bag": "ros1bag", "_ros2": "ros2bag-sqlite3"}
+
+
+def write_message_sample(signals: Signals, vehicle: Vehicle, path: Path, fmt: str) -> Path:
+    """One message-log sample with the vehicle and map in its metadata (MCAP, ROS 2)."""
+    meta = {"yawq": {"vehicle": json.dumps(vehicle.to_dict()), "channels": json.dumps(MESSAGE_MAP)}}
+    return write_message_log(
+        path, fmt, message_topics(signals), metadata=None if fmt == "ros1bag" else meta
+    )
+
+
 def make_samples(out: Path) -> list[Path]:
     """Write every sample log and vehicle file into ``out``; return the paths."""
     out.mkdir(parents=True, exist_ok=True)
@@ -62,7 +119,32 @@ def make_samples(out: Path) -> list[Path]:
         v = table1_vehicle(kind)
         emit(f"table1_{kind}", v, STEP, csv=True)
         emit(f"table1_{kind}_sine", v, SINE, csv=True)
+    fast = Manoeuvre(speed=10.0, steer="step", amplitude=0.02, duration=3.0, rate=1000.0)
+    for kind in CR:
+        v = table1_vehicle(kind)
+        sig = simulate(v, fast, source=kind)
+        written.append(write_message_sample(sig, v, out / f"table1_{kind}.mcap", "mcap-ros2"))
+    v = table1_vehicle("under")
+    sig = simulate(v, fast)
+    written.append(write_message_sample(sig, v, out / "table1_under.bag", "ros1bag"))
+    written.append(write_message_sample(sig, v, out / "table1_under_ros2", "ros2bag-sqlite3"))
+    mp = out / "message_map.toml"
+    mp.write_text(map_toml(MESSAGE_MAP), "utf-8")
+    written.append(mp)
     for table, kind in (("table2", "under"), ("table3", "over")):
         for izz in IZZ:
             emit(f"{table}_{kind}_izz{izz:.0f}", table1_vehicle(kind, izz), STEP, csv=False)
     return written
+
+
+def map_toml(cmap: dict) -> str:
+    """A channel-map dict as TOML text."""
+    lines = []
+    for name, spec in cmap["channels"].items():
+        lines.append(f"[channels.{name}]")
+        lines += [f"{k} = {json.dumps(v)}" for k, v in spec.items()]
+        lines.append("")
+    if cmap.get("align"):
+        lines.append("[align]")
+        lines += [f"{k} = {json.dumps(v)}" for k, v in cmap["align"].items()]
+    return "\n".join(lines) + "\n"

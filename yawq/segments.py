@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .measures import STATE_NAMES, STATES
+from .measures import UNDEFINED as UNDEFINED_CODE
 
 
 @dataclass(frozen=True)
@@ -82,3 +83,28 @@ def longest(segments: list[Segment]) -> dict[str, Segment | None]:
         if cur is None or seg.duration_s > cur.duration_s:
             best[seg.state] = seg
     return best
+
+
+def debounce(time: NDArray[np.float64], codes: NDArray[np.integer], min_s: float) -> NDArray[np.int8]:
+    """Merge defined runs shorter than ``min_s`` seconds into the preceding run.
+
+    A short under / neutral / over run takes the state of the last run that
+    is at least ``min_s`` long, if that run is defined; undefined runs are
+    never changed and never spread. Vectorised over runs.
+    """
+    codes = np.asarray(codes, dtype=np.int8)
+    n = codes.size
+    if n == 0 or min_s <= 0:
+        return codes
+    starts = np.flatnonzero(np.concatenate(([True], codes[1:] != codes[:-1])))
+    ends = np.concatenate((starts[1:], [n - 1]))
+    dur = time[ends] - time[starts]
+    run_code = codes[starts]
+    short = (dur < min_s) & (run_code != UNDEFINED_CODE)
+    k = np.arange(starts.size)
+    src = np.maximum.accumulate(np.where(~short, k, -1))
+    take = short & (src >= 0)
+    take[take] &= run_code[src[take]] != UNDEFINED_CODE
+    new = np.where(take, run_code[np.maximum(src, 0)], run_code)
+    run_of_sample = np.cumsum(np.concatenate(([0], (codes[1:] != codes[:-1]).astype(np.int64))))
+    return new[run_of_sample].astype(np.int8)

@@ -38,6 +38,9 @@ class Vehicle:
     cf: float | None = None  # N/rad, front axle cornering stiffness
     cr: float | None = None  # N/rad, rear axle cornering stiffness
     name: str = ""
+    steering_ratio: float | None = None  # -, steering-wheel / road-wheel angle
+    #: (steering-wheel deg, road-wheel deg) pairs, increasing; odd-symmetric
+    steering_table_deg: tuple[tuple[float, float], ...] | None = None
 
     @property
     def wheelbase(self) -> float:
@@ -60,7 +63,10 @@ class Vehicle:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dict for metadata and JSON (None values dropped)."""
-        return {k: v for k, v in asdict(self).items() if v is not None and v != ""}
+        d = {k: v for k, v in asdict(self).items() if v is not None and v != ""}
+        if "steering_table_deg" in d:
+            d["steering_table_deg"] = [list(r) for r in d["steering_table_deg"]]
+        return d
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str | Path = "<vehicle>") -> Vehicle:
@@ -69,7 +75,7 @@ class Vehicle:
 
 
 _REQUIRED = {"mass": "kg", "yaw_inertia": "kg m^2", "a": "m", "b": "m"}
-_OPTIONAL = {"cf": "N/rad", "cr": "N/rad"}
+_OPTIONAL = {"cf": "N/rad", "cr": "N/rad", "steering_ratio": "-"}
 
 
 def _number(data: dict[str, Any], key: str, unit: str, source: str | Path) -> float:
@@ -90,7 +96,7 @@ def _parse_vehicle(data: dict[str, Any], source: str | Path) -> Vehicle:
         raise InputError(
             "vehicle is missing " + ", ".join(f"{k} ({_REQUIRED[k]})" for k in missing), source
         )
-    known = set(_REQUIRED) | set(_OPTIONAL) | {"name"}
+    known = set(_REQUIRED) | set(_OPTIONAL) | {"name", "steering_table_deg"}
     unknown = sorted(set(data) - known)
     if unknown:
         raise InputError(
@@ -106,7 +112,31 @@ def _parse_vehicle(data: dict[str, Any], source: str | Path) -> Vehicle:
     name = data.get("name", "")
     if not isinstance(name, str):
         raise InputError(f"vehicle.name must be text, got {name!r}", source)
-    return Vehicle(name=name, **values)
+    table = _steering_table(data.get("steering_table_deg"), source)
+    return Vehicle(name=name, steering_table_deg=table, **values)
+
+
+def _steering_table(value: Any, source: str | Path) -> tuple[tuple[float, float], ...] | None:
+    """Validate ``steering_table_deg = [[sw_deg, road_deg], ...]``."""
+    if value is None:
+        return None
+    ok = isinstance(value, list) and len(value) >= 2 and all(
+        isinstance(row, list) and len(row) == 2
+        and all(isinstance(x, int | float) and not isinstance(x, bool) for x in row)
+        for row in value
+    )  # fmt: skip
+    if not ok:
+        raise InputError(
+            "vehicle.steering_table_deg must be a list of [steering-wheel deg, road-wheel deg] pairs",
+            source,
+        )
+    rows = tuple((float(a), float(b)) for a, b in value)
+    sw = [r[0] for r in rows]
+    if sw[0] != 0 or any(b <= a for a, b in zip(sw, sw[1:], strict=False)):
+        raise InputError(
+            "vehicle.steering_table_deg must start at 0 and increase in steering-wheel angle", source
+        )
+    return rows
 
 
 @dataclass

@@ -113,7 +113,7 @@ def _message_backend(fmt: str) -> Any:
         return mcap_log.read_mcap, mcap_log.mcap_metadata
     from . import ros_bag
 
-    return ros_bag.read_bag, None
+    return ros_bag.read_bag, ros_bag.bag_metadata
 
 
 def _read_message_log(path: str, fmt: str, channel_map: ChannelMap | None) -> LoadedLog:
@@ -134,7 +134,8 @@ def _read_message_log(path: str, fmt: str, channel_map: ChannelMap | None) -> Lo
     if no_topic:
         raise InputError(f"channel map entries without a topic: {', '.join(no_topic)}", cmap.source)
     requests = {name: FieldRequest(s.topic or "", s.field, s.time) for name, s in specs.items()}
-    raw, warnings = reader(path, list(requests.values()))
+    warnings: list[str] = []
+    raw = reader(path, list(requests.values()), warnings=warnings)
     series = {}
     clocks = {}
     for name, req in requests.items():

@@ -29,6 +29,8 @@ from ..signals import Signals
 from .tabular import META_MAP, META_VEHICLE
 
 Writer = Callable[[Path], None]
+_UMASK = os.umask(0)
+os.umask(_UMASK)
 
 
 def output_stem(source: str) -> str:
@@ -57,6 +59,7 @@ def atomic_outputs(inputs: list[str]) -> Iterator[Callable[[Path, Writer], None]
             folder.mkdir(parents=True, exist_ok=True)
             fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
             os.close(fd)
+            os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; outputs are ordinary files
         except OSError as exc:
             raise InputError(f"cannot write output folder ({exc.strerror})", folder) from None
         staged.append((Path(tmp), target))

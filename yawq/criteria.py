@@ -1,0 +1,297 @@
+"""Pass/fail criteria for CI gates, evaluated on a summary dict.
+
+A ``[criteria]`` table (in the vehicle file or a criteria file) or command
+line options give optional limits::
+
+    [criteria]
+    max_over = 0.3               # s, longest over-steer segment
+    max_under = 2.0              # s, longest under-steer segment
+    max_over_fraction = 0.10     # -, over-steer time / defined time (0..1)
+    max_under_fraction = 0.80    # -, under-steer time / defined time (0..1)
+    min_defined_fraction = 0.90  # -, defined time / duration (data quality)
+
+A limit is met when the measured value is <= the limit (>= for
+``min_defined_fraction``); exactly at the limit passes (within 1e-9, the
+round-off of differences of time stamps). A log with no defined time could
+not be assessed, so *every* criterion fails on it: yawq never passes data it
+could not assess.
+
+:func:`evaluate` works only from the summary dict of
+:func:`yawq.report.summary` (or its JSON, read back), so logs analysed in
+other processes can be judged too.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields, replace
+from pathlib import Path
+from typing import Any
+
+from .errors import InputError
+
+#: Measured and limit values closer than this count as equal (s or -).
+TOLERANCE = 1e-9
+
+_LABEL = {"over": "over-steer", "under": "under-steer"}
+
+
+@dataclass(frozen=True)
+class Criteria:
+    """Optional limits; ``None`` means not given."""
+
+    max_over: float | None = None  # s, longest over-steer segment
+    max_under: float | None = None  # s, longest under-steer segment
+    max_over_fraction: float | None = None  # -, over time / defined time
+    max_under_fraction: float | None = None  # -, under time / defined time
+    min_defined_fraction: float | None = None  # -, defined time / duration
+
+    UNITS = {  # noqa: RUF012 - documentation of the fields' units
+        "max_over": "s",
+        "max_under": "s",
+        "max_over_fraction": "-",
+        "max_under_fraction": "-",
+        "min_defined_fraction": "-",
+    }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], source: str | Path) -> Criteria:
+        """Validate a ``[criteria]`` table (``None`` values are skipped).
+
+        Raises :class:`~yawq.errors.InputError` naming ``source`` for unknown
+        keys, non-numbers, non-finite or negative values and fractions > 1.
+        """
+        if not isinstance(data, dict):
+            raise InputError("[criteria] must be a table", source)
+        names = [f.name for f in fields(cls)]
+        clean: dict[str, float] = {}
+        for key, value in data.items():
+            if value is None:
+                continue
+            if key not in names:
+                raise InputError(
+                    f"unknown criterion '{key}' (known: {', '.join(names)})", source
+                )
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise InputError(f"criteria.{key} must be a number, got {value!r}", source)
+            x = float(value)
+            if not math.isfinite(x):
+                raise InputError(f"criteria.{key} must be a finite number, got {value!r}", source)
+            if x < 0:
+                raise InputError(f"criteria.{key} must be >= 0 ({cls.UNITS[key]}), got {x:g}", source)
+            if key.endswith("_fraction") and x > 1:
+                raise InputError(
+                    f"criteria.{key} is a fraction and must be between 0 and 1, got {x:g}", source
+                )
+            clean[key] = x
+        return cls(**clean)
+
+    def merged(self, other: Criteria) -> Criteria:
+        """``self`` with every limit ``other`` gives replacing it (``file.merged(cli)``)."""
+        given = {f.name: getattr(other, f.name) for f in fields(other)}
+        return replace(self, **{k: v for k, v in given.items() if v is not None})
+
+    @property
+    def is_empty(self) -> bool:
+        """No limit given."""
+        return all(getattr(self, f.name) is None for f in fields(self))
+
+    def to_dict(self) -> dict[str, float]:
+        """The given limits (JSON form)."""
+        return {k: v for k, v in asdict(self).items() if v is not None}
+
+
+def load_criteria(path: str | Path) -> Criteria:
+    """The ``[criteria]`` table of a TOML file (a criteria file or a vehicle file)."""
+    from .vehicle import read_toml
+
+    data = read_toml(path, "criteria")
+    if "criteria" not in data:
+        raise InputError("no [criteria] table", path)
+    return Criteria.from_dict(data["criteria"], path)
+
+
+@dataclass(frozen=True)
+class Check:
+    """The outcome of one criterion on one log."""
+
+    name: str  # the Criteria field, e.g. "max_over"
+    passed: bool
+    measured: float | None  # None: could not be assessed
+    limit: float
+    unit: str  # "s" or "-" (a fraction 0..1)
+    message: str  # one line, naming the log
+    span: tuple[float, float] | None = None  # start_s, end_s of the worst segment
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form."""
+        d = asdict(self)
+        d["span"] = None if self.span is None else list(self.span)
+        return d
+
+
+@dataclass
+class LogVerdict:
+    """What one log came to, for JUnit and exit codes.
+
+    ``checks`` is None (or empty) when no criteria were given, ``error`` the
+    one-line problem when the log could not be read or analysed (an input
+    error), ``elapsed_s`` the wall-clock time spent on it (JUnit ``time``).
+    """
+
+    path: str
+    checks: list[Check] | None = None
+    error: str | None = None
+    elapsed_s: float = 0.0
+
+    @property
+    def passed(self) -> bool:
+        """Read, and no criterion failed."""
+        return self.error is None and all(c.passed for c in self.checks or [])
+
+    @property
+    def failures(self) -> list[Check]:
+        """The checks that failed."""
+        return [c for c in self.checks or [] if not c.passed]
+
+
+def exit_code(verdicts: list[LogVerdict]) -> int:
+    """2 if a log could not be read, else 1 if a criterion failed, else 0."""
+    if any(v.error is not None for v in verdicts):
+        return 2
+    return 1 if any(not v.passed for v in verdicts) else 0
+
+
+# --- evaluation ------------------------------------------------------------
+
+
+def _num(x: Any) -> float | None:
+    """A finite float, or None (JSON null, NaN, missing)."""
+    if isinstance(x, bool) or not isinstance(x, int | float):
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def _pair(measured: float, limit: float, decimals: int, scale: float = 1.0) -> tuple[str, str]:
+    """Format two numbers with enough decimals that different values look different."""
+    m, lim = measured * scale, limit * scale
+    d = decimals
+    while True:
+        a, b = f"{m:.{d}f}", f"{lim:.{d}f}"
+        if a != b or abs(measured - limit) <= TOLERANCE or d >= 12:
+            return a, b
+        d += 1
+
+
+def _span(seg: dict[str, Any] | None) -> tuple[float, float] | None:
+    if not seg:
+        return None
+    t0, t1 = _num(seg.get("start_s")), _num(seg.get("end_s"))
+    return None if t0 is None or t1 is None else (t0, t1)
+
+
+def _defined_s(summary: dict[str, Any]) -> float:
+    defined = _num(summary.get("defined_s"))
+    if defined is None:
+        duration = _num(summary.get("duration_s")) or 0.0
+        undefined = _num((summary.get("totals_s") or {}).get("undefined")) or 0.0
+        defined = duration - undefined
+    return max(defined, 0.0)
+
+
+def _unassessed(name: str, limit: float, file: str, what: str) -> Check:
+    return Check(
+        name,
+        False,
+        None,
+        limit,
+        Criteria.UNITS[name],
+        f"{file}: {what} could not be assessed: no defined time (every sample is undefined)",
+    )
+
+
+def _longest(name: str, state: str, limit: float, summary: dict[str, Any], file: str) -> Check:
+    label = _LABEL[state]
+    if _defined_s(summary) <= 0:
+        return _unassessed(name, limit, file, f"longest {label} segment")
+    seg = (summary.get("longest_s") or {}).get(state)
+    span = _span(seg)
+    measured = _num(seg.get("duration_s")) if seg else None
+    if measured is None:
+        measured = 0.0 if span is None else span[1] - span[0]
+    passed = measured <= limit + TOLERANCE
+    m, lim = _pair(measured, limit, 3)
+    if span is None:
+        msg = f"{file}: no {label} segment (0 s) <= limit {lim} s"
+    else:
+        op = "<=" if passed else ">"
+        msg = (
+            f"{file}: longest {label} segment {m} s {op} limit {lim} s "
+            f"(at {span[0]:.3f}–{span[1]:.3f} s)"
+        )
+    return Check(name, passed, measured, limit, "s", msg, span)
+
+
+def _fraction(name: str, state: str, limit: float, summary: dict[str, Any], file: str) -> Check:
+    label = _LABEL[state]
+    measured = _num((summary.get("fractions_of_defined") or {}).get(state))
+    if measured is None or _defined_s(summary) <= 0:
+        return _unassessed(name, limit, file, f"{label} share of defined time")
+    passed = measured <= limit + TOLERANCE
+    m, lim = _pair(measured, limit, 1, 100.0)
+    op = "<=" if passed else ">"
+    total = _num((summary.get("totals_s") or {}).get(state)) or 0.0
+    span = _span((summary.get("longest_s") or {}).get(state))
+    where = "" if span is None else f", longest at {span[0]:.3f}–{span[1]:.3f} s"
+    msg = (
+        f"{file}: {label} {m} % of defined time {op} limit {lim} % "
+        f"({total:.3f} s of {_defined_s(summary):.3f} s{where})"
+    )
+    return Check(name, passed, measured, limit, "-", msg, span)
+
+
+def _defined(limit: float, summary: dict[str, Any], file: str) -> Check:
+    name = "min_defined_fraction"
+    duration = _num(summary.get("duration_s")) or 0.0
+    defined = _defined_s(summary)
+    span = _span((summary.get("longest_s") or {}).get("undefined"))
+    where = "" if span is None else f", longest undefined segment {span[0]:.3f}–{span[1]:.3f} s"
+    _, lim = _pair(0.0, limit, 1, 100.0)
+    if defined <= 0 or duration <= 0:
+        msg = (
+            f"{file}: no defined time: the log could not be assessed "
+            f"(defined 0 % of {duration:.3f} s < minimum {lim} %{where})"
+        )
+        return Check(name, False, 0.0, limit, "-", msg, span)
+    measured = min(defined / duration, 1.0)
+    passed = measured >= limit - TOLERANCE
+    m, lim = _pair(measured, limit, 1, 100.0)
+    op = ">=" if passed else "<"
+    msg = (
+        f"{file}: defined time {m} % of the duration {op} minimum {lim} % "
+        f"({defined:.3f} s of {duration:.3f} s{where})"
+    )
+    return Check(name, passed, measured, limit, "-", msg, span)
+
+
+def evaluate(criteria: Criteria, summary: dict[str, Any]) -> list[Check]:
+    """One :class:`Check` per given limit, in the order of the Criteria fields.
+
+    ``summary`` is :func:`yawq.report.summary`'s dict or its JSON read back
+    (keys used: file, duration_s, defined_s, totals_s, fractions_of_defined,
+    longest_s).
+    """
+    file = str(summary.get("file", "<log>"))
+    checks: list[Check] = []
+    for f in fields(criteria):
+        limit = getattr(criteria, f.name)
+        if limit is None:
+            continue
+        if f.name == "min_defined_fraction":
+            checks.append(_defined(limit, summary, file))
+        elif f.name.endswith("_fraction"):
+            checks.append(_fraction(f.name, f.name.split("_")[1], limit, summary, file))
+        else:
+            checks.append(_longest(f.name, f.name.split("_")[1], limit, summary, file))
+    return checks

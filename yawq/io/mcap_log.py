@@ -1,0 +1,591 @@
+"""Reading MCAP message logs: fields as :class:`RawSeries`, inventory and metadata.
+
+Supported message encodings (channel message encoding / schema encoding):
+
+* ``cdr`` / ``ros2msg``: decoded with ``mcap_ros2``;
+* ``cdr`` / ``ros2idl``: decoded with a rosbags typestore built from the IDL
+  (``#include`` lines are stripped first: rosbags 0.11.6-0.11.9 rejects them);
+* ``ros1`` / ``ros1msg``: decoded with ``mcap_ros1``;
+* ``json`` / ``jsonschema`` (or no schema): ``json.loads``;
+* ``protobuf`` / ``protobuf``: decoded with ``mcap_protobuf``.
+
+Chunks may be uncompressed, lz4 or zstd. A complete file is read through its
+summary (chunk index), touching only chunks holding the requested topics.
+
+Truncated or damaged files: when the footer or summary cannot be read, or
+reading through the index fails, the file is scanned record by record from the
+start and every complete record (chunk, message, channel, ...) before the
+damage is used. The readers then succeed with what was recovered and report
+the damage as a warning string: :func:`read_mcap` appends it to the
+``warnings`` list passed in (if none is passed, it is issued with
+:func:`warnings.warn`), :func:`inventory_mcap` puts it in
+``LogInventory.warnings``. When nothing usable precedes the damage (e.g. the
+file ends inside the header), an :class:`InputError` is raised.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import struct
+import warnings as _warnings
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+from mcap.data_stream import ReadDataStream
+from mcap.opcode import Opcode
+from mcap.reader import SeekingReader
+from mcap.records import Channel, Chunk, Footer, Message, Metadata, Schema
+from mcap.stream_reader import breakup_chunk
+
+from yawq.errors import InputError
+from yawq.io.messages import (
+    SeriesCollector,
+    check_clock,
+    normalize_msgtype,
+    numeric_fields,
+)
+from yawq.io.raw import FieldRequest, LogInventory, RawSeries, TopicInfo
+
+MAGIC = b"\x89MCAP0\r\n"
+
+Decoder = Callable[[bytes], Any]
+
+
+# ---------------------------------------------------------------- file checks
+
+
+def _check_file(path: str | Path) -> Path:
+    p = Path(path)
+    if not p.exists():
+        raise InputError("no such file", p)
+    if p.is_dir():
+        raise InputError("is a folder, not an MCAP file", p)
+    try:
+        size = p.stat().st_size
+        with p.open("rb") as f:
+            head = f.read(len(MAGIC))
+    except OSError as exc:
+        raise InputError(f"cannot read file: {exc.strerror or exc}", p) from None
+    if size == 0:
+        raise InputError("empty file (0 bytes), not an MCAP file", p)
+    if head != MAGIC[: len(head)] or not head:
+        raise InputError("not an MCAP file (bad magic bytes at start)", p)
+    if len(head) < len(MAGIC):
+        raise InputError("truncated MCAP file: it ends inside the header", p)
+    return p
+
+
+# ------------------------------------------------------------------ decoders
+
+
+def _strip_includes(idl: str) -> str:
+    return "\n".join(line for line in idl.splitlines() if not line.lstrip().startswith("#include"))
+
+
+def _idl_decoder(schema: Schema) -> Decoder:
+    from rosbags.typesys import Stores, get_types_from_idl, get_typestore
+
+    text = schema.data.decode()
+    sep = "=" * 80 + "\n"
+    parts = [text]
+    if sep in text:
+        parts = []
+        for chunk in text.split(sep):
+            if chunk.startswith("IDL: "):
+                chunk = chunk.split("\n", 1)[1] if "\n" in chunk else ""
+            if chunk.strip():
+                parts.append(chunk)
+    types: dict[str, Any] = {}
+    for part in parts:
+        types.update(get_types_from_idl(_strip_includes(part)))
+    base = get_typestore(Stores.ROS2_HUMBLE)
+    missing = _missing_refs(types, base.fielddefs)
+    store = get_typestore(Stores.EMPTY)
+    store.register({**{k: base.fielddefs[k] for k in missing}, **types})
+    name = normalize_msgtype(schema.name)
+    if name not in store.fielddefs:
+        raise ValueError(f"the IDL defines no type {name!r}")
+
+    def decode(data: bytes) -> Any:
+        return store.deserialize_cdr(data, name)
+
+    return decode
+
+
+def _missing_refs(types: dict[str, Any], known: dict[str, Any]) -> set[str]:
+    """Names referenced by ``types`` (transitively) that only ``known`` defines."""
+    from rosbags.interfaces import Nodetype
+
+    out: set[str] = set()
+    todo = list(types.values())
+    while todo:
+        _, fields = todo.pop()
+        for _name, desc in fields:
+            node, arg = desc
+            if node in (Nodetype.ARRAY, Nodetype.SEQUENCE):
+                node, arg = arg[0]
+            if node == Nodetype.NAME and arg not in types and arg not in out and arg in known:
+                out.add(arg)
+                todo.append(known[arg])
+    return out
+
+
+def _json_decode(data: bytes) -> Any:
+    return json.loads(data)
+
+
+class _Decoders:
+    """Builds and caches one decoder per schema."""
+
+    def __init__(self, path: Path) -> None:
+        from mcap_protobuf.decoder import DecoderFactory as ProtobufFactory
+        from mcap_ros1.decoder import DecoderFactory as Ros1Factory
+        from mcap_ros2.decoder import DecoderFactory as Ros2Factory
+
+        self.path = path
+        self._ros2 = Ros2Factory()
+        self._ros1 = Ros1Factory()
+        self._pb = ProtobufFactory()
+        self._cache: dict[tuple[int, str], Decoder] = {}
+
+    def get(self, schema: Schema | None, channel: Channel) -> Decoder:
+        key = (0 if schema is None else schema.id, channel.message_encoding)
+        dec = self._cache.get(key)
+        if dec is None:
+            dec = self._make(schema, channel)
+            self._cache[key] = dec
+        return dec
+
+    def _make(self, schema: Schema | None, channel: Channel) -> Decoder:
+        menc = channel.message_encoding
+        senc = "" if schema is None else schema.encoding
+        what = f"topic {channel.topic}"
+        if menc == "json" and senc in ("", "jsonschema"):
+            return _json_decode
+        if schema is None:
+            raise InputError(
+                f"{what}: message encoding {menc!r} without a schema is not supported", self.path
+            )
+        known = {
+            ("cdr", "ros2msg"),
+            ("cdr", "ros2idl"),
+            ("ros1", "ros1msg"),
+            ("protobuf", "protobuf"),
+        }
+        if (menc, senc) not in known:
+            raise InputError(
+                f"{what}: unsupported message encoding {menc!r} with schema encoding {senc!r} "
+                "(supported: ros2msg, ros2idl, ros1msg, json, protobuf)",
+                self.path,
+            )
+        try:
+            if senc == "ros2idl":
+                return _idl_decoder(schema)
+            factory = {"ros2msg": self._ros2, "ros1msg": self._ros1, "protobuf": self._pb}[senc]
+            # the vendored ROS parsers print parse errors to stderr before raising
+            with contextlib.redirect_stderr(io.StringIO()):
+                dec = factory.decoder_for(menc, schema)
+        except InputError:
+            raise
+        except Exception as exc:
+            raise InputError(
+                f"{what}: cannot parse its {senc} schema {schema.name!r}: {_short(exc)}",
+                self.path,
+            ) from None
+        if dec is None:
+            raise InputError(f"{what}: no decoder for schema {schema.name!r}", self.path)
+        return dec
+
+
+def _short(exc: BaseException) -> str:
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= 160 else text[:157] + "..."
+
+
+def _decode(dec: Decoder, data: bytes, channel: Channel, index: int, path: Path) -> Any:
+    try:
+        return dec(data)
+    except Exception as exc:
+        raise InputError(
+            f"topic {channel.topic}: cannot decode message {index}: {_short(exc)}", path
+        ) from None
+
+
+# ------------------------------------------------------------- record access
+
+
+@dataclass
+class _Scan:
+    """Schemas, channels and metadata seen in a file, and any damage found."""
+
+    schemas: dict[int, Schema] = field(default_factory=dict)
+    channels: dict[int, Channel] = field(default_factory=dict)
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    counts: dict[int, int] | None = None  # messages per channel id, from statistics
+    damage: str | None = None  # why the index could not be used / where reading stopped
+    linear: bool = False
+
+
+def _open_summary(f: IO[bytes], scan: _Scan) -> SeekingReader | None:
+    """A SeekingReader when the file's footer and summary are readable, else None."""
+    try:
+        reader = SeekingReader(f)
+        f.seek(-len(MAGIC), io.SEEK_END)
+        if f.read(len(MAGIC)) != MAGIC:
+            scan.damage = "file is truncated (no footer)"
+            return None
+        summary = reader.get_summary()
+    except Exception as exc:
+        scan.damage = f"summary section is damaged ({_short(exc)})"
+        return None
+    if summary is None or not summary.chunk_indexes or not summary.channels:
+        return None  # valid file without index: read linearly, no warning
+    scan.schemas = dict(summary.schemas)
+    scan.channels = dict(summary.channels)
+    if summary.statistics is not None:
+        scan.counts = dict(summary.statistics.channel_message_counts)
+    return reader
+
+
+def _linear(
+    f: IO[bytes], scan: _Scan, topics: set[str] | None
+) -> Iterator[tuple[Schema | None, Channel, Message]]:
+    """Yield messages record by record; stops quietly at the first damage (noted in scan)."""
+    scan.linear = True
+    f.seek(0, io.SEEK_END)
+    size = f.tell()
+    f.seek(len(MAGIC))
+    pos = len(MAGIC)
+    while True:
+        head = f.read(9)
+        if len(head) < 9:
+            scan.damage = scan.damage or "file is truncated (no footer)"
+            if head:
+                scan.damage = f"{scan.damage}; it ends inside a record at byte {pos}"
+            return
+        opcode, length = struct.unpack("<BQ", head)
+        if pos + 9 + length > size:
+            scan.damage = scan.damage or "file is truncated (no footer)"
+            scan.damage = f"{scan.damage}; the record at byte {pos} is incomplete"
+            return
+        body = f.read(length)
+        try:
+            records = _parse_record(opcode, body)
+        except Exception as exc:
+            scan.damage = f"damaged record at byte {pos} ({_short(exc)})"
+            return
+        for record in records:
+            if isinstance(record, Schema):
+                scan.schemas[record.id] = record
+            elif isinstance(record, Channel):
+                scan.channels[record.id] = record
+            elif isinstance(record, Metadata):
+                scan.metadata.setdefault(record.name, {}).update(record.metadata)
+            elif isinstance(record, Footer):
+                return
+            elif isinstance(record, Message):
+                channel = scan.channels.get(record.channel_id)
+                if channel is None:
+                    scan.damage = f"message at byte {pos} refers to an unknown channel"
+                    return
+                if topics is not None and channel.topic not in topics:
+                    continue
+                yield scan.schemas.get(channel.schema_id), channel, record
+        pos += 9 + length
+
+
+def _parse_record(opcode: int, body: bytes) -> list[Any]:
+    stream = ReadDataStream(io.BytesIO(body))
+    if opcode == Opcode.CHUNK:
+        return list(breakup_chunk(Chunk.read(stream), validate_crc=True))
+    if opcode == Opcode.MESSAGE:
+        return [Message.read(stream, len(body))]
+    if opcode == Opcode.SCHEMA:
+        return [Schema.read(stream)]
+    if opcode == Opcode.CHANNEL:
+        return [Channel.read(stream)]
+    if opcode == Opcode.METADATA:
+        return [Metadata.read(stream)]
+    if opcode == Opcode.FOOTER:
+        return [Footer.read(stream)]
+    return []
+
+
+def _iter_indexed(
+    reader: SeekingReader, topics: Iterable[str] | None
+) -> Iterator[tuple[Schema | None, Channel, Message]]:
+    yield from reader.iter_messages(
+        topics=None if topics is None else list(topics), log_time_order=False
+    )
+
+
+def _topics_line(channels: dict[int, Channel]) -> str:
+    names = sorted({c.topic for c in channels.values()})
+    return ", ".join(names) if names else "(none)"
+
+
+def _msgtype(schema: Schema | None) -> str:
+    return "" if schema is None else normalize_msgtype(schema.name)
+
+
+def _encoding(schema: Schema | None, channel: Channel) -> str:
+    if channel.message_encoding == "json":
+        return "json"
+    if schema is None:
+        return channel.message_encoding
+    return schema.encoding
+
+
+def _emit(found: list[str], warnings: list[str] | None) -> None:
+    if warnings is not None:
+        warnings.extend(found)
+    else:
+        for text in found:
+            _warnings.warn(text, stacklevel=3)
+
+
+# -------------------------------------------------------------------- public
+
+
+def read_mcap(
+    path: str | Path,
+    requests: list[FieldRequest],
+    warnings: list[str] | None = None,
+) -> dict[FieldRequest, RawSeries]:
+    """Read the requested fields of an MCAP file.
+
+    Args:
+        path: The ``.mcap`` file.
+        requests: Fields wanted; only their topics are read.
+        warnings: Receives one line per problem that did not stop reading (a
+            truncated/damaged file read up to the damage, all-zero header
+            stamps replaced by log time). When None, they go to
+            :func:`warnings.warn`.
+
+    Returns:
+        One :class:`RawSeries` per request, in file order.
+
+    Raises:
+        InputError: the file is not a usable MCAP file, or a topic/field is
+            missing, empty or cannot be decoded.
+    """
+    p = _check_file(path)
+    for req in requests:
+        check_clock(req, p)
+    topics = {r.topic for r in requests}
+    found: list[str] = []
+    try:
+        with p.open("rb") as f:
+            scan = _Scan()
+            reader = _open_summary(f, scan)
+            result: dict[FieldRequest, RawSeries] | None = None
+            if reader is not None:
+                _check_topics(scan, topics, p, complete=True)
+                try:
+                    result = _collect(_iter_indexed(reader, topics), scan, requests, p, found)
+                except InputError:
+                    raise
+                except Exception as exc:
+                    scan = _Scan(damage=f"damaged chunk ({_short(exc)})")
+                    found.clear()
+            if result is None:
+                messages = _linear(f, scan, topics)
+                result = _collect(messages, scan, requests, p, found, partial=True)
+                if scan.damage:
+                    found.insert(0, _damage_warning(scan, result))
+    except OSError as exc:
+        raise InputError(f"cannot read file: {exc.strerror or exc}", p) from None
+    _emit(found, warnings)
+    return result
+
+
+def _damage_warning(scan: _Scan, result: dict[FieldRequest, RawSeries]) -> str:
+    n = sum(s.values.size for s in result.values())
+    return f"{scan.damage}; read {n} samples from the complete part before the damage"
+
+
+def _check_topics(scan: _Scan, topics: set[str], p: Path, *, complete: bool) -> None:
+    have = {c.topic for c in scan.channels.values()}
+    for topic in sorted(topics):
+        if topic not in have:
+            where = "" if complete else " (in the readable part of this damaged file)"
+            raise InputError(
+                f"topic {topic} not found{where}; topics: {_topics_line(scan.channels)}", p
+            )
+    if scan.counts is not None:
+        for topic in sorted(topics):
+            ids = [c.id for c in scan.channels.values() if c.topic == topic]
+            if sum(scan.counts.get(i, 0) for i in ids) == 0:
+                raise InputError(f"topic {topic} has no messages", p)
+
+
+def _collect(
+    messages: Iterator[tuple[Schema | None, Channel, Message]],
+    scan: _Scan,
+    requests: list[FieldRequest],
+    p: Path,
+    found: list[str],
+    *,
+    partial: bool = False,
+) -> dict[FieldRequest, RawSeries]:
+    decoders = _Decoders(p)
+    by_topic: dict[str, list[FieldRequest]] = {}
+    for req in dict.fromkeys(requests):
+        by_topic.setdefault(req.topic, []).append(req)
+    collectors: dict[FieldRequest, SeriesCollector] = {}
+    counts: dict[str, int] = dict.fromkeys(by_topic, 0)
+    for schema, channel, message in messages:
+        reqs = by_topic.get(channel.topic)
+        if not reqs:
+            continue
+        msg = _decode(
+            decoders.get(schema, channel), message.data, channel, counts[channel.topic], p
+        )
+        counts[channel.topic] += 1
+        for req in reqs:
+            col = collectors.get(req)
+            if col is None:
+                col = SeriesCollector(req, p, _msgtype(schema), has_publish=True)
+                collectors[req] = col
+            col.add(msg, message.log_time, message.publish_time)
+    if partial:
+        if not scan.channels and scan.damage:
+            raise InputError(f"{scan.damage}; no complete record could be read", p)
+        _check_topics(scan, set(by_topic), p, complete=not scan.damage)
+    for topic, n in counts.items():
+        if n == 0:
+            extra = " in the readable part of this damaged file" if scan.damage else ""
+            raise InputError(f"topic {topic} has no messages{extra}", p)
+    return {req: collectors[req].result(found) for req in dict.fromkeys(requests)}
+
+
+def inventory_mcap(path: str | Path) -> LogInventory:
+    """Topics, types, message counts, time ranges, numeric fields and metadata of an MCAP file.
+
+    A truncated or damaged file is inventoried up to the damage and the damage
+    is reported in ``LogInventory.warnings``; a topic whose messages cannot be
+    decoded is listed without numeric fields, with a warning.
+    """
+    p = _check_file(path)
+    found: list[str] = []
+    try:
+        with p.open("rb") as f:
+            scan = _Scan()
+            reader = _open_summary(f, scan)
+            stats: dict[int, list[Any]] = {}
+            firsts: dict[int, Message] = {}
+            ok = False
+            if reader is not None:
+                try:
+                    _tally(_iter_indexed(reader, None), stats, firsts)
+                    scan.metadata = _read_metadata_indexed(reader)
+                    ok = True
+                except Exception as exc:
+                    scan = _Scan(damage=f"damaged chunk ({_short(exc)})")
+                    stats.clear()
+                    firsts.clear()
+            if not ok:
+                _tally(_linear(f, scan, None), stats, firsts)
+                if scan.damage:
+                    if not scan.channels:
+                        raise InputError(f"{scan.damage}; no complete record could be read", p)
+                    n = sum(s[0] for s in stats.values())
+                    found.append(f"{scan.damage}; inventoried {n} messages before the damage")
+    except OSError as exc:
+        raise InputError(f"cannot read file: {exc.strerror or exc}", p) from None
+
+    decoders = _Decoders(p)
+    by_topic: dict[str, TopicInfo] = {}
+    for cid, channel in sorted(scan.channels.items()):
+        schema = scan.schemas.get(channel.schema_id)
+        count, start, end = stats.get(cid, [0, None, None])
+        fields: list[str] = []
+        if cid in firsts:
+            try:
+                msg = _decode(decoders.get(schema, channel), firsts[cid].data, channel, 0, p)
+                fields = numeric_fields(msg)
+            except InputError as exc:
+                found.append(exc.problem)
+        info = by_topic.get(channel.topic)
+        if info is None:
+            by_topic[channel.topic] = TopicInfo(
+                channel.topic,
+                _msgtype(schema),
+                _encoding(schema, channel),
+                count,
+                start,
+                end,
+                fields,
+            )
+        else:  # several channels on one topic: merge
+            info.count += count
+            info.start_ns = _min(info.start_ns, start)
+            info.end_ns = _max(info.end_ns, end)
+            info.numeric_fields = info.numeric_fields or fields
+    topics = [by_topic[k] for k in sorted(by_topic)]
+    return LogInventory(str(p), "mcap", topics, scan.metadata, found)
+
+
+def _min(a: int | None, b: int | None) -> int | None:
+    return b if a is None else a if b is None else min(a, b)
+
+
+def _max(a: int | None, b: int | None) -> int | None:
+    return b if a is None else a if b is None else max(a, b)
+
+
+def _tally(
+    messages: Iterator[tuple[Schema | None, Channel, Message]],
+    stats: dict[int, list[Any]],
+    firsts: dict[int, Message],
+) -> None:
+    for _schema, channel, message in messages:
+        entry = stats.get(channel.id)
+        t = message.log_time
+        if entry is None:
+            stats[channel.id] = [1, t, t]
+            firsts[channel.id] = message
+        else:
+            entry[0] += 1
+            if t < entry[1]:
+                entry[1] = t
+            if t > entry[2]:
+                entry[2] = t
+
+
+def _read_metadata_indexed(reader: SeekingReader) -> dict[str, dict[str, str]]:
+    out: dict[str, dict[str, str]] = {}
+    for record in reader.iter_metadata():
+        out.setdefault(record.name, {}).update(record.metadata)
+    return out
+
+
+def mcap_metadata(path: str | Path) -> dict[str, dict[str, str]]:
+    """The metadata records of an MCAP file, ``{name: {key: value}}``.
+
+    Records with the same name are merged (later keys win). A truncated file
+    gives the records before the damage.
+    """
+    p = _check_file(path)
+    try:
+        with p.open("rb") as f:
+            scan = _Scan()
+            reader = _open_summary(f, scan)
+            if reader is not None:
+                try:
+                    return _read_metadata_indexed(reader)
+                except Exception:
+                    pass
+            scan = _Scan()
+            for _ in _linear(f, scan, set()):
+                pass
+            return scan.metadata
+    except OSError as exc:
+        raise InputError(f"cannot read file: {exc.strerror or exc}", p) from None
+
+
+__all__ = ["inventory_mcap", "mcap_metadata", "read_mcap"]

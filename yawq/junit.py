@@ -1,0 +1,133 @@
+"""JUnit XML for CI (Jenkins, GitLab, GitHub test reporters).
+
+One ``<testsuite name="yawq">`` inside ``<testsuites>``; per log one
+``<testcase classname="yawq.<log stem>" name="<criterion>">`` per criterion
+(a ``<failure type="criterion">`` when it failed), or a single passing
+testcase ``analysed`` when no criteria were given, or a testcase ``read``
+with an ``<error type="input">`` when the log could not be read.
+
+The layout follows the Ant JUnit schema that CI servers read (``properties``,
+``system-out`` and ``system-err`` present, ``package``/``id``/``hostname``/
+``timestamp`` on the suite, testcases holding only a failure or an error);
+the messages of passed checks go to the suite's ``system-out``.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import re
+import socket
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from pathlib import Path
+
+from . import __version__
+from .criteria import LogVerdict
+from .io.writers import atomic_outputs, output_stem
+
+SUITE = "yawq"
+
+# characters XML 1.0 cannot carry at all (ElementTree would write them as-is)
+_BAD_XML = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\ud800-\udfff\ufffe\uffff]")
+
+
+def _clean(text: str) -> str:
+    """Text safe for XML 1.0: forbidden control characters become U+FFFD."""
+    return _BAD_XML.sub("\ufffd", text)
+
+
+def _classname(path: str) -> str:
+    """``yawq.<stem>``; dots in the stem become ``_`` so CI shows one level."""
+    stem = output_stem(path) or "log"
+    return f"{SUITE}." + re.sub(r"[.\s]+", "_", stem)
+
+
+def _seconds(x: float) -> str:
+    return f"{max(float(x), 0.0):.3f}"
+
+
+def junit_xml(
+    verdicts: Sequence[LogVerdict],
+    *,
+    timestamp: _dt.datetime | None = None,
+    hostname: str | None = None,
+) -> str:
+    """The JUnit XML document (UTF-8 text with an XML declaration)."""
+    stamp = (timestamp or _dt.datetime.now(_dt.UTC)).replace(tzinfo=None, microsecond=0)
+    host = hostname or socket.gethostname() or "localhost"
+    cases: list[ET.Element] = []
+    passed: list[str] = []  # pass messages go to the suite's system-out
+    n_fail = n_err = 0
+    total_time = 0.0
+    for v in verdicts:
+        cls = _classname(v.path)
+        if v.error is not None:
+            names: list[str] = ["read"]
+        elif v.checks:
+            names = [c.name for c in v.checks]
+        else:
+            names = ["analysed"]
+        share = max(float(v.elapsed_s), 0.0) / len(names)
+        total_time += share * len(names)
+        if v.error is not None:
+            case = ET.Element("testcase", classname=cls, name="read", time=_seconds(share))
+            msg = _clean(f"{v.path}: {v.error}" if not v.error.startswith(v.path) else v.error)
+            err = ET.SubElement(case, "error", message=msg, type="input")
+            err.text = msg
+            n_err += 1
+            cases.append(case)
+            continue
+        if not v.checks:
+            cases.append(ET.Element("testcase", classname=cls, name="analysed", time=_seconds(share)))
+            continue
+        for c in v.checks:
+            case = ET.Element("testcase", classname=cls, name=c.name, time=_seconds(share))
+            if not c.passed:
+                msg = _clean(c.message)
+                fail = ET.SubElement(case, "failure", message=msg, type="criterion")
+                fail.text = msg
+                n_fail += 1
+            else:
+                passed.append(c.message)
+            cases.append(case)
+
+    counts = {
+        "tests": str(len(cases)),
+        "failures": str(n_fail),
+        "errors": str(n_err),
+        "time": _seconds(total_time),
+    }
+    root = ET.Element("testsuites", name=SUITE, **counts)
+    suite = ET.SubElement(
+        root,
+        "testsuite",
+        name=SUITE,
+        package=SUITE,
+        id="0",
+        hostname=_clean(host),
+        timestamp=stamp.isoformat(),
+        **counts,
+    )
+    props = ET.SubElement(suite, "properties")
+    ET.SubElement(props, "property", name="yawq.version", value=__version__)
+    suite.extend(cases)
+    out = ET.SubElement(suite, "system-out")
+    if passed:
+        out.text = _clean("\n".join(passed))
+    ET.SubElement(suite, "system-err")
+    ET.indent(root)
+    body = ET.tostring(root, encoding="unicode")
+    return f'<?xml version="1.0" encoding="UTF-8"?>\n{body}\n'
+
+
+
+def write_junit(path: str | Path, text: str, inputs: Sequence[str] = ()) -> Path:
+    """Write the XML atomically (temporary file in the same folder, then rename).
+
+    ``inputs`` are files that must not be overwritten.
+    """
+    target = Path(path)
+    data = text.encode("utf-8")
+    with atomic_outputs(list(inputs)) as add:
+        add(target, lambda p: p.write_bytes(data))
+    return target
