@@ -175,6 +175,23 @@ def analyse(
                     _err(f"yawq: wrote {p}")
 
 
+# -- inspect -----------------------------------------------------------------------------
+
+
+@app.command()
+def inspect(
+    log: Annotated[str, typer.Argument(help="A log file or ROS 2 bag folder.")],
+    json_out: Annotated[bool, typer.Option("--json", help="JSON on stdout, for scripts.")] = False,
+) -> None:
+    """Show topics / columns, types, counts, rates and spans, and suggest a channel map."""
+    from .inspect import inspect_log, render_text
+    from .io.writers import json_text
+
+    with _errors(lambda: log):
+        info = inspect_log(log)
+        typer.echo(json_text(info) if json_out else render_text(info), nl=json_out)
+
+
 # -- simulate ---------------------------------------------------------------------------
 
 

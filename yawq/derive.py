@@ -111,7 +111,10 @@ def steer_from_wheel(sw: F64, vehicle: Vehicle) -> tuple[F64, str]:
         road = np.interp(sw_deg, table[:, 0], table[:, 1], right=np.nan)
         return np.sign(sw) * np.radians(road), "steering-wheel angle through the steering table"
     if vehicle.steering_ratio:
-        return sw / vehicle.steering_ratio, f"steering-wheel angle / ratio {vehicle.steering_ratio:g}"
+        return (
+            sw / vehicle.steering_ratio,
+            f"steering-wheel angle / ratio {vehicle.steering_ratio:g}",
+        )
     raise InputError(
         "the log has a steering-wheel angle but no road-wheel steer: give steering_ratio "
         "or steering_table_deg in [vehicle]"

@@ -14,8 +14,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import measures
-from .errors import InputError
 from .derive import CONVENTIONS, derive
+from .errors import InputError
 from .forces import METHODS, AxleForces, axle_forces
 from .measures import NEUTRAL, OVER, UNDEFINED, UNDER
 from .segments import Segment, debounce, find_segments, segment_ids, totals

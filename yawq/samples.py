@@ -9,9 +9,8 @@ Tables 2 / 3: the under / over vehicle with I_zz = 1280, 1600, 2000 kg m².
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import json
+from pathlib import Path
 
 import numpy as np
 
@@ -84,6 +83,8 @@ def message_topics(signals: Signals, cmap: dict | None = None) -> list[TopicData
             for name, spec in cmap["channels"].items()
             if spec["topic"] == topic
         }
+        if topic == "/imu":  # an IMU measures the yaw rate too
+            fields["angular_velocity.z"] = signals.get("yaw_rate")[::every]
         topics.append(TopicData(topic, msgtype, t_ns[::every], fields))
     return topics
 

@@ -85,7 +85,9 @@ def longest(segments: list[Segment]) -> dict[str, Segment | None]:
     return best
 
 
-def debounce(time: NDArray[np.float64], codes: NDArray[np.integer], min_s: float) -> NDArray[np.int8]:
+def debounce(
+    time: NDArray[np.float64], codes: NDArray[np.integer], min_s: float
+) -> NDArray[np.int8]:
     """Merge defined runs shorter than ``min_s`` seconds into the preceding run.
 
     A short under / neutral / over run takes the state of the last run that

@@ -16,6 +16,7 @@ and ``[align]`` (the channel map) and ``[criteria]`` (pass/fail limits)::
 
 from __future__ import annotations
 
+import itertools
 import math
 import tomllib
 from dataclasses import asdict, dataclass, field
@@ -132,9 +133,10 @@ def _steering_table(value: Any, source: str | Path) -> tuple[tuple[float, float]
         )
     rows = tuple((float(a), float(b)) for a, b in value)
     sw = [r[0] for r in rows]
-    if sw[0] != 0 or any(b <= a for a, b in zip(sw, sw[1:], strict=False)):
+    if sw[0] != 0 or any(b <= a for a, b in itertools.pairwise(sw)):
         raise InputError(
-            "vehicle.steering_table_deg must start at 0 and increase in steering-wheel angle", source
+            "vehicle.steering_table_deg must start at 0 and increase in steering-wheel angle",
+            source,
         )
     return rows
 
