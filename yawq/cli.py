@@ -121,6 +121,37 @@ def analyse(
     forces: Annotated[
         str | None, typer.Option(help="Axle force source: auto | logged | wheels | accel.")
     ] = None,
+    convention: Annotated[
+        str | None, typer.Option(help="The log's sign convention: iso | sae (flipped to ISO).")
+    ] = None,
+    lowpass_hz: Annotated[
+        float | None,
+        typer.Option("--lowpass-hz", help="Zero-phase low-pass of the inputs [Hz] (default off)."),
+    ] = None,
+    min_segment: Annotated[
+        float | None,
+        typer.Option(
+            "--min-segment",
+            help="Merge shorter state runs into the previous one [s] (default off).",
+        ),
+    ] = None,
+    hysteresis: Annotated[
+        float | None, typer.Option(help="Hysteresis on the neutral margin [-] (default off).")
+    ] = None,
+    derivative_window: Annotated[
+        float | None,
+        typer.Option(
+            "--derivative-window",
+            help="Savitzky-Golay window for yaw acceleration [s] (default 0.05).",
+        ),
+    ] = None,
+    plausibility: Annotated[
+        bool | None,
+        typer.Option(
+            "--plausibility/--no-plausibility",
+            help="Warn about suspected flips and unit mistakes (default on).",
+        ),
+    ] = None,
     sort_time: Annotated[
         bool,
         typer.Option(
@@ -151,6 +182,12 @@ def analyse(
                 "min_moment": min_moment,
                 "exact_kinematics": exact_kinematics,
                 "forces": forces,
+                "convention": convention,
+                "lowpass_hz": lowpass_hz,
+                "min_segment_s": min_segment,
+                "hysteresis": hysteresis,
+                "derivative_window_s": derivative_window,
+                "plausibility": plausibility,
             },
             out_dir=out,
             fmt=fmt,

@@ -15,9 +15,12 @@ from typing import Any
 
 import numpy as np
 
+from .errors import YawqError
+from .io.mapping import parse_channel_map
 from .io.raw import LogInventory
-from .io.readers import detect_format
+from .io.readers import detect_format, read_log
 from .io.tabular import read_csv_table, read_parquet_table
+from .plausibility import check
 
 #: (message-type pattern, field path) → channel
 TYPE_FIELDS: list[tuple[str, str, str]] = [
@@ -151,17 +154,31 @@ def inspect_table(path: str, fmt: str) -> dict[str, Any]:
 
 
 def inspect_log(path: str) -> dict[str, Any]:
-    """Inspect any supported log."""
+    """Inspect any supported log, with plausibility warnings under the suggested map."""
     fmt = detect_format(path)
     if fmt in ("csv", "parquet"):
-        return inspect_table(path, fmt)
-    if fmt == "mcap":
+        info = inspect_table(path, fmt)
+    elif fmt == "mcap":
         from .io.mcap_log import inventory_mcap
 
-        return inspect_messages(inventory_mcap(path))
-    from .io.ros_bag import inventory_bag
+        info = inspect_messages(inventory_mcap(path))
+    else:
+        from .io.ros_bag import inventory_bag
 
-    return inspect_messages(inventory_bag(path))
+        info = inspect_messages(inventory_bag(path))
+    info["warnings"] += _plausibility(path, fmt, info["suggested_map"])
+    return info
+
+
+def _plausibility(path: str, fmt: str, suggested: dict[str, Any]) -> list[str]:
+    """Plausibility warnings of the log read with the suggested map (none if unreadable)."""
+    try:
+        cmap = parse_channel_map(suggested["channels"], None, "suggested map")
+        if fmt not in ("csv", "parquet") and not cmap.channels:
+            return []
+        return check(read_log(path, fmt, cmap).signals)
+    except YawqError:
+        return []
 
 
 def render_text(info: dict[str, Any]) -> str:

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from . import measures
+from . import measures, plausibility
 from .derive import CONVENTIONS, derive
 from .errors import InputError
 from .forces import METHODS, AxleForces, axle_forces
@@ -46,6 +46,7 @@ class Options:
     lowpass_hz: float = 0.0  # Hz, zero-phase low-pass of the inputs; 0 = off
     min_segment_s: float = 0.0  # s, shorter over/under/neutral runs join their predecessor; 0 = off
     hysteresis: float = 0.0  # -, Q_s leaves a state only beyond ε ± hysteresis; 0 = off
+    plausibility: bool = True  # warn about suspected sign flips and unit mistakes
 
     UNITS = {  # noqa: RUF012 - documentation of the fields' units
         "epsilon": "-",
@@ -75,7 +76,7 @@ class Options:
                 raise InputError(
                     f"unknown analysis option '{key}' (known: {', '.join(names)})", source
                 )
-            if key == "exact_kinematics":
+            if key in ("exact_kinematics", "plausibility"):
                 if not isinstance(value, bool):
                     raise InputError(f"analysis.{key} must be true or false", source)
             elif key == "forces":
@@ -176,6 +177,8 @@ def analyse(signals: Signals, vehicle: Vehicle, options: Options | None = None) 
     segs = find_segments(signals.time, codes)
     counts = {k: int(m.sum()) for k, m in reasons.items()}
     warnings = list(signals.warnings)
+    if opt.plausibility:
+        warnings += plausibility.check(signals)
     n_missing = counts["missing"]
     if n_missing:
         warnings.append(f"{n_missing} sample(s) with missing or non-finite inputs are undefined")
