@@ -75,11 +75,15 @@ def check(sig: Signals) -> list[str]:
                 f"{ratio:.2f}): ay or yaw_rate is flipped"
             )
         ratio = abs(ratio)
-        if 40 < ratio < 80:
-            out.append(f"plausibility: a_y ≈ {ratio:.0f}·u·r: yaw rate logged in deg/s as rad/s?")
-        elif 1 / 80 < ratio < 1 / 40:
+        if 40 < ratio < 80:  # r reads 57× too small
             out.append(
-                f"plausibility: a_y ≈ u·r/{1 / ratio:.0f}: yaw rate in rad/s labelled deg/s?"
+                f"plausibility: a_y ≈ {ratio:.0f}·u·r: yaw rate converted from deg/s but "
+                "logged in rad/s?"
+            )
+        elif 1 / 80 < ratio < 1 / 40:  # r reads 57× too large
+            out.append(
+                f"plausibility: a_y ≈ u·r/{1 / ratio:.0f}: yaw rate logged in deg/s but read "
+                'as rad/s? (set unit = "deg/s")'
             )
         elif 0.07 < ratio < 0.14:
             out.append(
