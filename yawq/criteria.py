@@ -69,16 +69,16 @@ class Criteria:
             if value is None:
                 continue
             if key not in names:
-                raise InputError(
-                    f"unknown criterion '{key}' (known: {', '.join(names)})", source
-                )
+                raise InputError(f"unknown criterion '{key}' (known: {', '.join(names)})", source)
             if isinstance(value, bool) or not isinstance(value, int | float):
                 raise InputError(f"criteria.{key} must be a number, got {value!r}", source)
             x = float(value)
             if not math.isfinite(x):
                 raise InputError(f"criteria.{key} must be a finite number, got {value!r}", source)
             if x < 0:
-                raise InputError(f"criteria.{key} must be >= 0 ({cls.UNITS[key]}), got {x:g}", source)
+                raise InputError(
+                    f"criteria.{key} must be >= 0 ({cls.UNITS[key]}), got {x:g}", source
+                )
             if key.endswith("_fraction") and x > 1:
                 raise InputError(
                     f"criteria.{key} is a fraction and must be between 0 and 1, got {x:g}", source

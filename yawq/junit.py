@@ -78,7 +78,9 @@ def junit_xml(
             cases.append(case)
             continue
         if not v.checks:
-            cases.append(ET.Element("testcase", classname=cls, name="analysed", time=_seconds(share)))
+            cases.append(
+                ET.Element("testcase", classname=cls, name="analysed", time=_seconds(share))
+            )
             continue
         for c in v.checks:
             case = ET.Element("testcase", classname=cls, name=c.name, time=_seconds(share))
@@ -118,7 +120,6 @@ def junit_xml(
     ET.indent(root)
     body = ET.tostring(root, encoding="unicode")
     return f'<?xml version="1.0" encoding="UTF-8"?>\n{body}\n'
-
 
 
 def write_junit(path: str | Path, text: str, inputs: Sequence[str] = ()) -> Path:

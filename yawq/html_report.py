@@ -1,0 +1,245 @@
+"""A self-contained HTML page for one analysed log.
+
+Everything is inline (CSS, the figure as a ``data:image/png;base64`` URI),
+so the page can be archived as a CI artefact or mailed as one file. All text
+from the summary is escaped.
+"""
+
+from __future__ import annotations
+
+import base64
+import math
+from collections.abc import Sequence
+from html import escape
+from pathlib import Path
+from typing import Any
+
+from .criteria import Check
+from .measures import STATES
+
+#: At most this many segment rows are written (the JSON summary has them all).
+MAX_SEGMENT_ROWS = 5_000
+
+_CSS = """
+body { font-family: system-ui, -apple-system, "Segoe UI", Roboto, sans-serif; margin: 2em auto;
+       max-width: 1150px; padding: 0 1em; color: #222; line-height: 1.4; }
+h1 { font-size: 1.4em; word-break: break-all; }
+h2 { font-size: 1.15em; margin-top: 1.6em; border-bottom: 1px solid #ddd; }
+table { border-collapse: collapse; margin: 0.5em 0; }
+th, td { border: 1px solid #ddd; padding: 0.25em 0.7em; text-align: left; }
+td.num, th.num { text-align: right; font-variant-numeric: tabular-nums; }
+th { background: #f4f4f4; }
+dl { display: grid; grid-template-columns: max-content auto; gap: 0.2em 1.2em; }
+dt { font-weight: 600; } dd { margin: 0; }
+img { max-width: 100%; height: auto; border: 1px solid #eee; }
+.swatch { display: inline-block; width: 0.9em; height: 0.9em; margin-right: 0.4em;
+          vertical-align: -0.1em; border-radius: 2px; }
+.under { background: #1f77b4; } .neutral { background: #2ca02c; }
+.over { background: #d62728; } .undefined { background: #9e9e9e; }
+.pass { color: #1a7f37; font-weight: 600; } .fail { color: #c62828; font-weight: 600; }
+.warn { background: #fff8e1; border-left: 4px solid #f9a825; padding: 0.4em 0.8em; }
+.note { color: #666; font-size: 0.9em; }
+"""
+
+
+def _e(x: Any) -> str:
+    return escape(str(x), quote=True)
+
+
+def _s(x: Any, digits: int = 3) -> str:
+    """Seconds, or a dash when missing."""
+    if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
+        return "–"
+    return f"{x:.{digits}f} s"
+
+
+def _pct(x: Any) -> str:
+    if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
+        return "–"
+    return f"{100 * x:.1f} %"
+
+
+def _when(seg: Any) -> str:
+    """``start–end s`` of a segment dict, or a dash."""
+    if not isinstance(seg, dict):
+        return "–"
+    t0, t1 = seg.get("start_s"), seg.get("end_s")
+    if not all(isinstance(x, int | float) and math.isfinite(x) for x in (t0, t1)):
+        return "–"
+    return f"{t0:.3f}–{t1:.3f} s"
+
+
+def _vehicle(v: Any) -> str:
+    if not isinstance(v, dict):
+        return "–"
+    name = v.get("name") or "unnamed"
+    parts = [
+        f"{k} = {v[k]:g} {u}"
+        for k, u in (
+            ("mass", "kg"),
+            ("yaw_inertia", "kg m²"),
+            ("a", "m"),
+            ("b", "m"),
+            ("cf", "N/rad"),
+            ("cr", "N/rad"),
+        )
+        if isinstance(v.get(k), int | float)
+    ]
+    return f"{name} ({', '.join(parts)})" if parts else str(name)
+
+
+def _check_value(c: Check, x: float | None) -> str:
+    if x is None:
+        return "not assessed"
+    return _s(x) if c.unit == "s" else _pct(x)
+
+
+def _checks_html(checks: Sequence[Check]) -> list[str]:
+    n_fail = sum(not c.passed for c in checks)
+    verdict = (
+        '<span class="pass">all passed</span>'
+        if n_fail == 0
+        else f'<span class="fail">{n_fail} of {len(checks)} failed</span>'
+    )
+    out = [
+        f"<h2>Criteria: {verdict}</h2>",
+        "<table><thead><tr><th>criterion</th><th>result</th><th class=num>measured</th>"
+        "<th class=num>limit</th><th>where</th><th>message</th></tr></thead><tbody>",
+    ]
+    for c in checks:
+        res = '<span class="pass">pass</span>' if c.passed else '<span class="fail">FAIL</span>'
+        where = "–" if c.span is None else f"{c.span[0]:.3f}–{c.span[1]:.3f} s"
+        out.append(
+            f"<tr><td>{_e(c.name)}</td><td>{res}</td>"
+            f"<td class=num>{_e(_check_value(c, c.measured))}</td>"
+            f"<td class=num>{_e(_check_value(c, c.limit))}</td>"
+            f"<td>{_e(where)}</td><td>{_e(c.message)}</td></tr>"
+        )
+    out.append("</tbody></table>")
+    return out
+
+
+def html_report(
+    summary: dict[str, Any],
+    png: bytes | None = None,
+    checks: Sequence[Check] | None = None,
+    max_segments: int = MAX_SEGMENT_ROWS,
+) -> str:
+    """The HTML page: summary, criteria (if ``checks``), warnings, figure, segments."""
+    file = str(summary.get("file", "<log>"))
+    totals = summary.get("totals_s") or {}
+    fractions = summary.get("fractions_of_defined") or {}
+    longest = summary.get("longest_s") or {}
+    segments = summary.get("segments") or []
+    warnings = summary.get("warnings") or []
+    forces = summary.get("forces") or {}
+
+    facts = [
+        ("file", file),
+        ("vehicle", _vehicle(summary.get("vehicle"))),
+        ("ε (neutral margin)", summary.get("epsilon", "–")),
+        ("duration", _s(summary.get("duration_s"))),
+        ("samples", summary.get("samples", "–")),
+        (
+            "defined time",
+            f"{_s(summary.get('defined_s'))}"
+            + (
+                f" ({_pct(summary['defined_s'] / summary['duration_s'])} of the duration)"
+                if isinstance(summary.get("defined_s"), int | float)
+                and isinstance(summary.get("duration_s"), int | float)
+                and summary["duration_s"] > 0
+                else ""
+            ),
+        ),
+        ("axle forces", forces.get("method", "–") if isinstance(forces, dict) else "–"),
+        ("yawq version", summary.get("yawq_version", "–")),
+    ]
+    undefined = summary.get("undefined_samples")
+    if isinstance(undefined, dict) and any(undefined.values()):
+        facts.append(
+            (
+                "undefined samples",
+                ", ".join(f"{k}: {v}" for k, v in undefined.items() if v),
+            )
+        )
+
+    out = [
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
+        '<meta name="viewport" content="width=device-width, initial-scale=1">',
+        f"<title>yawq: {_e(file)}</title>",
+        f"<style>{_CSS}</style></head><body>",
+        f"<h1>yawq report: {_e(file)}</h1>",
+        "<dl>",
+        *(f"<dt>{_e(k)}</dt><dd>{_e(v)}</dd>" for k, v in facts),
+        "</dl>",
+    ]
+
+    if checks:
+        out += _checks_html(checks)
+
+    if warnings:
+        out.append("<h2>Warnings</h2>")
+        out += [f'<p class="warn">{_e(w)}</p>' for w in warnings]
+
+    out += [
+        "<h2>Time per state</h2>",
+        "<table><thead><tr><th>state</th><th class=num>total</th>"
+        "<th class=num>share of defined time</th><th class=num>longest segment</th>"
+        "<th>when</th></tr></thead><tbody>",
+    ]
+    for state in STATES:
+        seg = longest.get(state)
+        when = _when(seg)
+        out.append(
+            f'<tr><td><span class="swatch {state}"></span>{state}</td>'
+            f"<td class=num>{_s(totals.get(state))}</td>"
+            f"<td class=num>{'' if state == 'undefined' else _pct(fractions.get(state))}</td>"
+            f"<td class=num>{_s(seg.get('duration_s')) if seg else '–'}</td>"
+            f"<td>{when}</td></tr>"
+        )
+    out.append("</tbody></table>")
+
+    if png:
+        data = base64.b64encode(png).decode("ascii")
+        out += [
+            "<h2>Time histories</h2>",
+            f'<img src="data:image/png;base64,{data}" '
+            f'alt="steer, yaw rate, ε_d, ε_n, Q and state of {_e(file)}">',
+        ]
+
+    out += [
+        f"<h2>Segments ({len(segments)})</h2>",
+        '<table class="segments"><thead><tr><th class=num>#</th><th>state</th>'
+        "<th class=num>start</th><th class=num>end</th><th class=num>duration</th>"
+        "<th class=num>samples</th></tr></thead><tbody>",
+    ]
+    for i, seg in enumerate(segments[: max(max_segments, 0)]):
+        state = str(seg.get("state", "undefined"))
+        cls = state if state in STATES else "undefined"
+        out.append(
+            f"<tr><td class=num>{_e(seg.get('index', i))}</td>"
+            f'<td><span class="swatch {cls}"></span>{_e(state)}</td>'
+            f"<td class=num>{_s(seg.get('start_s'))}</td><td class=num>{_s(seg.get('end_s'))}</td>"
+            f"<td class=num>{_s(seg.get('duration_s'))}</td>"
+            f"<td class=num>{_e(seg.get('samples', '–'))}</td></tr>"
+        )
+    out.append("</tbody></table>")
+    if len(segments) > max_segments:
+        out.append(
+            f'<p class="note">{len(segments) - max_segments} more segment(s) not shown; '
+            "the summary JSON lists them all.</p>"
+        )
+    out += ["</body></html>", ""]
+    return "\n".join(out)
+
+
+def write_html(path: str | Path, text: str, inputs: Sequence[str] = ()) -> Path:
+    """Write the page atomically (temporary file in the same folder, then rename)."""
+    from .io.writers import atomic_outputs
+
+    target = Path(path)
+    data = text.encode("utf-8")
+    with atomic_outputs(list(inputs)) as add:
+        add(target, lambda p: p.write_bytes(data))
+    return target
