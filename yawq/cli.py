@@ -81,135 +81,129 @@ def main(
 
 @app.command()
 def analyse(
-    logs: Annotated[
-        list[str], typer.Argument(help="Log files (CSV, Parquet, MCAP, bags), or - for stdin.")
-    ],
-    vehicle: Annotated[
-        str | None,
-        typer.Option("--vehicle", "-V", help="Vehicle TOML (else the log's embedded vehicle)."),
-    ] = None,
+    logs: Annotated[list[str], typer.Argument(help="Log files, folders or globs (CSV, Parquet, MCAP, bags), or - for stdin.")],
+    vehicle: Annotated[str | None, typer.Option("--vehicle", "-V", help="Vehicle TOML (else the log's embedded vehicle).")] = None,
     map_file: Annotated[str | None, typer.Option("--map", help="Channel map TOML.")] = None,
     out: Annotated[str, typer.Option("--out", "-o", help="Output folder.")] = ".",
-    json_out: Annotated[
-        bool, typer.Option("--json", help="Print the summary JSON to stdout, only that.")
-    ] = False,
-    fmt: Annotated[
-        str | None,
-        typer.Option(
-            "--format", help="csv | parquet | mcap | bag | ros2 (default: from the name)."
-        ),
-    ] = None,
-    epsilon: Annotated[
-        float | None, typer.Option(help="Neutral margin ε on |Q − 1| [-] (default 0.05).")
-    ] = None,
-    min_speed: Annotated[
-        float | None, typer.Option(help="Minimum forward speed [m/s] (default 1.0).")
-    ] = None,
-    min_slip: Annotated[
-        float | None, typer.Option(help="Minimum |α_f + α_r| [rad] (default 5e-4).")
-    ] = None,
-    min_moment: Annotated[
-        float | None, typer.Option(help="Minimum |a·F_yf + b·F_yr| [N m] (default 50).")
-    ] = None,
-    exact_kinematics: Annotated[
-        bool | None,
-        typer.Option(
-            "--exact-kinematics/--small-angle",
-            help="Slip angles with atan (default: small-angle, as the paper).",
-        ),
-    ] = None,
-    forces: Annotated[
-        str | None, typer.Option(help="Axle force source: auto | logged | wheels | accel.")
-    ] = None,
-    convention: Annotated[
-        str | None, typer.Option(help="The log's sign convention: iso | sae (flipped to ISO).")
-    ] = None,
-    lowpass_hz: Annotated[
-        float | None,
-        typer.Option("--lowpass-hz", help="Zero-phase low-pass of the inputs [Hz] (default off)."),
-    ] = None,
-    min_segment: Annotated[
-        float | None,
-        typer.Option(
-            "--min-segment",
-            help="Merge shorter state runs into the previous one [s] (default off).",
-        ),
-    ] = None,
-    hysteresis: Annotated[
-        float | None, typer.Option(help="Hysteresis on the neutral margin [-] (default off).")
-    ] = None,
-    derivative_window: Annotated[
-        float | None,
-        typer.Option(
-            "--derivative-window",
-            help="Savitzky-Golay window for yaw acceleration [s] (default 0.05).",
-        ),
-    ] = None,
-    plausibility: Annotated[
-        bool | None,
-        typer.Option(
-            "--plausibility/--no-plausibility",
-            help="Warn about suspected flips and unit mistakes (default on).",
-        ),
-    ] = None,
-    sort_time: Annotated[
-        bool,
-        typer.Option(
-            "--sort-time",
-            help="Sort time stamps that are not increasing (drop repeats) instead of rejecting the log.",
-        ),
-    ] = False,
+    json_out: Annotated[bool, typer.Option("--json", help="Print one summary JSON object per log to stdout (JSON Lines), only that.")] = False,
+    fmt: Annotated[str | None, typer.Option("--format", help="csv | parquet | mcap | bag | ros2 (default: from the name; needed for stdin).")] = None,
+    epsilon: Annotated[float | None, typer.Option(help="Neutral margin ε on |Q − 1| [-] (default 0.05).")] = None,
+    min_speed: Annotated[float | None, typer.Option(help="Minimum forward speed [m/s] (default 1.0).")] = None,
+    min_slip: Annotated[float | None, typer.Option(help="Minimum |α_f + α_r| [rad] (default 5e-4).")] = None,
+    min_moment: Annotated[float | None, typer.Option(help="Minimum |a·F_yf + b·F_yr| [N m] (default 50).")] = None,
+    exact_kinematics: Annotated[bool | None, typer.Option("--exact-kinematics/--small-angle", help="Slip angles with atan (default: small-angle, as the paper).")] = None,
+    forces: Annotated[str | None, typer.Option(help="Axle force source: auto | logged | wheels | accel.")] = None,
+    convention: Annotated[str | None, typer.Option(help="The log's sign convention: iso | sae (flipped to ISO).")] = None,
+    lowpass_hz: Annotated[float | None, typer.Option("--lowpass-hz", help="Zero-phase low-pass of the inputs [Hz] (default off).")] = None,
+    min_segment: Annotated[float | None, typer.Option("--min-segment", help="Merge shorter state runs into the previous one [s] (default off).")] = None,
+    hysteresis: Annotated[float | None, typer.Option(help="Hysteresis on the neutral margin [-] (default off).")] = None,
+    derivative_window: Annotated[float | None, typer.Option("--derivative-window", help="Savitzky-Golay window for yaw acceleration [s] (default 0.05).")] = None,
+    plausibility: Annotated[bool | None, typer.Option("--plausibility/--no-plausibility", help="Warn about suspected flips and unit mistakes (default on).")] = None,
+    criteria: Annotated[str | None, typer.Option("--criteria", help="TOML with a [criteria] table.")] = None,
+    max_over: Annotated[float | None, typer.Option(help="Limit on the longest over-steer segment [s].")] = None,
+    max_under: Annotated[float | None, typer.Option(help="Limit on the longest under-steer segment [s].")] = None,
+    max_over_fraction: Annotated[float | None, typer.Option(help="Limit on over-steer time / defined time [0..1].")] = None,
+    max_under_fraction: Annotated[float | None, typer.Option(help="Limit on under-steer time / defined time [0..1].")] = None,
+    min_defined_fraction: Annotated[float | None, typer.Option(help="Minimum defined time / duration [0..1] (data quality).")] = None,
+    junit: Annotated[str | None, typer.Option("--junit", help="Write a JUnit XML report (one test case per log and criterion).")] = None,
+    jobs: Annotated[int, typer.Option("--jobs", "-j", help="Parallel processes for many logs.")] = 1,
+    plot: Annotated[bool, typer.Option("--plot", help="Also write <stem>.png with the paper's panels.")] = False,
+    report: Annotated[str | None, typer.Option("--report", help="html: also write a self-contained <stem>.report.html.")] = None,
+    sort_time: Annotated[bool, typer.Option("--sort-time", help="Sort time stamps that are not increasing (drop repeats) instead of rejecting the log.")] = False,
     no_write: Annotated[bool, typer.Option("--no-write", help="Write no output files.")] = False,
-    quiet: Annotated[
-        bool, typer.Option("--quiet", "-q", help="Nothing on stderr but errors.")
-    ] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Nothing on stderr but errors.")] = False,
 ) -> None:
-    """Analyse logs: ε_d, ε_n, Q, Q_s per sample, segments, totals; write the annotated
-    Parquet, summary JSON and Markdown into --out."""
-    from .batch import RunConfig, prepare, run_one
+    """Analyse logs: ε_d, ε_n, Q, Q_s per sample, segments and totals, pass/fail criteria.
+
+    Writes <stem>.yawq.parquet, <stem>.summary.json and <stem>.summary.md into --out.
+    Exit code 0: all passed, 1: a criterion failed, 2: a usage or input error.
+    """
+    from .batch import RunConfig, expand_inputs, prepare, process, run_many
+    from .criteria import exit_code
     from .io.writers import json_text
+    from .junit import junit_xml, write_junit
     from .report import markdown
 
-    current = ""
-    with _errors(lambda: current):
+    with _errors():
         config = RunConfig(
             vehicle_file=vehicle,
             map_file=map_file,
+            criteria_file=criteria,
             options={
-                "epsilon": epsilon,
-                "min_speed": min_speed,
-                "min_slip": min_slip,
-                "min_moment": min_moment,
-                "exact_kinematics": exact_kinematics,
-                "forces": forces,
-                "convention": convention,
-                "lowpass_hz": lowpass_hz,
-                "min_segment_s": min_segment,
-                "hysteresis": hysteresis,
-                "derivative_window_s": derivative_window,
+                "epsilon": epsilon, "min_speed": min_speed, "min_slip": min_slip,
+                "min_moment": min_moment, "exact_kinematics": exact_kinematics, "forces": forces,
+                "convention": convention, "lowpass_hz": lowpass_hz, "min_segment_s": min_segment,
+                "hysteresis": hysteresis, "derivative_window_s": derivative_window,
                 "plausibility": plausibility,
             },
-            out_dir=out,
-            fmt=fmt,
-            sort_time=sort_time,
-            write=not no_write,
-        )
+            criteria={
+                "max_over": max_over, "max_under": max_under,
+                "max_over_fraction": max_over_fraction, "max_under_fraction": max_under_fraction,
+                "min_defined_fraction": min_defined_fraction,
+            },
+            out_dir=out, fmt=fmt, sort_time=sort_time, write=not no_write,
+            plot=plot, report=report,
+        )  # fmt: skip
+        if jobs < 1:
+            raise UsageError("--jobs must be at least 1")
         prep = prepare(config)
-        for path in logs:
-            current = path
-            if path == "-" and fmt is None:
+        paths = expand_inputs(logs)
+        if "-" in paths:
+            if len(paths) > 1:
+                raise UsageError("- (stdin) cannot be combined with other logs")
+            if fmt not in ("csv", "parquet"):
                 raise UsageError("reading a log from stdin (-) needs --format csv or parquet")
-            data = sys.stdin.buffer.read() if path == "-" else None
-            outcome = run_one(path, prep, data)
+            reports = iter([process("-", prep, "stdin", sys.stdin.buffer.read())])
+        else:
+            reports = run_many(paths, prep, jobs)
+        verdicts = []
+        collected = []
+        for rep in _progress(reports, len(paths), quiet):
+            verdicts.append(rep.verdict)
+            collected.append(rep)
+            if rep.error is not None:
+                _err(f"yawq: error: {rep.error}")
+                if json_out:
+                    typer.echo(json_text({"file": rep.path, "error": rep.error}))
+                continue
+            assert rep.summary is not None
             if json_out:
-                typer.echo(json_text(outcome.summary))
-            else:
-                typer.echo(markdown(outcome.result, outcome.summary))
+                typer.echo(json_text(rep.summary))
+            elif len(paths) == 1:
+                typer.echo(markdown(rep.summary))
             if not quiet:
-                for w in outcome.result.warnings:
-                    _err(f"yawq: warning: {path}: {w}")
-                for p in outcome.outputs.values():
+                for w in rep.warnings:
+                    _err(f"yawq: warning: {rep.path}: {w}")
+                for p in rep.outputs.values():
                     _err(f"yawq: wrote {p}")
+            for c in rep.checks:
+                if not c.passed:
+                    _err(f"yawq: FAIL {c.message}")
+        if len(paths) > 1 and not json_out:
+            from .report import combined_table
+
+            typer.echo(combined_table(collected))
+        if junit:
+            write_junit(junit, junit_xml(verdicts), inputs=paths)
+            if not quiet:
+                _err(f"yawq: wrote {junit}")
+        code = exit_code(verdicts)
+    raise typer.Exit(code)
+
+
+def _progress(reports: Any, total: int, quiet: bool) -> Any:
+    """A rich progress bar on stderr when it is a terminal and there are many logs."""
+    if quiet or total < 2 or not sys.stderr.isatty():
+        yield from reports
+        return
+    from rich.console import Console
+    from rich.progress import Progress
+
+    with Progress(console=Console(stderr=True), transient=True) as bar:
+        task = bar.add_task("analysing", total=total)
+        for rep in reports:
+            bar.advance(task)
+            yield rep
 
 
 # -- inspect -----------------------------------------------------------------------------
@@ -227,6 +221,23 @@ def inspect(
     with _errors(lambda: log):
         info = inspect_log(log)
         typer.echo(json_text(info) if json_out else render_text(info), nl=json_out)
+
+
+# -- plot --------------------------------------------------------------------------------
+
+
+@app.command()
+def plot(
+    annotated: Annotated[str, typer.Argument(help="An annotated <stem>.yawq.parquet from yawq analyse.")],
+    output: Annotated[str, typer.Option("--output", "-o", help="PNG file to write.")],
+) -> None:
+    """Draw the paper's panels (steer and yaw rate, ε_d and ε_n, Q, state) from an annotated file."""
+    from .plot import load_annotated_figure, save_png
+
+    with _errors(lambda: annotated):
+        fig = load_annotated_figure(annotated)
+        save_png(fig, output, inputs=[annotated])
+        _err(f"yawq: wrote {output}")
 
 
 # -- simulate ---------------------------------------------------------------------------
@@ -275,6 +286,3 @@ def samples(
             _err(f"yawq: wrote {p}")
 
 
-def run() -> Any:  # pragma: no cover - console entry for python -m yawq
-    """Entry point for ``python -m yawq``."""
-    return app()

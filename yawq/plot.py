@@ -457,3 +457,22 @@ def save_png(fig: Figure, path: str | Path, inputs: list[str] | None = None) -> 
     with atomic_outputs(inputs or []) as add:
         add(target, lambda p: p.write_bytes(data))
     return target
+
+
+def load_annotated_figure(path: str | Path) -> Figure:
+    """The figure of an annotated ``*.yawq.parquet`` file (clear errors otherwise)."""
+    from .errors import InputError
+    from .io.tabular import read_parquet_table
+
+    table, _ = read_parquet_table(str(path))
+    import pyarrow.parquet as pq
+
+    meta_table = pq.read_schema(str(path))
+    missing = [c for c in ("time", "state") if c not in table.column_names]
+    if missing:
+        raise InputError(
+            f"not an annotated yawq file: column(s) {', '.join(missing)} missing "
+            "(run yawq analyse first; plot reads <stem>.yawq.parquet)",
+            path,
+        )
+    return figure(table.replace_schema_metadata(meta_table.metadata))

@@ -62,15 +62,15 @@ def _fmt_s(x: float) -> str:
     return f"{x:.3f} s"
 
 
-def markdown(result: Result, summ: dict[str, Any] | None = None) -> str:
-    """A short human summary: totals per state, the longest segment of each."""
-    s = summ or summary(result)
-    v = result.vehicle
+def markdown(s: dict[str, Any]) -> str:
+    """A short human summary (from the summary dict): totals per state, the
+    longest segment of each, criteria results and warnings."""
+    v = s["vehicle"]
     lines = [
         f"# yawq summary: {s['file']}",
         "",
-        f"- vehicle: {v.name or 'unnamed'} (m = {v.mass:g} kg, I_zz = {v.yaw_inertia:g} kg m², "
-        f"a = {v.a:g} m, b = {v.b:g} m)",
+        f"- vehicle: {v.get('name') or 'unnamed'} (m = {v['mass']:g} kg, "
+        f"I_zz = {v['yaw_inertia']:g} kg m², a = {v['a']:g} m, b = {v['b']:g} m)",
         f"- duration: {_fmt_s(s['duration_s'])}, {s['samples']} samples, "
         f"ε = {s['epsilon']:g}, axle forces: {s['forces']['method']}",
         "",
@@ -90,6 +90,42 @@ def markdown(result: Result, summ: dict[str, Any] | None = None) -> str:
                 f"{seg['start_s']:.3f}–{seg['end_s']:.3f} s |"
             )
     lines += ["", f"{len(s['segments'])} segment(s)."]
+    checks = s.get("checks")
+    if checks:
+        lines += ["", "Criteria:"]
+        lines += [f"- {'PASS' if c['passed'] else 'FAIL'} {c['message']}" for c in checks]
     if s["warnings"]:
         lines += ["", "Warnings:", *(f"- {w}" for w in s["warnings"])]
+    return "\n".join(lines) + "\n"
+
+
+def combined_table(reports: list[Any]) -> str:
+    """One Markdown row per log: duration, time and share per state, longest
+    over / under segment, and the verdict."""
+    head = (
+        "| log | duration s | under s (%) | neutral s (%) | over s (%) | undefined s "
+        "| longest over s | longest under s | result |"
+    )
+    lines = [head, "|---|---|---|---|---|---|---|---|---|"]
+    for rep in reports:
+        s = rep.summary
+        if s is None:
+            lines.append(f"| {rep.path} | | | | | | | | ERROR |")
+            continue
+        tot, frac, best = s["totals_s"], s["fractions_of_defined"], s["longest_s"]
+
+        def cell(state: str, tot: dict = tot, frac: dict = frac) -> str:
+            f = frac.get(state)
+            return f"{tot[state]:.3f}" + ("" if f is None else f" ({100 * f:.1f})")
+
+        def longest(state: str, best: dict = best) -> str:
+            seg = best[state]
+            return "–" if seg is None else f"{seg['duration_s']:.3f}"
+
+        result = "–" if "passed" not in s else ("PASS" if s["passed"] else "FAIL")
+        lines.append(
+            f"| {s['file']} | {s['duration_s']:.3f} | {cell('under')} | {cell('neutral')} "
+            f"| {cell('over')} | {tot['undefined']:.3f} | {longest('over')} | {longest('under')} "
+            f"| {result} |"
+        )
     return "\n".join(lines) + "\n"

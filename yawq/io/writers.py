@@ -152,22 +152,40 @@ def json_text(obj: dict[str, Any], indent: int | None = None) -> str:
 
 
 def write_results(
-    result: Result, summ: dict[str, Any], out_dir: Path, inputs: list[str]
+    result: Result,
+    summ: dict[str, Any],
+    out_dir: Path,
+    inputs: list[str],
+    stem: str | None = None,
+    extra: dict[str, bytes | str] | None = None,
 ) -> dict[str, Path]:
-    """``<stem>.yawq.parquet``, ``<stem>.summary.json`` and ``<stem>.summary.md`` in ``out_dir``."""
-    stem = output_stem(result.signals.source)
+    """``<stem>.yawq.parquet``, ``<stem>.summary.json``, ``<stem>.summary.md`` and any
+    ``extra`` outputs (suffix → content, e.g. ``{".png": b"..."}``) in ``out_dir``,
+    all or none."""
+    stem = stem or output_stem(result.signals.source)
     paths = {
         "parquet": out_dir / f"{stem}.yawq.parquet",
         "json": out_dir / f"{stem}.summary.json",
         "markdown": out_dir / f"{stem}.summary.md",
     }
     table = annotated_table(result)
-    text = markdown(result, summ)
+    text = markdown(summ)
     with atomic_outputs(inputs) as add:
         add(paths["parquet"], lambda p: write_parquet(table, p))
         add(paths["json"], lambda p: write_json(summ, p))
         add(paths["markdown"], lambda p: p.write_text(text, "utf-8"))
+        for suffix, content in (extra or {}).items():
+            target = out_dir / f"{stem}{suffix}"
+            paths[suffix.lstrip(".")] = target
+            add(target, lambda p, c=content: _write_any(p, c))
     return paths
+
+
+def _write_any(path: Path, content: bytes | str) -> None:
+    if isinstance(content, bytes):
+        path.write_bytes(content)
+    else:
+        path.write_text(content, "utf-8")
 
 
 def write_csv(table: pa.Table, path: Path) -> None:
