@@ -148,19 +148,25 @@ def expand_inputs(args: list[str]) -> list[str]:
 
 
 def output_stems(paths: list[str]) -> dict[str, str]:
-    """A distinct output stem per log: ``run`` normally; where two logs share a
-    stem, their paths relative to a common folder with ``/`` → ``__``."""
+    """A distinct output stem per log: ``run`` normally; where logs share a stem,
+    their paths relative to a common folder with ``/`` → ``__`` (``a__run``), and
+    with the suffix kept if that still collides (``run.csv`` beside ``run.parquet``)."""
     stems = {p: output_stem(p) for p in paths}
+    clash = _clashing(stems)
+    if clash:
+        real = {p: os.path.abspath(p.rstrip("/")) for p in clash}
+        base = os.path.commonpath([os.path.dirname(r) for r in real.values()])
+        rel = {p: os.path.relpath(r, base).replace(os.sep, "__") for p, r in real.items()}
+        stems.update({p: output_stem(r) for p, r in rel.items()})
+        stems.update({p: rel[p] for p in _clashing(stems)})
+    return stems
+
+
+def _clashing(stems: dict[str, str]) -> list[str]:
     count: dict[str, int] = {}
     for s in stems.values():
         count[s] = count.get(s, 0) + 1
-    clash = [p for p in paths if count[stems[p]] > 1]
-    if clash:
-        real = [os.path.abspath(p.rstrip("/")) for p in clash]
-        base = os.path.commonpath([os.path.dirname(r) for r in real])
-        for p, r in zip(clash, real, strict=True):
-            stems[p] = os.path.relpath(r, base).replace(os.sep, "__")
-    return stems
+    return [p for p, s in stems.items() if count[s] > 1]
 
 
 # -- one log ----------------------------------------------------------------------------
