@@ -46,7 +46,9 @@ def test_criterion_at_just_below_and_just_above_the_limit(logs: Path) -> None:
         res = cli("analyse", str(log), "--no-write", "--max-over", repr(limit))
         assert res.exit_code == code, (limit, res.output)
     res = cli("analyse", str(log), "--no-write", "--max-over", "0.3")
-    assert res.stderr.startswith(f"yawq: FAIL {log}: longest over-steer segment 2.945 s > limit 0.300 s (at 0.055–3.000 s)")
+    assert res.stderr.startswith(
+        f"yawq: FAIL {log}: longest over-steer segment 2.945 s > limit 0.300 s (at 0.055–3.000 s)"
+    )
 
 
 def test_exit_codes_for_many_logs(logs: Path, tmp_path: Path) -> None:
@@ -66,10 +68,21 @@ def test_exit_codes_for_many_logs(logs: Path, tmp_path: Path) -> None:
 def test_min_defined_fraction_fails_unassessable_log(tmp_path: Path) -> None:
     # a log driven straight: every sample undefined → never a pass
     log = tmp_path / "straight.csv"
-    rows = ["time,steer,u,v,yaw_rate,fy_front,fy_rear"] + [f"{i / 100},0,10,0,0,0,0" for i in range(200)]
+    rows = ["time,steer,u,v,yaw_rate,fy_front,fy_rear"] + [
+        f"{i / 100},0,10,0,0,0,0" for i in range(200)
+    ]
     log.write_text("\n".join(rows) + "\n")
     car = SAMPLES / "table1_under.toml"
-    res = cli("analyse", str(log), "--vehicle", str(car), "--no-write", "--min-defined-fraction", "0.5", "--json")
+    res = cli(
+        "analyse",
+        str(log),
+        "--vehicle",
+        str(car),
+        "--no-write",
+        "--min-defined-fraction",
+        "0.5",
+        "--json",
+    )
     assert res.exit_code == 1
     summ = json.loads(res.stdout)
     assert summ["totals_s"]["undefined"] == pytest.approx(1.99)
@@ -93,22 +106,35 @@ def test_junit_report_parsed_back(logs: Path, tmp_path: Path) -> None:
     failures = [c for c in cases if c.find("failure") is not None]
     errors = [c for c in cases if c.find("error") is not None]
     assert len(failures) == 2 and len(errors) == 1
-    assert int(suite.get("tests")) == 7 and int(suite.get("failures")) == 2 and int(suite.get("errors")) == 1
+    assert (
+        int(suite.get("tests")) == 7
+        and int(suite.get("failures")) == 2
+        and int(suite.get("errors")) == 1
+    )
     assert {c.get("classname") for c in failures} == {"yawq.table1_over"}
     msgs = sorted(c.find("failure").get("message") for c in failures)
-    assert msgs[0].startswith(f"{logs / 'table1_over.parquet'}: longest over-steer segment 2.945 s > limit 0.300 s")
+    assert msgs[0].startswith(
+        f"{logs / 'table1_over.parquet'}: longest over-steer segment 2.945 s > limit 0.300 s"
+    )
     assert "broken.mcap" in errors[0].find("error").get("message")
 
 
 def test_criteria_from_file_and_vehicle_file(logs: Path, tmp_path: Path) -> None:
     gate = tmp_path / "gate.toml"
     gate.write_text("[criteria]\nmax_over = 0.3\n")
-    assert cli("analyse", str(logs / "table1_over.parquet"), "--no-write", "--criteria", str(gate)).exit_code == 1
+    assert (
+        cli(
+            "analyse", str(logs / "table1_over.parquet"), "--no-write", "--criteria", str(gate)
+        ).exit_code
+        == 1
+    )
     # the command line overrides the file
     assert cli("analyse", str(logs / "table1_over.parquet"), "--no-write", "--criteria", str(gate),
                "--max-over", "3").exit_code == 0  # fmt: skip
     car = tmp_path / "car.toml"
-    car.write_text((SAMPLES / "table1_over.toml").read_text() + "\n[criteria]\nmax_over_fraction = 0.5\n")
+    car.write_text(
+        (SAMPLES / "table1_over.toml").read_text() + "\n[criteria]\nmax_over_fraction = 0.5\n"
+    )
     res = cli("analyse", str(logs / "table1_over.parquet"), "--no-write", "--vehicle", str(car))
     assert res.exit_code == 1 and "over-steer 98.2 % of defined time > limit 50.0 %" in res.stderr
     gate.write_text("[criteria]\nmax_over = -1\n")
@@ -120,7 +146,7 @@ def test_stdin_and_json_lines_in_a_real_pipeline(logs: Path, tmp_path: Path) -> 
     csv = SAMPLES / "table1_under.csv"
     car = SAMPLES / "table1_under.toml"
     cmd = f"cat {csv} | {sys.executable} -m yawq analyse - --format csv --vehicle {car} --json --out {tmp_path}"
-    cmd += f" | {sys.executable} -c 'import json,sys; d=json.load(sys.stdin); print(d[\"totals_s\"][\"under\"])'"
+    cmd += f' | {sys.executable} -c \'import json,sys; d=json.load(sys.stdin); print(d["totals_s"]["under"])\''
     proc = subprocess.run(cmd, shell=True, capture_output=True, text=True, check=True)
     assert float(proc.stdout) == pytest.approx(2.94)
     assert (tmp_path / "stdin.summary.json").exists()
@@ -130,8 +156,14 @@ def test_stdin_and_json_lines_in_a_real_pipeline(logs: Path, tmp_path: Path) -> 
     assert proc.returncode == 0
     lines = proc.stdout.strip().splitlines()
     objs = [json.loads(x) for x in lines]
-    assert [Path(o["file"]).name for o in objs] == ["table1_neutral.parquet", "table1_over.parquet", "table1_under.parquet"]
-    assert "yawq: wrote" in proc.stderr and "\x1b[" not in proc.stderr  # no colour when not a terminal
+    assert [Path(o["file"]).name for o in objs] == [
+        "table1_neutral.parquet",
+        "table1_over.parquet",
+        "table1_under.parquet",
+    ]
+    assert (
+        "yawq: wrote" in proc.stderr and "\x1b[" not in proc.stderr
+    )  # no colour when not a terminal
 
 
 def test_stdin_needs_format(tmp_path: Path) -> None:
@@ -156,7 +188,15 @@ def test_jobs_give_results_identical_to_serial(logs: Path, tmp_path: Path) -> No
 
 def test_plot_and_html_report(tmp_path: Path) -> None:
     out = tmp_path / "r"
-    res = cli("analyse", str(SAMPLES / "table1_under_sine.parquet"), "--out", str(out), "--plot", "--report", "html")
+    res = cli(
+        "analyse",
+        str(SAMPLES / "table1_under_sine.parquet"),
+        "--out",
+        str(out),
+        "--plot",
+        "--report",
+        "html",
+    )
     assert res.exit_code == 0, res.output
     png = (out / "table1_under_sine.png").read_bytes()
     assert png.startswith(b"\x89PNG\r\n\x1a\n")
@@ -165,7 +205,9 @@ def test_plot_and_html_report(tmp_path: Path) -> None:
     summ = json.loads((out / "table1_under_sine.summary.json").read_text())
     for seg in summ["segments"]:
         assert f"{seg['start_s']:.3f}" in html
-    res = cli("plot", str(out / "table1_under_sine.yawq.parquet"), "-o", str(tmp_path / "again.png"))
+    res = cli(
+        "plot", str(out / "table1_under_sine.yawq.parquet"), "-o", str(tmp_path / "again.png")
+    )
     assert res.exit_code == 0 and (tmp_path / "again.png").read_bytes().startswith(b"\x89PNG")
 
 

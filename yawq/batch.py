@@ -118,7 +118,9 @@ def _folder_logs(folder: Path) -> list[str]:
         for name in sorted(files):
             if name.endswith(OUTPUT_ENDINGS) or name.startswith("."):
                 continue
-            if name.lower().endswith(LOG_SUFFIXES) and not (name.endswith(".db3") and _is_ros2_folder(here)):
+            if name.lower().endswith(LOG_SUFFIXES) and not (
+                name.endswith(".db3") and _is_ros2_folder(here)
+            ):
                 found.append(str(here / name))
     return found
 
@@ -183,7 +185,9 @@ class Outcome:
     log: LoadedLog
 
 
-def _extras(result: Result, summ: dict[str, Any], cfg: RunConfig, checks: list[Check]) -> dict[str, bytes | str]:
+def _extras(
+    result: Result, summ: dict[str, Any], cfg: RunConfig, checks: list[Check]
+) -> dict[str, bytes | str]:
     if not (cfg.plot or cfg.report):
         return {}
     from .plot import figure, png_bytes
@@ -199,7 +203,9 @@ def _extras(result: Result, summ: dict[str, Any], cfg: RunConfig, checks: list[C
     return extra
 
 
-def run_one(path: str, prep: Prepared, data: bytes | None = None, stem: str | None = None) -> Outcome:
+def run_one(
+    path: str, prep: Prepared, data: bytes | None = None, stem: str | None = None
+) -> Outcome:
     """Read, analyse, judge and (unless ``config.write`` is false) write one log."""
     cfg = prep.config
     log = read_log(path, cfg.fmt, prep.channel_map, cfg.sort_time, data)
@@ -233,10 +239,14 @@ class LogReport:
     @property
     def verdict(self) -> LogVerdict:
         """For JUnit and the exit code."""
-        return LogVerdict(self.path, self.checks if self.summary else None, self.error, self.elapsed_s)
+        return LogVerdict(
+            self.path, self.checks if self.summary else None, self.error, self.elapsed_s
+        )
 
 
-def process(path: str, prep: Prepared, stem: str | None = None, data: bytes | None = None) -> LogReport:
+def process(
+    path: str, prep: Prepared, stem: str | None = None, data: bytes | None = None
+) -> LogReport:
     """:func:`run_one` with every :class:`YawqError` caught into the report."""
     t0 = time.perf_counter()
     try:
@@ -275,7 +285,9 @@ def run_many(paths: list[str], prep: Prepared, jobs: int = 1) -> Iterator[LogRep
 # -- simulate ---------------------------------------------------------------------------
 
 
-def simulate_to_file(vehicle_path: str, man: Manoeuvre, out: Path, trace: str | None = None) -> Signals:
+def simulate_to_file(
+    vehicle_path: str, man: Manoeuvre, out: Path, trace: str | None = None
+) -> Signals:
     """``yawq simulate``: load the vehicle (and a steer trace), simulate, write the log."""
     vehicle = load_vehicle_file(vehicle_path).vehicle
     assert vehicle is not None

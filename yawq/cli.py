@@ -81,37 +81,144 @@ def main(
 
 @app.command()
 def analyse(
-    logs: Annotated[list[str], typer.Argument(help="Log files, folders or globs (CSV, Parquet, MCAP, bags), or - for stdin.")],
-    vehicle: Annotated[str | None, typer.Option("--vehicle", "-V", help="Vehicle TOML (else the log's embedded vehicle).")] = None,
+    logs: Annotated[
+        list[str],
+        typer.Argument(
+            help="Log files, folders or globs (CSV, Parquet, MCAP, bags), or - for stdin."
+        ),
+    ],
+    vehicle: Annotated[
+        str | None,
+        typer.Option("--vehicle", "-V", help="Vehicle TOML (else the log's embedded vehicle)."),
+    ] = None,
     map_file: Annotated[str | None, typer.Option("--map", help="Channel map TOML.")] = None,
     out: Annotated[str, typer.Option("--out", "-o", help="Output folder.")] = ".",
-    json_out: Annotated[bool, typer.Option("--json", help="Print one summary JSON object per log to stdout (JSON Lines), only that.")] = False,
-    fmt: Annotated[str | None, typer.Option("--format", help="csv | parquet | mcap | bag | ros2 (default: from the name; needed for stdin).")] = None,
-    epsilon: Annotated[float | None, typer.Option(help="Neutral margin ε on |Q − 1| [-] (default 0.05).")] = None,
-    min_speed: Annotated[float | None, typer.Option(help="Minimum forward speed [m/s] (default 1.0).")] = None,
-    min_slip: Annotated[float | None, typer.Option(help="Minimum |α_f + α_r| [rad] (default 5e-4).")] = None,
-    min_moment: Annotated[float | None, typer.Option(help="Minimum |a·F_yf + b·F_yr| [N m] (default 50).")] = None,
-    exact_kinematics: Annotated[bool | None, typer.Option("--exact-kinematics/--small-angle", help="Slip angles with atan (default: small-angle, as the paper).")] = None,
-    forces: Annotated[str | None, typer.Option(help="Axle force source: auto | logged | wheels | accel.")] = None,
-    convention: Annotated[str | None, typer.Option(help="The log's sign convention: iso | sae (flipped to ISO).")] = None,
-    lowpass_hz: Annotated[float | None, typer.Option("--lowpass-hz", help="Zero-phase low-pass of the inputs [Hz] (default off).")] = None,
-    min_segment: Annotated[float | None, typer.Option("--min-segment", help="Merge shorter state runs into the previous one [s] (default off).")] = None,
-    hysteresis: Annotated[float | None, typer.Option(help="Hysteresis on the neutral margin [-] (default off).")] = None,
-    derivative_window: Annotated[float | None, typer.Option("--derivative-window", help="Savitzky-Golay window for yaw acceleration [s] (default 0.05).")] = None,
-    plausibility: Annotated[bool | None, typer.Option("--plausibility/--no-plausibility", help="Warn about suspected flips and unit mistakes (default on).")] = None,
-    criteria: Annotated[str | None, typer.Option("--criteria", help="TOML with a [criteria] table.")] = None,
-    max_over: Annotated[float | None, typer.Option(help="Limit on the longest over-steer segment [s].")] = None,
-    max_under: Annotated[float | None, typer.Option(help="Limit on the longest under-steer segment [s].")] = None,
-    max_over_fraction: Annotated[float | None, typer.Option(help="Limit on over-steer time / defined time [0..1].")] = None,
-    max_under_fraction: Annotated[float | None, typer.Option(help="Limit on under-steer time / defined time [0..1].")] = None,
-    min_defined_fraction: Annotated[float | None, typer.Option(help="Minimum defined time / duration [0..1] (data quality).")] = None,
-    junit: Annotated[str | None, typer.Option("--junit", help="Write a JUnit XML report (one test case per log and criterion).")] = None,
-    jobs: Annotated[int, typer.Option("--jobs", "-j", help="Parallel processes for many logs.")] = 1,
-    plot: Annotated[bool, typer.Option("--plot", help="Also write <stem>.png with the paper's panels.")] = False,
-    report: Annotated[str | None, typer.Option("--report", help="html: also write a self-contained <stem>.report.html.")] = None,
-    sort_time: Annotated[bool, typer.Option("--sort-time", help="Sort time stamps that are not increasing (drop repeats) instead of rejecting the log.")] = False,
+    json_out: Annotated[
+        bool,
+        typer.Option(
+            "--json",
+            help="Print one summary JSON object per log to stdout (JSON Lines), only that.",
+        ),
+    ] = False,
+    fmt: Annotated[
+        str | None,
+        typer.Option(
+            "--format",
+            help="csv | parquet | mcap | bag | ros2 (default: from the name; needed for stdin).",
+        ),
+    ] = None,
+    epsilon: Annotated[
+        float | None, typer.Option(help="Neutral margin ε on |Q − 1| [-] (default 0.05).")
+    ] = None,
+    min_speed: Annotated[
+        float | None, typer.Option(help="Minimum forward speed [m/s] (default 1.0).")
+    ] = None,
+    min_slip: Annotated[
+        float | None, typer.Option(help="Minimum |α_f + α_r| [rad] (default 5e-4).")
+    ] = None,
+    min_moment: Annotated[
+        float | None, typer.Option(help="Minimum |a·F_yf + b·F_yr| [N m] (default 50).")
+    ] = None,
+    exact_kinematics: Annotated[
+        bool | None,
+        typer.Option(
+            "--exact-kinematics/--small-angle",
+            help="Slip angles with atan (default: small-angle, as the paper).",
+        ),
+    ] = None,
+    forces: Annotated[
+        str | None, typer.Option(help="Axle force source: auto | logged | wheels | accel.")
+    ] = None,
+    convention: Annotated[
+        str | None, typer.Option(help="The log's sign convention: iso | sae (flipped to ISO).")
+    ] = None,
+    lowpass_hz: Annotated[
+        float | None,
+        typer.Option("--lowpass-hz", help="Zero-phase low-pass of the inputs [Hz] (default off)."),
+    ] = None,
+    min_segment: Annotated[
+        float | None,
+        typer.Option(
+            "--min-segment",
+            help="Merge shorter state runs into the previous one [s] (default off).",
+        ),
+    ] = None,
+    hysteresis: Annotated[
+        float | None, typer.Option(help="Hysteresis on the neutral margin [-] (default off).")
+    ] = None,
+    derivative_window: Annotated[
+        float | None,
+        typer.Option(
+            "--derivative-window",
+            help="Savitzky-Golay window for yaw acceleration [s] (default 0.05).",
+        ),
+    ] = None,
+    plausibility: Annotated[
+        bool | None,
+        typer.Option(
+            "--plausibility/--no-plausibility",
+            help="Warn about suspected flips and unit mistakes (default on).",
+        ),
+    ] = None,
+    step_time: Annotated[
+        float | None,
+        typer.Option(
+            "--step-time",
+            help="Declared step-steer time for the ISO 7401 metrics [s] (default: detect).",
+        ),
+    ] = None,
+    classic: Annotated[
+        bool | None,
+        typer.Option(
+            "--classic/--no-classic",
+            help="ISO 7401 step metrics and understeer gradient (default on).",
+        ),
+    ] = None,
+    criteria: Annotated[
+        str | None, typer.Option("--criteria", help="TOML with a [criteria] table.")
+    ] = None,
+    max_over: Annotated[
+        float | None, typer.Option(help="Limit on the longest over-steer segment [s].")
+    ] = None,
+    max_under: Annotated[
+        float | None, typer.Option(help="Limit on the longest under-steer segment [s].")
+    ] = None,
+    max_over_fraction: Annotated[
+        float | None, typer.Option(help="Limit on over-steer time / defined time [0..1].")
+    ] = None,
+    max_under_fraction: Annotated[
+        float | None, typer.Option(help="Limit on under-steer time / defined time [0..1].")
+    ] = None,
+    min_defined_fraction: Annotated[
+        float | None, typer.Option(help="Minimum defined time / duration [0..1] (data quality).")
+    ] = None,
+    junit: Annotated[
+        str | None,
+        typer.Option(
+            "--junit", help="Write a JUnit XML report (one test case per log and criterion)."
+        ),
+    ] = None,
+    jobs: Annotated[
+        int, typer.Option("--jobs", "-j", help="Parallel processes for many logs.")
+    ] = 1,
+    plot: Annotated[
+        bool, typer.Option("--plot", help="Also write <stem>.png with the paper's panels.")
+    ] = False,
+    report: Annotated[
+        str | None,
+        typer.Option("--report", help="html: also write a self-contained <stem>.report.html."),
+    ] = None,
+    sort_time: Annotated[
+        bool,
+        typer.Option(
+            "--sort-time",
+            help="Sort time stamps that are not increasing (drop repeats) instead of rejecting the log.",
+        ),
+    ] = False,
     no_write: Annotated[bool, typer.Option("--no-write", help="Write no output files.")] = False,
-    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Nothing on stderr but errors.")] = False,
+    quiet: Annotated[
+        bool, typer.Option("--quiet", "-q", help="Nothing on stderr but errors.")
+    ] = False,
 ) -> None:
     """Analyse logs: ε_d, ε_n, Q, Q_s per sample, segments and totals, pass/fail criteria.
 
@@ -134,7 +241,7 @@ def analyse(
                 "min_moment": min_moment, "exact_kinematics": exact_kinematics, "forces": forces,
                 "convention": convention, "lowpass_hz": lowpass_hz, "min_segment_s": min_segment,
                 "hysteresis": hysteresis, "derivative_window_s": derivative_window,
-                "plausibility": plausibility,
+                "plausibility": plausibility, "step_time": step_time, "classic": classic,
             },
             criteria={
                 "max_over": max_over, "max_under": max_under,
@@ -228,7 +335,9 @@ def inspect(
 
 @app.command()
 def plot(
-    annotated: Annotated[str, typer.Argument(help="An annotated <stem>.yawq.parquet from yawq analyse.")],
+    annotated: Annotated[
+        str, typer.Argument(help="An annotated <stem>.yawq.parquet from yawq analyse.")
+    ],
     output: Annotated[str, typer.Option("--output", "-o", help="PNG file to write.")],
 ) -> None:
     """Draw the paper's panels (steer and yaw rate, ε_d and ε_n, Q, state) from an annotated file."""
@@ -284,5 +393,3 @@ def samples(
     with _errors(lambda: out):
         for p in make_samples(Path(out)):
             _err(f"yawq: wrote {p}")
-
-

@@ -47,6 +47,8 @@ class Options:
     min_segment_s: float = 0.0  # s, shorter over/under/neutral runs join their predecessor; 0 = off
     hysteresis: float = 0.0  # -, Q_s leaves a state only beyond ε ± hysteresis; 0 = off
     plausibility: bool = True  # warn about suspected sign flips and unit mistakes
+    classic: bool = True  # ISO 7401 step metrics and the understeer gradient beside Mavros'
+    step_time: float | None = None  # s, a declared step-steer time (None: detect)
 
     UNITS = {  # noqa: RUF012 - documentation of the fields' units
         "epsilon": "-",
@@ -76,7 +78,7 @@ class Options:
                 raise InputError(
                     f"unknown analysis option '{key}' (known: {', '.join(names)})", source
                 )
-            if key in ("exact_kinematics", "plausibility"):
+            if key in ("exact_kinematics", "plausibility", "classic"):
                 if not isinstance(value, bool):
                     raise InputError(f"analysis.{key} must be true or false", source)
             elif key == "forces":
@@ -113,6 +115,7 @@ class Result:
     segments: list[Segment]
     undefined_counts: dict[str, int]
     warnings: list[str] = field(default_factory=list)
+    classic: dict[str, Any] | None = None  # yawq.metrics.classic_metrics
 
     @property
     def duration_s(self) -> float:
@@ -184,7 +187,13 @@ def analyse(signals: Signals, vehicle: Vehicle, options: Options | None = None) 
         warnings.append(f"{n_missing} sample(s) with missing or non-finite inputs are undefined")
     if not (~undefined).any():
         warnings.append("no sample could be assessed: every sample is undefined")
+    classic = None
+    if opt.classic:
+        from .metrics import classic_metrics
+
+        classic = classic_metrics(signals, vehicle, opt.step_time)
     return Result(
+        classic=classic,
         signals=signals,
         vehicle=vehicle,
         options=opt,

@@ -53,6 +53,7 @@ def summary(result: Result) -> dict[str, Any]:
         "undefined_samples": result.undefined_counts,
         "undefined_samples_total": result.n_undefined,
         "q_unreliable_samples": n - result.n_undefined - int(np.count_nonzero(result.q_reliable)),
+        "classic": result.classic,
         "segments": [s.to_dict() for s in result.segments],
         "warnings": result.warnings,
     }
@@ -90,6 +91,7 @@ def markdown(s: dict[str, Any]) -> str:
                 f"{seg['start_s']:.3f}–{seg['end_s']:.3f} s |"
             )
     lines += ["", f"{len(s['segments'])} segment(s)."]
+    lines += _classic_lines(s.get("classic"))
     checks = s.get("checks")
     if checks:
         lines += ["", "Criteria:"]
@@ -129,3 +131,39 @@ def combined_table(reports: list[Any]) -> str:
             f"| {result} |"
         )
     return "\n".join(lines) + "\n"
+
+
+def _classic_lines(c: dict[str, Any] | None) -> list[str]:
+    """Markdown lines for the ISO 7401 / understeer-gradient metrics."""
+    if not c:
+        return []
+    out = ["", "Classic metrics:"]
+    st = c.get("step")
+    if st and st.get("response_time_s") is not None:
+        out.append(
+            f"- step steer at {st['t0_s']:.3f} s ({st['steer_step_rad']:.4f} rad): yaw-rate "
+            f"response time {st['response_time_s']:.3f} s, "
+            + (
+                f"peak response time {st['peak_response_time_s']:.3f} s, "
+                if st.get("peak_response_time_s") is not None
+                else "no peak, "
+            )
+            + f"overshoot {100 * st['overshoot_fraction']:.1f} %, "
+            f"steady-state yaw-rate gain {st['yaw_rate_gain_per_s']:.3f} 1/s (ISO 7401)"
+        )
+    elif st:
+        out.append("- step steer found, but " + "; ".join(st.get("notes", [])[:2]))
+    else:
+        out.append("- no step steer found (declare one with --step-time)")
+    ug = c.get("understeer_gradient")
+    if ug:
+        out.append(
+            f"- understeer gradient {ug['k_us_deg_per_g']:.2f} deg/g (R² = {ug['r_squared']:.3f}, "
+            f"{ug['samples']} quasi-steady samples, a_y {ug['ay_min_m_per_s2']:.1f}–"
+            f"{ug['ay_max_m_per_s2']:.1f} m/s²)"
+        )
+    else:
+        out.append("- no quasi-steady cornering for an understeer gradient")
+    if c.get("vehicle_k_us_deg_per_g") is not None:
+        out.append(f"- vehicle file K_us: {c['vehicle_k_us_deg_per_g']:.2f} deg/g")
+    return out
