@@ -223,3 +223,18 @@ def test_folders_globs_and_name_collisions(tmp_path: Path) -> None:
     assert names == ["a__run.summary.json", "b__run.summary.json", "bag_ros2.summary.json"]
     res = cli("analyse", str(tmp_path / "nothing*.csv"), "--no-write")
     assert res.exit_code == 2 and "nothing*.csv" in res.stderr
+
+
+def test_sidecar_vehicle_and_map_beside_the_log(tmp_path: Path) -> None:
+    # run.csv + run.toml: no --vehicle needed; a ROS 1 bag + its .toml with [channels]
+    for name in ("table1_under.csv", "table1_under.toml", "table1_under_ros1.bag", "table1_under_ros1.toml"):
+        shutil.copy(SAMPLES / name, tmp_path)
+    res = cli("analyse", str(tmp_path / "table1_under.csv"), "--json", "--no-write")
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.stdout)["vehicle"]["cr"] == 60000.0
+    res = cli("analyse", str(tmp_path / "table1_under_ros1.bag"), "--json", "--no-write")
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.stdout)["totals_s"]["under"] == pytest.approx(2.94)
+    (tmp_path / "table1_under_ros1.toml").unlink()
+    res = cli("analyse", str(tmp_path / "table1_under_ros1.bag"), "--no-write")
+    assert res.exit_code == 2 and "needs a channel map" in res.stderr

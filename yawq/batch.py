@@ -27,7 +27,7 @@ from .pipeline import Options, Result, analyse
 from .report import summary
 from .signals import Signals
 from .sim import Manoeuvre, simulate
-from .vehicle import Vehicle, VehicleFile, load_vehicle_file
+from .vehicle import Vehicle, VehicleFile, load_vehicle_file, parse_vehicle_file, read_toml
 
 #: file name endings taken from a folder (yawq's own outputs are skipped)
 LOG_SUFFIXES = (".csv", ".parquet", ".pq", ".mcap", ".bag", ".db3")
@@ -82,13 +82,29 @@ def prepare(config: RunConfig) -> Prepared:
     return prep
 
 
-def resolve_vehicle(prep: Prepared, log: LoadedLog, path: str) -> Vehicle:
-    """The vehicle file's vehicle, else the one embedded in the log."""
+def sidecar(path: str) -> VehicleFile | None:
+    """``run.toml`` beside ``run.csv`` (or beside a bag folder ``run/``), if there is one."""
+    if path == "-":
+        return None
+    p = Path(path.rstrip("/\\"))
+    side = p.parent / f"{p.stem if p.suffix else p.name}.toml"
+    if not side.is_file():
+        return None
+    return parse_vehicle_file(read_toml(side, "vehicle"), side)
+
+
+def resolve_vehicle(prep: Prepared, log: LoadedLog, path: str, side: VehicleFile | None) -> Vehicle:
+    """--vehicle, else the vehicle embedded in the log, else the sidecar file's."""
     if prep.vehicle_file is not None and prep.vehicle_file.vehicle is not None:
         return prep.vehicle_file.vehicle
     if log.embedded_vehicle is not None:
         return Vehicle.from_dict(log.embedded_vehicle, f"{path} (embedded vehicle)")
-    raise InputError("no vehicle data: give --vehicle FILE (the log embeds none)", path)
+    if side is not None and side.vehicle is not None:
+        return side.vehicle
+    raise InputError(
+        "no vehicle data: give --vehicle FILE (the log embeds none and has no <log>.toml beside it)",
+        path,
+    )
 
 
 def resolve_options(prep: Prepared) -> Options:
@@ -122,7 +138,7 @@ def _folder_logs(folder: Path) -> list[str]:
                 name.endswith(".db3") and _is_ros2_folder(here)
             ):
                 found.append(str(here / name))
-    return found
+    return sorted(found)
 
 
 def expand_inputs(args: list[str]) -> list[str]:
@@ -208,8 +224,12 @@ def run_one(
 ) -> Outcome:
     """Read, analyse, judge and (unless ``config.write`` is false) write one log."""
     cfg = prep.config
-    log = read_log(path, cfg.fmt, prep.channel_map, cfg.sort_time, data)
-    vehicle = resolve_vehicle(prep, log, path)
+    side = None if prep.vehicle_file is not None and prep.channel_map is not None else sidecar(path)
+    side_map = None
+    if side is not None and side.channels:
+        side_map = parse_channel_map(side.channels, side.align, side.path)
+    log = read_log(path, cfg.fmt, prep.channel_map, cfg.sort_time, data, side_map)
+    vehicle = resolve_vehicle(prep, log, path, side)
     result = analyse(log.signals, vehicle, resolve_options(prep))
     summ = summary(result)
     checks = [] if prep.criteria.is_empty else evaluate(prep.criteria, summ)

@@ -127,7 +127,10 @@ def make_samples(out: Path) -> list[Path]:
         written.append(write_message_sample(sig, v, out / f"table1_{kind}.mcap", "mcap-ros2"))
     v = table1_vehicle("under")
     sig = simulate(v, fast)
-    written.append(write_message_sample(sig, v, out / "table1_under.bag", "ros1bag"))
+    written.append(write_message_sample(sig, v, out / "table1_under_ros1.bag", "ros1bag"))
+    side = out / "table1_under_ros1.toml"  # ROS 1 bags carry no metadata: car + logger beside it
+    side.write_text(vehicle_toml(v) + "\n" + map_toml(MESSAGE_MAP), "utf-8")
+    written.append(side)
     written.append(write_message_sample(sig, v, out / "table1_under_ros2", "ros2bag-sqlite3"))
     mp = out / "message_map.toml"
     mp.write_text(map_toml(MESSAGE_MAP), "utf-8")

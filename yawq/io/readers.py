@@ -76,11 +76,13 @@ def read_log(
     channel_map: ChannelMap | None = None,
     sort_time: bool = False,
     data: bytes | None = None,
+    fallback_map: ChannelMap | None = None,
 ) -> LoadedLog:
     """Read one log (``data``: its bytes, e.g. from stdin, with ``path`` as its name).
 
     Without ``channel_map`` the log's embedded map (message logs, Parquet
-    metadata) is used, else canonical names.
+    metadata) is used, else ``fallback_map`` (a sidecar file's), else
+    canonical names.
     """
     if fmt is not None and fmt not in FORMATS:
         raise UsageError(f"unknown --format '{fmt}' (use {' | '.join(FORMATS)})")
@@ -92,12 +94,12 @@ def read_log(
             table, meta = read_parquet_table(path, data)
         vehicle = embedded_json(meta, META_VEHICLE, path)
         emb_map = embedded_json(meta, META_MAP, path)
-        cmap = channel_map or _map_from(emb_map, path) or ChannelMap()
+        cmap = channel_map or _map_from(emb_map, path) or fallback_map or ChannelMap()
         signals = table_to_signals(table, path, cmap, sort_time)
         return LoadedLog(signals, fmt, vehicle, emb_map, meta)
     if data is not None:
         raise UsageError(f"{fmt} logs cannot be read from stdin; give a file")
-    return _read_message_log(path, fmt, channel_map)
+    return _read_message_log(path, fmt, channel_map, fallback_map)
 
 
 def _map_from(d: dict[str, Any] | None, source: str) -> ChannelMap | None:
@@ -116,17 +118,20 @@ def _message_backend(fmt: str) -> Any:
     return ros_bag.read_bag, ros_bag.bag_metadata
 
 
-def _read_message_log(path: str, fmt: str, channel_map: ChannelMap | None) -> LoadedLog:
+def _read_message_log(
+    path: str, fmt: str, channel_map: ChannelMap | None, fallback_map: ChannelMap | None
+) -> LoadedLog:
     reader, meta_reader = _message_backend(fmt)
     metadata: dict[str, Any] = meta_reader(path) if meta_reader else {}
     emb = metadata.get("yawq", {})
     vehicle = _json_entry(emb, "vehicle", path)
     emb_map = _json_entry(emb, "channels", path)
-    cmap = channel_map or _map_from(emb_map, path)
+    cmap = channel_map or _map_from(emb_map, path) or fallback_map
     if cmap is None or not cmap.is_message_map:
         raise InputError(
             "a message log needs a channel map naming topics and fields "
-            "(--map FILE or [channels] in the vehicle file; `yawq inspect` suggests one)",
+            "(--map FILE, [channels] in the vehicle file or in a <log>.toml beside the log; "
+            "`yawq inspect` suggests one)",
             path,
         )
     specs = {name: s for name, s in cmap.channels.items() if name != "time"}
