@@ -200,3 +200,19 @@ def test_hysteresis_holds_state_inside_band() -> None:
     far = np.abs(raw.eps_d - raw.eps_n) > 0.09 * np.abs(raw.eps_n)
     far &= raw.state != UNDEFINED
     np.testing.assert_array_equal(hyst.q_s[far], raw.q_s[far])
+
+
+def test_classic_metrics_in_summary_for_a_log_starting_at_the_step() -> None:
+    from yawq.report import summary
+
+    v, s = sim("under", duration=8.0, rate=500.0)
+    summ = summary(analyse(s, v))
+    step = summ["classic"]["step"]
+    assert step["t0_s"] == 0.0 and any("log start" in n for n in summ["classic"]["notes"])
+    k = v.k_us  # rad per g
+    gain = 10.0 / (v.wheelbase + k * 10.0**2 / 9.80665)
+    assert step["yaw_rate_gain_per_s"] == pytest.approx(gain, rel=1e-6)
+    # a sine has no step, and --step-time declares one
+    v, s = sim("under", "sine", duration=4.0)
+    assert summary(analyse(s, v))["classic"]["step"] is None
+    assert analyse(s, v, Options(classic=False)).classic is None

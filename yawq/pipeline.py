@@ -143,6 +143,15 @@ def state_codes(q_s: F64) -> NDArray[np.int8]:
     return codes
 
 
+def _starts_at_step(sig: Signals) -> bool:
+    """True for a log that begins at a step: constant non-zero steer, yaw rate from ~0."""
+    d, r = sig.get("steer"), sig.get("yaw_rate")
+    if len(sig) < 10 or not (np.isfinite(d).all() and np.isfinite(r).all()):
+        return False
+    span = float(np.ptp(d))
+    return abs(d[0]) > 1e-3 and span <= 0.01 * abs(d[0]) and abs(r[0]) < 0.05 * np.max(np.abs(r))
+
+
 def analyse(signals: Signals, vehicle: Vehicle, options: Options | None = None) -> Result:
     """Compute the Mavros measures of one log (see ``METHOD.md``)."""
     opt = options or Options()
@@ -192,6 +201,12 @@ def analyse(signals: Signals, vehicle: Vehicle, options: Options | None = None) 
         from .metrics import classic_metrics
 
         classic = classic_metrics(signals, vehicle, opt.step_time)
+        if classic.get("step") is None and opt.step_time is None and _starts_at_step(signals):
+            classic = classic_metrics(signals, vehicle, float(signals.time[0]))
+            classic["notes"].append(
+                "step steer at the log start: the steer is constant and the yaw rate starts "
+                "from zero, as in a simulated step (declare another with --step-time)"
+            )
     return Result(
         classic=classic,
         signals=signals,
