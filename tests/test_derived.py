@@ -212,7 +212,7 @@ def test_classic_metrics_in_summary_for_a_log_starting_at_the_step() -> None:
     k = v.k_us  # rad per g
     gain = 10.0 / (v.wheelbase + k * 10.0**2 / 9.80665)
     assert step["yaw_rate_gain_per_s"] == pytest.approx(gain, rel=1e-6)
-    # a sine has no step, and --step-time declares one
+    # a sine has no step; --no-classic turns the metrics off
     v, s = sim("under", "sine", duration=4.0)
     assert summary(analyse(s, v))["classic"]["step"] is None
     assert analyse(s, v, Options(classic=False)).classic is None

@@ -186,3 +186,41 @@ def test_exact_kinematics_close_to_small_angle_for_small_angles() -> None:
     exact = analyse(s, v, Options(exact_kinematics=True))
     np.testing.assert_allclose(exact.eps_n, small.eps_n, atol=1e-3)
     assert not np.array_equal(exact.eps_n, small.eps_n)
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")
+@pytest.mark.parametrize("rear", [False, True])
+@pytest.mark.parametrize("exact", [False, True])
+def test_fused_kernel_equals_the_equation_functions(rear: bool, exact: bool, monkeypatch) -> None:
+    monkeypatch.setattr(measures, "BLOCK", 1000)  # several blocks, one partial
+    rng = np.random.default_rng(2)
+    n = 4321
+    x = {c: rng.normal(0, s, n) for c, s in
+         (("steer", 0.02), ("v", 0.5), ("yaw_rate", 0.2), ("fy_front", 800), ("fy_rear", 800))}  # fmt: skip
+    x["u"] = rng.uniform(-2, 30, n)
+    x["steer_rear"] = rng.normal(0, 0.005, n) if rear else None
+    for c, bad in (("v", np.nan), ("u", 0.0), ("yaw_rate", np.inf), ("fy_rear", -np.inf)):
+        x[c][rng.integers(0, n, 40)] = bad
+    x["steer"][100:160] = 0.0
+    x["v"][100:160] = x["yaw_rate"][100:160] = x["fy_front"][100:160] = x["fy_rear"][100:160] = 0.0
+    a, b = 1.2, 1.4
+    out = measures.evaluate(x["steer"], x["u"], x["v"], x["yaw_rate"], x["fy_front"], x["fy_rear"],
+                            a, b, steer_rear=x["steer_rear"], exact=exact)  # fmt: skip
+    sr = 0.0 if x["steer_rear"] is None else x["steer_rear"]
+    reasons = measures.undefined_reasons(
+        x["steer"], x["u"], x["v"], x["yaw_rate"], x["fy_front"], x["fy_rear"], a, b,
+        min_speed=1.0, min_slip=5e-4, min_moment=50.0, steer_rear=sr, exact=exact,
+    )  # fmt: skip
+    und = np.zeros(n, bool)
+    for k, m in reasons.items():
+        np.testing.assert_array_equal(out[k], m, err_msg=k)
+        und |= m
+    assert 100 < und.sum() < n / 2
+    ed = np.where(und, np.nan, measures.eps_d(x["fy_front"], x["fy_rear"], a, b))
+    en = np.where(
+        und, np.nan, measures.eps_n(x["steer"], x["u"], x["v"], x["yaw_rate"], a, b, sr, exact)
+    )
+    assert nan_equal(out["eps_d"], ed) and nan_equal(out["eps_n"], en)
+    assert nan_equal(out["q"], measures.q_ratio(ed, en))
+    assert nan_equal(out["q_s"], measures.q_s(ed, en))
+    np.testing.assert_array_equal(out["q_reliable"], measures.q_reliable(ed, en, 0.05) & ~und)

@@ -243,3 +243,129 @@ def q_s_hysteresis(
     out = trig[idx]
     out[undefined] = np.nan
     return out
+
+
+#: samples per block of the fused kernel: its temporaries stay in the CPU cache
+BLOCK = 1 << 15
+
+
+def evaluate(
+    steer: F64,
+    u: F64,
+    v: F64,
+    yaw_rate: F64,
+    fy_front: F64,
+    fy_rear: F64,
+    a: float,
+    b: float,
+    *,
+    steer_rear: F64 | None = None,
+    epsilon: float = 0.05,
+    floor: float = 1e-9,
+    min_speed: float = 1.0,
+    min_slip: float = 5e-4,
+    min_moment: float = 50.0,
+    q_min_eps_n: float = 0.05,
+    exact: bool = False,
+) -> dict[str, NDArray[np.generic]]:
+    """All per-sample measures in one fused, cache-blocked pass.
+
+    Exactly :func:`eps_d`, :func:`eps_n`, :func:`q_ratio`, :func:`q_s`,
+    :func:`q_reliable` and :func:`undefined_reasons` combined (the tests
+    check equality), but evaluated block by block with in-place operations,
+    so that the temporaries stay in cache: the core runs at a few times the
+    cost of copying its inputs instead of tens. Returns arrays ``eps_d``,
+    ``eps_n`` (NaN where undefined), ``q``, ``q_s`` (NaN where undefined),
+    ``q_reliable``, ``undefined`` and one boolean mask per reason.
+    """
+    n = steer.shape[0]
+    out: dict[str, NDArray[np.generic]] = {k: np.empty(n) for k in ("eps_d", "eps_n", "q", "q_s")}
+    for k in ("q_reliable", "undefined", "missing", "low_speed", "no_slip", "no_moment"):
+        out[k] = np.empty(n, dtype=bool)
+    scratch = [np.empty(min(BLOCK, n)) for _ in range(4)]
+    flags = [np.empty(min(BLOCK, n), dtype=bool) for _ in range(2)]
+    inputs = [steer, u, v, yaw_rate, fy_front, fy_rear] + (
+        [] if steer_rear is None else [steer_rear]
+    )
+    with np.errstate(all="ignore"):
+        for s0 in range(0, n, BLOCK):
+            sl = slice(s0, min(s0 + BLOCK, n))
+            k = sl.stop - sl.start
+            tf, tr, t3, t4 = (x[:k] for x in scratch)
+            f1, f2 = (x[:k] for x in flags)
+            d, uu, vv, r = steer[sl], u[sl], v[sl], yaw_rate[sl]
+            ff, fr = fy_front[sl], fy_rear[sl]
+            missing = out["missing"][sl]
+            np.isfinite(d, out=missing)
+            for x in inputs[1:]:
+                np.isfinite(x[sl], out=f1)
+                missing &= f1
+            np.logical_not(missing, out=missing)
+            # slip angles, eqs. (4)-(5): tf = α_f, tr = α_r
+            np.multiply(r, a, out=tf)
+            tf += vv
+            np.multiply(r, b, out=tr)
+            np.subtract(vv, tr, out=tr)
+            if exact:
+                np.arctan2(tf, uu, out=tf)
+                np.arctan2(tr, uu, out=tr)
+            else:
+                tf /= uu
+                tr /= uu
+            np.subtract(d, tf, out=tf)
+            if steer_rear is None:
+                np.negative(tr, out=tr)
+            else:
+                np.subtract(steer_rear[sl], tr, out=tr)
+            en = out["eps_n"][sl]
+            np.subtract(tf, tr, out=en)
+            np.add(tf, tr, out=t3)  # α_f + α_r
+            en /= t3
+            # ε_d, eq. (1): tf = a·F_yf, tr = b·F_yr
+            np.multiply(ff, a, out=tf)
+            np.multiply(fr, b, out=tr)
+            ed = out["eps_d"][sl]
+            np.subtract(tf, tr, out=ed)
+            tf += tr  # a·F_yf + b·F_yr
+            ed /= tf
+            # validity
+            np.logical_not(missing, out=f2)  # f2: inputs finite
+            low = out["low_speed"][sl]
+            np.less(uu, min_speed, out=low)
+            np.logical_or(low, np.isnan(uu, out=f1), out=low)
+            low &= f2
+            no_slip = out["no_slip"][sl]
+            np.abs(t3, out=t3)
+            np.greater_equal(t3, min_slip, out=no_slip)
+            np.logical_not(no_slip, out=no_slip)  # NaN counts as no slip, like 0/0
+            no_slip &= f2
+            no_slip &= ~low
+            no_mom = out["no_moment"][sl]
+            np.abs(tf, out=tf)
+            np.greater_equal(tf, min_moment, out=no_mom)
+            np.logical_not(no_mom, out=no_mom)
+            no_mom &= f2
+            und = out["undefined"][sl]
+            np.logical_or(missing, low, out=und)
+            und |= no_slip
+            und |= no_mom
+            np.copyto(ed, np.nan, where=und)
+            np.copyto(en, np.nan, where=und)
+            # Q, Q_s and reliability, eqs. (16)-(19)
+            q = out["q"][sl]
+            np.divide(ed, en, out=q)
+            np.subtract(ed, en, out=t3)  # ε_d − ε_n
+            qs = out["q_s"][sl]
+            np.sign(t3, out=qs)
+            np.abs(t3, out=t3)
+            np.abs(en, out=t4)
+            rel = out["q_reliable"][sl]
+            np.greater_equal(t4, q_min_eps_n, out=rel)
+            t4 *= epsilon
+            np.maximum(t4, floor, out=t4)
+            np.greater(t3, t4, out=f1)  # outside the neutral margin
+            qs *= f1
+            np.copyto(qs, np.nan, where=und)
+            np.greater(q, 0.0, out=f1)  # ε_d, ε_n of one sign (ε_n ≠ 0 here)
+            rel &= f1
+    return out

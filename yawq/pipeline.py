@@ -153,35 +153,42 @@ def _starts_at_step(sig: Signals) -> bool:
 
 
 def analyse(signals: Signals, vehicle: Vehicle, options: Options | None = None) -> Result:
-    """Compute the Mavros measures of one log (see ``METHOD.md``)."""
+    """Compute the Mavros measures of one log (see ``METHOD.md``).
+
+    Any finite or non-finite input is accepted: NaN / inf / overflowing
+    samples become ``undefined`` (floating-point warnings are silenced, the
+    masks say where values are unusable). A log needs at least two samples,
+    else it has no duration to assess.
+    """
     opt = options or Options()
-    if len(signals) == 0:
-        raise InputError("no samples", signals.source)
+    if len(signals) < 2:
+        n = len(signals)
+        raise InputError(
+            f"{'no samples' if n == 0 else 'only 1 sample'}: a log needs at least 2 samples "
+            "to have a duration",
+            signals.source,
+        )
+    with np.errstate(all="ignore"):
+        return _analyse(signals, vehicle, opt)
+
+
+def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
     signals = derive(signals, vehicle, opt.convention, opt.lowpass_hz or None)
     signals.require(("steer", "u", "v", "yaw_rate"))
     forces = axle_forces(signals, vehicle, opt.forces, opt.derivative_window_s)
     a, b = vehicle.a, vehicle.b
     steer, u, v, r = (signals.get(c) for c in ("steer", "u", "v", "yaw_rate"))
-    steer_rear = signals.get("steer_rear", 0.0)
 
-    ed = measures.eps_d(forces.front, forces.rear, a, b)
-    en = measures.eps_n(steer, u, v, r, a, b, steer_rear, opt.exact_kinematics)
-    reasons = measures.undefined_reasons(
+    core = measures.evaluate(
         steer, u, v, r, forces.front, forces.rear, a, b,
-        min_speed=opt.min_speed, min_slip=opt.min_slip, min_moment=opt.min_moment,
-        steer_rear=steer_rear, exact=opt.exact_kinematics,
+        steer_rear=signals.channels.get("steer_rear"), epsilon=opt.epsilon,
+        floor=opt.compare_floor, min_speed=opt.min_speed, min_slip=opt.min_slip,
+        min_moment=opt.min_moment, q_min_eps_n=opt.q_min_eps_n, exact=opt.exact_kinematics,
     )  # fmt: skip
-    undefined = np.zeros(len(signals), dtype=bool)
-    for mask in reasons.values():
-        undefined |= mask
-    ed = np.where(undefined, np.nan, ed)
-    en = np.where(undefined, np.nan, en)
-    q = measures.q_ratio(ed, en)
+    ed, en, q, qs, reliable = (core[k] for k in ("eps_d", "eps_n", "q", "q_s", "q_reliable"))
+    reasons = {k: core[k] for k in ("missing", "low_speed", "no_slip", "no_moment")}
     if opt.hysteresis > 0:
         qs = measures.q_s_hysteresis(ed, en, opt.epsilon, opt.hysteresis, opt.compare_floor)
-    else:
-        qs = measures.q_s(ed, en, opt.epsilon, opt.compare_floor)
-    reliable = measures.q_reliable(ed, en, opt.q_min_eps_n) & ~undefined
     codes = state_codes(qs)
     if opt.min_segment_s > 0:
         codes = debounce(signals.time, codes, opt.min_segment_s)
@@ -194,7 +201,7 @@ def analyse(signals: Signals, vehicle: Vehicle, options: Options | None = None) 
     n_missing = counts["missing"]
     if n_missing:
         warnings.append(f"{n_missing} sample(s) with missing or non-finite inputs are undefined")
-    if not (~undefined).any():
+    if core["undefined"].all():
         warnings.append("no sample could be assessed: every sample is undefined")
     classic = None
     if opt.classic:
