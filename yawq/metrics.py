@@ -319,8 +319,14 @@ def _parabolic_peak(t: F64, y: F64, k: int) -> tuple[float, float]:
 
 def _derivative(t: F64, y: F64, window_s: float) -> F64:
     """dy/dt: a quadratic Savitzky-Golay derivative over ``window_s`` on a
-    uniform grid (noise-robust), else ``np.gradient`` (central differences)."""
-    dt = _uniform_dt(t)
+    uniform grid (noise-robust), else ``np.gradient`` (central differences).
+
+    Fewer than 2 samples give NaN; non-finite values (e.g. an overflowing
+    u·r) use ``np.gradient`` too, whose NaN / inf stay local, where the
+    Savitzky-Golay edge fit would refuse the whole array."""
+    if y.size < 2:
+        return np.full(y.shape, np.nan)
+    dt = _uniform_dt(t) if np.isfinite(y).all() else None
     if dt is not None:
         w = _odd_window(window_s, dt, y.size, 5)
         if w is not None:
@@ -999,9 +1005,19 @@ def classic_metrics(
 
     why = []
     us_opts = {k: v for k, v in options.items() if k in us_keys}
+    # quasi-steady cornering needs no more than ~200 Hz: thin long, fast logs
+    # by a stride (the selection and fit are then ~stride times cheaper)
+    stride = 1
+    if t.size > 200_000:
+        rate = (t.size - 1) / max(float(t[-1] - t[0]), 1e-12)
+        stride = max(1, int(rate // 200.0))
+    if stride > 1:
+        notes.append(f"under-steer gradient from every {stride}th sample (~200 Hz)")
     ug = understeer_gradient(
-        d, r, u, ay, vehicle.wheelbase, time=t, yaw_acc=racc, why=why, **us_opts
-    )
+        d[::stride], r[::stride], u[::stride], None if ay is None else ay[::stride],
+        vehicle.wheelbase, time=t[::stride], yaw_acc=None if racc is None else racc[::stride],
+        why=why, **us_opts,
+    )  # fmt: skip
     grad: dict[str, Any] | None = None
     if ug is None:
         notes.extend(why)

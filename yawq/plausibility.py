@@ -28,7 +28,7 @@ def _steady(sig: Signals) -> np.ndarray | None:
         return None
     r = sig.get("yaw_rate")
     try:
-        racc = sig.get("yaw_acc") if sig.has("yaw_acc") else derivative(sig.time, r, 0.2)
+        racc = sig.get("yaw_acc") if sig.has("yaw_acc") else _coarse_derivative(sig.time, r)
     except Exception:  # a log too short to differentiate: no steady check
         return None
     mask = np.isfinite(r) & (sig.get("u") > MIN_SPEED) & (np.abs(racc) < MAX_YAW_ACC)
@@ -36,6 +36,16 @@ def _steady(sig: Signals) -> np.ndarray | None:
     if sig.has("ay"):
         mask &= np.abs(sig.get("ay")) > MIN_AY
     return mask if mask.sum() >= MIN_SAMPLES else None
+
+
+def _coarse_derivative(t: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """dx/dt over 0.2 s, computed at ~100 Hz and interpolated back (cheap on long logs)."""
+    stride = 1
+    if t.size > 100_000:
+        stride = max(1, int((t.size - 1) / max(float(t[-1] - t[0]), 1e-12) // 100.0))
+    if stride == 1:
+        return derivative(t, x, 0.2)
+    return np.interp(t, t[::stride], derivative(t[::stride], x[::stride], 0.2))
 
 
 def _agree(x: np.ndarray, y: np.ndarray) -> float:

@@ -182,7 +182,8 @@ def table_to_signals(
             if name in cmap.channels:
                 raise InputError(_missing(spec.field, name, have), source)
             continue
-        channels[name] = _column_f64(table, spec.field, source, name) * spec.factor
+        values = _column_f64(table, spec.field, source, name)
+        channels[name] = values if spec.factor == 1.0 else values * spec.factor
         used.add(spec.field)
     passthrough = {c: table.column(c).to_numpy(zero_copy_only=False) for c in have if c not in used}
     sig = Signals(

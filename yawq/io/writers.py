@@ -111,10 +111,11 @@ def annotated_table(result: Result) -> pa.Table:
     cols["state"] = pa.DictionaryArray.from_arrays(pa.array(state_idx), pa.array(list(STATES)))
     cols["segment"] = result.segment.astype(np.int32)
     table = pa.table(cols)
+    sett = settings(result)
     meta = {
-        "yawq.settings": settings(result),
+        "yawq.settings": sett,
         META_VEHICLE: result.vehicle.to_dict(),
-        "yawq.version": settings(result)["yawq_version"],
+        "yawq.version": sett["yawq_version"],
         "yawq.source": sig.source,
         "yawq.epsilon": repr(result.options.epsilon),
         "yawq.units": {
@@ -126,14 +127,35 @@ def annotated_table(result: Result) -> pa.Table:
     return table.replace_schema_metadata(_meta(meta))
 
 
+#: Parquet writer settings: zstd, dictionary encoding only for text (state)
+#: columns: trying dictionaries on float columns costs time for nothing
+def parquet_options(table: pa.Table) -> dict[str, Any]:
+    """The ``pq.write_table`` keyword arguments yawq uses for ``table``."""
+    text = [f.name for f in table.schema if pa.types.is_dictionary(f.type) or pa.types.is_string(f.type)]
+    return {"compression": "zstd", "use_dictionary": text}
+
+
 def write_parquet(table: pa.Table, path: Path) -> None:
-    """Parquet with zstd compression."""
-    pq.write_table(table, path, compression="zstd")
+    """Parquet with :func:`parquet_options`."""
+    pq.write_table(table, path, **parquet_options(table))
 
 
 def write_json(obj: dict[str, Any], path: Path) -> None:
-    """Pretty JSON, UTF-8, NaN written as null."""
-    path.write_text(json.dumps(_nan_to_none(obj), indent=2, ensure_ascii=False) + "\n", "utf-8")
+    """Pretty JSON, UTF-8, NaN written as null (see :func:`summary_json_text`)."""
+    path.write_text(summary_json_text(obj), "utf-8")
+
+
+def summary_json_text(obj: dict[str, Any]) -> str:
+    """Indented JSON with one segment per line: readable, and fast for logs with
+    many segments (the C encoder does each line; pretty-printing all of them
+    through Python's encoder costs seconds)."""
+    segments = obj.get("segments")
+    if not isinstance(segments, list) or not segments:
+        return json.dumps(_nan_to_none(obj), indent=2, ensure_ascii=False) + "\n"
+    head = json.dumps(_nan_to_none({**obj, "segments": []}), indent=2, ensure_ascii=False)
+    body = ",\n".join("    " + json.dumps(seg, ensure_ascii=False, allow_nan=False) for seg in segments)
+    marker = '"segments": []'
+    return head.replace(marker, '"segments": [\n' + body + "\n  ]", 1) + "\n"
 
 
 def _nan_to_none(obj: Any) -> Any:
@@ -146,9 +168,14 @@ def _nan_to_none(obj: Any) -> Any:
     return obj
 
 
-def json_text(obj: dict[str, Any], indent: int | None = None) -> str:
-    """The JSON text of ``obj`` (NaN as null)."""
-    return json.dumps(_nan_to_none(obj), indent=indent, ensure_ascii=False)
+def json_text(obj: dict[str, Any]) -> str:
+    """Compact one-line JSON of a summary (NaN as null; segments are always finite)."""
+    segments = obj.get("segments")
+    if isinstance(segments, list):
+        text = json.dumps(_nan_to_none({**obj, "segments": None}), ensure_ascii=False)
+        seg = json.dumps(segments, ensure_ascii=False, allow_nan=False)
+        return text.replace('"segments": null', '"segments": ' + seg, 1)
+    return json.dumps(_nan_to_none(obj), ensure_ascii=False)
 
 
 def write_results(
