@@ -1,0 +1,272 @@
+"""yawq benchmarks: each case against a baseline measured in the same run.
+
+    python benchmarks/bench.py             # full sizes (several minutes, ~6 GB RAM peak)
+    python benchmarks/bench.py --quick     # tiny sizes: correctness only (the test suite runs this)
+    python benchmarks/bench.py --only core,parquet --json results.json
+
+Cases (targets in brackets, as ratios because shared machines are noisy):
+
+- ``core``: the fused measures kernel on N samples vs copying the same six
+  input arrays once, a memory-bound pass [yawq rate ≥ 1/3 of copy rate];
+- ``parquet``: ``yawq analyse`` of an N-row Parquet log (a subprocess: read,
+  analyse, write all outputs) vs pyarrow reading and writing the same
+  columns with the same writer options [≤ 3× the time], at 1/10 and full
+  length (time should grow linearly), with peak RSS against the size of the
+  decoded channels plus outputs [≤ 3×];
+- ``mcap``, ``ros1bag``, ``db3``: ingest of M TwistStamped messages through
+  yawq's reader vs the per-message library decoder (``mcap_ros2``
+  ``iter_decoded_messages``; rosbags ``deserialize_ros1`` / ``deserialize_cdr``)
+  reading the same fields [≥ 8×].
+
+Every timing is the best of ``--repeat`` runs. Data is generated (and cached
+in ``--workdir``); nothing here depends on files outside the repository.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+
+from yawq import measures  # noqa: E402
+from yawq.io.raw import FieldRequest  # noqa: E402
+
+TOPIC = "/vehicle/twist"
+FIELDS = ("twist.linear.x", "twist.linear.y", "twist.angular.z")
+
+
+def best(fn: Callable[[], Any], repeat: int) -> tuple[float, Any]:
+    """Best wall time of ``repeat`` calls, and the last result."""
+    times, out = [], None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return min(times), out
+
+
+def sim_signals(n: int) -> Any:
+    """n samples of the Table 1 under-steer vehicle on a 0.5 Hz sine at 1 kHz."""
+    from yawq.samples import table1_vehicle
+    from yawq.sim import Manoeuvre, simulate
+
+    v = table1_vehicle("under")
+    return v, simulate(v, Manoeuvre(steer="sine", duration=(n - 1) / 1000.0, rate=1000.0))
+
+
+# -- core ---------------------------------------------------------------------------------
+
+
+def case_core(n: int, repeat: int) -> dict[str, Any]:
+    v, s = sim_signals(n)
+    cols = [s.get(c) for c in ("steer", "u", "v", "yaw_rate", "fy_front", "fy_rear")]
+    t_copy, _ = best(lambda: [c.copy() for c in cols], repeat)
+    t_core, out = best(lambda: measures.evaluate(*cols, v.a, v.b), repeat)
+    assert np.isfinite(out["eps_d"]).sum() > 0.9 * n  # it computed something real
+    return {
+        "case": "core", "samples": n,
+        "yawq_samples_per_s": n / t_core, "baseline_samples_per_s": n / t_copy,
+        "baseline": "copy the 6 input arrays once",
+        "ratio": t_copy / t_core, "target": ">= 0.333 (rate ratio)",
+        "ok": t_copy / t_core >= 1 / 3,
+    }  # fmt: skip
+
+
+# -- parquet end to end -------------------------------------------------------------------
+
+
+def _child_rss_run(cmd: list[str]) -> tuple[float, float]:
+    """Wall time and peak RSS (bytes) of a subprocess."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t0
+    err = proc.stderr.read().decode() if proc.stderr else ""
+    if os.waitstatus_to_exitcode(status) != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed: {err}")
+    return wall, usage.ru_maxrss * 1024.0
+
+
+def _make_parquet(n: int, work: Path) -> Path:
+    path = work / f"run_{n}.parquet"
+    if not path.exists():
+        from yawq.io.writers import write_log
+
+        v, s = sim_signals(n)
+        write_log(s, path, v.to_dict())
+    return path
+
+
+BASELINE_RW = """
+import sys, pyarrow.parquet as pq
+sys.path.insert(0, {root!r})
+from yawq.io.writers import parquet_options
+t = pq.read_table(sys.argv[1])
+pq.write_table(t, sys.argv[2], **parquet_options(t))
+"""
+
+
+def case_parquet(n: int, repeat: int, work: Path) -> dict[str, Any]:
+    import pyarrow.parquet as pq
+
+    log = _make_parquet(n, work)
+    out = work / f"out_{n}"
+    base_code = BASELINE_RW.format(root=str(HERE.parent))
+    t_base = min(
+        _child_rss_run([sys.executable, "-c", base_code, str(log), str(work / "copy.parquet")])[0]
+        for _ in range(repeat)
+    )
+    runs = [
+        _child_rss_run([sys.executable, "-m", "yawq", "analyse", str(log), "--out", str(out), "-q"])
+        for _ in range(repeat)
+    ]
+    t_yawq = min(r[0] for r in runs)
+    rss = max(r[1] for r in runs)
+    in_cols = pq.read_schema(log).names
+    annotated = pq.read_metadata(out / f"run_{n}.yawq.parquet")
+    decoded = n * 8 * len(in_cols)  # float64 channels
+    outputs = n * (4 * 8 + 1 + 1 + 4)  # eps_d, eps_n, q, q_s; q_reliable; state; segment
+    assert annotated.num_rows == n
+    return {
+        "case": "parquet", "rows": n, "yawq_s": t_yawq, "baseline_s": t_base,
+        "baseline": "pyarrow read_table + write_table, same columns and writer options",
+        "ratio": t_yawq / t_base, "target": "<= 3 (time ratio)", "ok": t_yawq / t_base <= 3,
+        "peak_rss_mb": rss / 1e6, "decoded_plus_outputs_mb": (decoded + outputs) / 1e6,
+        "rss_ratio": rss / (decoded + outputs), "rss_ok": rss / (decoded + outputs) <= 3,
+    }  # fmt: skip
+
+
+# -- message-log ingest --------------------------------------------------------------------
+
+
+def _make_messages(m: int, fmt: str, work: Path) -> Path:
+    from yawq.io.msgwrite import TopicData, write_message_log
+
+    suffix = {"mcap-ros2": ".mcap", "ros1bag": ".bag", "ros2bag-sqlite3": ""}[fmt]
+    path = work / f"twist_{m}_{fmt}{suffix}"
+    if path.exists():
+        return path
+    rng = np.random.default_rng(1)
+    t = 1_765_530_000_000_000_000 + np.arange(m, dtype=np.int64) * 1_000_000
+    fields = {f: rng.normal(size=m) for f in FIELDS}
+    write_message_log(path, fmt, [TopicData(TOPIC, "geometry_msgs/msg/TwistStamped", t, fields)])
+    return path
+
+
+def _baseline_mcap(path: Path) -> np.ndarray:
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    xs: list[float] = []
+    with path.open("rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _s, _c, _m, msg in reader.iter_decoded_messages(topics=[TOPIC], log_time_order=False):
+            xs.append(msg.twist.linear.x)
+            xs.append(msg.twist.linear.y)
+            xs.append(msg.twist.angular.z)
+    return np.asarray(xs)
+
+
+def _baseline_bag(path: Path, ros: int) -> np.ndarray:
+    from rosbags.highlevel import AnyReader
+
+    from yawq.io.messages import make_typestore
+
+    xs: list[float] = []
+    with AnyReader([path], default_typestore=make_typestore(ros)) as reader:
+        des = reader.typestore.deserialize_ros1 if ros == 1 else reader.typestore.deserialize_cdr
+        for conn, _t, raw in reader.messages(reader.connections):
+            msg = des(raw, conn.msgtype)
+            xs.append(msg.twist.linear.x)
+            xs.append(msg.twist.linear.y)
+            xs.append(msg.twist.angular.z)
+    return np.asarray(xs)
+
+
+def case_ingest(kind: str, m: int, repeat: int, work: Path) -> dict[str, Any]:
+    fmt = {"mcap": "mcap-ros2", "ros1bag": "ros1bag", "db3": "ros2bag-sqlite3"}[kind]
+    path = _make_messages(m, fmt, work)
+    reqs = [FieldRequest(TOPIC, f, "header") for f in FIELDS]
+    if kind == "mcap":
+        from yawq.io.mcap_log import read_mcap as read
+
+        t_base, ref = best(lambda: _baseline_mcap(path), 1)
+        baseline = "mcap_ros2 iter_decoded_messages"
+    else:
+        from yawq.io.ros_bag import read_bag as read
+
+        ros = 1 if kind == "ros1bag" else 2
+        t_base, ref = best(lambda: _baseline_bag(path, ros), 1)
+        baseline = f"rosbags deserialize_{'ros1' if ros == 1 else 'cdr'} per message"
+    t_yawq, got = best(lambda: read(str(path), reqs, warnings=[]), repeat)
+    mine = np.stack([got[r].values for r in reqs], axis=1).ravel()
+    assert np.array_equal(mine, ref), "yawq's reader disagrees with the library decoder"
+    return {
+        "case": kind, "messages": m, "yawq_msgs_per_s": m / t_yawq, "baseline_msgs_per_s": m / t_base,
+        "baseline": baseline, "ratio": t_base / t_yawq, "target": ">= 8 (rate ratio)",
+        "ok": t_base / t_yawq >= 8,
+    }  # fmt: skip
+
+
+# -- main ---------------------------------------------------------------------------------
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="tiny sizes, for the test suite")
+    ap.add_argument("--only", default="core,parquet,mcap,ros1bag,db3")
+    ap.add_argument("--samples", type=int, default=10_000_000)
+    ap.add_argument("--messages", type=int, default=1_000_000)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--workdir", default=None, help="where generated data is cached")
+    ap.add_argument("--json", default=None, help="also write the results here")
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.samples, args.messages, args.repeat = 20_000, 3_000, 1
+    work = Path(args.workdir or tempfile.mkdtemp(prefix="yawq-bench-"))
+    work.mkdir(parents=True, exist_ok=True)
+    only = args.only.split(",")
+    results = []
+    if "core" in only:
+        results.append(case_core(args.samples, args.repeat))
+    if "parquet" in only:
+        results.append(case_parquet(max(args.samples // 10, 2), args.repeat, work))
+        results.append(case_parquet(args.samples, args.repeat, work))
+        small, big = results[-2], results[-1]
+        big["growth_10x"] = big["yawq_s"] / small["yawq_s"]
+        big["rss_growth_10x"] = big["peak_rss_mb"] / small["peak_rss_mb"]
+    for kind in ("mcap", "ros1bag", "db3"):
+        if kind in only:
+            results.append(case_ingest(kind, args.messages, args.repeat, work))
+    for r in results:
+        extra = ""
+        if r["case"] == "parquet":
+            extra = (f"  peak RSS {r['peak_rss_mb']:.0f} MB = {r['rss_ratio']:.2f}x decoded+outputs "
+                     f"({'ok' if r['rss_ok'] else 'MISSED'})")  # fmt: skip
+            if "growth_10x" in r:
+                extra += f"; 10x length: time x{r['growth_10x']:.1f}, RSS x{r['rss_growth_10x']:.1f}"
+        size = r.get("samples") or r.get("rows") or r.get("messages")
+        print(f"{r['case']:8} n={size:>10,}  ratio {r['ratio']:7.2f}  target {r['target']:<24} "
+              f"{'ok' if r['ok'] else 'MISSED'}{extra}")  # fmt: skip
+    if args.json:
+        Path(args.json).write_text(json.dumps(results, indent=2))
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"(bench process peak RSS {peak:.0f} MB; data in {work})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
