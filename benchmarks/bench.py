@@ -225,7 +225,9 @@ def case_ingest(kind: str, m: int, repeat: int, work: Path) -> dict[str, Any]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--quick", action="store_true", help="tiny sizes, for the test suite")
     ap.add_argument("--only", default="core,parquet,mcap,ros1bag,db3")
     ap.add_argument("--samples", type=int, default=10_000_000)
@@ -257,7 +259,9 @@ def main(argv: list[str] | None = None) -> int:
             extra = (f"  peak RSS {r['peak_rss_mb']:.0f} MB = {r['rss_ratio']:.2f}x decoded+outputs "
                      f"({'ok' if r['rss_ok'] else 'MISSED'})")  # fmt: skip
             if "growth_10x" in r:
-                extra += f"; 10x length: time x{r['growth_10x']:.1f}, RSS x{r['rss_growth_10x']:.1f}"
+                extra += (
+                    f"; 10x length: time x{r['growth_10x']:.1f}, RSS x{r['rss_growth_10x']:.1f}"
+                )
         size = r.get("samples") or r.get("rows") or r.get("messages")
         print(f"{r['case']:8} n={size:>10,}  ratio {r['ratio']:7.2f}  target {r['target']:<24} "
               f"{'ok' if r['ok'] else 'MISSED'}{extra}")  # fmt: skip

@@ -227,7 +227,12 @@ def test_folders_globs_and_name_collisions(tmp_path: Path) -> None:
 
 def test_sidecar_vehicle_and_map_beside_the_log(tmp_path: Path) -> None:
     # run.csv + run.toml: no --vehicle needed; a ROS 1 bag + its .toml with [channels]
-    for name in ("table1_under.csv", "table1_under.toml", "table1_under_ros1.bag", "table1_under_ros1.toml"):
+    for name in (
+        "table1_under.csv",
+        "table1_under.toml",
+        "table1_under_ros1.bag",
+        "table1_under_ros1.toml",
+    ):
         shutil.copy(SAMPLES / name, tmp_path)
     res = cli("analyse", str(tmp_path / "table1_under.csv"), "--json", "--no-write")
     assert res.exit_code == 0, res.output
@@ -238,3 +243,30 @@ def test_sidecar_vehicle_and_map_beside_the_log(tmp_path: Path) -> None:
     (tmp_path / "table1_under_ros1.toml").unlink()
     res = cli("analyse", str(tmp_path / "table1_under_ros1.bag"), "--no-write")
     assert res.exit_code == 2 and "needs a channel map" in res.stderr
+
+
+def test_dask_cluster_gives_results_identical_to_serial(logs: Path, tmp_path: Path) -> None:
+    distributed = pytest.importorskip("distributed")
+    serial, remote = tmp_path / "s", tmp_path / "d"
+    assert cli("analyse", str(logs), "--out", str(serial)).exit_code == 0
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None, host="127.0.0.1") as cluster:  # fmt: skip
+        res = cli(
+            "analyse",
+            str(logs),
+            "--out",
+            str(remote),
+            "--scheduler",
+            cluster.scheduler_address,
+            "--json",
+        )
+    assert res.exit_code == 0, res.output
+    assert len(res.stdout.strip().splitlines()) == 3
+    for name in sorted(p.name for p in serial.iterdir()):
+        a, b = serial / name, remote / name
+        if name.endswith(".parquet"):
+            assert pq.read_table(a).equals(pq.read_table(b))
+        else:
+            assert a.read_bytes() == b.read_bytes()
+    res = cli("analyse", str(logs), "--no-write", "--scheduler", "tcp://127.0.0.1:9")
+    assert res.exit_code == 2 and "cannot reach the Dask scheduler" in res.stderr

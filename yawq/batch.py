@@ -286,14 +286,20 @@ def _process_star(args: tuple[str, Prepared, str]) -> LogReport:
     return process(*args)
 
 
-def run_many(paths: list[str], prep: Prepared, jobs: int = 1) -> Iterator[LogReport]:
-    """Reports for ``paths`` in input order; ``jobs > 1`` uses that many processes.
+def run_many(
+    paths: list[str], prep: Prepared, jobs: int = 1, scheduler: str | None = None
+) -> Iterator[LogReport]:
+    """Reports for ``paths`` in input order; ``jobs > 1`` uses that many local
+    processes, ``scheduler`` a Dask distributed cluster (its address).
 
     Each log is analysed independently and deterministically, so results do
-    not depend on ``jobs``. One bad log does not stop the others.
+    not depend on ``jobs`` or the cluster. One bad log does not stop the others.
     """
     stems = output_stems(paths)
     work = [(p, prep, stems[p]) for p in paths]
+    if scheduler is not None:
+        yield from _run_dask(work, scheduler)
+        return
     if jobs <= 1 or len(paths) <= 1:
         for item in work:
             yield _process_star(item)
@@ -336,3 +342,23 @@ def _trace_on_grid(trace: str, man: Manoeuvre) -> np.ndarray:
             trace,
         )
     return np.interp(grid, sig.time, sig.get("steer"))
+
+
+def _run_dask(work: list[tuple[str, Prepared, str]], scheduler: str) -> Iterator[LogReport]:
+    """Per-log work on a Dask distributed cluster; results come back in input order.
+
+    Workers need yawq installed and must see the logs and the output folder
+    under the same paths (a shared file system).
+    """
+    try:
+        from distributed import Client
+    except ImportError:
+        raise UsageError("--scheduler needs Dask: pip install 'yawq[dask]'") from None
+    try:
+        client = Client(scheduler, timeout="10s")
+    except (OSError, TimeoutError) as exc:
+        raise UsageError(f"cannot reach the Dask scheduler at {scheduler} ({exc})") from None
+    with client:
+        futures = client.map(_process_star, work, pure=False)
+        for fut in futures:
+            yield fut.result()

@@ -201,6 +201,14 @@ def analyse(
     jobs: Annotated[
         int, typer.Option("--jobs", "-j", help="Parallel processes for many logs.")
     ] = 1,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            "--scheduler",
+            help="Dask scheduler address (tcp://host:8786): run the logs on a cluster "
+            "(needs yawq[dask]).",
+        ),
+    ] = None,
     plot: Annotated[
         bool, typer.Option("--plot", help="Also write <stem>.png with the paper's panels.")
     ] = False,
@@ -262,7 +270,7 @@ def analyse(
                 raise UsageError("reading a log from stdin (-) needs --format csv or parquet")
             reports = iter([process("-", prep, "stdin", sys.stdin.buffer.read())])
         else:
-            reports = run_many(paths, prep, jobs)
+            reports = run_many(paths, prep, jobs, scheduler)
         verdicts = []
         collected = []
         for rep in _progress(reports, len(paths), quiet):
