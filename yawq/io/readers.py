@@ -7,7 +7,6 @@ ROS 1 / ROS 2 bags) map topic fields and are aligned on one time base.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -124,8 +123,8 @@ def _read_message_log(
     reader, meta_reader = _message_backend(fmt)
     metadata: dict[str, Any] = meta_reader(path) if meta_reader else {}
     emb = metadata.get("yawq", {})
-    vehicle = _json_entry(emb, "vehicle", path)
-    emb_map = _json_entry(emb, "channels", path)
+    vehicle = embedded_json(emb, "vehicle", path)
+    emb_map = embedded_json(emb, "channels", path)
     cmap = channel_map or _map_from(emb_map, path) or fallback_map
     if cmap is None or not cmap.is_message_map:
         raise InputError(
@@ -154,15 +153,3 @@ def _read_message_log(
     signals.provenance["map"] = cmap.to_dict()
     signals.provenance["clocks"] = clocks
     return LoadedLog(signals, fmt, vehicle, emb_map, metadata)
-
-
-def _json_entry(meta: dict[str, str], key: str, path: str) -> dict[str, Any] | None:
-    if key not in meta:
-        return None
-    try:
-        value = json.loads(meta[key])
-    except json.JSONDecodeError:
-        raise InputError(f"embedded '{key}' metadata is not valid JSON", path) from None
-    if not isinstance(value, dict):
-        raise InputError(f"embedded '{key}' metadata must be a JSON object", path)
-    return value
