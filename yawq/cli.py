@@ -347,12 +347,14 @@ def plot(
         str, typer.Argument(help="An annotated <stem>.yawq.parquet from yawq analyse.")
     ],
     output: Annotated[str, typer.Option("--output", "-o", help="PNG file to write.")],
+    start: Annotated[float | None, typer.Option(help="Only from this time [s].")] = None,
+    end: Annotated[float | None, typer.Option(help="Only up to this time [s].")] = None,
 ) -> None:
     """Draw the paper's panels (steer and yaw rate, ε_d and ε_n, Q, state) from an annotated file."""
     from .plot import load_annotated_figure, save_png
 
     with _errors(lambda: annotated):
-        fig = load_annotated_figure(annotated)
+        fig = load_annotated_figure(annotated, start, end)
         save_png(fig, output, inputs=[annotated])
         _err(f"yawq: wrote {output}")
 

@@ -459,8 +459,11 @@ def save_png(fig: Figure, path: str | Path, inputs: list[str] | None = None) -> 
     return target
 
 
-def load_annotated_figure(path: str | Path) -> Figure:
-    """The figure of an annotated ``*.yawq.parquet`` file (clear errors otherwise)."""
+def load_annotated_figure(
+    path: str | Path, start: float | None = None, end: float | None = None
+) -> Figure:
+    """The figure of an annotated ``*.yawq.parquet`` file, optionally of the time
+    window [start, end] s only (clear errors otherwise)."""
     from .errors import InputError
     from .io.tabular import read_parquet_table
 
@@ -475,4 +478,15 @@ def load_annotated_figure(path: str | Path) -> Figure:
             "(run yawq analyse first; plot reads <stem>.yawq.parquet)",
             path,
         )
+    if start is not None or end is not None:
+        import pyarrow.compute as pc
+
+        t = table.column("time")
+        keep = pc.and_(
+            pc.greater_equal(t, -np.inf if start is None else start),
+            pc.less_equal(t, np.inf if end is None else end),
+        )
+        table = table.filter(keep)
+        if table.num_rows < 2:
+            raise InputError(f"fewer than 2 samples between {start} and {end} s", path)
     return figure(table.replace_schema_metadata(meta_table.metadata))
