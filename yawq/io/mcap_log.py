@@ -42,6 +42,17 @@ from mcap.records import Channel, Chunk, Footer, Message, Metadata, Schema
 from mcap.stream_reader import breakup_chunk
 
 from yawq.errors import InputError
+from yawq.io.bulk import (
+    BulkUnavailableError,
+    Decoded,
+    Plan,
+    assemble,
+    decode,
+    fall_back,
+    make_plan,
+    mcap_batches,
+    resolve_decoder,
+)
 from yawq.io.messages import (
     SeriesCollector,
     check_clock,
@@ -86,7 +97,8 @@ def _strip_includes(idl: str) -> str:
     return "\n".join(line for line in idl.splitlines() if not line.lstrip().startswith("#include"))
 
 
-def _idl_decoder(schema: Schema) -> Decoder:
+def _idl_types(schema: Schema) -> tuple[dict[str, Any], str]:
+    """Field definitions from a ``ros2idl`` schema (plus Humble types it uses) and its type."""
     from rosbags.typesys import Stores, get_types_from_idl, get_typestore
 
     text = schema.data.decode()
@@ -104,9 +116,16 @@ def _idl_decoder(schema: Schema) -> Decoder:
         types.update(get_types_from_idl(_strip_includes(part)))
     base = get_typestore(Stores.ROS2_HUMBLE)
     missing = _missing_refs(types, base.fielddefs)
-    store = get_typestore(Stores.EMPTY)
-    store.register({**{k: base.fielddefs[k] for k in missing}, **types})
     name = normalize_msgtype(schema.name)
+    return {**{k: base.fielddefs[k] for k in missing}, **types}, name
+
+
+def _idl_decoder(schema: Schema) -> Decoder:
+    from rosbags.typesys import Stores, get_typestore
+
+    defs, name = _idl_types(schema)
+    store = get_typestore(Stores.EMPTY)
+    store.register(defs)
     if name not in store.fielddefs:
         raise ValueError(f"the IDL defines no type {name!r}")
 
@@ -114,6 +133,17 @@ def _idl_decoder(schema: Schema) -> Decoder:
         return store.deserialize_cdr(data, name)
 
     return decode
+
+
+def _msg_types(schema: Schema, ros_version: int) -> tuple[dict[str, Any], str]:
+    """Field definitions from a ``ros2msg``/``ros1msg`` schema (plus known types it uses)."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    name = normalize_msgtype(schema.name)
+    types = dict(get_types_from_msg(schema.data.decode(), name))
+    base = get_typestore(Stores.ROS1_NOETIC if ros_version == 1 else Stores.ROS2_HUMBLE)
+    missing = _missing_refs(types, base.fielddefs)
+    return {**{k: base.fielddefs[k] for k in missing}, **types}, name
 
 
 def _missing_refs(types: dict[str, Any], known: dict[str, Any]) -> set[str]:
@@ -228,6 +258,7 @@ class _Scan:
     counts: dict[int, int] | None = None  # messages per channel id, from statistics
     damage: str | None = None  # why the index could not be used / where reading stopped
     linear: bool = False
+    summary: Any = None  # the mcap Summary when the index is usable
 
 
 def _open_summary(f: IO[bytes], scan: _Scan) -> SeekingReader | None:
@@ -244,6 +275,7 @@ def _open_summary(f: IO[bytes], scan: _Scan) -> SeekingReader | None:
         return None
     if summary is None or not summary.chunk_indexes or not summary.channels:
         return None  # valid file without index: read linearly, no warning
+    scan.summary = summary
     scan.schemas = dict(summary.schemas)
     scan.channels = dict(summary.channels)
     if summary.statistics is not None:
@@ -355,6 +387,8 @@ def read_mcap(
     path: str | Path,
     requests: list[FieldRequest],
     warnings: list[str] | None = None,
+    *,
+    decoder: str | None = None,
 ) -> dict[FieldRequest, RawSeries]:
     """Read the requested fields of an MCAP file.
 
@@ -365,6 +399,11 @@ def read_mcap(
             truncated/damaged file read up to the damage, all-zero header
             stamps replaced by log time). When None, they go to
             :func:`warnings.warn`.
+        decoder: ``auto`` (bulk numpy decoding where the layout allows, else
+            the library decoders), ``bulk`` (raise
+            :class:`yawq.io.bulk.BulkUnavailableError` rather than fall back) or
+            ``library``; None: ``$YAWQ_DECODER`` or
+            :data:`yawq.io.bulk.DEFAULT_DECODER`.
 
     Returns:
         One :class:`RawSeries` per request, in file order.
@@ -373,6 +412,7 @@ def read_mcap(
         InputError: the file is not a usable MCAP file, or a topic/field is
             missing, empty or cannot be decoded.
     """
+    mode = resolve_decoder(decoder)
     p = _check_file(path)
     for req in requests:
         check_clock(req, p)
@@ -386,13 +426,19 @@ def read_mcap(
             if reader is not None:
                 _check_topics(scan, topics, p, complete=True)
                 try:
-                    result = _collect(_iter_indexed(reader, topics), scan, requests, p, found)
-                except InputError:
+                    done = {} if mode == "library" else _read_bulk(f, scan, requests, p, mode)
+                    rest = topics - set(done)
+                    messages = _iter_indexed(reader, rest) if rest else iter(())
+                    result = _collect(messages, scan, requests, p, found, done=done)
+                except (InputError, BulkUnavailableError):
                     raise
                 except Exception as exc:
                     scan = _Scan(damage=f"damaged chunk ({_short(exc)})")
                     found.clear()
             if result is None:
+                if mode == "bulk":
+                    why = scan.damage or "the file has no chunk index"
+                    raise BulkUnavailableError(f"{p}: {why}; only the library decoder reads it")
                 messages = _linear(f, scan, topics)
                 result = _collect(messages, scan, requests, p, found, partial=True)
                 if scan.damage:
@@ -401,6 +447,81 @@ def read_mcap(
         raise InputError(f"cannot read file: {exc.strerror or exc}", p) from None
     _emit(found, warnings)
     return result
+
+
+def _bulk_plan(
+    channels: list[Channel], scan: _Scan, reqs: list[FieldRequest], decoders: _Decoders
+) -> Plan:
+    """The bulk plan for one topic (its channels must share one schema)."""
+    encodings = {c.message_encoding for c in channels}
+    schema_ids = {c.schema_id for c in channels}
+    if len(encodings) != 1 or len(schema_ids) != 1:
+        raise BulkUnavailableError("the topic's channels differ in schema or encoding")
+    schema = scan.schemas.get(schema_ids.pop())
+    encoding = encodings.pop()
+    if schema is None:
+        raise BulkUnavailableError(f"message encoding {encoding!r} without a schema")
+    kind = (encoding, schema.encoding)
+    if kind not in (("cdr", "ros2msg"), ("cdr", "ros2idl"), ("ros1", "ros1msg")):
+        raise BulkUnavailableError(f"no bulk decoder for {encoding}/{schema.encoding}")
+    for channel in channels:  # the library decoder must accept the schema (same errors)
+        decoders.get(schema, channel)
+    try:
+        if kind == ("cdr", "ros2msg"):
+            (defs, name), cdr, library = _msg_types(schema, 2), True, "mcap_ros2"
+        elif kind == ("cdr", "ros2idl"):
+            (defs, name), cdr, library = _idl_types(schema), True, "rosbags"
+        else:
+            (defs, name), cdr, library = _msg_types(schema, 1), False, "genpy"
+    except Exception as exc:
+        raise BulkUnavailableError(
+            f"cannot parse the schema for bulk decoding ({_short(exc)})"
+        ) from None
+    return make_plan(
+        defs,
+        name,
+        [r.field for r in reqs],
+        cdr=cdr,
+        want_stamp=any(r.clock == "header" for r in reqs),
+        library=library,
+    )
+
+
+def _read_bulk(
+    f: IO[bytes], scan: _Scan, requests: list[FieldRequest], p: Path, mode: str
+) -> dict[str, Decoded]:
+    """Bulk-decode every requested topic that allows it (the rest: library decoders)."""
+    by_topic: dict[str, list[FieldRequest]] = {}
+    for req in dict.fromkeys(requests):
+        by_topic.setdefault(req.topic, []).append(req)
+    decoders = _Decoders(p)
+    plans: dict[str, Plan] = {}
+    channel_ids: dict[str, list[int]] = {}
+    for topic, reqs in by_topic.items():
+        channels = [c for c in scan.channels.values() if c.topic == topic]
+        try:
+            plans[topic] = _bulk_plan(channels, scan, reqs, decoders)
+        except BulkUnavailableError as exc:
+            fall_back(mode, f"{p}: topic {topic}", exc)
+            continue
+        channel_ids[topic] = [c.id for c in channels]
+    if not plans:
+        return {}
+    try:
+        batches = mcap_batches(f, scan.summary.chunk_indexes, channel_ids)
+        done, failed = decode(batches, plans)
+    except Exception as exc:  # damaged chunks etc.: the library path judges
+        fall_back(
+            mode,
+            str(p),
+            exc if isinstance(exc, BulkUnavailableError) else BulkUnavailableError(_short(exc)),
+        )
+        return {}
+    for topic, exc in failed.items():
+        fall_back(mode, f"{p}: topic {topic}", exc)
+    for topic in set(plans) - set(done) - set(failed):
+        fall_back(mode, f"{p}: topic {topic}", BulkUnavailableError("no messages in the index"))
+    return done
 
 
 def _damage_warning(scan: _Scan, result: dict[FieldRequest, RawSeries]) -> str:
@@ -431,16 +552,19 @@ def _collect(
     found: list[str],
     *,
     partial: bool = False,
+    done: dict[str, Decoded] | None = None,
 ) -> dict[FieldRequest, RawSeries]:
+    """Decode ``messages`` with the library decoders; ``done`` topics are bulk-decoded already."""
+    done = done or {}
     decoders = _Decoders(p)
     by_topic: dict[str, list[FieldRequest]] = {}
     for req in dict.fromkeys(requests):
         by_topic.setdefault(req.topic, []).append(req)
     collectors: dict[FieldRequest, SeriesCollector] = {}
-    counts: dict[str, int] = dict.fromkeys(by_topic, 0)
+    counts: dict[str, int] = {t: 0 for t in by_topic if t not in done}
     for schema, channel, message in messages:
         reqs = by_topic.get(channel.topic)
-        if not reqs:
+        if not reqs or channel.topic in done:
             continue
         msg = _decode(
             decoders.get(schema, channel), message.data, channel, counts[channel.topic], p
@@ -460,7 +584,7 @@ def _collect(
         if n == 0:
             extra = " in the readable part of this damaged file" if scan.damage else ""
             raise InputError(f"topic {topic} has no messages{extra}", p)
-    return {req: collectors[req].result(found) for req in dict.fromkeys(requests)}
+    return assemble(requests, collectors, done, found)
 
 
 def inventory_mcap(path: str | Path) -> LogInventory:

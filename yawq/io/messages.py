@@ -336,23 +336,41 @@ class SeriesCollector:
 
     def result(self, warnings: list[str] | None = None) -> RawSeries:
         """The collected samples; ``warnings`` receives clock fall-back notes."""
-        values = np.array(self._values, dtype=np.float64)
-        log = np.array(self._log, dtype=np.int64)
-        clock = self.request.clock
-        if clock == "publish":
-            return RawSeries(self.request, np.array(self._publish, dtype=np.int64), values, clock)
-        if clock == "log":
-            return RawSeries(self.request, log, values, "log")
-        if self._stamp is None:
-            return RawSeries(self.request, log, values, "log")
-        header = np.array(self._header, dtype=np.int64)
-        if header.size and not header.any():
-            if warnings is not None:
-                warnings.append(
-                    f"{self.request.topic}: every header stamp is zero; using log time instead"
-                )
-            return RawSeries(self.request, log, values, "log")
-        return RawSeries(self.request, header, values, "header")
+        return make_series(
+            self.request,
+            np.array(self._values, dtype=np.float64),
+            np.array(self._log, dtype=np.int64),
+            np.array(self._publish, dtype=np.int64) if self.request.clock == "publish" else None,
+            None if self._stamp is None else np.array(self._header, dtype=np.int64),
+            warnings,
+        )
+
+
+def make_series(
+    request: FieldRequest,
+    values: np.ndarray,
+    log_ns: np.ndarray,
+    publish_ns: np.ndarray | None,
+    header_ns: np.ndarray | None,
+    warnings: list[str] | None = None,
+) -> RawSeries:
+    """A :class:`RawSeries` from decoded columns, applying the clock rules.
+
+    ``header_ns`` is None for messages without a header stamp; ``header``
+    then falls back to ``log``, as it does when every stamp is zero (with a
+    note in ``warnings``). ``publish_ns`` is needed only for the publish clock.
+    """
+    clock = request.clock
+    if clock == "publish":
+        assert publish_ns is not None
+        return RawSeries(request, publish_ns, values, clock)
+    if clock == "log" or header_ns is None:
+        return RawSeries(request, log_ns, values, "log")
+    if header_ns.size and not header_ns.any():
+        if warnings is not None:
+            warnings.append(f"{request.topic}: every header stamp is zero; using log time instead")
+        return RawSeries(request, log_ns, values, "log")
+    return RawSeries(request, header_ns, values, "header")
 
 
 # ------------------------------------------------------- non-standard types

@@ -77,7 +77,8 @@ class TopicData:
     publish time is ``t_ns + publish_offset_ns`` (default: the log time).
     ``fields`` maps dotted paths (``twist.linear.x``, ``data``,
     ``orientation_covariance.4``) to one value per message; every other field
-    keeps its zero/default value.
+    keeps its zero/default value. ``frame_ids`` (optional, one string per
+    message) sets ``header.frame_id`` of types with a header (default: empty).
     """
 
     topic: str
@@ -86,6 +87,7 @@ class TopicData:
     fields: dict[str, np.ndarray] = field(default_factory=dict)
     log_offset_ns: np.ndarray | None = None
     publish_offset_ns: np.ndarray | None = None
+    frame_ids: list[str] | None = None
 
     def log_times(self) -> np.ndarray:
         """Log time of each message, int64 ns."""
@@ -164,6 +166,7 @@ class _Builder:
         ):
             self.stamp = ("stamp",)
         self.has_seq = "header" in names and ros_version == 1
+        self.has_header = "header" in names
 
     def _resolve(self, path: str) -> tuple[str | int, ...]:
         node_t = _nodes()
@@ -233,9 +236,11 @@ class _Builder:
                     kwargs[name] = [self.default(sub_arg, f"{where}.{k}.") for k in range(n)]
         return self.store.types[typ](**kwargs)
 
-    def build(self, index: int, t_ns: int, values: list[Any]) -> Any:
+    def build(self, index: int, t_ns: int, values: list[Any], frame_id: str | None = None) -> Any:
         """Message ``index`` stamped ``t_ns`` with one value per target path."""
         msg = self.default(self.msgtype)
+        if frame_id:
+            msg.header.frame_id = frame_id
         if self.stamp is not None:
             stamp = msg
             for part in self.stamp:
@@ -504,18 +509,23 @@ def _check(topics: list[TopicData]) -> None:
         for arr in (td.log_offset_ns, td.publish_offset_ns):
             if arr is not None and len(arr) != n:
                 raise ValueError(f"{td.topic}: offset array length differs from t_ns")
+        if td.frame_ids is not None and len(td.frame_ids) != n:
+            raise ValueError(f"{td.topic}: frame_ids has {len(td.frame_ids)} values, t_ns has {n}")
 
 
 def _messages(store: Any, td: TopicData, ros_version: int) -> Iterator[Any]:
     msgtype = normalize_msgtype(td.msgtype)
     paths = list(td.fields)
     builder = _Builder(store, msgtype, paths, ros_version)
+    frames = td.frame_ids
+    if frames is not None and any(frames) and not builder.has_header:
+        raise ValueError(f"{td.topic}: {msgtype} has no header for frame_ids")
     columns = [np.asarray(td.fields[p]) for p in paths]
     casts = [_leaf_base(store, msgtype, p) for p in paths]
     t_ns = np.asarray(td.t_ns, dtype=np.int64)
     for i in range(len(t_ns)):
         values = [_cast(c, col[i]) for c, col in zip(casts, columns, strict=True)]
-        yield builder.build(i, int(t_ns[i]), values)
+        yield builder.build(i, int(t_ns[i]), values, None if frames is None else frames[i])
 
 
 def _leaf_base(store: Any, msgtype: str, path: str) -> str:

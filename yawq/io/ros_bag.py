@@ -32,6 +32,21 @@ from pathlib import Path
 from typing import Any
 
 from yawq.errors import InputError
+from yawq.io.bulk import (
+    BulkUnavailableError,
+    Decoded,
+    Plan,
+    Ros1Bag,
+    assemble,
+    concat,
+    db3_batch,
+    decode,
+    fall_back,
+    make_plan,
+    mcap_batches,
+    resolve_decoder,
+    ros1_typestore,
+)
 from yawq.io.messages import (
     SeriesCollector,
     check_clock,
@@ -115,6 +130,33 @@ def _closure(fielddefs: dict[str, Any], name: str) -> dict[str, Any]:
     return out
 
 
+def fill_types(store: Any, msgtypes: set[str], ros1: bool) -> dict[str, str]:
+    """Register the types in ``msgtypes`` that ``store`` lacks from yawq's known types.
+
+    Returns ``{msgtype: why}`` for the types that stay undecodable.
+    """
+    unknown: dict[str, str] = {}
+    missing = msgtypes - set(store.fielddefs)
+    if not missing:
+        return unknown
+    fallback = make_typestore(1 if ros1 else 2)
+    add: dict[str, Any] = {}
+    for typ in sorted(missing):
+        if typ not in fallback.fielddefs:
+            unknown[typ] = f"type {typ} is not defined in the bag and is not a known type"
+            continue
+        add.update(
+            {k: v for k, v in _closure(fallback.fielddefs, typ).items() if k not in store.fielddefs}
+        )
+    if add:
+        try:
+            store.register(add)
+        except Exception as exc:  # conflicting definitions etc.
+            for typ in missing:
+                unknown.setdefault(typ, f"cannot register type {typ}: {_short(exc)}")
+    return unknown
+
+
 class _Bag:
     """An open AnyReader plus what yawq needs around it."""
 
@@ -127,29 +169,11 @@ class _Bag:
         self._fill_types()
 
     def _fill_types(self) -> None:
-        store = self.reader.typestore
-        missing = {c.msgtype for c in self.reader.connections} - set(store.fielddefs)
-        if not missing:
-            return
-        fallback = make_typestore(1 if self.ros1 else 2)
-        add: dict[str, Any] = {}
-        for typ in sorted(missing):
-            if typ not in fallback.fielddefs:
-                self.unknown[typ] = f"type {typ} is not defined in the bag and is not a known type"
-                continue
-            add.update(
-                {
-                    k: v
-                    for k, v in _closure(fallback.fielddefs, typ).items()
-                    if k not in store.fielddefs
-                }
+        self.unknown.update(
+            fill_types(
+                self.reader.typestore, {c.msgtype for c in self.reader.connections}, self.ros1
             )
-        if add:
-            try:
-                store.register(add)
-            except Exception as exc:  # conflicting definitions etc.
-                for typ in missing:
-                    self.unknown.setdefault(typ, f"cannot register type {typ}: {_short(exc)}")
+        )
 
     @property
     def topics(self) -> dict[str, Any]:
@@ -218,6 +242,8 @@ def read_bag(
     path: str | Path,
     requests: list[FieldRequest],
     warnings: list[str] | None = None,
+    *,
+    decoder: str | None = None,
 ) -> dict[FieldRequest, RawSeries]:
     """Read the requested fields of a ROS 1 or ROS 2 bag.
 
@@ -226,53 +252,224 @@ def read_bag(
         requests: Fields wanted; only their topics are read.
         warnings: Receives notes that did not stop reading (see
             :func:`yawq.io.mcap_log.read_mcap`); None sends them to warnings.warn.
+        decoder: ``auto``, ``bulk`` or ``library`` (see
+            :func:`yawq.io.mcap_log.read_mcap`).
 
     Raises:
         InputError: unusable bag, missing/empty topic, missing field, unknown
             type, or the ``publish`` clock (bags have none).
     """
+    mode = resolve_decoder(decoder)
     for req in requests:
         check_clock(req, path)
     found: list[str] = []
+    by_topic: dict[str, list[FieldRequest]] = {}
+    for req in dict.fromkeys(requests):
+        by_topic.setdefault(req.topic, []).append(req)
+    p, ros1 = _resolve(path, [])
+    done: dict[str, Decoded] = {}
+    if ros1 and mode != "library":
+        done = _ros1_bulk(p, Path(path), by_topic, mode)
+    if ros1 and not set(by_topic) - set(done):
+        result = assemble(requests, {}, done, found)
+        _emit(found, warnings)
+        return result
     with _open(path) as bag:
         found.extend(bag.notes)
-        topics = bag.topics
-        by_topic: dict[str, list[FieldRequest]] = {}
-        for req in dict.fromkeys(requests):
-            by_topic.setdefault(req.topic, []).append(req)
-        for topic in sorted(by_topic):
-            if topic not in topics:
-                raise InputError(f"topic {topic} not found; topics: {bag.topic_line()}", bag.path)
-            info = topics[topic]
-            for req in by_topic[topic]:
-                if req.clock == "publish":
-                    raise InputError(
-                        f"{topic}: ROS bags record no publish time; use clock 'header' or 'log'",
-                        bag.path,
-                    )
-            if info.msgcount == 0:
-                raise InputError(f"topic {topic} has no messages", bag.path)
-            typ = info.msgtype or ""
-            if typ in bag.unknown:
-                raise InputError(f"topic {topic}: {bag.unknown[typ]}", bag.path)
-        conns = [c for t in by_topic for c in topics[t].connections]
-        collectors: dict[FieldRequest, SeriesCollector] = {}
-        counts = dict.fromkeys(by_topic, 0)
-        for conn, timestamp, raw in bag.messages(conns):
-            msg = bag.decode(raw, conn, counts[conn.topic])
-            counts[conn.topic] += 1
-            for req in by_topic[conn.topic]:
-                col = collectors.get(req)
-                if col is None:
-                    col = SeriesCollector(req, bag.path, conn.msgtype, has_publish=False)
-                    collectors[req] = col
-                col.add(msg, timestamp)
-        for topic, n in counts.items():
-            if n == 0:
-                raise InputError(f"topic {topic} has no messages", bag.path)
-        result = {req: collectors[req].result(found) for req in dict.fromkeys(requests)}
+        _check_requests(bag, by_topic)
+        if not ros1 and mode != "library":
+            done = _ros2_bulk(bag, by_topic, mode)
+        rest = {t: reqs for t, reqs in by_topic.items() if t not in done}
+        collectors = _collect_library(bag, rest)
+        result = assemble(requests, collectors, done, found)
     _emit(found, warnings)
     return result
+
+
+def _check_requests(bag: _Bag, by_topic: dict[str, list[FieldRequest]]) -> None:
+    topics = bag.topics
+    for topic in sorted(by_topic):
+        if topic not in topics:
+            raise InputError(f"topic {topic} not found; topics: {bag.topic_line()}", bag.path)
+        info = topics[topic]
+        for req in by_topic[topic]:
+            if req.clock == "publish":
+                raise InputError(
+                    f"{topic}: ROS bags record no publish time; use clock 'header' or 'log'",
+                    bag.path,
+                )
+        if info.msgcount == 0:
+            raise InputError(f"topic {topic} has no messages", bag.path)
+        typ = info.msgtype or ""
+        if typ in bag.unknown:
+            raise InputError(f"topic {topic}: {bag.unknown[typ]}", bag.path)
+
+
+def _collect_library(
+    bag: _Bag, by_topic: dict[str, list[FieldRequest]]
+) -> dict[FieldRequest, SeriesCollector]:
+    """Decode the messages of ``by_topic`` one by one with rosbags."""
+    collectors: dict[FieldRequest, SeriesCollector] = {}
+    if not by_topic:
+        return collectors
+    topics = bag.topics
+    conns = [c for t in by_topic for c in topics[t].connections]
+    counts = dict.fromkeys(by_topic, 0)
+    for conn, timestamp, raw in bag.messages(conns):
+        msg = bag.decode(raw, conn, counts[conn.topic])
+        counts[conn.topic] += 1
+        for req in by_topic[conn.topic]:
+            col = collectors.get(req)
+            if col is None:
+                col = SeriesCollector(req, bag.path, conn.msgtype, has_publish=False)
+                collectors[req] = col
+            col.add(msg, timestamp)
+    for topic, n in counts.items():
+        if n == 0:
+            raise InputError(f"topic {topic} has no messages", bag.path)
+    return collectors
+
+
+def _plan(store: Any, msgtype: str | None, reqs: list[FieldRequest], ros1: bool) -> Plan:
+    if not msgtype:
+        raise BulkUnavailableError("the topic's connections differ in type")
+    if any(r.clock == "publish" for r in reqs):
+        raise BulkUnavailableError("publish clock requested")
+    return make_plan(
+        store.fielddefs,
+        msgtype,
+        [r.field for r in reqs],
+        cdr=not ros1,
+        want_stamp=any(r.clock == "header" for r in reqs),
+    )
+
+
+def _ros1_bulk(
+    p: Path, shown: Path, by_topic: dict[str, list[FieldRequest]], mode: str
+) -> dict[str, Decoded]:
+    """Bulk-decode the topics of a ROS 1 bag that allow it, without rosbags' reader."""
+    try:
+        with p.open("rb") as f:
+            bag = Ros1Bag(f)
+            store = ros1_typestore(bag, make_typestore(1))
+            unknown = fill_types(store, {c.msgtype for c in bag.connections}, True)
+            counts = bag.message_counts()
+            plans: dict[str, Plan] = {}
+            conns: dict[str, list[int]] = {}
+            for topic, reqs in by_topic.items():
+                tconns = [c for c in bag.connections if c.topic == topic]
+                types = {c.msgtype for c in tconns}
+                try:
+                    if not tconns or not sum(counts.get(c.id, 0) for c in tconns):
+                        raise BulkUnavailableError("topic missing or empty")
+                    typ = types.pop() if len(types) == 1 else None
+                    if typ in unknown:
+                        raise BulkUnavailableError(unknown[typ])
+                    plans[topic] = _plan(store, typ, reqs, True)
+                except BulkUnavailableError as exc:
+                    fall_back(mode, f"{shown}: topic {topic}", exc)
+                    continue
+                conns[topic] = [c.id for c in tconns]
+            if not plans:
+                return {}
+            done, failed = decode(bag.batches(conns), plans, time_order=True)
+    except Exception as exc:
+        if isinstance(exc, BulkUnavailableError) and mode == "bulk":
+            raise
+        fall_back(mode, str(shown), exc)
+        return {}
+    for topic in plans:
+        if topic not in done:
+            fall_back(
+                mode, f"{shown}: topic {topic}", failed.get(topic, BulkUnavailableError("empty"))
+            )
+    return done
+
+
+def _ros2_bulk(bag: _Bag, by_topic: dict[str, list[FieldRequest]], mode: str) -> dict[str, Decoded]:
+    """Bulk-decode the topics of an open ROS 2 bag (sqlite3 or mcap storage) that allow it."""
+    store = bag.reader.typestore
+    topics = bag.topics
+    plans: dict[str, Plan] = {}
+    for topic, reqs in by_topic.items():
+        try:
+            if any(c.ext.serialization_format != "cdr" for c in topics[topic].connections):
+                raise BulkUnavailableError("not CDR")
+            plans[topic] = _plan(store, topics[topic].msgtype, reqs, False)
+        except BulkUnavailableError as exc:
+            fall_back(mode, f"{bag.path}: topic {topic}", exc)
+    if not plans:
+        return {}
+    parts: dict[str, list[Decoded]] = {t: [] for t in plans}
+    try:
+        (reader,) = bag.reader.readers
+        top = reader.storage
+        storages = getattr(top, "storages", None)
+        direct = storages is None
+        if direct:
+            storages = [top]
+        meta = getattr(top, "metadata", None)
+        if getattr(meta, "compression_mode", None) == "message":
+            raise BulkUnavailableError("messages are compressed one by one")
+        wanted = [c for t in plans for c in topics[t].connections]
+        for storage in storages:
+            owner = _storage_owner(storage, wanted, direct)
+            if not owner:
+                continue
+            sub = {owner[k]: plans[owner[k]] for k in owner}
+            if hasattr(storage, "dbconn"):
+                done, failed = decode([db3_batch(storage.dbconn, owner)], sub)
+            elif hasattr(storage, "chunks"):
+                if not storage.chunks:
+                    raise BulkUnavailableError("mcap storage without chunk index")
+                ids: dict[str, list[int]] = {}
+                for cid, topic in owner.items():
+                    ids.setdefault(topic, []).append(cid)
+                with Path(storage.path).open("rb") as f:
+                    batches = mcap_batches(
+                        f, storage.chunks, ids, check_crc=True, unindexed="skip", chunk_window=True
+                    )
+                    done, failed = decode(batches, sub, time_order=True)
+            else:
+                raise BulkUnavailableError(f"unknown storage {type(storage).__name__}")
+            for topic, exc in failed.items():
+                fall_back(mode, f"{bag.path}: topic {topic}", exc)
+                plans.pop(topic, None)
+                parts.pop(topic, None)
+            for topic, dec in done.items():
+                if topic in parts:
+                    parts[topic].append(dec)
+            wanted = [c for t in plans for c in topics[t].connections]
+    except Exception as exc:
+        if isinstance(exc, BulkUnavailableError) and mode == "bulk":
+            raise
+        fall_back(mode, str(bag.path), exc)
+        return {}
+    out: dict[str, Decoded] = {}
+    for topic, plist in parts.items():
+        if plist:
+            out[topic] = concat(plist)
+        else:
+            fall_back(mode, f"{bag.path}: topic {topic}", BulkUnavailableError("no messages found"))
+    return out
+
+
+def _storage_owner(storage: Any, wanted: list[Any], direct: bool) -> dict[int, str]:
+    """Storage connection id -> topic for the wanted connections (as rosbags matches them)."""
+    if direct:
+        return {c.id: c.topic for c in wanted}
+    out: dict[int, str] = {}
+    for x in storage.connections:
+        for y in wanted:
+            if (
+                y.topic == x.topic
+                and y.msgtype == x.msgtype
+                and y.ext == x.ext
+                and (not x.digest or not y.digest or y.digest == x.digest)
+            ):
+                out[x.id] = y.topic
+                break
+    return out
 
 
 def inventory_bag(path: str | Path) -> LogInventory:
