@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import resource
 import subprocess
 import sys
@@ -88,16 +87,30 @@ def case_core(n: int, repeat: int) -> dict[str, Any]:
 # -- parquet end to end -------------------------------------------------------------------
 
 
-def _child_rss_run(cmd: list[str]) -> tuple[float, float]:
-    """Wall time and peak RSS (bytes) of a subprocess."""
+#: runs a Python snippet and, at exit, writes the process's own peak RSS (VmHWM
+#: of its post-exec address space; ru_maxrss would include the forking parent's)
+PEAK = """
+import atexit, sys
+def _peak():
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM:"):
+            open({out!r}, "w").write(line.split()[1])
+atexit.register(_peak)
+sys.argv = {argv!r}
+{body}
+"""
+
+
+def _child_run(body: str, argv: list[str], work: Path) -> tuple[float, float]:
+    """Wall time and peak RSS (bytes) of ``body`` run in a fresh Python process."""
+    out = work / "peak_kb.txt"
+    code = PEAK.format(out=str(out), argv=argv, body=body)
     t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(proc.pid, 0)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=HERE.parent)
     wall = time.perf_counter() - t0
-    err = proc.stderr.read().decode() if proc.stderr else ""
-    if os.waitstatus_to_exitcode(status) != 0:
-        raise RuntimeError(f"{' '.join(cmd)} failed: {err}")
-    return wall, usage.ru_maxrss * 1024.0
+    if proc.returncode != 0:
+        raise RuntimeError(f"{argv} failed: {proc.stderr[-2000:]}")
+    return wall, float(out.read_text()) * 1024.0
 
 
 def _make_parquet(n: int, work: Path) -> Path:
@@ -111,11 +124,14 @@ def _make_parquet(n: int, work: Path) -> Path:
 
 
 BASELINE_RW = """
-import sys, pyarrow.parquet as pq
-sys.path.insert(0, {root!r})
+import pyarrow.parquet as pq
 from yawq.io.writers import parquet_options
 t = pq.read_table(sys.argv[1])
 pq.write_table(t, sys.argv[2], **parquet_options(t))
+"""
+YAWQ = """
+from yawq.cli import app
+app(prog_name="yawq")
 """
 
 
@@ -124,15 +140,10 @@ def case_parquet(n: int, repeat: int, work: Path) -> dict[str, Any]:
 
     log = _make_parquet(n, work)
     out = work / f"out_{n}"
-    base_code = BASELINE_RW.format(root=str(HERE.parent))
-    t_base = min(
-        _child_rss_run([sys.executable, "-c", base_code, str(log), str(work / "copy.parquet")])[0]
-        for _ in range(repeat)
-    )
-    runs = [
-        _child_rss_run([sys.executable, "-m", "yawq", "analyse", str(log), "--out", str(out), "-q"])
-        for _ in range(repeat)
-    ]
+    base = [_child_run(BASELINE_RW, ["x", str(log), str(work / "copy.parquet")], work) for _ in range(repeat)]
+    t_base = min(b[0] for b in base)
+    argv = ["yawq", "analyse", str(log), "--out", str(out), "-q"]
+    runs = [_child_run(YAWQ, argv, work) for _ in range(repeat)]
     t_yawq = min(r[0] for r in runs)
     rss = max(r[1] for r in runs)
     in_cols = pq.read_schema(log).names
@@ -144,7 +155,8 @@ def case_parquet(n: int, repeat: int, work: Path) -> dict[str, Any]:
         "case": "parquet", "rows": n, "yawq_s": t_yawq, "baseline_s": t_base,
         "baseline": "pyarrow read_table + write_table, same columns and writer options",
         "ratio": t_yawq / t_base, "target": "<= 3 (time ratio)", "ok": t_yawq / t_base <= 3,
-        "peak_rss_mb": rss / 1e6, "decoded_plus_outputs_mb": (decoded + outputs) / 1e6,
+        "peak_rss_mb": rss / 1e6, "baseline_peak_rss_mb": max(b[1] for b in base) / 1e6,
+        "decoded_plus_outputs_mb": (decoded + outputs) / 1e6,
         "rss_ratio": rss / (decoded + outputs), "rss_ok": rss / (decoded + outputs) <= 3,
     }  # fmt: skip
 
@@ -245,11 +257,15 @@ def main(argv: list[str] | None = None) -> int:
     if "core" in only:
         results.append(case_core(args.samples, args.repeat))
     if "parquet" in only:
+        tiny = case_parquet(1000, args.repeat, work)  # start-up cost (imports)
         results.append(case_parquet(max(args.samples // 10, 2), args.repeat, work))
         results.append(case_parquet(args.samples, args.repeat, work))
         small, big = results[-2], results[-1]
         big["growth_10x"] = big["yawq_s"] / small["yawq_s"]
+        big["growth_10x_less_startup"] = (big["yawq_s"] - tiny["yawq_s"]) / (small["yawq_s"] - tiny["yawq_s"])
         big["rss_growth_10x"] = big["peak_rss_mb"] / small["peak_rss_mb"]
+        big["startup_s"] = tiny["yawq_s"]
+        big["startup_rss_mb"] = tiny["peak_rss_mb"]
     for kind in ("mcap", "ros1bag", "db3"):
         if kind in only:
             results.append(case_ingest(kind, args.messages, args.repeat, work))
