@@ -106,7 +106,9 @@ def _child_run(body: str, argv: list[str], work: Path) -> tuple[float, float]:
     out = work / "peak_kb.txt"
     code = PEAK.format(out=str(out), argv=argv, body=body)
     t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=HERE.parent)
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, cwd=HERE.parent
+    )
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
         raise RuntimeError(f"{argv} failed: {proc.stderr[-2000:]}")
@@ -140,7 +142,10 @@ def case_parquet(n: int, repeat: int, work: Path) -> dict[str, Any]:
 
     log = _make_parquet(n, work)
     out = work / f"out_{n}"
-    base = [_child_run(BASELINE_RW, ["x", str(log), str(work / "copy.parquet")], work) for _ in range(repeat)]
+    base = [
+        _child_run(BASELINE_RW, ["x", str(log), str(work / "copy.parquet")], work)
+        for _ in range(repeat)
+    ]
     t_base = min(b[0] for b in base)
     argv = ["yawq", "analyse", str(log), "--out", str(out), "-q"]
     runs = [_child_run(YAWQ, argv, work) for _ in range(repeat)]
@@ -257,15 +262,20 @@ def main(argv: list[str] | None = None) -> int:
     if "core" in only:
         results.append(case_core(args.samples, args.repeat))
     if "parquet" in only:
-        tiny = case_parquet(1000, args.repeat, work)  # start-up cost (imports)
         results.append(case_parquet(max(args.samples // 10, 2), args.repeat, work))
         results.append(case_parquet(args.samples, args.repeat, work))
         small, big = results[-2], results[-1]
         big["growth_10x"] = big["yawq_s"] / small["yawq_s"]
-        big["growth_10x_less_startup"] = (big["yawq_s"] - tiny["yawq_s"]) / (small["yawq_s"] - tiny["yawq_s"])
         big["rss_growth_10x"] = big["peak_rss_mb"] / small["peak_rss_mb"]
-        big["startup_s"] = tiny["yawq_s"]
-        big["startup_rss_mb"] = tiny["peak_rss_mb"]
+        # cost of the extra 90 % of rows: free of the fixed start-up (imports)
+        rows = big["rows"] - small["rows"]
+        big["marginal_s_per_million_rows"] = (big["yawq_s"] - small["yawq_s"]) / rows * 1e6
+        big["baseline_marginal_s_per_million_rows"] = (
+            (big["baseline_s"] - small["baseline_s"]) / rows * 1e6
+        )
+        big["marginal_ratio"] = (
+            big["marginal_s_per_million_rows"] / big["baseline_marginal_s_per_million_rows"]
+        )
     for kind in ("mcap", "ros1bag", "db3"):
         if kind in only:
             results.append(case_ingest(kind, args.messages, args.repeat, work))
