@@ -286,7 +286,9 @@ def main(argv: list[str] | None = None) -> int:
                      f"({'ok' if r['rss_ok'] else 'MISSED'})")  # fmt: skip
             if "growth_10x" in r:
                 extra += (
-                    f"; 10x length: time x{r['growth_10x']:.1f}, RSS x{r['rss_growth_10x']:.1f}"
+                    f"; 10x length: time x{r['growth_10x']:.1f}, RSS x{r['rss_growth_10x']:.1f}; "
+                    f"per extra million rows {r['marginal_s_per_million_rows']:.2f} s = "
+                    f"{r['marginal_ratio']:.2f}x pyarrow's"
                 )
         size = r.get("samples") or r.get("rows") or r.get("messages")
         print(f"{r['case']:8} n={size:>10,}  ratio {r['ratio']:7.2f}  target {r['target']:<24} "
