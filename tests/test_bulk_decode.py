@@ -583,3 +583,117 @@ def test_topic_on_several_channels(tmp_path: Path) -> None:
                 for i, t in enumerate(times):
                     bw.write(conns[(i // 3) % 2], t, bytes(store.serialize_ros1(message(i), typ)))
             compare(bag, reqs)
+
+
+# ------------------------------------------------- direct sqlite3 (no rosbags reader)
+
+
+def _direct_only(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Make the AnyReader path fail, so a read that succeeds took the direct db3 path."""
+    from yawq.io import ros_bag
+
+    def no_anyreader(path: Any) -> Any:
+        raise AssertionError(f"AnyReader path taken for {path}")
+
+    monkeypatch.setattr(ros_bag, "_open", no_anyreader)
+
+
+def _compare_direct(path: Path, reqs: list[FieldRequest], monkeypatch: pytest.MonkeyPatch) -> None:
+    want_warns: list[str] = []
+    want = read_bag(path, reqs, want_warns, decoder="library")
+    with monkeypatch.context() as m:
+        _direct_only(m)
+        for decoder in ("bulk", "auto"):
+            warns: list[str] = []
+            assert_same(read_bag(path, reqs, warns, decoder=decoder), want)
+            assert warns == want_warns
+
+
+def test_db3_direct_path_equals_library(
+    tmp_path: Path, logs: dict[tuple[str, str], Path], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import shutil
+
+    folder = logs[("ros2bag-sqlite3", "none")]
+    db3 = next(folder.glob("*.db3"))
+    loose = tmp_path / "loose"
+    loose.mkdir()
+    shutil.copy(db3, loose / "x.db3")  # folder without metadata.yaml: read with a note
+    reqs = _requests("ros2bag-sqlite3")
+    for path in (folder, folder / "metadata.yaml", db3, loose):
+        _compare_direct(path, reqs, monkeypatch)
+
+
+def test_db3_direct_path_registers_stored_definitions(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import sqlite3
+
+    from .test_message_io import PROBE, PROBE_MSG, _probe_topic
+
+    ack = next(td for td in _topics(60) if td.msgtype == "ackermann_msgs/msg/AckermannDriveStamped")
+    folder = tmp_path / "defs"
+    write_message_log(
+        folder,
+        "ros2bag-sqlite3",
+        [ack, _probe_topic()],
+        compression="none",
+        extra_definitions={PROBE: PROBE_MSG},
+    )
+    db3 = next(folder.glob("*.db3"))
+    with sqlite3.connect(db3) as con:
+        stored = {r[0] for r in con.execute("SELECT topic_type FROM message_definitions")}
+    assert {ack.msgtype, PROBE} <= stored
+    reqs = [
+        FieldRequest("/ackermann", "drive.speed"),
+        FieldRequest("/ackermann", "drive.steering_angle", "log"),
+        FieldRequest("/probe", "value"),
+        FieldRequest("/probe", "triple.2", "log"),
+    ]
+    for path in (folder, db3):
+        _compare_direct(path, reqs, monkeypatch)
+    with sqlite3.connect(db3) as con:  # no stored definition: yawq's known types
+        con.execute("DELETE FROM message_definitions WHERE topic_type = ?", (ack.msgtype,))
+    for path in (folder, db3):
+        _compare_direct(path, reqs[:2], monkeypatch)
+
+
+def test_db3_direct_path_leaves_errors_to_anyreader(
+    tmp_path: Path, logs: dict[tuple[str, str], Path]
+) -> None:
+    import shutil
+    import sqlite3
+
+    from yawq.io import ros_bag
+
+    folder = tmp_path / "bag"
+    shutil.copytree(logs[("ros2bag-sqlite3", "none")], folder)
+    db3 = next(folder.glob("*.db3"))
+    with sqlite3.connect(db3) as con:
+        con.execute(
+            "DELETE FROM messages WHERE topic_id = (SELECT id FROM topics WHERE name = '/f64')"
+        )
+    cases = [
+        ([FieldRequest("/f64", "data")], "topic /f64 has no messages"),
+        (
+            [FieldRequest("/nope", "data")],
+            "topic /nope not found; topics: " + ", ".join(sorted(TYPES)),
+        ),
+        ([FieldRequest("/vector", "vector.q")], "has no field 'vector.q'"),
+    ]
+    for path in (folder, db3):
+        for reqs, problem in cases:
+            by_topic = {r.topic: [r] for r in reqs}
+            assert ros_bag._db3_direct(ros_bag._resolve(path, [])[0], by_topic) is None
+            for decoder in ("auto", "library"):
+                with pytest.raises(InputError) as err:
+                    read_bag(path, reqs, decoder=decoder)
+                assert problem in str(err.value)
+    by_topic = {"/f32": [FieldRequest("/f32", "data")]}
+    assert ros_bag._db3_direct(folder, by_topic) is not None
+    assert ros_bag._db3_direct(logs[("ros2bag-mcap", "none")], by_topic) is None
+    meta = folder / "metadata.yaml"
+    text = meta.read_text()
+    assert "compression_mode: ''" in text
+    meta.write_text(text.replace("compression_mode: ''", "compression_mode: message"))
+    assert ros_bag._db3_direct(folder, by_topic) is None  # AnyReader decompresses
