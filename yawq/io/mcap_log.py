@@ -29,7 +29,6 @@ import contextlib
 import io
 import json
 import struct
-import warnings as _warnings
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -56,6 +55,7 @@ from yawq.io.bulk import (
 from yawq.io.messages import (
     SeriesCollector,
     check_clock,
+    emit_warnings,
     normalize_msgtype,
     numeric_fields,
 )
@@ -372,14 +372,6 @@ def _encoding(schema: Schema | None, channel: Channel) -> str:
     return schema.encoding
 
 
-def _emit(found: list[str], warnings: list[str] | None) -> None:
-    if warnings is not None:
-        warnings.extend(found)
-    else:
-        for text in found:
-            _warnings.warn(text, stacklevel=3)
-
-
 # -------------------------------------------------------------------- public
 
 
@@ -445,7 +437,7 @@ def read_mcap(
                     found.insert(0, _damage_warning(scan, result))
     except OSError as exc:
         raise InputError(f"cannot read file: {exc.strerror or exc}", p) from None
-    _emit(found, warnings)
+    emit_warnings(found, warnings)
     return result
 
 

@@ -424,3 +424,14 @@ def make_typestore(ros_version: int, extra: dict[str, str] | None = None) -> Any
         types.update(get_types_from_msg(text, normalize_msgtype(name)))
     store.register({k: v for k, v in types.items() if k not in store.fielddefs})
     return store
+
+
+def emit_warnings(found: list[str], warnings: list[str] | None) -> None:
+    """Hand reader notes to the caller's list, or to :func:`warnings.warn` without one."""
+    if warnings is not None:
+        warnings.extend(found)
+    else:
+        import warnings as _warnings
+
+        for text in found:
+            _warnings.warn(text, stacklevel=3)

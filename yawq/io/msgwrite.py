@@ -679,17 +679,7 @@ def _write_ros1bag(
     if compression != "none":
         writer.set_compression(Writer.CompressionFormat.LZ4)
     with writer:
-        conns = []
-        encoded: list[list[bytes]] = []
-        for td in topics:
-            mt = normalize_msgtype(td.msgtype)
-            if mt not in store.fielddefs:
-                raise ValueError(f"unknown message type {mt!r}")
-            conns.append(writer.add_connection(td.topic, mt, typestore=store))
-            encoded.append([bytes(store.serialize_ros1(m, mt)) for m in _messages(store, td, 1)])
-        logs = [td.log_times() for td in topics]
-        for k, i in _order(topics):
-            writer.write(conns[k], int(logs[k][i]), encoded[k][i])
+        _write_bag_topics(writer, store, topics, 1)
 
 
 def _write_ros2bag(
@@ -713,17 +703,23 @@ def _write_ros2bag(
     for name, data in (metadata or {}).items():
         writer.set_custom_data(name, json.dumps({str(k): str(v) for k, v in data.items()}))
     with writer:
-        conns = []
-        encoded: list[list[bytes]] = []
-        for td in topics:
-            mt = normalize_msgtype(td.msgtype)
-            if mt not in store.fielddefs:
-                raise ValueError(f"unknown message type {mt!r}")
-            conns.append(writer.add_connection(td.topic, mt, typestore=store))
-            encoded.append([bytes(store.serialize_cdr(m, mt)) for m in _messages(store, td, 2)])
-        logs = [td.log_times() for td in topics]
-        for k, i in _order(topics):
-            writer.write(conns[k], int(logs[k][i]), encoded[k][i])
+        _write_bag_topics(writer, store, topics, 2)
+
+
+def _write_bag_topics(writer: Any, store: Any, topics: list[TopicData], ros_version: int) -> None:
+    """Add a connection per topic to an open rosbags writer and write every message."""
+    serialize = store.serialize_ros1 if ros_version == 1 else store.serialize_cdr
+    conns = []
+    encoded: list[list[bytes]] = []
+    for td in topics:
+        mt = normalize_msgtype(td.msgtype)
+        if mt not in store.fielddefs:
+            raise ValueError(f"unknown message type {mt!r}")
+        conns.append(writer.add_connection(td.topic, mt, typestore=store))
+        encoded.append([bytes(serialize(m, mt)) for m in _messages(store, td, ros_version)])
+    logs = [td.log_times() for td in topics]
+    for k, i in _order(topics):
+        writer.write(conns[k], int(logs[k][i]), encoded[k][i])
 
 
 __all__ = ["FORMATS", "TopicData", "ros2idl", "write_message_log"]

@@ -27,7 +27,6 @@ from __future__ import annotations
 import contextlib
 import json
 import logging
-import warnings as _warnings
 from collections.abc import Iterator
 from pathlib import Path
 from types import SimpleNamespace
@@ -52,6 +51,7 @@ from yawq.io.bulk import (
 from yawq.io.messages import (
     SeriesCollector,
     check_clock,
+    emit_warnings,
     make_typestore,
     numeric_fields,
 )
@@ -234,14 +234,6 @@ def _open(path: str | Path) -> Iterator[_Bag]:
             reader.close()
 
 
-def _emit(found: list[str], warnings: list[str] | None) -> None:
-    if warnings is not None:
-        warnings.extend(found)
-    else:
-        for text in found:
-            _warnings.warn(text, stacklevel=3)
-
-
 def read_bag(
     path: str | Path,
     requests: list[FieldRequest],
@@ -278,13 +270,13 @@ def read_bag(
         if direct is not None:
             found.extend(notes)
             result = assemble(requests, {}, direct, found)
-            _emit(found, warnings)
+            emit_warnings(found, warnings)
             return result
     if ros1 and mode != "library":
         done = _ros1_bulk(p, Path(path), by_topic, mode)
     if ros1 and not set(by_topic) - set(done):
         result = assemble(requests, {}, done, found)
-        _emit(found, warnings)
+        emit_warnings(found, warnings)
         return result
     with _open(path) as bag:
         found.extend(bag.notes)
@@ -294,7 +286,7 @@ def read_bag(
         rest = {t: reqs for t, reqs in by_topic.items() if t not in done}
         collectors = _collect_library(bag, rest)
         result = assemble(requests, collectors, done, found)
-    _emit(found, warnings)
+    emit_warnings(found, warnings)
     return result
 
 
