@@ -47,6 +47,7 @@ class RunConfig:
     fmt: str | None = None
     sort_time: bool = False
     write: bool = True
+    debug: bool = False  # let unexpected exceptions propagate (--debug shows the traceback)
     plot: bool = False  # <stem>.png
     report: str | None = None  # "html": <stem>.report.html
 
@@ -273,6 +274,15 @@ def process(
         out = run_one(path, prep, data, stem)
     except YawqError as exc:
         msg = str(exc) if exc.path else f"{path}: {exc}"
+        return LogReport(path, None, [], {}, [], msg, time.perf_counter() - t0)
+    except Exception as exc:  # a bug: this log is an error, the others still run
+        if prep.config.debug:
+            raise
+        first = str(exc).splitlines()[0] if str(exc) else ""
+        msg = (
+            f"{path}: internal error ({type(exc).__name__}: {first}); "
+            "please report it, --debug shows the traceback"
+        )
         return LogReport(path, None, [], {}, [], msg, time.perf_counter() - t0)
     checks = [Check(**{**c, "span": None if c["span"] is None else tuple(c["span"])})
               for c in out.summary.get("checks", [])]  # fmt: skip

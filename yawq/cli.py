@@ -257,7 +257,7 @@ def analyse(
                 "min_defined_fraction": min_defined_fraction,
             },
             out_dir=out, fmt=fmt, sort_time=sort_time, write=not no_write,
-            plot=plot, report=report,
+            plot=plot, report=report, debug=_debug,
         )  # fmt: skip
         if jobs < 1:
             raise UsageError("--jobs must be at least 1")

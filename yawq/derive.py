@@ -59,6 +59,12 @@ def _on_uniform_grid(time: F64, x: F64, fn: Any) -> F64:
     if dt is not None:
         return fn(x, dt)
     dt = float(np.median(np.diff(time)))
+    span = float(time[-1] - time[0])
+    if not span / dt < max(100.0 * time.size, 1e6):  # a huge gap: the grid would not fit
+        raise InputError(
+            f"time stamps too irregular to resample ({time.size} samples over {span:.6g} s, "
+            f"median step {dt:.3g} s)"
+        )
     grid = np.arange(time[0], time[-1] + 0.5 * dt, dt)
     return np.interp(time, grid, fn(np.interp(grid, time, x), dt))
 
@@ -69,7 +75,9 @@ def derivative(time: F64, x: F64, window_s: float, order: int = 3) -> F64:
     NaN samples are bridged by interpolation for the fit and stay NaN.
     """
     bad = ~np.isfinite(x)
-    xf = np.interp(time, time[~bad], x[~bad]) if bad.any() and (~bad).sum() >= 2 else x
+    if (~bad).sum() < 2:  # nothing to differentiate: undefined everywhere
+        return np.full(x.shape, np.nan)
+    xf = np.interp(time, time[~bad], x[~bad]) if bad.any() else x
 
     def sg(values: F64, dt: float) -> F64:
         n = max(order + 2, round(window_s / dt) | 1)  # odd, > order
@@ -77,6 +85,8 @@ def derivative(time: F64, x: F64, window_s: float, order: int = 3) -> F64:
             raise InputError(
                 f"log too short ({values.size} samples) for a {window_s:g} s derivative window"
             )
+        if not np.isfinite(values).all():  # overflow while resampling: no fit possible
+            return np.gradient(values, dt)
         return savgol_filter(values, n, order, deriv=1, delta=dt, mode="interp")
 
     out = _on_uniform_grid(time, xf, sg)
@@ -95,7 +105,12 @@ def lowpass(time: F64, x: F64, cutoff_hz: float, order: int = 2) -> F64:
         if cutoff_hz >= nyq:
             raise InputError(f"low-pass cut-off {cutoff_hz:g} Hz is not below Nyquist ({nyq:g} Hz)")
         sos = butter(order, cutoff_hz / nyq, output="sos")
-        return sosfiltfilt(sos, values)
+        try:
+            return sosfiltfilt(sos, values)
+        except ValueError:  # fewer samples than the filter's edge padding
+            raise InputError(
+                f"log too short ({values.size} samples) for the {cutoff_hz:g} Hz low-pass filter"
+            ) from None
 
     xf = np.interp(time, time[~bad], x[~bad]) if bad.any() else x
     out = _on_uniform_grid(time, xf, filt)

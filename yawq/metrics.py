@@ -637,7 +637,8 @@ def step_response(
     slope, icpt = np.polyfit(tw - tw.mean(), rw, 1)
     drift = abs(slope) * (tw[-1] - tw[0])
     resid = rw - (icpt + slope * (tw - tw.mean()))
-    excess = math.sqrt(max(float(np.mean(resid**2)) - sigma**2, 0.0))
+    # sigma * sigma, not sigma**2: a float power raises OverflowError for huge noise
+    excess = math.sqrt(max(float(np.mean(resid**2)) - sigma * sigma, 0.0))
     settled = drift <= settle_tol * abs(dr) and excess <= settle_tol * abs(dr)
     if not settled:
         why = (

@@ -196,6 +196,13 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
     segs = find_segments(signals.time, codes)
     counts = {k: int(m.sum()) for k, m in reasons.items()}
     warnings = list(signals.warnings)
+    half = [c for c in ("fy_front", "fy_rear") if signals.has(c)]
+    if len(half) == 1 and forces.method != "logged":
+        other = "fy_rear" if half == ["fy_front"] else "fy_front"
+        warnings.append(
+            f"only {half[0]} is logged (no {other}): it is ignored and the axle forces come "
+            f"from '{forces.method}'"
+        )
     if opt.plausibility:
         warnings += plausibility.check(signals)
     n_missing = counts["missing"]

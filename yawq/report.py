@@ -133,23 +133,28 @@ def combined_table(reports: list[Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _n(x: Any, spec: str, scale: float = 1.0) -> str:
+    """``x`` formatted with ``spec``, or ``n/a`` where a metric is null (not finite)."""
+    return "n/a" if x is None else format(scale * x, spec)
+
+
 def _classic_lines(c: dict[str, Any] | None) -> list[str]:
-    """Markdown lines for the ISO 7401 / understeer-gradient metrics."""
+    """Markdown lines for the ISO 7401 / understeer-gradient metrics (null values: n/a)."""
     if not c:
         return []
     out = ["", "Classic metrics:"]
     st = c.get("step")
     if st and st.get("response_time_s") is not None:
         out.append(
-            f"- step steer at {st['t0_s']:.3f} s ({st['steer_step_rad']:.4f} rad): yaw-rate "
-            f"response time {st['response_time_s']:.3f} s, "
+            f"- step steer at {_n(st['t0_s'], '.3f')} s ({_n(st['steer_step_rad'], '.4f')} rad): "
+            f"yaw-rate response time {st['response_time_s']:.3f} s, "
             + (
                 f"peak response time {st['peak_response_time_s']:.3f} s, "
                 if st.get("peak_response_time_s") is not None
                 else "no peak, "
             )
-            + f"overshoot {100 * st['overshoot_fraction']:.1f} %, "
-            f"steady-state yaw-rate gain {st['yaw_rate_gain_per_s']:.3f} 1/s (ISO 7401)"
+            + f"overshoot {_n(st['overshoot_fraction'], '.1f', 100.0)} %, "
+            f"steady-state yaw-rate gain {_n(st['yaw_rate_gain_per_s'], '.3f')} 1/s (ISO 7401)"
         )
     elif st:
         out.append("- step steer found, but " + "; ".join(st.get("notes", [])[:2]))
@@ -158,9 +163,9 @@ def _classic_lines(c: dict[str, Any] | None) -> list[str]:
     ug = c.get("understeer_gradient")
     if ug:
         out.append(
-            f"- understeer gradient {ug['k_us_deg_per_g']:.2f} deg/g (R² = {ug['r_squared']:.3f}, "
-            f"{ug['samples']} quasi-steady samples, a_y {ug['ay_min_m_per_s2']:.1f}–"
-            f"{ug['ay_max_m_per_s2']:.1f} m/s²)"
+            f"- understeer gradient {_n(ug['k_us_deg_per_g'], '.2f')} deg/g "
+            f"(R² = {_n(ug['r_squared'], '.3f')}, {ug['samples']} quasi-steady samples, "
+            f"a_y {_n(ug['ay_min_m_per_s2'], '.1f')}–{_n(ug['ay_max_m_per_s2'], '.1f')} m/s²)"
         )
     else:
         out.append("- no quasi-steady cornering for an understeer gradient")

@@ -48,7 +48,11 @@ def detect_format(path: str, data: bytes | None = None) -> str:
         if p.is_dir():
             if (p / "metadata.yaml").exists() or any(p.glob("*.db3")) or any(p.glob("*.mcap")):
                 return "ros2"
-            raise InputError("is a folder but not a ROS 2 bag (no metadata.yaml)", path)
+            raise InputError(
+                "is a folder with no logs in it (.csv .parquet .mcap .bag .db3), "
+                "and not a ROS 2 bag (no metadata.yaml)",
+                path,
+            )
         if not p.exists():
             raise InputError("file not found", path)
         fmt = _SUFFIX.get(p.suffix.lower())

@@ -52,7 +52,11 @@ def read_csv_table(source: str | Path, data: bytes | None = None) -> pa.Table:
     except (pa.ArrowInvalid, UnicodeDecodeError) as exc:
         msg = str(exc).splitlines()[0]
         raise InputError(f"not a readable CSV file ({msg})", name) from None
-    return table.rename_columns([c.strip() for c in table.column_names])
+    try:
+        names = table.column_names
+    except UnicodeDecodeError:  # pyarrow checks cells, not the header, for UTF-8
+        raise InputError("not a readable CSV file (the header is not UTF-8 text)", name) from None
+    return table.rename_columns([c.strip() for c in names])
 
 
 def read_parquet_table(
@@ -72,6 +76,12 @@ def read_parquet_table(
     except (pa.ArrowException, OSError) as exc:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise InputError(f"not a readable Parquet file ({msg})", name) from None
+    try:
+        table.column_names  # noqa: B018 - decoded lazily, may not be UTF-8
+    except UnicodeDecodeError:
+        raise InputError(
+            "not a readable Parquet file (a column name is not UTF-8 text)", name
+        ) from None
     meta = table.schema.metadata or {}
     kv = {}
     for k, v in meta.items():

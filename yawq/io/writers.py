@@ -61,7 +61,8 @@ def atomic_outputs(inputs: list[str]) -> Iterator[Callable[[Path, Writer], None]
             os.close(fd)
             os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; outputs are ordinary files
         except OSError as exc:
-            raise InputError(f"cannot write output folder ({exc.strerror})", folder) from None
+            why = "it is a file, not a folder" if folder.is_file() else exc.strerror
+            raise InputError(f"cannot write output folder ({why})", folder) from None
         staged.append((Path(tmp), target))
         try:
             writer(Path(tmp))

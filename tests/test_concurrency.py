@@ -1,0 +1,163 @@
+"""Concurrent and interrupted runs of ``python -m yawq analyse`` (real processes).
+
+Outputs are staged as hidden temporary files ``.<name>.<random>.tmp`` in the
+output folder and renamed over their targets (``os.replace``, atomic) once all
+of a run's outputs are written. So:
+
+* two runs writing the same folder at once leave only complete files (each
+  target is one run's whole file; no temporary file remains);
+* a run killed with SIGKILL never leaves a partial *target*: a target is either
+  absent, the previous complete file, or the new complete one. SIGKILL cannot
+  run clean-up code, so the hidden temporary files of the killed run may
+  remain; that is the documented, accepted outcome (a later run does not
+  delete them: it cannot tell a dead run's temporary file from a live
+  concurrent run's). They are hidden, never match an output name, and folder
+  inputs skip hidden files, so they are never mistaken for a log or a result.
+
+The log is large (400 000 rows, an 8 MB annotated output) so that the write
+takes long enough to be interrupted: the test kills the run as soon as its
+first temporary file appears, after a short random delay.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+
+from yawq.batch import expand_inputs
+
+from .conftest import vehicle_toml
+
+ROOT = Path(__file__).resolve().parent.parent
+OUTPUTS = (".yawq.parquet", ".summary.json", ".summary.md")
+TEMP = re.compile(r"^\.(?P<target>.+)\.[^.]+\.tmp$")  # tempfile.mkstemp(prefix=".<name>.")
+
+pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
+
+
+@pytest.fixture(scope="module")
+def big(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    """A 400 s, 1 kHz sine-steer log and its vehicle file."""
+    from yawq.samples import table1_vehicle
+
+    d = tmp_path_factory.mktemp("big")
+    n = 400_000
+    t = np.arange(n) / 1000.0
+    w = 2 * np.pi * 0.5 * t
+    table = pa.table({
+        "time": t, "steer": 0.02 * np.sin(w), "u": np.full(n, 10.0),
+        "v": -0.05 * np.sin(w + 0.3), "yaw_rate": 0.15 * np.sin(w + 0.1),
+        "fy_front": 1500 * np.sin(w + 0.05), "fy_rear": 1300 * np.sin(w + 0.2),
+    })  # fmt: skip
+    log = d / "big.parquet"
+    pq.write_table(table, log)
+    car = d / "car.toml"
+    car.write_text(vehicle_toml(table1_vehicle("under")))
+    return log, car
+
+
+def start(log: Path, car: Path, out: Path, *extra: str) -> subprocess.Popen[bytes]:
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"}
+    cmd = [sys.executable, "-m", "yawq", "analyse", str(log), "--vehicle", str(car),
+           "--out", str(out), "--quiet", *extra]  # fmt: skip
+    return subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+
+
+def check_complete(path: Path) -> dict:
+    """Parse one output fully; returns what identifies its run (epsilon)."""
+    name = path.name
+    if name.endswith(".yawq.parquet"):
+        table = pq.read_table(path)  # reads every page: a partial file fails here
+        assert table.num_rows == 400_000 and "state" in table.column_names
+        return {"epsilon": float(table.schema.metadata[b"yawq.epsilon"])}
+    if name.endswith(".summary.json"):
+        summ = json.loads(path.read_text())
+        assert summ["samples"] == 400_000 and summ["segments"]
+        return {"epsilon": summ["epsilon"]}
+    assert name.endswith(".summary.md")
+    text = path.read_text()
+    assert text.startswith("# yawq summary") and "segment(s)." in text
+    return {}
+
+
+def visible_and_hidden(out: Path) -> tuple[list[Path], list[Path]]:
+    files = sorted(out.iterdir()) if out.exists() else []
+    return [p for p in files if not p.name.startswith(".")], [
+        p for p in files if p.name.startswith(".")
+    ]
+
+
+def test_two_runs_into_one_folder_leave_only_complete_files(
+    big: tuple[Path, Path], tmp_path: Path
+) -> None:
+    log, car = big
+    out = tmp_path / "out"
+    for _ in range(2):
+        procs = [start(log, car, out, "--epsilon", eps) for eps in ("0.05", "0.2")]
+        for p in procs:
+            _, err = p.communicate(timeout=120)
+            assert p.returncode == 0, err.decode()
+        visible, hidden = visible_and_hidden(out)
+        assert hidden == []  # no temporary file left
+        assert [p.name for p in visible] == sorted(f"big{e}" for e in OUTPUTS)
+        for p in visible:
+            eps = check_complete(p).get("epsilon")
+            assert eps in (None, 0.05, 0.2)
+
+
+def test_sigkill_mid_write_leaves_no_partial_target(big: tuple[Path, Path], tmp_path: Path) -> None:
+    log, car = big
+    rng = random.Random(7)
+    out = tmp_path / "out"
+    interrupted = 0
+    for attempt in range(4):
+        previous = None
+        if attempt % 2:  # a complete earlier result that the killed run was replacing
+            p = start(log, car, out, "--epsilon", "0.3")
+            assert p.wait(timeout=120) == 0
+            previous = {q.name: q.read_bytes() for q in visible_and_hidden(out)[0]}
+        proc = start(log, car, out, "--epsilon", "0.1")
+        deadline = time.monotonic() + 120
+        while not visible_and_hidden(out)[1] and proc.poll() is None:
+            assert time.monotonic() < deadline, "no temporary output appeared"
+            time.sleep(0.001)
+        time.sleep(rng.uniform(0.0, 0.05))
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=60)
+        visible, hidden = visible_and_hidden(out)
+        targets = {f"big{e}" for e in OUTPUTS}
+        if proc.returncode == -signal.SIGKILL and hidden:
+            interrupted += 1
+        for p in visible:
+            assert p.name in targets, p.name  # nothing else, and never a partial target
+            eps = check_complete(p).get("epsilon")
+            if previous is not None and p.read_bytes() == previous.get(p.name):
+                assert eps in (None, 0.3)  # untouched earlier result
+            else:
+                assert eps in (None, 0.1)  # the killed run's complete file (renamed in time)
+        for p in hidden:  # accepted: the killed run's temporary files, hidden
+            m = TEMP.match(p.name)
+            assert m is not None and m["target"] in targets, p.name
+        assert not any(Path(x).name.startswith(".") for x in expand_inputs([str(out)]))
+        # a later run writes complete outputs beside the leftovers
+        again = start(log, car, out, "--epsilon", "0.2")
+        assert again.wait(timeout=120) == 0
+        visible, _ = visible_and_hidden(out)
+        assert {p.name for p in visible} == targets
+        for p in visible:
+            assert check_complete(p).get("epsilon") in (None, 0.2)
+        for p in out.iterdir():
+            p.unlink()
+    assert interrupted >= 2, "the kills did not land inside the write"
