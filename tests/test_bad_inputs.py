@@ -461,9 +461,7 @@ CASES = [
          2, "no complete record could be read"),
     Case("mcap-truncated-after-magic", "mcap",
          lambda d, mp: msg_case(d, cut(message_log(d, "mcap-ros2", "full.mcap"), d / "run.mcap", 8)),
-         2, "truncated",
-         xfail="yawq/io/mcap_log.py: an MCAP of only the 8 magic bytes is reported as 'summary "
-               "section is damaged ([Errno 22] Invalid argument)' instead of as truncated"),
+         2, "truncated"),
     Case("mcap-truncated-mid-chunk", "mcap",
          lambda d, mp: msg_case(d, cut(chunked_mcap(d, "mcap-ros2", "full.mcap"), d / "run.mcap",
                                        (d / "full.mcap").stat().st_size // 2)),
@@ -491,10 +489,7 @@ CASES = [
     Case("mcap-type-without-definition", "mcap",
          lambda d, mp: msg_case(d, raw_mcap(d, "run.mcap", "cdr", "ros2msg", b"",
                                             b"\x00\x01\x00\x00" + bytes(8)), CAR + THING_MAP),
-         2, "pkg/msg/Thing is not defined",
-         xfail="yawq/io/mcap_log.py: a ros2msg schema with no definition text is read as an "
-               "empty message type ('has no field x; numeric fields: (none)') instead of "
-               "'type pkg/msg/Thing is not defined'"),
+         2, "pkg/msg/Thing is not defined"),
     Case("mcap-undecodable-message", "mcap",
          lambda d, mp: msg_case(d, raw_mcap(d, "run.mcap", "cdr", "ros2msg", b"float64 x\n",
                                             b"\x00\x01", "std_msgs/msg/Float64"),

@@ -62,6 +62,7 @@ from yawq.io.messages import (
 from yawq.io.raw import FieldRequest, LogInventory, RawSeries, TopicInfo
 
 MAGIC = b"\x89MCAP0\r\n"
+FOOTER_SIZE = 1 + 8 + 8 + 8 + 4  # opcode, length, summary start, summary offset start, CRC
 
 Decoder = Callable[[bytes], Any]
 
@@ -212,6 +213,12 @@ class _Decoders:
                 "(supported: ros2msg, ros2idl, ros1msg, json, protobuf)",
                 self.path,
             )
+        if senc in ("ros2msg", "ros1msg", "ros2idl") and not bytes(schema.data).strip():
+            raise InputError(
+                f"{what}: message type {schema.name} is not defined (its schema carries no "
+                "definition text)",
+                self.path,
+            )
         try:
             if senc == "ros2idl":
                 return _idl_decoder(schema)
@@ -263,6 +270,11 @@ class _Scan:
 
 def _open_summary(f: IO[bytes], scan: _Scan) -> SeekingReader | None:
     """A SeekingReader when the file's footer and summary are readable, else None."""
+    size = f.seek(0, io.SEEK_END)
+    f.seek(0)
+    if size < 2 * len(MAGIC) + FOOTER_SIZE:  # too short to end in a footer
+        scan.damage = "file is truncated (no footer)"
+        return None
     try:
         reader = SeekingReader(f)
         f.seek(-len(MAGIC), io.SEEK_END)
