@@ -127,7 +127,9 @@ def test_unit_mistakes_are_flagged() -> None:
     dps = s.take(np.arange(len(s)))
     dps.channels["yaw_rate"] = np.degrees(dps.channels["yaw_rate"])
     dps.channels["yaw_acc"] = np.degrees(dps.channels["yaw_acc"])
-    assert any("u·r/57: yaw rate logged in deg/s but read as rad/s" in x for x in analyse(dps, v).warnings)
+    assert any(
+        "u·r/57: yaw rate logged in deg/s but read as rad/s" in x for x in analyse(dps, v).warnings
+    )
 
 
 def test_steering_wheel_angle_with_ratio_equals_road_wheel() -> None:

@@ -132,7 +132,9 @@ def annotated_table(result: Result) -> pa.Table:
 #: columns: trying dictionaries on float columns costs time for nothing
 def parquet_options(table: pa.Table) -> dict[str, Any]:
     """The ``pq.write_table`` keyword arguments yawq uses for ``table``."""
-    text = [f.name for f in table.schema if pa.types.is_dictionary(f.type) or pa.types.is_string(f.type)]
+    text = [
+        f.name for f in table.schema if pa.types.is_dictionary(f.type) or pa.types.is_string(f.type)
+    ]
     return {"compression": "zstd", "use_dictionary": text}
 
 
@@ -154,7 +156,9 @@ def summary_json_text(obj: dict[str, Any]) -> str:
     if not isinstance(segments, list) or not segments:
         return json.dumps(_nan_to_none(obj), indent=2, ensure_ascii=False) + "\n"
     head = json.dumps(_nan_to_none({**obj, "segments": []}), indent=2, ensure_ascii=False)
-    body = ",\n".join("    " + json.dumps(seg, ensure_ascii=False, allow_nan=False) for seg in segments)
+    body = ",\n".join(
+        "    " + json.dumps(seg, ensure_ascii=False, allow_nan=False) for seg in segments
+    )
     marker = '"segments": []'
     return head.replace(marker, '"segments": [\n' + body + "\n  ]", 1) + "\n"
 
