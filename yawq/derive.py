@@ -22,7 +22,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.signal import butter, savgol_filter, sosfiltfilt
 
 from .errors import InputError
 from .signals import Signals
@@ -40,6 +39,15 @@ CONVENTIONS = ("iso", "sae")
 #: channels the low-pass filter applies to (the inputs of the measures)
 FILTERED = ("steer", "steer_rear", "v", "yaw_rate", "fy_front", "fy_rear", "ay", "yaw_acc",
             "fy_fl", "fy_fr", "fy_rl", "fy_rr", "fx_fl", "fx_fr", "fx_rl", "fx_rr")  # fmt: skip
+
+
+def savgol() -> tuple[Any, Any]:
+    """scipy's ``savgol_filter`` and ``savgol_coeffs``, imported only when a log
+    needs them (``import scipy.signal`` takes ~0.7 s; ``--help``, ``inspect`` and
+    logs with logged accelerations need not pay it)."""
+    from scipy.signal import savgol_coeffs, savgol_filter
+
+    return savgol_filter, savgol_coeffs
 
 
 def uniform_step(time: F64) -> float | None:
@@ -87,7 +95,7 @@ def derivative(time: F64, x: F64, window_s: float, order: int = 3) -> F64:
             )
         if not np.isfinite(values).all():  # overflow while resampling: no fit possible
             return np.gradient(values, dt)
-        return savgol_filter(values, n, order, deriv=1, delta=dt, mode="interp")
+        return savgol()[0](values, n, order, deriv=1, delta=dt, mode="interp")
 
     out = _on_uniform_grid(time, xf, sg)
     out[bad] = np.nan
@@ -104,6 +112,8 @@ def lowpass(time: F64, x: F64, cutoff_hz: float, order: int = 2) -> F64:
         nyq = 0.5 / dt
         if cutoff_hz >= nyq:
             raise InputError(f"low-pass cut-off {cutoff_hz:g} Hz is not below Nyquist ({nyq:g} Hz)")
+        from scipy.signal import butter, sosfiltfilt
+
         sos = butter(order, cutoff_hz / nyq, output="sos")
         try:
             return sosfiltfilt(sos, values)

@@ -40,8 +40,8 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.signal import savgol_coeffs, savgol_filter
 
+from .derive import savgol
 from .signals import Signals
 from .vehicle import G, Vehicle
 
@@ -330,6 +330,7 @@ def _derivative(t: F64, y: F64, window_s: float) -> F64:
     if dt is not None:
         w = _odd_window(window_s, dt, y.size, 5)
         if w is not None:
+            savgol_filter, _ = savgol()
             return savgol_filter(y, w, 2, deriv=1, delta=dt, mode="interp")
     return np.gradient(y, t)
 
@@ -661,6 +662,7 @@ def step_response(
         if w is None:
             notes.append("yaw rate not smoothed: non-uniform sampling or too short a window")
         else:
+            savgol_filter, savgol_coeffs = savgol()
             y = savgol_filter(r, w, 3, mode="interp")
             smoothing = w * dt  # type: ignore[operator]
             sigma_eff = sigma * float(np.sqrt(np.sum(savgol_coeffs(w, 3) ** 2)))

@@ -15,11 +15,10 @@ vectorised like the rest of the data path.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import expm
-from scipy.signal import lfilter
 
 from .errors import InputError, UsageError
 from .signals import Signals
@@ -74,6 +73,12 @@ def steer_trace(man: Manoeuvre, t: F64) -> F64:
     raise UsageError(f"unknown steer input '{man.steer}' (use {', '.join(STEER_KINDS)})")
 
 
+def _lfilter() -> Any:
+    from scipy.signal import lfilter  # lazy: scipy.signal costs ~0.9 s to import
+
+    return lfilter
+
+
 def _propagate(phi: F64, w: F64) -> F64:
     """x[k+1] = Φ·x[k] + w[k], x[0] = 0, for all k at once (modal lfilter)."""
     lam, P = np.linalg.eig(phi)
@@ -86,7 +91,7 @@ def _propagate(phi: F64, w: F64) -> F64:
     wz = np.linalg.solve(P, w.T.astype(complex))  # modal inputs, shape (2, n-1)
     z = np.zeros((2, n), dtype=complex)
     for i in range(2):  # two modes, each a first-order recursion in C
-        z[i, 1:] = lfilter([1.0], [1.0, -lam[i]], wz[i])
+        z[i, 1:] = _lfilter()([1.0], [1.0, -lam[i]], wz[i])
     return (P @ z).real.T
 
 
@@ -118,6 +123,8 @@ def simulate(
     A, B = state_matrices(vehicle, man.speed)
     M = np.zeros((6, 6))
     M[:2, :2], M[:2, 2:4], M[2:4, 4:6] = A * dt, B * dt, np.eye(2)
+    from scipy.linalg import expm
+
     E = expm(M)
     phi, g0, g1 = E[:2, :2], E[:2, 2:4], E[:2, 4:6]
     if man.steer == "step":  # zero-order hold: exact for a step at t = 0
