@@ -773,3 +773,22 @@ def test_bag_missing_topic_and_broken_metadata(tmp_path: Path, logs: dict[str, P
     (broken / "metadata.yaml").write_text("rosbag2_bagfile_information: {version: 9}\n")
     with pytest.raises(InputError, match="cannot open ROS 2 bag: damaged or truncated"):
         read_bag(broken, [FieldRequest("/f64", "data")])
+
+
+def test_inventory_from_index_equals_full_read(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The MessageIndex shortcut gives exactly what reading every message gives."""
+    from yawq.io import mcap_log
+    from yawq.samples import message_topics, table1_vehicle
+    from yawq.sim import Manoeuvre, simulate
+
+    sig = simulate(table1_vehicle("over"), Manoeuvre(duration=3.0, rate=1000.0))
+    path = tmp_path / "multi.mcap"
+    write_message_log(path, "mcap-ros2", message_topics(sig), chunk_size=2048)  # many chunks
+    fast = mcap_log.inventory_mcap(path)
+    monkeypatch.setattr(mcap_log, "_tally_from_index", lambda *a: False)
+    slow = mcap_log.inventory_mcap(path)
+    key = [(t.topic, t.count, t.start_ns, t.end_ns, t.numeric_fields) for t in fast.topics]
+    assert key == [(t.topic, t.count, t.start_ns, t.end_ns, t.numeric_fields) for t in slow.topics]
+    assert sum(t.count for t in fast.topics) == 301 + 151 + 601 + 601 + 301

@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
+import numpy as np
 from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
 from mcap.reader import SeekingReader
@@ -609,7 +610,8 @@ def inventory_mcap(path: str | Path) -> LogInventory:
             ok = False
             if reader is not None:
                 try:
-                    _tally(_iter_indexed(reader, None), stats, firsts)
+                    if not _tally_from_index(f, reader, scan, stats, firsts):
+                        _tally(_iter_indexed(reader, None), stats, firsts)
                     scan.metadata = _read_metadata_indexed(reader)
                     ok = True
                 except Exception as exc:
@@ -683,6 +685,52 @@ def _tally(
                 entry[1] = t
             if t > entry[2]:
                 entry[2] = t
+
+
+def _tally_from_index(
+    f: IO[bytes],
+    reader: SeekingReader,
+    scan: _Scan,
+    stats: dict[int, list[Any]],
+    firsts: dict[int, Message],
+) -> bool:
+    """Counts and log-time ranges per channel from the MessageIndex records
+    (parsed with numpy, no message decoded), and the first message of each
+    channel; False when the index does not allow it (then every message is read)."""
+    summary = scan.summary
+    if summary is None or not summary.chunk_indexes:
+        return False
+    head = np.dtype([("op", "u1"), ("len", "<u8"), ("channel", "<u2"), ("n", "<u4")])
+    pairs = np.dtype([("log_time", "<u8"), ("offset", "<u8")])
+    for ci in summary.chunk_indexes:
+        for cid, offset in ci.message_index_offsets.items():
+            f.seek(offset)
+            raw = f.read(head.itemsize)
+            if len(raw) < head.itemsize:
+                return False
+            h = np.frombuffer(raw, head)[0]
+            if h["op"] != 0x07 or h["channel"] != cid or h["n"] % pairs.itemsize:
+                return False
+            entries = np.frombuffer(f.read(int(h["n"])), pairs)
+            if entries.size == 0:
+                continue
+            lo, hi, k = int(entries["log_time"].min()), int(entries["log_time"].max()), entries.size
+            entry = stats.get(cid)
+            if entry is None:
+                stats[cid] = [k, lo, hi]
+            else:
+                entry[0] += k
+                entry[1], entry[2] = min(entry[1], lo), max(entry[2], hi)
+    counts = getattr(summary.statistics, "channel_message_counts", None)
+    if counts and any(counts.get(cid, 0) != st[0] for cid, st in stats.items()):
+        return False  # the index and the statistics disagree: trust a full read
+    for cid, channel in scan.channels.items():
+        if cid in stats:
+            for _schema, _channel, message in reader.iter_messages(topics=[channel.topic]):
+                if _channel.id == cid:
+                    firsts[cid] = message
+                    break
+    return True
 
 
 def _read_metadata_indexed(reader: SeekingReader) -> dict[str, dict[str, str]]:
