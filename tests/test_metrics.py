@@ -496,3 +496,17 @@ def test_classic_metrics_detects_the_step_and_skips_missing_samples() -> None:
     assert any("missing value" in n for n in out["notes"])
     with pytest.raises(TypeError, match="unknown option"):
         classic_metrics(s, v, bogus=1)
+
+
+def test_sine_peaks_are_not_steady_cornering() -> None:
+    # At the peaks of a 0.5 Hz sine the rates pass through zero for ~0.2 s, but
+    # the car is not in steady state (yaw lags steer): a fit there is biased.
+    v, s = sim("under", "sine", duration=20.0, rate=200.0)
+    args = (s.get("steer"), s.get("yaw_rate"), s.get("u"), s.get("ay"), v.wheelbase)
+    why: list[str] = []
+    assert understeer_gradient(*args, time=s.time, why=why) is None
+    assert "held ≥ 0.5 s" in why[0]
+    biased = understeer_gradient(*args, time=s.time, min_hold_s=0.0)
+    assert biased is not None
+    k_true = v.k_us * 180 / np.pi  # deg per g
+    assert abs(biased.k_deg_per_g - k_true) > 0.2  # what the hold protects against
