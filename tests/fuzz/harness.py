@@ -30,7 +30,7 @@ from yawq.inspect import inspect_log
 from yawq.io.msgwrite import write_message_log
 from yawq.io.writers import annotated_table, write_log
 from yawq.report import markdown
-from yawq.samples import message_topics, table1_vehicle, vehicle_toml
+from yawq.samples import MESSAGE_MAP, map_toml, message_topics, table1_vehicle, vehicle_toml
 from yawq.sim import Manoeuvre, simulate
 
 #: one execution taking longer than this is a finding (a hang or a blow-up)
@@ -39,15 +39,8 @@ TIME_LIMIT_S = 20.0
 VEHICLE = table1_vehicle("under")
 #: the logger of the seeds: four topics (fewer decoders, faster executions)
 FUZZ_MAP = {
-    "channels": {
-        "u": {"topic": "/vehicle/twist", "field": "twist.linear.x"},
-        "v": {"topic": "/vehicle/twist", "field": "twist.linear.y"},
-        "yaw_rate": {"topic": "/vehicle/twist", "field": "twist.angular.z"},
-        "steer": {"topic": "/vehicle/steering_angle", "field": "data"},
-        "fy_front": {"topic": "/axle/front/wrench", "field": "wrench.force.y"},
-        "fy_rear": {"topic": "/axle/rear/wrench", "field": "wrench.force.y"},
-    },
-    "align": {"rate_hz": 100.0},
+    "channels": {k: v for k, v in MESSAGE_MAP["channels"].items() if k != "ay"},
+    "align": dict(MESSAGE_MAP["align"]),
 }
 
 #: seed name → (writer format, file or folder name)
@@ -70,12 +63,7 @@ INTERESTING = (0, 1, 0x7F, 0x80, 0xFF, 0x7FFF, 0xFFFF, 0x7FFFFFFF, 0xFFFFFFFF, 2
 
 
 def _map_toml() -> str:
-    lines = []
-    for name, spec in FUZZ_MAP["channels"].items():
-        lines.append(f"[channels.{name}]")
-        lines += [f"{k} = {json.dumps(v)}" for k, v in spec.items()]
-    lines += ["[align]", f"rate_hz = {FUZZ_MAP['align']['rate_hz']}"]
-    return "\n".join(lines) + "\n"
+    return map_toml(FUZZ_MAP)
 
 
 @dataclass
