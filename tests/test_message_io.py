@@ -792,3 +792,23 @@ def test_inventory_from_index_equals_full_read(
     key = [(t.topic, t.count, t.start_ns, t.end_ns, t.numeric_fields) for t in fast.topics]
     assert key == [(t.topic, t.count, t.start_ns, t.end_ns, t.numeric_fields) for t in slow.topics]
     assert sum(t.count for t in fast.topics) == 301 + 151 + 601 + 601 + 301
+
+
+@pytest.mark.parametrize("fmt", ["ros1bag", "ros2bag-sqlite3", "ros2bag-mcap"])
+def test_bag_inventory_by_bulk_equals_walk(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, fmt: str
+) -> None:
+    """Counts and record-time ranges from one bulk field read equal a message walk."""
+    from yawq.io import ros_bag
+    from yawq.samples import message_topics, table1_vehicle
+    from yawq.sim import Manoeuvre, simulate
+
+    sig = simulate(table1_vehicle("under"), Manoeuvre(duration=2.0, rate=1000.0))
+    path = tmp_path / ("run.bag" if fmt == "ros1bag" else "run_ros2")
+    write_message_log(path, fmt, message_topics(sig))
+    fast = ros_bag.inventory_bag(path)
+    monkeypatch.setattr(ros_bag, "_stats_by_bulk", lambda *a: {})
+    slow = ros_bag.inventory_bag(path)
+    key = [(t.topic, t.count, t.start_ns, t.end_ns, t.numeric_fields) for t in fast.topics]
+    assert key == [(t.topic, t.count, t.start_ns, t.end_ns, t.numeric_fields) for t in slow.topics]
+    assert sum(t.count for t in fast.topics) == 201 + 101 + 401 + 401 + 201

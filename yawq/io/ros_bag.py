@@ -737,39 +737,75 @@ def _storage_owner(storage: Any, wanted: list[Any], direct: bool) -> dict[int, s
 
 
 def inventory_bag(path: str | Path) -> LogInventory:
-    """Topics, types, counts, record-time ranges and numeric fields of a bag."""
+    """Topics, types, counts, record-time ranges and numeric fields of a bag.
+
+    The first message of each topic gives its numeric fields; counts and time
+    ranges then come from one bulk read of one field per topic (record times),
+    so a large bag is not decoded message by message. A topic without a
+    numeric field, or an empty one, is counted by walking the messages.
+    """
     found: list[str] = []
     with _open(path) as bag:
         found.extend(bag.notes)
         topics = bag.topics
         conns = [c for info in topics.values() for c in info.connections]
-        stats: dict[str, list[Any]] = {}
         firsts: dict[str, tuple[Any, bytes]] = {}
-        for conn, timestamp, raw in bag.messages(conns):
-            entry = stats.get(conn.topic)
-            if entry is None:
-                stats[conn.topic] = [1, timestamp, timestamp]
-                firsts[conn.topic] = (conn, raw)
-            else:
-                entry[0] += 1
-                entry[1] = min(entry[1], timestamp)
-                entry[2] = max(entry[2], timestamp)
+        for conn, _timestamp, raw in bag.messages(conns):
+            firsts.setdefault(conn.topic, (conn, raw))
+            if len(firsts) == len(topics):
+                break
+        fields: dict[str, list[str]] = {}
+        for topic, (conn, raw) in firsts.items():
+            try:
+                fields[topic] = numeric_fields(bag.decode(raw, conn, 0))
+            except InputError as exc:
+                found.append(exc.problem)
+        stats: dict[str, list[Any]] = {}
+        if all(fields.get(t) for t in topics):
+            stats = _stats_by_bulk(path, fields)
+        if not stats:
+            stats = _stats_by_walk(bag, conns)
         out: list[TopicInfo] = []
         for topic in sorted(topics):
-            info = topics[topic]
             count, start, end = stats.get(topic, [0, None, None])
-            fields: list[str] = []
-            if topic in firsts:
-                conn, raw = firsts[topic]
-                try:
-                    fields = numeric_fields(bag.decode(raw, conn, 0))
-                except InputError as exc:
-                    found.append(exc.problem)
             encoding = "ros1msg" if bag.ros1 else "cdr"
-            out.append(TopicInfo(topic, info.msgtype or "", encoding, count, start, end, fields))
+            out.append(
+                TopicInfo(
+                    topic, topics[topic].msgtype or "", encoding, count, start, end,
+                    fields.get(topic, []),
+                )
+            )  # fmt: skip
         metadata = _custom_metadata(bag)
         fmt = "ros1bag" if bag.ros1 else "ros2bag"
     return LogInventory(str(path), fmt, out, metadata, found)
+
+
+def _stats_by_bulk(path: str | Path, fields: dict[str, list[str]]) -> dict[str, list[Any]]:
+    """[count, first, last] record time per topic from one field's series ({} if unusable)."""
+    reqs = [FieldRequest(topic, names[0], "log") for topic, names in fields.items()]
+    try:
+        got = read_bag(path, reqs, warnings=[])
+    except InputError:
+        return {}
+    out: dict[str, list[Any]] = {}
+    for req in reqs:
+        t = got[req].t_ns
+        out[req.topic] = [int(t.size), int(t.min()), int(t.max())] if t.size else [0, None, None]
+    return out
+
+
+def _stats_by_walk(bag: _Bag, conns: list[Any]) -> dict[str, list[Any]]:
+    """[count, first, last] record time per topic by walking every message."""
+    stats: dict[str, list[Any]] = {}
+    for conn, timestamp, _raw in bag.messages(conns):
+        entry = stats.get(conn.topic)
+        if entry is None:
+            stats[conn.topic] = [1, timestamp, timestamp]
+        else:
+            entry[0] += 1
+            entry[1] = min(entry[1], timestamp)
+            entry[2] = max(entry[2], timestamp)
+    return stats
 
 
 def _custom_metadata(bag: _Bag) -> dict[str, dict[str, str]]:
