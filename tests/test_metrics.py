@@ -506,7 +506,7 @@ def test_sine_peaks_are_not_steady_cornering() -> None:
     why: list[str] = []
     assert understeer_gradient(*args, time=s.time, why=why) is None
     assert "held ≥ 0.5 s" in why[0]
-    biased = understeer_gradient(*args, time=s.time, min_hold_s=0.0)
+    biased = understeer_gradient(*args, time=s.time, min_steady_s=0.0)
     assert biased is not None
     k_true = v.k_us * 180 / np.pi  # deg per g
     assert abs(biased.k_deg_per_g - k_true) > 0.2  # what the hold protects against

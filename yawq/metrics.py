@@ -732,7 +732,7 @@ def step_response(
 
 #: quasi-steady runs shorter than this are transients passing through a
 #: stationary point (e.g. the peaks of a sine), not steady cornering
-MIN_HOLD_S = 0.5
+STEADY_HOLD_S = 0.5
 
 
 def _held(t: F64, sel: NDArray[np.bool_], min_s: float) -> NDArray[np.bool_]:
@@ -765,7 +765,7 @@ def understeer_gradient(
     max_steer_rate: float = MAX_STEER_RATE,
     deriv_window_s: float = DERIV_WINDOW_S,
     min_samples: int = MIN_SAMPLES,
-    min_hold_s: float = MIN_HOLD_S,
+    min_steady_s: float = STEADY_HOLD_S,
     intercept: bool | None = None,
     yaw_acc_term: bool = False,
     why: list[str] | None = None,
@@ -862,13 +862,13 @@ def understeer_gradient(
         if t is not None:
             sel &= np.abs(_derivative(t, d, deriv_window_s)) <= max_steer_rate
             sel &= np.abs(_derivative(t, a, deriv_window_s)) <= max_ay_rate
-            if min_hold_s > 0:
-                sel = _held(t, sel, min_hold_s)
+            if min_steady_s > 0:
+                sel = _held(t, sel, min_steady_s)
     n = int(sel.sum())
     if n < min_samples:
         reasons.append(
             f"under-steer gradient: {n} quasi-steady sample(s) (|a_y| {min_ay:g}-{max_ay:g} m/s², "
-            f"|ṙ| ≤ {max_yaw_acc:g} rad/s², u ≥ {min_speed:g} m/s, held ≥ {min_hold_s:g} s), "
+            f"|ṙ| ≤ {max_yaw_acc:g} rad/s², u ≥ {min_speed:g} m/s, held ≥ {min_steady_s:g} s), "
             f"fewer than {min_samples}"
         )
         return None
@@ -972,7 +972,7 @@ def classic_metrics(
     det_keys = {"min_step", "hold_tol", "max_rise_s", "min_hold_s", "initial_steer"}
     resp_keys = {"steady_fraction", "steady_window_s", "settle_tol", "min_overshoot", "smooth_s"}
     us_keys = {"min_speed", "min_ay", "max_ay", "max_yaw_acc", "max_ay_rate",
-               "max_steer_rate", "deriv_window_s", "min_samples", "min_hold_s", "intercept",
+               "max_steer_rate", "deriv_window_s", "min_samples", "min_steady_s", "intercept",
                "yaw_acc_term"}  # fmt: skip
     unknown = sorted(set(options) - det_keys - resp_keys - us_keys)
     if unknown:
@@ -1055,7 +1055,7 @@ def classic_metrics(
             "max_ay_rate_m_per_s3": us_opts.get("max_ay_rate", MAX_AY_RATE),
             "max_steer_rate_rad_per_s": us_opts.get("max_steer_rate", MAX_STEER_RATE),
             "deriv_window_s": us_opts.get("deriv_window_s", DERIV_WINDOW_S),
-            "min_hold_s": us_opts.get("min_hold_s", MIN_HOLD_S),
+            "min_steady_s": us_opts.get("min_steady_s", STEADY_HOLD_S),
         }
         se = ug.k_std_err
         grad = {
