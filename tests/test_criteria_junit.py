@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import re
 import xml.etree.ElementTree as ET
@@ -9,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+import xmlschema
 
 from tests.conftest import sim
 from yawq.criteria import (
@@ -349,8 +351,18 @@ def test_verdict_and_exit_code() -> None:
 # --- JUnit -----------------------------------------------------------------
 
 
+JUNIT_XSD = Path(__file__).parent / "schemas" / "junit.xsd"
+
+
+@functools.cache
+def _schema() -> xmlschema.XMLSchema:
+    return xmlschema.XMLSchema(JUNIT_XSD)
+
+
 def _parse(text: str) -> ET.Element:
+    """Parse a JUnit document after validating it against the schema CI servers use."""
     assert text.startswith('<?xml version="1.0" encoding="UTF-8"?>\n')
+    _schema().validate(text)  # raises with the offending path and rule
     return ET.fromstring(text.encode("utf-8"))
 
 
@@ -386,11 +398,11 @@ def test_junit_structure_and_counts(sine_summary: dict[str, Any]) -> None:
     assert failures[0].text == checks[0].message
     assert errors[0].get("type") == "input"
     assert errors[0].get("message") == "logs/broken.csv: column 'u' missing"
-    for el in (root, suite):
-        assert el.get("tests") == "5"
-        assert el.get("failures") == "1"
-        assert el.get("errors") == "1"
-        assert float(el.get("time")) == pytest.approx(0.41, abs=2e-3)
+    assert root.attrib == {}  # the Ant schema allows no attributes on <testsuites>
+    assert suite.get("tests") == "5"
+    assert suite.get("failures") == "1"
+    assert suite.get("errors") == "1"
+    assert float(suite.get("time")) == pytest.approx(0.41, abs=2e-3)
     # per-testcase times add up to the suite time
     assert sum(float(c.get("time")) for c in cases) == pytest.approx(0.41, abs=3e-3)
     # schema-required parts (Ant JUnit XSD): properties, system-out, system-err, suite attrs
@@ -449,6 +461,30 @@ def test_junit_empty_and_fixed_stamp() -> None:
     suite = root.find("testsuite")
     assert suite.get("tests") == "0" and suite.get("timestamp") == "2024-05-06T07:08:09"
     assert suite.get("hostname") == "ci"
+
+
+@pytest.mark.parametrize(
+    ("edit", "rule"),
+    [
+        (lambda t: t.replace("<testsuites>", '<testsuites tests="1">'), "testsuites"),
+        (lambda t: t.replace(' time="0.000"', "", 1), "time"),
+        (lambda t: t.replace(' time="0.000"', ' time="-1.000"', 1), "time"),
+        (lambda t: t.replace("<system-err />", ""), "system-err"),
+        (lambda t: t.replace(' type="criterion"', ""), "type"),
+        (lambda t: t.replace('timestamp="2024-05-06T07:08:09"', 'timestamp="2024-05-06"'), "stamp"),
+    ],
+)
+def test_junit_schema_rejects_what_ci_servers_reject(edit: Any, rule: str) -> None:
+    """The schema check can fail: each rule of tests/schemas/junit.xsd, broken once."""
+    import datetime as dt
+
+    stamp = dt.datetime(2024, 5, 6, 7, 8, 9)
+    good = junit_xml([LogVerdict("a.csv", [_check("max_over", False)])], timestamp=stamp)
+    _schema().validate(good)
+    bad = edit(good)
+    assert bad != good, rule
+    with pytest.raises(xmlschema.XMLSchemaValidationError):
+        _schema().validate(bad)
 
 
 def test_write_junit_atomic(tmp_path: Path) -> None:

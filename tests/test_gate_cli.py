@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
+import xmlschema
 from typer.testing import CliRunner
 
 from yawq.cli import app
@@ -98,6 +99,8 @@ def test_junit_report_parsed_back(logs: Path, tmp_path: Path) -> None:
     res = cli("analyse", str(logs), "--out", str(tmp_path / "o"), "--max-over", "0.3",
               "--max-over-fraction", "0.05", "--junit", str(junit))  # fmt: skip
     assert res.exit_code == 2
+    schema = xmlschema.XMLSchema(Path(__file__).parent / "schemas" / "junit.xsd")
+    schema.validate(str(junit))  # the file the CLI wrote, as a CI server would check it
     root = ET.parse(junit).getroot()
     suite = root.find("testsuite")
     assert suite is not None

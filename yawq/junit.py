@@ -6,10 +6,14 @@ One ``<testsuite name="yawq">`` inside ``<testsuites>``; per log one
 testcase ``analysed`` when no criteria were given, or a testcase ``read``
 with an ``<error type="input">`` when the log could not be read.
 
-The layout follows the Ant JUnit schema that CI servers read (``properties``,
-``system-out`` and ``system-err`` present, ``package``/``id``/``hostname``/
-``timestamp`` on the suite, testcases holding only a failure or an error);
-the messages of passed checks go to the suite's ``system-out``.
+The document is valid against both schemas CI servers check JUnit reports
+against, the Apache Ant JUnit format (aggregated form) and the Jenkins xUnit
+plugin's JUnit schema: ``<testsuites>`` without attributes, the counts, time,
+``timestamp`` (no time zone), ``hostname``, ``package`` and ``id`` on the
+suite, ``properties``, ``system-out`` and ``system-err`` always present, and
+testcases holding at most one failure or error. The messages of passed checks
+go to the suite's ``system-out``. ``tests/schemas/junit.xsd`` states these
+rules and the tests validate every document shape against it.
 """
 
 from __future__ import annotations
@@ -99,7 +103,7 @@ def junit_xml(
         "errors": str(n_err),
         "time": _seconds(total_time),
     }
-    root = ET.Element("testsuites", name=SUITE, **counts)
+    root = ET.Element("testsuites")  # no attributes: the Ant schema allows none here
     suite = ET.SubElement(
         root,
         "testsuite",
