@@ -1,7 +1,7 @@
 """Concurrent and interrupted runs of ``python -m yawq analyse`` (real processes).
 
-Outputs are staged as hidden temporary files ``.<name>.<random>.tmp`` in the
-output folder and renamed over their targets (``os.replace``, atomic) once all
+Outputs are staged as hidden temporary files ``.<name>.<host>-<pid>.<random>.tmp``
+in the output folder and renamed over their targets (``os.replace``, atomic) once all
 of a run's outputs are written. So:
 
 * two runs writing the same folder at once leave only complete files (each
@@ -9,9 +9,9 @@ of a run's outputs are written. So:
 * a run killed with SIGKILL never leaves a partial *target*: a target is either
   absent, the previous complete file, or the new complete one. SIGKILL cannot
   run clean-up code, so the hidden temporary files of the killed run may
-  remain; that is the documented, accepted outcome (a later run does not
-  delete them: it cannot tell a dead run's temporary file from a live
-  concurrent run's). They are hidden, never match an output name, and folder
+  remain until a later run writing the same target on the same host finds
+  that their process is gone and they are over a minute old, and removes
+  them. Until then they are hidden, never match an output name, and folder
   inputs skip hidden files, so they are never mistaken for a log or a result.
 
 The log is large (400 000 rows, an 8 MB annotated output) so that the write
@@ -42,7 +42,7 @@ from .conftest import vehicle_toml
 
 ROOT = Path(__file__).resolve().parent.parent
 OUTPUTS = (".yawq.parquet", ".summary.json", ".summary.md")
-TEMP = re.compile(r"^\.(?P<target>.+)\.[^.]+\.tmp$")  # tempfile.mkstemp(prefix=".<name>.")
+TEMP = re.compile(r"^\.(?P<target>.+)\.[A-Za-z0-9_]+-\d+\.[a-z0-9_]+\.tmp$")
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 
@@ -161,3 +161,46 @@ def test_sigkill_mid_write_leaves_no_partial_target(big: tuple[Path, Path], tmp_
         for p in out.iterdir():
             p.unlink()
     assert interrupted >= 2, "the kills did not land inside the write"
+
+
+def _dead_pid() -> int:
+    """The pid of a process that has exited (and been reaped)."""
+    p = subprocess.Popen([sys.executable, "-c", "pass"])
+    p.wait()
+    return p.pid
+
+
+def test_stale_temporaries_of_dead_runs_are_swept(tmp_path: Path) -> None:
+    """A run removes its targets' temporary files left by dead runs on this host,
+    and nothing else: not a live run's, not another host's, not a fresh one,
+    not another target's."""
+    from yawq.io import writers
+
+    out = tmp_path / "out"
+    out.mkdir()
+    target = out / "run.summary.json"
+    host, dead, live = writers._HOST, _dead_pid(), os.getppid()
+    old = time.time() - 2 * writers.STALE_AFTER_S
+
+    def leftover(name: str, age: float | None = old) -> Path:
+        f = out / name
+        f.write_bytes(b"partial")
+        if age is not None:
+            os.utime(f, (age, age))
+        return f
+
+    swept = leftover(f".run.summary.json.{host}-{dead}.abc_12.tmp")
+    kept = [
+        leftover(f".run.summary.json.{host}-{live}.abc_12.tmp"),  # its process is alive
+        leftover(f".run.summary.json.otherhost-{dead}.abc_12.tmp"),  # shared folder, other host
+        leftover(f".run.summary.json.{host}-{dead}.abc_12.tmp".replace("abc", "new"), None),
+        leftover(f".run.summary.md.{host}-{dead}.abc_12.tmp"),  # another target
+        leftover(".run.summary.json.notours.tmp"),  # not a yawq temporary name
+    ]
+    with writers.atomic_outputs([]) as add:
+        add(target, lambda p: p.write_text("{}"))
+    assert target.read_text() == "{}"
+    assert not swept.exists()
+    assert all(f.exists() for f in kept)
+    # and the new run's own temporary file is gone after the rename
+    assert sorted(p.name for p in out.iterdir()) == sorted([target.name, *(f.name for f in kept)])

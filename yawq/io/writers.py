@@ -11,7 +11,11 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import re
+import socket
+import sys
 import tempfile
+import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -57,7 +61,8 @@ def atomic_outputs(inputs: list[str]) -> Iterator[Callable[[Path, Writer], None]
         folder = target.parent
         try:
             folder.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
+            _sweep_stale(target)
+            fd, tmp = tempfile.mkstemp(prefix=_temp_prefix(target), suffix=".tmp", dir=folder)
             os.close(fd)
             os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; outputs are ordinary files
         except OSError as exc:
@@ -78,6 +83,56 @@ def atomic_outputs(inputs: list[str]) -> Iterator[Callable[[Path, Writer], None]
             with contextlib.suppress(OSError):
                 tmp.unlink()
         raise
+
+
+# Temporary outputs are named ``.<target>.<host>-<pid>.<random>.tmp`` so that a
+# later run can tell the leftovers of a killed run (SIGKILL runs no clean-up)
+# from the live temporary files of a concurrent one.
+_HOST = re.sub(r"[^A-Za-z0-9_]", "_", socket.gethostname() or "host")[:40]
+_TEMP = re.compile(r"\.(?P<host>[A-Za-z0-9_]+)-(?P<pid>\d+)\.[a-z0-9_]+\.tmp")
+STALE_AFTER_S = 60.0  # never touch a temporary file younger than this
+
+
+def _temp_prefix(target: Path) -> str:
+    return f".{target.name}.{_HOST}-{os.getpid()}."
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError, OSError):
+        return True  # another user's process, or cannot tell: keep its file
+    return True
+
+
+def _sweep_stale(target: Path) -> None:
+    """Remove temporary files of ``target`` left by dead yawq runs on this host.
+
+    A file is removed only when its name says it was made on this host by a
+    process that no longer exists and it has not been modified for
+    ``STALE_AFTER_S`` seconds; anything else (other hosts on a shared folder,
+    live runs, unreadable names) is left alone. Not on Windows, where probing
+    a process with ``os.kill`` would terminate it.
+    """
+    if sys.platform == "win32":
+        return
+    head = f".{target.name}"
+    try:
+        entries = [e for e in os.scandir(target.parent) if e.name.startswith(head)]
+    except OSError:
+        return
+    now = time.time()
+    for entry in entries:
+        m = _TEMP.fullmatch(entry.name[len(head) :])
+        if m is None or m["host"] != _HOST or int(m["pid"]) == os.getpid():
+            continue
+        with contextlib.suppress(OSError):
+            if now - entry.stat(follow_symlinks=False).st_mtime < STALE_AFTER_S:
+                continue
+            if not _pid_alive(int(m["pid"])):
+                os.unlink(entry.path)
 
 
 def _real(path: str) -> str:
