@@ -218,3 +218,67 @@ def test_classic_metrics_in_summary_for_a_log_starting_at_the_step() -> None:
     v, s = sim("under", "sine", duration=4.0)
     assert summary(analyse(s, v))["classic"]["step"] is None
     assert analyse(s, v, Options(classic=False)).classic is None
+
+
+SG_WINDOWS = [5, 51, 149, 151, 251, 1001]
+
+
+def test_savgol_windows_cover_both_convolutions() -> None:
+    from yawq.derive import FFT_MIN_TAPS
+
+    assert min(SG_WINDOWS) < FFT_MIN_TAPS <= max(SG_WINDOWS)
+
+
+@pytest.mark.parametrize("window", SG_WINDOWS)
+@pytest.mark.parametrize(("order", "deriv"), [(2, 1), (3, 1), (3, 0)])
+def test_numpy_savgol_is_exact_on_polynomials_and_equals_scipy(
+    window: int, order: int, deriv: int
+) -> None:
+    """sg_filter (numpy; FFT convolution from FFT_MIN_TAPS taps on) is exact for
+    polynomials up to its order, edges included, and equals scipy's
+    savgol_filter(mode="interp") to rounding of the terms it sums."""
+    from scipy.signal import savgol_filter
+
+    from yawq.derive import sg_coeffs, sg_filter
+
+    dt = 1e-3
+    t = np.arange(20_000) * dt
+    tc = t - 10.0  # centred, so the cubic's terms stay O(1000)
+    poly = 0.3 - 1.5 * tc + 0.2 * tc**2 + (0.01 * tc**3 if order == 3 else 0.0)
+    exact = poly if deriv == 0 else -1.5 + 0.4 * tc + (0.03 * tc**2 if order == 3 else 0.0)
+    got = sg_filter(poly, window, order, deriv=deriv, delta=dt)
+    terms = float(np.sum(np.abs(sg_coeffs(window, order, deriv=deriv, delta=dt))))
+    np.testing.assert_allclose(got, exact, rtol=0, atol=1e-11 * terms * np.max(np.abs(poly)))
+
+    rng = np.random.default_rng(window + 10 * order + deriv)
+    x = np.sin(3.0 * t) + 0.5 * t + 0.01 * rng.standard_normal(t.size)
+    want = savgol_filter(x, window, order, deriv=deriv, delta=dt, mode="interp")
+    # scipy's own weights carry ~1e-11 relative error at 1001 taps (an unscaled
+    # Vandermonde matrix); ours are exact to ~1e-14 there
+    np.testing.assert_allclose(
+        sg_filter(x, window, order, deriv=deriv, delta=dt),
+        want,
+        rtol=0,
+        atol=1e-10 * terms * float(np.max(np.abs(x))),
+    )
+
+
+def test_numpy_savgol_rejects_bad_windows() -> None:
+    from yawq.derive import sg_filter
+
+    x = np.zeros(10)
+    for window, order in ((4, 2), (3, 3), (11, 2)):
+        with pytest.raises(ValueError, match="window"):
+            sg_filter(x, window, order)
+
+
+def test_numpy_savgol_keeps_a_nan_local() -> None:
+    from yawq.derive import FFT_MIN_TAPS, sg_filter
+
+    w = FFT_MIN_TAPS + 100 | 1
+    x = np.linspace(0.0, 1.0, 20 * w)
+    x[10 * w] = np.nan
+    y = sg_filter(x, w, 2, deriv=1, delta=1.0)
+    bad = np.flatnonzero(~np.isfinite(y))
+    assert bad.min() >= 10 * w - w // 2 and bad.max() <= 10 * w + w // 2
+    np.testing.assert_allclose(y[np.isfinite(y)], 1.0 / (x.size - 1), rtol=1e-9)

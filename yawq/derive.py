@@ -17,10 +17,12 @@ least-squares polynomial fit, exact for polynomials up to its order).
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from typing import Any
 
 import numpy as np
+from numpy.polynomial import Polynomial
 from numpy.typing import NDArray
 
 from .errors import InputError
@@ -41,13 +43,80 @@ FILTERED = ("steer", "steer_rear", "v", "yaw_rate", "fy_front", "fy_rear", "ay",
             "fy_fl", "fy_fr", "fy_rl", "fy_rr", "fx_fl", "fx_fr", "fx_rl", "fx_rr")  # fmt: skip
 
 
-def savgol() -> tuple[Any, Any]:
-    """scipy's ``savgol_filter`` and ``savgol_coeffs``, imported only when a log
-    needs them (``import scipy.signal`` takes ~0.7 s; ``--help``, ``inspect`` and
-    logs with logged accelerations need not pay it)."""
-    from scipy.signal import savgol_coeffs, savgol_filter
+def sg_coeffs(window: int, order: int, *, deriv: int = 0, delta: float = 1.0) -> F64:
+    """Savitzky-Golay weights c_k, k = −h..h (h = window // 2): the ``deriv``-th
+    derivative at the centre of the least-squares polynomial of ``order``
+    through ``window`` samples spaced ``delta`` is Σ c_k·x_{i+k}.
 
-    return savgol_filter, savgol_coeffs
+    The same weights as ``scipy.signal.savgol_coeffs(..., use="dot")``.
+    """
+    h = max(window // 2, 1)
+    k = (np.arange(window, dtype=np.float64) - window // 2) / h  # in [-1, 1]: well conditioned
+    a = np.vander(k, order + 1, increasing=True)  # a[k, j] = k**j
+    return np.linalg.pinv(a)[deriv] * (math.factorial(deriv) / (h * delta) ** deriv)
+
+
+FFT_MIN_TAPS = 151  # from this window on, FFT convolution beats numpy's direct one
+_FFT_CHUNK = 1 << 20  # samples per FFT pass: bounds the temporary memory
+
+
+def _correlate_same(x: F64, c: F64) -> F64:
+    """out[i] = Σ_k c[h + k]·x[i + k] (zero outside ``x``), for odd ``len(c)``.
+
+    Direct (``np.convolve``) for short kernels; for long ones an overlap-add
+    FFT convolution in chunks of ``_FFT_CHUNK`` samples, O(n·log window),
+    equal to the direct sum to rounding. Non-finite samples take the direct
+    path, where they spoil only the outputs whose window holds them (in an
+    FFT they would spoil a whole block).
+    """
+    w, n = c.size, x.size
+    h = w // 2
+    if w < FFT_MIN_TAPS or not np.isfinite(x).all():
+        return np.convolve(x, c[::-1], mode="same")
+    nfft = 1 << max(int(8 * w - 1).bit_length(), 1)
+    step = nfft - w + 1  # output samples per block that need no neighbour
+    kernel = np.fft.rfft(c[::-1], nfft)
+    full = np.zeros(n + w - 1)
+    per_chunk = max(_FFT_CHUNK // step, 1) * step
+    for start in range(0, n, per_chunk):
+        seg = x[start : start + per_chunk]
+        nb = -(-seg.size // step)
+        blocks = np.zeros((nb, step))
+        blocks.reshape(-1)[: seg.size] = seg
+        y = np.fft.irfft(np.fft.rfft(blocks, nfft, axis=1) * kernel, nfft, axis=1)
+        y = y[:, : step + w - 1]
+        out = np.zeros((nb + 1) * step)  # block b's result starts at b·step
+        out[: nb * step] += y[:, :step].reshape(-1)
+        tails = np.zeros((nb, step))
+        tails[:, : w - 1] = y[:, step:]
+        out[step:] += tails.reshape(-1)
+        m = min(seg.size + w - 1, full.size - start)
+        full[start : start + m] += out[:m]
+    return full[h : h + n]
+
+
+def sg_filter(x: F64, window: int, order: int, *, deriv: int = 0, delta: float = 1.0) -> F64:
+    """Savitzky-Golay smoothing or derivative, the same result as
+    ``scipy.signal.savgol_filter(x, window, order, deriv, delta, mode="interp")``.
+
+    Written with numpy because ``import scipy.signal`` alone costs ~0.7 s, more
+    than analysing a short log, and scipy convolves directly, O(n·window): a
+    0.25 s derivative window at 1 kHz (251 taps) costs it ~1.5 s per 10 M
+    samples. Here the interior is ``_correlate_same`` with ``sg_coeffs``; the
+    ``window // 2`` samples at each end come from the polynomial fitted to the
+    first and last ``window`` samples ("interp"), as in scipy.
+    """
+    if window % 2 == 0 or window <= order or window > x.size:
+        raise ValueError(f"window {window} must be odd, > order {order} and <= {x.size} samples")
+    out = _correlate_same(x, sg_coeffs(window, order, deriv=deriv, delta=delta))
+    h = window // 2
+    if h == 0:
+        return out
+    pos = np.arange(window, dtype=np.float64)
+    for rows, fit in ((slice(0, h), slice(0, window)), (slice(-h, None), slice(-window, None))):
+        poly = Polynomial.fit(pos, x[fit], order).deriv(deriv)
+        out[rows] = poly(pos[rows]) / delta**deriv
+    return out
 
 
 def uniform_step(time: F64) -> float | None:
@@ -95,7 +164,7 @@ def derivative(time: F64, x: F64, window_s: float, order: int = 3) -> F64:
             )
         if not np.isfinite(values).all():  # overflow while resampling: no fit possible
             return np.gradient(values, dt)
-        return savgol()[0](values, n, order, deriv=1, delta=dt, mode="interp")
+        return sg_filter(values, n, order, deriv=1, delta=dt)
 
     out = _on_uniform_grid(time, xf, sg)
     out[bad] = np.nan

@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .derive import savgol
+from .derive import sg_coeffs, sg_filter
 from .signals import Signals
 from .vehicle import G, Vehicle
 
@@ -330,8 +330,7 @@ def _derivative(t: F64, y: F64, window_s: float) -> F64:
     if dt is not None:
         w = _odd_window(window_s, dt, y.size, 5)
         if w is not None:
-            savgol_filter, _ = savgol()
-            return savgol_filter(y, w, 2, deriv=1, delta=dt, mode="interp")
+            return sg_filter(y, w, 2, deriv=1, delta=dt)
     return np.gradient(y, t)
 
 
@@ -662,10 +661,9 @@ def step_response(
         if w is None:
             notes.append("yaw rate not smoothed: non-uniform sampling or too short a window")
         else:
-            savgol_filter, savgol_coeffs = savgol()
-            y = savgol_filter(r, w, 3, mode="interp")
+            y = sg_filter(r, w, 3)
             smoothing = w * dt  # type: ignore[operator]
-            sigma_eff = sigma * float(np.sqrt(np.sum(savgol_coeffs(w, 3) ** 2)))
+            sigma_eff = sigma * float(np.sqrt(np.sum(sg_coeffs(w, 3) ** 2)))
             notes.append(
                 f"yaw rate noise σ = {sigma:.3g} rad/s: smoothed with a cubic "
                 f"Savitzky-Golay filter of {smoothing:.3g} s ({w} samples)"
