@@ -70,18 +70,19 @@ def read_parquet_table(
             raise InputError("is a directory, not a Parquet file", name)
         if data is None and not Path(source).exists():
             raise InputError("file not found", name)
-        table = pq.read_table(src)
+        # ParquetFile, not read_table: one file needs no dataset layer, whose
+        # import (pyarrow.dataset, which loads pandas) costs ~0.17 s per run
+        table = pq.ParquetFile(src).read()
+        table.column_names  # noqa: B018 - decoded lazily, may not be UTF-8
     except InputError:
         raise
-    except (pa.ArrowException, OSError) as exc:
-        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise InputError(f"not a readable Parquet file ({msg})", name) from None
-    try:
-        table.column_names  # noqa: B018 - decoded lazily, may not be UTF-8
     except UnicodeDecodeError:
         raise InputError(
             "not a readable Parquet file (a column name is not UTF-8 text)", name
         ) from None
+    except (pa.ArrowException, OSError) as exc:
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise InputError(f"not a readable Parquet file ({msg})", name) from None
     meta = table.schema.metadata or {}
     kv = {}
     for k, v in meta.items():
