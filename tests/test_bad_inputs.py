@@ -256,7 +256,7 @@ def _enospc(mp: pytest.MonkeyPatch) -> None:
     """The disk fills up while the summary JSON is written: part of it is on disk."""
     import yawq.io.writers as writers
 
-    def full(obj: dict, path: Path) -> None:
+    def full(data: bytes, path: Path) -> None:
         path.write_text('{"schema": 1, "fi')
         raise OSError(errno.ENOSPC, "No space left on device")
 

@@ -37,6 +37,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from yawq.batch import expand_inputs
+from yawq.io.writers import summary_matches
 
 from .conftest import vehicle_toml
 
@@ -147,6 +148,10 @@ def test_sigkill_mid_write_leaves_no_partial_target(big: tuple[Path, Path], tmp_
                 assert eps in (None, 0.3)  # untouched earlier result
             else:
                 assert eps in (None, 0.1)  # the killed run's complete file (renamed in time)
+        pqt, js = out / "big.yawq.parquet", out / "big.summary.json"
+        if pqt.exists() and js.exists():  # a mixed pair is detectable, a matching one is one run
+            same_run = check_complete(pqt)["epsilon"] == check_complete(js)["epsilon"]
+            assert summary_matches(pqt, js) == same_run
         for p in hidden:  # accepted: the killed run's temporary files, hidden
             m = TEMP.match(p.name)
             assert m is not None and m["target"] in targets, p.name
@@ -158,6 +163,7 @@ def test_sigkill_mid_write_leaves_no_partial_target(big: tuple[Path, Path], tmp_
         assert {p.name for p in visible} == targets
         for p in visible:
             assert check_complete(p).get("epsilon") in (None, 0.2)
+        assert summary_matches(out / "big.yawq.parquet", out / "big.summary.json")
         for p in out.iterdir():
             p.unlink()
     assert interrupted >= 2, "the kills did not land inside the write"
@@ -204,3 +210,46 @@ def test_stale_temporaries_of_dead_runs_are_swept(tmp_path: Path) -> None:
     assert all(f.exists() for f in kept)
     # and the new run's own temporary file is gone after the rename
     assert sorted(p.name for p in out.iterdir()) == sorted([target.name, *(f.name for f in kept)])
+
+
+def test_interrupted_renames_leave_a_detectable_mixed_set(tmp_path: Path) -> None:
+    """The summary JSON is renamed last and the annotated Parquet records its
+    SHA-256: a run stopped after renaming its Parquet but before its summary
+    leaves a pair that summary_matches() reports as from different runs."""
+    from tests.conftest import sim
+    from yawq.io import writers
+    from yawq.pipeline import Options, analyse
+    from yawq.report import summary
+
+    v, s = sim("under", "sine", duration=2.0)
+    out = tmp_path / "out"
+
+    def run(eps: float) -> dict[str, Path]:
+        res = analyse(s, v, Options(epsilon=eps))
+        return writers.write_results(res, summary(res), out, [], stem="run")
+
+    first = run(0.05)
+    assert writers.summary_matches(first["parquet"], first["json"])
+    real_replace, renamed = os.replace, []
+
+    def replace_then_die(src: str, dst: str) -> None:
+        if renamed:  # the second rename never happens: the process "dies"
+            raise KeyboardInterrupt
+        real_replace(src, dst)
+        renamed.append(Path(dst).name)
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(writers.os, "replace", replace_then_die)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            run(0.2)
+    finally:
+        mp.undo()
+    assert renamed == ["run.yawq.parquet"]  # the Parquet first, the summary JSON last
+    assert json.loads(first["json"].read_text())["epsilon"] == 0.05  # the old summary
+    assert not writers.summary_matches(first["parquet"], first["json"])
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        ["run.yawq.parquet", "run.summary.json", "run.summary.md"]
+    )  # no temporary file left by the interrupted run
+    again = run(0.2)
+    assert writers.summary_matches(again["parquet"], again["json"])

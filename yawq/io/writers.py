@@ -9,6 +9,7 @@ killed run leaves no partial file, and no output may replace an input.
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import os
 import re
@@ -145,8 +146,16 @@ def _meta(obj: dict[str, Any]) -> dict[bytes, bytes]:
     }
 
 
-def annotated_table(result: Result) -> pa.Table:
-    """Every input channel plus eps_d, eps_n, q, q_s, q_reliable, state, segment."""
+#: Parquet metadata key linking an annotated file to the summary JSON written with it
+META_SUMMARY_SHA256 = "yawq.summary_sha256"
+
+
+def annotated_table(result: Result, summary_sha256: str | None = None) -> pa.Table:
+    """Every input channel plus eps_d, eps_n, q, q_s, q_reliable, state, segment.
+
+    ``summary_sha256``: the SHA-256 (hex) of the summary JSON file written
+    beside it, recorded as ``yawq.summary_sha256`` so that a reader can tell
+    whether the two come from the same run."""
     sig = result.signals
     cols: dict[str, Any] = {"time": sig.time}
     cols.update(sig.channels)
@@ -180,6 +189,8 @@ def annotated_table(result: Result) -> pa.Table:
             "yaw_acc": "rad/s^2", "eps_d": "-", "eps_n": "-", "q": "-", "q_s": "-",
         },
     }  # fmt: skip
+    if summary_sha256 is not None:
+        meta[META_SUMMARY_SHA256] = summary_sha256
     return table.replace_schema_metadata(_meta(meta))
 
 
@@ -198,9 +209,9 @@ def write_parquet(table: pa.Table, path: Path) -> None:
     pq.write_table(table, path, **parquet_options(table))
 
 
-def write_json(obj: dict[str, Any], path: Path) -> None:
-    """Pretty JSON, UTF-8, NaN written as null (see :func:`summary_json_text`)."""
-    path.write_text(summary_json_text(obj), "utf-8")
+def write_json(data: bytes, path: Path) -> None:
+    """The summary JSON file (``data``: :func:`summary_json_text`, UTF-8)."""
+    path.write_bytes(data)
 
 
 def summary_json_text(obj: dict[str, Any]) -> str:
@@ -248,24 +259,40 @@ def write_results(
 ) -> dict[str, Path]:
     """``<stem>.yawq.parquet``, ``<stem>.summary.json``, ``<stem>.summary.md`` and any
     ``extra`` outputs (suffix → content, e.g. ``{".png": b"..."}``) in ``out_dir``,
-    all or none."""
+    all or none.
+
+    The summary JSON is renamed into place last, and the annotated Parquet
+    records its SHA-256 (``yawq.summary_sha256``): if a run is killed between
+    the renames, the files it did replace no longer match the summary beside
+    them, and :func:`summary_matches` says so.
+    """
     stem = stem or output_stem(result.signals.source)
     paths = {
         "parquet": out_dir / f"{stem}.yawq.parquet",
         "json": out_dir / f"{stem}.summary.json",
         "markdown": out_dir / f"{stem}.summary.md",
     }
-    table = annotated_table(result)
+    data = summary_json_text(summ).encode("utf-8")
+    table = annotated_table(result, hashlib.sha256(data).hexdigest())
     text = markdown(summ)
     with atomic_outputs(inputs) as add:
         add(paths["parquet"], lambda p: write_parquet(table, p))
-        add(paths["json"], lambda p: write_json(summ, p))
         add(paths["markdown"], lambda p: p.write_text(text, "utf-8"))
         for suffix, content in (extra or {}).items():
             target = out_dir / f"{stem}{suffix}"
             paths[suffix.lstrip(".")] = target
             add(target, lambda p, c=content: _write_any(p, c))
+        add(paths["json"], lambda p: write_json(data, p))  # staged last: renamed last
     return paths
+
+
+def summary_matches(annotated: str | Path, summary: str | Path) -> bool:
+    """Whether an annotated Parquet file and a summary JSON file were written
+    by the same run (the SHA-256 recorded in the one is the other's)."""
+    meta = pq.read_schema(annotated).metadata or {}
+    want = meta.get(META_SUMMARY_SHA256.encode())
+    have = hashlib.sha256(Path(summary).read_bytes()).hexdigest()
+    return want is not None and want.decode() == have
 
 
 def _write_any(path: Path, content: bytes | str) -> None:
