@@ -107,12 +107,14 @@ def junit_xml(
     suite = ET.SubElement(
         root,
         "testsuite",
-        name=SUITE,
-        package=SUITE,
-        id="0",
-        hostname=_clean(host),
-        timestamp=stamp.isoformat(),
-        **counts,
+        {
+            "name": SUITE,
+            "package": SUITE,
+            "id": "0",
+            "hostname": _clean(host),
+            "timestamp": stamp.isoformat(),
+            **counts,
+        },
     )
     props = ET.SubElement(suite, "properties")
     ET.SubElement(props, "property", name="yawq.version", value=__version__)

@@ -33,7 +33,7 @@ from ..report import markdown, settings
 from ..signals import Signals
 from .tabular import META_MAP, META_VEHICLE
 
-Writer = Callable[[Path], None]
+Writer = Callable[[Path], object]  # its return value is ignored
 _UMASK = os.umask(0)
 os.umask(_UMASK)
 
