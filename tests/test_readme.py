@@ -1,0 +1,122 @@
+"""The README shows real commands with their real output: run them on the
+bundled sample logs and compare. Lines the README elides with ``...`` end the
+comparison; a ``$ echo $?`` line gives the exit code. Where the README pipes
+into ``jq`` (not on a fresh machine), the same selection is made in Python.
+"""
+
+from __future__ import annotations
+
+import glob
+import json
+import shlex
+import shutil
+import subprocess
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+README = (ROOT / "README.md").read_text("utf-8")
+
+
+def _jq_compact_totals(out: str) -> str:  # jq -c .totals_s
+    return json.dumps(json.loads(out)["totals_s"], separators=(",", ":")) + "\n"
+
+
+def _jq_over(out: str) -> str:  # jq '.totals_s.over'
+    return json.dumps(json.loads(out)["totals_s"]["over"]) + "\n"
+
+
+def _jq_file_over_tsv_head3(out: str) -> str:  # jq -r '[.file, .totals_s.over] | @tsv' | head -3
+    rows = [json.loads(line) for line in out.splitlines()[:3]]
+    return "".join(f"{r['file']}\t{r['totals_s']['over']:g}\n" for r in rows)
+
+
+Post = Callable[[str], str] | None
+
+# (the command as the README shows it, the yawq part, stdin file, jq emulation)
+EXAMPLES: list[tuple[str, str, str | None, Post]] = [
+    ("yawq analyse sample_logs/table1_over.parquet --out results/", "", None, None),
+    ("yawq inspect sample_logs/table1_over.mcap", "", None, None),
+    (
+        "yawq analyse sample_logs/table1_*.parquet --max-over 0.3 --max-over-fraction 0.05 "
+        "--junit report.xml --out results -q",
+        "", None, None,
+    ),
+    (
+        "yawq analyse sample_logs/table1_under_sine.csv --vehicle "
+        "sample_logs/table1_under_sine.toml --json --no-write | jq -c .totals_s",
+        "yawq analyse sample_logs/table1_under_sine.csv --vehicle "
+        "sample_logs/table1_under_sine.toml --json --no-write",
+        None, _jq_compact_totals,
+    ),
+    (
+        "cat sample_logs/table1_under_sine.csv | yawq analyse - --format csv --vehicle "
+        "sample_logs/table1_under_sine.toml --json --no-write | jq '.totals_s.over'",
+        "yawq analyse - --format csv --vehicle sample_logs/table1_under_sine.toml --json "
+        "--no-write",
+        "sample_logs/table1_under_sine.csv", _jq_over,
+    ),
+    (
+        "yawq analyse sample_logs/ --json --no-write -q | jq -r '[.file, .totals_s.over] "
+        "| @tsv' | head -3",
+        "yawq analyse sample_logs/ --json --no-write -q",
+        None, _jq_file_over_tsv_head3,
+    ),
+]  # fmt: skip
+
+
+def shown(command: str) -> tuple[list[str], int | None]:
+    """The output lines the README shows for ``$ command``, and the exit code
+    of a following ``$ echo $?``."""
+    marker = f"$ {command}\n"
+    assert marker in README, f"the README no longer shows: {command}"
+    lines = README.split(marker, 1)[1].split("```", 1)[0].splitlines()
+    out: list[str] = []
+    code = None
+    for i, line in enumerate(lines):
+        if line == "$ echo $?":
+            code = int(lines[i + 1])
+            break
+        if line.startswith("$ "):
+            break
+        out.append(line)
+    return out, code
+
+
+@pytest.fixture(scope="module")
+def workdir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    d = tmp_path_factory.mktemp("readme")
+    shutil.copytree(ROOT / "sample_logs", d / "sample_logs")
+    return d
+
+
+@pytest.mark.parametrize(
+    ("command", "run", "stdin", "post"),
+    EXAMPLES,
+    ids=["analyse", "inspect", "gate", "json", "stdin", "json-lines"],
+)
+def test_readme_example_prints_what_the_readme_shows(
+    workdir: Path, command: str, run: str, stdin: str | None, post: Post
+) -> None:
+    args: list[str] = []
+    for a in shlex.split(run or command)[1:]:
+        args.extend(sorted(glob.glob(a, root_dir=workdir)) if "*" in a else [a])
+    proc = subprocess.run(
+        [sys.executable, "-m", "yawq", *args],
+        cwd=workdir,
+        input=(workdir / stdin).read_bytes() if stdin else None,
+        capture_output=True,
+        env={"PATH": "", "MPLBACKEND": "Agg", "PYTHONPATH": str(ROOT)},
+    )
+    stdout, stderr = proc.stdout.decode(), proc.stderr.decode()
+    want, code = shown(command)
+    # the README shows stdout, then stderr (a pipe shows only stdout)
+    got = (post(stdout) if post else stdout + stderr).splitlines()
+    if "..." in want:
+        want = want[: want.index("...")]
+        got = got[: len(want)]
+    assert got == want, "\n".join(got)
+    assert proc.returncode == (code if code is not None else 0), stderr
