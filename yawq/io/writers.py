@@ -103,8 +103,8 @@ def _pid_alive(pid: int) -> bool:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
-    except (PermissionError, OverflowError, OSError):
-        return True  # another user's process, or cannot tell: keep its file
+    except (OverflowError, OSError):
+        return True  # another user's process (EPERM), or cannot tell: keep its file
     return True
 
 
