@@ -276,3 +276,26 @@ def test_never_overwrites_input(tmp_path: Path) -> None:
     assert res.exit_code == 2 and "refusing to overwrite the input" in res.stderr
     assert target.read_bytes() == before
     assert sorted(p.name for p in out.iterdir()) == ["x.summary.json"]
+
+
+def test_prefer_jemalloc_unless_the_environment_chooses(monkeypatch: pytest.MonkeyPatch) -> None:
+    import pyarrow as pa
+
+    from yawq.io.tabular import prefer_jemalloc
+
+    before = pa.default_memory_pool()
+    try:
+        pa.set_memory_pool(pa.system_memory_pool())
+        monkeypatch.setenv("ARROW_DEFAULT_MEMORY_POOL", "system")
+        prefer_jemalloc()
+        assert pa.default_memory_pool().backend_name == "system"  # the user's choice stands
+        monkeypatch.delenv("ARROW_DEFAULT_MEMORY_POOL")
+        prefer_jemalloc()
+        try:
+            pa.jemalloc_memory_pool()
+        except NotImplementedError:  # a pyarrow build without jemalloc keeps its pool
+            assert pa.default_memory_pool().backend_name == "system"
+        else:
+            assert pa.default_memory_pool().backend_name == "jemalloc"
+    finally:
+        pa.set_memory_pool(before)

@@ -235,10 +235,12 @@ def analyse(
     """
     from .batch import RunConfig, expand_inputs, prepare, process, run_many
     from .criteria import exit_code
+    from .io.tabular import prefer_jemalloc
     from .io.writers import json_text
     from .junit import junit_xml, write_junit
     from .report import markdown
 
+    prefer_jemalloc()
     with _errors():
         config = RunConfig(
             vehicle_file=vehicle,

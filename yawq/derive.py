@@ -57,7 +57,7 @@ def sg_coeffs(window: int, order: int, *, deriv: int = 0, delta: float = 1.0) ->
 
 
 FFT_MIN_TAPS = 151  # from this window on, FFT convolution beats numpy's direct one
-_FFT_CHUNK = 1 << 20  # samples per FFT pass: bounds the temporary memory
+_FFT_CHUNK = 1 << 18  # samples per FFT pass: bounds the temporary memory (~10 MB)
 
 
 def _correlate_same(x: F64, c: F64) -> F64:
