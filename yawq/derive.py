@@ -119,13 +119,13 @@ def sg_filter(x: F64, window: int, order: int, *, deriv: int = 0, delta: float =
     return out
 
 
-def uniform_step(time: F64) -> float | None:
-    """The sample period if sampling is uniform within 1 %, else None."""
+def uniform_step(time: F64, rtol: float = 0.01) -> float | None:
+    """The sample period (median step) if every step is within ``rtol`` of it, else None."""
     if time.size < 3:
         return None
     dt = np.diff(time)
     med = float(np.median(dt))
-    if med <= 0 or np.max(np.abs(dt - med)) > 0.01 * med:
+    if not (med > 0 and np.max(np.abs(dt - med)) <= rtol * med):  # also None for NaN steps
         return None
     return med
 

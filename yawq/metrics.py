@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .derive import sg_coeffs, sg_filter
+from .derive import sg_coeffs, sg_filter, uniform_step
 from .signals import Signals
 from .vehicle import G, Vehicle
 
@@ -255,13 +255,7 @@ def _noise_sigma(*segments: F64) -> float:
 
 def _uniform_dt(t: F64) -> float | None:
     """The sample interval [s] if ``t`` is uniform to 1e-6 relative, else None."""
-    if t.size < 3:
-        return None
-    dt = np.diff(t)
-    med = float(np.median(dt))
-    if med > 0 and float(np.max(np.abs(dt - med))) <= 1e-6 * med:
-        return med
-    return None
+    return uniform_step(t, rtol=1e-6)
 
 
 def _odd_window(window_s: float, dt: float, n: int, minimum: int) -> int | None:
