@@ -311,16 +311,21 @@ def _parabolic_peak(t: F64, y: F64, k: int) -> tuple[float, float]:
     return float(t[k] + tv), float(c0 - c1 * c1 / (4 * c2))
 
 
-def _derivative(t: F64, y: F64, window_s: float) -> F64:
+def _derivative(t: F64, y: F64, window_s: float, grid: float | bool | None = True) -> F64:
     """dy/dt: a quadratic Savitzky-Golay derivative over ``window_s`` on a
     uniform grid (noise-robust), else ``np.gradient`` (central differences).
 
+    ``grid``: the uniform sample interval of ``t`` if the caller has it
+    (``_uniform_dt(t)``, None if not uniform); True: find it here.
     Fewer than 2 samples give NaN; non-finite values (e.g. an overflowing
     u·r) use ``np.gradient`` too, whose NaN / inf stay local, where the
     Savitzky-Golay edge fit would refuse the whole array."""
     if y.size < 2:
         return np.full(y.shape, np.nan)
-    dt = _uniform_dt(t) if np.isfinite(y).all() else None
+    if not np.isfinite(y).all():
+        dt = None
+    else:
+        dt = _uniform_dt(t) if grid is True else grid
     if dt is not None:
         w = _odd_window(window_s, dt, y.size, 5)
         if w is not None:
@@ -841,7 +846,8 @@ def understeer_gradient(
     if time is None and yaw_acc is None:
         raise ValueError("understeer_gradient needs time or yaw_acc to select quasi-steady samples")
     t = None if time is None else _f(time)
-    rdot = _f(yaw_acc) if yaw_acc is not None else _derivative(t, r, deriv_window_s)  # type: ignore[arg-type]
+    grid = None if t is None else _uniform_dt(t)  # once for the three derivatives
+    rdot = _f(yaw_acc) if yaw_acc is not None else _derivative(t, r, deriv_window_s, grid)  # type: ignore[arg-type]
     with np.errstate(invalid="ignore"):
         sel = (
             (u >= min_speed)
@@ -852,8 +858,8 @@ def understeer_gradient(
             & np.isfinite(r)
         )
         if t is not None:
-            sel &= np.abs(_derivative(t, d, deriv_window_s)) <= max_steer_rate
-            sel &= np.abs(_derivative(t, a, deriv_window_s)) <= max_ay_rate
+            sel &= np.abs(_derivative(t, d, deriv_window_s, grid)) <= max_steer_rate
+            sel &= np.abs(_derivative(t, a, deriv_window_s, grid)) <= max_ay_rate
             if min_steady_s > 0:
                 sel = _held(t, sel, min_steady_s)
     n = int(sel.sum())
