@@ -68,7 +68,7 @@ def prepare(config: RunConfig) -> Prepared:
     cmap: ChannelMap | None = None
     if config.map_file:
         cmap = load_channel_map(config.map_file)
-    elif vf is not None and vf.channels:
+    elif vf is not None and (vf.channels or vf.align):
         cmap = parse_channel_map(vf.channels, vf.align, vf.path)
     crit = Criteria()
     if vf is not None and vf.criteria:
@@ -227,7 +227,7 @@ def run_one(
     cfg = prep.config
     side = None if prep.vehicle_file is not None and prep.channel_map is not None else sidecar(path)
     side_map = None
-    if side is not None and side.channels:
+    if side is not None and (side.channels or side.align):
         side_map = parse_channel_map(side.channels, side.align, side.path)
     log = read_log(path, cfg.fmt, prep.channel_map, cfg.sort_time, data, side_map)
     vehicle = resolve_vehicle(prep, log, path, side)

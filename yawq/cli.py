@@ -153,6 +153,14 @@ def analyse(
             help="Savitzky-Golay window for yaw acceleration [s] (default 0.05).",
         ),
     ] = None,
+    max_gap: Annotated[
+        float | None,
+        typer.Option(
+            "--max-gap",
+            help="Steps between time stamps longer than this are gaps, undefined [s] "
+            "(default 3 median steps).",
+        ),
+    ] = None,
     plausibility: Annotated[
         bool | None,
         typer.Option(
@@ -252,6 +260,7 @@ def analyse(
                 "convention": convention, "lowpass_hz": lowpass_hz, "min_segment_s": min_segment,
                 "hysteresis": hysteresis, "derivative_window_s": derivative_window,
                 "plausibility": plausibility, "step_time": step_time, "classic": classic,
+                "max_gap_s": max_gap,
             },
             criteria={
                 "max_over": max_over, "max_under": max_under,

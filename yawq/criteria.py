@@ -28,7 +28,7 @@ from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
-from .errors import InputError
+from .errors import InputError, check_keys
 
 #: Measured and limit values closer than this count as equal (s or -).
 TOLERANCE = 1e-9
@@ -63,13 +63,11 @@ class Criteria:
         """
         if not isinstance(data, dict):
             raise InputError("[criteria] must be a table", source)
-        names = [f.name for f in fields(cls)]
+        check_keys(data, [f.name for f in fields(cls)], "criterion", source)
         clean: dict[str, float] = {}
         for key, value in data.items():
             if value is None:
                 continue
-            if key not in names:
-                raise InputError(f"unknown criterion '{key}' (known: {', '.join(names)})", source)
             if isinstance(value, bool) or not isinstance(value, int | float):
                 raise InputError(f"criteria.{key} must be a number, got {value!r}", source)
             x = float(value)
@@ -103,9 +101,10 @@ class Criteria:
 
 def load_criteria(path: str | Path) -> Criteria:
     """The ``[criteria]`` table of a TOML file (a criteria file or a vehicle file)."""
-    from .vehicle import read_toml
+    from .vehicle import SECTIONS, read_toml
 
     data = read_toml(path, "criteria")
+    check_keys(data, SECTIONS, "section", path)  # a vehicle file may serve as one
     if "criteria" not in data:
         raise InputError("no [criteria] table", path)
     return Criteria.from_dict(data["criteria"], path)

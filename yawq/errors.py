@@ -25,3 +25,28 @@ class InputError(YawqError):
 
 class UsageError(YawqError):
     """Options that contradict each other or the input."""
+
+
+def nearest(name: str, known: list[str] | tuple[str, ...]) -> str | None:
+    """The known name closest to a misspelt ``name`` (None if nothing is close)."""
+    import difflib
+
+    found = difflib.get_close_matches(name, list(known), n=1, cutoff=0.6)
+    return found[0] if found else None
+
+
+def check_keys(
+    table: dict[str, object],
+    known: list[str] | tuple[str, ...] | set[str],
+    what: str,
+    source: str | Path,
+) -> None:
+    """Raise an :class:`InputError` for the first key of ``table`` not in ``known``,
+    naming it, the nearest valid key and all of them (``what`` says where, e.g.
+    ``"section"`` or ``"key in [criteria]"``)."""
+    names = sorted(known)
+    for key in table:
+        if key not in known:
+            near = nearest(key, names)
+            hint = f"did you mean '{near}'? " if near else ""
+            raise InputError(f"unknown {what} '{key}' ({hint}known: {', '.join(names)})", source)

@@ -23,6 +23,8 @@ F64 = NDArray[np.float64]
 UNDER, NEUTRAL, OVER, UNDEFINED = -1, 0, 1, 2
 STATE_NAMES = {UNDER: "under", NEUTRAL: "neutral", OVER: "over", UNDEFINED: "undefined"}
 STATES = ("under", "neutral", "over", "undefined")
+#: why a sample is undefined, as computed from its inputs (:func:`undefined_reasons`)
+REASONS = ("missing", "low_speed", "no_slip", "no_moment", "overflow")
 
 
 def _f(x: ArrayLike) -> F64:
@@ -194,7 +196,13 @@ def undefined_reasons(
     - ``no_slip``: |α_f + α_r| < ``min_slip`` [rad], the denominator of ε_n
       divided by U — straight running, ε_n is 0/0;
     - ``no_moment``: |a·F_yf + b·F_yr| < ``min_moment`` [N·m], the
-      denominator of ε_d — no lateral load, ε_d is 0/0.
+      denominator of ε_d — no lateral load, ε_d is 0/0;
+    - ``overflow``: every input finite and no other reason, but ε_d or ε_n is
+      not, or one of their denominators is not (a product or sum overflowed:
+      absurdly large inputs).
+
+    U ≤ 0 is always ``low_speed``, whatever ``min_speed`` (a car at
+    standstill has no slip angles, even with ``exact=True``).
 
     A sample may have several reasons; the union is the undefined set.
     """
@@ -205,11 +213,18 @@ def undefined_reasons(
         missing |= ~np.isfinite(c)
     d, uu, vv, r, ff, fr, dr = cols
     alpha_f, alpha_r = slip_angles(d, uu, vv, r, a, b, dr, exact)
-    with np.errstate(invalid="ignore"):
-        low_speed = ~missing & ~(uu >= min_speed)
+    with np.errstate(all="ignore"):
+        low_speed = ~missing & ~((uu > 0.0) & (uu >= min_speed))
         no_slip = ~missing & ~low_speed & ~(np.abs(alpha_f + alpha_r) >= min_slip)
         no_moment = ~missing & ~(np.abs(eps_d_denominator(ff, fr, a, b)) >= min_moment)
-    return {"missing": missing, "low_speed": low_speed, "no_slip": no_slip, "no_moment": no_moment}
+        den_d, den_n = eps_d_denominator(ff, fr, a, b), alpha_f + alpha_r
+        terms = (eps_d(ff, fr, a, b), _ratio(alpha_f - alpha_r, den_n), den_d, den_n)
+        finite = np.ones(n, dtype=bool)
+        for x in terms:
+            finite &= np.isfinite(x)
+    overflow = ~(missing | low_speed | no_slip | no_moment | finite)
+    return {"missing": missing, "low_speed": low_speed, "no_slip": no_slip,
+            "no_moment": no_moment, "overflow": overflow}  # fmt: skip
 
 
 def q_s_hysteresis(
@@ -280,7 +295,7 @@ def evaluate(
     """
     n = steer.shape[0]
     out: dict[str, NDArray[np.generic]] = {k: np.empty(n) for k in ("eps_d", "eps_n", "q", "q_s")}
-    for k in ("q_reliable", "undefined", "missing", "low_speed", "no_slip", "no_moment"):
+    for k in ("q_reliable", "undefined", *REASONS):
         out[k] = np.empty(n, dtype=bool)
     scratch = [np.empty(min(BLOCK, n)) for _ in range(4)]
     flags = [np.empty(min(BLOCK, n), dtype=bool) for _ in range(2)]
@@ -331,8 +346,10 @@ def evaluate(
             # validity
             np.logical_not(missing, out=f2)  # f2: inputs finite
             low = out["low_speed"][sl]
-            np.less(uu, min_speed, out=low)
-            np.logical_or(low, np.isnan(uu, out=f1), out=low)
+            np.greater_equal(uu, min_speed, out=low)
+            np.greater(uu, 0.0, out=f1)  # U ≤ 0 (or NaN) is never assessed
+            low &= f1
+            np.logical_not(low, out=low)
             low &= f2
             no_slip = out["no_slip"][sl]
             np.abs(t3, out=t3)
@@ -349,6 +366,14 @@ def evaluate(
             np.logical_or(missing, low, out=und)
             und |= no_slip
             und |= no_mom
+            over = out["overflow"][sl]  # finite inputs, non-finite terms (t3, tf: |denominators|)
+            np.isfinite(ed, out=over)
+            for term in (en, t3, tf):
+                np.isfinite(term, out=f1)
+                over &= f1
+            over |= und
+            np.logical_not(over, out=over)
+            und |= over
             np.copyto(ed, np.nan, where=und)
             np.copyto(en, np.nan, where=und)
             # Q, Q_s and reliability, eqs. (16)-(19)

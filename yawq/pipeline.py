@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from . import measures, plausibility
 from .derive import CONVENTIONS, derive
-from .errors import InputError
+from .errors import InputError, check_keys
 from .forces import METHODS, AxleForces, axle_forces
 from .measures import NEUTRAL, OVER, UNDEFINED, UNDER
 from .segments import Segment, debounce, find_segments, segment_ids, totals
@@ -49,6 +49,7 @@ class Options:
     plausibility: bool = True  # warn about suspected sign flips and unit mistakes
     classic: bool = True  # ISO 7401 step metrics and the understeer gradient beside Mavros'
     step_time: float | None = None  # s, a declared step-steer time (None: detect)
+    max_gap_s: float | None = None  # s, longer steps between stamps are gaps (None: 3 median steps)
 
     UNITS = {  # noqa: RUF012 - documentation of the fields' units
         "epsilon": "-",
@@ -61,6 +62,24 @@ class Options:
         "lowpass_hz": "Hz",
         "min_segment_s": "s",
         "hysteresis": "-",
+        "step_time": "s",
+        "max_gap_s": "s",
+    }
+
+    #: valid range of each numeric option: (low, low included, high, high included)
+    RANGES = {  # noqa: RUF012 - a constant table, read only
+        "epsilon": (0.0, False, 1.0, False),
+        "min_speed": (0.0, True, math.inf, False),
+        "min_slip": (0.0, False, 0.5, True),
+        "min_moment": (0.0, False, math.inf, False),
+        "q_min_eps_n": (0.0, True, math.inf, False),
+        "compare_floor": (0.0, True, 0.01, True),
+        "derivative_window_s": (0.0, False, 10.0, True),
+        "lowpass_hz": (0.0, True, math.inf, False),
+        "min_segment_s": (0.0, True, math.inf, False),
+        "hysteresis": (0.0, True, 1.0, False),
+        "step_time": (-math.inf, False, math.inf, False),
+        "max_gap_s": (0.0, False, math.inf, False),
     }
 
     def to_dict(self) -> dict[str, Any]:
@@ -68,33 +87,67 @@ class Options:
         return asdict(self)
 
     def updated(self, values: dict[str, Any], source: str) -> Options:
-        """A copy with ``values`` (e.g. a vehicle file's ``[analysis]``) validated and applied."""
-        names = {f.name: f for f in fields(self)}
-        clean: dict[str, Any] = {}
-        for key, value in values.items():
-            if value is None:
-                continue
-            if key not in names:
-                raise InputError(
-                    f"unknown analysis option '{key}' (known: {', '.join(names)})", source
-                )
-            if key in ("exact_kinematics", "plausibility", "classic"):
-                if not isinstance(value, bool):
-                    raise InputError(f"analysis.{key} must be true or false", source)
-            elif key == "forces":
-                if value not in METHODS:
-                    raise InputError(f"analysis.forces must be one of {', '.join(METHODS)}", source)
-            elif key == "convention":
-                if value not in CONVENTIONS:
-                    raise InputError("analysis.convention must be iso or sae", source)
-            else:
-                if isinstance(value, bool) or not isinstance(value, int | float):
-                    raise InputError(f"analysis.{key} must be a number, got {value!r}", source)
-                value = float(value)
-                if not math.isfinite(value) or value < 0:
-                    raise InputError(f"analysis.{key} must be >= 0, got {value:g}", source)
-            clean[key] = value
-        return replace(self, **clean)
+        """A copy with ``values`` (e.g. a vehicle file's ``[analysis]``) validated and applied.
+
+        Every value is checked against its type and :attr:`RANGES`; an unknown
+        name, a wrong type or an out-of-range value is an :class:`InputError`
+        naming ``source``, the option and the valid range.
+        """
+        names = [f.name for f in fields(self)]
+        check_keys({k: v for k, v in values.items() if v is not None}, names, "option", source)
+        clean = {k: _checked(k, v, source) for k, v in values.items() if v is not None}
+        out = replace(self, **clean)
+        if out.hysteresis >= out.epsilon and out.hysteresis > 0:
+            raise InputError(
+                f"hysteresis must be smaller than epsilon ({out.hysteresis:g} >= "
+                f"{out.epsilon:g}): the neutral band ε − h would be empty",
+                source,
+            )
+        return out
+
+
+#: the command-line spelling of options whose flag differs from the field name
+_FLAGS = {"min_segment_s": "--min-segment", "derivative_window_s": "--derivative-window",
+          "max_gap_s": "--max-gap"}  # fmt: skip
+
+
+def _label(key: str, source: str) -> str:
+    """``--min-segment`` for the command line, ``analysis.min_segment_s`` for a file."""
+    if source == "command line":
+        return _FLAGS.get(key, "--" + key.replace("_", "-"))
+    return f"analysis.{key}"
+
+
+def _checked(key: str, value: Any, source: str) -> Any:
+    """One option value, type- and range-checked."""
+    name = _label(key, source)
+    if key in ("exact_kinematics", "plausibility", "classic"):
+        if not isinstance(value, bool):
+            raise InputError(f"{name} must be true or false, got {value!r}", source)
+        return value
+    if key == "forces":
+        if value not in METHODS:
+            raise InputError(f"{name} must be one of {', '.join(METHODS)}, got {value!r}", source)
+        return value
+    if key == "convention":
+        if value not in CONVENTIONS:
+            raise InputError(f"{name} must be iso or sae, got {value!r}", source)
+        return value
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise InputError(f"{name} must be a number, got {value!r}", source)
+    x = float(value)
+    lo, lo_in, hi, hi_in = Options.RANGES[key]
+    ok = math.isfinite(x) and (x >= lo if lo_in else x > lo) and (x <= hi if hi_in else x < hi)
+    if not ok:
+        if not math.isfinite(lo):
+            rng = "a finite number"
+        elif not math.isfinite(hi):
+            rng = f"{'>=' if lo_in else '>'} {lo:g}"
+        else:
+            rng = f"in {'[' if lo_in else '('}{lo:g}, {hi:g}{']' if hi_in else ')'}"
+        unit = Options.UNITS.get(key, "-")
+        raise InputError(f"{name} must be {rng} ({unit}), got {value!r}", source)
+    return x
 
 
 @dataclass
@@ -116,6 +169,7 @@ class Result:
     undefined_counts: dict[str, int]
     warnings: list[str] = field(default_factory=list)
     classic: dict[str, Any] | None = None  # yawq.metrics.classic_metrics
+    gap_threshold_s: float = math.inf  # s, steps between stamps beyond it are gaps
 
     @property
     def duration_s(self) -> float:
@@ -141,6 +195,35 @@ def state_codes(q_s: F64) -> NDArray[np.int8]:
     codes[q_s == 0] = NEUTRAL
     codes[q_s == 1] = OVER
     return codes
+
+
+def time_gaps(time: F64, max_gap_s: float | None) -> tuple[NDArray[np.bool_], float, list[str]]:
+    """Samples followed by a hole in the time stamps, the threshold used and a warning.
+
+    A step to the next stamp longer than ``max_gap_s`` (default: 3 median
+    steps) is a gap — a logger pause, a clock jump, a dropped stretch. Since
+    a sample's state lasts until the next sample, the sample before a gap
+    would be credited with the whole hole: it is ``undefined`` (reason
+    ``gap``) instead, so the hole counts as undefined time.
+    """
+    steps = np.diff(time)
+    n = time.size
+    if steps.size == 0:
+        return np.zeros(n, dtype=bool), math.inf, []
+    limit = float(max_gap_s) if max_gap_s is not None else 3.0 * float(np.median(steps))
+    big = steps > limit
+    gap = np.concatenate((big, [False]))
+    if not big.any():
+        return gap, limit, []
+    where = np.flatnonzero(big)
+    worst = int(where[np.argmax(steps[where])])
+    how = "--max-gap" if max_gap_s is not None else "3 median steps"
+    warning = (
+        f"{where.size} gap(s) in the time stamps longer than {limit:.4g} s ({how}), "
+        f"{float(steps[where].sum()):.3f} s in all, the longest {float(steps[worst]):.3f} s "
+        f"after {float(time[worst]):.3f} s: counted as undefined (reason 'gap')"
+    )
+    return gap, limit, [warning]
 
 
 def _starts_at_step(sig: Signals) -> bool:
@@ -185,8 +268,15 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
         floor=opt.compare_floor, min_speed=opt.min_speed, min_slip=opt.min_slip,
         min_moment=opt.min_moment, q_min_eps_n=opt.q_min_eps_n, exact=opt.exact_kinematics,
     )  # fmt: skip
+    gap, gap_s, gap_warning = time_gaps(signals.time, opt.max_gap_s)
+    if gap.any():  # the sample before a hole would be credited with its length
+        for k in ("eps_d", "eps_n", "q", "q_s"):
+            core[k][gap] = np.nan
+        core["q_reliable"][gap] = False
+        core["undefined"] |= gap
     ed, en, q, qs, reliable = (core[k] for k in ("eps_d", "eps_n", "q", "q_s", "q_reliable"))
-    reasons = {k: core[k] for k in ("missing", "low_speed", "no_slip", "no_moment")}
+    reasons = {k: core[k] for k in measures.REASONS}
+    reasons["gap"] = gap
     if opt.hysteresis > 0:
         qs = measures.q_s_hysteresis(ed, en, opt.epsilon, opt.hysteresis, opt.compare_floor)
     codes = state_codes(qs)
@@ -195,7 +285,7 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
         qs = np.where(codes == UNDEFINED, np.nan, codes.astype(np.float64))
     segs = find_segments(signals.time, codes)
     counts = {k: int(m.sum()) for k, m in reasons.items()}
-    warnings = list(signals.warnings)
+    warnings = list(signals.warnings) + gap_warning
     half = [c for c in ("fy_front", "fy_rear") if signals.has(c)]
     if len(half) == 1 and forces.method != "logged":
         other = "fy_rear" if half == ["fy_front"] else "fy_front"
@@ -208,6 +298,11 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
     n_missing = counts["missing"]
     if n_missing:
         warnings.append(f"{n_missing} sample(s) with missing or non-finite inputs are undefined")
+    if counts["overflow"]:
+        warnings.append(
+            f"{counts['overflow']} sample(s) are undefined because ε_d or ε_n overflowed "
+            "(finite but absurdly large inputs: check units and scales)"
+        )
     if core["undefined"].all():
         warnings.append("no sample could be assessed: every sample is undefined")
     classic = None
@@ -237,4 +332,5 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
         segments=segs,
         undefined_counts=counts,
         warnings=warnings,
+        gap_threshold_s=gap_s,
     )

@@ -26,6 +26,7 @@ def settings(result: Result) -> dict[str, Any]:
         "options": result.options.to_dict(),
         "option_units": dict(result.options.UNITS),
         "forces": {"method": result.forces.method, **result.forces.details},
+        "gap_threshold_s": result.gap_threshold_s if np.isfinite(result.gap_threshold_s) else None,
         "time_origin_s": sig.time_origin,
         "provenance": sig.provenance,
     }

@@ -143,6 +143,34 @@ def _clean_series(name: str, s: Series, source: str) -> tuple[Series, list[str]]
     return Series(t, v), warnings
 
 
+#: warn when the common span loses more than this share of a channel's own span
+SPAN_LOSS_WARN = 0.05
+
+
+def _span_loss(clean: dict[str, Series], start: int, end: int) -> list[str]:
+    """A warning when the span all channels share is much shorter than a channel's
+    own: clocks that disagree (one topic stamped seconds off) silently cut the
+    analysis to the overlap. Says how much is lost and which channels limit it."""
+    own = {k: int(s.t_ns[-1] - s.t_ns[0]) for k, s in clean.items()}
+    longest = max(own, key=lambda k: own[k])
+    lost = own[longest] - (end - start)
+    if own[longest] <= 0 or lost <= SPAN_LOSS_WARN * own[longest]:
+        return []
+    late = max(clean, key=lambda k: int(clean[k].t_ns[0]))
+    early = min(clean, key=lambda k: int(clean[k].t_ns[-1]))
+    t0 = min(int(s.t_ns[0]) for s in clean.values())
+    spans = ", ".join(
+        f"{k} {(s.t_ns[0] - t0) * 1e-9:.3f}–{(s.t_ns[-1] - t0) * 1e-9:.3f} s"
+        for k, s in clean.items()
+    )
+    return [
+        f"the channels share only {(end - start) * 1e-9:.3f} s of the {own[longest] * 1e-9:.3f} s "
+        f"that '{longest}' covers ({100 * lost / own[longest]:.0f} % not analysed): '{late}' "
+        f"starts last and '{early}' ends first ({spans}); do their clocks disagree? "
+        "(check each channel's time = header | log | publish)"
+    ]
+
+
 def align(
     series: dict[str, Series],
     source: str,
@@ -175,6 +203,7 @@ def align(
             f"{k} {s.t_ns[0] * 1e-9:.3f}–{s.t_ns[-1] * 1e-9:.3f} s" for k, s in clean.items()
         )
         raise InputError(f"the channels share no common time span ({spans})", source)
+    warnings += _span_loss(clean, start, end)
     if base is not None and base not in clean:
         raise InputError(f"align.base '{base}' is not one of the mapped channels", source)
     if rate_hz is not None:

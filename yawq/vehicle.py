@@ -23,7 +23,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import InputError
+from .errors import InputError, check_keys
 
 G = 9.80665  # m/s^2, standard gravity
 
@@ -98,12 +98,7 @@ def _parse_vehicle(data: dict[str, Any], source: str | Path) -> Vehicle:
             "vehicle is missing " + ", ".join(f"{k} ({_REQUIRED[k]})" for k in missing), source
         )
     known = set(_REQUIRED) | set(_OPTIONAL) | {"name", "steering_table_deg"}
-    unknown = sorted(set(data) - known)
-    if unknown:
-        raise InputError(
-            f"unknown vehicle key(s) {', '.join(unknown)} (known: {', '.join(sorted(known))})",
-            source,
-        )
+    check_keys(data, known, "vehicle key", source)
     values = {k: _number(data, k, u, source) for k, u in _REQUIRED.items()}
     for k, u in _OPTIONAL.items():
         if k in data:
@@ -151,10 +146,11 @@ class VehicleFile:
     channels: dict[str, Any] = field(default_factory=dict)
     align: dict[str, Any] = field(default_factory=dict)
     criteria: dict[str, Any] = field(default_factory=dict)
-    derive: dict[str, Any] = field(default_factory=dict)
 
 
-_SECTIONS = {"vehicle", "analysis", "channels", "align", "criteria", "derive"}
+#: the sections a vehicle file may hold (anything else is an error, so that a
+#: misspelt ``[critera]`` cannot silently drop a gate)
+SECTIONS = ("vehicle", "analysis", "channels", "align", "criteria")
 
 
 def read_toml(path: str | Path, what: str) -> dict[str, Any]:
@@ -178,13 +174,8 @@ def read_toml(path: str | Path, what: str) -> dict[str, Any]:
 
 def parse_vehicle_file(data: dict[str, Any], source: str | Path) -> VehicleFile:
     """Split a vehicle-file dict into its sections, validating ``[vehicle]``."""
-    unknown = sorted(set(data) - _SECTIONS)
-    if unknown:
-        raise InputError(
-            f"unknown section(s) {', '.join(unknown)} (known: {', '.join(sorted(_SECTIONS))})",
-            source,
-        )
-    for key in _SECTIONS - {"vehicle"}:
+    check_keys(data, SECTIONS, "section", source)
+    for key in SECTIONS[1:]:
         if key in data and not isinstance(data[key], dict):
             raise InputError(f"[{key}] must be a table", source)
     vehicle = _parse_vehicle(data["vehicle"], source) if "vehicle" in data else None
@@ -195,7 +186,6 @@ def parse_vehicle_file(data: dict[str, Any], source: str | Path) -> VehicleFile:
         channels=dict(data.get("channels", {})),
         align=dict(data.get("align", {})),
         criteria=dict(data.get("criteria", {})),
-        derive=dict(data.get("derive", {})),
     )
 
 

@@ -24,7 +24,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..errors import InputError
+from ..errors import InputError, check_keys
 from ..vehicle import G, read_toml
 from .raw import CLOCKS
 
@@ -65,6 +65,10 @@ CHANNELS["beta"] = ("angle", "side-slip angle at the c.g.")
 REQUIRED = ("steer", "u", "v", "yaw_rate", "fy_front", "fy_rear")
 
 
+#: the keys of one ``[channels.<name>]`` entry
+SPEC_KEYS = ("field", "topic", "unit", "scale", "sign", "time")
+
+
 @dataclass(frozen=True)
 class ChannelSpec:
     """Where one canonical channel comes from and how to convert it to SI."""
@@ -91,7 +95,7 @@ class AlignSpec:
 
     rate_hz: float | None = None
     base: str | None = None
-    max_gap_s: float | None = None  # None: 5 sample periods of the slowest signal
+    max_gap_s: float | None = None  # None: 3 median sample periods of each channel
 
 
 @dataclass
@@ -138,17 +142,12 @@ def parse_channel_map(
     src = str(source)
     specs: dict[str, ChannelSpec] = {}
     for name, body in channels.items():
-        if name not in CHANNELS:
-            raise InputError(
-                f"unknown channel '{name}' in [channels] (known: {', '.join(CHANNELS)})", src
-            )
+        check_keys({name: body}, CHANNELS, "channel", src)
         if isinstance(body, str):  # shorthand: u = "Speed"
             body = {"field": body}
         if not isinstance(body, dict):
             raise InputError(f"[channels.{name}] must be a table or a column name", src)
-        unknown = sorted(set(body) - {"field", "topic", "unit", "scale", "sign", "time"})
-        if unknown:
-            raise InputError(f"[channels.{name}] has unknown key(s) {', '.join(unknown)}", src)
+        check_keys(body, SPEC_KEYS, f"key in [channels.{name}]", src)
         fld = body.get("field", name)
         if not isinstance(fld, str) or not fld:
             raise InputError(f"channels.{name}.field must be text", src)
@@ -179,9 +178,7 @@ def parse_channel_map(
 
 
 def _parse_align(align: dict[str, Any], specs: dict[str, ChannelSpec], src: str) -> AlignSpec:
-    unknown = sorted(set(align) - {"rate_hz", "base", "max_gap_s"})
-    if unknown:
-        raise InputError(f"[align] has unknown key(s) {', '.join(unknown)}", src)
+    check_keys(align, ("rate_hz", "base", "max_gap_s"), "key in [align]", src)
     rate = align.get("rate_hz")
     base = align.get("base")
     if rate is not None and base is not None:
@@ -203,9 +200,7 @@ def _parse_align(align: dict[str, Any], specs: dict[str, ChannelSpec], src: str)
 def load_channel_map(path: str | Path) -> ChannelMap:
     """Read a map file (``[channels]`` and optional ``[align]``)."""
     data = read_toml(path, "channel map")
-    unknown = sorted(set(data) - {"channels", "align"})
-    if unknown:
-        raise InputError(f"unknown section(s) {', '.join(unknown)} (use [channels], [align])", path)
+    check_keys(data, ("channels", "align"), "section", path)
     if not isinstance(data.get("channels", {}), dict) or not isinstance(
         data.get("align", {}), dict
     ):
