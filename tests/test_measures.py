@@ -1,4 +1,4 @@
-"""The oracles of METHOD.md "Expected", on the exactly discretised bicycle model."""
+"""The oracles of ``docs/method.md`` § 10, on the exactly discretised bicycle model."""
 
 from __future__ import annotations
 

@@ -122,7 +122,7 @@ def declared(s: Signals):  # type: ignore[no-untyped-def]
 
 
 def gain_oracle(v: Vehicle, u: float) -> float:
-    """r/δ = u/(l + K_us·u²/g), K_us in rad per g (METHOD.md)."""
+    """r/δ = u/(l + K_us·u²/g), K_us in rad per g (docs/method.md § 4)."""
     assert v.k_us is not None
     return u / (v.wheelbase + v.k_us * u * u / G)
 

@@ -7,7 +7,7 @@ Sources, in the order ``auto`` tries them:
   ``fx_*`` and per-wheel steer ``steer_*``), projected on the vehicle y axis,
   F_y = F_y,wheel·cos δ_i + F_x,wheel·sin δ_i, and summed per axle;
 - ``accel``: lateral acceleration a_y and yaw acceleration ṙ with the
-  vehicle's m, I_zz, a, b (METHOD.md)::
+  vehicle's m, I_zz, a, b (``docs/method.md`` § 3)::
 
       F_yf = (b·m·a_y + I_zz·ṙ) / l,    F_yr = (a·m·a_y − I_zz·ṙ) / l
 """

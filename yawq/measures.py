@@ -2,7 +2,7 @@
 
 Reference: G. Mavros, "On the objective assessment and quantification of the
 transient-handling response of a vehicle", Vehicle System Dynamics 45(2), 2007.
-Equations are re-derived in ``METHOD.md``. Every measure is a ratio whose
+Equations are re-derived in ``docs/method.md`` §§ 2-5. Every measure is a ratio whose
 numerator and denominator flip sign together with the lateral axis, so SAE
 and ISO data give the same values as long as all lateral channels agree.
 

@@ -19,7 +19,7 @@ For the linear bicycle model (``yawq.sim``) the steady state obeys exactly
 
     δ − l·r/u = K_us·a_y/g,    r/δ = u/(l + K_us·u²/g),
 
-with ``K_us = (m·g/l)·(b/C_f − a/C_r)`` in rad per g (METHOD.md, eq. 13,
+with ``K_us = (m·g/l)·(b/C_f − a/C_r)`` in rad per g (``docs/method.md`` § 4, the paper's eq. 13,
 :attr:`yawq.vehicle.Vehicle.k_us`), which the tests use as the oracle.
 
 Units: time s, angles rad (reported also in deg where the key says so), yaw
@@ -796,7 +796,7 @@ def understeer_gradient(
     intercept is not identifiable and the fit goes through the origin.
 
     Transient correction (``yaw_acc_term=True``, not part of SAE J266): with
-    the axle forces from a_y and ṙ (METHOD.md) and linear tyres,
+    the axle forces from a_y and ṙ (``docs/method.md`` § 3) and linear tyres,
     δ − l·r/u = α_f − α_r = K_us·a_y/g + (I_zz/l)·(1/C_f + 1/C_r)·ṙ exactly,
     at every instant. Adding ṙ as a regressor therefore removes the lag bias
     of quasi-steady samples (e.g. a slow ramp followed by a hold); its

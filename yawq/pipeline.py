@@ -236,7 +236,7 @@ def _starts_at_step(sig: Signals) -> bool:
 
 
 def analyse(signals: Signals, vehicle: Vehicle, options: Options | None = None) -> Result:
-    """Compute the Mavros measures of one log (see ``METHOD.md``).
+    """Compute the Mavros measures of one log (see ``docs/method.md``).
 
     Any finite or non-finite input is accepted: NaN / inf / overflowing
     samples become ``undefined`` (floating-point warnings are silenced, the

@@ -2,7 +2,7 @@
 and the alignment of multi-rate message-log series onto one time base.
 
 Every reader ends here: whatever the format, the pipeline sees float64 SI
-arrays named as in ``DESIGN.md`` and a strictly increasing ``time`` in
+arrays named as in the README's channel table and a strictly increasing ``time`` in
 seconds relative to the log start.
 """
 

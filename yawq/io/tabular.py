@@ -2,7 +2,7 @@
 
 Column names are matched after stripping surrounding spaces (some simulators
 pad CSV headers). Non-canonical names, units and signs come from a channel
-map; without one the canonical names of ``DESIGN.md`` in SI units are used.
+map; without one the canonical names (README, "Logs with canonical channels") in SI units are used.
 """
 
 from __future__ import annotations
