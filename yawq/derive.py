@@ -25,22 +25,14 @@ import numpy as np
 from numpy.polynomial import Polynomial
 from numpy.typing import NDArray
 
+from .channels import FILTERED, LATERAL
 from .errors import InputError
 from .signals import Signals
 from .vehicle import Vehicle
 
 F64 = NDArray[np.float64]
 
-#: channels that change sign between SAE J670 and ISO 8855 (y and z flip)
-LATERAL = (
-    "steer", "steer_rear", "v", "yaw_rate", "yaw_acc", "ay", "fy_front", "fy_rear",
-    "fy_fl", "fy_fr", "fy_rl", "fy_rr", "steer_fl", "steer_fr", "steer_rl", "steer_rr",
-    "steering_wheel", "beta",
-)  # fmt: skip
 CONVENTIONS = ("iso", "sae")
-#: channels the low-pass filter applies to (the inputs of the measures)
-FILTERED = ("steer", "steer_rear", "v", "yaw_rate", "fy_front", "fy_rear", "ay", "yaw_acc",
-            "fy_fl", "fy_fr", "fy_rl", "fy_rr", "fx_fl", "fx_fr", "fx_rl", "fx_rr")  # fmt: skip
 
 
 def sg_coeffs(window: int, order: int, *, deriv: int = 0, delta: float = 1.0) -> F64:

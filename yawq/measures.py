@@ -14,15 +14,33 @@ raise on zero denominators: the result is then ±inf or NaN, and
 
 from __future__ import annotations
 
+from enum import IntEnum
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 F64 = NDArray[np.float64]
 
-#: Integer codes of the four states (``q_s`` values; undefined has no Q_s).
-UNDER, NEUTRAL, OVER, UNDEFINED = -1, 0, 1, 2
-STATE_NAMES = {UNDER: "under", NEUTRAL: "neutral", OVER: "over", UNDEFINED: "undefined"}
-STATES = ("under", "neutral", "over", "undefined")
+
+class State(IntEnum):
+    """The four states of a sample; the value is Q_s (undefined has no Q_s: 2)."""
+
+    UNDER = -1
+    NEUTRAL = 0
+    OVER = 1
+    UNDEFINED = 2
+
+    @property
+    def label(self) -> str:
+        """``under`` | ``neutral`` | ``over`` | ``undefined`` (outputs, JSON keys)."""
+        return self.name.lower()
+
+
+#: the state codes as plain ints, for numpy comparisons
+UNDER, NEUTRAL, OVER, UNDEFINED = (int(s) for s in State)
+#: code → label, and the labels in output order
+STATE_NAMES = {int(s): s.label for s in State}
+STATES = tuple(s.label for s in State)
 #: why a sample is undefined, as computed from its inputs (:func:`undefined_reasons`)
 REASONS = ("missing", "low_speed", "no_slip", "no_moment", "overflow")
 

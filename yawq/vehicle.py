@@ -23,9 +23,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .channels import G
 from .errors import InputError, check_keys
-
-G = 9.80665  # m/s^2, standard gravity
 
 
 @dataclass(frozen=True)

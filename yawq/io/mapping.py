@@ -24,45 +24,13 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..channels import REGISTRY, UNITS
 from ..errors import InputError, check_keys
-from ..vehicle import G, read_toml
+from ..vehicle import read_toml
 from .raw import CLOCKS
 
-DEG = math.pi / 180.0
-
-#: unit name → factor to SI, per physical dimension
-UNITS: dict[str, dict[str, float]] = {
-    "angle": {"rad": 1.0, "deg": DEG},
-    "speed": {"m/s": 1.0, "km/h": 1.0 / 3.6, "kph": 1.0 / 3.6, "mph": 0.44704},
-    "rate": {"rad/s": 1.0, "deg/s": DEG},
-    "force": {"N": 1.0, "kN": 1000.0},
-    "accel": {"m/s^2": 1.0, "m/s2": 1.0, "g": G},
-    "angacc": {"rad/s^2": 1.0, "rad/s2": 1.0, "deg/s^2": DEG, "deg/s2": DEG},
-    "time": {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9},
-}
-
-#: canonical channel → (dimension, meaning). ``time`` is special.
-CHANNELS: dict[str, tuple[str, str]] = {
-    "time": ("time", "time stamp"),
-    "steer": ("angle", "front road-wheel steer angle"),
-    "steer_rear": ("angle", "rear road-wheel steer angle"),
-    "u": ("speed", "forward velocity at the c.g."),
-    "v": ("speed", "lateral velocity at the c.g."),
-    "yaw_rate": ("rate", "yaw rate"),
-    "fy_front": ("force", "front axle lateral force"),
-    "fy_rear": ("force", "rear axle lateral force"),
-    "ay": ("accel", "lateral acceleration at the c.g."),
-    "yaw_acc": ("angacc", "yaw acceleration"),
-}
-for _corner in ("fl", "fr", "rl", "rr"):
-    CHANNELS[f"fy_{_corner}"] = ("force", f"lateral force, wheel {_corner}")
-    CHANNELS[f"fx_{_corner}"] = ("force", f"longitudinal force, wheel {_corner}")
-    CHANNELS[f"steer_{_corner}"] = ("angle", f"road-wheel steer angle, wheel {_corner}")
-CHANNELS["steering_wheel"] = ("angle", "steering-wheel angle")
-CHANNELS["beta"] = ("angle", "side-slip angle at the c.g.")
-
-#: the channels the measures need when axle forces are logged
-REQUIRED = ("steer", "u", "v", "yaw_rate", "fy_front", "fy_rear")
+#: canonical channel → its registry row (:mod:`yawq.channels`); ``time`` is special
+CHANNELS = REGISTRY
 
 
 #: the keys of one ``[channels.<name>]`` entry
@@ -84,7 +52,7 @@ class ChannelSpec:
     @property
     def factor(self) -> float:
         """Multiplier from the logged number to the canonical SI value."""
-        dim = CHANNELS[self.name][0]
+        dim = CHANNELS[self.name].dimension
         unit = 1.0 if self.unit is None else UNITS[dim][self.unit]
         return unit * self.scale * self.sign
 
@@ -154,7 +122,7 @@ def parse_channel_map(
         topic = body.get("topic")
         if topic is not None and (not isinstance(topic, str) or not topic):
             raise InputError(f"channels.{name}.topic must be text", src)
-        dim = CHANNELS[name][0]
+        dim = CHANNELS[name].dimension
         unit = body.get("unit")
         if unit is not None and unit not in UNITS[dim]:
             raise InputError(

@@ -26,6 +26,7 @@ import pyarrow as pa
 import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 
+from ..channels import REGISTRY
 from ..errors import InputError, UsageError
 from ..measures import STATES, UNDEFINED
 from ..pipeline import Result
@@ -184,11 +185,10 @@ def annotated_table(result: Result, summary_sha256: str | None = None) -> pa.Tab
         "yawq.source": sig.source,
         "yawq.epsilon": repr(result.options.epsilon),
         "yawq.units": {
-            "time": "s", "steer": "rad", "steer_rear": "rad", "u": "m/s", "v": "m/s",
-            "yaw_rate": "rad/s", "fy_front": "N", "fy_rear": "N", "ay": "m/s^2",
-            "yaw_acc": "rad/s^2", "eps_d": "-", "eps_n": "-", "q": "-", "q_s": "-",
+            **{c.name: c.unit for c in REGISTRY.values() if c.core},
+            **dict.fromkeys(("eps_d", "eps_n", "q", "q_s"), "-"),
         },
-    }  # fmt: skip
+    }
     if summary_sha256 is not None:
         meta[META_SUMMARY_SHA256] = summary_sha256
     return table.replace_schema_metadata(_meta(meta))
