@@ -27,7 +27,8 @@ class Signals:
     channels: dict[str, F64]
     source: str  # the file they came from
     time_origin: float = 0.0  # s, the first time stamp in the log's own clock
-    #: other columns of a tabular log, carried through to the annotated output
+    #: other columns of a tabular log (Arrow or NumPy arrays, any type), carried
+    #: through to the annotated output
     passthrough: dict[str, Any] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     #: how the signals were produced (reader, mapping, alignment), for metadata
@@ -71,7 +72,10 @@ class Signals:
             channels={k: v[index] for k, v in self.channels.items()},
             source=self.source,
             time_origin=self.time_origin + t0,
-            passthrough={k: np.asarray(v)[index] for k, v in self.passthrough.items()},
+            passthrough={
+                k: v.take(index) if hasattr(v, "take") else np.asarray(v)[index]
+                for k, v in self.passthrough.items()
+            },
             warnings=list(self.warnings),
             provenance=dict(self.provenance),
         )

@@ -20,6 +20,7 @@ sections of the vehicle file::
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -169,6 +170,12 @@ def parse_channel_map(
         scale = _num(body.get("scale", 1.0), f"channels.{name}.scale", src)
         if scale == 0:
             raise InputError(f"channels.{name}.scale must not be 0", src)
+        if abs(scale) < sys.float_info.min:  # denormal: values would collapse or lose digits
+            raise InputError(
+                f"channels.{name}.scale {scale:.3g} is too small "
+                f"(below {sys.float_info.min:.3g}, the smallest normal float64)",
+                src,
+            )
         clock = body.get("time", "header")
         if clock not in CLOCKS:
             raise InputError(

@@ -22,12 +22,22 @@ import pyarrow.parquet as pq
 
 from ..errors import InputError
 from ..signals import Signals, check_time
-from .mapping import CHANNELS, UNITS, ChannelMap
+from .mapping import CHANNELS, ChannelMap
+from .timebase import table_time
 
 #: Parquet key-value metadata keys yawq reads and writes
 META_VEHICLE = "yawq.vehicle"
 META_MAP = "yawq.channels"
 META_PREFIX = "yawq."
+#: annotated-output metadata: output column name → the input column it holds
+META_RENAMED = "yawq.renamed_columns"
+
+#: the columns yawq adds to the annotated output (see ``writers.annotated_table``)
+ANNOTATION_COLUMNS = ("eps_d", "eps_n", "q", "q_s", "q_reliable", "state", "segment")
+#: every name the annotated output may use for a column of its own: input columns
+#: carried through under one of these names are renamed (:func:`free_name`)
+RESERVED_COLUMNS = frozenset(CHANNELS) | frozenset(ANNOTATION_COLUMNS)
+INPUT_PREFIX = "input_"
 
 
 def read_csv_table(source: str | Path, data: bytes | None = None) -> pa.Table:
@@ -58,7 +68,31 @@ def read_csv_table(source: str | Path, data: bytes | None = None) -> pa.Table:
         names = table.column_names
     except UnicodeDecodeError:  # pyarrow checks cells, not the header, for UTF-8
         raise InputError("not a readable CSV file (the header is not UTF-8 text)", name) from None
-    return table.rename_columns([c.strip() for c in names])
+    return table.rename_columns(_stripped_names(names, name))
+
+
+def _stripped_names(names: list[str], source: str) -> list[str]:
+    """Column names with surrounding spaces stripped; a name that occurs twice is an error
+    (which of the two columns is the channel would be a guess)."""
+    stripped = [c.strip() for c in names]
+    if len(set(stripped)) == len(stripped):
+        return stripped
+    first: dict[str, int] = {}
+    for i, c in enumerate(stripped):
+        if c in first:
+            j = first[c]
+            how = (
+                ""
+                if names[i] == names[j]
+                else f": {names[j]!r} and {names[i]!r} once spaces are stripped"
+            )
+            raise InputError(
+                f"duplicate column name {c!r} (columns {j + 1} and {i + 1}{how}); "
+                "column names must be unique",
+                source,
+            )
+        first[c] = i
+    return stripped  # not reached
 
 
 def prefer_jemalloc() -> None:
@@ -107,7 +141,7 @@ def read_parquet_table(
         key = k.decode("utf-8", "replace")
         if key.startswith(META_PREFIX):
             kv[key] = v.decode("utf-8", "replace")
-    table = table.rename_columns([c.strip() for c in table.column_names])
+    table = table.rename_columns(_stripped_names(table.column_names, name))
     return table.replace_schema_metadata(None), kv
 
 
@@ -130,12 +164,11 @@ def _column_f64(table: pa.Table, col: str, source: str, what: str) -> np.ndarray
     typ = arr.type
     if pa.types.is_timestamp(typ) or pa.types.is_duration(typ):
         return arr.cast(pa.int64()).to_numpy(zero_copy_only=False).astype(np.float64)
-    if (
-        pa.types.is_integer(typ)
-        or pa.types.is_floating(typ)
-        or pa.types.is_boolean(typ)
-        or pa.types.is_null(typ)
-    ):
+    if pa.types.is_boolean(typ):
+        raise InputError(
+            f"column '{col}' ({what}) holds true/false, not numbers (type {typ})", source
+        )
+    if pa.types.is_integer(typ) or pa.types.is_floating(typ) or pa.types.is_null(typ):
         return arr.cast(pa.float64()).to_numpy(zero_copy_only=False)
     if pa.types.is_string(typ) or pa.types.is_large_string(typ):
         stripped = pc.utf8_trim_whitespace(arr)
@@ -187,20 +220,7 @@ def table_to_signals(
     tspec = cmap.spec("time")
     if tspec.field not in have:
         raise InputError(_missing(tspec.field, "time", have), source)
-    t_raw = table.column(tspec.field)
-    t_unit = UNITS["time"][tspec.unit or "s"]
-    if pa.types.is_timestamp(t_raw.type) or pa.types.is_duration(t_raw.type):
-        t_ns = t_raw.cast(
-            pa.timestamp("ns") if pa.types.is_timestamp(t_raw.type) else pa.duration("ns")
-        )
-        t_int = t_ns.cast(pa.int64()).to_numpy(zero_copy_only=False)
-        t_abs_origin = float(t_int[0]) * 1e-9 if t_int.size else 0.0
-        t = (t_int - t_int[0]).astype(np.float64) * 1e-9
-    else:
-        t_full = _column_f64(table, tspec.field, source, "time") * t_unit * tspec.scale
-        finite = np.isfinite(t_full)
-        t_abs_origin = float(t_full[np.argmax(finite)]) if finite.any() else 0.0
-        t = t_full - t_abs_origin
+    tt = table_time(table, tspec, source, _column_f64)
     used = {tspec.field}
     channels: dict[str, np.ndarray] = {}
     for name in CHANNELS:
@@ -214,20 +234,57 @@ def table_to_signals(
         values = _column_f64(table, spec.field, source, name)
         channels[name] = values if spec.factor == 1.0 else values * spec.factor
         used.add(spec.field)
-    passthrough = {c: table.column(c).to_numpy(zero_copy_only=False) for c in have if c not in used}
+    passthrough, renamed = _passthrough(table, used)
+    provenance: dict[str, Any] = {"reader": "table", "map": cmap.to_dict(), "columns": have}
+    provenance["time"] = {"field": tspec.field, **tt.provenance()}
+    warnings = list(tt.warnings)
+    if renamed:
+        provenance["renamed_columns"] = renamed
+        pairs = ", ".join(f"'{old}' → '{new}'" for new, old in renamed.items())
+        warnings.append(
+            f"input column(s) named like yawq's own output columns are renamed in the annotated "
+            f"output: {pairs} (listed in its metadata '{META_RENAMED}')"
+        )
     sig = Signals(
-        time=t,
+        time=tt.t,
         channels=channels,
         source=source,
-        time_origin=t_abs_origin,
+        time_origin=tt.origin,
         passthrough=passthrough,
-        provenance={"reader": "table", "map": cmap.to_dict(), "columns": have},
+        warnings=warnings,
+        provenance=provenance,
     )
-    index, warnings = check_time(t, source, sort_time)
+    index, time_warnings = check_time(tt.t, source, sort_time)
     if index is not None:
         sig = sig.take(index)
-    sig.warnings.extend(warnings)
+    sig.warnings.extend(time_warnings)
     return sig
+
+
+def free_name(name: str, taken: set[str] | frozenset[str]) -> str:
+    """``input_<name>`` (``input_input_<name>``, ...): the first that is not ``taken``."""
+    new = INPUT_PREFIX + name
+    while new in taken:
+        new = INPUT_PREFIX + new
+    return new
+
+
+def _passthrough(table: pa.Table, used: set[str]) -> tuple[dict[str, Any], dict[str, str]]:
+    """The unmapped columns as Arrow arrays (any type, carried through unchanged), with
+    those named like a yawq output column renamed: ``(columns, {new: old})``."""
+    taken = set(table.column_names) | RESERVED_COLUMNS
+    out: dict[str, Any] = {}
+    renamed: dict[str, str] = {}
+    for name in table.column_names:
+        if name in used:
+            continue
+        new = name
+        if name in RESERVED_COLUMNS:
+            new = free_name(name, taken)
+            taken.add(new)
+            renamed[new] = name
+        out[new] = table.column(name)
+    return out, renamed
 
 
 def _missing(col: str, channel: str, have: list[str]) -> str:

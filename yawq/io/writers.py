@@ -31,7 +31,7 @@ from ..measures import STATES, UNDEFINED
 from ..pipeline import Result
 from ..report import markdown, settings
 from ..signals import Signals
-from .tabular import META_MAP, META_VEHICLE
+from .tabular import META_MAP, META_RENAMED, META_VEHICLE, RESERVED_COLUMNS, free_name
 
 Writer = Callable[[Path], object]  # its return value is ignored
 _UMASK = os.umask(0)
@@ -153,6 +153,11 @@ META_SUMMARY_SHA256 = "yawq.summary_sha256"
 def annotated_table(result: Result, summary_sha256: str | None = None) -> pa.Table:
     """Every input channel plus eps_d, eps_n, q, q_s, q_reliable, state, segment.
 
+    Input columns carried through under a name yawq writes itself (a canonical
+    channel or one of :data:`~yawq.io.tabular.ANNOTATION_COLUMNS`) are renamed
+    ``input_<name>`` (:func:`~yawq.io.tabular.free_name`); the metadata
+    ``yawq.renamed_columns`` maps each new name to the input's.
+
     ``summary_sha256``: the SHA-256 (hex) of the summary JSON file written
     beside it, recorded as ``yawq.summary_sha256`` so that a reader can tell
     whether the two come from the same run."""
@@ -162,9 +167,15 @@ def annotated_table(result: Result, summary_sha256: str | None = None) -> pa.Tab
     if result.forces.method != "logged":
         cols["fy_front"] = result.forces.front
         cols["fy_rear"] = result.forces.rear
+    renamed = dict(sig.provenance.get("renamed_columns", {}))
+    taken = set(cols) | set(sig.passthrough) | RESERVED_COLUMNS
     for name, values in sig.passthrough.items():
-        if name not in cols:
-            cols[name] = values
+        if name in RESERVED_COLUMNS:  # not renamed by the reader (a library caller's Signals)
+            new = free_name(name, taken)
+            taken.add(new)
+            renamed[new] = renamed.pop(name, name)
+            name = new
+        cols[name] = values
     undefined = np.isnan(result.q_s)
     # dictionary indices follow STATES: 0 under, 1 neutral, 2 over, 3 undefined
     state_idx = np.where(result.state == UNDEFINED, 3, result.state + 1).astype(np.int8)
@@ -189,6 +200,8 @@ def annotated_table(result: Result, summary_sha256: str | None = None) -> pa.Tab
             "yaw_acc": "rad/s^2", "eps_d": "-", "eps_n": "-", "q": "-", "q_s": "-",
         },
     }  # fmt: skip
+    if renamed:
+        meta[META_RENAMED] = renamed
     if summary_sha256 is not None:
         meta[META_SUMMARY_SHA256] = summary_sha256
     return table.replace_schema_metadata(_meta(meta))
