@@ -110,14 +110,23 @@ def _int_values(col: pa.ChunkedArray, spec: ChannelSpec, src: str) -> tuple[np.n
         if top is not None and top > np.iinfo(np.int64).max:
             raise _err(spec, f"has a stamp {top} beyond the range of int64", src)
     ints = col.cast(pa.int64())
+    if ints.null_count == 0:
+        return ints.to_numpy(zero_copy_only=False), np.zeros(len(ints), dtype=bool)
     nulls = ints.is_null().to_numpy(zero_copy_only=False)
-    values = ints.fill_null(0).to_numpy(zero_copy_only=False).astype(np.int64, copy=False)
-    return values, nulls
+    return ints.fill_null(0).to_numpy(zero_copy_only=False), nulls
+
+
+#: the median step of a long log is taken over this many evenly spread steps
+MEDIAN_SAMPLE = 100_001
 
 
 def _median_step(v: np.ndarray) -> float:
     """Median positive step of the stamps in row order (0 if none)."""
-    d = np.diff(v)
+    if v.size > MEDIAN_SAMPLE:
+        at = np.linspace(0, v.size - 2, MEDIAN_SAMPLE).astype(np.intp)
+        d = v[at + 1] - v[at]
+    else:
+        d = np.diff(v)
     d = d[d > 0]
     return float(np.median(d)) if d.size else 0.0
 
@@ -192,15 +201,15 @@ def _from_ints(
     values: np.ndarray, nulls: np.ndarray, factor: float, what: str, spec: ChannelSpec, src: str
 ) -> tuple[np.ndarray, float]:
     """Integer stamps → (float s re-based on the first valid stamp, origin s)."""
-    valid = ~nulls
-    if not valid.any():
+    any_null = bool(nulls.any())
+    valid = values[~nulls] if any_null else values
+    if valid.size == 0:
         return np.full(values.shape, np.nan), 0.0
-    first = values[int(np.argmax(valid))]
-    lo = float(values[valid].min()) if nulls.any() else float(values.min())
-    hi = float(values[valid].max()) if nulls.any() else float(values.max())
-    _check_range(lo, hi, factor, what, spec, src)
+    first, last = valid[0], valid[-1]
+    _check_range(float(valid.min()), float(valid.max()), factor, what, spec, src)
+    _check_step(float(last) - float(first), valid.size, factor, spec, src)
     rel = (values - first).astype(np.float64) * factor  # exact in int64, then to s
-    if nulls.any():
+    if any_null:
         rel[nulls] = np.nan
     return rel, float(first) * factor
 
@@ -243,7 +252,6 @@ def table_time(table: pa.Table, spec: ChannelSpec, source: str, as_f64: Any) -> 
         out = TableTime(t, origin, unit, "map", warnings)
     else:
         out = _unit_unknown(table, col, spec, source, as_f64)
-    _check_steps(out.t, spec, source)
     return out
 
 
@@ -251,13 +259,15 @@ def _from_floats(
     values: np.ndarray, factor: float, what: str, spec: ChannelSpec, src: str
 ) -> tuple[np.ndarray, float]:
     finite = np.isfinite(values)
-    if not finite.any():
+    fin = values if finite.all() else values[finite]
+    if fin.size == 0:
         return values * factor, 0.0
-    fin = values[finite] if not finite.all() else values
     _check_range(float(fin.min()), float(fin.max()), factor, what, spec, src)
-    t_full = values * factor
-    origin = float(t_full[int(np.argmax(finite))])
-    return t_full - origin, origin
+    _check_step(float(fin[-1]) - float(fin[0]), fin.size, factor, spec, src)
+    origin = float(fin[0]) * factor
+    if factor == 1.0:
+        return values - origin, origin
+    return values * factor - origin, origin
 
 
 def _unit_unknown(
@@ -336,13 +346,15 @@ def _whole_numbers(floats: np.ndarray) -> tuple[np.ndarray | None, np.ndarray]:
     return np.where(finite, floats, 0.0).astype(np.int64), nulls
 
 
-def _check_steps(t: np.ndarray, spec: ChannelSpec, src: str) -> None:
+def _check_step(span: float, n: int, factor: float, spec: ChannelSpec, src: str) -> None:
     """Refuse a unit and scale that make the sample steps shorter than 1 ns."""
-    _, mean_step, _ = _extent(t)
-    if 0 < abs(mean_step) < MIN_STEP_S:
+    if n < 2:
+        return
+    mean_step = abs(span * factor) / (n - 1)
+    if 0 < mean_step < MIN_STEP_S:
         raise _err(
             spec,
-            f"steps are {abs(mean_step):.3g} s on average after unit and scale, below 1 ns: "
+            f"steps are {mean_step:.3g} s on average after unit and scale, below 1 ns: "
             "check unit and scale in [channels.time]",
             src,
         )
