@@ -193,6 +193,16 @@ def test_int_ms_time_gives_the_real_time_base(tmp_path: Path) -> None:
     assert summ["provenance"]["time"] == {"field": "time", "unit": "ms", "unit_from": "inferred"}
 
 
+def test_inspect_reports_the_same_time_base(tmp_path: Path) -> None:
+    """``yawq inspect`` reads the time column as the analysis does (2 s, not 2000 s)."""
+    res = runner.invoke(app, ["inspect", str(csv_time(tmp_path, MS)), "--json"])
+    assert res.exit_code == 0, res.stderr
+    info = json.loads(res.stdout)
+    assert info["span_s"] == pytest.approx(2.0) and info["rate_hz"] == pytest.approx(100.0)
+    assert info["time_unit"] == "ms"
+    assert any(w.startswith("time:") and "read as ms" in w for w in info["warnings"])
+
+
 def test_float_seconds_and_explicit_units_stay_silent(tmp_path: Path) -> None:
     for name, args in {
         "float_s": _with_car(tmp_path, csv_with(tmp_path, "float_s.csv")),

@@ -15,11 +15,12 @@ from typing import Any
 
 import numpy as np
 
-from .errors import YawqError
-from .io.mapping import parse_channel_map
+from .errors import InputError, YawqError
+from .io.mapping import ChannelSpec, parse_channel_map
 from .io.raw import LogInventory
 from .io.readers import detect_format, read_log
-from .io.tabular import read_csv_table, read_parquet_table
+from .io.tabular import column_f64, read_csv_table, read_parquet_table
+from .io.timebase import table_time
 from .plausibility import check
 
 #: (message-type pattern, field path) → channel
@@ -139,17 +140,20 @@ def inspect_table(path: str, fmt: str) -> dict[str, Any]:
     info: dict[str, Any] = {"file": path, "format": fmt, "rows": table.num_rows, "columns": cols}
     suggested = _best(pairs)
     tcol = suggested.get("time", {}).get("field")
+    info["warnings"] = []
     if tcol and table.num_rows > 1:
-        try:
-            t = table.column(tcol).to_numpy(zero_copy_only=False).astype(np.float64)
-            dt = np.diff(t)
-            info["span_s"] = float(t[-1] - t[0])
+        try:  # the same time base as the analysis: units from the type, name or steps
+            tb = table_time(table, ChannelSpec("time", tcol), path, column_f64)
+            dt = np.diff(tb.t)
+            info["span_s"] = float(tb.t[-1] - tb.t[0])
             info["rate_hz"] = float(1.0 / np.median(dt)) if np.median(dt) > 0 else None
             info["time_not_increasing"] = int(np.count_nonzero(dt <= 0))
-        except (ValueError, TypeError):
+            info["time_unit"] = tb.unit
+            info["warnings"] += tb.warnings
+        except InputError as exc:
             info["span_s"] = None
+            info["warnings"].append(exc.problem)
     info["suggested_map"] = {"channels": suggested}
-    info["warnings"] = []
     return info
 
 

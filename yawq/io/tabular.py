@@ -158,7 +158,7 @@ def embedded_json(meta: dict[str, str], key: str, source: str) -> dict[str, Any]
     return value
 
 
-def _column_f64(table: pa.Table, col: str, source: str, what: str) -> np.ndarray:
+def column_f64(table: pa.Table, col: str, source: str, what: str) -> np.ndarray:
     """A column as float64 (nulls → NaN); text that is not a number is an error."""
     arr = table.column(col)
     typ = arr.type
@@ -220,7 +220,7 @@ def table_to_signals(
     tspec = cmap.spec("time")
     if tspec.field not in have:
         raise InputError(_missing(tspec.field, "time", have), source)
-    tt = table_time(table, tspec, source, _column_f64)
+    tt = table_time(table, tspec, source, column_f64)
     used = {tspec.field}
     channels: dict[str, np.ndarray] = {}
     for name in CHANNELS:
@@ -231,7 +231,7 @@ def table_to_signals(
             if name in cmap.channels:
                 raise InputError(_missing(spec.field, name, have), source)
             continue
-        values = _column_f64(table, spec.field, source, name)
+        values = column_f64(table, spec.field, source, name)
         channels[name] = values if spec.factor == 1.0 else values * spec.factor
         used.add(spec.field)
     passthrough, renamed = _passthrough(table, used)
