@@ -46,6 +46,7 @@ class RunConfig:
     out_dir: str = "."
     fmt: str | None = None
     sort_time: bool = False
+    salvage: bool = False  # skip MCAP chunks that fail their CRC check, with a warning
     write: bool = True
     debug: bool = False  # let unexpected exceptions propagate (--debug shows the traceback)
     plot: bool = False  # <stem>.png
@@ -229,7 +230,9 @@ def run_one(
     side_map = None
     if side is not None and side.channels:
         side_map = parse_channel_map(side.channels, side.align, side.path)
-    log = read_log(path, cfg.fmt, prep.channel_map, cfg.sort_time, data, side_map)
+    log = read_log(
+        path, cfg.fmt, prep.channel_map, cfg.sort_time, data, side_map, salvage=cfg.salvage
+    )
     vehicle = resolve_vehicle(prep, log, path, side)
     result = analyse(log.signals, vehicle, resolve_options(prep))
     summ = summary(result)

@@ -223,6 +223,14 @@ def analyse(
             help="Sort time stamps that are not increasing (drop repeats) instead of rejecting the log.",
         ),
     ] = False,
+    salvage: Annotated[
+        bool,
+        typer.Option(
+            "--salvage",
+            help="MCAP: skip chunks that fail their CRC check (their samples are undefined) "
+            "and ignore a damaged summary, with a warning, instead of rejecting the log.",
+        ),
+    ] = False,
     no_write: Annotated[bool, typer.Option("--no-write", help="Write no output files.")] = False,
     quiet: Annotated[
         bool, typer.Option("--quiet", "-q", help="Nothing on stderr but errors.")
@@ -258,7 +266,7 @@ def analyse(
                 "max_over_fraction": max_over_fraction, "max_under_fraction": max_under_fraction,
                 "min_defined_fraction": min_defined_fraction,
             },
-            out_dir=out, fmt=fmt, sort_time=sort_time, write=not no_write,
+            out_dir=out, fmt=fmt, sort_time=sort_time, salvage=salvage, write=not no_write,
             plot=plot, report=report, debug=_debug,
         )  # fmt: skip
         if jobs < 1:

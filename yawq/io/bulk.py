@@ -89,6 +89,27 @@ class BulkUnavailableError(Exception):
     """The bulk decoder cannot read this topic or file exactly like the library."""
 
 
+@dataclass
+class BadChunk:
+    """An MCAP chunk whose decompressed records do not match their stored CRC."""
+
+    offset: int  # of the chunk record in the file
+    start_ns: int  # message log-time range the chunk declares
+    end_ns: int
+    stored: int
+    computed: int
+    #: topic -> (messages of that topic read before this chunk, messages of it in the chunk)
+    messages: dict[str, tuple[int, int]]
+
+
+class ChunkCrcError(BulkUnavailableError):
+    """A chunk fails its CRC check (``mcap_batches`` without a ``damaged`` list)."""
+
+    def __init__(self, bad: BadChunk) -> None:
+        super().__init__(f"chunk at byte {bad.offset} fails its CRC check")
+        self.bad = bad
+
+
 def resolve_decoder(decoder: str | None) -> str:
     """The decoder to use: the argument, else ``$YAWQ_DECODER``, else :data:`DEFAULT_DECODER`."""
     value = decoder or os.environ.get("YAWQ_DECODER") or DEFAULT_DECODER
@@ -630,6 +651,7 @@ def mcap_batches(
     unindexed: str = "fail",
     chunk_window: bool = False,
     batch_bytes: int | None = None,
+    damaged: list[BadChunk] | None = None,
 ) -> Iterator[Batch]:
     """The messages of ``channels`` (topic -> channel ids) of an indexed MCAP file, in batches.
 
@@ -638,7 +660,9 @@ def mcap_batches(
     chunk in file order; ``Rows.keys`` are (offset in chunk, chunk offset in file).
 
     Args:
-        check_crc: Verify each chunk's CRC (rosbags does, ``mcap`` does not by default).
+        check_crc: Verify each chunk's CRC (a stored CRC of 0 means none). A
+            mismatch raises :class:`ChunkCrcError` (a :class:`BulkUnavailableError`)
+            unless ``damaged`` is given: then the chunk is skipped and noted there.
         unindexed: What to do with a chunk without message indexes: ``fail``
             (raise :class:`BulkUnavailableError`; the ``mcap`` reader scans it) or
             ``skip`` (rosbags ignores it).
@@ -648,6 +672,7 @@ def mcap_batches(
 
     dctx = zstandard.ZstdDecompressor()
     owner: dict[int, str] = {cid: topic for topic, ids in channels.items() for cid in ids}
+    seen: dict[str, int] = {}  # messages per topic in the chunks used so far
     batch = _McapBatch()
     for ci in chunk_indexes:
         mio = ci.message_index_offsets
@@ -658,7 +683,24 @@ def mcap_batches(
         present = sorted(cid for cid in mio if cid in owner)
         if not present:
             continue
-        raw, entries = _read_chunk(f, ci, present, check_crc, dctx)
+        raw, entries, crc = _read_chunk(f, ci, present, check_crc, dctx)
+        counts: dict[str, int] = {}
+        for cid, offs in entries:
+            counts[owner[cid]] = counts.get(owner[cid], 0) + offs.size
+        if crc is not None:
+            bad = BadChunk(
+                int(ci.chunk_start_offset),
+                int(ci.message_start_time),
+                int(ci.message_end_time),
+                *crc,
+                {t: (seen.get(t, 0), n) for t, n in counts.items()},
+            )
+            if damaged is None:
+                raise ChunkCrcError(bad)
+            damaged.append(bad)
+            continue
+        for t, n in counts.items():
+            seen[t] = seen.get(t, 0) + n
         batch.add(raw, ci, entries, owner)
         if batch.size >= (batch_bytes or BATCH_BYTES):
             yield batch.flush(chunk_window)
@@ -669,8 +711,9 @@ def mcap_batches(
 
 def _read_chunk(
     f: IO[bytes], ci: Any, cids: list[int], check_crc: bool, dctx: Any
-) -> tuple[bytes, list[tuple[int, np.ndarray]]]:
-    """The decompressed records of a chunk and the message offsets of ``cids`` in it."""
+) -> tuple[bytes, list[tuple[int, np.ndarray]], tuple[int, int] | None]:
+    """The decompressed records of a chunk, the message offsets of ``cids`` in it and,
+    when ``check_crc`` and the records do not match the stored CRC, (stored, computed)."""
     start = int(ci.chunk_start_offset)
     total = int(ci.chunk_length) + int(ci.message_index_length)
     f.seek(start)
@@ -686,8 +729,11 @@ def _read_chunk(
     if data_at + rlen > int(ci.chunk_length):
         raise BulkUnavailableError("chunk record is inconsistent")
     raw = _decompress(memoryview(blob)[data_at : data_at + rlen], compression, usize, dctx)
-    if check_crc and crc and zlib.crc32(raw) != crc:
-        raise BulkUnavailableError("chunk checksum mismatch")
+    bad = None
+    if check_crc and crc:
+        computed = zlib.crc32(raw)
+        if computed != crc:
+            bad = (int(crc), int(computed))
     entries: list[tuple[int, np.ndarray]] = []
     for cid in cids:
         rel = int(ci.message_index_offsets[cid]) - start
@@ -698,7 +744,7 @@ def _read_chunk(
             raise BulkUnavailableError("damaged message index")
         pairs = np.frombuffer(blob, dtype="<u8", count=alen // 8, offset=rel + 15)
         entries.append((cid, pairs[1::2].astype(np.int64)))
-    return raw, entries
+    return raw, entries, bad
 
 
 class _McapBatch:

@@ -12,6 +12,17 @@ Supported message encodings (channel message encoding / schema encoding):
 Chunks may be uncompressed, lz4 or zstd. A complete file is read through its
 summary (chunk index), touching only chunks holding the requested topics.
 
+CRCs: every chunk that is decompressed is checked against its
+``uncompressed_crc``, the summary against the footer's ``summary_crc`` and,
+for a complete file, the data section against the DataEnd
+``data_section_crc`` (each only where the writer stored one, i.e. non-zero).
+A mismatch is an :class:`InputError` unless ``salvage=True``: then the
+damaged chunks are skipped (their messages are dropped and a NaN sample is
+put in each series where they were, so the stretch is undefined after
+alignment, whatever its length), a damaged summary is ignored (the file is
+read record by record) and a warning says what was dropped.
+:data:`CHECK_CRCS` switches the checks off (for benchmarks).
+
 Truncated or damaged files: when the footer or summary cannot be read, or
 reading through the index fails, the file is scanned record by record from the
 start and every complete record (chunk, message, channel, ...) before the
@@ -29,6 +40,7 @@ import contextlib
 import io
 import json
 import struct
+import zlib
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -39,11 +51,13 @@ from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
 from mcap.reader import SeekingReader
 from mcap.records import Channel, Chunk, Footer, Message, Metadata, Schema
-from mcap.stream_reader import breakup_chunk
+from mcap.stream_reader import CRCValidationError, breakup_chunk
 
 from yawq.errors import InputError
 from yawq.io.bulk import (
+    BadChunk,
     BulkUnavailableError,
+    ChunkCrcError,
     Decoded,
     Plan,
     assemble,
@@ -64,6 +78,11 @@ from yawq.io.raw import FieldRequest, LogInventory, RawSeries, TopicInfo
 
 MAGIC = b"\x89MCAP0\r\n"
 FOOTER_SIZE = 1 + 8 + 8 + 8 + 4  # opcode, length, summary start, summary offset start, CRC
+DATA_END_SIZE = 1 + 8 + 4  # opcode, length, data section CRC
+#: Verify the chunk, summary and data-section CRCs the file stores (off: benchmarks only).
+CHECK_CRCS = True
+#: Bytes read at a time for the data-section CRC.
+CRC_BLOCK = 16 << 20
 
 Decoder = Callable[[bytes], Any]
 
@@ -267,10 +286,129 @@ class _Scan:
     damage: str | None = None  # why the index could not be used / where reading stopped
     linear: bool = False
     summary: Any = None  # the mcap Summary when the index is usable
+    salvage: bool = False  # skip chunks that fail their CRC check instead of raising
+    dropped: dict[int, BadChunk] = field(default_factory=dict)  # by chunk offset
+    notes: list[str] = field(default_factory=list)  # CRC problems salvaged
+    summary_start: int = 0  # from the footer, when the index is usable
+
+    def drop(self, bad: BadChunk, p: Path) -> None:
+        """Skip a chunk that fails its CRC check (salvage), else raise an InputError."""
+        if not self.salvage:
+            raise InputError(_crc_problem(bad), p)
+        old = self.dropped.get(bad.offset)
+        if old is not None:
+            bad.messages = {**old.messages, **bad.messages}
+        self.dropped[bad.offset] = bad
 
 
-def _open_summary(f: IO[bytes], scan: _Scan) -> SeekingReader | None:
-    """A SeekingReader when the file's footer and summary are readable, else None."""
+def _crc_problem(bad: BadChunk) -> str:
+    return (
+        f"chunk at byte offset {bad.offset} (log time {bad.start_ns}–{bad.end_ns} ns) fails its "
+        f"CRC check (stored 0x{bad.stored:08x}, computed 0x{bad.computed:08x}): the file is "
+        "damaged; --salvage analyses the rest"
+    )
+
+
+def _check_summary_crc(f: IO[bytes], size: int, scan: _Scan, p: Path) -> bool:
+    """False when the footer's summary CRC does not match (salvage: noted; else raised)."""
+    f.seek(size - len(MAGIC) - FOOTER_SIZE)
+    footer = f.read(FOOTER_SIZE)
+    if len(footer) != FOOTER_SIZE or footer[0] != Opcode.FOOTER:
+        return True
+    start, _offsets, stored = struct.unpack_from("<QQI", footer, 9)
+    end = size - len(MAGIC) - 4  # the CRC covers the summary up to the footer's own CRC field
+    if not stored or not start or not 0 < start < end:
+        return True
+    f.seek(start)
+    computed = _crc_range(f, end - start)
+    if computed == stored:
+        return True
+    problem = (
+        f"the summary section (byte {start} on) fails its CRC check (stored 0x{stored:08x}, "
+        f"computed 0x{computed:08x}): the file is damaged"
+    )
+    if not scan.salvage:
+        raise InputError(f"{problem}; --salvage reads it without the summary", p)
+    scan.notes.append(f"{problem}; its index was not used (--salvage), the file was read linearly")
+    return False
+
+
+def _crc_range(f: IO[bytes], length: int, crc: int = 0) -> int:
+    """CRC32 of the next ``length`` bytes of ``f`` (fewer if the file ends)."""
+    while length > 0:
+        block = f.read(min(length, CRC_BLOCK))
+        if not block:
+            break
+        crc = zlib.crc32(block, crc)
+        length -= len(block)
+    return crc
+
+
+def _check_data_crc(f: IO[bytes], scan: _Scan, p: Path, found: list[str]) -> None:
+    """Verify the DataEnd ``data_section_crc`` of an indexed file (one pass over the data)."""
+    start = scan.summary_start
+    if not CHECK_CRCS or start < len(MAGIC) + DATA_END_SIZE:
+        return
+    f.seek(start - DATA_END_SIZE)
+    rec = f.read(DATA_END_SIZE)
+    opcode, length, stored = struct.unpack("<BQI", rec) if len(rec) == DATA_END_SIZE else (0, 0, 0)
+    if opcode != Opcode.DATA_END or length < 4 or not stored:
+        return
+    f.seek(0)
+    computed = _crc_range(f, start - DATA_END_SIZE)
+    _judge_data_crc(stored, computed, scan, p, found)
+
+
+def _judge_data_crc(stored: int, computed: int, scan: _Scan, p: Path, found: list[str]) -> None:
+    if stored == computed or scan.dropped:  # damaged chunks already explain a mismatch
+        return
+    problem = (
+        f"the data section fails its CRC check (stored 0x{stored:08x}, computed "
+        f"0x{computed:08x}) although every chunk read passes its own: the file is damaged "
+        "outside the chunks read (record headers, indexes or other topics)"
+    )
+    if not scan.salvage:
+        raise InputError(f"{problem}; --salvage analyses it anyway", p)
+    found.append(f"{problem}; analysed anyway (--salvage)")
+
+
+def _drop_warning(scan: _Scan) -> str | None:
+    if not scan.dropped:
+        return None
+    bads = sorted(scan.dropped.values(), key=lambda b: b.offset)
+    n = sum(k for b in bads for _pos, k in b.messages.values())
+    t0 = min(b.start_ns for b in bads)
+    t1 = max(b.end_ns for b in bads)
+    where = ", ".join(str(b.offset) for b in bads[:5]) + (", ..." if len(bads) > 5 else "")
+    return (
+        f"{len(bads)} chunk(s) failed their CRC check and were skipped (--salvage): {n} "
+        f"message(s) of the mapped topics dropped, log time {t0}–{t1} ns "
+        f"({(t1 - t0) * 1e-9:.3f} s; chunks at byte {where}); those samples are undefined"
+    )
+
+
+def _mark_holes(result: dict[FieldRequest, RawSeries], scan: _Scan) -> None:
+    """Put a NaN sample where each dropped chunk's messages were, in every affected series,
+    so alignment leaves the stretch undefined instead of interpolating across it."""
+    at: dict[str, list[int]] = {}
+    for bad in scan.dropped.values():
+        for topic, (pos, n) in bad.messages.items():
+            if n:
+                at.setdefault(topic, []).append(pos)
+    for req, rs in result.items():
+        pos = np.unique(np.asarray(at.get(req.topic, []), dtype=np.int64))
+        pos = pos[(pos > 0) & (pos < rs.t_ns.size)]  # at the ends the span just shrinks
+        if not pos.size:
+            continue
+        t = rs.t_ns.astype(np.int64)
+        mid = t[pos - 1] + (t[pos] - t[pos - 1]) // 2
+        rs.t_ns = np.insert(t, pos, mid)
+        rs.values = np.insert(rs.values.astype(np.float64), pos, np.nan)
+
+
+def _open_summary(f: IO[bytes], scan: _Scan, p: Path) -> SeekingReader | None:
+    """A SeekingReader when the file's footer and summary are readable (and pass the
+    summary CRC, see :func:`_check_summary_crc`), else None."""
     size = f.seek(0, io.SEEK_END)
     f.seek(0)
     if size < 2 * len(MAGIC) + FOOTER_SIZE:  # too short to end in a footer
@@ -288,6 +426,10 @@ def _open_summary(f: IO[bytes], scan: _Scan) -> SeekingReader | None:
         return None
     if summary is None or not summary.chunk_indexes or not summary.channels:
         return None  # valid file without index: read linearly, no warning
+    if CHECK_CRCS and not _check_summary_crc(f, size, scan, p):
+        return None
+    f.seek(size - len(MAGIC) - FOOTER_SIZE + 9)
+    scan.summary_start = struct.unpack("<Q", f.read(8))[0]
     scan.summary = summary
     scan.schemas = dict(summary.schemas)
     scan.channels = dict(summary.channels)
@@ -297,14 +439,23 @@ def _open_summary(f: IO[bytes], scan: _Scan) -> SeekingReader | None:
 
 
 def _linear(
-    f: IO[bytes], scan: _Scan, topics: set[str] | None
+    f: IO[bytes], scan: _Scan, topics: set[str] | None, p: Path | None = None
 ) -> Iterator[tuple[Schema | None, Channel, Message]]:
-    """Yield messages record by record; stops quietly at the first damage (noted in scan)."""
+    """Yield messages record by record; stops quietly at the first damage (noted in scan).
+
+    A chunk that fails its CRC check is raised as an InputError naming ``p``
+    (or skipped and noted with ``scan.salvage``); the data-section CRC is
+    computed on the way and checked at the DataEnd record (the result is in
+    ``scan.data_crc`` / raised / noted by :func:`_judge_data_crc`).
+    """
     scan.linear = True
     f.seek(0, io.SEEK_END)
     size = f.tell()
     f.seek(len(MAGIC))
     pos = len(MAGIC)
+    crc = zlib.crc32(MAGIC)
+    seen: dict[str, int] = {}
+    path = p if p is not None else Path(getattr(f, "name", "?"))
     while True:
         head = f.read(9)
         if len(head) < 9:
@@ -318,8 +469,19 @@ def _linear(
             scan.damage = f"{scan.damage}; the record at byte {pos} is incomplete"
             return
         body = f.read(length)
+        if opcode == Opcode.DATA_END:
+            if CHECK_CRCS and len(body) >= 4 and (stored := struct.unpack_from("<I", body)[0]):
+                found: list[str] = []
+                _judge_data_crc(stored, crc, scan, path, found)
+                scan.notes.extend(found)
+        elif CHECK_CRCS:
+            crc = zlib.crc32(body, zlib.crc32(head, crc))
         try:
             records = _parse_record(opcode, body)
+        except CRCValidationError as exc:
+            scan.drop(_linear_bad_chunk(pos, body, exc, scan, topics, seen), path)
+            pos += 9 + length
+            continue
         except Exception as exc:
             scan.damage = f"damaged record at byte {pos} ({_short(exc)})"
             return
@@ -339,14 +501,43 @@ def _linear(
                     return
                 if topics is not None and channel.topic not in topics:
                     continue
+                seen[channel.topic] = seen.get(channel.topic, 0) + 1
                 yield scan.schemas.get(channel.schema_id), channel, record
         pos += 9 + length
+
+
+def _linear_bad_chunk(
+    pos: int,
+    body: bytes,
+    exc: CRCValidationError,
+    scan: _Scan,
+    topics: set[str] | None,
+    seen: dict[str, int],
+) -> BadChunk:
+    """The record of a chunk that failed its CRC check during a linear scan; its messages
+    per topic are counted from the (damaged) records where they still parse."""
+    chunk = exc.record
+    counts: dict[str, int] = {}
+    with contextlib.suppress(Exception):
+        for record in breakup_chunk(chunk, validate_crc=False):
+            channel = scan.channels.get(getattr(record, "channel_id", -1))
+            wanted = channel is not None and (topics is None or channel.topic in topics)
+            if isinstance(record, Message) and channel is not None and wanted:
+                counts[channel.topic] = counts.get(channel.topic, 0) + 1
+    return BadChunk(
+        pos,
+        int(chunk.message_start_time),
+        int(chunk.message_end_time),
+        int(exc.expected),
+        int(exc.actual),
+        {t: (seen.get(t, 0), n) for t, n in counts.items()},
+    )
 
 
 def _parse_record(opcode: int, body: bytes) -> list[Any]:
     stream = ReadDataStream(io.BytesIO(body))
     if opcode == Opcode.CHUNK:
-        return list(breakup_chunk(Chunk.read(stream), validate_crc=True))
+        return list(breakup_chunk(Chunk.read(stream), validate_crc=CHECK_CRCS))
     if opcode == Opcode.MESSAGE:
         return [Message.read(stream, len(body))]
     if opcode == Opcode.SCHEMA:
@@ -366,6 +557,62 @@ def _iter_indexed(
     yield from reader.iter_messages(
         topics=None if topics is None else list(topics), log_time_order=False
     )
+
+
+def _iter_chunks(
+    f: IO[bytes], scan: _Scan, channel_ids: dict[str, list[int]], p: Path
+) -> Iterator[tuple[Schema | None, Channel, Message]]:
+    """The messages of ``channel_ids`` (topic -> channel ids) through the chunk index, in
+    the order of ``SeekingReader.iter_messages(log_time_order=False)`` (chunk index order,
+    file order within a chunk), checking each chunk's CRC with the ``mcap`` library."""
+    summary = scan.summary
+    owner = {cid: topic for topic, ids in channel_ids.items() for cid in ids}
+    seen: dict[str, int] = {}
+    for ci in summary.chunk_indexes:
+        mio = ci.message_index_offsets
+        if mio and not any(cid in owner for cid in mio):
+            continue
+        f.seek(ci.chunk_start_offset + 1 + 8)
+        chunk = Chunk.read(ReadDataStream(f))
+        try:
+            records = breakup_chunk(chunk, validate_crc=CHECK_CRCS)
+        except CRCValidationError as exc:
+            counts = _index_counts(f, ci, owner)
+            bad = BadChunk(
+                int(ci.chunk_start_offset),
+                int(ci.message_start_time),
+                int(ci.message_end_time),
+                int(exc.expected),
+                int(exc.actual),
+                {t: (seen.get(t, 0), n) for t, n in counts.items()},
+            )
+            scan.drop(bad, p)
+            continue
+        for record in records:
+            if not isinstance(record, Message):
+                continue
+            channel = summary.channels[record.channel_id]
+            topic = owner.get(channel.id)
+            if topic is None:
+                continue
+            seen[topic] = seen.get(topic, 0) + 1
+            schema = None if channel.schema_id == 0 else summary.schemas[channel.schema_id]
+            yield schema, channel, record
+
+
+def _index_counts(f: IO[bytes], ci: Any, owner: dict[int, str]) -> dict[str, int]:
+    """Messages per topic of ``owner``'s channels in a chunk, from its MessageIndex records."""
+    counts: dict[str, int] = {}
+    for cid, offset in ci.message_index_offsets.items():
+        if cid not in owner:
+            continue
+        f.seek(offset)
+        head = f.read(15)
+        if len(head) == 15:
+            opcode, _length, channel, alen = struct.unpack("<BQHI", head)
+            if opcode == Opcode.MESSAGE_INDEX and channel == cid:
+                counts[owner[cid]] = counts.get(owner[cid], 0) + alen // 16
+    return counts
 
 
 def _topics_line(channels: dict[int, Channel]) -> str:
@@ -394,6 +641,7 @@ def read_mcap(
     warnings: list[str] | None = None,
     *,
     decoder: str | None = None,
+    salvage: bool = False,
 ) -> dict[FieldRequest, RawSeries]:
     """Read the requested fields of an MCAP file.
 
@@ -402,20 +650,24 @@ def read_mcap(
         requests: Fields wanted; only their topics are read.
         warnings: Receives one line per problem that did not stop reading (a
             truncated/damaged file read up to the damage, all-zero header
-            stamps replaced by log time). When None, they go to
-            :func:`warnings.warn`.
+            stamps replaced by log time, chunks skipped by ``salvage``). When
+            None, they go to :func:`warnings.warn`.
         decoder: ``auto`` (bulk numpy decoding where the layout allows, else
             the library decoders), ``bulk`` (raise
             :class:`yawq.io.bulk.BulkUnavailableError` rather than fall back) or
             ``library``; None: ``$YAWQ_DECODER`` or
             :data:`yawq.io.bulk.DEFAULT_DECODER`.
+        salvage: Skip chunks that fail their CRC check (their samples become
+            undefined) and ignore a summary that fails its CRC, with a warning,
+            instead of raising.
 
     Returns:
         One :class:`RawSeries` per request, in file order.
 
     Raises:
-        InputError: the file is not a usable MCAP file, or a topic/field is
-            missing, empty or cannot be decoded.
+        InputError: the file is not a usable MCAP file, fails a CRC check
+            (without ``salvage``), or a topic/field is missing, empty or cannot
+            be decoded.
     """
     mode = resolve_decoder(decoder)
     p = _check_file(path)
@@ -425,33 +677,44 @@ def read_mcap(
     found: list[str] = []
     try:
         with p.open("rb") as f:
-            scan = _Scan()
-            reader = _open_summary(f, scan)
+            scan = _Scan(salvage=salvage)
+            reader = _open_summary(f, scan, p)
             result: dict[FieldRequest, RawSeries] | None = None
             if reader is not None:
                 _check_topics(scan, topics, p, complete=True)
                 try:
                     done = {} if mode == "library" else _read_bulk(f, scan, requests, p, mode)
-                    rest = topics - set(done)
-                    messages = _iter_indexed(reader, rest) if rest else iter(())
+                    rest = {
+                        t: ids for t, ids in _channel_ids(scan, topics).items() if t not in done
+                    }
+                    messages = _iter_chunks(f, scan, rest, p) if rest else iter(())
                     result = _collect(messages, scan, requests, p, found, done=done)
+                    _check_data_crc(f, scan, p, found)
                 except (InputError, BulkUnavailableError):
                     raise
                 except Exception as exc:
-                    scan = _Scan(damage=f"damaged chunk ({_short(exc)})")
+                    scan = _Scan(damage=f"damaged chunk ({_short(exc)})", salvage=salvage)
                     found.clear()
             if result is None:
                 if mode == "bulk":
                     why = scan.damage or "the file has no chunk index"
                     raise BulkUnavailableError(f"{p}: {why}; only the library decoder reads it")
-                messages = _linear(f, scan, topics)
+                messages = _linear(f, scan, topics, p)
                 result = _collect(messages, scan, requests, p, found, partial=True)
                 if scan.damage:
                     found.insert(0, _damage_warning(scan, result))
     except OSError as exc:
         raise InputError(f"cannot read file: {exc.strerror or exc}", p) from None
+    _mark_holes(result, scan)
+    drop = _drop_warning(scan)
+    found[:0] = scan.notes + ([drop] if drop else [])
     emit_warnings(found, warnings)
     return result
+
+
+def _channel_ids(scan: _Scan, topics: Iterable[str]) -> dict[str, list[int]]:
+    """The channel ids of each topic."""
+    return {t: [c.id for c in scan.channels.values() if c.topic == t] for t in topics}
 
 
 def _bulk_plan(
@@ -512,9 +775,18 @@ def _read_bulk(
         channel_ids[topic] = [c.id for c in channels]
     if not plans:
         return {}
+    damaged: list[BadChunk] = []
     try:
-        batches = mcap_batches(f, scan.summary.chunk_indexes, channel_ids)
+        batches = mcap_batches(
+            f,
+            scan.summary.chunk_indexes,
+            channel_ids,
+            check_crc=CHECK_CRCS,
+            damaged=damaged if scan.salvage else None,
+        )
         done, failed = decode(batches, plans)
+    except ChunkCrcError as exc:
+        raise InputError(_crc_problem(exc.bad), p) from None
     except Exception as exc:  # damaged chunks etc.: the library path judges
         fall_back(
             mode,
@@ -526,6 +798,9 @@ def _read_bulk(
         fall_back(mode, f"{p}: topic {topic}", exc)
     for topic in set(plans) - set(done) - set(failed):
         fall_back(mode, f"{p}: topic {topic}", BulkUnavailableError("no messages in the index"))
+    for bad in damaged:  # only the topics decoded here: the library path notes its own
+        bad.messages = {t: v for t, v in bad.messages.items() if t in done}
+        scan.drop(bad, p)
     return done
 
 
@@ -603,8 +878,8 @@ def inventory_mcap(path: str | Path) -> LogInventory:
     found: list[str] = []
     try:
         with p.open("rb") as f:
-            scan = _Scan()
-            reader = _open_summary(f, scan)
+            scan = _Scan(salvage=True)  # an inventory reports CRC problems
+            reader = _open_summary(f, scan, p)
             stats: dict[int, list[Any]] = {}
             firsts: dict[int, Message] = {}
             ok = False
@@ -615,11 +890,11 @@ def inventory_mcap(path: str | Path) -> LogInventory:
                     scan.metadata = _read_metadata_indexed(reader)
                     ok = True
                 except Exception as exc:
-                    scan = _Scan(damage=f"damaged chunk ({_short(exc)})")
+                    scan = _Scan(damage=f"damaged chunk ({_short(exc)})", salvage=True)
                     stats.clear()
                     firsts.clear()
             if not ok:
-                _tally(_linear(f, scan, None), stats, firsts)
+                _tally(_linear(f, scan, None, p), stats, firsts)
                 if scan.damage:
                     if not scan.channels:
                         raise InputError(f"{scan.damage}; no complete record could be read", p)
@@ -627,6 +902,8 @@ def inventory_mcap(path: str | Path) -> LogInventory:
                     found.append(f"{scan.damage}; inventoried {n} messages before the damage")
     except OSError as exc:
         raise InputError(f"cannot read file: {exc.strerror or exc}", p) from None
+    drop = _drop_warning(scan)
+    found[:0] = scan.notes + ([drop.replace("mapped topics", "file")] if drop else [])
 
     decoders = _Decoders(p)
     by_topic: dict[str, TopicInfo] = {}
@@ -749,15 +1026,15 @@ def mcap_metadata(path: str | Path) -> dict[str, dict[str, str]]:
     p = _check_file(path)
     try:
         with p.open("rb") as f:
-            scan = _Scan()
-            reader = _open_summary(f, scan)
+            scan = _Scan(salvage=True)  # read_mcap reports CRC problems
+            reader = _open_summary(f, scan, p)
             if reader is not None:
                 try:
                     return _read_metadata_indexed(reader)
                 except Exception:
                     pass
-            scan = _Scan()
-            for _ in _linear(f, scan, set()):
+            scan = _Scan(salvage=True)  # read_mcap reports CRC problems
+            for _ in _linear(f, scan, set(), p):
                 pass
             return scan.metadata
     except OSError as exc:

@@ -80,12 +80,14 @@ def read_log(
     sort_time: bool = False,
     data: bytes | None = None,
     fallback_map: ChannelMap | None = None,
+    salvage: bool = False,
 ) -> LoadedLog:
     """Read one log (``data``: its bytes, e.g. from stdin, with ``path`` as its name).
 
     Without ``channel_map`` the log's embedded map (message logs, Parquet
     metadata) is used, else ``fallback_map`` (a sidecar file's), else
-    canonical names.
+    canonical names. ``salvage``: an MCAP chunk that fails its CRC check is
+    skipped with a warning (its samples undefined) instead of being an error.
     """
     if fmt is not None and fmt not in FORMATS:
         raise UsageError(f"unknown --format '{fmt}' (use {' | '.join(FORMATS)})")
@@ -102,7 +104,7 @@ def read_log(
         return LoadedLog(signals, fmt, vehicle, emb_map, meta)
     if data is not None:
         raise UsageError(f"{fmt} logs cannot be read from stdin; give a file")
-    return _read_message_log(path, fmt, channel_map, fallback_map)
+    return _read_message_log(path, fmt, channel_map, fallback_map, salvage)
 
 
 def _map_from(d: dict[str, Any] | None, source: str) -> ChannelMap | None:
@@ -122,7 +124,11 @@ def _message_backend(fmt: str) -> Any:
 
 
 def _read_message_log(
-    path: str, fmt: str, channel_map: ChannelMap | None, fallback_map: ChannelMap | None
+    path: str,
+    fmt: str,
+    channel_map: ChannelMap | None,
+    fallback_map: ChannelMap | None,
+    salvage: bool = False,
 ) -> LoadedLog:
     reader, meta_reader = _message_backend(fmt)
     metadata: dict[str, Any] = meta_reader(path) if meta_reader else {}
@@ -143,7 +149,8 @@ def _read_message_log(
         raise InputError(f"channel map entries without a topic: {', '.join(no_topic)}", cmap.source)
     requests = {name: FieldRequest(s.topic or "", s.field, s.time) for name, s in specs.items()}
     warnings: list[str] = []
-    raw = reader(path, list(requests.values()), warnings=warnings)
+    extra = {"salvage": salvage} if fmt == "mcap" else {}  # bags: rosbags checks the CRCs
+    raw = reader(path, list(requests.values()), warnings=warnings, **extra)
     series = {}
     clocks = {}
     for name, req in requests.items():
