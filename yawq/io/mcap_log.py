@@ -515,11 +515,16 @@ def _linear_bad_chunk(
     seen: dict[str, int],
 ) -> BadChunk:
     """The record of a chunk that failed its CRC check during a linear scan; its messages
-    per topic are counted from the (damaged) records where they still parse."""
+    per topic are counted from the (damaged) records where they still parse, and the
+    schemas and channels it defines are kept (later chunks' messages need them)."""
     chunk = exc.record
     counts: dict[str, int] = {}
     with contextlib.suppress(Exception):
         for record in breakup_chunk(chunk, validate_crc=False):
+            if isinstance(record, Schema):
+                scan.schemas.setdefault(record.id, record)
+            elif isinstance(record, Channel):
+                scan.channels.setdefault(record.id, record)
             channel = scan.channels.get(getattr(record, "channel_id", -1))
             wanted = channel is not None and (topics is None or channel.topic in topics)
             if isinstance(record, Message) and channel is not None and wanted:
