@@ -16,7 +16,10 @@ Cases (targets in brackets, as ratios because shared machines are noisy):
 - ``mcap``, ``ros1bag``, ``db3``: ingest of M TwistStamped messages through
   yawq's reader vs the per-message library decoder (``mcap_ros2``
   ``iter_decoded_messages``; rosbags ``deserialize_ros1`` / ``deserialize_cdr``)
-  reading the same fields [≥ 8×].
+  reading the same fields [≥ 8×]. The ``mcap`` case also reports the cost of
+  the CRC checks: ingest with them vs without (``mcap_log.CHECK_CRCS``), for
+  the chunk CRCs alone and with a stored data-section CRC (a second pass over
+  the file) [reported, no target].
 
 Every timing is the best of ``--repeat`` runs. Data is generated (and cached
 in ``--workdir``); nothing here depends on files outside the repository.
@@ -183,6 +186,41 @@ def _make_messages(m: int, fmt: str, work: Path) -> Path:
     return path
 
 
+def _with_data_crc(path: Path) -> Path:
+    """A copy of ``path`` whose DataEnd record stores the data-section CRC."""
+    import struct
+    import zlib
+
+    out = path.with_name(path.stem + "_datacrc.mcap")
+    if not out.exists():
+        data = bytearray(path.read_bytes())
+        end = int(struct.unpack("<Q", data[-28:-20])[0]) - 13  # DataEnd before the summary
+        assert data[end] == 0x0F
+        data[end + 9 : end + 13] = struct.pack("<I", zlib.crc32(memoryview(data)[:end]))
+        out.write_bytes(bytes(data))
+    return out
+
+
+def _crc_cost(path: Path, reqs: list[FieldRequest], repeat: int) -> dict[str, float]:
+    """Ingest time with and without the CRC checks, and with a data-section CRC stored."""
+    from yawq.io import mcap_log
+
+    data_crc = _with_data_crc(path)
+    read = mcap_log.read_mcap
+    t_on, _ = best(lambda: read(str(path), reqs, warnings=[]), repeat)
+    t_data, _ = best(lambda: read(str(data_crc), reqs, warnings=[]), repeat)
+    mcap_log.CHECK_CRCS = False
+    try:
+        t_off, _ = best(lambda: read(str(path), reqs, warnings=[]), repeat)
+    finally:
+        mcap_log.CHECK_CRCS = True
+    return {
+        "crc_off_s": t_off, "crc_chunks_s": t_on, "crc_chunks_and_data_s": t_data,
+        "crc_chunks_cost": t_on / t_off, "crc_chunks_and_data_cost": t_data / t_off,
+        "file_mb": path.stat().st_size / 1e6,
+    }  # fmt: skip
+
+
 def _baseline_mcap(path: Path) -> np.ndarray:
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
@@ -231,7 +269,8 @@ def case_ingest(kind: str, m: int, repeat: int, work: Path) -> dict[str, Any]:
     t_yawq, got = best(lambda: read(str(path), reqs, warnings=[]), repeat)
     mine = np.stack([got[r].values for r in reqs], axis=1).ravel()
     assert np.array_equal(mine, ref), "yawq's reader disagrees with the library decoder"
-    return {
+    extra = _crc_cost(path, reqs, repeat) if kind == "mcap" else {}
+    return extra | {
         "case": kind, "messages": m, "yawq_msgs_per_s": m / t_yawq, "baseline_msgs_per_s": m / t_base,
         "baseline": baseline, "ratio": t_base / t_yawq, "target": ">= 8 (rate ratio)",
         "ok": t_base / t_yawq >= 8,
@@ -290,6 +329,13 @@ def main(argv: list[str] | None = None) -> int:
                     f"per extra million rows {r['marginal_s_per_million_rows']:.2f} s = "
                     f"{r['marginal_ratio']:.2f}x pyarrow's"
                 )
+        if "crc_chunks_cost" in r:
+            extra = (
+                f"  CRC checks: chunks x{r['crc_chunks_cost']:.3f} "
+                f"({r['crc_chunks_s'] * 1e3:.0f} vs {r['crc_off_s'] * 1e3:.0f} ms unchecked), "
+                f"+ data section x{r['crc_chunks_and_data_cost']:.3f} "
+                f"({r['crc_chunks_and_data_s'] * 1e3:.0f} ms; {r['file_mb']:.0f} MB file)"
+            )
         size = r.get("samples") or r.get("rows") or r.get("messages")
         print(f"{r['case']:8} n={size:>10,}  ratio {r['ratio']:7.2f}  target {r['target']:<24} "
               f"{'ok' if r['ok'] else 'MISSED'}{extra}")  # fmt: skip

@@ -539,7 +539,8 @@ def test_decoder_switch(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None
 
 
 def test_topic_on_several_channels(tmp_path: Path) -> None:
-    """Two channels/connections on one topic: interleaved, with equal times across them."""
+    """Two channels/connections on one topic, interleaved, with equal times across them:
+    an error on both paths unless the map picks one (``channel_id``), which both read alike."""
     from mcap.writer import Writer
     from rosbags.rosbag1 import Writer as Bag1Writer
 
@@ -573,7 +574,12 @@ def test_topic_on_several_channels(tmp_path: Path) -> None:
                 data = store.serialize_ros1(msg, typ) if ros1 else store.serialize_cdr(msg, typ)
                 w.add_message(cids[(i // 3) % 2], log_time=t, data=bytes(data), publish_time=t)
             w.finish()
-        compare(mcap_path, [*reqs, FieldRequest("/v", "vector.x", "publish")])
+        for decoder in ("bulk", "library"):
+            with pytest.raises(InputError, match="topic /v has 2 channels"):
+                read_mcap(mcap_path, reqs, [], decoder=decoder)
+        picked = [FieldRequest("/v", "vector.x", c, channel_id=cids[1]) for c in CLOCKS3]
+        got = compare(mcap_path, picked)
+        assert got[picked[0]].values.tolist() == [float(i) for i in range(60) if (i // 3) % 2]
         if ros1:
             bag = tmp_path / "two.bag"
             with Bag1Writer(bag) as bw:
@@ -582,7 +588,19 @@ def test_topic_on_several_channels(tmp_path: Path) -> None:
                 ]
                 for i, t in enumerate(times):
                     bw.write(conns[(i // 3) % 2], t, bytes(store.serialize_ros1(message(i), typ)))
-            compare(bag, reqs)
+            for decoder in ("auto", "library"):
+                with pytest.raises(InputError, match="topic /v has 2 channels"):
+                    read_bag(bag, reqs, [], decoder=decoder)
+            picked = [
+                FieldRequest("/v", "vector.x", c, channel_id=conns[0].id) for c in CLOCKS3[:2]
+            ]
+            got = compare(bag, picked)
+            assert got[picked[0]].values.tolist() == [
+                float(i) for i in range(60) if not (i // 3) % 2
+            ]
+
+
+CLOCKS3 = ("header", "log", "publish")
 
 
 # ------------------------------------------------- direct sqlite3 (no rosbags reader)

@@ -11,6 +11,8 @@ sections of the vehicle file::
     scale = 1.0                # after the unit, e.g. 1 / steering ratio
     sign = 1                   # -1 flips this channel's convention
     time = "header"            # header | log | publish (message logs)
+    type = "geometry_msgs/msg/TwistStamped"  # pick one of several channels on the topic
+    channel_id = 3             # ... or by MCAP channel / ROS 1 connection id
 
     [align]
     rate_hz = 100              # or base = "u"
@@ -76,6 +78,8 @@ class ChannelSpec:
     scale: float = 1.0
     sign: float = 1.0
     time: str = "header"
+    type: str | None = None  # message logs: pick the topic's channel of this message type
+    channel_id: int | None = None  # ... or with this id
 
     @property
     def factor(self) -> float:
@@ -146,7 +150,8 @@ def parse_channel_map(
             body = {"field": body}
         if not isinstance(body, dict):
             raise InputError(f"[channels.{name}] must be a table or a column name", src)
-        unknown = sorted(set(body) - {"field", "topic", "unit", "scale", "sign", "time"})
+        keys = {"field", "topic", "unit", "scale", "sign", "time", "type", "channel_id"}
+        unknown = sorted(set(body) - keys)
         if unknown:
             raise InputError(f"[channels.{name}] has unknown key(s) {', '.join(unknown)}", src)
         fld = body.get("field", name)
@@ -174,7 +179,13 @@ def parse_channel_map(
             raise InputError(
                 f"channels.{name}.time must be one of {' | '.join(CLOCKS)}, got {clock!r}", src
             )
-        specs[name] = ChannelSpec(name, fld, topic, unit, scale, sign, clock)
+        msgtype = body.get("type")
+        if msgtype is not None and (not isinstance(msgtype, str) or not msgtype):
+            raise InputError(f"channels.{name}.type must be text (a message type)", src)
+        cid = body.get("channel_id")
+        if cid is not None and (isinstance(cid, bool) or not isinstance(cid, int) or cid < 0):
+            raise InputError(f"channels.{name}.channel_id must be a whole number ≥ 0", src)
+        specs[name] = ChannelSpec(name, fld, topic, unit, scale, sign, clock, msgtype, cid)
     return ChannelMap(specs, _parse_align(align or {}, specs, src), src)
 
 

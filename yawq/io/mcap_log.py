@@ -73,8 +73,10 @@ from yawq.io.messages import (
     emit_warnings,
     normalize_msgtype,
     numeric_fields,
+    pick_channels,
+    selects,
 )
-from yawq.io.raw import FieldRequest, LogInventory, RawSeries, TopicInfo
+from yawq.io.raw import FieldRequest, LogChannel, LogInventory, RawSeries, TopicInfo
 
 MAGIC = b"\x89MCAP0\r\n"
 FOOTER_SIZE = 1 + 8 + 8 + 8 + 4  # opcode, length, summary start, summary offset start, CRC
@@ -688,10 +690,11 @@ def read_mcap(
             if reader is not None:
                 _check_topics(scan, topics, p, complete=True)
                 try:
-                    done = {} if mode == "library" else _read_bulk(f, scan, requests, p, mode)
-                    rest = {
-                        t: ids for t, ids in _channel_ids(scan, topics).items() if t not in done
-                    }
+                    picked = _channel_ids(scan, requests, p)
+                    done = {}
+                    if mode != "library":
+                        done = _read_bulk(f, scan, picked, requests, p, mode)
+                    rest = {t: ids for t, ids in picked.items() if t not in done}
                     messages = _iter_chunks(f, scan, rest, p) if rest else iter(())
                     result = _collect(messages, scan, requests, p, found, done=done)
                     _check_data_crc(f, scan, p, found)
@@ -717,9 +720,25 @@ def read_mcap(
     return result
 
 
-def _channel_ids(scan: _Scan, topics: Iterable[str]) -> dict[str, list[int]]:
-    """The channel ids of each topic."""
-    return {t: [c.id for c in scan.channels.values() if c.topic == t] for t in topics}
+def _channel_ids(scan: _Scan, requests: list[FieldRequest], p: Path) -> dict[str, list[int]]:
+    """The channel read for each requested topic (see :func:`pick_channels`)."""
+    by_topic: dict[str, list[FieldRequest]] = {}
+    for req in dict.fromkeys(requests):
+        by_topic.setdefault(req.topic, []).append(req)
+    out: dict[str, list[int]] = {}
+    for topic, reqs in by_topic.items():
+        channels = [
+            LogChannel(
+                c.id,
+                _msgtype(scan.schemas.get(c.schema_id)),
+                _encoding(scan.schemas.get(c.schema_id), c),
+                None if scan.counts is None else scan.counts.get(c.id, 0),
+            )
+            for c in scan.channels.values()
+            if c.topic == topic
+        ]
+        out[topic] = pick_channels(topic, reqs, channels, p)
+    return out
 
 
 def _bulk_plan(
@@ -761,7 +780,12 @@ def _bulk_plan(
 
 
 def _read_bulk(
-    f: IO[bytes], scan: _Scan, requests: list[FieldRequest], p: Path, mode: str
+    f: IO[bytes],
+    scan: _Scan,
+    picked: dict[str, list[int]],
+    requests: list[FieldRequest],
+    p: Path,
+    mode: str,
 ) -> dict[str, Decoded]:
     """Bulk-decode every requested topic that allows it (the rest: library decoders)."""
     by_topic: dict[str, list[FieldRequest]] = {}
@@ -771,7 +795,7 @@ def _read_bulk(
     plans: dict[str, Plan] = {}
     channel_ids: dict[str, list[int]] = {}
     for topic, reqs in by_topic.items():
-        channels = [c for c in scan.channels.values() if c.topic == topic]
+        channels = [scan.channels[i] for i in picked[topic]]
         try:
             plans[topic] = _bulk_plan(channels, scan, reqs, decoders)
         except BulkUnavailableError as exc:
@@ -849,7 +873,7 @@ def _collect(
     counts: dict[str, int] = {t: 0 for t in by_topic if t not in done}
     for schema, channel, message in messages:
         reqs = by_topic.get(channel.topic)
-        if not reqs or channel.topic in done:
+        if not reqs or channel.topic in done or not selects(reqs[0], channel.id, _msgtype(schema)):
             continue
         msg = _decode(
             decoders.get(schema, channel), message.data, channel, counts[channel.topic], p
@@ -865,6 +889,7 @@ def _collect(
         if not scan.channels and scan.damage:
             raise InputError(f"{scan.damage}; no complete record could be read", p)
         _check_topics(scan, set(by_topic), p, complete=not scan.damage)
+        _channel_ids(scan, requests, p)  # several channels on a topic: an error
     for topic, n in counts.items():
         if n == 0:
             extra = " in the readable part of this damaged file" if scan.damage else ""

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from yawq.errors import InputError, UsageError
-from yawq.io.raw import CLOCKS, FieldRequest, RawSeries
+from yawq.io.raw import CLOCKS, FieldRequest, LogChannel, RawSeries
 
 #: Arrays longer than this are not listed element by element by numeric_fields.
 MAX_LISTED_ARRAY = 64
@@ -53,6 +53,54 @@ def normalize_msgtype(name: str) -> str:
     if len(parts) == 2 and all(parts):
         return f"{parts[0]}/msg/{parts[1]}"
     return name
+
+
+def selects(req: FieldRequest, channel_id: int, msgtype: str) -> bool:
+    """True when a channel/connection matches the request's ``type`` / ``channel_id`` keys."""
+    if req.channel_id is not None and channel_id != req.channel_id:
+        return False
+    return not req.msgtype or normalize_msgtype(msgtype) == normalize_msgtype(req.msgtype)
+
+
+def pick_channels(
+    topic: str, reqs: Sequence[FieldRequest], channels: Sequence[LogChannel], path: str | Path
+) -> list[int]:
+    """The id of the one channel (connection) of ``topic`` that ``reqs`` read.
+
+    Raises:
+        InputError: the map entries of the topic pick differently, nothing matches
+            their ``type``/``channel_id``, or several channels match (their messages
+            would be merged silently).
+    """
+    keys = {(r.msgtype, r.channel_id) for r in reqs}
+    if len(keys) > 1:
+        raise InputError(
+            f"the map entries for topic {topic} pick different channels (type / channel_id); "
+            "give them all the same",
+            path,
+        )
+    chosen = [c for c in channels if selects(reqs[0], c.id, c.msgtype)]
+    listing = "; ".join(
+        f"id {c.id}: {c.msgtype or '(no type)'}, {c.encoding or '?'}, "
+        f"{'?' if c.count is None else c.count} messages"
+        for c in sorted(channels, key=lambda c: c.id)
+    )
+    msgtype, cid = next(iter(keys))
+    picked = " and ".join(
+        x for x in (f"type {msgtype}" if msgtype else "", "" if cid is None else f"id {cid}") if x
+    )
+    if not chosen:
+        raise InputError(
+            f"topic {topic} has no channel with {picked}; its channels: {listing}", path
+        )
+    if len(chosen) > 1:
+        what = f"{len(chosen)} channels with {picked}" if picked else f"{len(chosen)} channels"
+        raise InputError(
+            f"topic {topic} has {what} ({listing}); they would be merged: pick one in the map "
+            'with type = "pkg/msg/Type" or channel_id = N',
+            path,
+        )
+    return [chosen[0].id]
 
 
 def ros1_msgtype(name: str) -> str:

@@ -32,6 +32,10 @@ class FieldRequest:
     topic: str
     field: str
     clock: str = "header"
+    #: which of several log channels (MCAP) / connections (ROS 1) on ``topic`` to read:
+    #: by message type and/or id; empty/None: the topic must have exactly one
+    msgtype: str = ""
+    channel_id: int | None = None
 
 
 @dataclass
@@ -42,6 +46,16 @@ class RawSeries:
     t_ns: np.ndarray  # int64 nanoseconds on the requested clock
     values: np.ndarray  # float64
     clock_used: str = "header"  # the clock actually used (header may fall back to log)
+
+
+@dataclass(frozen=True)
+class LogChannel:
+    """One channel (MCAP) or connection (bags) of a topic, as an error message lists it."""
+
+    id: int
+    msgtype: str
+    encoding: str
+    count: int | None  # messages, when the log says
 
 
 @dataclass

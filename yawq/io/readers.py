@@ -147,7 +147,10 @@ def _read_message_log(
     no_topic = [n for n, s in specs.items() if not s.topic]
     if no_topic:
         raise InputError(f"channel map entries without a topic: {', '.join(no_topic)}", cmap.source)
-    requests = {name: FieldRequest(s.topic or "", s.field, s.time) for name, s in specs.items()}
+    requests = {
+        name: FieldRequest(s.topic or "", s.field, s.time, s.type or "", s.channel_id)
+        for name, s in specs.items()
+    }
     warnings: list[str] = []
     extra = {"salvage": salvage} if fmt == "mcap" else {}  # bags: rosbags checks the CRCs
     raw = reader(path, list(requests.values()), warnings=warnings, **extra)

@@ -54,8 +54,10 @@ from yawq.io.messages import (
     emit_warnings,
     make_typestore,
     numeric_fields,
+    pick_channels,
+    selects,
 )
-from yawq.io.raw import FieldRequest, LogInventory, RawSeries, TopicInfo
+from yawq.io.raw import FieldRequest, LogChannel, LogInventory, RawSeries, TopicInfo
 
 log = logging.getLogger("yawq.io.bulk")
 
@@ -304,9 +306,29 @@ def _check_requests(bag: _Bag, by_topic: dict[str, list[FieldRequest]]) -> None:
                 )
         if info.msgcount == 0:
             raise InputError(f"topic {topic} has no messages", bag.path)
-        typ = info.msgtype or ""
+        conns = _picked(bag, topic, by_topic[topic])
+        typ = conns[0].msgtype or ""
         if typ in bag.unknown:
             raise InputError(f"topic {topic}: {bag.unknown[typ]}", bag.path)
+
+
+def _picked(bag: _Bag, topic: str, reqs: list[FieldRequest]) -> list[Any]:
+    """The one connection of ``topic`` the map reads (see :func:`pick_channels`)."""
+    conns = bag.topics[topic].connections
+    listed = [
+        LogChannel(c.id, c.msgtype, _conn_encoding(c), c.msgcount if c.msgcount >= 0 else None)
+        for c in conns
+    ]
+    ids = pick_channels(topic, reqs, listed, bag.path)
+    return [c for c in conns if c.id in ids]
+
+
+def _conn_encoding(conn: Any) -> str:
+    ext = conn.ext
+    if hasattr(ext, "serialization_format"):
+        return str(ext.serialization_format)
+    caller = getattr(ext, "callerid", None)
+    return f"ros1, callerid {caller}" if caller else "ros1"
 
 
 def _collect_library(
@@ -316,8 +338,7 @@ def _collect_library(
     collectors: dict[FieldRequest, SeriesCollector] = {}
     if not by_topic:
         return collectors
-    topics = bag.topics
-    conns = [c for t in by_topic for c in topics[t].connections]
+    conns = [c for t, reqs in by_topic.items() for c in _picked(bag, t, reqs)]
     counts = dict.fromkeys(by_topic, 0)
     for conn, timestamp, raw in bag.messages(conns):
         msg = bag.decode(raw, conn, counts[conn.topic])
@@ -361,11 +382,17 @@ def _ros1_bulk(
             plans: dict[str, Plan] = {}
             conns: dict[str, list[int]] = {}
             for topic, reqs in by_topic.items():
-                tconns = [c for c in bag.connections if c.topic == topic]
+                tconns = [
+                    c
+                    for c in bag.connections
+                    if c.topic == topic and selects(reqs[0], c.id, c.msgtype)
+                ]
                 types = {c.msgtype for c in tconns}
                 try:
                     if not tconns or not sum(counts.get(c.id, 0) for c in tconns):
                         raise BulkUnavailableError("topic missing or empty")
+                    if len(tconns) != 1 or len({r.channel_id for r in reqs}) != 1:
+                        raise BulkUnavailableError("several connections: the library path judges")
                     typ = types.pop() if len(types) == 1 else None
                     if typ in unknown:
                         raise BulkUnavailableError(unknown[typ])
@@ -397,6 +424,8 @@ def _ros2_bulk(bag: _Bag, by_topic: dict[str, list[FieldRequest]], mode: str) ->
     plans: dict[str, Plan] = {}
     for topic, reqs in by_topic.items():
         try:
+            if len(topics[topic].connections) != 1:
+                raise BulkUnavailableError("several connections on the topic")
             if any(c.ext.serialization_format != "cdr" for c in topics[topic].connections):
                 raise BulkUnavailableError("not CDR")
             plans[topic] = _plan(store, topics[topic].msgtype, reqs, False)
@@ -646,7 +675,9 @@ def _db3_direct_read(
         for topic, reqs in by_topic.items():
             tconns = [c for c in conns if c.topic == topic]
             types = {c.msgtype for c in tconns}
-            if not tconns or len(types) != 1 or types & set(unknown):
+            if len(tconns) != 1 or types & set(unknown):
+                return None  # AnyReader's path reports (or picks) several connections
+            if not selects(reqs[0], tconns[0].id, tconns[0].msgtype):
                 return None
             if meta_conns is not None and not sum(c.msgcount for c in tconns):
                 return None
