@@ -314,9 +314,11 @@ def analyse(
                 if not c.passed:
                     _err(f"yawq: FAIL {c.message}")
         if len(paths) > 1 and not json_out:
-            from .report import combined_table
+            from .report import combined_table, summary_from_json
 
-            typer.echo(combined_table(collected))
+            rows = [(r.path, None if r.summary is None else summary_from_json(r.summary))
+                    for r in collected]  # fmt: skip
+            typer.echo(combined_table(rows))
         if junit:
             write_junit(junit, junit_xml(verdicts), inputs=paths)
             if not quiet:

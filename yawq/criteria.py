@@ -1,4 +1,4 @@
-"""Pass/fail criteria for CI gates, evaluated on a summary dict.
+"""Pass/fail criteria for CI gates, evaluated on a typed :class:`~yawq.summary.Summary`.
 
 A ``[criteria]`` table (in the vehicle file or a criteria file) or command
 line options give optional limits::
@@ -16,9 +16,8 @@ round-off of differences of time stamps). A log with no defined time could
 not be assessed, so *every* criterion fails on it: yawq never passes data it
 could not assess.
 
-:func:`evaluate` works only from the summary dict of
-:func:`yawq.report.summary` (or its JSON, read back), so logs analysed in
-other processes can be judged too.
+:func:`evaluate` works only from the summary (or its JSON, read back), so
+logs analysed in other processes can be judged too.
 """
 
 from __future__ import annotations
@@ -29,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import InputError, check_keys
+from .summary import Summary
 
 #: Measured and limit values closer than this count as equal (s or -).
 TOLERANCE = 1e-9
@@ -164,14 +164,6 @@ def exit_code(verdicts: list[LogVerdict]) -> int:
 # --- evaluation ------------------------------------------------------------
 
 
-def _num(x: Any) -> float | None:
-    """A finite float, or None (JSON null, NaN, missing)."""
-    if isinstance(x, bool) or not isinstance(x, int | float):
-        return None
-    x = float(x)
-    return x if math.isfinite(x) else None
-
-
 def _pair(measured: float, limit: float, decimals: int, scale: float = 1.0) -> tuple[str, str]:
     """Format two numbers with enough decimals that different values look different."""
     m, lim = measured * scale, limit * scale
@@ -181,22 +173,6 @@ def _pair(measured: float, limit: float, decimals: int, scale: float = 1.0) -> t
         if a != b or abs(measured - limit) <= TOLERANCE or d >= 12:
             return a, b
         d += 1
-
-
-def _span(seg: dict[str, Any] | None) -> tuple[float, float] | None:
-    if not seg:
-        return None
-    t0, t1 = _num(seg.get("start_s")), _num(seg.get("end_s"))
-    return None if t0 is None or t1 is None else (t0, t1)
-
-
-def _defined_s(summary: dict[str, Any]) -> float:
-    defined = _num(summary.get("defined_s"))
-    if defined is None:
-        duration = _num(summary.get("duration_s")) or 0.0
-        undefined = _num((summary.get("totals_s") or {}).get("undefined")) or 0.0
-        defined = duration - undefined
-    return max(defined, 0.0)
 
 
 def _unassessed(name: str, limit: float, file: str, what: str) -> Check:
@@ -210,87 +186,87 @@ def _unassessed(name: str, limit: float, file: str, what: str) -> Check:
     )
 
 
-def _longest(name: str, state: str, limit: float, summary: dict[str, Any], file: str) -> Check:
+def _longest(name: str, state: str, limit: float, s: Summary) -> Check:
     label = _LABEL[state]
-    if _defined_s(summary) <= 0:
-        return _unassessed(name, limit, file, f"longest {label} segment")
-    seg = (summary.get("longest_s") or {}).get(state)
-    span = _span(seg)
-    measured = _num(seg.get("duration_s")) if seg else None
-    if measured is None:
-        measured = 0.0 if span is None else span[1] - span[0]
+    if s.defined_s <= 0:
+        return _unassessed(name, limit, s.file, f"longest {label} segment")
+    seg = s.longest.get(state)
+    measured = 0.0 if seg is None else seg.duration_s
     passed = measured <= limit + TOLERANCE
     m, lim = _pair(measured, limit, 3)
-    if span is None:
-        msg = f"{file}: no {label} segment (0 s) <= limit {lim} s"
+    if seg is None:
+        msg = f"{s.file}: no {label} segment (0 s) <= limit {lim} s"
     else:
         op = "<=" if passed else ">"
         msg = (
-            f"{file}: longest {label} segment {m} s {op} limit {lim} s "
-            f"(at {span[0]:.3f}–{span[1]:.3f} s)"
+            f"{s.file}: longest {label} segment {m} s {op} limit {lim} s "
+            f"(at {seg.start_s:.3f}–{seg.end_s:.3f} s)"
         )
-    return Check(name, passed, measured, limit, "s", msg, span)
+    return Check(name, passed, measured, limit, "s", msg, None if seg is None else seg.span)
 
 
-def _fraction(name: str, state: str, limit: float, summary: dict[str, Any], file: str) -> Check:
+def _fraction(name: str, state: str, limit: float, s: Summary) -> Check:
     label = _LABEL[state]
-    measured = _num((summary.get("fractions_of_defined") or {}).get(state))
-    if measured is None or _defined_s(summary) <= 0:
-        return _unassessed(name, limit, file, f"{label} share of defined time")
+    measured = s.fraction(state)
+    if measured is None or s.defined_s <= 0:
+        return _unassessed(name, limit, s.file, f"{label} share of defined time")
     passed = measured <= limit + TOLERANCE
     m, lim = _pair(measured, limit, 1, 100.0)
     op = "<=" if passed else ">"
-    total = _num((summary.get("totals_s") or {}).get(state)) or 0.0
-    span = _span((summary.get("longest_s") or {}).get(state))
-    where = "" if span is None else f", longest at {span[0]:.3f}–{span[1]:.3f} s"
+    seg = s.longest.get(state)
+    where = "" if seg is None else f", longest at {seg.start_s:.3f}–{seg.end_s:.3f} s"
     msg = (
-        f"{file}: {label} {m} % of defined time {op} limit {lim} % "
-        f"({total:.3f} s of {_defined_s(summary):.3f} s{where})"
+        f"{s.file}: {label} {m} % of defined time {op} limit {lim} % "
+        f"({s.totals_s[state]:.3f} s of {s.defined_s:.3f} s{where})"
     )
-    return Check(name, passed, measured, limit, "-", msg, span)
+    return Check(name, passed, measured, limit, "-", msg, None if seg is None else seg.span)
 
 
-def _defined(limit: float, summary: dict[str, Any], file: str) -> Check:
+def _defined(limit: float, s: Summary) -> Check:
     name = "min_defined_fraction"
-    duration = _num(summary.get("duration_s")) or 0.0
-    defined = _defined_s(summary)
-    span = _span((summary.get("longest_s") or {}).get("undefined"))
-    where = "" if span is None else f", longest undefined segment {span[0]:.3f}–{span[1]:.3f} s"
+    seg = s.longest.get("undefined")
+    span = None if seg is None else seg.span
+    where = (
+        "" if seg is None else f", longest undefined segment {seg.start_s:.3f}–{seg.end_s:.3f} s"
+    )
     _, lim = _pair(0.0, limit, 1, 100.0)
-    if defined <= 0 or duration <= 0:
+    if s.defined_s <= 0 or s.duration_s <= 0:
         msg = (
-            f"{file}: no defined time: the log could not be assessed "
-            f"(defined 0 % of {duration:.3f} s < minimum {lim} %{where})"
+            f"{s.file}: no defined time: the log could not be assessed "
+            f"(defined 0 % of {s.duration_s:.3f} s < minimum {lim} %{where})"
         )
         return Check(name, False, 0.0, limit, "-", msg, span)
-    measured = min(defined / duration, 1.0)
+    measured = min(s.defined_s / s.duration_s, 1.0)
     passed = measured >= limit - TOLERANCE
     m, lim = _pair(measured, limit, 1, 100.0)
     op = ">=" if passed else "<"
     msg = (
-        f"{file}: defined time {m} % of the duration {op} minimum {lim} % "
-        f"({defined:.3f} s of {duration:.3f} s{where})"
+        f"{s.file}: defined time {m} % of the duration {op} minimum {lim} % "
+        f"({s.defined_s:.3f} s of {s.duration_s:.3f} s{where})"
     )
     return Check(name, passed, measured, limit, "-", msg, span)
 
 
-def evaluate(criteria: Criteria, summary: dict[str, Any]) -> list[Check]:
+def evaluate(criteria: Criteria, summary: Summary | dict[str, Any]) -> list[Check]:
     """One :class:`Check` per given limit, in the order of the Criteria fields.
 
-    ``summary`` is :func:`yawq.report.summary`'s dict or its JSON read back
-    (keys used: file, duration_s, defined_s, totals_s, fractions_of_defined,
-    longest_s).
+    ``summary``: a :class:`~yawq.summary.Summary`, or its JSON (read back from
+    a file, or partial: :func:`yawq.report.summary_from_json` reads it).
     """
-    file = str(summary.get("file", "<log>"))
+    if not isinstance(summary, Summary):
+        from .report import summary_from_json
+
+        summary = summary_from_json(summary)
     checks: list[Check] = []
     for f in fields(criteria):
         limit = getattr(criteria, f.name)
         if limit is None:
             continue
+        state = f.name.split("_")[1]
         if f.name == "min_defined_fraction":
-            checks.append(_defined(limit, summary, file))
+            checks.append(_defined(limit, summary))
         elif f.name.endswith("_fraction"):
-            checks.append(_fraction(f.name, f.name.split("_")[1], limit, summary, file))
+            checks.append(_fraction(f.name, state, limit, summary))
         else:
-            checks.append(_longest(f.name, f.name.split("_")[1], limit, summary, file))
+            checks.append(_longest(f.name, state, limit, summary))
     return checks

@@ -3,133 +3,233 @@ short Markdown text an engineer reads."""
 
 from __future__ import annotations
 
+import math
+from dataclasses import asdict
 from typing import Any
 
-import numpy as np
-
-from . import __version__
+from .criteria import Check, Criteria
 from .measures import STATES
 from .pipeline import Result
-from .segments import longest
+from .summary import (
+    SCHEMA_VERSION,
+    Gate,
+    SegmentSummary,
+    Settings,
+    Summary,
+    settings_of,
+    summarise,
+)
 
-SCHEMA_VERSION = 1
+__all__ = [
+    "SCHEMA_VERSION",
+    "combined_table",
+    "markdown",
+    "settings",
+    "settings_json",
+    "summary",
+    "summary_from_json",
+    "summary_json",
+]
+
+
+# -- JSON: the only place the summary's keys are spelled ----------------------------------
+
+
+def settings_json(st: Settings) -> dict[str, Any]:
+    """The settings as JSON (also the Parquet ``yawq.settings`` metadata)."""
+    return asdict(st)
 
 
 def settings(result: Result) -> dict[str, Any]:
     """Every choice that changed the result (for JSON and Parquet metadata)."""
-    sig = result.signals
-    return {
-        "yawq_version": __version__,
-        "file": sig.source,
-        "vehicle": result.vehicle.to_dict(),
-        "epsilon": result.options.epsilon,
-        "options": result.options.to_dict(),
-        "option_units": dict(result.options.UNITS),
-        "forces": {"method": result.forces.method, **result.forces.details},
-        "gap_threshold_s": result.gap_threshold_s if np.isfinite(result.gap_threshold_s) else None,
-        "time_origin_s": sig.time_origin,
-        "provenance": sig.provenance,
-    }
+    return settings_json(settings_of(result))
+
+
+def _segment_json(seg: SegmentSummary | None) -> dict[str, Any] | None:
+    return None if seg is None else asdict(seg)
+
+
+def summary_json(s: Summary) -> dict[str, Any]:
+    """The summary JSON object (times in s)."""
+    out: dict[str, Any] = {"schema": s.schema}
+    out.update(settings_json(s.settings) if s.settings is not None else {"file": s.file})
+    out.update(
+        {
+            "samples": s.samples,
+            "duration_s": s.duration_s,
+            "defined_s": s.defined_s,
+            "totals_s": s.totals_s,
+            "fractions_of_defined": s.fractions_of_defined,
+            "longest_s": {k: _segment_json(v) for k, v in s.longest.items()},
+            "undefined_samples": s.undefined_samples,
+            "undefined_samples_total": s.undefined_samples_total,
+            "q_unreliable_samples": s.q_unreliable_samples,
+            "classic": s.classic,
+            "segments": [asdict(seg) for seg in s.segments],
+            "warnings": s.warnings,
+        }
+    )
+    out.update(s.extra)
+    if s.gate is not None:
+        out["criteria"] = s.gate.criteria.to_dict()
+        out["checks"] = [c.to_dict() for c in s.gate.checks]
+        out["passed"] = s.gate.passed
+    return out
 
 
 def summary(result: Result) -> dict[str, Any]:
-    """The summary JSON object (times in s)."""
-    sig = result.signals
-    tot = result.totals_s
-    duration = result.duration_s
-    defined = duration - tot["undefined"]
-    best = longest(result.segments)
-    n = len(sig)
-    return {
-        "schema": SCHEMA_VERSION,
-        **settings(result),
-        "samples": n,
-        "duration_s": duration,
-        "defined_s": defined,
-        "totals_s": tot,
-        "fractions_of_defined": {
-            s: (tot[s] / defined if defined > 0 else None) for s in ("under", "neutral", "over")
-        },
-        "longest_s": {s: (None if seg is None else seg.to_dict()) for s, seg in best.items()},
-        "undefined_samples": result.undefined_counts,
-        "undefined_samples_total": result.n_undefined,
-        "q_unreliable_samples": n - result.n_undefined - int(np.count_nonzero(result.q_reliable)),
-        "classic": result.classic,
-        "segments": [s.to_dict() for s in result.segments],
-        "warnings": result.warnings,
-    }
+    """The summary JSON object of one analysis (:func:`summary_json` of
+    :func:`yawq.summary.summarise`)."""
+    return summary_json(summarise(result))
+
+
+def _num(x: Any) -> float | None:
+    """A finite float, or None (JSON null, NaN, missing, not a number)."""
+    if isinstance(x, bool) or not isinstance(x, int | float):
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def _segment_from_json(d: Any) -> SegmentSummary | None:
+    """A segment read back; None unless it has finite start and end times."""
+    if not isinstance(d, dict):
+        return None
+    t0, t1 = _num(d.get("start_s")), _num(d.get("end_s"))
+    if t0 is None or t1 is None:
+        return None
+    dur = _num(d.get("duration_s"))
+    idx, n = d.get("index"), d.get("samples")
+    return SegmentSummary(
+        idx if isinstance(idx, int) else -1,
+        str(d.get("state", "undefined")),
+        t0,
+        t1,
+        t1 - t0 if dur is None else dur,
+        n if isinstance(n, int) else 0,
+    )
+
+
+def _settings_from_json(d: dict[str, Any]) -> Settings | None:
+    names = list(Settings.__dataclass_fields__)
+    if not all(k in d for k in names):
+        return None
+    return Settings(**{k: d[k] for k in names})
+
+
+_KNOWN = {"schema", "samples", "duration_s", "defined_s", "totals_s", "fractions_of_defined",
+          "longest_s", "undefined_samples", "undefined_samples_total", "q_unreliable_samples",
+          "classic", "segments", "warnings", "criteria", "checks", "passed",
+          *Settings.__dataclass_fields__}  # fmt: skip
+
+
+def summary_from_json(d: dict[str, Any]) -> Summary:
+    """A summary read back from its JSON (or a partial, hand-made one): missing or
+    non-finite numbers become None / 0, so that criteria judge what is there."""
+    totals = d.get("totals_s") or {}
+    tot = {s: _num(totals.get(s)) or 0.0 for s in STATES}
+    duration = _num(d.get("duration_s")) or 0.0
+    defined = _num(d.get("defined_s"))
+    fractions = d.get("fractions_of_defined") or {}
+    best = d.get("longest_s") or {}
+    summ = Summary(
+        settings=_settings_from_json(d),
+        file=str(d.get("file", "<log>")),
+        schema=int(d.get("schema", SCHEMA_VERSION)),
+        samples=int(d.get("samples") or 0),
+        duration_s=duration,
+        defined_s=max(duration - tot["undefined"] if defined is None else defined, 0.0),
+        totals_s=tot,
+        fractions_of_defined={s: _num(fractions.get(s)) for s in STATES[:3]},
+        longest={s: _segment_from_json(best.get(s)) for s in STATES},
+        undefined_samples=dict(d.get("undefined_samples") or {}),
+        undefined_samples_total=int(d.get("undefined_samples_total") or 0),
+        q_unreliable_samples=int(d.get("q_unreliable_samples") or 0),
+        classic=d.get("classic"),
+        segments=[x for x in map(_segment_from_json, d.get("segments") or []) if x is not None],
+        warnings=list(d.get("warnings") or []),
+        extra={k: v for k, v in d.items() if k not in _KNOWN},
+    )
+    if isinstance(d.get("criteria"), dict) and isinstance(d.get("checks"), list):
+        checks = [
+            Check(**{**c, "span": None if c.get("span") is None else tuple(c["span"])})
+            for c in d["checks"]
+        ]
+        summ.gate = Gate(Criteria.from_dict(d["criteria"], summ.file), checks)
+    return summ
+
+
+# -- Markdown -----------------------------------------------------------------------------
 
 
 def _fmt_s(x: float) -> str:
     return f"{x:.3f} s"
 
 
-def markdown(s: dict[str, Any]) -> str:
-    """A short human summary (from the summary dict): totals per state, the
-    longest segment of each, criteria results and warnings."""
-    v = s["vehicle"]
-    lines = [
-        f"# yawq summary: {s['file']}",
-        "",
-        f"- vehicle: {v.get('name') or 'unnamed'} (m = {v['mass']:g} kg, "
-        f"I_zz = {v['yaw_inertia']:g} kg m², a = {v['a']:g} m, b = {v['b']:g} m)",
-        f"- duration: {_fmt_s(s['duration_s'])}, {s['samples']} samples, "
-        f"ε = {s['epsilon']:g}, axle forces: {s['forces']['method']}",
-        "",
+def markdown(summ: Summary | dict[str, Any]) -> str:
+    """A short human summary: totals per state, the longest segment of each,
+    criteria results and warnings."""
+    s = summ if isinstance(summ, Summary) else summary_from_json(summ)
+    lines = [f"# yawq summary: {s.file}", ""]
+    if s.settings is not None:
+        v, st = s.settings.vehicle, s.settings
+        lines += [
+            f"- vehicle: {v.get('name') or 'unnamed'} (m = {v['mass']:g} kg, "
+            f"I_zz = {v['yaw_inertia']:g} kg m², a = {v['a']:g} m, b = {v['b']:g} m)",
+            f"- duration: {_fmt_s(s.duration_s)}, {s.samples} samples, "
+            f"ε = {st.epsilon:g}, axle forces: {st.forces['method']}",
+            "",
+        ]
+    lines += [
         "| state | total | share of defined time | longest segment | when |",
         "|---|---|---|---|---|",
     ]
     for state in STATES:
-        total = s["totals_s"][state]
-        frac = s["fractions_of_defined"].get(state)
+        frac = s.fraction(state)
         share = "" if frac is None else f"{100 * frac:.1f} %"
-        seg = s["longest_s"][state]
+        seg = s.longest[state]
+        head = f"| {state} | {_fmt_s(s.totals_s[state])} | {share} |"
         if seg is None:
-            lines.append(f"| {state} | {_fmt_s(total)} | {share} | – | – |")
+            lines.append(f"{head} – | – |")
         else:
-            lines.append(
-                f"| {state} | {_fmt_s(total)} | {share} | {_fmt_s(seg['duration_s'])} | "
-                f"{seg['start_s']:.3f}–{seg['end_s']:.3f} s |"
-            )
-    lines += ["", f"{len(s['segments'])} segment(s)."]
-    lines += _classic_lines(s.get("classic"))
-    checks = s.get("checks")
-    if checks:
+            lines.append(f"{head} {_fmt_s(seg.duration_s)} | {seg.start_s:.3f}–{seg.end_s:.3f} s |")
+    lines += ["", f"{len(s.segments)} segment(s)."]
+    lines += _classic_lines(s.classic)
+    if s.gate is not None and s.gate.checks:
         lines += ["", "Criteria:"]
-        lines += [f"- {'PASS' if c['passed'] else 'FAIL'} {c['message']}" for c in checks]
-    if s["warnings"]:
-        lines += ["", "Warnings:", *(f"- {w}" for w in s["warnings"])]
+        lines += [f"- {'PASS' if c.passed else 'FAIL'} {c.message}" for c in s.gate.checks]
+    if s.warnings:
+        lines += ["", "Warnings:", *(f"- {w}" for w in s.warnings)]
     return "\n".join(lines) + "\n"
 
 
-def combined_table(reports: list[Any]) -> str:
-    """One Markdown row per log: duration, time and share per state, longest
-    over / under segment, and the verdict."""
+def combined_table(summaries: list[tuple[str, Summary | None]]) -> str:
+    """One Markdown row per log (its path and summary, None if it could not be
+    read): duration, time and share per state, longest over / under segment,
+    and the verdict."""
     head = (
         "| log | duration s | under s (%) | neutral s (%) | over s (%) | undefined s "
         "| longest over s | longest under s | result |"
     )
     lines = [head, "|---|---|---|---|---|---|---|---|---|"]
-    for rep in reports:
-        s = rep.summary
+    for path, s in summaries:
         if s is None:
-            lines.append(f"| {rep.path} | | | | | | | | ERROR |")
+            lines.append(f"| {path} | | | | | | | | ERROR |")
             continue
-        tot, frac, best = s["totals_s"], s["fractions_of_defined"], s["longest_s"]
 
-        def cell(state: str, tot: dict = tot, frac: dict = frac) -> str:
-            f = frac.get(state)
-            return f"{tot[state]:.3f}" + ("" if f is None else f" ({100 * f:.1f})")
+        def cell(state: str, s: Summary = s) -> str:
+            f = s.fraction(state)
+            return f"{s.totals_s[state]:.3f}" + ("" if f is None else f" ({100 * f:.1f})")
 
-        def longest(state: str, best: dict = best) -> str:
-            seg = best[state]
-            return "–" if seg is None else f"{seg['duration_s']:.3f}"
+        def long(state: str, s: Summary = s) -> str:
+            seg = s.longest[state]
+            return "–" if seg is None else f"{seg.duration_s:.3f}"
 
-        result = "–" if "passed" not in s else ("PASS" if s["passed"] else "FAIL")
+        result = "–" if s.passed is None else ("PASS" if s.passed else "FAIL")
         lines.append(
-            f"| {s['file']} | {s['duration_s']:.3f} | {cell('under')} | {cell('neutral')} "
-            f"| {cell('over')} | {tot['undefined']:.3f} | {longest('over')} | {longest('under')} "
-            f"| {result} |"
+            f"| {s.file} | {s.duration_s:.3f} | {cell('under')} | {cell('neutral')} "
+            f"| {cell('over')} | {s.totals_s['undefined']:.3f} | {long('over')} "
+            f"| {long('under')} | {result} |"
         )
     return "\n".join(lines) + "\n"
 
