@@ -28,7 +28,7 @@ from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
-from .errors import InputError
+from .errors import InputError, display_path
 
 #: Measured and limit values closer than this count as equal (s or -).
 TOLERANCE = 1e-9
@@ -282,7 +282,7 @@ def evaluate(criteria: Criteria, summary: dict[str, Any]) -> list[Check]:
     (keys used: file, duration_s, defined_s, totals_s, fractions_of_defined,
     longest_s).
     """
-    file = str(summary.get("file", "<log>"))
+    file = display_path(str(summary.get("file", "<log>")))
     checks: list[Check] = []
     for f in fields(criteria):
         limit = getattr(criteria, f.name)

@@ -2,11 +2,43 @@
 
 The CLI turns a ``YawqError`` into one line on stderr,
 ``yawq: error: <file>: <problem>``, and exit code 2. Anything else is a bug.
+
+File names are the user's, and may hold a newline or a terminal escape:
+:func:`display_path` (and :func:`display_text` for any text that may quote
+them) is how every path is shown, so an error stays one line and a report
+stays valid.
 """
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
+
+# C0 and C1 controls, DEL, line/paragraph separators, bidirectional overrides and
+# isolates, and lone surrogates (the undecodable bytes of a non-UTF-8 file name)
+_UNSAFE = re.compile("[\x00-\x1f\x7f-\x9f\u2028\u2029\u202a-\u202e\u2066-\u2069\ud800-\udfff]")
+_NAMED = {"\n": "\\n", "\r": "\\r", "\t": "\\t"}
+
+
+def _escape(m: re.Match[str]) -> str:
+    ch = m.group()
+    code = ord(ch)
+    if ch in _NAMED:
+        return _NAMED[ch]
+    if 0xDC80 <= code <= 0xDCFF:  # surrogateescape: the original byte
+        return f"\\x{code - 0xDC00:02x}"
+    return f"\\x{code:02x}" if code <= 0xFF else f"\\u{code:04x}"
+
+
+def display_text(text: str) -> str:
+    """``text`` on one line, printable: control characters written as ``\\n``,
+    ``\\x1b``, ``\\u202e`` (a backslash itself is left as it is)."""
+    return _UNSAFE.sub(_escape, text)
+
+
+def display_path(path: str | Path) -> str:
+    """A path as yawq prints it everywhere (errors, warnings, reports, JUnit)."""
+    return display_text(str(path))
 
 
 class YawqError(Exception):
@@ -16,7 +48,7 @@ class YawqError(Exception):
         self.path = None if path is None else str(path)
         self.problem = message
         text = message if self.path is None else f"{self.path}: {message}"
-        super().__init__(text)
+        super().__init__(display_text(text))
 
 
 class InputError(YawqError):
@@ -25,3 +57,20 @@ class InputError(YawqError):
 
 class UsageError(YawqError):
     """Options that contradict each other or the input."""
+
+
+class Interrupted(BaseException):
+    """SIGINT or SIGTERM arrived (raised by the handlers :mod:`yawq.entry` installs).
+
+    A ``BaseException``, so ``except Exception`` does not swallow it while clean-up
+    code (``finally``, ``except BaseException``) still runs; the exit code is
+    ``128 + signum`` (130, 143).
+    """
+
+    def __init__(self, signum: int) -> None:
+        self.signum = signum
+        super().__init__(signum)
+
+    @property
+    def exit_code(self) -> int:
+        return 128 + self.signum

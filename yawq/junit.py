@@ -27,6 +27,7 @@ from pathlib import Path
 
 from . import __version__
 from .criteria import LogVerdict
+from .errors import display_path, display_text
 from .io.writers import atomic_outputs, output_stem
 
 SUITE = "yawq"
@@ -42,7 +43,7 @@ def _clean(text: str) -> str:
 
 def _classname(path: str) -> str:
     """``yawq.<stem>``; dots in the stem become ``_`` so CI shows one level."""
-    stem = output_stem(path) or "log"
+    stem = display_text(output_stem(path)) or "log"
     return f"{SUITE}." + re.sub(r"[.\s]+", "_", stem)
 
 
@@ -75,7 +76,8 @@ def junit_xml(
         total_time += share * len(names)
         if v.error is not None:
             case = ET.Element("testcase", classname=cls, name="read", time=_seconds(share))
-            msg = _clean(f"{v.path}: {v.error}" if not v.error.startswith(v.path) else v.error)
+            shown, error = display_path(v.path), display_text(v.error)
+            msg = _clean(error if error.startswith(shown) else f"{shown}: {error}")
             err = ET.SubElement(case, "error", message=msg, type="input")
             err.text = msg
             n_err += 1

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from . import __version__
+from .errors import display_path, display_text
 from .measures import STATES
 from .pipeline import Result
 from .segments import longest
@@ -68,7 +69,7 @@ def markdown(s: dict[str, Any]) -> str:
     longest segment of each, criteria results and warnings."""
     v = s["vehicle"]
     lines = [
-        f"# yawq summary: {s['file']}",
+        f"# yawq summary: {display_path(s['file'])}",
         "",
         f"- vehicle: {v.get('name') or 'unnamed'} (m = {v['mass']:g} kg, "
         f"I_zz = {v['yaw_inertia']:g} kg m², a = {v['a']:g} m, b = {v['b']:g} m)",
@@ -95,9 +96,11 @@ def markdown(s: dict[str, Any]) -> str:
     checks = s.get("checks")
     if checks:
         lines += ["", "Criteria:"]
-        lines += [f"- {'PASS' if c['passed'] else 'FAIL'} {c['message']}" for c in checks]
+        lines += [
+            f"- {'PASS' if c['passed'] else 'FAIL'} {display_text(c['message'])}" for c in checks
+        ]
     if s["warnings"]:
-        lines += ["", "Warnings:", *(f"- {w}" for w in s["warnings"])]
+        lines += ["", "Warnings:", *(f"- {display_text(w)}" for w in s["warnings"])]
     return "\n".join(lines) + "\n"
 
 
@@ -112,7 +115,7 @@ def combined_table(reports: list[Any]) -> str:
     for rep in reports:
         s = rep.summary
         if s is None:
-            lines.append(f"| {rep.path} | | | | | | | | ERROR |")
+            lines.append(f"| {_cell(rep.path)} | | | | | | | | ERROR |")
             continue
         tot, frac, best = s["totals_s"], s["fractions_of_defined"], s["longest_s"]
 
@@ -126,7 +129,7 @@ def combined_table(reports: list[Any]) -> str:
 
         result = "–" if "passed" not in s else ("PASS" if s["passed"] else "FAIL")
         lines.append(
-            f"| {s['file']} | {s['duration_s']:.3f} | {cell('under')} | {cell('neutral')} "
+            f"| {_cell(s['file'])} | {s['duration_s']:.3f} | {cell('under')} | {cell('neutral')} "
             f"| {cell('over')} | {tot['undefined']:.3f} | {longest('over')} | {longest('under')} "
             f"| {result} |"
         )
@@ -172,3 +175,8 @@ def _classic_lines(c: dict[str, Any] | None) -> list[str]:
     if c.get("vehicle_k_us_deg_per_g") is not None:
         out.append(f"- vehicle file K_us: {c['vehicle_k_us_deg_per_g']:.2f} deg/g")
     return out
+
+
+def _cell(path: str) -> str:
+    """A path in a Markdown table cell: one line, ``|`` escaped."""
+    return display_path(path).replace("|", "\\|")
