@@ -7,13 +7,31 @@ The public API::
     signals = read_log("run.parquet")
     result = analyse(signals, load_vehicle("car.toml"), Options(epsilon=0.05))
     result.totals_s, result.segments
+
+The names are imported on first use, so that ``import yawq`` (and the
+command line's signal handlers, :mod:`yawq.entry`) come before numpy.
 """
+
+from __future__ import annotations
+
+from importlib import import_module
+from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
 
 from .errors import InputError, UsageError, YawqError
-from .pipeline import Options, Result, analyse
-from .vehicle import Vehicle, load_vehicle
+
+if TYPE_CHECKING:
+    from .pipeline import Options, Result, analyse
+    from .vehicle import Vehicle, load_vehicle
+
+_LAZY = {
+    "Options": ".pipeline",
+    "Result": ".pipeline",
+    "analyse": ".pipeline",
+    "Vehicle": ".vehicle",
+    "load_vehicle": ".vehicle",
+}
 
 __all__ = [
     "InputError",
@@ -26,3 +44,11 @@ __all__ = [
     "analyse",
     "load_vehicle",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

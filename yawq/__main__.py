@@ -1,5 +1,5 @@
-"""``python -m yawq``: the same as the ``yawq`` command."""
+"""``python -m yawq``: the same as the ``yawq`` command (signal handlers first)."""
 
-from .cli import app
+from .entry import entry
 
-app(prog_name="yawq")
+entry()

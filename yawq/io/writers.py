@@ -13,11 +13,12 @@ import hashlib
 import json
 import os
 import re
+import signal
 import socket
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -59,17 +60,20 @@ def atomic_outputs(inputs: list[str]) -> Iterator[Callable[[Path, Writer], None]
     def add(target: Path, writer: Writer) -> None:
         if _real(str(target)) in protected:
             raise UsageError(f"refusing to overwrite the input file {target}")
+        if target.is_dir():
+            raise InputError("cannot write output (it is a folder, not a file)", target)
         folder = target.parent
         try:
             folder.mkdir(parents=True, exist_ok=True)
             _sweep_stale(target)
+            _OWN_FOLDERS.add(folder)  # before the file exists: a signal may come at any time
             fd, tmp = tempfile.mkstemp(prefix=_temp_prefix(target), suffix=".tmp", dir=folder)
+            staged.append((Path(tmp), target))
             os.close(fd)
             os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; outputs are ordinary files
         except OSError as exc:
             why = "it is a file, not a folder" if folder.is_file() else exc.strerror
             raise InputError(f"cannot write output folder ({why})", folder) from None
-        staged.append((Path(tmp), target))
         try:
             writer(Path(tmp))
         except OSError as exc:
@@ -77,13 +81,72 @@ def atomic_outputs(inputs: list[str]) -> Iterator[Callable[[Path, Writer], None]
 
     try:
         yield add
-        for tmp, target in staged:
-            os.replace(tmp, target)
+        with _signals_held():  # all renames or, if a signal came first, none
+            for tmp, target in staged:
+                try:
+                    os.replace(tmp, target)
+                except OSError as exc:
+                    raise InputError(f"cannot write output ({exc.strerror})", target) from None
     except BaseException:
         for tmp, _ in staged:
             with contextlib.suppress(OSError):
                 tmp.unlink()
         raise
+
+
+#: folders this process has made temporary files in (for :func:`remove_own_temporaries`)
+_OWN_FOLDERS: set[Path] = set()
+_HELD = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM") if hasattr(signal, n))
+
+
+@contextlib.contextmanager
+def _signals_held() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM back (POSIX) while a run's outputs are renamed into place."""
+    if not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+def remove_own_temporaries() -> list[Path]:
+    """Remove every temporary output this process still has (after a signal).
+
+    ``atomic_outputs`` removes its own on the way out; this also catches a file
+    whose creation a signal interrupted before it was recorded."""
+    removed: list[Path] = []
+    pattern = re.compile(rf"\..+\.{re.escape(_HOST)}-{os.getpid()}\.[a-z0-9_]+\.tmp")
+    for folder in list(_OWN_FOLDERS):
+        try:
+            entries = list(os.scandir(folder))
+        except OSError:
+            continue
+        for entry in entries:
+            if pattern.fullmatch(entry.name):
+                with contextlib.suppress(OSError):
+                    os.unlink(entry.path)
+                    removed.append(Path(entry.path))
+    return removed
+
+
+def check_output_file(path: str | Path, inputs: Sequence[str] = ()) -> None:
+    """Fail fast, before any work, if ``path`` (e.g. ``--junit``) cannot be written:
+    it is a folder, an input, or below a file or a folder that cannot be written."""
+    target = Path(path)
+    if target.is_dir():
+        raise UsageError("cannot write output (it is a folder, not a file)", target)
+    if _real(str(target)) in {_real(p) for p in inputs if p != "-"}:
+        raise UsageError(f"refusing to overwrite the input file {target}")
+    folder = target.parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent  # it will be made; what exists must be a writable folder
+    if not folder.is_dir():
+        raise UsageError("cannot write output folder (it is a file, not a folder)", folder)
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise UsageError("cannot write output folder (permission denied)", folder)
 
 
 # Temporary outputs are named ``.<target>.<host>-<pid>.<random>.tmp`` so that a

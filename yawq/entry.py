@@ -1,0 +1,84 @@
+"""The ``yawq`` program's entry point (console script and ``python -m yawq``).
+
+Signal handlers go in first, before the heavy imports (numpy, pyarrow, typer
+take about half a second): SIGINT and SIGTERM raise
+:class:`~yawq.errors.Interrupted` wherever the program is, so temporary
+outputs are removed on the way out (``except BaseException`` in the writers),
+worker processes are stopped, and the program exits 130 (SIGINT) or 143
+(SIGTERM) with one line ``yawq: interrupted``: no traceback, never click's
+"Aborted!" with exit 1, and never a signal swallowed by a library.
+
+This module imports only the standard library and :mod:`yawq.errors`.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+from types import FrameType
+
+from .errors import Interrupted
+
+SIGNALS = tuple(s for s in (signal.SIGINT, getattr(signal, "SIGTERM", None)) if s is not None)
+
+
+def _raise(signum: int, frame: FrameType | None) -> None:
+    raise Interrupted(signum)
+
+
+def install_handlers() -> None:
+    """SIGINT and SIGTERM raise :class:`Interrupted` (an ignored SIGINT, as for a
+    background job, stays ignored)."""
+    for sig in SIGNALS:
+        if sig == signal.SIGINT and signal.getsignal(sig) is signal.SIG_IGN:
+            continue
+        signal.signal(sig, _raise)
+
+
+def _ignore_signals() -> None:
+    """While cleaning up after the first signal, further ones wait (clean-up is short)."""
+    for sig in SIGNALS:
+        signal.signal(sig, signal.SIG_IGN)
+
+
+def clean_up() -> None:
+    """Stop worker processes and remove this process's temporary outputs."""
+    if "multiprocessing" in sys.modules:
+        import multiprocessing
+
+        children = multiprocessing.active_children()
+        for child in children:
+            child.terminate()  # a worker's own handler removes its temporary files
+        for child in children:
+            child.join(10)
+            if child.is_alive():
+                child.kill()
+                child.join(5)
+    writers = sys.modules.get("yawq.io.writers")
+    if writers is not None:
+        writers.remove_own_temporaries()
+
+
+def entry(argv: list[str] | None = None) -> None:
+    """Run the ``yawq`` command line; exit codes 0, 1, 2, and 130 / 143 on a signal."""
+    install_handlers()
+    code: int | str | None = 0
+    try:
+        try:
+            from .cli import app
+
+            app(args=argv, prog_name="yawq")
+        except KeyboardInterrupt:  # raised by something else than our handler
+            raise Interrupted(signal.SIGINT) from None
+    except Interrupted as exc:
+        _ignore_signals()
+        clean_up()
+        code = exc.exit_code
+        try:
+            sys.stderr.write("yawq: interrupted\n")
+            sys.stderr.flush()
+        except (OSError, ValueError):
+            pass
+    except SystemExit as exc:
+        code = exc.code
+    sys.exit(code)
