@@ -9,20 +9,33 @@ from __future__ import annotations
 
 import glob
 import os
+import re
+import signal
+import stat
+import sys
 import time
-from collections.abc import Iterator
+from collections import Counter
+from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import FrameType
 from typing import Any
 
 import numpy as np
 
 from .criteria import Check, Criteria, LogVerdict, evaluate, load_criteria
-from .errors import InputError, UsageError, YawqError
+from .errors import (
+    InputError,
+    Interrupted,
+    UsageError,
+    YawqError,
+    display_path,
+    display_text,
+)
 from .io.mapping import ChannelMap, load_channel_map, parse_channel_map
 from .io.readers import LoadedLog, read_log
-from .io.writers import output_stem, write_log, write_results
+from .io.writers import output_stem, remove_own_temporaries, write_log, write_results
 from .pipeline import Options, Result, analyse
 from .report import summary
 from .signals import Signals
@@ -123,7 +136,24 @@ def _is_ros2_folder(p: Path) -> bool:
     return (p / "metadata.yaml").exists()
 
 
-def _folder_logs(folder: Path) -> list[str]:
+Warn = Callable[[str], None]
+
+
+def _is_regular(path: str | Path) -> bool:
+    """A regular file (after symlinks): not a FIFO, socket or device, whose read may
+    block forever or never end."""
+    try:
+        return stat.S_ISREG(os.stat(path).st_mode)
+    except OSError:
+        return True  # a dangling link or a race: reading it reports the problem
+
+
+def _skip(path: str, warn: Warn | None) -> None:
+    if warn is not None:
+        warn(f"{display_path(path)}: not a regular file, skipped")
+
+
+def _folder_logs(folder: Path, warn: Warn | None = None) -> list[str]:
     found: list[str] = []
     for root, dirs, files in os.walk(folder):
         here = Path(root)
@@ -138,16 +168,22 @@ def _folder_logs(folder: Path) -> list[str]:
             if name.lower().endswith(LOG_SUFFIXES) and not (
                 name.endswith(".db3") and _is_ros2_folder(here)
             ):
-                found.append(str(here / name))
+                if _is_regular(here / name):
+                    found.append(str(here / name))
+                else:
+                    _skip(str(here / name), warn)
     return sorted(found)
 
 
-def expand_inputs(args: list[str]) -> list[str]:
+def expand_inputs(args: list[str], warn: Warn | None = None) -> list[str]:
     """Paths, globs and folders → the logs to analyse, in order, without repeats.
 
     A folder that is a ROS 2 bag is one log; any other folder contributes
     every log file below it (yawq's own outputs skipped). A glob that
     matches nothing, or a missing path, is kept so that it is reported.
+    A FIFO, socket or device found in a folder or by a glob is skipped, and
+    ``warn`` is told (``<path>: not a regular file, skipped``); one named
+    directly is kept, and reading it is an error (:func:`check_readable`).
     """
     out: list[str] = []
     for arg in args:
@@ -155,37 +191,85 @@ def expand_inputs(args: list[str]) -> list[str]:
         if arg == "-" or p.is_file() or (p.is_dir() and _is_ros2_folder(p)):
             out.append(arg)
         elif p.is_dir():
-            logs = _folder_logs(p)
+            logs = _folder_logs(p, warn)
             out.extend(logs if logs else [arg])  # an empty folder is reported as such
         elif glob.has_magic(arg):
             matches = sorted(glob.glob(arg, recursive=True))
-            out.extend(matches if matches else [arg])
+            kept = [m for m in matches if os.path.isdir(m) or _is_regular(m)]
+            for m in matches:
+                if m not in kept:
+                    _skip(m, warn)
+            out.extend(kept if kept else [arg])
         else:
             out.append(arg)
     seen: set[str] = set()
     return [x for x in out if not (x in seen or seen.add(x))]
 
 
+def check_readable(path: str) -> None:
+    """A log named on the command line that is a FIFO, socket or device is an
+    error (it could block forever); ``-`` reads standard input."""
+    if path != "-" and os.path.exists(path) and not os.path.isdir(path) and not _is_regular(path):
+        raise InputError("not a regular file (a FIFO, socket or device); use - for a pipe", path)
+
+
+def read_stdin() -> bytes:
+    """All of standard input, for ``-``; closed standard input is an input error."""
+    stream = sys.stdin
+    if stream is None:
+        raise InputError("standard input is closed", "-")
+    try:
+        data = stream.buffer.read() if hasattr(stream, "buffer") else stream.read().encode()
+    except (OSError, ValueError) as exc:  # ValueError: a closed file object
+        why = getattr(exc, "strerror", None) or "closed"
+        raise InputError(f"cannot read standard input ({why})", "-") from None
+    return data  # empty: the reader says "file is empty", as for a file
+
+
 def output_stems(paths: list[str]) -> dict[str, str]:
-    """A distinct output stem per log: ``run`` normally; where logs share a stem,
-    their paths relative to a common folder with ``/`` → ``__`` (``a__run``), and
-    with the suffix kept if that still collides (``run.csv`` beside ``run.parquet``)."""
-    stems = {p: output_stem(p) for p in paths}
-    clash = _clashing(stems)
-    if clash:
-        real = {p: os.path.abspath(p.rstrip("/")) for p in clash}
-        base = os.path.commonpath([os.path.dirname(r) for r in real.values()])
-        rel = {p: os.path.relpath(r, base).replace(os.sep, "__") for p, r in real.items()}
-        stems.update({p: output_stem(r) for p, r in rel.items()})
-        stems.update({p: rel[p] for p in _clashing(stems)})
+    """A distinct, deterministic output stem per log (names compared ignoring case).
+
+    * ``run.csv`` → ``run`` when no other log of the call has the stem ``run``;
+    * logs sharing a stem get their path relative to the deepest folder holding
+      all of them, ``/`` → ``__``, suffix dropped (``a/run.csv`` → ``a__run``), or
+      kept where that is still shared (``run.csv``, ``run.parquet`` →
+      ``run.csv``, ``run.parquet``);
+    * a name so made that is already taken (a log really named ``a__run.csv``)
+      gets ``~2``, ``~3``, ... in input order.
+    """
+    plain = {p: output_stem(p) for p in paths}
+    count = Counter(s.casefold() for s in plain.values())
+    stems = {p: s for p, s in plain.items() if count[s.casefold()] == 1}
+    taken = {s.casefold() for s in stems.values()}
+    groups: dict[str, list[str]] = {}
+    for p, s in plain.items():
+        if count[s.casefold()] > 1:
+            groups.setdefault(s.casefold(), []).append(p)
+    derived: dict[str, str] = {}
+    for group in groups.values():
+        derived.update(_relative_names(group))
+    for p in paths:
+        if p not in derived:
+            continue
+        name, n = derived[p], 1
+        while (name if n == 1 else f"{name}~{n}").casefold() in taken:
+            n += 1
+        stems[p] = name if n == 1 else f"{name}~{n}"
+        taken.add(stems[p].casefold())
     return stems
 
 
-def _clashing(stems: dict[str, str]) -> list[str]:
-    count: dict[str, int] = {}
-    for s in stems.values():
-        count[s] = count.get(s, 0) + 1
-    return [p for p, s in stems.items() if count[s] > 1]
+def _relative_names(group: list[str]) -> dict[str, str]:
+    real = {p: os.path.abspath(p.rstrip("/\\") or p) for p in group}
+    try:
+        base = os.path.commonpath([os.path.dirname(r) for r in real.values()])
+        rel = {p: os.path.relpath(r, base) for p, r in real.items()}
+    except ValueError:  # Windows: different drives
+        rel = {p: r.replace(":", "") for p, r in real.items()}
+    flat = {p: re.sub(r"[\\/]+", "__", r.replace(os.sep, "/")) for p, r in rel.items()}
+    names = {p: output_stem(f) for p, f in flat.items()}
+    count = Counter(n.casefold() for n in names.values())
+    return {p: (flat[p] if count[n.casefold()] > 1 else n) for p, n in names.items()}
 
 
 # -- one log ----------------------------------------------------------------------------
@@ -225,6 +309,7 @@ def run_one(
 ) -> Outcome:
     """Read, analyse, judge and (unless ``config.write`` is false) write one log."""
     cfg = prep.config
+    check_readable(path)
     side = None if prep.vehicle_file is not None and prep.channel_map is not None else sidecar(path)
     side_map = None
     if side is not None and side.channels:
@@ -273,14 +358,14 @@ def process(
     try:
         out = run_one(path, prep, data, stem)
     except YawqError as exc:
-        msg = str(exc) if exc.path else f"{path}: {exc}"
+        msg = str(exc) if exc.path else f"{display_path(path)}: {exc}"
         return LogReport(path, None, [], {}, [], msg, time.perf_counter() - t0)
     except Exception as exc:  # a bug: this log is an error, the others still run
         if prep.config.debug:
             raise
-        first = str(exc).splitlines()[0] if str(exc) else ""
+        first = display_text(str(exc).splitlines()[0]) if str(exc) else ""
         msg = (
-            f"{path}: internal error ({type(exc).__name__}: {first}); "
+            f"{display_path(path)}: internal error ({type(exc).__name__}: {first}); "
             "please report it, --debug shows the traceback"
         )
         return LogReport(path, None, [], {}, [], msg, time.perf_counter() - t0)
@@ -314,8 +399,56 @@ def run_many(
         for item in work:
             yield _process_star(item)
         return
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        yield from pool.map(_process_star, work)
+    pool = ProcessPoolExecutor(max_workers=jobs, initializer=_worker_init)
+    try:
+        yield from pool.map(_worker_task, work)
+    except BaseException:  # a signal (or the caller stopped): stop the workers now
+        stop_workers(pool)
+        raise
+    pool.shutdown()
+
+
+def stop_workers(pool: ProcessPoolExecutor) -> None:
+    """Cancel what has not started and terminate the workers (SIGTERM: each removes
+    its temporary files and exits), then reap them."""
+    # ``_processes``: no public way to reach the workers before Python 3.14
+    live = [p for p in (getattr(pool, "_processes", None) or {}).values() if p.is_alive()]
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in live:
+        p.terminate()
+    for p in live:
+        p.join(10)
+        if p.is_alive():
+            p.kill()
+            p.join(5)
+
+
+_IN_TASK = False
+
+
+def _worker_init() -> None:
+    """A worker process: the main process alone handles SIGINT (it stops the
+    workers); SIGTERM ends the current log with its temporary files removed."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _worker_signal)
+
+
+def _worker_signal(signum: int, frame: FrameType | None) -> None:
+    if _IN_TASK:
+        raise Interrupted(signum)  # unwinds through the writers' clean-up
+    os._exit(128 + signum)  # idle: nothing to clean
+
+
+def _worker_task(args: tuple[str, Prepared, str]) -> LogReport:
+    global _IN_TASK
+    _IN_TASK = True
+    try:
+        return process(*args)
+    except Interrupted as exc:
+        remove_own_temporaries()
+        os._exit(exc.exit_code)
+    finally:
+        _IN_TASK = False
 
 
 # -- simulate ---------------------------------------------------------------------------

@@ -16,7 +16,7 @@ from typing import Annotated, Any
 import typer
 
 from . import __version__
-from .errors import UsageError, YawqError
+from .errors import UsageError, YawqError, display_path, display_text
 
 app = typer.Typer(
     add_completion=False,
@@ -49,8 +49,8 @@ def _errors(current: Callable[[], str] | None = None) -> Iterator[None]:
     except Exception as exc:  # a bug: still one line, and exit 2, unless --debug
         if _debug:
             traceback.print_exc()
-        where = f"{current()}: " if current else ""
-        first = str(exc).splitlines()[0] if str(exc) else ""
+        where = f"{display_path(current())}: " if current else ""
+        first = display_text(str(exc).splitlines()[0]) if str(exc) else ""
         _err(
             f"yawq: error: {where}internal error ({type(exc).__name__}: {first}); "
             "please report it, --debug shows the traceback"
@@ -233,10 +233,10 @@ def analyse(
     Writes <stem>.yawq.parquet, <stem>.summary.json and <stem>.summary.md into --out.
     Exit code 0: all passed, 1: a criterion failed, 2: a usage or input error.
     """
-    from .batch import RunConfig, expand_inputs, prepare, process, run_many
+    from .batch import RunConfig, expand_inputs, prepare, process, read_stdin, run_many
     from .criteria import exit_code
     from .io.tabular import prefer_jemalloc
-    from .io.writers import json_text
+    from .io.writers import check_output_file, json_text
     from .junit import junit_xml, write_junit
     from .report import markdown
 
@@ -264,13 +264,15 @@ def analyse(
         if jobs < 1:
             raise UsageError("--jobs must be at least 1")
         prep = prepare(config)
-        paths = expand_inputs(logs)
+        paths = expand_inputs(logs, None if quiet else lambda w: _err(f"yawq: warning: {w}"))
+        if junit:
+            check_output_file(junit, paths)  # fail fast, before any log is analysed
         if "-" in paths:
             if len(paths) > 1:
                 raise UsageError("- (stdin) cannot be combined with other logs")
             if fmt not in ("csv", "parquet"):
                 raise UsageError("reading a log from stdin (-) needs --format csv or parquet")
-            reports = iter([process("-", prep, "stdin", sys.stdin.buffer.read())])
+            reports = iter([process("-", prep, "stdin", read_stdin())])
         else:
             reports = run_many(paths, prep, jobs, scheduler)
         verdicts = []
@@ -290,12 +292,12 @@ def analyse(
                 typer.echo(markdown(rep.summary))
             if not quiet:
                 for w in rep.warnings:
-                    _err(f"yawq: warning: {rep.path}: {w}")
+                    _err(f"yawq: warning: {display_path(rep.path)}: {display_text(w)}")
                 for p in rep.outputs.values():
-                    _err(f"yawq: wrote {p}")
+                    _err(f"yawq: wrote {display_path(p)}")
             for c in rep.checks:
                 if not c.passed:
-                    _err(f"yawq: FAIL {c.message}")
+                    _err(f"yawq: FAIL {display_text(c.message)}")
         if len(paths) > 1 and not json_out:
             from .report import combined_table
 
@@ -303,7 +305,7 @@ def analyse(
         if junit:
             write_junit(junit, junit_xml(verdicts), inputs=paths)
             if not quiet:
-                _err(f"yawq: wrote {junit}")
+                _err(f"yawq: wrote {display_path(junit)}")
         code = exit_code(verdicts)
     raise typer.Exit(code)
 
@@ -358,7 +360,7 @@ def plot(
     with _errors(lambda: annotated):
         fig = load_annotated_figure(annotated, start, end)
         save_png(fig, output, inputs=[annotated])
-        _err(f"yawq: wrote {output}")
+        _err(f"yawq: wrote {display_path(output)}")
 
 
 # -- simulate ---------------------------------------------------------------------------
@@ -389,7 +391,7 @@ def simulate(
     with _errors(lambda: out):
         man = Manoeuvre(speed, steer, amplitude, duration, rate, frequency, ramp_time, rear_ratio)
         simulate_to_file(vehicle, man, Path(out), trace)
-        _err(f"yawq: wrote {out}")
+        _err(f"yawq: wrote {display_path(out)}")
 
 
 # -- samples ----------------------------------------------------------------------------
@@ -404,4 +406,4 @@ def samples(
 
     with _errors(lambda: out):
         for p in make_samples(Path(out)):
-            _err(f"yawq: wrote {p}")
+            _err(f"yawq: wrote {display_path(p)}")

@@ -14,6 +14,10 @@ suite, ``properties``, ``system-out`` and ``system-err`` always present, and
 testcases holding at most one failure or error. The messages of passed checks
 go to the suite's ``system-out``. ``tests/schemas/junit.xsd`` states these
 rules and the tests validate every document shape against it.
+
+Paths (in class names and error messages) are shown with
+:func:`~yawq.errors.display_path`: a control character in a file name is
+written as text (``\\n``, ``\\x1b``), since XML 1.0 cannot carry it.
 """
 
 from __future__ import annotations
