@@ -247,11 +247,11 @@ def test_junit_that_cannot_be_written(tmp_path: Path, car: Path, where: str) -> 
 
 @pytest.fixture(scope="module")
 def big(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
-    """A 1000 s, 1 kHz sine-steer log (analysis takes over a second) and its vehicle."""
+    """A 2000 s, 1 kHz sine-steer log (a run takes 2-3 s) and its vehicle."""
     from yawq.samples import table1_vehicle
 
     d = tmp_path_factory.mktemp("big")
-    n = 1_000_000
+    n = 2_000_000
     t = np.arange(n) / 1000.0
     w = 2 * np.pi * 0.5 * t
     table = pa.table({

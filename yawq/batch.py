@@ -32,6 +32,8 @@ from .errors import (
     YawqError,
     display_path,
     display_text,
+    note_signal,
+    raise_if_interrupted,
 )
 from .io.mapping import ChannelMap, load_channel_map, parse_channel_map
 from .io.readers import LoadedLog, read_log
@@ -354,13 +356,16 @@ def process(
     path: str, prep: Prepared, stem: str | None = None, data: bytes | None = None
 ) -> LogReport:
     """:func:`run_one` with every :class:`YawqError` caught into the report."""
+    raise_if_interrupted()
     t0 = time.perf_counter()
     try:
         out = run_one(path, prep, data, stem)
     except YawqError as exc:
+        raise_if_interrupted()  # the error may come from an interrupted import
         msg = str(exc) if exc.path else f"{display_path(path)}: {exc}"
         return LogReport(path, None, [], {}, [], msg, time.perf_counter() - t0)
     except Exception as exc:  # a bug: this log is an error, the others still run
+        raise_if_interrupted()
         if prep.config.debug:
             raise
         first = display_text(str(exc).splitlines()[0]) if str(exc) else ""
@@ -435,7 +440,7 @@ def _worker_init() -> None:
 
 def _worker_signal(signum: int, frame: FrameType | None) -> None:
     if _IN_TASK:
-        raise Interrupted(signum)  # unwinds through the writers' clean-up
+        raise note_signal(signum)  # unwinds through the writers' clean-up
     os._exit(128 + signum)  # idle: nothing to clean
 
 

@@ -16,7 +16,7 @@ from typing import Annotated, Any
 import typer
 
 from . import __version__
-from .errors import UsageError, YawqError, display_path, display_text
+from .errors import UsageError, YawqError, display_path, display_text, raise_if_interrupted
 
 app = typer.Typer(
     add_completion=False,
@@ -47,6 +47,7 @@ def _errors(current: Callable[[], str] | None = None) -> Iterator[None]:
     except (typer.Exit, typer.Abort, KeyboardInterrupt):
         raise
     except Exception as exc:  # a bug: still one line, and exit 2, unless --debug
+        raise_if_interrupted()  # or a signal whose exception a library swallowed
         if _debug:
             traceback.print_exc()
         where = f"{display_path(current())}: " if current else ""

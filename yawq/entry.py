@@ -13,17 +13,32 @@ This module imports only the standard library and :mod:`yawq.errors`.
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 from types import FrameType
 
-from .errors import Interrupted
+from .errors import Interrupted, note_signal, raise_if_interrupted
 
 SIGNALS = tuple(s for s in (signal.SIGINT, getattr(signal, "SIGTERM", None)) if s is not None)
 
 
 def _raise(signum: int, frame: FrameType | None) -> None:
-    raise Interrupted(signum)
+    raise note_signal(signum)
+
+
+def _exit_now(signum: int, frame: FrameType | None) -> None:
+    """After the work (interpreter shutdown): nothing to clean, no traceback."""
+    _say_interrupted()
+    os._exit(128 + signum)
+
+
+def _say_interrupted() -> None:
+    try:
+        sys.stderr.write("yawq: interrupted\n")
+        sys.stderr.flush()
+    except (OSError, ValueError):
+        pass
 
 
 def install_handlers() -> None:
@@ -67,18 +82,20 @@ def entry(argv: list[str] | None = None) -> None:
         try:
             from .cli import app
 
-            app(args=argv, prog_name="yawq")
+            try:
+                app(args=argv, prog_name="yawq")
+            finally:
+                raise_if_interrupted()  # a signal whose exception some library swallowed
         except KeyboardInterrupt:  # raised by something else than our handler
             raise Interrupted(signal.SIGINT) from None
     except Interrupted as exc:
         _ignore_signals()
         clean_up()
+        _say_interrupted()
         code = exc.exit_code
-        try:
-            sys.stderr.write("yawq: interrupted\n")
-            sys.stderr.flush()
-        except (OSError, ValueError):
-            pass
     except SystemExit as exc:
         code = exc.code
+        for sig in SIGNALS:
+            if signal.getsignal(sig) is _raise:
+                signal.signal(sig, _exit_now)
     sys.exit(code)

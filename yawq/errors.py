@@ -74,3 +74,23 @@ class Interrupted(BaseException):
     @property
     def exit_code(self) -> int:
         return 128 + self.signum
+
+
+_pending: list[int] = []  # signals received (set by the handlers, never cleared)
+
+
+def note_signal(signum: int) -> Interrupted:
+    """Record a signal and return the exception to raise for it."""
+    _pending.append(signum)
+    return Interrupted(signum)
+
+
+def raise_if_interrupted() -> None:
+    """Raise :class:`Interrupted` again if a signal came and its exception was lost.
+
+    Some library code swallows any exception raised at a bad moment (pyarrow's
+    lazy pandas import does), so yawq checks at its own checkpoints: before each
+    log, before renaming outputs into place, and before reporting a failure.
+    """
+    if _pending:
+        raise Interrupted(_pending[0])

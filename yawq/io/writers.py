@@ -17,6 +17,7 @@ import signal
 import socket
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
@@ -27,7 +28,7 @@ import pyarrow as pa
 import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 
-from ..errors import InputError, UsageError
+from ..errors import InputError, UsageError, raise_if_interrupted
 from ..measures import STATES, UNDEFINED
 from ..pipeline import Result
 from ..report import markdown, settings
@@ -81,6 +82,7 @@ def atomic_outputs(inputs: list[str]) -> Iterator[Callable[[Path, Writer], None]
 
     try:
         yield add
+        raise_if_interrupted()
         with _signals_held():  # all renames or, if a signal came first, none
             for tmp, target in staged:
                 try:
@@ -101,15 +103,26 @@ _HELD = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM") if hasattr(signa
 
 @contextlib.contextmanager
 def _signals_held() -> Iterator[None]:
-    """Hold SIGINT and SIGTERM back (POSIX) while a run's outputs are renamed into place."""
-    if not hasattr(signal, "pthread_sigmask"):
-        yield
+    """Defer SIGINT and SIGTERM while a run's outputs are renamed into place, so a
+    signal gives all the renames or none (blocking the signal in this thread is
+    not enough: the kernel hands it to another thread, e.g. Arrow's)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield  # signal handlers can only be set (and only run) in the main thread
         return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD)
+    got: list[int] = []
+    old = {s: signal.getsignal(s) for s in _HELD}
+    held = [s for s, h in old.items() if callable(h)]
+    for s in held:
+        signal.signal(s, lambda signum, frame: got.append(signum))
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        for s in held:
+            signal.signal(s, old[s])
+        if got:
+            handler = old[got[0]]
+            assert callable(handler)
+            handler(got[0], None)  # now: raises Interrupted (or KeyboardInterrupt)
 
 
 def remove_own_temporaries() -> list[Path]:
