@@ -27,7 +27,7 @@ from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
-from .errors import InputError, check_keys
+from .errors import InputError, check_keys, display_path
 from .summary import Summary
 
 #: Measured and limit values closer than this count as equal (s or -).
@@ -189,17 +189,17 @@ def _unassessed(name: str, limit: float, file: str, what: str) -> Check:
 def _longest(name: str, state: str, limit: float, s: Summary) -> Check:
     label = _LABEL[state]
     if s.defined_s <= 0:
-        return _unassessed(name, limit, s.file, f"longest {label} segment")
+        return _unassessed(name, limit, display_path(s.file), f"longest {label} segment")
     seg = s.longest.get(state)
     measured = 0.0 if seg is None else seg.duration_s
     passed = measured <= limit + TOLERANCE
     m, lim = _pair(measured, limit, 3)
     if seg is None:
-        msg = f"{s.file}: no {label} segment (0 s) <= limit {lim} s"
+        msg = f"{display_path(s.file)}: no {label} segment (0 s) <= limit {lim} s"
     else:
         op = "<=" if passed else ">"
         msg = (
-            f"{s.file}: longest {label} segment {m} s {op} limit {lim} s "
+            f"{display_path(s.file)}: longest {label} segment {m} s {op} limit {lim} s "
             f"(at {seg.start_s:.3f}–{seg.end_s:.3f} s)"
         )
     return Check(name, passed, measured, limit, "s", msg, None if seg is None else seg.span)
@@ -209,14 +209,14 @@ def _fraction(name: str, state: str, limit: float, s: Summary) -> Check:
     label = _LABEL[state]
     measured = s.fraction(state)
     if measured is None or s.defined_s <= 0:
-        return _unassessed(name, limit, s.file, f"{label} share of defined time")
+        return _unassessed(name, limit, display_path(s.file), f"{label} share of defined time")
     passed = measured <= limit + TOLERANCE
     m, lim = _pair(measured, limit, 1, 100.0)
     op = "<=" if passed else ">"
     seg = s.longest.get(state)
     where = "" if seg is None else f", longest at {seg.start_s:.3f}–{seg.end_s:.3f} s"
     msg = (
-        f"{s.file}: {label} {m} % of defined time {op} limit {lim} % "
+        f"{display_path(s.file)}: {label} {m} % of defined time {op} limit {lim} % "
         f"({s.totals_s[state]:.3f} s of {s.defined_s:.3f} s{where})"
     )
     return Check(name, passed, measured, limit, "-", msg, None if seg is None else seg.span)
@@ -232,7 +232,7 @@ def _defined(limit: float, s: Summary) -> Check:
     _, lim = _pair(0.0, limit, 1, 100.0)
     if s.defined_s <= 0 or s.duration_s <= 0:
         msg = (
-            f"{s.file}: no defined time: the log could not be assessed "
+            f"{display_path(s.file)}: no defined time: the log could not be assessed "
             f"(defined 0 % of {s.duration_s:.3f} s < minimum {lim} %{where})"
         )
         return Check(name, False, 0.0, limit, "-", msg, span)
@@ -241,7 +241,7 @@ def _defined(limit: float, s: Summary) -> Check:
     m, lim = _pair(measured, limit, 1, 100.0)
     op = ">=" if passed else "<"
     msg = (
-        f"{s.file}: defined time {m} % of the duration {op} minimum {lim} % "
+        f"{display_path(s.file)}: defined time {m} % of the duration {op} minimum {lim} % "
         f"({s.defined_s:.3f} s of {s.duration_s:.3f} s{where})"
     )
     return Check(name, passed, measured, limit, "-", msg, span)

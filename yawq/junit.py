@@ -14,6 +14,10 @@ suite, ``properties``, ``system-out`` and ``system-err`` always present, and
 testcases holding at most one failure or error. The messages of passed checks
 go to the suite's ``system-out``. ``tests/schemas/junit.xsd`` states these
 rules and the tests validate every document shape against it.
+
+Paths (in class names and error messages) are shown with
+:func:`~yawq.errors.display_path`: a control character in a file name is
+written as text (``\\n``, ``\\x1b``), since XML 1.0 cannot carry it.
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ from pathlib import Path
 
 from . import __version__
 from .criteria import LogVerdict
+from .errors import display_path, display_text
 from .io.writers import atomic_outputs, output_stem
 
 SUITE = "yawq"
@@ -42,7 +47,7 @@ def _clean(text: str) -> str:
 
 def _classname(path: str) -> str:
     """``yawq.<stem>``; dots in the stem become ``_`` so CI shows one level."""
-    stem = output_stem(path) or "log"
+    stem = display_text(output_stem(path)) or "log"
     return f"{SUITE}." + re.sub(r"[.\s]+", "_", stem)
 
 
@@ -75,7 +80,8 @@ def junit_xml(
         total_time += share * len(names)
         if v.error is not None:
             case = ET.Element("testcase", classname=cls, name="read", time=_seconds(share))
-            msg = _clean(f"{v.path}: {v.error}" if not v.error.startswith(v.path) else v.error)
+            shown, error = display_path(v.path), display_text(v.error)
+            msg = _clean(error if error.startswith(shown) else f"{shown}: {error}")
             err = ET.SubElement(case, "error", message=msg, type="input")
             err.text = msg
             n_err += 1

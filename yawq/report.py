@@ -8,6 +8,7 @@ from dataclasses import asdict
 from typing import Any
 
 from .criteria import Check, Criteria
+from .errors import display_path, display_text
 from .measures import STATES
 from .pipeline import Result
 from .summary import (
@@ -170,7 +171,7 @@ def markdown(summ: Summary | dict[str, Any]) -> str:
     """A short human summary: totals per state, the longest segment of each,
     criteria results and warnings."""
     s = summ if isinstance(summ, Summary) else summary_from_json(summ)
-    lines = [f"# yawq summary: {s.file}", ""]
+    lines = [f"# yawq summary: {display_path(s.file)}", ""]
     if s.settings is not None:
         v, st = s.settings.vehicle, s.settings
         lines += [
@@ -197,9 +198,11 @@ def markdown(summ: Summary | dict[str, Any]) -> str:
     lines += _classic_lines(s.classic)
     if s.gate is not None and s.gate.checks:
         lines += ["", "Criteria:"]
-        lines += [f"- {'PASS' if c.passed else 'FAIL'} {c.message}" for c in s.gate.checks]
+        lines += [
+            f"- {'PASS' if c.passed else 'FAIL'} {display_text(c.message)}" for c in s.gate.checks
+        ]
     if s.warnings:
-        lines += ["", "Warnings:", *(f"- {w}" for w in s.warnings)]
+        lines += ["", "Warnings:", *(f"- {display_text(w)}" for w in s.warnings)]
     return "\n".join(lines) + "\n"
 
 
@@ -214,7 +217,7 @@ def combined_table(summaries: list[tuple[str, Summary | None]]) -> str:
     lines = [head, "|---|---|---|---|---|---|---|---|---|"]
     for path, s in summaries:
         if s is None:
-            lines.append(f"| {path} | | | | | | | | ERROR |")
+            lines.append(f"| {_cell(path)} | | | | | | | | ERROR |")
             continue
 
         def cell(state: str, s: Summary = s) -> str:
@@ -227,7 +230,7 @@ def combined_table(summaries: list[tuple[str, Summary | None]]) -> str:
 
         result = "–" if s.passed is None else ("PASS" if s.passed else "FAIL")
         lines.append(
-            f"| {s.file} | {s.duration_s:.3f} | {cell('under')} | {cell('neutral')} "
+            f"| {_cell(s.file)} | {s.duration_s:.3f} | {cell('under')} | {cell('neutral')} "
             f"| {cell('over')} | {s.totals_s['undefined']:.3f} | {long('over')} "
             f"| {long('under')} | {result} |"
         )
@@ -273,3 +276,8 @@ def _classic_lines(c: dict[str, Any] | None) -> list[str]:
     if c.get("vehicle_k_us_deg_per_g") is not None:
         out.append(f"- vehicle file K_us: {c['vehicle_k_us_deg_per_g']:.2f} deg/g")
     return out
+
+
+def _cell(path: str) -> str:
+    """A path in a Markdown table cell: one line, ``|`` escaped."""
+    return display_path(path).replace("|", "\\|")
