@@ -39,9 +39,9 @@ from .io.mapping import ChannelMap, load_channel_map, parse_channel_map
 from .io.readers import LoadedLog, read_log
 from .io.writers import output_stem, remove_own_temporaries, write_log, write_results
 from .pipeline import Options, Result, analyse
-from .report import summary
 from .signals import Signals
 from .sim import Manoeuvre, simulate
+from .summary import Gate, Summary, summarise
 from .vehicle import Vehicle, VehicleFile, load_vehicle_file, parse_vehicle_file, read_toml
 
 #: file name endings taken from a folder (yawq's own outputs are skipped)
@@ -284,26 +284,24 @@ class Outcome:
 
     path: str
     result: Result
-    summary: dict[str, Any]
+    summary: Summary
     outputs: dict[str, Path]
     log: LoadedLog
 
 
-def _extras(
-    result: Result, summ: dict[str, Any], cfg: RunConfig, checks: list[Check]
-) -> dict[str, bytes | str]:
+def _extras(result: Result, summ: Summary, cfg: RunConfig) -> dict[str, bytes | str]:
     if not (cfg.plot or cfg.report):
         return {}
     from .plot import figure, png_bytes
 
-    png = png_bytes(figure(result, title=summ["file"], epsilon=result.options.epsilon))
+    png = png_bytes(figure(result, title=summ.file, epsilon=result.options.epsilon))
     extra: dict[str, bytes | str] = {}
     if cfg.plot:
         extra[".png"] = png
     if cfg.report == "html":
         from .html_report import html_report
 
-        extra[".report.html"] = html_report(summ, png, checks)
+        extra[".report.html"] = html_report(summ, png)
     return extra
 
 
@@ -322,15 +320,12 @@ def run_one(
     )
     vehicle = resolve_vehicle(prep, log, path, side)
     result = analyse(log.signals, vehicle, resolve_options(prep))
-    summ = summary(result)
-    checks = [] if prep.criteria.is_empty else evaluate(prep.criteria, summ)
-    if checks:
-        summ["criteria"] = prep.criteria.to_dict()
-        summ["checks"] = [c.to_dict() for c in checks]
-        summ["passed"] = all(c.passed for c in checks)
+    summ = summarise(result)
+    if not prep.criteria.is_empty:
+        summ.gate = Gate(prep.criteria, evaluate(prep.criteria, summ))
     outputs: dict[str, Path] = {}
     if cfg.write:
-        extra = _extras(result, summ, cfg, checks)
+        extra = _extras(result, summ, cfg)
         outputs = write_results(result, summ, Path(cfg.out_dir), [path], stem, extra)
     return Outcome(path, result, summ, outputs, log)
 
@@ -340,12 +335,21 @@ class LogReport:
     """What the caller gets back for one log: plain data, so it crosses processes."""
 
     path: str
-    summary: dict[str, Any] | None
-    checks: list[Check]
+    summary: Summary | None
     outputs: dict[str, str]
-    warnings: list[str]
     error: str | None
     elapsed_s: float
+
+    @property
+    def checks(self) -> list[Check]:
+        """The criteria's outcomes (none without criteria or without a summary)."""
+        gate = None if self.summary is None else self.summary.gate
+        return [] if gate is None else gate.checks
+
+    @property
+    def warnings(self) -> list[str]:
+        """What the analysis assumed or found wrong with usable data."""
+        return [] if self.summary is None else self.summary.warnings
 
     @property
     def verdict(self) -> LogVerdict:
@@ -366,7 +370,7 @@ def process(
     except YawqError as exc:
         raise_if_interrupted()  # the error may come from an interrupted import
         msg = str(exc) if exc.path else f"{display_path(path)}: {exc}"
-        return LogReport(path, None, [], {}, [], msg, time.perf_counter() - t0)
+        return LogReport(path, None, {}, msg, time.perf_counter() - t0)
     except Exception as exc:  # a bug: this log is an error, the others still run
         raise_if_interrupted()
         if prep.config.debug:
@@ -376,13 +380,9 @@ def process(
             f"{display_path(path)}: internal error ({type(exc).__name__}: {first}); "
             "please report it, --debug shows the traceback"
         )
-        return LogReport(path, None, [], {}, [], msg, time.perf_counter() - t0)
-    checks = [Check(**{**c, "span": None if c["span"] is None else tuple(c["span"])})
-              for c in out.summary.get("checks", [])]  # fmt: skip
-    return LogReport(
-        path, out.summary, checks, {k: str(v) for k, v in out.outputs.items()},
-        out.result.warnings, None, time.perf_counter() - t0,
-    )  # fmt: skip
+        return LogReport(path, None, {}, msg, time.perf_counter() - t0)
+    outputs = {k: str(v) for k, v in out.outputs.items()}
+    return LogReport(path, out.summary, outputs, None, time.perf_counter() - t0)
 
 
 def _process_star(args: tuple[str, Prepared, str]) -> LogReport:

@@ -255,7 +255,7 @@ def analyse(
     from .io.tabular import prefer_jemalloc
     from .io.writers import check_output_file, json_text
     from .junit import junit_xml, write_junit
-    from .report import markdown
+    from .report import markdown, summary_json
 
     prefer_jemalloc()
     with _errors():
@@ -305,7 +305,7 @@ def analyse(
                 continue
             assert rep.summary is not None
             if json_out:
-                typer.echo(json_text(rep.summary))
+                typer.echo(json_text(summary_json(rep.summary)))
             elif len(paths) == 1:
                 typer.echo(markdown(rep.summary))
             if not quiet:
@@ -317,11 +317,9 @@ def analyse(
                 if not c.passed:
                     _err(f"yawq: FAIL {display_text(c.message)}")
         if len(paths) > 1 and not json_out:
-            from .report import combined_table, summary_from_json
+            from .report import combined_table
 
-            rows = [(r.path, None if r.summary is None else summary_from_json(r.summary))
-                    for r in collected]  # fmt: skip
-            typer.echo(combined_table(rows))
+            typer.echo(combined_table([(r.path, r.summary) for r in collected]))
         if junit:
             write_junit(junit, junit_xml(verdicts), inputs=paths)
             if not quiet:

@@ -16,6 +16,7 @@ from typing import Any
 
 from .criteria import Check
 from .measures import STATES
+from .summary import SegmentSummary, Summary
 
 #: At most this many segment rows are written (the JSON summary has them all).
 MAX_SEGMENT_ROWS = 5_000
@@ -59,14 +60,9 @@ def _pct(x: Any) -> str:
     return f"{100 * x:.1f} %"
 
 
-def _when(seg: Any) -> str:
-    """``start–end s`` of a segment dict, or a dash."""
-    if not isinstance(seg, dict):
-        return "–"
-    t0, t1 = seg.get("start_s"), seg.get("end_s")
-    if not all(isinstance(x, int | float) and math.isfinite(x) for x in (t0, t1)):
-        return "–"
-    return f"{t0:.3f}–{t1:.3f} s"
+def _when(seg: SegmentSummary | None) -> str:
+    """``start–end s`` of a segment, or a dash."""
+    return "–" if seg is None else f"{seg.start_s:.3f}–{seg.end_s:.3f} s"
 
 
 def _vehicle(v: Any) -> str:
@@ -120,46 +116,38 @@ def _checks_html(checks: Sequence[Check]) -> list[str]:
 
 
 def html_report(
-    summary: dict[str, Any],
+    summary: Summary | dict[str, Any],
     png: bytes | None = None,
     checks: Sequence[Check] | None = None,
     max_segments: int = MAX_SEGMENT_ROWS,
 ) -> str:
-    """The HTML page: summary, criteria (if ``checks``), warnings, figure, segments."""
-    file = str(summary.get("file", "<log>"))
-    totals = summary.get("totals_s") or {}
-    fractions = summary.get("fractions_of_defined") or {}
-    longest = summary.get("longest_s") or {}
-    segments = summary.get("segments") or []
-    warnings = summary.get("warnings") or []
-    forces = summary.get("forces") or {}
+    """The HTML page: summary, criteria (``checks``, default the summary's gate),
+    warnings, figure, segments."""
+    if not isinstance(summary, Summary):
+        from .report import summary_from_json
 
+        summary = summary_from_json(summary)
+    s = summary
+    if checks is None and s.gate is not None:
+        checks = s.gate.checks
+    file = s.file
+    segments, warnings, st = s.segments, s.warnings, s.settings
+    share = f" ({_pct(s.defined_s / s.duration_s)} of the duration)" if s.duration_s > 0 else ""
     facts = [
         ("file", file),
-        ("vehicle", _vehicle(summary.get("vehicle"))),
-        ("ε (neutral margin)", summary.get("epsilon", "–")),
-        ("duration", _s(summary.get("duration_s"))),
-        ("samples", summary.get("samples", "–")),
-        (
-            "defined time",
-            f"{_s(summary.get('defined_s'))}"
-            + (
-                f" ({_pct(summary['defined_s'] / summary['duration_s'])} of the duration)"
-                if isinstance(summary.get("defined_s"), int | float)
-                and isinstance(summary.get("duration_s"), int | float)
-                and summary["duration_s"] > 0
-                else ""
-            ),
-        ),
-        ("axle forces", forces.get("method", "–") if isinstance(forces, dict) else "–"),
-        ("yawq version", summary.get("yawq_version", "–")),
+        ("vehicle", _vehicle(None if st is None else st.vehicle)),
+        ("ε (neutral margin)", "–" if st is None else st.epsilon),
+        ("duration", _s(s.duration_s)),
+        ("samples", s.samples),
+        ("defined time", f"{_s(s.defined_s)}{share}"),
+        ("axle forces", "–" if st is None else st.forces.get("method", "–")),
+        ("yawq version", "–" if st is None else st.yawq_version),
     ]
-    undefined = summary.get("undefined_samples")
-    if isinstance(undefined, dict) and any(undefined.values()):
+    if any(s.undefined_samples.values()):
         facts.append(
             (
                 "undefined samples",
-                ", ".join(f"{k}: {v}" for k, v in undefined.items() if v),
+                ", ".join(f"{k}: {v}" for k, v in s.undefined_samples.items() if v),
             )
         )
 
@@ -189,14 +177,14 @@ def html_report(
         "<th>when</th></tr></thead><tbody>",
     ]
     for state in STATES:
-        seg = longest.get(state)
-        when = _when(seg)
+        seg = s.longest.get(state)
+        frac = "" if state == "undefined" else _pct(s.fraction(state))
         out.append(
             f'<tr><td><span class="swatch {state}"></span>{state}</td>'
-            f"<td class=num>{_s(totals.get(state))}</td>"
-            f"<td class=num>{'' if state == 'undefined' else _pct(fractions.get(state))}</td>"
-            f"<td class=num>{_s(seg.get('duration_s')) if seg else '–'}</td>"
-            f"<td>{when}</td></tr>"
+            f"<td class=num>{_s(s.totals_s.get(state))}</td>"
+            f"<td class=num>{frac}</td>"
+            f"<td class=num>{_s(seg.duration_s) if seg else '–'}</td>"
+            f"<td>{_when(seg)}</td></tr>"
         )
     out.append("</tbody></table>")
 
@@ -214,15 +202,14 @@ def html_report(
         "<th class=num>start</th><th class=num>end</th><th class=num>duration</th>"
         "<th class=num>samples</th></tr></thead><tbody>",
     ]
-    for i, seg in enumerate(segments[: max(max_segments, 0)]):
-        state = str(seg.get("state", "undefined"))
-        cls = state if state in STATES else "undefined"
+    for seg in segments[: max(max_segments, 0)]:
+        cls = seg.state if seg.state in STATES else "undefined"
         out.append(
-            f"<tr><td class=num>{_e(seg.get('index', i))}</td>"
-            f'<td><span class="swatch {cls}"></span>{_e(state)}</td>'
-            f"<td class=num>{_s(seg.get('start_s'))}</td><td class=num>{_s(seg.get('end_s'))}</td>"
-            f"<td class=num>{_s(seg.get('duration_s'))}</td>"
-            f"<td class=num>{_e(seg.get('samples', '–'))}</td></tr>"
+            f"<tr><td class=num>{_e(seg.index)}</td>"
+            f'<td><span class="swatch {cls}"></span>{_e(seg.state)}</td>'
+            f"<td class=num>{_s(seg.start_s)}</td><td class=num>{_s(seg.end_s)}</td>"
+            f"<td class=num>{_s(seg.duration_s)}</td>"
+            f"<td class=num>{_e(seg.samples)}</td></tr>"
         )
     out.append("</tbody></table>")
     if len(segments) > max_segments:

@@ -29,7 +29,7 @@ from yawq.errors import YawqError
 from yawq.inspect import inspect_log
 from yawq.io.msgwrite import write_message_log
 from yawq.io.writers import annotated_table, write_log
-from yawq.report import markdown
+from yawq.report import markdown, summary_json
 from yawq.samples import MESSAGE_MAP, map_toml, message_topics, table1_vehicle, vehicle_toml
 from yawq.sim import Manoeuvre, simulate
 
@@ -231,7 +231,7 @@ def oracle(path: Path, car: Path | None, map_file: Path | None) -> str:
                     )
                     out = run_one(str(path), prepare(config))
                     markdown(out.summary)
-                    json.dumps(out.summary, allow_nan=True)
+                    json.dumps(summary_json(out.summary), allow_nan=True)
                     annotated_table(out.result)
                 except YawqError:
                     outcome = "error"

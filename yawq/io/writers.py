@@ -32,8 +32,9 @@ from ..channels import REGISTRY
 from ..errors import InputError, UsageError, raise_if_interrupted
 from ..measures import STATES, UNDEFINED
 from ..pipeline import Result
-from ..report import markdown, settings
+from ..report import markdown, settings, summary_json
 from ..signals import Signals
+from ..summary import Summary
 from .tabular import META_MAP, META_RENAMED, META_VEHICLE, RESERVED_COLUMNS, free_name
 
 Writer = Callable[[Path], object]  # its return value is ignored
@@ -340,7 +341,7 @@ def json_text(obj: dict[str, Any]) -> str:
 
 def write_results(
     result: Result,
-    summ: dict[str, Any],
+    summ: Summary | dict[str, Any],
     out_dir: Path,
     inputs: list[str],
     stem: str | None = None,
@@ -361,7 +362,8 @@ def write_results(
         "json": out_dir / f"{stem}.summary.json",
         "markdown": out_dir / f"{stem}.summary.md",
     }
-    data = summary_json_text(summ).encode("utf-8")
+    obj = summary_json(summ) if isinstance(summ, Summary) else summ
+    data = summary_json_text(obj).encode("utf-8")
     table = annotated_table(result, hashlib.sha256(data).hexdigest())
     text = markdown(summ)
     with atomic_outputs(inputs) as add:
