@@ -299,3 +299,36 @@ def test_prefer_jemalloc_unless_the_environment_chooses(monkeypatch: pytest.Monk
             assert pa.default_memory_pool().backend_name == "jemalloc"
     finally:
         pa.set_memory_pool(before)
+
+
+def test_choice_enums_are_the_library_choices() -> None:
+    """Every fixed choice of the CLI is exactly the library's list, in its order."""
+    from yawq import cli
+    from yawq.derive import CONVENTIONS
+    from yawq.forces import METHODS
+    from yawq.io.readers import FORMATS
+    from yawq.sim import STEER_KINDS
+
+    pairs = [(cli.Forces, METHODS), (cli.Convention, CONVENTIONS), (cli.LogFormat, FORMATS),
+             (cli.SteerInput, STEER_KINDS)]  # fmt: skip
+    for enum, library in pairs:
+        assert tuple(e.value for e in enum) == tuple(library), enum
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["analyse", "x.csv", "--forces", "bogus"], "'bogus' is not one of 'auto', 'logged'"),
+        (["analyse", "x.csv", "--convention", "ned"], "'ned' is not one of 'iso', 'sae'"),
+        (["analyse", "x.csv", "--report", "pdf"], "'pdf' is not one of 'html'"),
+        (["analyse", "x.csv", "--jobs", "two"], "Invalid value for '--jobs'"),
+        (["analyse", "x.csv", "--no-such-flag"], "No such option: --no-such-flag"),
+        (["simulate", "-V", "car.toml", "-o", "x.parquet", "--steer", "zigzag"], "'zigzag'"),
+    ],
+)
+def test_command_line_mistakes_are_one_line(args: list[str], needle: str) -> None:
+    res = run(*args)
+    assert res.exit_code == 2
+    lines = res.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("yawq: error: command line: "), res.stderr
+    assert needle in lines[0]

@@ -10,6 +10,7 @@ import sys
 import traceback
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from enum import StrEnum
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -28,6 +29,66 @@ app = typer.Typer(
 )
 
 _debug = False
+
+
+# -- fixed choices: typer lists them in --help and rejects anything else -------------------
+# (the library's tuples are the reference: yawq.forces.METHODS, yawq.derive.CONVENTIONS,
+# yawq.io.readers.FORMATS, yawq.sim.STEER_KINDS; tests/test_cli.py checks they agree)
+
+
+class Forces(StrEnum):
+    """Where the axle forces come from."""
+
+    auto = "auto"
+    logged = "logged"
+    wheels = "wheels"
+    accel = "accel"
+
+
+class Convention(StrEnum):
+    """The log's lateral sign convention."""
+
+    iso = "iso"
+    sae = "sae"
+
+
+class LogFormat(StrEnum):
+    """A log format (default: from the file name or its first bytes)."""
+
+    csv = "csv"
+    parquet = "parquet"
+    mcap = "mcap"
+    bag = "bag"
+    ros2 = "ros2"
+
+
+class Report(StrEnum):
+    """Extra per-log report pages."""
+
+    html = "html"
+
+
+class SteerInput(StrEnum):
+    """The simulated steer input."""
+
+    step = "step"
+    ramp = "ramp"
+    sine = "sine"
+    trace = "trace"
+
+
+def _value(choice: StrEnum | None) -> str | None:
+    return None if choice is None else choice.value
+
+
+def _usage_error_line(self: Any, file: Any = None) -> None:
+    """A command-line mistake is one line, like every other yawq error (exit 2)."""
+    typer.echo(f"yawq: error: command line: {self.format_message()}", err=True)
+
+
+# click's UsageError (typer >= 0.2x vendors click; BadParameter derives from it either way)
+_CLICK_USAGE_ERROR = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "UsageError")
+_CLICK_USAGE_ERROR.show = _usage_error_line
 
 
 def _err(text: str) -> None:
@@ -102,11 +163,8 @@ def analyse(
         ),
     ] = False,
     fmt: Annotated[
-        str | None,
-        typer.Option(
-            "--format",
-            help="csv | parquet | mcap | bag | ros2 (default: from the name; needed for stdin).",
-        ),
+        LogFormat | None,
+        typer.Option("--format", help="Log format (default: from the name; needed for stdin)."),
     ] = None,
     epsilon: Annotated[
         float | None, typer.Option(help="Neutral margin ε on |Q − 1| [-] (default 0.05).")
@@ -127,11 +185,9 @@ def analyse(
             help="Slip angles with atan (default: small-angle, as the paper).",
         ),
     ] = None,
-    forces: Annotated[
-        str | None, typer.Option(help="Axle force source: auto | logged | wheels | accel.")
-    ] = None,
+    forces: Annotated[Forces | None, typer.Option(help="Axle force source.")] = None,
     convention: Annotated[
-        str | None, typer.Option(help="The log's sign convention: iso | sae (flipped to ISO).")
+        Convention | None, typer.Option(help="The log's sign convention (flipped to ISO).")
     ] = None,
     lowpass_hz: Annotated[
         float | None,
@@ -222,7 +278,7 @@ def analyse(
         bool, typer.Option("--plot", help="Also write <stem>.png with the paper's panels.")
     ] = False,
     report: Annotated[
-        str | None,
+        Report | None,
         typer.Option("--report", help="html: also write a self-contained <stem>.report.html."),
     ] = None,
     sort_time: Annotated[
@@ -265,8 +321,8 @@ def analyse(
             criteria_file=criteria,
             options={
                 "epsilon": epsilon, "min_speed": min_speed, "min_slip": min_slip,
-                "min_moment": min_moment, "exact_kinematics": exact_kinematics, "forces": forces,
-                "convention": convention, "lowpass_hz": lowpass_hz, "min_segment_s": min_segment,
+                "min_moment": min_moment, "exact_kinematics": exact_kinematics, "forces": _value(forces),
+                "convention": _value(convention), "lowpass_hz": lowpass_hz, "min_segment_s": min_segment,
                 "hysteresis": hysteresis, "derivative_window_s": derivative_window,
                 "plausibility": plausibility, "step_time": step_time, "classic": classic,
                 "max_gap_s": max_gap,
@@ -276,8 +332,8 @@ def analyse(
                 "max_over_fraction": max_over_fraction, "max_under_fraction": max_under_fraction,
                 "min_defined_fraction": min_defined_fraction,
             },
-            out_dir=out, fmt=fmt, sort_time=sort_time, salvage=salvage, write=not no_write,
-            plot=plot, report=report, debug=_debug,
+            out_dir=out, fmt=_value(fmt), sort_time=sort_time, salvage=salvage, write=not no_write,
+            plot=plot, report=_value(report), debug=_debug,
         )  # fmt: skip
         if jobs < 1:
             raise UsageError("--jobs must be at least 1")
@@ -288,7 +344,7 @@ def analyse(
         if "-" in paths:
             if len(paths) > 1:
                 raise UsageError("- (stdin) cannot be combined with other logs")
-            if fmt not in ("csv", "parquet"):
+            if fmt not in (LogFormat.csv, LogFormat.parquet):
                 raise UsageError("reading a log from stdin (-) needs --format csv or parquet")
             reports = iter([process("-", prep, "stdin", read_stdin())])
         else:
@@ -391,7 +447,7 @@ def simulate(
         str, typer.Option("--out", "-o", help="Output log, .parquet (vehicle embedded) or .csv.")
     ],
     speed: Annotated[float, typer.Option(help="Forward speed U [m/s].")] = 10.0,
-    steer: Annotated[str, typer.Option(help="step | ramp | sine | trace")] = "step",
+    steer: Annotated[SteerInput, typer.Option(help="The steer input.")] = SteerInput.step,
     amplitude: Annotated[float, typer.Option(help="Steer amplitude [rad].")] = 0.02,
     duration: Annotated[float, typer.Option(help="Duration [s].")] = 3.0,
     rate: Annotated[float, typer.Option(help="Sample rate [Hz].")] = 1000.0,
@@ -407,7 +463,9 @@ def simulate(
     from .sim import Manoeuvre
 
     with _errors(lambda: out):
-        man = Manoeuvre(speed, steer, amplitude, duration, rate, frequency, ramp_time, rear_ratio)
+        man = Manoeuvre(
+            speed, steer.value, amplitude, duration, rate, frequency, ramp_time, rear_ratio
+        )
         simulate_to_file(vehicle, man, Path(out), trace)
         _err(f"yawq: wrote {display_path(out)}")
 
