@@ -121,7 +121,7 @@ def _child_run(body: str, argv: list[str], work: Path) -> tuple[float, float]:
 def _make_parquet(n: int, work: Path) -> Path:
     path = work / f"run_{n}.parquet"
     if not path.exists():
-        from yawq.io.writers import write_log
+        from yawq.outputs.logs import write_log
 
         v, s = sim_signals(n)
         write_log(s, path, v.to_dict())
@@ -130,7 +130,7 @@ def _make_parquet(n: int, work: Path) -> Path:
 
 BASELINE_RW = """
 import pyarrow.parquet as pq
-from yawq.io.writers import parquet_options
+from yawq.outputs.annotated import parquet_options
 t = pq.read_table(sys.argv[1])
 pq.write_table(t, sys.argv[2], **parquet_options(t))
 """

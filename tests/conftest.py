@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from yawq.io.writers import write_log
+from yawq.outputs.logs import write_log
 from yawq.samples import table1_vehicle
 from yawq.signals import Signals
 from yawq.sim import Manoeuvre, simulate

@@ -38,7 +38,7 @@ from typer.testing import CliRunner
 
 from yawq.cli import app
 from yawq.io.msgwrite import TopicData, write_message_log
-from yawq.io.writers import write_log
+from yawq.outputs.logs import write_log
 from yawq.samples import MESSAGE_MAP, map_toml, message_topics, write_message_sample
 
 from .conftest import sim, vehicle_toml
@@ -254,7 +254,7 @@ def msg_case(d: Path, p: Path, map_text: str = CAR_MAP) -> list[str]:
 
 def _enospc(mp: pytest.MonkeyPatch) -> None:
     """The disk fills up while the summary JSON is written: part of it is on disk."""
-    import yawq.io.writers as writers
+    import yawq.outputs.files as writers
 
     def full(data: bytes, path: Path) -> None:
         path.write_text('{"schema": 1, "fi')

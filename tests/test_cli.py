@@ -260,7 +260,7 @@ def test_sort_time_sorts_and_reports(under_run, tmp_path: Path) -> None:
 def test_never_overwrites_input(tmp_path: Path) -> None:
     # the input is a link whose target sits where an output would go
     v, s = sim("under", rate=100.0)
-    from yawq.io.writers import write_log
+    from yawq.outputs.logs import write_log
 
     out = tmp_path / "out"
     out.mkdir()

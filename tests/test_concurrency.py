@@ -37,7 +37,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from yawq.batch import expand_inputs
-from yawq.io.writers import summary_matches
+from yawq.outputs.annotated import summary_matches
 
 from .conftest import vehicle_toml
 
@@ -180,7 +180,7 @@ def test_stale_temporaries_of_dead_runs_are_swept(tmp_path: Path) -> None:
     """A run removes its targets' temporary files left by dead runs on this host,
     and nothing else: not a live run's, not another host's, not a fresh one,
     not another target's."""
-    from yawq.io import writers
+    from yawq.outputs import atomic as writers
 
     out = tmp_path / "out"
     out.mkdir()
@@ -217,7 +217,7 @@ def test_interrupted_renames_leave_a_detectable_mixed_set(tmp_path: Path) -> Non
     SHA-256: a run stopped after renaming its Parquet but before its summary
     leaves a pair that summary_matches() reports as from different runs."""
     from tests.conftest import sim
-    from yawq.io import writers
+    from yawq.outputs import files as writers
     from yawq.pipeline import Options, analyse
     from yawq.report import summary
 
@@ -229,7 +229,7 @@ def test_interrupted_renames_leave_a_detectable_mixed_set(tmp_path: Path) -> Non
         return writers.write_results(res, summary(res), out, [], stem="run")
 
     first = run(0.05)
-    assert writers.summary_matches(first["parquet"], first["json"])
+    assert summary_matches(first["parquet"], first["json"])
     real_replace, renamed = os.replace, []
 
     def replace_then_die(src: str, dst: str) -> None:
@@ -239,7 +239,7 @@ def test_interrupted_renames_leave_a_detectable_mixed_set(tmp_path: Path) -> Non
         renamed.append(Path(dst).name)
 
     mp = pytest.MonkeyPatch()
-    mp.setattr(writers.os, "replace", replace_then_die)
+    mp.setattr(os, "replace", replace_then_die)
     try:
         with pytest.raises(KeyboardInterrupt):
             run(0.2)
@@ -247,9 +247,9 @@ def test_interrupted_renames_leave_a_detectable_mixed_set(tmp_path: Path) -> Non
         mp.undo()
     assert renamed == ["run.yawq.parquet"]  # the Parquet first, the summary JSON last
     assert json.loads(first["json"].read_text())["epsilon"] == 0.05  # the old summary
-    assert not writers.summary_matches(first["parquet"], first["json"])
+    assert not summary_matches(first["parquet"], first["json"])
     assert sorted(p.name for p in out.iterdir()) == sorted(
         ["run.yawq.parquet", "run.summary.json", "run.summary.md"]
     )  # no temporary file left by the interrupted run
     again = run(0.2)
-    assert writers.summary_matches(again["parquet"], again["json"])
+    assert summary_matches(again["parquet"], again["json"])

@@ -22,8 +22,8 @@ from yawq.criteria import (
     load_criteria,
 )
 from yawq.errors import InputError, UsageError
-from yawq.io.writers import json_text
-from yawq.junit import junit_xml, write_junit
+from yawq.outputs.files import json_text
+from yawq.outputs.junit import junit_xml, write_junit
 from yawq.pipeline import Options, analyse
 from yawq.report import summary
 

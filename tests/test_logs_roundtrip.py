@@ -15,7 +15,7 @@ from yawq.cli import app
 from yawq.io.mapping import parse_channel_map
 from yawq.io.msgwrite import write_message_log
 from yawq.io.readers import read_log
-from yawq.io.writers import write_log
+from yawq.outputs.logs import write_log
 from yawq.pipeline import analyse
 from yawq.samples import EPOCH_NS, MESSAGE_MAP, message_topics, write_message_sample
 from yawq.signals import Series, align

@@ -18,11 +18,9 @@ import pytest
 
 from tests.conftest import sim
 from yawq.criteria import Criteria, evaluate
-from yawq.html_report import html_report, write_html
-from yawq.io.writers import annotated_table, write_parquet
 from yawq.measures import STATES
-from yawq.pipeline import Options, Result, analyse
-from yawq.plot import (
+from yawq.outputs.annotated import annotated_table, write_parquet
+from yawq.outputs.figures import (
     BUCKETS,
     MAX_POINTS,
     MAX_RUNS,
@@ -33,6 +31,8 @@ from yawq.plot import (
     png_bytes,
     save_png,
 )
+from yawq.outputs.html import html_report, write_html
+from yawq.pipeline import Options, Result, analyse
 from yawq.report import summary
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -158,9 +158,9 @@ def test_headless_without_pyplot_or_display(tmp_path: Path) -> None:
     """Importing yawq pulls in no matplotlib; plotting needs no display or pyplot."""
     code = (
         "import sys, numpy as np\n"
-        "import yawq, yawq.plot, yawq.criteria, yawq.junit, yawq.html_report\n"
+        "import yawq, yawq.outputs.figures, yawq.criteria, yawq.outputs.junit, yawq.outputs.html\n"
         "assert 'matplotlib' not in sys.modules, 'imported at import time'\n"
-        "from yawq.plot import figure, png_bytes\n"
+        "from yawq.outputs.figures import figure, png_bytes\n"
         "png = png_bytes(figure({'time': np.arange(10.0), 'state': ['over'] * 10}))\n"
         "assert png[:4] == b'\\x89PNG'\n"
         "assert 'matplotlib.pyplot' not in sys.modules\n"

@@ -71,7 +71,7 @@ def test_map_units_signs_and_padded_headers_match_canonical(tmp_path: Path) -> N
         "FyR_kN": s.get("fy_rear") / 1000.0,
     })  # fmt: skip
     csv = tmp_path / "odd.csv"
-    from yawq.io.writers import write_csv
+    from yawq.outputs.logs import write_csv
 
     write_csv(odd, csv)
     mp = tmp_path / "map.toml"

@@ -37,7 +37,9 @@ from .errors import (
 )
 from .io.mapping import ChannelMap, load_channel_map, parse_channel_map
 from .io.readers import LoadedLog, read_log
-from .io.writers import output_stem, remove_own_temporaries, write_log, write_results
+from .outputs.atomic import remove_own_temporaries
+from .outputs.files import output_stem, write_results
+from .outputs.logs import write_log
 from .pipeline import Options, Result, analyse
 from .signals import Signals
 from .sim import Manoeuvre, simulate
@@ -292,14 +294,14 @@ class Outcome:
 def _extras(result: Result, summ: Summary, cfg: RunConfig) -> dict[str, bytes | str]:
     if not (cfg.plot or cfg.report):
         return {}
-    from .plot import figure, png_bytes
+    from .outputs.figures import figure, png_bytes
 
     png = png_bytes(figure(result, title=summ.file, epsilon=result.options.epsilon))
     extra: dict[str, bytes | str] = {}
     if cfg.plot:
         extra[".png"] = png
     if cfg.report == "html":
-        from .html_report import html_report
+        from .outputs.html import html_report
 
         extra[".report.html"] = html_report(summ, png)
     return extra

@@ -309,8 +309,9 @@ def analyse(
     from .batch import RunConfig, expand_inputs, prepare, process, read_stdin, run_many
     from .criteria import exit_code
     from .io.tabular import prefer_jemalloc
-    from .io.writers import check_output_file, json_text
-    from .junit import junit_xml, write_junit
+    from .outputs.atomic import check_output_file
+    from .outputs.files import json_text
+    from .outputs.junit import junit_xml, write_junit
     from .report import markdown, summary_json
 
     prefer_jemalloc()
@@ -409,7 +410,7 @@ def inspect(
 ) -> None:
     """Show topics / columns, types, counts, rates and spans, and suggest a channel map."""
     from .inspect import inspect_log, render_text
-    from .io.writers import json_text
+    from .outputs.files import json_text
 
     with _errors(lambda: log):
         info = inspect_log(log)
@@ -429,7 +430,7 @@ def plot(
     end: Annotated[float | None, typer.Option(help="Only up to this time [s].")] = None,
 ) -> None:
     """Draw the paper's panels (steer and yaw rate, ε_d and ε_n, Q, state) from an annotated file."""
-    from .plot import load_annotated_figure, save_png
+    from .outputs.figures import load_annotated_figure, save_png
 
     with _errors(lambda: annotated):
         fig = load_annotated_figure(annotated, start, end)

@@ -69,7 +69,7 @@ def clean_up() -> None:
             if child.is_alive():
                 child.kill()
                 child.join(5)
-    writers = sys.modules.get("yawq.io.writers")
+    writers = sys.modules.get("yawq.outputs.atomic")
     if writers is not None:
         writers.remove_own_temporaries()
 

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .io.msgwrite import TopicData, write_message_log
-from .io.writers import write_log
+from .outputs.logs import write_log
 from .signals import Signals
 from .sim import Manoeuvre, simulate
 from .vehicle import Vehicle

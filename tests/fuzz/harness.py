@@ -28,7 +28,8 @@ from yawq.batch import RunConfig, prepare, run_one
 from yawq.errors import YawqError
 from yawq.inspect import inspect_log
 from yawq.io.msgwrite import write_message_log
-from yawq.io.writers import annotated_table, write_log
+from yawq.outputs.annotated import annotated_table
+from yawq.outputs.logs import write_log
 from yawq.report import markdown, summary_json
 from yawq.samples import MESSAGE_MAP, map_toml, message_topics, table1_vehicle, vehicle_toml
 from yawq.sim import Manoeuvre, simulate

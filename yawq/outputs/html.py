@@ -14,9 +14,9 @@ from html import escape
 from pathlib import Path
 from typing import Any
 
-from .criteria import Check
-from .measures import STATES
-from .summary import SegmentSummary, Summary
+from ..criteria import Check
+from ..measures import STATES
+from ..summary import SegmentSummary, Summary
 
 #: At most this many segment rows are written (the JSON summary has them all).
 MAX_SEGMENT_ROWS = 5_000
@@ -124,7 +124,7 @@ def html_report(
     """The HTML page: summary, criteria (``checks``, default the summary's gate),
     warnings, figure, segments."""
     if not isinstance(summary, Summary):
-        from .report import summary_from_json
+        from ..report import summary_from_json
 
         summary = summary_from_json(summary)
     s = summary
@@ -223,7 +223,7 @@ def html_report(
 
 def write_html(path: str | Path, text: str, inputs: Sequence[str] = ()) -> Path:
     """Write the page atomically (temporary file in the same folder, then rename)."""
-    from .io.writers import atomic_outputs
+    from .atomic import atomic_outputs
 
     target = Path(path)
     data = text.encode("utf-8")

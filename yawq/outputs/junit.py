@@ -29,10 +29,11 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
 
-from . import __version__
-from .criteria import LogVerdict
-from .errors import display_path, display_text
-from .io.writers import atomic_outputs, output_stem
+from .. import __version__
+from ..criteria import LogVerdict
+from ..errors import display_path, display_text
+from .atomic import atomic_outputs
+from .files import output_stem
 
 SUITE = "yawq"
 

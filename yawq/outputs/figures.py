@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .measures import STATES
+from ..measures import STATES
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -322,7 +322,7 @@ def _legend(ax: Axes, handles: list[Any]) -> None:
 def figure(data: Any, title: str | None = None, epsilon: float | None = None) -> Figure:
     """The four-panel figure of one analysed log.
 
-    ``data``: the annotated table (:func:`yawq.io.writers.annotated_table`, or
+    ``data``: the annotated table (:func:`yawq.outputs.annotated.annotated_table`, or
     the ``*.yawq.parquet`` read back), a :class:`yawq.pipeline.Result`, or a
     dict of arrays with the columns time, steer, yaw_rate, eps_d, eps_n, q,
     q_s, q_reliable and state (names ``under``/``neutral``/``over``/
@@ -450,7 +450,7 @@ def png_bytes(fig: Figure, dpi: int | None = None) -> bytes:
 
 def save_png(fig: Figure, path: str | Path, inputs: list[str] | None = None) -> Path:
     """Write the PNG atomically (temporary file in the same folder, then rename)."""
-    from .io.writers import atomic_outputs
+    from .atomic import atomic_outputs
 
     data = png_bytes(fig)
     target = Path(path)
@@ -464,8 +464,8 @@ def load_annotated_figure(
 ) -> Figure:
     """The figure of an annotated ``*.yawq.parquet`` file, optionally of the time
     window [start, end] s only (clear errors otherwise)."""
-    from .errors import InputError
-    from .io.tabular import read_parquet_table
+    from ..errors import InputError
+    from ..io.tabular import read_parquet_table
 
     table, _ = read_parquet_table(str(path))
     import pyarrow.parquet as pq

@@ -1,0 +1,109 @@
+"""The annotated Parquet file: every input channel plus the per-sample measures,
+states and segments, with the settings that made them in its metadata."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from ..channels import REGISTRY
+from ..io.tabular import META_RENAMED, META_VEHICLE, RESERVED_COLUMNS, free_name
+from ..measures import STATES, UNDEFINED
+from ..pipeline import Result
+from ..report import settings
+
+
+def parquet_meta(obj: dict[str, Any]) -> dict[bytes, bytes]:
+    return {
+        k.encode(): (v if isinstance(v, str) else json.dumps(v)).encode() for k, v in obj.items()
+    }
+
+
+#: Parquet metadata key linking an annotated file to the summary JSON written with it
+META_SUMMARY_SHA256 = "yawq.summary_sha256"
+
+
+def annotated_table(result: Result, summary_sha256: str | None = None) -> pa.Table:
+    """Every input channel plus eps_d, eps_n, q, q_s, q_reliable, state, segment.
+
+    Input columns carried through under a name yawq writes itself (a canonical
+    channel or one of :data:`~yawq.io.tabular.ANNOTATION_COLUMNS`) are renamed
+    ``input_<name>`` (:func:`~yawq.io.tabular.free_name`); the metadata
+    ``yawq.renamed_columns`` maps each new name to the input's.
+
+    ``summary_sha256``: the SHA-256 (hex) of the summary JSON file written
+    beside it, recorded as ``yawq.summary_sha256`` so that a reader can tell
+    whether the two come from the same run."""
+    sig = result.signals
+    cols: dict[str, Any] = {"time": sig.time}
+    cols.update(sig.channels)
+    if result.forces.method != "logged":
+        cols["fy_front"] = result.forces.front
+        cols["fy_rear"] = result.forces.rear
+    renamed = dict(sig.provenance.get("renamed_columns", {}))
+    taken = set(cols) | set(sig.passthrough) | RESERVED_COLUMNS
+    for name, values in sig.passthrough.items():
+        if name in RESERVED_COLUMNS:  # not renamed by the reader (a library caller's Signals)
+            new = free_name(name, taken)
+            taken.add(new)
+            renamed[new] = renamed.pop(name, name)
+            name = new
+        cols[name] = values
+    undefined = np.isnan(result.q_s)
+    # dictionary indices follow STATES: 0 under, 1 neutral, 2 over, 3 undefined
+    state_idx = np.where(result.state == UNDEFINED, 3, result.state + 1).astype(np.int8)
+    cols["eps_d"] = result.eps_d
+    cols["eps_n"] = result.eps_n
+    cols["q"] = result.q
+    cols["q_s"] = pa.array(result.q_s, mask=undefined, type=pa.float64())
+    cols["q_reliable"] = result.q_reliable
+    cols["state"] = pa.DictionaryArray.from_arrays(pa.array(state_idx), pa.array(list(STATES)))
+    cols["segment"] = result.segment.astype(np.int32)
+    table = pa.table(cols)
+    sett = settings(result)
+    meta = {
+        "yawq.settings": sett,
+        META_VEHICLE: result.vehicle.to_dict(),
+        "yawq.version": sett["yawq_version"],
+        "yawq.source": sig.source,
+        "yawq.epsilon": repr(result.options.epsilon),
+        "yawq.units": {
+            **{c.name: c.unit for c in REGISTRY.values() if c.core},
+            **dict.fromkeys(("eps_d", "eps_n", "q", "q_s"), "-"),
+        },
+    }
+    if renamed:
+        meta[META_RENAMED] = renamed
+    if summary_sha256 is not None:
+        meta[META_SUMMARY_SHA256] = summary_sha256
+    return table.replace_schema_metadata(parquet_meta(meta))
+
+
+#: Parquet writer settings: zstd, dictionary encoding only for text (state)
+#: columns: trying dictionaries on float columns costs time for nothing
+def parquet_options(table: pa.Table) -> dict[str, Any]:
+    """The ``pq.write_table`` keyword arguments yawq uses for ``table``."""
+    text = [
+        f.name for f in table.schema if pa.types.is_dictionary(f.type) or pa.types.is_string(f.type)
+    ]
+    return {"compression": "zstd", "use_dictionary": text}
+
+
+def write_parquet(table: pa.Table, path: Path) -> None:
+    """Parquet with :func:`parquet_options`."""
+    pq.write_table(table, path, **parquet_options(table))
+
+
+def summary_matches(annotated: str | Path, summary: str | Path) -> bool:
+    """Whether an annotated Parquet file and a summary JSON file were written
+    by the same run (the SHA-256 recorded in the one is the other's)."""
+    meta = pq.read_schema(annotated).metadata or {}
+    want = meta.get(META_SUMMARY_SHA256.encode())
+    have = hashlib.sha256(Path(summary).read_bytes()).hexdigest()
+    return want is not None and want.decode() == have

@@ -1,0 +1,103 @@
+"""One log's outputs: ``<stem>.yawq.parquet``, ``<stem>.summary.json``,
+``<stem>.summary.md`` (and extras such as the figure and the HTML page), all or none."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..pipeline import Result
+from ..report import markdown, summary_json
+from ..summary import Summary
+from .annotated import annotated_table, write_parquet
+from .atomic import atomic_outputs, write_any
+
+
+def output_stem(source: str) -> str:
+    """``run.csv`` → ``run``, ``logs/run_ros2/`` → ``run_ros2``, ``-`` → ``stdin``."""
+    if source == "-":
+        return "stdin"
+    p = Path(source.rstrip("/\\"))
+    return p.stem if p.suffix else p.name
+
+
+def write_json(data: bytes, path: Path) -> None:
+    """The summary JSON file (``data``: :func:`summary_json_text`, UTF-8)."""
+    path.write_bytes(data)
+
+
+def summary_json_text(obj: dict[str, Any]) -> str:
+    """Indented JSON with one segment per line: readable, and fast for logs with
+    many segments (the C encoder does each line; pretty-printing all of them
+    through Python's encoder costs seconds)."""
+    segments = obj.get("segments")
+    if not isinstance(segments, list) or not segments:
+        return json.dumps(_nan_to_none(obj), indent=2, ensure_ascii=False) + "\n"
+    head = json.dumps(_nan_to_none({**obj, "segments": []}), indent=2, ensure_ascii=False)
+    body = ",\n".join(
+        "    " + json.dumps(seg, ensure_ascii=False, allow_nan=False) for seg in segments
+    )
+    marker = '"segments": []'
+    return head.replace(marker, '"segments": [\n' + body + "\n  ]", 1) + "\n"
+
+
+def _nan_to_none(obj: Any) -> Any:
+    if isinstance(obj, float) and not np.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _nan_to_none(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_nan_to_none(v) for v in obj]
+    return obj
+
+
+def json_text(obj: dict[str, Any]) -> str:
+    """Compact one-line JSON of a summary (NaN as null; segments are always finite)."""
+    segments = obj.get("segments")
+    if isinstance(segments, list):
+        text = json.dumps(_nan_to_none({**obj, "segments": None}), ensure_ascii=False)
+        seg = json.dumps(segments, ensure_ascii=False, allow_nan=False)
+        return text.replace('"segments": null', '"segments": ' + seg, 1)
+    return json.dumps(_nan_to_none(obj), ensure_ascii=False)
+
+
+def write_results(
+    result: Result,
+    summ: Summary | dict[str, Any],
+    out_dir: Path,
+    inputs: list[str],
+    stem: str | None = None,
+    extra: dict[str, bytes | str] | None = None,
+) -> dict[str, Path]:
+    """``<stem>.yawq.parquet``, ``<stem>.summary.json``, ``<stem>.summary.md`` and any
+    ``extra`` outputs (suffix → content, e.g. ``{".png": b"..."}``) in ``out_dir``,
+    all or none.
+
+    The summary JSON is renamed into place last, and the annotated Parquet
+    records its SHA-256 (``yawq.summary_sha256``): if a run is killed between
+    the renames, the files it did replace no longer match the summary beside
+    them, and :func:`yawq.outputs.annotated.summary_matches` says so.
+    """
+    stem = stem or output_stem(result.signals.source)
+    paths = {
+        "parquet": out_dir / f"{stem}.yawq.parquet",
+        "json": out_dir / f"{stem}.summary.json",
+        "markdown": out_dir / f"{stem}.summary.md",
+    }
+    obj = summary_json(summ) if isinstance(summ, Summary) else summ
+    data = summary_json_text(obj).encode("utf-8")
+    table = annotated_table(result, hashlib.sha256(data).hexdigest())
+    text = markdown(summ)
+    with atomic_outputs(inputs) as add:
+        add(paths["parquet"], lambda p: write_parquet(table, p))
+        add(paths["markdown"], lambda p: p.write_text(text, "utf-8"))
+        for suffix, content in (extra or {}).items():
+            target = out_dir / f"{stem}{suffix}"
+            paths[suffix.lstrip(".")] = target
+            add(target, lambda p, c=content: write_any(p, c))
+        add(paths["json"], lambda p: write_json(data, p))  # staged last: renamed last
+    return paths
