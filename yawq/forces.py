@@ -20,8 +20,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .derive import derivative
 from .errors import InputError
+from .filters import derivative
 from .signals import Signals
 from .vehicle import Vehicle
 

@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .derive import sg_coeffs, sg_filter, uniform_step
+from .filters import derivative, noise_sigma, odd_window, sg_filter, sg_noise_gain, uniform_step
 from .signals import Signals
 from .vehicle import G, Vehicle
 
@@ -75,6 +75,8 @@ MIN_OVERSHOOT = 1e-4
 #: a cubic Savitzky-Golay filter of this window [s] (see :func:`step_response`)
 AUTO_SMOOTH_S = 0.1
 AUTO_SMOOTH_NOISE = 1e-3
+#: the smoothing and the derivatives need a time base uniform to 1e-6 relative
+STEP_RTOL = 1e-6
 
 #: under-steer gradient selection (see :func:`understeer_gradient`)
 MIN_SPEED = 5.0  # m/s
@@ -240,33 +242,6 @@ def _f(x: ArrayLike) -> F64:
     return np.asarray(x, dtype=np.float64)
 
 
-def _noise_sigma(*segments: F64) -> float:
-    """White-noise σ from the median absolute second difference of the segments.
-
-    For a smooth signal second differences are tiny (y''·dt²); for white
-    noise of σ their standard deviation is √6·σ. The MAD (×1.4826, the
-    Gaussian consistency factor) ignores steps, kinks and outliers.
-    """
-    d = np.concatenate([np.diff(y, 2) for y in segments if y.size >= 3] or [np.zeros(0)])
-    if d.size < 2:
-        return 0.0
-    return float(1.4826 * np.median(np.abs(d - np.median(d))) / math.sqrt(6.0))
-
-
-def _uniform_dt(t: F64) -> float | None:
-    """The sample interval [s] if ``t`` is uniform to 1e-6 relative, else None."""
-    return uniform_step(t, rtol=1e-6)
-
-
-def _odd_window(window_s: float, dt: float, n: int, minimum: int) -> int | None:
-    """An odd window length [samples] of about ``window_s``, at most ``n``; None if < minimum."""
-    w = max(round(window_s / dt), 1)
-    w += 1 - w % 2
-    if w > n:
-        w = n - 1 + n % 2
-    return w if w >= minimum else None
-
-
 def _crossings(t: F64, y: F64, level: float) -> F64:
     """Times [s] at which ``y`` crosses ``level`` upwards, linearly interpolated.
 
@@ -311,26 +286,11 @@ def _parabolic_peak(t: F64, y: F64, k: int) -> tuple[float, float]:
     return float(t[k] + tv), float(c0 - c1 * c1 / (4 * c2))
 
 
-def _derivative(t: F64, y: F64, window_s: float, grid: float | bool | None = True) -> F64:
-    """dy/dt: a quadratic Savitzky-Golay derivative over ``window_s`` on a
-    uniform grid (noise-robust), else ``np.gradient`` (central differences).
-
-    ``grid``: the uniform sample interval of ``t`` if the caller has it
-    (``_uniform_dt(t)``, None if not uniform); True: find it here.
-    Fewer than 2 samples give NaN; non-finite values (e.g. an overflowing
-    u·r) use ``np.gradient`` too, whose NaN / inf stay local, where the
-    Savitzky-Golay edge fit would refuse the whole array."""
-    if y.size < 2:
-        return np.full(y.shape, np.nan)
-    if not np.isfinite(y).all():
-        dt = None
-    else:
-        dt = _uniform_dt(t) if grid is True else grid
-    if dt is not None:
-        w = _odd_window(window_s, dt, y.size, 5)
-        if w is not None:
-            return sg_filter(y, w, 2, deriv=1, delta=dt)
-    return np.gradient(y, t)
+def _derivative(t: F64, y: F64, window_s: float, dt: float | None) -> F64:
+    """dy/dt for the quasi-steady selection: a quadratic Savitzky-Golay
+    derivative over ``window_s`` where the step ``dt`` is uniform (None: not),
+    else central differences (:func:`yawq.filters.derivative`, ``fallback="gradient"``)."""
+    return derivative(t, y, window_s, 2, fallback="gradient", rtol=STEP_RTOL, dt=dt or False)
 
 
 # ---------------------------------------------------------------------------
@@ -437,7 +397,7 @@ def detect_step(
             notes=tuple(notes),
         )
 
-    sigma = _noise_sigma(d)
+    sigma = noise_sigma(d)
     first = t <= t[0] + min_hold_s
     lo, hi = float(np.median(d[first])), float(np.median(d[-n_end:]))
     for _ in range(2):  # first pass from the robust levels, second from the hold means
@@ -627,7 +587,7 @@ def step_response(
     d_ss = float(np.mean(d[win]))
     dr = r_ss - r0
     dd = d_ss - step.steer_initial
-    sigma = _noise_sigma(r[pre], r[win])  # where r is smooth: initial hold, steady window
+    sigma = noise_sigma(r[pre], r[win])  # where r is smooth: initial hold, steady window
     if abs(dr) <= 5.0 * sigma or dr == 0.0:
         return empty("no yaw-rate response above the noise", window, d_ss, sigma)
 
@@ -651,18 +611,18 @@ def step_response(
     # smoothing
     smoothing: float | None = None
     y = r
-    dt = _uniform_dt(t)
+    dt = uniform_step(t, STEP_RTOL)
     want = smooth_s if smooth_s is not None else (
         AUTO_SMOOTH_S if sigma > AUTO_SMOOTH_NOISE * abs(dr) else 0.0)  # fmt: skip
     sigma_eff = sigma
     if want > 0:
-        w = _odd_window(want, dt, t.size, 5) if dt is not None else None
+        w = odd_window(want, dt, t.size, 5) if dt is not None else None
         if w is None:
             notes.append("yaw rate not smoothed: non-uniform sampling or too short a window")
         else:
             y = sg_filter(r, w, 3)
             smoothing = w * dt  # type: ignore[operator]
-            sigma_eff = sigma * float(np.sqrt(np.sum(sg_coeffs(w, 3) ** 2)))
+            sigma_eff = sigma * sg_noise_gain(w, 3)
             notes.append(
                 f"yaw rate noise σ = {sigma:.3g} rad/s: smoothed with a cubic "
                 f"Savitzky-Golay filter of {smoothing:.3g} s ({w} samples)"
@@ -846,7 +806,7 @@ def understeer_gradient(
     if time is None and yaw_acc is None:
         raise ValueError("understeer_gradient needs time or yaw_acc to select quasi-steady samples")
     t = None if time is None else _f(time)
-    grid = None if t is None else _uniform_dt(t)  # once for the three derivatives
+    grid = None if t is None else uniform_step(t, STEP_RTOL)  # once for the three derivatives
     rdot = _f(yaw_acc) if yaw_acc is not None else _derivative(t, r, deriv_window_s, grid)  # type: ignore[arg-type]
     with np.errstate(invalid="ignore"):
         sel = (

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .derive import derivative
+from .filters import derivative
 from .signals import Signals
 
 #: quasi-steady selection

@@ -1,0 +1,318 @@
+"""Filters and derivatives: the one implementation every module uses.
+
+``yawq.derive`` (optional low-pass of the inputs), ``yawq.forces`` (ṙ and
+a_y when they are not logged, ``docs/method.md`` § 3), ``yawq.plausibility``
+(the quasi-steady check, § 9) and ``yawq.metrics`` (the ISO 7401 smoothing
+and the under-steer gradient's quasi-steady selection, § 8) all import from
+here:
+
+- :func:`sg_coeffs`, :func:`sg_filter`: Savitzky-Golay weights and filter
+  (a centred, zero-phase least-squares polynomial fit, exact for
+  polynomials up to its order), in numpy with an FFT convolution for long
+  windows; :func:`sg_noise_gain`: how much white noise it passes;
+- :func:`uniform_step`: the sample period if the time base is uniform;
+- :func:`odd_window`: a window of about so many seconds as an odd number
+  of samples;
+- :func:`derivative`: d/dt by a Savitzky-Golay derivative, with explicit
+  rules (``fallback``) for what the fit cannot take as given: NaN samples,
+  a non-uniform time base, a window longer than the log;
+- :func:`lowpass`: zero-phase Butterworth low-pass;
+- :func:`noise_sigma`: white-noise σ of a smooth signal.
+
+A module of its own rather than part of ``yawq.derive``: ``derive`` turns
+logged channels into the channels the measures need (sign convention,
+steer, lateral velocity), a pipeline stage; these are numerical tools with
+no knowledge of channels, needed by stages before and after it.
+
+Two derivative rules exist because the callers need different things, and
+each keeps its numbers (the outputs are compared byte for byte):
+
+- ``fallback="resample"`` (the default; forces, plausibility): the result
+  is a channel that must be defined on every finite sample, so NaN samples
+  are bridged for the fit (and stay NaN), an irregular log is resampled on
+  a uniform grid and back, and a window longer than the log is an error;
+  the window has at least ``order + 2`` samples;
+- ``fallback="gradient"`` (the under-steer gradient's selection): the
+  result only selects samples, so where the fit is not possible as given
+  (a non-finite sample, a non-uniform time base, a window that shrunk to
+  the log holds fewer than ``min_taps`` samples) central differences on
+  the samples (``np.gradient``) are used instead, whose NaN/inf stay local.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Literal
+
+import numpy as np
+from numpy.polynomial import Polynomial
+from numpy.typing import NDArray
+
+from .errors import InputError
+
+F64 = NDArray[np.float64]
+
+FFT_MIN_TAPS = 151  # from this window on, FFT convolution beats numpy's direct one
+_FFT_CHUNK = 1 << 18  # samples per FFT pass: bounds the temporary memory (~10 MB)
+
+#: a time base is uniform when every step is within this fraction of the median
+UNIFORM_RTOL = 0.01
+
+
+# ---------------------------------------------------------------------------
+# Savitzky-Golay
+
+
+def sg_coeffs(window: int, order: int, *, deriv: int = 0, delta: float = 1.0) -> F64:
+    """Savitzky-Golay weights c_k, k = −h..h (h = window // 2): the ``deriv``-th
+    derivative at the centre of the least-squares polynomial of ``order``
+    through ``window`` samples spaced ``delta`` is Σ c_k·x_{i+k}.
+
+    The same weights as ``scipy.signal.savgol_coeffs(..., use="dot")``.
+    """
+    h = max(window // 2, 1)
+    k = (np.arange(window, dtype=np.float64) - window // 2) / h  # in [-1, 1]: well conditioned
+    a = np.vander(k, order + 1, increasing=True)  # a[k, j] = k**j
+    weights: F64 = np.linalg.pinv(a)[deriv] * (math.factorial(deriv) / (h * delta) ** deriv)
+    return weights
+
+
+def sg_noise_gain(window: int, order: int) -> float:
+    """σ_out/σ_in of white noise through the Savitzky-Golay smoother (√Σc_k²)."""
+    return float(np.sqrt(np.sum(sg_coeffs(window, order) ** 2)))
+
+
+def _correlate_same(x: F64, c: F64) -> F64:
+    """out[i] = Σ_k c[h + k]·x[i + k] (zero outside ``x``), for odd ``len(c)``.
+
+    Direct (``np.convolve``) for short kernels; for long ones an overlap-add
+    FFT convolution in chunks of ``_FFT_CHUNK`` samples, O(n·log window),
+    equal to the direct sum to rounding. Non-finite samples take the direct
+    path, where they spoil only the outputs whose window holds them (in an
+    FFT they would spoil a whole block).
+    """
+    w, n = c.size, x.size
+    h = w // 2
+    if w < FFT_MIN_TAPS or not np.isfinite(x).all():
+        direct: F64 = np.convolve(x, c[::-1], mode="same")
+        return direct
+    nfft = 1 << max(int(8 * w - 1).bit_length(), 1)
+    step = nfft - w + 1  # output samples per block that need no neighbour
+    kernel = np.fft.rfft(c[::-1], nfft)
+    full = np.zeros(n + w - 1)
+    per_chunk = max(_FFT_CHUNK // step, 1) * step
+    for start in range(0, n, per_chunk):
+        seg = x[start : start + per_chunk]
+        nb = -(-seg.size // step)
+        blocks = np.zeros((nb, step))
+        blocks.reshape(-1)[: seg.size] = seg
+        y = np.fft.irfft(np.fft.rfft(blocks, nfft, axis=1) * kernel, nfft, axis=1)
+        y = y[:, : step + w - 1]
+        out = np.zeros((nb + 1) * step)  # block b's result starts at b·step
+        out[: nb * step] += y[:, :step].reshape(-1)
+        tails = np.zeros((nb, step))
+        tails[:, : w - 1] = y[:, step:]
+        out[step:] += tails.reshape(-1)
+        m = min(seg.size + w - 1, full.size - start)
+        full[start : start + m] += out[:m]
+    return full[h : h + n]
+
+
+def sg_filter(x: F64, window: int, order: int, *, deriv: int = 0, delta: float = 1.0) -> F64:
+    """Savitzky-Golay smoothing or derivative, the same result as
+    ``scipy.signal.savgol_filter(x, window, order, deriv, delta, mode="interp")``.
+
+    Written with numpy because ``import scipy.signal`` alone costs ~0.7 s, more
+    than analysing a short log, and scipy convolves directly, O(n·window): a
+    0.25 s derivative window at 1 kHz (251 taps) costs it ~1.5 s per 10 M
+    samples. Here the interior is ``_correlate_same`` with ``sg_coeffs``; the
+    ``window // 2`` samples at each end come from the polynomial fitted to the
+    first and last ``window`` samples ("interp"), as in scipy.
+    """
+    if window % 2 == 0 or window <= order or window > x.size:
+        raise ValueError(f"window {window} must be odd, > order {order} and <= {x.size} samples")
+    out = _correlate_same(x, sg_coeffs(window, order, deriv=deriv, delta=delta))
+    h = window // 2
+    if h == 0:
+        return out
+    pos = np.arange(window, dtype=np.float64)
+    for rows, fit in ((slice(0, h), slice(0, window)), (slice(-h, None), slice(-window, None))):
+        poly = Polynomial.fit(pos, x[fit], order).deriv(deriv)
+        out[rows] = poly(pos[rows]) / delta**deriv
+    return out
+
+
+# ---------------------------------------------------------------------------
+# time base and windows
+
+
+def uniform_step(time: F64, rtol: float = UNIFORM_RTOL) -> float | None:
+    """The sample period (median step) if every step is within ``rtol`` of it, else None."""
+    if time.size < 3:
+        return None
+    dt = np.diff(time)
+    med = float(np.median(dt))
+    if not (med > 0 and np.max(np.abs(dt - med)) <= rtol * med):  # also None for NaN steps
+        return None
+    return med
+
+
+def odd_window(window_s: float, dt: float, n: int | None = None, minimum: int = 1) -> int | None:
+    """About ``window_s`` seconds at step ``dt`` as an odd number of samples.
+
+    ``round(window_s / dt)`` (at least 1), rounded up to odd; with ``n`` at
+    most ``n`` (the largest odd number ≤ n); None if below ``minimum``.
+    """
+    w = max(round(window_s / dt), 1) | 1
+    if n is not None and w > n:
+        w = n - 1 + n % 2
+    return w if w >= minimum else None
+
+
+def _on_uniform_grid(time: F64, x: F64, fn: Callable[[F64, float], F64], dt: float | None) -> F64:
+    """Apply ``fn(values, dt)`` on a uniform grid: on the samples if ``dt`` (the
+    uniform step) is given, else on a grid of the median step, interpolated back."""
+    if dt is not None:
+        return fn(x, dt)
+    dt = float(np.median(np.diff(time)))
+    span = float(time[-1] - time[0])
+    if not span / dt < max(100.0 * time.size, 1e6):  # a huge gap: the grid would not fit
+        raise InputError(
+            f"time stamps too irregular to resample ({time.size} samples over {span:.6g} s, "
+            f"median step {dt:.3g} s)"
+        )
+    grid = np.arange(time[0], time[-1] + 0.5 * dt, dt)
+    resampled: F64 = np.interp(time, grid, fn(np.interp(grid, time, x), dt))
+    return resampled
+
+
+def _bridged(time: F64, x: F64) -> tuple[F64, NDArray[np.bool_]] | None:
+    """``x`` with its non-finite samples linearly interpolated, and where they
+    were; None with fewer than 2 finite samples."""
+    bad = ~np.isfinite(x)
+    if (~bad).sum() < 2:
+        return None
+    return (np.interp(time, time[~bad], x[~bad]) if bad.any() else x), bad
+
+
+# ---------------------------------------------------------------------------
+# derivative and low-pass
+
+Fallback = Literal["resample", "gradient"]
+
+
+def derivative(
+    time: F64,
+    x: F64,
+    window_s: float,
+    order: int = 3,
+    *,
+    fallback: Fallback = "resample",
+    rtol: float = UNIFORM_RTOL,
+    min_taps: int = 5,
+    dt: float | Literal[False] | None = None,
+) -> F64:
+    """dx/dt [unit of x per s] by a Savitzky-Golay derivative of ``window_s``
+    seconds, polynomial ``order``, on a time base uniform to ``rtol``.
+
+    ``fallback`` (see the module docstring): ``"resample"`` bridges NaN
+    samples (they stay NaN), resamples an irregular log, and raises
+    :class:`~yawq.errors.InputError` for a window longer than the log;
+    ``"gradient"`` uses ``np.gradient(x, time)`` where the fit is not
+    possible as given (``min_taps``: the fewest samples of a fit).
+    ``dt``: the uniform step if the caller has it (``uniform_step(time,
+    rtol)``, e.g. to differentiate several channels on one time base),
+    ``False`` if it found the time base non-uniform, None: found here.
+    Fewer than 2 (finite) samples give NaN everywhere.
+    """
+    step = uniform_step(time, rtol) if dt is None else (dt or None)
+    if fallback == "gradient":
+        return _sg_or_gradient(time, x, window_s, order, step, min_taps)
+    if fallback != "resample":
+        raise ValueError(f"unknown fallback {fallback!r} (use resample or gradient)")
+    bridged = _bridged(time, x)
+    if bridged is None:  # nothing to differentiate: undefined everywhere
+        return np.full(x.shape, np.nan)
+    xf, bad = bridged
+
+    def sg(values: F64, delta: float) -> F64:
+        n = max(order + 2, odd_window(window_s, delta) or 1)  # odd, > order
+        if n > values.size:
+            raise InputError(
+                f"log too short ({values.size} samples) for a {window_s:g} s derivative window"
+            )
+        if not np.isfinite(values).all():  # overflow while resampling: no fit possible
+            grad: F64 = np.gradient(values, delta)
+            return grad
+        return sg_filter(values, n, order, deriv=1, delta=delta)
+
+    out = _on_uniform_grid(time, xf, sg, step)
+    out[bad] = np.nan
+    return out
+
+
+def _sg_or_gradient(
+    time: F64, x: F64, window_s: float, order: int, dt: float | None, min_taps: int
+) -> F64:
+    """``fallback="gradient"``: the Savitzky-Golay derivative on the samples if
+    the step ``dt`` is uniform, every value finite and the window (shrunk to
+    the log) at least ``min_taps``; else ``np.gradient(x, time)``."""
+    if x.size < 2:
+        return np.full(x.shape, np.nan)
+    if dt is not None and np.isfinite(x).all():
+        w = odd_window(window_s, dt, x.size, min_taps)
+        if w is not None:
+            return sg_filter(x, w, order, deriv=1, delta=dt)
+    grad: F64 = np.gradient(x, time)
+    return grad
+
+
+def lowpass(time: F64, x: F64, cutoff_hz: float, order: int = 2) -> F64:
+    """Zero-phase Butterworth low-pass (forward-backward, so twice ``order``).
+
+    NaN samples are bridged by interpolation for the filter and stay NaN;
+    an irregular log is filtered on a uniform grid and interpolated back.
+    """
+    bad = ~np.isfinite(x)
+    if bad.all():
+        return x
+
+    def filt(values: F64, dt: float) -> F64:
+        nyq = 0.5 / dt
+        if cutoff_hz >= nyq:
+            raise InputError(f"low-pass cut-off {cutoff_hz:g} Hz is not below Nyquist ({nyq:g} Hz)")
+        from scipy.signal import butter, sosfiltfilt
+
+        sos = butter(order, cutoff_hz / nyq, output="sos")
+        try:
+            filtered: F64 = sosfiltfilt(sos, values)
+        except ValueError:  # fewer samples than the filter's edge padding
+            raise InputError(
+                f"log too short ({values.size} samples) for the {cutoff_hz:g} Hz low-pass filter"
+            ) from None
+        return filtered
+
+    xf = np.interp(time, time[~bad], x[~bad]) if bad.any() else x
+    out = _on_uniform_grid(time, xf, filt, uniform_step(time))
+    out[bad] = np.nan
+    return out
+
+
+# ---------------------------------------------------------------------------
+# noise
+
+
+def noise_sigma(*segments: F64) -> float:
+    """White-noise σ from the median absolute second difference of the segments.
+
+    For a smooth signal second differences are tiny (y''·dt²); for white
+    noise of σ their standard deviation is √6·σ. The MAD (×1.4826, the
+    Gaussian consistency factor) ignores steps, kinks and outliers.
+    Segments shorter than 3 samples are skipped; 0 with fewer than 2
+    differences in all.
+    """
+    d = np.concatenate([np.diff(y, 2) for y in segments if y.size >= 3] or [np.zeros(0)])
+    if d.size < 2:
+        return 0.0
+    return float(1.4826 * np.median(np.abs(d - np.median(d))) / math.sqrt(6.0))
