@@ -1,0 +1,246 @@
+"""The classic metrics of one log, as the JSON-able ``classic`` summary entry.
+
+Combines the ISO 7401 step metrics (:mod:`yawq.metrics.step`) and the SAE
+J266 / ISO 4138 under-steer gradient (:mod:`yawq.metrics.understeer`) of a
+:class:`~yawq.signals.Signals` (``docs/method.md`` § 8).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields, replace
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from ..channels import G
+from ..signals import Signals
+from ..vehicle import Vehicle
+from ._common import DEG_PER_RAD, F64, json_number
+from .step import StepInfo, StepMetrics, StepOptions, find_step, measure_step_response
+from .understeer import GradientOptions, UndersteerGradient, fit_understeer_gradient
+
+_STEP_NAMES = frozenset(f.name for f in fields(StepOptions))
+_GRADIENT_NAMES = frozenset(f.name for f in fields(GradientOptions))
+
+#: quasi-steady cornering needs no more than ~200 Hz: longer, faster logs
+#: are thinned by a stride before the under-steer gradient
+GRADIENT_RATE_HZ = 200.0
+GRADIENT_THIN_ABOVE = 200_000  # samples
+
+
+@dataclass(frozen=True)
+class ClassicOptions:
+    """The settings of :func:`classic_metrics`: the step's and the gradient's."""
+
+    step: StepOptions = field(default_factory=StepOptions)
+    gradient: GradientOptions = field(default_factory=GradientOptions)
+
+    def with_names(self, **names: Any) -> ClassicOptions:
+        """A copy with settings given by field name (of :class:`StepOptions`
+        or :class:`GradientOptions`); TypeError for an unknown name."""
+        unknown = sorted(set(names) - _STEP_NAMES - _GRADIENT_NAMES)
+        if unknown:
+            raise TypeError(f"unknown option(s): {', '.join(unknown)}")
+        step = {k: v for k, v in names.items() if k in _STEP_NAMES}
+        gradient = {k: v for k, v in names.items() if k in _GRADIENT_NAMES}
+        return ClassicOptions(replace(self.step, **step), replace(self.gradient, **gradient))
+
+
+class _Samples(NamedTuple):
+    """The channels the classic metrics use, finite samples only."""
+
+    t: F64
+    steer: F64
+    yaw_rate: F64
+    u: F64
+    ay: F64 | None
+    yaw_acc: F64 | None
+
+
+def classic_metrics(
+    signals: Signals,
+    vehicle: Vehicle,
+    declared_step_t0: float | None = None,
+    *,
+    options: ClassicOptions | None = None,
+    **names: Any,
+) -> dict[str, Any]:
+    """ISO 7401 step metrics and the SAE J266 / ISO 4138 under-steer gradient.
+
+    Needs channels ``steer``, ``yaw_rate`` and ``u``; ``ay`` is optional
+    (without it the under-steer gradient uses u·r, noted); a logged
+    ``yaw_acc`` is used for the quasi-steady selection. Samples with a
+    missing (non-finite) value are left out, noted. The settings are
+    ``options``, with any field of :class:`StepOptions` (``min_step``,
+    ``hold_tol``, ``max_rise_s``, ``min_hold_s``, ``initial_steer``,
+    ``steady_fraction``, ``steady_window_s``, ``settle_tol``,
+    ``min_overshoot``, ``smooth_s``) or :class:`GradientOptions` (the
+    ``min_*`` / ``max_*`` selection thresholds, ``deriv_window_s``,
+    ``intercept``, ...) given by name on top.
+
+    Returns
+    -------
+    dict
+        JSON-able; every number carries its unit in its key::
+
+            {"standards": {...},
+             "step": None | {"detected", "declared", "t0_s", "steer_initial_rad",
+                      "steer_final_rad", "steer_step_rad", "steer_rise_time_s",
+                      "response_time_s", "peak_response_time_s",
+                      "overshoot_fraction", "yaw_rate_gain_per_s",
+                      "yaw_rate_initial_rad_per_s", "yaw_rate_steady_rad_per_s",
+                      "yaw_rate_peak_rad_per_s", "steer_steady_rad",
+                      "speed_m_per_s", "steady_window_s": [start, end],
+                      "settled", "yaw_rate_noise_rad_per_s", "smoothing_s",
+                      "notes": [...]},
+             "understeer_gradient": None | {"k_us_deg_per_g", "k_us_rad_per_g",
+                      "k_us_rad_per_m_s2", "k_us_std_err_deg_per_g",
+                      "intercept_rad", "r_squared", "samples",
+                      "ay_min_m_per_s2", "ay_max_m_per_s2", "ay_source",
+                      "thresholds": {...}, "notes": [...]},
+             "vehicle_k_us_deg_per_g": float | None,   # (m·g/l)(b/C_f − a/C_r)
+             "notes": [...]}
+    """
+    signals.require(["steer", "yaw_rate", "u"])
+    opts = (options or ClassicOptions()).with_names(**names)
+    x, notes = _finite_samples(signals)
+    if x.ay is None:
+        notes.append("no 'ay' channel: the under-steer gradient uses a_y = u·r (quasi-steady)")
+    found = find_step(x.t, x.steer, opts.step, t0=declared_step_t0)
+    step: dict[str, Any] | None = None
+    if found.step is None:
+        notes.append(str(found.reason))
+    else:
+        m = measure_step_response(x.t, x.steer, x.yaw_rate, x.u, found.step, opts.step)
+        step = _step_json(found.step, m)
+    grad, grad_notes = _gradient(x, vehicle.wheelbase, opts.gradient)
+    notes += grad_notes
+    k_ref = vehicle.k_us
+    return {
+        "standards": {
+            "step": "ISO 7401:2011 step steer (t0 at 50 % steer; response time to 90 % "
+            "of the steady-state yaw-rate change)",
+            "understeer_gradient": "SAE J266 / ISO 4138: slope of δ − l·r/u against a_y",
+        },
+        "step": step,
+        "understeer_gradient": grad,
+        "vehicle_k_us_deg_per_g": None if k_ref is None else json_number(k_ref * DEG_PER_RAD),
+        "notes": notes,
+    }
+
+
+def _finite_samples(signals: Signals) -> tuple[_Samples, list[str]]:
+    """The channels, without the samples where one of them is not finite
+    (and a note saying how many were left out)."""
+    t = signals.time
+    d, r, u = signals.get("steer"), signals.get("yaw_rate"), signals.get("u")
+    ay = signals.get("ay") if signals.has("ay") else None
+    racc = signals.get("yaw_acc") if signals.has("yaw_acc") else None
+    ok = np.isfinite(t) & np.isfinite(d) & np.isfinite(r) & np.isfinite(u)
+    for extra in (ay, racc):
+        if extra is not None:
+            ok &= np.isfinite(extra)
+    if ok.all():
+        return _Samples(t, d, r, u, ay, racc), []
+    note = f"{int((~ok).sum())} sample(s) with a missing value left out"
+    kept = _Samples(
+        t[ok],
+        d[ok],
+        r[ok],
+        u[ok],
+        None if ay is None else ay[ok],
+        None if racc is None else racc[ok],
+    )
+    return kept, [note]
+
+
+def _step_json(info: StepInfo, m: StepMetrics) -> dict[str, Any]:
+    return {
+        "detected": not info.declared,
+        "declared": info.declared,
+        "t0_s": json_number(info.t0),
+        "steer_initial_rad": json_number(info.steer_initial),
+        "steer_final_rad": json_number(info.steer_final),
+        "steer_step_rad": json_number(info.steer_step),
+        "steer_rise_time_s": json_number(info.rise_time),
+        "response_time_s": json_number(m.response_time),
+        "peak_response_time_s": json_number(m.peak_response_time),
+        "overshoot_fraction": json_number(m.overshoot),
+        "yaw_rate_gain_per_s": json_number(m.yaw_rate_gain),
+        "yaw_rate_initial_rad_per_s": json_number(m.yaw_rate_initial),
+        "yaw_rate_steady_rad_per_s": json_number(m.yaw_rate_steady),
+        "yaw_rate_peak_rad_per_s": json_number(m.yaw_rate_peak),
+        "steer_steady_rad": json_number(m.steer_steady),
+        "speed_m_per_s": json_number(m.speed),
+        "steady_window_s": [json_number(m.steady_window[0]), json_number(m.steady_window[1])],
+        "settled": m.settled,
+        "yaw_rate_noise_rad_per_s": json_number(m.yaw_rate_noise),
+        "smoothing_s": json_number(m.smoothing_s),
+        "notes": [*info.notes, *m.notes],
+    }
+
+
+def _gradient(
+    x: _Samples, wheelbase: float, opts: GradientOptions
+) -> tuple[dict[str, Any] | None, list[str]]:
+    """The under-steer gradient entry (None: not determined) and the notes
+    for the summary (thinning, or why there is no gradient)."""
+    notes: list[str] = []
+    stride = 1
+    if x.t.size > GRADIENT_THIN_ABOVE:
+        rate = (x.t.size - 1) / max(float(x.t[-1] - x.t[0]), 1e-12)
+        stride = max(1, int(rate // GRADIENT_RATE_HZ))
+    if stride > 1:
+        notes.append(f"under-steer gradient from every {stride}th sample (~200 Hz)")
+    fit = fit_understeer_gradient(
+        x.steer[::stride],
+        x.yaw_rate[::stride],
+        x.u[::stride],
+        None if x.ay is None else x.ay[::stride],
+        wheelbase,
+        opts,
+        time=x.t[::stride],
+        yaw_acc=None if x.yaw_acc is None else x.yaw_acc[::stride],
+    )
+    if fit.gradient is None:
+        return None, [*notes, str(fit.reason)]
+    return _gradient_json(fit.gradient, opts, logged_yaw_acc=x.yaw_acc is not None), notes
+
+
+def _thresholds(opts: GradientOptions) -> dict[str, float]:
+    """The quasi-steady selection, units in the keys."""
+    return {
+        "min_speed_m_per_s": float(opts.min_speed),
+        "min_ay_m_per_s2": float(opts.min_ay),
+        "max_ay_m_per_s2": float(opts.max_ay),
+        "max_yaw_acc_rad_per_s2": float(opts.max_yaw_acc),
+        "max_ay_rate_m_per_s3": float(opts.max_ay_rate),
+        "max_steer_rate_rad_per_s": float(opts.max_steer_rate),
+        "deriv_window_s": float(opts.deriv_window_s),
+        "min_steady_s": float(opts.min_steady_s),
+    }
+
+
+def _gradient_json(
+    ug: UndersteerGradient, opts: GradientOptions, *, logged_yaw_acc: bool
+) -> dict[str, Any]:
+    se = ug.k_std_err
+    return {
+        "k_us_deg_per_g": json_number(ug.k_deg_per_g),
+        "k_us_rad_per_g": json_number(ug.k_rad_per_g),
+        "k_us_rad_per_m_s2": json_number(ug.k),
+        "k_us_std_err_deg_per_g": json_number(None if se is None else se * G * DEG_PER_RAD),
+        "intercept_rad": json_number(ug.intercept),
+        "r_squared": json_number(ug.r_squared),
+        "samples": ug.samples,
+        "ay_min_m_per_s2": json_number(ug.ay_min),
+        "ay_max_m_per_s2": json_number(ug.ay_max),
+        "ay_source": ug.ay_source,
+        "thresholds": _thresholds(opts),
+        "notes": [
+            *ug.notes,
+            "quasi-steady selection uses the logged yaw_acc"
+            if logged_yaw_acc
+            else "quasi-steady selection differentiates yaw_rate",
+        ],
+    }
