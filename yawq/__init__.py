@@ -3,10 +3,14 @@ every instant) from vehicle logs.
 
 The public API::
 
-    from yawq import read_log, load_vehicle, analyse, Options
-    signals = read_log("run.parquet")
+    from yawq import read_log, load_vehicle, analyse, summarise, Options
+    signals = read_log("run.parquet").signals
     result = analyse(signals, load_vehicle("car.toml"), Options(epsilon=0.05))
     result.totals_s, result.segments
+    summarise(result).fractions_of_defined
+
+The method, with every decision yawq made where the paper is silent, is
+``docs/method.md`` in the repository.
 
 The names are imported on first use, so that ``import yawq`` (and the
 command line's signal handlers, :mod:`yawq.entry`) come before numpy.
@@ -22,7 +26,9 @@ __version__ = "0.1.0"
 from .errors import InputError, UsageError, YawqError
 
 if TYPE_CHECKING:
+    from .io.readers import read_log
     from .pipeline import Options, Result, analyse
+    from .summary import Summary, summarise
     from .vehicle import Vehicle, load_vehicle
 
 _LAZY = {
@@ -31,18 +37,24 @@ _LAZY = {
     "analyse": ".pipeline",
     "Vehicle": ".vehicle",
     "load_vehicle": ".vehicle",
+    "read_log": ".io.readers",
+    "Summary": ".summary",
+    "summarise": ".summary",
 }
 
 __all__ = [
     "InputError",
     "Options",
     "Result",
+    "Summary",
     "UsageError",
     "Vehicle",
     "YawqError",
     "__version__",
     "analyse",
     "load_vehicle",
+    "read_log",
+    "summarise",
 ]
 
 

@@ -23,15 +23,13 @@ from dataclasses import replace
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from .arrays import F64
 from .channels import FILTERED, LATERAL
 from .errors import InputError
 from .filters import FFT_MIN_TAPS, derivative, lowpass, sg_coeffs, sg_filter, uniform_step
 from .signals import Signals
 from .vehicle import Vehicle
-
-F64 = NDArray[np.float64]
 
 CONVENTIONS = ("iso", "sae")
 

@@ -49,9 +49,8 @@ import numpy as np
 from numpy.polynomial import Polynomial
 from numpy.typing import NDArray
 
+from .arrays import F64
 from .errors import InputError
-
-F64 = NDArray[np.float64]
 
 FFT_MIN_TAPS = 151  # from this window on, FFT convolution beats numpy's direct one
 _FFT_CHUNK = 1 << 18  # samples per FFT pass: bounds the temporary memory (~10 MB)

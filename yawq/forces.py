@@ -18,14 +18,13 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from .arrays import F64
 from .errors import InputError
 from .filters import derivative
 from .signals import Signals
 from .vehicle import Vehicle
 
-F64 = NDArray[np.float64]
 METHODS = ("auto", "logged", "wheels", "accel")
 CORNERS = {"front": ("fl", "fr"), "rear": ("rl", "rr")}
 

@@ -19,7 +19,7 @@ from enum import IntEnum
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-F64 = NDArray[np.float64]
+from .arrays import F64
 
 
 class State(IntEnum):

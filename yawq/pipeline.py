@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import measures, plausibility
+from .arrays import F64
 from .derive import CONVENTIONS, derive
 from .errors import InputError, check_keys
 from .forces import METHODS, AxleForces, axle_forces
@@ -21,8 +22,6 @@ from .measures import NEUTRAL, OVER, UNDEFINED, UNDER
 from .segments import Segment, debounce, find_segments, segment_ids, totals
 from .signals import Signals
 from .vehicle import Vehicle
-
-F64 = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

@@ -14,9 +14,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .arrays import F64
 from .errors import InputError
-
-F64 = NDArray[np.float64]
 
 
 @dataclass

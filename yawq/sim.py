@@ -18,13 +18,12 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from .arrays import F64
 from .errors import InputError, UsageError
 from .signals import Signals
 from .vehicle import Vehicle
 
-F64 = NDArray[np.float64]
 STEER_KINDS = ("step", "ramp", "sine", "trace")
 
 
