@@ -207,8 +207,7 @@ def expand_inputs(args: list[str], warn: Warn | None = None) -> list[str]:
             out.extend(kept if kept else [arg])
         else:
             out.append(arg)
-    seen: set[str] = set()
-    return [x for x in out if not (x in seen or seen.add(x))]
+    return list(dict.fromkeys(out))  # in order, without repeats
 
 
 def check_readable(path: str) -> None:

@@ -88,7 +88,7 @@ def _usage_error_line(self: Any, file: Any = None) -> None:
 
 # click's UsageError (typer >= 0.2x vendors click; BadParameter derives from it either way)
 _CLICK_USAGE_ERROR = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "UsageError")
-_CLICK_USAGE_ERROR.show = _usage_error_line
+setattr(_CLICK_USAGE_ERROR, "show", _usage_error_line)  # noqa: B010 - a class from the MRO
 
 
 def _err(text: str) -> None:

@@ -197,11 +197,11 @@ def render_text(info: dict[str, Any]) -> str:
             for f, ch in t["suggested"].items():
                 lines.append(f"    {f}  → {ch}")
     else:
-        rate = info.get("rate_hz")
+        hz = info.get("rate_hz")
         lines.append(
             f"{info['rows']} rows"
             + (f", {info['span_s']:.3f} s" if info.get("span_s") is not None else "")
-            + (f", {rate:.1f} Hz" if rate else "")
+            + (f", {hz:.1f} Hz" if hz else "")
         )
         for c in info["columns"]:
             sug = f"  → {c['suggested']}" if c["suggested"] else ""

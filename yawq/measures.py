@@ -14,12 +14,13 @@ raise on zero denominators: the result is then ±inf or NaN, and
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from enum import IntEnum
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .arrays import F64
+from .arrays import F64, Mask
 
 
 class State(IntEnum):
@@ -282,6 +283,26 @@ def q_s_hysteresis(
 BLOCK = 1 << 15
 
 
+@dataclass(frozen=True)
+class Measures:
+    """The per-sample result of :func:`evaluate` (NaN where undefined)."""
+
+    eps_d: F64  # ε_d, eq. (1)
+    eps_n: F64  # ε_n, eq. (15)
+    q: F64  # Q = ε_d / ε_n, eq. (16)
+    q_s: F64  # Q_s ∈ {-1, 0, +1}, eqs. (17)-(19)
+    q_reliable: Mask  # Q readable as a ratio
+    undefined: Mask  # the union of the reasons
+    reasons: dict[str, Mask]  # one mask per name of REASONS
+
+    def __getitem__(self, name: str) -> F64 | Mask:
+        """``m["eps_d"]``, ``m["no_slip"]``: a field or a reason by name."""
+        if name in self.reasons:
+            return self.reasons[name]
+        value: F64 | Mask = getattr(self, name)
+        return value
+
+
 def evaluate(
     steer: F64,
     u: F64,
@@ -300,7 +321,7 @@ def evaluate(
     min_moment: float = 50.0,
     q_min_eps_n: float = 0.05,
     exact: bool = False,
-) -> dict[str, NDArray[np.generic]]:
+) -> Measures:
     """All per-sample measures in one fused, cache-blocked pass.
 
     Exactly :func:`eps_d`, :func:`eps_n`, :func:`q_ratio`, :func:`q_s`,
@@ -312,9 +333,10 @@ def evaluate(
     ``q_reliable``, ``undefined`` and one boolean mask per reason.
     """
     n = steer.shape[0]
-    out: dict[str, NDArray[np.generic]] = {k: np.empty(n) for k in ("eps_d", "eps_n", "q", "q_s")}
-    for k in ("q_reliable", "undefined", *REASONS):
-        out[k] = np.empty(n, dtype=bool)
+    val: dict[str, F64] = {k: np.empty(n) for k in ("eps_d", "eps_n", "q", "q_s")}
+    out: dict[str, Mask] = {
+        k: np.empty(n, dtype=bool) for k in ("q_reliable", "undefined", *REASONS)
+    }
     scratch = [np.empty(min(BLOCK, n)) for _ in range(4)]
     flags = [np.empty(min(BLOCK, n), dtype=bool) for _ in range(2)]
     inputs = [steer, u, v, yaw_rate, fy_front, fy_rear] + (
@@ -350,14 +372,14 @@ def evaluate(
                 np.negative(tr, out=tr)
             else:
                 np.subtract(steer_rear[sl], tr, out=tr)
-            en = out["eps_n"][sl]
+            en = val["eps_n"][sl]
             np.subtract(tf, tr, out=en)
             np.add(tf, tr, out=t3)  # α_f + α_r
             en /= t3
             # ε_d, eq. (1): tf = a·F_yf, tr = b·F_yr
             np.multiply(ff, a, out=tf)
             np.multiply(fr, b, out=tr)
-            ed = out["eps_d"][sl]
+            ed = val["eps_d"][sl]
             np.subtract(tf, tr, out=ed)
             tf += tr  # a·F_yf + b·F_yr
             ed /= tf
@@ -395,10 +417,10 @@ def evaluate(
             np.copyto(ed, np.nan, where=und)
             np.copyto(en, np.nan, where=und)
             # Q, Q_s and reliability, eqs. (16)-(19)
-            q = out["q"][sl]
+            q = val["q"][sl]
             np.divide(ed, en, out=q)
             np.subtract(ed, en, out=t3)  # ε_d − ε_n
-            qs = out["q_s"][sl]
+            qs = val["q_s"][sl]
             np.sign(t3, out=qs)
             np.abs(t3, out=t3)
             np.abs(en, out=t4)
@@ -411,4 +433,6 @@ def evaluate(
             np.copyto(qs, np.nan, where=und)
             np.greater(q, 0.0, out=f1)  # ε_d, ε_n of one sign (ε_n ≠ 0 here)
             rel &= f1
-    return out
+    return Measures(
+        **val, q_reliable=out.pop("q_reliable"), undefined=out.pop("undefined"), reasons=out
+    )

@@ -268,13 +268,13 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
         min_moment=opt.min_moment, q_min_eps_n=opt.q_min_eps_n, exact=opt.exact_kinematics,
     )  # fmt: skip
     gap, gap_s, gap_warning = time_gaps(signals.time, opt.max_gap_s)
+    ed, en, q, qs, reliable = core.eps_d, core.eps_n, core.q, core.q_s, core.q_reliable
     if gap.any():  # the sample before a hole would be credited with its length
-        for k in ("eps_d", "eps_n", "q", "q_s"):
-            core[k][gap] = np.nan
-        core["q_reliable"][gap] = False
-        core["undefined"] |= gap
-    ed, en, q, qs, reliable = (core[k] for k in ("eps_d", "eps_n", "q", "q_s", "q_reliable"))
-    reasons = {k: core[k] for k in measures.REASONS}
+        for arr in (ed, en, q, qs):
+            arr[gap] = np.nan
+        reliable[gap] = False
+        core.undefined[gap] = True
+    reasons = dict(core.reasons)
     reasons["gap"] = gap
     if opt.hysteresis > 0:
         qs = measures.q_s_hysteresis(ed, en, opt.epsilon, opt.hysteresis, opt.compare_floor)
@@ -302,7 +302,7 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
             f"{counts['overflow']} sample(s) are undefined because ε_d or ε_n overflowed "
             "(finite but absurdly large inputs: check units and scales)"
         )
-    if core["undefined"].all():
+    if core.undefined.all():
         warnings.append("no sample could be assessed: every sample is undefined")
     classic = None
     if opt.classic:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -48,7 +49,7 @@ SINE = Manoeuvre(speed=10.0, steer="sine", amplitude=0.02, duration=4.0, rate=RA
 
 
 #: the logger of the message-log samples: one topic per signal, each at its own rate
-MESSAGE_MAP = {
+MESSAGE_MAP: dict[str, Any] = {
     "channels": {
         "u": {"topic": "/vehicle/twist", "field": "twist.linear.x"},
         "v": {"topic": "/vehicle/twist", "field": "twist.linear.y"},
@@ -72,7 +73,7 @@ MESSAGE_TOPICS = {
 EPOCH_NS = 1_765_530_000_000_000_000
 
 
-def message_topics(signals: Signals, cmap: dict | None = None) -> list[TopicData]:
+def message_topics(signals: Signals, cmap: dict[str, Any] | None = None) -> list[TopicData]:
     """Split canonical signals (sampled at 1 kHz) into topics at their own rates."""
     cmap = cmap or MESSAGE_MAP
     t_ns = EPOCH_NS + np.round(signals.time * 1e9).astype(np.int64)

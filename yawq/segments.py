@@ -94,10 +94,11 @@ def debounce(
     is at least ``min_s`` long, if that run is defined; undefined runs are
     never changed and never spread. Vectorised over runs.
     """
-    codes = np.asarray(codes, dtype=np.int8)
+    codes8: NDArray[np.int8] = np.asarray(codes, dtype=np.int8)
+    codes = codes8
     n = codes.size
     if n == 0 or min_s <= 0:
-        return codes
+        return codes8
     starts = np.flatnonzero(np.concatenate(([True], codes[1:] != codes[:-1])))
     ends = np.concatenate((starts[1:], [n - 1]))
     dur = time[ends] - time[starts]

@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 from ..measures import STATES
 
 if TYPE_CHECKING:
+    from matplotlib.artist import Artist
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
@@ -155,20 +156,20 @@ def _columns(data: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     if cols.get("time") is None or (states is None and cols.get("state") is None):
         raise ValueError("figure() needs at least the columns 'time' and 'state'")
     out: dict[str, np.ndarray] = {"time": np.asarray(cols["time"], dtype=np.float64)}
-    n = out["time"].size
+    size = out["time"].size
     out["state"] = states if states is not None else _state_codes(cols["state"])
     for c in ("steer", "yaw_rate", "eps_d", "eps_n", "q"):
         v = cols.get(c)
-        out[c] = np.full(n, np.nan) if v is None else np.asarray(v, dtype=np.float64)
+        out[c] = np.full(size, np.nan) if v is None else np.asarray(v, dtype=np.float64)
     qs = cols.get("q_s")
     if qs is None:  # derive from the state
         qs = np.array([-1.0, 0.0, 1.0, np.nan])[out["state"]]
     out["q_s"] = np.asarray(qs, dtype=np.float64)
     rel = cols.get("q_reliable")
-    out["q_reliable"] = np.ones(n, bool) if rel is None else np.asarray(rel, dtype=bool)
+    out["q_reliable"] = np.ones(size, bool) if rel is None else np.asarray(rel, dtype=bool)
     for c, v in out.items():
-        if v.shape != (n,):
-            raise ValueError(f"column '{c}' has {v.size} values, 'time' has {n}")
+        if v.shape != (size,):
+            raise ValueError(f"column '{c}' has {v.size} values, 'time' has {size}")
     return out, meta
 
 
@@ -396,8 +397,8 @@ def figure(data: Any, title: str | None = None, epsilon: float | None = None) ->
     unreliable = ~cols["q_reliable"] & ~undefined
     shade = np.where(undefined, 2, unreliable.astype(np.int8)).astype(np.int8)
     spans = _spans(t, shade, 3)
-    grey = {"facecolor": COLORS["undefined"], "alpha": 0.35, "lw": 0}
-    hatch = {"facecolor": "none", "edgecolor": "0.6", "hatch": "///", "lw": 0}
+    grey: dict[str, Any] = {"facecolor": COLORS["undefined"], "alpha": 0.35, "lw": 0}
+    hatch: dict[str, Any] = {"facecolor": "none", "edgecolor": "0.6", "hatch": "///", "lw": 0}
     _shade(ax3, spans.get(2, []), **grey)
     _shade(ax3, spans.get(1, []), **hatch)
     qlo, qhi = Q_RANGE
@@ -408,7 +409,7 @@ def figure(data: Any, title: str | None = None, epsilon: float | None = None) ->
     ax3.plot(*_break_poles(tq, qq, qlo, qhi), color="black", lw=1.2)
     ax3.set_ylim(qlo - 0.1, qhi + 0.1)
     ax3.set_ylabel(r"$Q = \varepsilon_d/\varepsilon_n$ [-]" + f"\n(clipped to {qlo:g}…{qhi:g})")
-    handles3 = [
+    handles3: list[Artist] = [
         Line2D([], [], color="black", lw=1.2, label="Q"),
         Line2D([], [], color=COLORS["neutral"], ls="--", label="Q = 1 (neutral)"),
         Patch(**hatch, label="Q unreliable (|ε_n| small or signs differ)"),
@@ -428,7 +429,7 @@ def figure(data: Any, title: str | None = None, epsilon: float | None = None) ->
     ax4.set_yticks([-1, 0, 1], ["−1 under", "0 neutral", "+1 over"])
     ax4.set_ylabel(r"state, $Q_s$ [-]")
     ax4.set_xlabel(r"time $t$ [s]")
-    handles4 = [Patch(facecolor=COLORS[s], alpha=0.45, label=s) for s in STATES]
+    handles4: list[Artist] = [Patch(facecolor=COLORS[s], alpha=0.45, label=s) for s in STATES]
     handles4.append(Line2D([], [], color="black", lw=1.2, label=r"$Q_s$"))
     _legend(ax4, handles4)
 

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 from pathlib import Path
@@ -98,6 +99,10 @@ def write_results(
         for suffix, content in (extra or {}).items():
             target = out_dir / f"{stem}{suffix}"
             paths[suffix.lstrip(".")] = target
-            add(target, lambda p, c=content: write_any(p, c))
+            add(target, functools.partial(_write_to, content=content))
         add(paths["json"], lambda p: write_json(data, p))  # staged last: renamed last
     return paths
+
+
+def _write_to(path: Path, content: bytes | str) -> None:
+    write_any(path, content)
