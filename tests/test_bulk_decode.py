@@ -14,8 +14,9 @@ import numpy as np
 import pytest
 
 from yawq.errors import InputError
-from yawq.io import bulk
-from yawq.io.bulk import BulkUnavailableError, resolve_decoder
+from yawq.io.bulk import core as bulk_core
+from yawq.io.bulk import ros2_db3
+from yawq.io.bulk.core import BulkUnavailableError, resolve_decoder
 from yawq.io.mcap_log import read_mcap
 from yawq.io.msgwrite import TopicData, write_message_log
 from yawq.io.raw import FieldRequest, RawSeries
@@ -167,7 +168,7 @@ def test_small_batches(
     fmt: str, logs: dict[tuple[str, str], Path], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """Many batches (time ordering across batch boundaries, concatenation)."""
-    monkeypatch.setattr(bulk, "BATCH_BYTES", 5000)
+    monkeypatch.setattr(bulk_core, "BATCH_BYTES", 5000)
     comp = {"mcap-ros2": "lz4", "ros1bag": "lz4", "ros2bag-mcap": "zstd"}.get(fmt, "none")
     compare(logs[(fmt, comp)], _requests(fmt))
 
@@ -470,7 +471,7 @@ def test_db3_row_fetch_fallback(
     logs: dict[tuple[str, str], Path], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """When SQLite's aggregates do not add up, rows are fetched one by one (same result)."""
-    monkeypatch.setattr(bulk, "_db3_aggregated", lambda *a: None)
+    monkeypatch.setattr(ros2_db3, "_db3_aggregated", lambda *a: None)
     compare(logs[("ros2bag-sqlite3", "none")], _requests("ros2bag-sqlite3"))
 
 
@@ -525,7 +526,7 @@ def test_decoder_switch(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None
     monkeypatch.setenv("YAWQ_DECODER", "library")
     assert resolve_decoder(None) == "library"
     assert resolve_decoder("bulk") == "bulk"
-    monkeypatch.setattr(bulk, "DEFAULT_DECODER", "bulk")
+    monkeypatch.setattr(bulk_core, "DEFAULT_DECODER", "bulk")
     monkeypatch.delenv("YAWQ_DECODER")
     assert resolve_decoder(None) == "bulk"
     with pytest.raises(ValueError, match="unknown decoder"):

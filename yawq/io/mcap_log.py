@@ -54,18 +54,20 @@ from mcap.records import Channel, Chunk, Footer, Message, Metadata, Schema
 from mcap.stream_reader import CRCValidationError, breakup_chunk
 
 from yawq.errors import InputError
-from yawq.io.bulk import (
-    BadChunk,
+from yawq.io.bulk.cdr_layout import Plan, decode, make_plan
+from yawq.io.bulk.core import (
     BulkUnavailableError,
-    ChunkCrcError,
     Decoded,
-    Plan,
     assemble,
-    decode,
     fall_back,
-    make_plan,
-    mcap_batches,
     resolve_decoder,
+)
+from yawq.io.bulk.mcap_index import (
+    BadChunk,
+    ChunkCrcError,
+    index_counts,
+    index_stats,
+    mcap_batches,
 )
 from yawq.io.messages import (
     SeriesCollector,
@@ -584,7 +586,7 @@ def _iter_chunks(
         try:
             records = breakup_chunk(chunk, validate_crc=CHECK_CRCS)
         except CRCValidationError as exc:
-            counts = _index_counts(f, ci, owner)
+            counts = index_counts(f, ci, owner)
             bad = BadChunk(
                 int(ci.chunk_start_offset),
                 int(ci.message_start_time),
@@ -605,21 +607,6 @@ def _iter_chunks(
             seen[topic] = seen.get(topic, 0) + 1
             schema = None if channel.schema_id == 0 else summary.schemas[channel.schema_id]
             yield schema, channel, record
-
-
-def _index_counts(f: IO[bytes], ci: Any, owner: dict[int, str]) -> dict[str, int]:
-    """Messages per topic of ``owner``'s channels in a chunk, from its MessageIndex records."""
-    counts: dict[str, int] = {}
-    for cid, offset in ci.message_index_offsets.items():
-        if cid not in owner:
-            continue
-        f.seek(offset)
-        head = f.read(15)
-        if len(head) == 15:
-            opcode, _length, channel, alen = struct.unpack("<BQHI", head)
-            if opcode == Opcode.MESSAGE_INDEX and channel == cid:
-                counts[owner[cid]] = counts.get(owner[cid], 0) + alen // 16
-    return counts
 
 
 def _topics_line(channels: dict[int, Channel]) -> str:
@@ -661,9 +648,9 @@ def read_mcap(
             None, they go to :func:`warnings.warn`.
         decoder: ``auto`` (bulk numpy decoding where the layout allows, else
             the library decoders), ``bulk`` (raise
-            :class:`yawq.io.bulk.BulkUnavailableError` rather than fall back) or
+            :class:`yawq.io.bulk.core.BulkUnavailableError` rather than fall back) or
             ``library``; None: ``$YAWQ_DECODER`` or
-            :data:`yawq.io.bulk.DEFAULT_DECODER`.
+            :data:`yawq.io.bulk.core.DEFAULT_DECODER`.
         salvage: Skip chunks that fail their CRC check (their samples become
             undefined) and ignore a summary that fails its CRC, with a warning,
             instead of raising.
@@ -1007,27 +994,8 @@ def _tally_from_index(
     summary = scan.summary
     if summary is None or not summary.chunk_indexes:
         return False
-    head = np.dtype([("op", "u1"), ("len", "<u8"), ("channel", "<u2"), ("n", "<u4")])
-    pairs = np.dtype([("log_time", "<u8"), ("offset", "<u8")])
-    for ci in summary.chunk_indexes:
-        for cid, offset in ci.message_index_offsets.items():
-            f.seek(offset)
-            raw = f.read(head.itemsize)
-            if len(raw) < head.itemsize:
-                return False
-            h = np.frombuffer(raw, head)[0]
-            if h["op"] != 0x07 or h["channel"] != cid or h["n"] % pairs.itemsize:
-                return False
-            entries = np.frombuffer(f.read(int(h["n"])), pairs)
-            if entries.size == 0:
-                continue
-            lo, hi, k = int(entries["log_time"].min()), int(entries["log_time"].max()), entries.size
-            entry = stats.get(cid)
-            if entry is None:
-                stats[cid] = [k, lo, hi]
-            else:
-                entry[0] += k
-                entry[1], entry[2] = min(entry[1], lo), max(entry[2], hi)
+    if not index_stats(f, summary.chunk_indexes, stats):
+        return False
     counts = getattr(summary.statistics, "channel_message_counts", None)
     if counts and any(counts.get(cid, 0) != st[0] for cid, st in stats.items()):
         return False  # the index and the statistics disagree: trust a full read

@@ -26,28 +26,25 @@ from __future__ import annotations
 
 import contextlib
 import json
-import logging
 from collections.abc import Iterator
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
 from yawq.errors import InputError
-from yawq.io.bulk import (
+from yawq.io.bulk.cdr_layout import Plan, decode, make_plan
+from yawq.io.bulk.core import (
     BulkUnavailableError,
     Decoded,
-    Plan,
-    Ros1Bag,
     assemble,
     concat,
-    db3_batch,
-    decode,
     fall_back,
-    make_plan,
-    mcap_batches,
+    log,
     resolve_decoder,
-    ros1_typestore,
 )
+from yawq.io.bulk.mcap_index import mcap_batches
+from yawq.io.bulk.ros1_index import Ros1Bag, ros1_typestore
+from yawq.io.bulk.ros2_db3 import db3_batch
 from yawq.io.messages import (
     SeriesCollector,
     check_clock,
@@ -58,8 +55,6 @@ from yawq.io.messages import (
     selects,
 )
 from yawq.io.raw import FieldRequest, LogChannel, LogInventory, RawSeries, TopicInfo
-
-log = logging.getLogger("yawq.io.bulk")
 
 _ROS1_MAGIC = b"#ROSBAG V2.0\n"
 _SQLITE_MAGIC = b"SQLite format 3\x00"
