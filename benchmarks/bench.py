@@ -173,7 +173,7 @@ def case_parquet(n: int, repeat: int, work: Path) -> dict[str, Any]:
 
 
 def _make_messages(m: int, fmt: str, work: Path) -> Path:
-    from yawq.io.msgwrite import TopicData, write_message_log
+    from yawq.samples.msgwrite import TopicData, write_message_log
 
     suffix = {"mcap-ros2": ".mcap", "ros1bag": ".bag", "ros2bag-sqlite3": ""}[fmt]
     path = work / f"twist_{m}_{fmt}{suffix}"

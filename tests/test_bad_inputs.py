@@ -37,9 +37,9 @@ from mcap.writer import CompressionType, Writer
 from typer.testing import CliRunner
 
 from yawq.cli import app
-from yawq.io.msgwrite import TopicData, write_message_log
 from yawq.io.writers import write_log
 from yawq.samples import MESSAGE_MAP, map_toml, message_topics, write_message_sample
+from yawq.samples.msgwrite import TopicData, write_message_log
 
 from .conftest import sim, vehicle_toml
 

@@ -18,9 +18,9 @@ from yawq.io.bulk import core as bulk_core
 from yawq.io.bulk import ros2_db3
 from yawq.io.bulk.core import BulkUnavailableError, resolve_decoder
 from yawq.io.mcap_log import read_mcap
-from yawq.io.msgwrite import TopicData, write_message_log
 from yawq.io.raw import FieldRequest, RawSeries
 from yawq.io.ros_bag import read_bag
+from yawq.samples.msgwrite import TopicData, write_message_log
 
 from .test_message_io import TYPES, make_topics
 

@@ -21,10 +21,10 @@ from typer.testing import CliRunner
 
 from yawq import measures
 from yawq.cli import app
-from yawq.io.msgwrite import write_message_log
 from yawq.io.writers import write_log
 from yawq.pipeline import Options, analyse
 from yawq.samples import MESSAGE_MAP, map_toml, message_topics
+from yawq.samples.msgwrite import write_message_log
 from yawq.signals import Signals
 
 from .conftest import sim, vehicle_toml

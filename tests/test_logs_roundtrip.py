@@ -13,11 +13,11 @@ from typer.testing import CliRunner
 
 from yawq.cli import app
 from yawq.io.mapping import parse_channel_map
-from yawq.io.msgwrite import write_message_log
 from yawq.io.readers import read_log
 from yawq.io.writers import write_log
 from yawq.pipeline import analyse
 from yawq.samples import EPOCH_NS, MESSAGE_MAP, message_topics, write_message_sample
+from yawq.samples.msgwrite import write_message_log
 from yawq.signals import Series, align
 
 from .conftest import nan_equal, sim

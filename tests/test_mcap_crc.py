@@ -22,10 +22,10 @@ from typer.testing import CliRunner
 from yawq.cli import app
 from yawq.errors import InputError
 from yawq.io.mcap_log import read_mcap
-from yawq.io.msgwrite import write_message_log
 from yawq.io.raw import FieldRequest
 from yawq.io.readers import read_log
 from yawq.samples import MESSAGE_MAP, message_topics
+from yawq.samples.msgwrite import write_message_log
 
 from .test_bad_inputs import CAR_MAP, S1K, V
 

@@ -14,9 +14,9 @@ from mcap.writer import CompressionType, Writer
 
 from yawq.errors import InputError, UsageError
 from yawq.io.mcap_log import inventory_mcap, mcap_metadata, read_mcap
-from yawq.io.msgwrite import FORMATS, TopicData, write_message_log
 from yawq.io.raw import FieldRequest, RawSeries
 from yawq.io.ros_bag import bag_metadata, inventory_bag, read_bag
+from yawq.samples.msgwrite import FORMATS, TopicData, write_message_log
 
 N = 300
 T0 = 1_700_000_000_123_456_789

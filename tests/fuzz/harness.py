@@ -27,10 +27,10 @@ import numpy as np
 from yawq.batch import RunConfig, prepare, run_one
 from yawq.errors import YawqError
 from yawq.inspect import inspect_log
-from yawq.io.msgwrite import write_message_log
 from yawq.io.writers import annotated_table, write_log
 from yawq.report import markdown
 from yawq.samples import MESSAGE_MAP, map_toml, message_topics, table1_vehicle, vehicle_toml
+from yawq.samples.msgwrite import write_message_log
 from yawq.sim import Manoeuvre, simulate
 
 #: one execution taking longer than this is a finding (a hang or a blow-up)

@@ -861,7 +861,7 @@ def _custom_metadata(bag: _Bag) -> dict[str, dict[str, str]]:
 def bag_metadata(path: str | Path) -> dict[str, dict[str, str]]:
     """Metadata of a ROS 2 bag from metadata.yaml ``custom_data`` ({} for ROS 1 bags).
 
-    Values that are JSON objects of strings (as :mod:`yawq.io.msgwrite` writes
+    Values that are JSON objects of strings (as :mod:`yawq.samples.msgwrite` writes
     them) become records under their key; other entries are gathered under
     ``custom_data``.
     """

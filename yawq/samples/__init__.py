@@ -5,6 +5,9 @@ Table 1: m = 1300 kg, I_zz = 2000 kg m², a = 1.2 m, b = 1.4 m,
 C_f = 52 500 N/rad, C_r = 60 000 (under), 45 000 (neutral), 30 000 (over),
 U = 10 m/s, 0.02 rad step steer, and a 0.5 Hz sine of the same amplitude.
 Tables 2 / 3: the under / over vehicle with I_zz = 1280, 1600, 2000 kg m².
+
+:mod:`yawq.samples.msgwrite` writes the message logs (MCAP, ROS bags) of the samples
+and of the test fixtures; the readers never import it.
 """
 
 from __future__ import annotations
@@ -14,11 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .io.msgwrite import TopicData, write_message_log
-from .io.writers import write_log
-from .signals import Signals
-from .sim import Manoeuvre, simulate
-from .vehicle import Vehicle
+from ..io.writers import write_log
+from ..signals import Signals
+from ..sim import Manoeuvre, simulate
+from ..vehicle import Vehicle
+from .msgwrite import TopicData, write_message_log
 
 CR = {"under": 60000.0, "neutral": 45000.0, "over": 30000.0}
 IZZ = (1280.0, 1600.0, 2000.0)
