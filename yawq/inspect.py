@@ -18,8 +18,8 @@ import numpy as np
 from .errors import InputError, YawqError
 from .io.mapping import ChannelSpec, parse_channel_map
 from .io.raw import LogInventory
-from .io.readers import detect_format, read_log
-from .io.tabular import column_f64, read_csv_table, read_parquet_table
+from .io.readers import TableInventory, detect_format, get_reader, read_log
+from .io.tabular import column_f64
 from .io.timebase import table_time
 from .plausibility import check
 
@@ -127,9 +127,9 @@ def inspect_messages(inv: LogInventory) -> dict[str, Any]:
     }
 
 
-def inspect_table(path: str, fmt: str) -> dict[str, Any]:
-    """The inspect report of a CSV or Parquet log."""
-    table = read_csv_table(path) if fmt == "csv" else read_parquet_table(path)[0]
+def inspect_table(inv: TableInventory) -> dict[str, Any]:
+    """The inspect report of a tabular log (CSV, Parquet)."""
+    path, fmt, table = inv.path, inv.format, inv.table
     cols = []
     pairs: list[tuple[int, str, dict[str, Any]]] = []
     for name in table.column_names:
@@ -160,25 +160,18 @@ def inspect_table(path: str, fmt: str) -> dict[str, Any]:
 def inspect_log(path: str) -> dict[str, Any]:
     """Inspect any supported log, with plausibility warnings under the suggested map."""
     fmt = detect_format(path)
-    if fmt in ("csv", "parquet"):
-        info = inspect_table(path, fmt)
-    elif fmt == "mcap":
-        from .io.mcap_log import inventory_mcap
-
-        info = inspect_messages(inventory_mcap(path))
-    else:
-        from .io.ros_bag import inventory_bag
-
-        info = inspect_messages(inventory_bag(path))
-    info["warnings"] += _plausibility(path, fmt, info["suggested_map"])
+    inv = get_reader(fmt).inventory(path)
+    messages = isinstance(inv, LogInventory)
+    info = inspect_messages(inv) if isinstance(inv, LogInventory) else inspect_table(inv)
+    info["warnings"] += _plausibility(path, fmt, info["suggested_map"], messages)
     return info
 
 
-def _plausibility(path: str, fmt: str, suggested: dict[str, Any]) -> list[str]:
+def _plausibility(path: str, fmt: str, suggested: dict[str, Any], messages: bool) -> list[str]:
     """Plausibility warnings of the log read with the suggested map (none if unreadable)."""
     try:
         cmap = parse_channel_map(suggested["channels"], None, "suggested map")
-        if fmt not in ("csv", "parquet") and not cmap.channels:
+        if messages and not cmap.channels:
             return []
         return check(read_log(path, fmt, cmap).signals)
     except YawqError:

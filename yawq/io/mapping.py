@@ -191,3 +191,10 @@ def load_channel_map(path: str | Path) -> ChannelMap:
     ):
         raise InputError("[channels] and [align] must be tables", path)
     return parse_channel_map(data.get("channels", {}), data.get("align"), path)
+
+
+def embedded_channel_map(d: dict[str, Any] | None, source: str) -> ChannelMap | None:
+    """The channel map a log carries (``{"channels": ..., "align": ...}``), or None."""
+    if not d:
+        return None
+    return parse_channel_map(d.get("channels", {}), d.get("align"), f"{source} (embedded map)")

@@ -1,0 +1,96 @@
+"""What the message-log formats share: the channel map names topics and fields, the
+format's backend reads them as :class:`~yawq.io.raw.RawSeries`, and the series are
+aligned on one time base.
+
+A backend is two functions: ``read(path, requests, warnings=..., **options)``
+returning ``{FieldRequest: RawSeries}`` and ``metadata(path)`` returning
+``{name: {key: value}}`` (the vehicle and map are under ``yawq``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from yawq.errors import InputError
+from yawq.io.mapping import ChannelMap, embedded_channel_map
+from yawq.io.protocol import LoadedLog
+from yawq.io.raw import FieldRequest, LogInventory, RawSeries
+from yawq.io.tabular import embedded_json
+from yawq.signals import Series, align
+
+RawReader = Callable[..., dict[FieldRequest, RawSeries]]
+MetadataReader = Callable[[str], dict[str, Any]]
+
+
+class MessageLogReader:
+    """A message-log format; subclasses provide :meth:`backend` and :meth:`inventory`."""
+
+    name = ""
+    suffixes: tuple[str, ...] = ()
+    magic: tuple[bytes, ...] = ()
+    reads_bytes = False
+
+    def claims_folder(self, path: Path) -> bool:
+        return False
+
+    def backend(self) -> tuple[RawReader, MetadataReader]:
+        """The functions reading the requested fields and the log's metadata."""
+        raise NotImplementedError
+
+    def read_options(self, salvage: bool) -> dict[str, Any]:
+        """Extra keyword arguments of the backend's read function."""
+        return {}
+
+    def inventory(self, path: str) -> LogInventory:
+        raise NotImplementedError
+
+    def read(
+        self,
+        path: str,
+        channel_map: ChannelMap | None,
+        *,
+        fallback_map: ChannelMap | None = None,
+        sort_time: bool = False,
+        data: bytes | None = None,
+        salvage: bool = False,
+    ) -> LoadedLog:
+        reader, meta_reader = self.backend()
+        metadata: dict[str, Any] = meta_reader(path)
+        emb = metadata.get("yawq", {})
+        vehicle = embedded_json(emb, "vehicle", path)
+        emb_map = embedded_json(emb, "channels", path)
+        cmap = channel_map or embedded_channel_map(emb_map, path) or fallback_map
+        if cmap is None or not cmap.is_message_map:
+            raise InputError(
+                "a message log needs a channel map naming topics and fields "
+                "(--map FILE, [channels] in the vehicle file or in a <log>.toml beside the log; "
+                "`yawq inspect` suggests one)",
+                path,
+            )
+        specs = {name: s for name, s in cmap.channels.items() if name != "time"}
+        no_topic = [n for n, s in specs.items() if not s.topic]
+        if no_topic:
+            raise InputError(
+                f"channel map entries without a topic: {', '.join(no_topic)}", cmap.source
+            )
+        requests = {
+            name: FieldRequest(s.topic or "", s.field, s.time, s.type or "", s.channel_id)
+            for name, s in specs.items()
+        }
+        warnings: list[str] = []
+        raw = reader(path, list(requests.values()), warnings=warnings, **self.read_options(salvage))
+        series = {}
+        clocks = {}
+        for name, req in requests.items():
+            rs = raw[req]
+            series[name] = Series(rs.t_ns, rs.values * specs[name].factor)
+            clocks[name] = rs.clock_used
+        a = cmap.align
+        signals = align(series, path, a.rate_hz, a.base, a.max_gap_s)
+        signals.warnings[:0] = warnings
+        signals.provenance["reader"] = self.name
+        signals.provenance["map"] = cmap.to_dict()
+        signals.provenance["clocks"] = clocks
+        return LoadedLog(signals, self.name, vehicle, emb_map, metadata)
