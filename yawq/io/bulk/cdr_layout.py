@@ -370,7 +370,7 @@ def _find_stamp(
     for path in _STAMP_PATHS:
         typ: str | None = msgtype
         for part in path:
-            fields = dict(defs[typ][1]) if typ in defs else {}
+            fields = dict(defs[typ][1]) if typ is not None and typ in defs else {}
             node = fields.get(part)
             typ = node[1] if node is not None and node[0] == Nodetype.NAME else None
             if typ is None:

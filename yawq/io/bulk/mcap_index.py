@@ -182,7 +182,7 @@ def read_chunk_header(view: memoryview) -> Chunk:
     """
     stream = _ViewStream(view)
     try:
-        chunk = Chunk.read(ReadDataStream(stream))  # type: ignore[arg-type]
+        chunk: Chunk = Chunk.read(ReadDataStream(stream))  # type: ignore[arg-type]
     except Exception:
         raise BulkUnavailableError("chunk record is inconsistent") from None
     if stream.short:

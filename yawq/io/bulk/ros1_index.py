@@ -151,10 +151,10 @@ class Ros1Bag:
                 raise BulkUnavailableError("damaged chunk info")
             (pos,) = struct.unpack("<Q", head["chunk_pos"])
             count = _u32(head, "count")
-            data = f.read(dl)
-            if len(data) != dl or dl != 8 * count:
+            info = f.read(dl)
+            if len(info) != dl or dl != 8 * count:
                 raise BulkUnavailableError("damaged chunk info")
-            pairs = np.frombuffer(data, dtype="<u4").reshape(-1, 2)
+            pairs = np.frombuffer(info, dtype="<u4").reshape(-1, 2)
             self.chunks.append(Ros1Chunk(int(pos), {int(a): int(b) for a, b in pairs.tolist()}))
 
     def message_counts(self) -> dict[int, int]:
@@ -220,7 +220,8 @@ def _ros1_decompress(data: bytes, compression: str) -> bytes:
     if compression == "lz4":
         import lz4.frame
 
-        return lz4.frame.decompress(data)
+        out: bytes = lz4.frame.decompress(data)
+        return out
     if compression == "bz2":
         import bz2
 
