@@ -683,7 +683,7 @@ def test_db3_direct_path_leaves_errors_to_anyreader(
     import shutil
     import sqlite3
 
-    from yawq.io import ros_bag
+    from yawq.io import ros2_direct, ros_bag
 
     folder = tmp_path / "bag"
     shutil.copytree(logs[("ros2bag-sqlite3", "none")], folder)
@@ -703,16 +703,16 @@ def test_db3_direct_path_leaves_errors_to_anyreader(
     for path in (folder, db3):
         for reqs, problem in cases:
             by_topic = {r.topic: [r] for r in reqs}
-            assert ros_bag._db3_direct(ros_bag._resolve(path, [])[0], by_topic) is None
+            assert ros2_direct.db3_direct(ros_bag._resolve(path, [])[0], by_topic) is None
             for decoder in ("auto", "library"):
                 with pytest.raises(InputError) as err:
                     read_bag(path, reqs, decoder=decoder)
                 assert problem in str(err.value)
     by_topic = {"/f32": [FieldRequest("/f32", "data")]}
-    assert ros_bag._db3_direct(folder, by_topic) is not None
-    assert ros_bag._db3_direct(logs[("ros2bag-mcap", "none")], by_topic) is None
+    assert ros2_direct.db3_direct(folder, by_topic) is not None
+    assert ros2_direct.db3_direct(logs[("ros2bag-mcap", "none")], by_topic) is None
     meta = folder / "metadata.yaml"
     text = meta.read_text()
     assert "compression_mode: ''" in text
     meta.write_text(text.replace("compression_mode: ''", "compression_mode: message"))
-    assert ros_bag._db3_direct(folder, by_topic) is None  # AnyReader decompresses
+    assert ros2_direct.db3_direct(folder, by_topic) is None  # AnyReader decompresses

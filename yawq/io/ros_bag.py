@@ -28,18 +28,17 @@ import contextlib
 import json
 from collections.abc import Iterator
 from pathlib import Path
-from types import SimpleNamespace
 from typing import Any
 
 from yawq.errors import InputError
-from yawq.io.bulk.cdr_layout import Plan, decode, make_plan
+from yawq.io.bag_types import fill_types, plan_topic, short
+from yawq.io.bulk.cdr_layout import Plan, decode
 from yawq.io.bulk.core import (
     BulkUnavailableError,
     Decoded,
     assemble,
     concat,
     fall_back,
-    log,
     resolve_decoder,
 )
 from yawq.io.bulk.mcap_index import mcap_batches
@@ -55,15 +54,11 @@ from yawq.io.messages import (
     selects,
 )
 from yawq.io.raw import FieldRequest, LogChannel, LogInventory, RawSeries, TopicInfo
+from yawq.io.ros2_direct import db3_direct, storage_owner
 
 _ROS1_MAGIC = b"#ROSBAG V2.0\n"
 _SQLITE_MAGIC = b"SQLite format 3\x00"
 _MCAP_MAGIC = b"\x89MCAP0\r\n"
-
-
-def _short(exc: BaseException) -> str:
-    text = " ".join(str(exc).split()) or type(exc).__name__
-    return text if len(text) <= 200 else text[:197] + "..."
 
 
 def _head(p: Path, n: int) -> bytes:
@@ -113,51 +108,6 @@ def _resolve(path: str | Path, notes: list[str]) -> tuple[Path, bool]:
     )
 
 
-def _closure(fielddefs: dict[str, Any], name: str) -> dict[str, Any]:
-    from rosbags.interfaces import Nodetype
-
-    out: dict[str, Any] = {}
-    todo = [name]
-    while todo:
-        typ = todo.pop()
-        if typ in out or typ not in fielddefs:
-            continue
-        out[typ] = fielddefs[typ]
-        for _f, (node, arg) in fielddefs[typ][1]:
-            if node in (Nodetype.ARRAY, Nodetype.SEQUENCE):
-                node, arg = arg[0]
-            if node == Nodetype.NAME:
-                todo.append(arg)
-    return out
-
-
-def fill_types(store: Any, msgtypes: set[str], ros1: bool) -> dict[str, str]:
-    """Register the types in ``msgtypes`` that ``store`` lacks from yawq's known types.
-
-    Returns ``{msgtype: why}`` for the types that stay undecodable.
-    """
-    unknown: dict[str, str] = {}
-    missing = msgtypes - set(store.fielddefs)
-    if not missing:
-        return unknown
-    fallback = make_typestore(1 if ros1 else 2)
-    add: dict[str, Any] = {}
-    for typ in sorted(missing):
-        if typ not in fallback.fielddefs:
-            unknown[typ] = f"type {typ} is not defined in the bag and is not a known type"
-            continue
-        add.update(
-            {k: v for k, v in _closure(fallback.fielddefs, typ).items() if k not in store.fielddefs}
-        )
-    if add:
-        try:
-            store.register(add)
-        except Exception as exc:  # conflicting definitions etc.
-            for typ in missing:
-                unknown.setdefault(typ, f"cannot register type {typ}: {_short(exc)}")
-    return unknown
-
-
 class _Bag:
     """An open AnyReader plus what yawq needs around it."""
 
@@ -191,7 +141,7 @@ class _Bag:
             raise
         except Exception as exc:  # damaged storage of every kind
             raise InputError(
-                f"damaged bag: cannot read messages ({_short(exc)})", self.path
+                f"damaged bag: cannot read messages ({short(exc)})", self.path
             ) from None
 
     def decode(self, raw: bytes, connection: Any, index: int) -> Any:
@@ -202,7 +152,7 @@ class _Bag:
             return self.reader.deserialize(raw, typ)
         except Exception as exc:  # deserializer errors of every kind
             raise InputError(
-                f"topic {connection.topic}: cannot decode message {index} as {typ}: {_short(exc)}",
+                f"topic {connection.topic}: cannot decode message {index} as {typ}: {short(exc)}",
                 self.path,
             ) from None
 
@@ -222,7 +172,7 @@ def _open(path: str | Path) -> Iterator[_Bag]:
     except Exception as exc:  # rosbags/apsw/yaml errors of every kind
         what = "ROS 1 bag" if ros1 else "ROS 2 bag"
         raise InputError(
-            f"cannot open {what}: damaged or truncated ({_short(exc)})", shown
+            f"cannot open {what}: damaged or truncated ({short(exc)})", shown
         ) from None
     try:
         yield _Bag(reader, shown, ros1, notes)
@@ -263,7 +213,7 @@ def read_bag(
     p, ros1 = _resolve(path, notes)
     done: dict[str, Decoded] = {}
     if not ros1 and mode != "library":
-        direct = _db3_direct(p, by_topic)
+        direct = db3_direct(p, by_topic)
         if direct is not None:
             found.extend(notes)
             result = assemble(requests, {}, direct, found)
@@ -350,20 +300,6 @@ def _collect_library(
     return collectors
 
 
-def _plan(store: Any, msgtype: str | None, reqs: list[FieldRequest], ros1: bool) -> Plan:
-    if not msgtype:
-        raise BulkUnavailableError("the topic's connections differ in type")
-    if any(r.clock == "publish" for r in reqs):
-        raise BulkUnavailableError("publish clock requested")
-    return make_plan(
-        store.fielddefs,
-        msgtype,
-        [r.field for r in reqs],
-        cdr=not ros1,
-        want_stamp=any(r.clock == "header" for r in reqs),
-    )
-
-
 def _ros1_bulk(
     p: Path, shown: Path, by_topic: dict[str, list[FieldRequest]], mode: str
 ) -> dict[str, Decoded]:
@@ -391,7 +327,7 @@ def _ros1_bulk(
                     typ = types.pop() if len(types) == 1 else None
                     if typ in unknown:
                         raise BulkUnavailableError(unknown[typ])
-                    plans[topic] = _plan(store, typ, reqs, True)
+                    plans[topic] = plan_topic(store, typ, reqs, True)
                 except BulkUnavailableError as exc:
                     fall_back(mode, f"{shown}: topic {topic}", exc)
                     continue
@@ -423,43 +359,21 @@ def _ros2_bulk(bag: _Bag, by_topic: dict[str, list[FieldRequest]], mode: str) ->
                 raise BulkUnavailableError("several connections on the topic")
             if any(c.ext.serialization_format != "cdr" for c in topics[topic].connections):
                 raise BulkUnavailableError("not CDR")
-            plans[topic] = _plan(store, topics[topic].msgtype, reqs, False)
+            plans[topic] = plan_topic(store, topics[topic].msgtype, reqs, False)
         except BulkUnavailableError as exc:
             fall_back(mode, f"{bag.path}: topic {topic}", exc)
     if not plans:
         return {}
     parts: dict[str, list[Decoded]] = {t: [] for t in plans}
     try:
-        (reader,) = bag.reader.readers
-        top = reader.storage
-        storages = getattr(top, "storages", None)
-        direct = storages is None
-        if direct:
-            storages = [top]
-        meta = getattr(top, "metadata", None)
-        if getattr(meta, "compression_mode", None) == "message":
-            raise BulkUnavailableError("messages are compressed one by one")
+        storages, direct = _storages(bag)
         wanted = [c for t in plans for c in topics[t].connections]
         for storage in storages:
-            owner = _storage_owner(storage, wanted, direct)
+            owner = storage_owner(storage.connections, wanted, direct)
             if not owner:
                 continue
             sub = {owner[k]: plans[owner[k]] for k in owner}
-            if hasattr(storage, "dbconn"):
-                done, failed = decode([db3_batch(storage.dbconn, owner)], sub)
-            elif hasattr(storage, "chunks"):
-                if not storage.chunks:
-                    raise BulkUnavailableError("mcap storage without chunk index")
-                ids: dict[str, list[int]] = {}
-                for cid, topic in owner.items():
-                    ids.setdefault(topic, []).append(cid)
-                with Path(storage.path).open("rb") as f:
-                    batches = mcap_batches(
-                        f, storage.chunks, ids, check_crc=True, unindexed="skip", chunk_window=True
-                    )
-                    done, failed = decode(batches, sub, time_order=True)
-            else:
-                raise BulkUnavailableError(f"unknown storage {type(storage).__name__}")
+            done, failed = _decode_storage(storage, owner, sub)
             for topic, exc in failed.items():
                 fall_back(mode, f"{bag.path}: topic {topic}", exc)
                 plans.pop(topic, None)
@@ -482,284 +396,44 @@ def _ros2_bulk(bag: _Bag, by_topic: dict[str, list[FieldRequest]], mode: str) ->
     return out
 
 
-def _db3_direct(p: Path, by_topic: dict[str, list[FieldRequest]]) -> dict[str, Decoded] | None:
-    """Bulk-decode the topics of a single-file sqlite3 ROS 2 bag without rosbags' reader.
+def _storages(bag: _Bag) -> tuple[list[Any], bool]:
+    """The storage files of an open ROS 2 bag, and whether the bag is one bare storage file.
 
-    rosbags' ``Sqlite3Reader`` counts the messages of every topic and the
-    time range of the bag (two full scans) while opening it; this reads only
-    the ``topics`` and ``message_definitions`` tables and builds the same
-    connections and typestore as ``AnyReader``. It returns None (the caller
-    then takes the AnyReader path, which gives the same results, errors and
-    fallbacks as before) for anything it cannot do exactly like that path: a
-    missing/empty topic, an undecodable type, a topic the bulk decoder cannot
-    plan, several storage files, compression, an unusual metadata.yaml or
-    database, a hash mismatch...
+    rosbags has no public API for a storage file's raw rows or chunk index, so this
+    and :func:`_decode_storage` are the only places that read its reader's
+    internals: ``AnyReader.readers``, ``Reader.storage`` (a rosbags
+    ``ReaderProtocol``), a ``DirectoryReader``'s ``storages``,
+    ``Sqlite3Reader.dbconn`` and ``McapReader.chunks`` / ``.path``.
     """
-    if any(r.clock == "publish" for reqs in by_topic.values() for r in reqs):
-        return None
-    try:
-        if p.is_dir():
-            folder = _db3_folder(p)
-            if folder is None:
-                return None
-            db3, meta_conns = folder
-        elif p.suffix.lower() == ".db3":
-            db3, meta_conns = p, None
-        else:
-            return None
-        return _db3_direct_read(db3, meta_conns, by_topic)
-    except Exception as exc:  # anything at all: the AnyReader path judges it
-        log.debug("%s: direct sqlite3 read not possible (%s)", p, _short(exc))
-        return None
+    (reader,) = bag.reader.readers
+    top = reader.storage
+    storages = getattr(top, "storages", None)
+    direct = storages is None
+    if storages is None:
+        storages = [top]
+    if reader.compression_mode == "message":
+        raise BulkUnavailableError("messages are compressed one by one")
+    return list(storages), direct
 
 
-def _db3_folder(p: Path) -> tuple[Path, list[Any]] | None:
-    """The storage file and the connections of a bag folder, as rosbags' DirectoryReader reads them.
-
-    None unless the metadata says: one sqlite3 storage file, no compression, CDR only.
-    """
-    from pathlib import PurePath
-
-    from rosbags.interfaces import (
-        Connection,
-        ConnectionExtRosbag2,
-        MessageDefinition,
-        MessageDefinitionFormat,
-    )
-    from rosbags.rosbag2.metadata import parse_qos
-    from ruamel.yaml import YAML
-
-    dct = YAML(typ="safe").load((p / "metadata.yaml").read_text())
-    metadata = dct["rosbag2_bagfile_information"]
-    if metadata["version"] > 9:
-        return None
-    paths = [p / PurePath(x).name for x in metadata["relative_file_paths"]]
-    if len(paths) != 1 or not paths[0].is_file():
-        return None
-    if metadata["storage_identifier"] != "sqlite3":
-        return None
-    mode = metadata.get("compression_mode", "").lower()
-    if mode and mode != "none":
-        return None
-    none = MessageDefinition(MessageDefinitionFormat.NONE, "")
-    conns = [
-        Connection(
-            idx + 1,
-            x["topic_metadata"]["name"],
-            x["topic_metadata"]["type"],
-            none,
-            x["topic_metadata"].get("type_description_hash", ""),
-            x["message_count"],
-            ConnectionExtRosbag2(
-                x["topic_metadata"]["serialization_format"],
-                parse_qos(x["topic_metadata"].get("offered_qos_profiles", [])),
-            ),
-            None,
-        )
-        for idx, x in enumerate(metadata["topics_with_message_count"])
-    ]
-    if any(c.ext.serialization_format != "cdr" for c in conns):
-        return None
-    # keys and values rosbags requires (it fails on them otherwise)
-    int(metadata["duration"]["nanoseconds"])
-    int(metadata["starting_time"]["nanoseconds_since_epoch"])
-    int(metadata["message_count"])
-    metadata.get("files", [])[:]
-    return paths[0], conns
-
-
-def _db3_truncated(db3: Path) -> bool:
-    """The SQLite header promises more pages than the file holds."""
-    with db3.open("rb") as f:
-        head = f.read(100)
-    if len(head) < 100:
-        return True
-    page = int.from_bytes(head[16:18], "big")
-    page = 65536 if page == 1 else page
-    pages = int.from_bytes(head[28:32], "big")
-    if head[24:28] != head[92:96] or not pages:
-        return False  # header size not valid: SQLite uses the file size
-    return page * pages > db3.stat().st_size
-
-
-def _db3_direct_read(
-    db3: Path, meta_conns: list[Any] | None, by_topic: dict[str, list[FieldRequest]]
-) -> dict[str, Decoded] | None:
-    import apsw
-    from rosbags.interfaces import (
-        Connection,
-        ConnectionExtRosbag2,
-        MessageDefinition,
-        MessageDefinitionFormat,
-    )
-    from rosbags.rosbag2.metadata import parse_qos
-
-    if _db3_truncated(db3):
-        return None
-    dbconn = apsw.Connection(
-        f"file:{db3}?immutable=1", flags=apsw.SQLITE_OPEN_READONLY | apsw.SQLITE_OPEN_URI
-    )
-    try:
-        cur = dbconn.cursor()
-        # the schema detection and queries of rosbags' Sqlite3Reader, minus the counts
-        (tables,) = cur.execute(
-            "SELECT count(*) FROM sqlite_master "
-            "WHERE type='table' AND name IN ('messages', 'topics')"
-        ).fetchone()
-        if tables != 2:
-            return None
-        if cur.execute("PRAGMA table_info(schema)").fetchall():
-            (schema,) = cur.execute("SELECT schema_version FROM schema").fetchone() or (-1,)
-        elif any(x[1] == "offered_qos_profiles" for x in cur.execute("PRAGMA table_info(topics)")):
-            schema = 2
-        else:
-            schema = 1
-        fmtmap = {"ros2msg": MessageDefinitionFormat.MSG, "ros2idl": MessageDefinitionFormat.IDL}
-        msgdefs: dict[str, Any] = {}
-        if schema >= 4:
-            for name, encoding, text in cur.execute(
-                "SELECT topic_type, encoding, encoded_message_definition "
-                "FROM message_definitions ORDER BY id"
-            ):
-                if name not in msgdefs:
-                    msgdefs[name] = MessageDefinition(fmtmap[encoding], text)
-        none = MessageDefinition(MessageDefinitionFormat.NONE, "")
-        cols = "id, name, type, serialization_format"
-        if schema >= 2:
-            cols += ", offered_qos_profiles"
-        if schema >= 4:
-            cols += ", type_description_hash"
-        storage: list[Any] = []
-        for row in cur.execute(f"SELECT {cols} FROM topics ORDER BY id"):
-            cid, topic, msgtype, fmt = row[:4]
-            storage.append(
-                Connection(
-                    cid,
-                    topic,
-                    msgtype,
-                    msgdefs.get(msgtype, none),
-                    row[5] if schema >= 4 else "",
-                    -1,  # not counted
-                    ConnectionExtRosbag2(fmt, parse_qos(row[4]) if schema >= 2 else []),
-                    None,
-                )
+def _decode_storage(
+    storage: Any, owner: dict[int, str], plans: dict[str, Plan]
+) -> tuple[dict[str, Decoded], dict[str, BulkUnavailableError]]:
+    """Bulk-decode the ``owner`` connections (storage id -> topic) of one storage file."""
+    if hasattr(storage, "dbconn"):
+        return decode([db3_batch(storage.dbconn, owner)], plans)
+    if hasattr(storage, "chunks"):
+        if not storage.chunks:
+            raise BulkUnavailableError("mcap storage without chunk index")
+        ids: dict[str, list[int]] = {}
+        for cid, topic in owner.items():
+            ids.setdefault(topic, []).append(cid)
+        with Path(storage.path).open("rb") as f:
+            batches = mcap_batches(
+                f, storage.chunks, ids, check_crc=True, unindexed="skip", chunk_window=True
             )
-        if len({c.id for c in storage}) != len(storage):
-            return None  # rosbags groups rows by topic id
-        if meta_conns is None:
-            conns = storage
-        else:
-            conns = []
-            for c in meta_conns:
-                msgdef = next(
-                    (
-                        y.msgdef
-                        for y in storage
-                        if y.msgtype == c.msgtype
-                        and y.msgdef.format != MessageDefinitionFormat.NONE
-                    ),
-                    None,
-                )
-                conns.append(c._replace(msgdef=msgdef) if msgdef else c)
-        store = _ros2_typestore(conns)
-        if store is None:
-            return None
-        unknown = fill_types(store, {c.msgtype for c in conns}, False)
-        plans: dict[str, Plan] = {}
-        wanted: list[Any] = []
-        for topic, reqs in by_topic.items():
-            tconns = [c for c in conns if c.topic == topic]
-            types = {c.msgtype for c in tconns}
-            if len(tconns) != 1 or types & set(unknown):
-                return None  # AnyReader's path reports (or picks) several connections
-            if not selects(reqs[0], tconns[0].id, tconns[0].msgtype):
-                return None
-            if meta_conns is not None and not sum(c.msgcount for c in tconns):
-                return None
-            if any(c.ext.serialization_format != "cdr" for c in tconns):
-                return None
-            try:
-                plans[topic] = _plan(store, types.pop(), reqs, False)
-            except BulkUnavailableError:
-                return None
-            wanted.extend(tconns)
-        if not plans:
-            return None
-        if meta_conns is None:
-            owner = {c.id: c.topic for c in wanted}
-        else:
-            owner = _storage_owner(SimpleNamespace(connections=storage), wanted, False)
-        if set(owner.values()) != set(plans):
-            return None
-        batch = db3_batch(dbconn, owner)
-        if any(topic not in batch[1] or not batch[1][topic].starts.size for topic in plans):
-            return None  # an empty topic: the AnyReader path reports it
-        done, failed = decode([batch], plans)
-        if failed or set(done) != set(plans):
-            return None
-        return done
-    finally:
-        dbconn.close()
-
-
-def _ros2_typestore(conns: list[Any]) -> Any:
-    """The typestore AnyReader builds for ROS 2 ``conns`` (before yawq's fill-ins), or None.
-
-    None where AnyReader would fail (a definition that does not parse, a hash mismatch).
-    """
-    from rosbags.interfaces import MessageDefinitionFormat
-    from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
-
-    typs: dict[str, Any] = {}
-    digests: dict[str, str] = {}
-    try:
-        if conns:
-            definitions = [c for c in conns if c.msgdef.format != MessageDefinitionFormat.NONE]
-            if definitions:
-                for c in definitions:
-                    if c.msgdef.format == MessageDefinitionFormat.MSG:
-                        typs.update(get_types_from_msg(c.msgdef.data, c.msgtype))
-                    else:
-                        sep = "=" * 80 + "\n"
-                        if c.msgdef.data.startswith(f"{sep}IDL: "):
-                            for msgdef in c.msgdef.data.split(sep)[1:]:
-                                hdr, idl = msgdef.split("\n", 1)
-                                if not hdr.startswith("IDL: "):
-                                    return None
-                                typs.update(get_types_from_idl(idl))
-                        else:
-                            typs.update(get_types_from_idl(c.msgdef.data))
-                    if c.digest:
-                        digests[c.msgtype] = c.digest
-            else:
-                typs.update(make_typestore(2).fielddefs)
-        store = get_typestore(Stores.EMPTY)
-        store.register(typs)
-        for msgtype, digest in digests.items():
-            if store.hash_rihs01(msgtype) != digest:
-                return None
-    except Exception as exc:  # parse/registration errors: AnyReader reports them
-        log.debug("cannot build the bag's types directly (%s)", _short(exc))
-        return None
-    return store
-
-
-def _storage_owner(storage: Any, wanted: list[Any], direct: bool) -> dict[int, str]:
-    """Storage connection id -> topic for the wanted connections (as rosbags matches them)."""
-    if direct:
-        return {c.id: c.topic for c in wanted}
-    out: dict[int, str] = {}
-    for x in storage.connections:
-        for y in wanted:
-            if (
-                y.topic == x.topic
-                and y.msgtype == x.msgtype
-                and y.ext == x.ext
-                and (not x.digest or not y.digest or y.digest == x.digest)
-            ):
-                out[x.id] = y.topic
-                break
-    return out
+            return decode(batches, plans, time_order=True)
+    raise BulkUnavailableError(f"unknown storage {type(storage).__name__}")
 
 
 def inventory_bag(path: str | Path) -> LogInventory:
