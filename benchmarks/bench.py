@@ -17,7 +17,7 @@ Cases (targets in brackets, as ratios because shared machines are noisy):
   yawq's reader vs the per-message library decoder (``mcap_ros2``
   ``iter_decoded_messages``; rosbags ``deserialize_ros1`` / ``deserialize_cdr``)
   reading the same fields [≥ 8×]. The ``mcap`` case also reports the cost of
-  the CRC checks: ingest with them vs without (``mcap_log.CHECK_CRCS``), for
+  the CRC checks: ingest with them vs without (``mcap_scan.CHECK_CRCS``), for
   the chunk CRCs alone and with a stored data-section CRC (a second pass over
   the file) [reported, no target].
 
@@ -203,17 +203,17 @@ def _with_data_crc(path: Path) -> Path:
 
 def _crc_cost(path: Path, reqs: list[FieldRequest], repeat: int) -> dict[str, float]:
     """Ingest time with and without the CRC checks, and with a data-section CRC stored."""
-    from yawq.io import mcap_log
+    from yawq.io import mcap_log, mcap_scan
 
     data_crc = _with_data_crc(path)
     read = mcap_log.read_mcap
     t_on, _ = best(lambda: read(str(path), reqs, warnings=[]), repeat)
     t_data, _ = best(lambda: read(str(data_crc), reqs, warnings=[]), repeat)
-    mcap_log.CHECK_CRCS = False
+    mcap_scan.CHECK_CRCS = False
     try:
         t_off, _ = best(lambda: read(str(path), reqs, warnings=[]), repeat)
     finally:
-        mcap_log.CHECK_CRCS = True
+        mcap_scan.CHECK_CRCS = True
     return {
         "crc_off_s": t_off, "crc_chunks_s": t_on, "crc_chunks_and_data_s": t_data,
         "crc_chunks_cost": t_on / t_off, "crc_chunks_and_data_cost": t_data / t_off,
