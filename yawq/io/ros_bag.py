@@ -374,8 +374,8 @@ def _ros2_bulk(bag: _Bag, by_topic: dict[str, list[FieldRequest]], mode: str) ->
                 continue
             sub = {owner[k]: plans[owner[k]] for k in owner}
             done, failed = _decode_storage(storage, owner, sub)
-            for topic, exc in failed.items():
-                fall_back(mode, f"{bag.path}: topic {topic}", exc)
+            for topic, why in failed.items():
+                fall_back(mode, f"{bag.path}: topic {topic}", why)
                 plans.pop(topic, None)
                 parts.pop(topic, None)
             for topic, dec in done.items():
