@@ -14,12 +14,13 @@ import numpy as np
 import pytest
 
 from yawq.errors import InputError
-from yawq.io import bulk
-from yawq.io.bulk import BulkUnavailableError, resolve_decoder
+from yawq.io.bulk import core as bulk_core
+from yawq.io.bulk import ros2_db3
+from yawq.io.bulk.core import BulkUnavailableError, resolve_decoder
 from yawq.io.mcap_log import read_mcap
-from yawq.io.msgwrite import TopicData, write_message_log
 from yawq.io.raw import FieldRequest, RawSeries
 from yawq.io.ros_bag import read_bag
+from yawq.samples.msgwrite import TopicData, write_message_log
 
 from .test_message_io import TYPES, make_topics
 
@@ -167,7 +168,7 @@ def test_small_batches(
     fmt: str, logs: dict[tuple[str, str], Path], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """Many batches (time ordering across batch boundaries, concatenation)."""
-    monkeypatch.setattr(bulk, "BATCH_BYTES", 5000)
+    monkeypatch.setattr(bulk_core, "BATCH_BYTES", 5000)
     comp = {"mcap-ros2": "lz4", "ros1bag": "lz4", "ros2bag-mcap": "zstd"}.get(fmt, "none")
     compare(logs[(fmt, comp)], _requests(fmt))
 
@@ -470,7 +471,7 @@ def test_db3_row_fetch_fallback(
     logs: dict[tuple[str, str], Path], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """When SQLite's aggregates do not add up, rows are fetched one by one (same result)."""
-    monkeypatch.setattr(bulk, "_db3_aggregated", lambda *a: None)
+    monkeypatch.setattr(ros2_db3, "_db3_aggregated", lambda *a: None)
     compare(logs[("ros2bag-sqlite3", "none")], _requests("ros2bag-sqlite3"))
 
 
@@ -525,7 +526,7 @@ def test_decoder_switch(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None
     monkeypatch.setenv("YAWQ_DECODER", "library")
     assert resolve_decoder(None) == "library"
     assert resolve_decoder("bulk") == "bulk"
-    monkeypatch.setattr(bulk, "DEFAULT_DECODER", "bulk")
+    monkeypatch.setattr(bulk_core, "DEFAULT_DECODER", "bulk")
     monkeypatch.delenv("YAWQ_DECODER")
     assert resolve_decoder(None) == "bulk"
     with pytest.raises(ValueError, match="unknown decoder"):
@@ -682,7 +683,7 @@ def test_db3_direct_path_leaves_errors_to_anyreader(
     import shutil
     import sqlite3
 
-    from yawq.io import ros_bag
+    from yawq.io import ros2_direct, ros_bag
 
     folder = tmp_path / "bag"
     shutil.copytree(logs[("ros2bag-sqlite3", "none")], folder)
@@ -702,16 +703,16 @@ def test_db3_direct_path_leaves_errors_to_anyreader(
     for path in (folder, db3):
         for reqs, problem in cases:
             by_topic = {r.topic: [r] for r in reqs}
-            assert ros_bag._db3_direct(ros_bag._resolve(path, [])[0], by_topic) is None
+            assert ros2_direct.db3_direct(ros_bag._resolve(path, [])[0], by_topic) is None
             for decoder in ("auto", "library"):
                 with pytest.raises(InputError) as err:
                     read_bag(path, reqs, decoder=decoder)
                 assert problem in str(err.value)
     by_topic = {"/f32": [FieldRequest("/f32", "data")]}
-    assert ros_bag._db3_direct(folder, by_topic) is not None
-    assert ros_bag._db3_direct(logs[("ros2bag-mcap", "none")], by_topic) is None
+    assert ros2_direct.db3_direct(folder, by_topic) is not None
+    assert ros2_direct.db3_direct(logs[("ros2bag-mcap", "none")], by_topic) is None
     meta = folder / "metadata.yaml"
     text = meta.read_text()
     assert "compression_mode: ''" in text
     meta.write_text(text.replace("compression_mode: ''", "compression_mode: message"))
-    assert ros_bag._db3_direct(folder, by_topic) is None  # AnyReader decompresses
+    assert ros2_direct.db3_direct(folder, by_topic) is None  # AnyReader decompresses
