@@ -104,6 +104,7 @@ def derive(
 
 def _named(fn: Any, source: str, *args: Any) -> F64:
     try:
-        return fn(*args)
+        out: F64 = fn(*args)
+        return out
     except InputError as exc:
         raise InputError(exc.problem, source) from None

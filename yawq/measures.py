@@ -163,7 +163,8 @@ def q_ratio(eps_d_: ArrayLike, eps_n_: ArrayLike) -> F64:
 def q_reliable(eps_d_: ArrayLike, eps_n_: ArrayLike, min_abs_eps_n: float) -> NDArray[np.bool_]:
     """Where Q can be read as a ratio: |ε_n| ≥ ``min_abs_eps_n`` and ε_d, ε_n same sign."""
     ed, en = _f(eps_d_), _f(eps_n_)
-    return (np.abs(en) >= min_abs_eps_n) & (np.sign(ed) == np.sign(en))
+    ok: NDArray[np.bool_] = (np.abs(en) >= min_abs_eps_n) & (np.sign(ed) == np.sign(en))
+    return ok
 
 
 def q_s(

@@ -231,7 +231,9 @@ def _starts_at_step(sig: Signals) -> bool:
     if len(sig) < 10 or not (np.isfinite(d).all() and np.isfinite(r).all()):
         return False
     span = float(np.ptp(d))
-    return abs(d[0]) > 1e-3 and span <= 0.01 * abs(d[0]) and abs(r[0]) < 0.05 * np.max(np.abs(r))
+    return bool(
+        abs(d[0]) > 1e-3 and span <= 0.01 * abs(d[0]) and abs(r[0]) < 0.05 * np.max(np.abs(r))
+    )
 
 
 def analyse(signals: Signals, vehicle: Vehicle, options: Options | None = None) -> Result:

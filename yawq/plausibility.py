@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .arrays import F64
 from .filters import derivative
 from .signals import Signals
 
@@ -45,7 +46,8 @@ def _coarse_derivative(t: np.ndarray, x: np.ndarray) -> np.ndarray:
         stride = max(1, int((t.size - 1) / max(float(t[-1] - t[0]), 1e-12) // 100.0))
     if stride == 1:
         return derivative(t, x, 0.2)
-    return np.interp(t, t[::stride], derivative(t[::stride], x[::stride], 0.2))
+    out: F64 = np.interp(t, t[::stride], derivative(t[::stride], x[::stride], 0.2))
+    return out
 
 
 def _agree(x: np.ndarray, y: np.ndarray) -> float:

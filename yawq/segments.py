@@ -110,4 +110,5 @@ def debounce(
     take[take] &= run_code[src[take]] != UNDEFINED_CODE
     new = np.where(take, run_code[np.maximum(src, 0)], run_code)
     run_of_sample = np.cumsum(np.concatenate(([0], (codes[1:] != codes[:-1]).astype(np.int64))))
-    return new[run_of_sample].astype(np.int8)
+    merged: NDArray[np.int8] = new[run_of_sample].astype(np.int8)
+    return merged

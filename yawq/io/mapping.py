@@ -115,7 +115,7 @@ def parse_channel_map(
     src = str(source)
     specs: dict[str, ChannelSpec] = {}
     for name, body in channels.items():
-        check_keys({name: body}, CHANNELS, "channel", src)
+        check_keys({name: body}, set(CHANNELS), "channel", src)
         if isinstance(body, str):  # shorthand: u = "Speed"
             body = {"field": body}
         if not isinstance(body, dict):

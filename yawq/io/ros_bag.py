@@ -128,7 +128,8 @@ class _Bag:
 
     @property
     def topics(self) -> dict[str, Any]:
-        return self.reader.topics
+        topics: dict[str, Any] = self.reader.topics
+        return topics
 
     def topic_line(self) -> str:
         names = sorted(self.topics)

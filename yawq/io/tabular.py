@@ -163,13 +163,15 @@ def column_f64(table: pa.Table, col: str, source: str, what: str) -> np.ndarray:
     arr = table.column(col)
     typ = arr.type
     if pa.types.is_timestamp(typ) or pa.types.is_duration(typ):
-        return arr.cast(pa.int64()).to_numpy(zero_copy_only=False).astype(np.float64)
+        ints: np.ndarray = arr.cast(pa.int64()).to_numpy(zero_copy_only=False)
+        return ints.astype(np.float64)
     if pa.types.is_boolean(typ):
         raise InputError(
             f"column '{col}' ({what}) holds true/false, not numbers (type {typ})", source
         )
     if pa.types.is_integer(typ) or pa.types.is_floating(typ) or pa.types.is_null(typ):
-        return arr.cast(pa.float64()).to_numpy(zero_copy_only=False)
+        floats: np.ndarray = arr.cast(pa.float64()).to_numpy(zero_copy_only=False)
+        return floats
     if pa.types.is_string(typ) or pa.types.is_large_string(typ):
         stripped = pc.utf8_trim_whitespace(arr)
         values = pd_to_numeric(stripped)
@@ -191,7 +193,10 @@ def pd_to_numeric(arr: pa.ChunkedArray) -> np.ndarray:
     import pandas as pd
 
     series = pd.Series(arr.to_numpy(zero_copy_only=False), dtype=object)
-    return pd.to_numeric(series, errors="coerce").to_numpy(dtype=np.float64, na_value=np.nan)
+    out: np.ndarray = pd.to_numeric(series, errors="coerce").to_numpy(
+        dtype=np.float64, na_value=np.nan
+    )
+    return out
 
 
 def _row_desc(source: str, row: int) -> str:

@@ -31,8 +31,9 @@ import pyarrow as pa
 import pyarrow.compute as pc
 from numpy.typing import NDArray
 
+from ..channels import UNITS
 from ..errors import InputError
-from .mapping import UNITS, ChannelSpec
+from .mapping import ChannelSpec
 
 #: the largest |time stamp| yawq accepts, s: the range of int64 nanoseconds
 NS_RANGE_S = float(np.iinfo(np.int64).max) * 1e-9
@@ -289,9 +290,9 @@ def _unit_unknown(
     if span <= MAX_SPAN_S and mean_step <= 1.0 / MIN_RATE_HZ:  # the usual case: seconds
         t, origin = _from_floats(floats, 1.0, "s", spec, src)
         return TableTime(t, origin, "s", "default")
-    values, nulls = _whole_numbers(floats)
-    if values is not None:  # e.g. integer ms that a missing value turned into floats
-        return _inferred(values, nulls, spec, src, "whole-number")
+    whole, nulls = _whole_numbers(floats)
+    if whole is not None:  # e.g. integer ms that a missing value turned into floats
+        return _inferred(whole, nulls, spec, src, "whole-number")
     t, origin = _from_floats(floats, 1.0, "s", spec, src)
     warning = (
         f"time: no unit given; read as s, but a mean step of {mean_step:.4g} s over "

@@ -12,10 +12,11 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from ..arrays import F64
 from ..channels import G
 from ..signals import Signals
 from ..vehicle import Vehicle
-from ._common import DEG_PER_RAD, F64, json_number
+from ._common import DEG_PER_RAD, json_number
 from .step import StepInfo, StepMetrics, StepOptions, find_step, measure_step_response
 from .understeer import GradientOptions, UndersteerGradient, fit_understeer_gradient
 

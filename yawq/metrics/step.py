@@ -33,8 +33,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..arrays import F64
 from ..filters import noise_sigma, odd_window, sg_filter, sg_noise_gain, uniform_step
-from ._common import F64, as_f64
+from ._common import as_f64
 
 #: automatic smoothing: yaw-rate noise above 0.1 % of the response switches on
 #: a cubic Savitzky-Golay filter of this window [s] (see :func:`step_response`)

@@ -24,9 +24,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..arrays import F64
 from ..channels import G
 from ..filters import derivative, uniform_step
-from ._common import DEG_PER_RAD, F64, as_f64
+from ._common import DEG_PER_RAD, as_f64
 from .step import STEP_RTOL
 
 #: below this a_y span [m/s²] the intercept is not identifiable

@@ -250,9 +250,9 @@ class _Builder:
         if self.has_seq:
             msg.header.seq = index
         for (parts, _path), value in zip(self.targets, values, strict=True):
-            obj = msg
-            for part in parts[:-1]:
-                obj = obj[part] if isinstance(part, int) else getattr(obj, part)
+            obj: Any = msg
+            for step in parts[:-1]:
+                obj = obj[step] if isinstance(step, int) else getattr(obj, step)
             last = parts[-1]
             if isinstance(last, int):
                 obj[last] = value
@@ -506,8 +506,8 @@ def _check(topics: list[TopicData]) -> None:
         for key, arr in td.fields.items():
             if len(arr) != n:
                 raise ValueError(f"{td.topic}: field {key!r} has {len(arr)} values, t_ns has {n}")
-        for arr in (td.log_offset_ns, td.publish_offset_ns):
-            if arr is not None and len(arr) != n:
+        for offsets in (td.log_offset_ns, td.publish_offset_ns):
+            if offsets is not None and len(offsets) != n:
                 raise ValueError(f"{td.topic}: offset array length differs from t_ns")
         if td.frame_ids is not None and len(td.frame_ids) != n:
             raise ValueError(f"{td.topic}: frame_ids has {len(td.frame_ids)} values, t_ns has {n}")
