@@ -281,7 +281,7 @@ def test_never_overwrites_input(tmp_path: Path) -> None:
 def test_prefer_jemalloc_unless_the_environment_chooses(monkeypatch: pytest.MonkeyPatch) -> None:
     import pyarrow as pa
 
-    from yawq.io.tabular import prefer_jemalloc
+    from yawq.batch import prefer_jemalloc
 
     before = pa.default_memory_pool()
     try:

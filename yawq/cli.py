@@ -12,12 +12,15 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
 from . import __version__
-from .errors import UsageError, YawqError, display_path, display_text, raise_if_interrupted
+from .errors import YawqError, display_path, display_text, raise_if_interrupted
+
+if TYPE_CHECKING:
+    from .batch import LogReport
 
 app = typer.Typer(
     add_completion=False,
@@ -306,15 +309,10 @@ def analyse(
     Writes <stem>.yawq.parquet, <stem>.summary.json and <stem>.summary.md into --out.
     Exit code 0: all passed, 1: a criterion failed, 2: a usage or input error.
     """
-    from .batch import RunConfig, expand_inputs, prepare, process, read_stdin, run_many
+    from .batch import RunConfig, analyse_logs
     from .criteria import exit_code
-    from .io.tabular import prefer_jemalloc
-    from .outputs.atomic import check_output_file
-    from .outputs.files import json_text
     from .outputs.junit import junit_xml, write_junit
-    from .report import markdown, summary_json
 
-    prefer_jemalloc()
     with _errors():
         config = RunConfig(
             vehicle_file=vehicle,
@@ -322,11 +320,11 @@ def analyse(
             criteria_file=criteria,
             options={
                 "epsilon": epsilon, "min_speed": min_speed, "min_slip": min_slip,
-                "min_moment": min_moment, "exact_kinematics": exact_kinematics, "forces": _value(forces),
-                "convention": _value(convention), "lowpass_hz": lowpass_hz, "min_segment_s": min_segment,
-                "hysteresis": hysteresis, "derivative_window_s": derivative_window,
-                "plausibility": plausibility, "step_time": step_time, "classic": classic,
-                "max_gap_s": max_gap,
+                "min_moment": min_moment, "exact_kinematics": exact_kinematics,
+                "forces": _value(forces), "convention": _value(convention),
+                "lowpass_hz": lowpass_hz, "min_segment_s": min_segment, "hysteresis": hysteresis,
+                "derivative_window_s": derivative_window, "plausibility": plausibility,
+                "step_time": step_time, "classic": classic, "max_gap_s": max_gap,
             },
             criteria={
                 "max_over": max_over, "max_under": max_under,
@@ -336,53 +334,49 @@ def analyse(
             out_dir=out, fmt=_value(fmt), sort_time=sort_time, salvage=salvage, write=not no_write,
             plot=plot, report=_value(report), debug=_debug,
         )  # fmt: skip
-        if jobs < 1:
-            raise UsageError("--jobs must be at least 1")
-        prep = prepare(config)
-        paths = expand_inputs(logs, None if quiet else lambda w: _err(f"yawq: warning: {w}"))
-        if junit:
-            check_output_file(junit, paths)  # fail fast, before any log is analysed
-        if "-" in paths:
-            if len(paths) > 1:
-                raise UsageError("- (stdin) cannot be combined with other logs")
-            if fmt not in (LogFormat.csv, LogFormat.parquet):
-                raise UsageError("reading a log from stdin (-) needs --format csv or parquet")
-            reports = iter([process("-", prep, "stdin", read_stdin())])
-        else:
-            reports = run_many(paths, prep, jobs, scheduler)
-        verdicts = []
-        collected = []
-        for rep in _progress(reports, len(paths), quiet):
-            verdicts.append(rep.verdict)
-            collected.append(rep)
-            if rep.error is not None:
-                _err(f"yawq: error: {rep.error}")
-                if json_out:
-                    typer.echo(json_text({"file": rep.path, "error": rep.error}))
-                continue
-            assert rep.summary is not None
-            if json_out:
-                typer.echo(json_text(summary_json(rep.summary)))
-            elif len(paths) == 1:
-                typer.echo(markdown(rep.summary))
-            if not quiet:
-                for w in rep.warnings:
-                    _err(f"yawq: warning: {display_path(rep.path)}: {display_text(w)}")
-                for p in rep.outputs.values():
-                    _err(f"yawq: wrote {display_path(p)}")
-            for c in rep.checks:
-                if not c.passed:
-                    _err(f"yawq: FAIL {display_text(c.message)}")
-        if len(paths) > 1 and not json_out:
+        warn = None if quiet else lambda w: _err(f"yawq: warning: {w}")
+        n, reports = analyse_logs(config, logs, jobs, scheduler, junit, warn)
+        collected = [
+            _print_report(r, json_out, n == 1, quiet) for r in _progress(reports, n, quiet)
+        ]
+        if n > 1 and not json_out:
             from .report import combined_table
 
             typer.echo(combined_table([(r.path, r.summary) for r in collected]))
+        verdicts = [r.verdict for r in collected]
         if junit:
-            write_junit(junit, junit_xml(verdicts), inputs=paths)
+            write_junit(junit, junit_xml(verdicts), inputs=[r.path for r in collected])
             if not quiet:
                 _err(f"yawq: wrote {display_path(junit)}")
         code = exit_code(verdicts)
     raise typer.Exit(code)
+
+
+def _print_report(rep: LogReport, json_out: bool, single: bool, quiet: bool) -> LogReport:
+    """One log's lines: its summary (JSON or Markdown) on stdout; the error, warnings,
+    written files and failed criteria on stderr."""
+    from .outputs.files import json_text
+    from .report import markdown, summary_json
+
+    if rep.error is not None:
+        _err(f"yawq: error: {rep.error}")
+        if json_out:
+            typer.echo(json_text({"file": rep.path, "error": rep.error}))
+        return rep
+    assert rep.summary is not None
+    if json_out:
+        typer.echo(json_text(summary_json(rep.summary)))
+    elif single:
+        typer.echo(markdown(rep.summary))
+    if not quiet:
+        for w in rep.warnings:
+            _err(f"yawq: warning: {display_path(rep.path)}: {display_text(w)}")
+        for p in rep.outputs.values():
+            _err(f"yawq: wrote {display_path(p)}")
+    for c in rep.checks:
+        if not c.passed:
+            _err(f"yawq: FAIL {display_text(c.message)}")
+    return rep
 
 
 def _progress(reports: Any, total: int, quiet: bool) -> Any:

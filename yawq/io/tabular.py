@@ -7,10 +7,8 @@ map; without one the canonical names (README, "Logs with canonical channels") in
 
 from __future__ import annotations
 
-import contextlib
 import io
 import json
-import os
 from pathlib import Path
 from typing import Any
 
@@ -93,22 +91,6 @@ def _stripped_names(names: list[str], source: str) -> list[str]:
             )
         first[c] = i
     return stripped  # not reached
-
-
-def prefer_jemalloc() -> None:
-    """Use Arrow's jemalloc memory pool where the pyarrow build has one.
-
-    Decoding Parquet with it is about twice as fast as with the default
-    mimalloc pool on Linux (10 M rows × 9 columns: ~0.8 s against ~1.8 s,
-    measured with benchmarks/bench.py's data). The CLI calls this once per
-    process; the library leaves the process-wide pool alone. An explicit
-    ``ARROW_DEFAULT_MEMORY_POOL`` in the environment wins.
-    """
-    if os.environ.get("ARROW_DEFAULT_MEMORY_POOL"):
-        return
-    # not built in (e.g. Windows wheels): keep the default
-    with contextlib.suppress(NotImplementedError, pa.ArrowException):
-        pa.set_memory_pool(pa.jemalloc_memory_pool())
 
 
 def read_parquet_table(
