@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field, fields, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -22,6 +22,9 @@ from .measures import NEUTRAL, OVER, UNDEFINED, UNDER
 from .segments import Segment, debounce, find_segments, segment_ids, totals
 from .signals import Signals
 from .vehicle import Vehicle
+
+if TYPE_CHECKING:
+    from .metrics import ClassicMetrics
 
 
 @dataclass(frozen=True)
@@ -167,7 +170,7 @@ class Result:
     segments: list[Segment]
     undefined_counts: dict[str, int]
     warnings: list[str] = field(default_factory=list)
-    classic: dict[str, Any] | None = None  # yawq.metrics.classic_metrics
+    classic: ClassicMetrics | None = None  # yawq.metrics.assess_classic
     gap_threshold_s: float = math.inf  # s, steps between stamps beyond it are gaps
 
     @property
@@ -308,12 +311,12 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
         warnings.append("no sample could be assessed: every sample is undefined")
     classic = None
     if opt.classic:
-        from .metrics import classic_metrics
+        from .metrics import assess_classic
 
-        classic = classic_metrics(signals, vehicle, opt.step_time)
-        if classic.get("step") is None and opt.step_time is None and _starts_at_step(signals):
-            classic = classic_metrics(signals, vehicle, float(signals.time[0]))
-            classic["notes"].append(
+        classic = assess_classic(signals, vehicle, opt.step_time)
+        if classic.step is None and opt.step_time is None and _starts_at_step(signals):
+            classic = assess_classic(signals, vehicle, float(signals.time[0]))
+            classic.notes.append(
                 "step steer at the log start: the steer is constant and the yaw rate starts "
                 "from zero, as in a simulated step (declare another with --step-time)"
             )

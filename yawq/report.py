@@ -7,9 +7,14 @@ import math
 from dataclasses import asdict
 from typing import Any
 
+from .channels import G
 from .criteria import Check, Criteria
 from .errors import display_path, display_text
 from .measures import STATES
+from .metrics._common import DEG_PER_RAD, json_number
+from .metrics.classic import ClassicMetrics, GradientReport
+from .metrics.step import StepInfo, StepMetrics
+from .metrics.understeer import GradientOptions
 from .pipeline import Result
 from .summary import (
     SCHEMA_VERSION,
@@ -65,7 +70,7 @@ def summary_json(s: Summary) -> dict[str, Any]:
             "undefined_samples": s.undefined_samples,
             "undefined_samples_total": s.undefined_samples_total,
             "q_unreliable_samples": s.q_unreliable_samples,
-            "classic": s.classic,
+            "classic": s.classic_read_back if s.classic is None else classic_json(s.classic),
             "segments": [asdict(seg) for seg in s.segments],
             "warnings": s.warnings,
         }
@@ -146,7 +151,8 @@ def summary_from_json(d: dict[str, Any]) -> Summary:
         undefined_samples=dict(d.get("undefined_samples") or {}),
         undefined_samples_total=int(d.get("undefined_samples_total") or 0),
         q_unreliable_samples=int(d.get("q_unreliable_samples") or 0),
-        classic=d.get("classic"),
+        classic=None,
+        classic_read_back=d.get("classic"),
         segments=[x for x in map(_segment_from_json, d.get("segments") or []) if x is not None],
         warnings=list(d.get("warnings") or []),
         extra={k: v for k, v in d.items() if k not in _KNOWN},
@@ -158,6 +164,92 @@ def summary_from_json(d: dict[str, Any]) -> Summary:
         ]
         summ.gate = Gate(Criteria.from_dict(d["criteria"], summ.file), checks)
     return summ
+
+
+# -- the classic metrics' JSON ---------------------------------------------------------------
+
+_STANDARDS = {
+    "step": "ISO 7401:2011 step steer (t0 at 50 % steer; response time to 90 % "
+    "of the steady-state yaw-rate change)",
+    "understeer_gradient": "SAE J266 / ISO 4138: slope of δ − l·r/u against a_y",
+}
+
+
+def classic_json(c: ClassicMetrics) -> dict[str, Any]:
+    """The summary's ``classic`` entry; every number carries its unit in its key."""
+    return {
+        "standards": dict(_STANDARDS),
+        "step": None if c.step is None else _step_json(c.step.info, c.step.metrics),
+        "understeer_gradient": None
+        if c.understeer_gradient is None
+        else _gradient_json(c.understeer_gradient),
+        "vehicle_k_us_deg_per_g": c.vehicle_k_us_deg_per_g,
+        "notes": c.notes,
+    }
+
+
+def _step_json(info: StepInfo, m: StepMetrics) -> dict[str, Any]:
+    return {
+        "detected": not info.declared,
+        "declared": info.declared,
+        "t0_s": json_number(info.t0),
+        "steer_initial_rad": json_number(info.steer_initial),
+        "steer_final_rad": json_number(info.steer_final),
+        "steer_step_rad": json_number(info.steer_step),
+        "steer_rise_time_s": json_number(info.rise_time),
+        "response_time_s": json_number(m.response_time),
+        "peak_response_time_s": json_number(m.peak_response_time),
+        "overshoot_fraction": json_number(m.overshoot),
+        "yaw_rate_gain_per_s": json_number(m.yaw_rate_gain),
+        "yaw_rate_initial_rad_per_s": json_number(m.yaw_rate_initial),
+        "yaw_rate_steady_rad_per_s": json_number(m.yaw_rate_steady),
+        "yaw_rate_peak_rad_per_s": json_number(m.yaw_rate_peak),
+        "steer_steady_rad": json_number(m.steer_steady),
+        "speed_m_per_s": json_number(m.speed),
+        "steady_window_s": [json_number(m.steady_window[0]), json_number(m.steady_window[1])],
+        "settled": m.settled,
+        "yaw_rate_noise_rad_per_s": json_number(m.yaw_rate_noise),
+        "smoothing_s": json_number(m.smoothing_s),
+        "notes": [*info.notes, *m.notes],
+    }
+
+
+def _thresholds(opts: GradientOptions) -> dict[str, float]:
+    """The quasi-steady selection, units in the keys."""
+    return {
+        "min_speed_m_per_s": float(opts.min_speed),
+        "min_ay_m_per_s2": float(opts.min_ay),
+        "max_ay_m_per_s2": float(opts.max_ay),
+        "max_yaw_acc_rad_per_s2": float(opts.max_yaw_acc),
+        "max_ay_rate_m_per_s3": float(opts.max_ay_rate),
+        "max_steer_rate_rad_per_s": float(opts.max_steer_rate),
+        "deriv_window_s": float(opts.deriv_window_s),
+        "min_steady_s": float(opts.min_steady_s),
+    }
+
+
+def _gradient_json(g: GradientReport) -> dict[str, Any]:
+    ug, opts, logged_yaw_acc = g.gradient, g.options, g.logged_yaw_acc
+    se = ug.k_std_err
+    return {
+        "k_us_deg_per_g": json_number(ug.k_deg_per_g),
+        "k_us_rad_per_g": json_number(ug.k_rad_per_g),
+        "k_us_rad_per_m_s2": json_number(ug.k),
+        "k_us_std_err_deg_per_g": json_number(None if se is None else se * G * DEG_PER_RAD),
+        "intercept_rad": json_number(ug.intercept),
+        "r_squared": json_number(ug.r_squared),
+        "samples": ug.samples,
+        "ay_min_m_per_s2": json_number(ug.ay_min),
+        "ay_max_m_per_s2": json_number(ug.ay_max),
+        "ay_source": ug.ay_source,
+        "thresholds": _thresholds(opts),
+        "notes": [
+            *ug.notes,
+            "quasi-steady selection uses the logged yaw_acc"
+            if logged_yaw_acc
+            else "quasi-steady selection differentiates yaw_rate",
+        ],
+    }
 
 
 # -- Markdown -----------------------------------------------------------------------------
@@ -195,7 +287,7 @@ def markdown(summ: Summary | dict[str, Any]) -> str:
         else:
             lines.append(f"{head} {_fmt_s(seg.duration_s)} | {seg.start_s:.3f}–{seg.end_s:.3f} s |")
     lines += ["", f"{len(s.segments)} segment(s)."]
-    lines += _classic_lines(s.classic)
+    lines += _classic_lines(s.classic_read_back if s.classic is None else classic_json(s.classic))
     if s.gate is not None and s.gate.checks:
         lines += ["", "Criteria:"]
         lines += [

@@ -20,6 +20,7 @@ from .segments import Segment, longest
 
 if TYPE_CHECKING:
     from .criteria import Check, Criteria
+    from .metrics.classic import ClassicMetrics
     from .pipeline import Result
 
 SCHEMA_VERSION = 1
@@ -90,12 +91,13 @@ class Summary:
     undefined_samples: dict[str, int]  # by reason
     undefined_samples_total: int
     q_unreliable_samples: int
-    classic: dict[str, Any] | None
+    classic: ClassicMetrics | None
     segments: list[SegmentSummary]
     warnings: list[str]
     file: str = "<log>"
     schema: int = SCHEMA_VERSION
     gate: Gate | None = None
+    classic_read_back: dict[str, Any] | None = None  # the JSON entry of a summary read back
     extra: dict[str, Any] = field(default_factory=dict)  # JSON keys of a newer schema, kept
 
     def fraction(self, state: str) -> float | None:

@@ -38,7 +38,14 @@ the defaults; :func:`detect_step`, :func:`step_response` and
 """
 
 from ._common import DEG_PER_RAD
-from .classic import ClassicOptions, classic_metrics
+from .classic import (
+    ClassicMetrics,
+    ClassicOptions,
+    GradientReport,
+    StepReport,
+    assess_classic,
+    classic_metrics,
+)
 from .step import (
     AUTO_SMOOTH_NOISE,
     AUTO_SMOOTH_S,
@@ -97,14 +104,18 @@ __all__ = [
     "SETTLE_TOL",
     "STEADY_FRACTION",
     "STEADY_HOLD_S",
+    "ClassicMetrics",
     "ClassicOptions",
     "GradientFit",
     "GradientOptions",
+    "GradientReport",
     "StepDetection",
     "StepInfo",
     "StepMetrics",
     "StepOptions",
+    "StepReport",
     "UndersteerGradient",
+    "assess_classic",
     "classic_metrics",
     "detect_step",
     "find_step",

@@ -13,7 +13,6 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ..arrays import F64
-from ..channels import G
 from ..signals import Signals
 from ..vehicle import Vehicle
 from ._common import DEG_PER_RAD, json_number
@@ -58,14 +57,41 @@ class _Samples(NamedTuple):
     yaw_acc: F64 | None
 
 
-def classic_metrics(
+@dataclass(frozen=True)
+class StepReport:
+    """A step steer and its ISO 7401 response."""
+
+    info: StepInfo
+    metrics: StepMetrics
+
+
+@dataclass(frozen=True)
+class GradientReport:
+    """The under-steer gradient, with the selection that produced it."""
+
+    gradient: UndersteerGradient
+    options: GradientOptions
+    logged_yaw_acc: bool  # the quasi-steady selection used a logged yaw_acc
+
+
+@dataclass
+class ClassicMetrics:
+    """The classic metrics of one log (:func:`assess_classic`)."""
+
+    step: StepReport | None  # None: no step steer found
+    understeer_gradient: GradientReport | None  # None: no quasi-steady cornering
+    vehicle_k_us_deg_per_g: float | None  # (m·g/l)(b/C_f − a/C_r), from the vehicle file
+    notes: list[str]
+
+
+def assess_classic(
     signals: Signals,
     vehicle: Vehicle,
     declared_step_t0: float | None = None,
     *,
     options: ClassicOptions | None = None,
     **names: Any,
-) -> dict[str, Any]:
+) -> ClassicMetrics:
     """ISO 7401 step metrics and the SAE J266 / ISO 4138 under-steer gradient.
 
     Needs channels ``steer``, ``yaw_rate`` and ``u``; ``ay`` is optional
@@ -108,26 +134,38 @@ def classic_metrics(
     if x.ay is None:
         notes.append("no 'ay' channel: the under-steer gradient uses a_y = u·r (quasi-steady)")
     found = find_step(x.t, x.steer, opts.step, t0=declared_step_t0)
-    step: dict[str, Any] | None = None
+    step: StepReport | None = None
     if found.step is None:
         notes.append(str(found.reason))
     else:
         m = measure_step_response(x.t, x.steer, x.yaw_rate, x.u, found.step, opts.step)
-        step = _step_json(found.step, m)
+        step = StepReport(found.step, m)
     grad, grad_notes = _gradient(x, vehicle.wheelbase, opts.gradient)
     notes += grad_notes
     k_ref = vehicle.k_us
-    return {
-        "standards": {
-            "step": "ISO 7401:2011 step steer (t0 at 50 % steer; response time to 90 % "
-            "of the steady-state yaw-rate change)",
-            "understeer_gradient": "SAE J266 / ISO 4138: slope of δ − l·r/u against a_y",
-        },
-        "step": step,
-        "understeer_gradient": grad,
-        "vehicle_k_us_deg_per_g": None if k_ref is None else json_number(k_ref * DEG_PER_RAD),
-        "notes": notes,
-    }
+    return ClassicMetrics(
+        step=step,
+        understeer_gradient=grad,
+        vehicle_k_us_deg_per_g=None if k_ref is None else json_number(k_ref * DEG_PER_RAD),
+        notes=notes,
+    )
+
+
+def classic_metrics(
+    signals: Signals,
+    vehicle: Vehicle,
+    declared_step_t0: float | None = None,
+    *,
+    options: ClassicOptions | None = None,
+    **names: Any,
+) -> dict[str, Any]:
+    """:func:`assess_classic` as the summary's JSON-able ``classic`` entry
+    (:func:`yawq.report.classic_json`; every number carries its unit in its key)."""
+    from ..report import classic_json
+
+    return classic_json(
+        assess_classic(signals, vehicle, declared_step_t0, options=options, **names)
+    )
 
 
 def _finite_samples(signals: Signals) -> tuple[_Samples, list[str]]:
@@ -155,36 +193,10 @@ def _finite_samples(signals: Signals) -> tuple[_Samples, list[str]]:
     return kept, [note]
 
 
-def _step_json(info: StepInfo, m: StepMetrics) -> dict[str, Any]:
-    return {
-        "detected": not info.declared,
-        "declared": info.declared,
-        "t0_s": json_number(info.t0),
-        "steer_initial_rad": json_number(info.steer_initial),
-        "steer_final_rad": json_number(info.steer_final),
-        "steer_step_rad": json_number(info.steer_step),
-        "steer_rise_time_s": json_number(info.rise_time),
-        "response_time_s": json_number(m.response_time),
-        "peak_response_time_s": json_number(m.peak_response_time),
-        "overshoot_fraction": json_number(m.overshoot),
-        "yaw_rate_gain_per_s": json_number(m.yaw_rate_gain),
-        "yaw_rate_initial_rad_per_s": json_number(m.yaw_rate_initial),
-        "yaw_rate_steady_rad_per_s": json_number(m.yaw_rate_steady),
-        "yaw_rate_peak_rad_per_s": json_number(m.yaw_rate_peak),
-        "steer_steady_rad": json_number(m.steer_steady),
-        "speed_m_per_s": json_number(m.speed),
-        "steady_window_s": [json_number(m.steady_window[0]), json_number(m.steady_window[1])],
-        "settled": m.settled,
-        "yaw_rate_noise_rad_per_s": json_number(m.yaw_rate_noise),
-        "smoothing_s": json_number(m.smoothing_s),
-        "notes": [*info.notes, *m.notes],
-    }
-
-
 def _gradient(
     x: _Samples, wheelbase: float, opts: GradientOptions
-) -> tuple[dict[str, Any] | None, list[str]]:
-    """The under-steer gradient entry (None: not determined) and the notes
+) -> tuple[GradientReport | None, list[str]]:
+    """The under-steer gradient (None: not determined) and the notes
     for the summary (thinning, or why there is no gradient)."""
     notes: list[str] = []
     stride = 1
@@ -205,43 +217,4 @@ def _gradient(
     )
     if fit.gradient is None:
         return None, [*notes, str(fit.reason)]
-    return _gradient_json(fit.gradient, opts, logged_yaw_acc=x.yaw_acc is not None), notes
-
-
-def _thresholds(opts: GradientOptions) -> dict[str, float]:
-    """The quasi-steady selection, units in the keys."""
-    return {
-        "min_speed_m_per_s": float(opts.min_speed),
-        "min_ay_m_per_s2": float(opts.min_ay),
-        "max_ay_m_per_s2": float(opts.max_ay),
-        "max_yaw_acc_rad_per_s2": float(opts.max_yaw_acc),
-        "max_ay_rate_m_per_s3": float(opts.max_ay_rate),
-        "max_steer_rate_rad_per_s": float(opts.max_steer_rate),
-        "deriv_window_s": float(opts.deriv_window_s),
-        "min_steady_s": float(opts.min_steady_s),
-    }
-
-
-def _gradient_json(
-    ug: UndersteerGradient, opts: GradientOptions, *, logged_yaw_acc: bool
-) -> dict[str, Any]:
-    se = ug.k_std_err
-    return {
-        "k_us_deg_per_g": json_number(ug.k_deg_per_g),
-        "k_us_rad_per_g": json_number(ug.k_rad_per_g),
-        "k_us_rad_per_m_s2": json_number(ug.k),
-        "k_us_std_err_deg_per_g": json_number(None if se is None else se * G * DEG_PER_RAD),
-        "intercept_rad": json_number(ug.intercept),
-        "r_squared": json_number(ug.r_squared),
-        "samples": ug.samples,
-        "ay_min_m_per_s2": json_number(ug.ay_min),
-        "ay_max_m_per_s2": json_number(ug.ay_max),
-        "ay_source": ug.ay_source,
-        "thresholds": _thresholds(opts),
-        "notes": [
-            *ug.notes,
-            "quasi-steady selection uses the logged yaw_acc"
-            if logged_yaw_acc
-            else "quasi-steady selection differentiates yaw_rate",
-        ],
-    }
+    return GradientReport(fit.gradient, opts, logged_yaw_acc=x.yaw_acc is not None), notes
