@@ -42,6 +42,17 @@ UNDER, NEUTRAL, OVER, UNDEFINED = (int(s) for s in State)
 #: code → label, and the labels in output order
 STATE_NAMES = {int(s): s.label for s in State}
 STATES = tuple(s.label for s in State)
+
+
+def state_index(codes: ArrayLike) -> NDArray[np.int8]:
+    """State codes (:class:`State` values) → their index in :data:`STATES`
+    (0 under, 1 neutral, 2 over, 3 undefined; anything else is undefined):
+    the dictionary indices of the annotated Parquet's ``state`` column."""
+    c = np.asarray(codes)
+    idx: NDArray[np.int8] = np.full(c.shape, STATES.index("undefined"), dtype=np.int8)
+    for i, s in enumerate(State):
+        idx[c == int(s)] = i
+    return idx
 #: why a sample is undefined, as computed from its inputs (:func:`undefined_reasons`)
 REASONS = ("missing", "low_speed", "no_slip", "no_moment", "overflow")
 

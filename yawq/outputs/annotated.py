@@ -14,7 +14,7 @@ import pyarrow.parquet as pq
 
 from ..channels import REGISTRY
 from ..io.tabular import META_RENAMED, META_VEHICLE, RESERVED_COLUMNS, free_name
-from ..measures import STATES, UNDEFINED
+from ..measures import STATES, state_index
 from ..pipeline import Result
 from ..report import settings
 
@@ -57,7 +57,7 @@ def annotated_table(result: Result, summary_sha256: str | None = None) -> pa.Tab
         cols[name] = values
     undefined = np.isnan(result.q_s)
     # dictionary indices follow STATES: 0 under, 1 neutral, 2 over, 3 undefined
-    state_idx = np.where(result.state == UNDEFINED, 3, result.state + 1).astype(np.int8)
+    state_idx = state_index(result.state)
     cols["eps_d"] = result.eps_d
     cols["eps_n"] = result.eps_n
     cols["q"] = result.q

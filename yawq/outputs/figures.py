@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..measures import STATES
+from ..measures import STATES, state_index
 
 if TYPE_CHECKING:
     from matplotlib.artist import Artist
@@ -51,7 +51,6 @@ Q_RANGE = (-1.0, 3.0)
 
 COLORS = {"under": "#1f77b4", "neutral": "#2ca02c", "over": "#d62728", "undefined": "#9e9e9e"}
 _CODE = {name: i for i, name in enumerate(STATES)}  # under 0, neutral 1, over 2, undefined 3
-_PIPELINE_CODE = {-1: 0, 0: 1, 1: 2, 2: 3}  # yawq.measures codes → STATES index
 
 
 # --- input normalisation ---------------------------------------------------
@@ -102,10 +101,7 @@ def _state_codes(values: Any) -> NDArray[np.int8]:
     """Any state representation → STATES indices (0 under … 3 undefined)."""
     arr = np.asarray(values)
     if arr.dtype.kind in "iu":
-        out = np.full(arr.shape, _CODE["undefined"], dtype=np.int8)
-        for code, idx in _PIPELINE_CODE.items():
-            out[arr == code] = idx
-        return out
+        return state_index(arr)
     if arr.dtype.kind in "OUS":
         uniq, inv = np.unique(arr.astype(str), return_inverse=True)
         lut = np.array([_CODE.get(u, _CODE["undefined"]) for u in uniq], dtype=np.int8)
