@@ -17,15 +17,21 @@ from yawq.criteria import (
     Check,
     Criteria,
     LogVerdict,
-    evaluate,
     exit_code,
     load_criteria,
 )
+from yawq.criteria import evaluate as _evaluate
 from yawq.errors import InputError, UsageError
 from yawq.outputs.files import json_text
 from yawq.outputs.junit import junit_xml, write_junit
 from yawq.pipeline import Options, analyse
-from yawq.report import summary
+from yawq.report import summary, summary_from_json
+
+
+def evaluate(criteria: Criteria, summ: dict[str, Any]) -> list[Check]:
+    """The criteria on a summary JSON object (as written, read back, or hand-made)."""
+    return _evaluate(criteria, summary_from_json(summ))
+
 
 MS = 1e-3  # one sample at the 1 kHz of sim()
 

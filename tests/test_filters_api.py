@@ -13,12 +13,12 @@ from yawq.metrics import (
     ClassicOptions,
     GradientOptions,
     StepOptions,
-    classic_metrics,
     detect_step,
     find_step,
     fit_understeer_gradient,
     understeer_gradient,
 )
+from yawq.report import classic_metrics
 
 from .conftest import sim
 

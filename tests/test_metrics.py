@@ -20,11 +20,11 @@ from scipy.signal import savgol_coeffs
 
 from yawq.metrics import (
     AUTO_SMOOTH_S,
-    classic_metrics,
     detect_step,
     step_response,
     understeer_gradient,
 )
+from yawq.report import classic_metrics
 from yawq.samples import table1_vehicle
 from yawq.signals import Signals
 from yawq.sim import Manoeuvre, simulate, state_matrices

@@ -17,7 +17,8 @@ import pyarrow.parquet as pq
 import pytest
 
 from tests.conftest import sim
-from yawq.criteria import Criteria, evaluate
+from yawq.criteria import Check, Criteria
+from yawq.criteria import evaluate as _evaluate
 from yawq.measures import STATES
 from yawq.outputs.annotated import annotated_table, write_parquet
 from yawq.outputs.figures import (
@@ -33,7 +34,13 @@ from yawq.outputs.figures import (
 )
 from yawq.outputs.html import html_report, write_html
 from yawq.pipeline import Options, Result, analyse
-from yawq.report import summary
+from yawq.report import summary, summary_from_json
+
+
+def evaluate(criteria: Criteria, summ: dict[str, Any]) -> list[Check]:
+    """The criteria on a summary JSON object (as written, read back, or hand-made)."""
+    return _evaluate(criteria, summary_from_json(summ))
+
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

@@ -25,10 +25,12 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .errors import InputError, check_keys, display_path
-from .summary import Summary
+
+if TYPE_CHECKING:
+    from .summary import Summary
 
 #: Measured and limit values closer than this count as equal (s or -).
 TOLERANCE = 1e-9
@@ -247,16 +249,12 @@ def _defined(limit: float, s: Summary) -> Check:
     return Check(name, passed, measured, limit, "-", msg, span)
 
 
-def evaluate(criteria: Criteria, summary: Summary | dict[str, Any]) -> list[Check]:
+def evaluate(criteria: Criteria, summary: Summary) -> list[Check]:
     """One :class:`Check` per given limit, in the order of the Criteria fields.
 
-    ``summary``: a :class:`~yawq.summary.Summary`, or its JSON (read back from
-    a file, or partial: :func:`yawq.report.summary_from_json` reads it).
+    ``summary``: a :class:`~yawq.summary.Summary` (one read back from its JSON
+    file, or a partial one: :func:`yawq.report.summary_from_json`).
     """
-    if not isinstance(summary, Summary):
-        from .report import summary_from_json
-
-        summary = summary_from_json(summary)
     checks: list[Check] = []
     for f in fields(criteria):
         limit = getattr(criteria, f.name)

@@ -53,6 +53,8 @@ def state_index(codes: ArrayLike) -> NDArray[np.int8]:
     for i, s in enumerate(State):
         idx[c == int(s)] = i
     return idx
+
+
 #: why a sample is undefined, as computed from its inputs (:func:`undefined_reasons`)
 REASONS = ("missing", "low_speed", "no_slip", "no_moment", "overflow")
 

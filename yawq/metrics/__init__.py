@@ -12,8 +12,8 @@ already know, so that a yawq result can be put next to them
   under-steer gradient, the slope of ``δ − l·r/u`` against lateral
   acceleration over quasi-steady samples;
 
-and :func:`classic_metrics` (:mod:`yawq.metrics.classic`), both for one log
-as the summary's JSON-able ``classic`` entry.
+and :func:`assess_classic` (:mod:`yawq.metrics.classic`), both for one log
+as a typed :class:`ClassicMetrics` (its JSON: :func:`yawq.report.classic_json`).
 
 For the linear bicycle model (``yawq.sim``) the steady state obeys exactly
 
@@ -44,7 +44,6 @@ from .classic import (
     GradientReport,
     StepReport,
     assess_classic,
-    classic_metrics,
 )
 from .step import (
     AUTO_SMOOTH_NOISE,
@@ -116,7 +115,6 @@ __all__ = [
     "StepReport",
     "UndersteerGradient",
     "assess_classic",
-    "classic_metrics",
     "detect_step",
     "find_step",
     "fit_understeer_gradient",

@@ -1,4 +1,4 @@
-"""The classic metrics of one log, as the JSON-able ``classic`` summary entry.
+"""The classic metrics of one log (typed; :func:`yawq.report.classic_json` is their JSON).
 
 Combines the ISO 7401 step metrics (:mod:`yawq.metrics.step`) and the SAE
 J266 / ISO 4138 under-steer gradient (:mod:`yawq.metrics.understeer`) of a
@@ -30,7 +30,7 @@ GRADIENT_THIN_ABOVE = 200_000  # samples
 
 @dataclass(frozen=True)
 class ClassicOptions:
-    """The settings of :func:`classic_metrics`: the step's and the gradient's."""
+    """The settings of :func:`assess_classic`: the step's and the gradient's."""
 
     step: StepOptions = field(default_factory=StepOptions)
     gradient: GradientOptions = field(default_factory=GradientOptions)
@@ -148,23 +148,6 @@ def assess_classic(
         understeer_gradient=grad,
         vehicle_k_us_deg_per_g=None if k_ref is None else json_number(k_ref * DEG_PER_RAD),
         notes=notes,
-    )
-
-
-def classic_metrics(
-    signals: Signals,
-    vehicle: Vehicle,
-    declared_step_t0: float | None = None,
-    *,
-    options: ClassicOptions | None = None,
-    **names: Any,
-) -> dict[str, Any]:
-    """:func:`assess_classic` as the summary's JSON-able ``classic`` entry
-    (:func:`yawq.report.classic_json`; every number carries its unit in its key)."""
-    from ..report import classic_json
-
-    return classic_json(
-        assess_classic(signals, vehicle, declared_step_t0, options=options, **names)
     )
 
 
