@@ -45,3 +45,23 @@ def under_run(tmp_path: Path) -> tuple[Path, Path, Signals]:
 
 def nan_equal(a: np.ndarray, b: np.ndarray) -> bool:
     return bool(np.array_equal(a, b, equal_nan=True))
+
+
+def big_sine_log(d: Path, seconds: float) -> tuple[Path, Path]:
+    """A long 1 kHz sine-steer log (for kill and signal tests) and its vehicle file."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    n = round(seconds * 1000)
+    t = np.arange(n) / 1000.0
+    w = 2 * np.pi * 0.5 * t
+    table = pa.table({
+        "time": t, "steer": 0.02 * np.sin(w), "u": np.full(n, 10.0),
+        "v": -0.05 * np.sin(w + 0.3), "yaw_rate": 0.15 * np.sin(w + 0.1),
+        "fy_front": 1500 * np.sin(w + 0.05), "fy_rear": 1300 * np.sin(w + 0.2),
+    })  # fmt: skip
+    log = d / "big.parquet"
+    pq.write_table(table, log)
+    car = d / "car.toml"
+    car.write_text(vehicle_toml(table1_vehicle("under")))
+    return log, car

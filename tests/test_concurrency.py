@@ -31,15 +31,13 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
 from yawq.batch import expand_inputs
 from yawq.outputs.annotated import summary_matches
 
-from .conftest import vehicle_toml
+from .conftest import big_sine_log
 
 ROOT = Path(__file__).resolve().parent.parent
 OUTPUTS = (".yawq.parquet", ".summary.json", ".summary.md")
@@ -51,22 +49,7 @@ pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 @pytest.fixture(scope="module")
 def big(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     """A 400 s, 1 kHz sine-steer log and its vehicle file."""
-    from yawq.samples import table1_vehicle
-
-    d = tmp_path_factory.mktemp("big")
-    n = 400_000
-    t = np.arange(n) / 1000.0
-    w = 2 * np.pi * 0.5 * t
-    table = pa.table({
-        "time": t, "steer": 0.02 * np.sin(w), "u": np.full(n, 10.0),
-        "v": -0.05 * np.sin(w + 0.3), "yaw_rate": 0.15 * np.sin(w + 0.1),
-        "fy_front": 1500 * np.sin(w + 0.05), "fy_rear": 1300 * np.sin(w + 0.2),
-    })  # fmt: skip
-    log = d / "big.parquet"
-    pq.write_table(table, log)
-    car = d / "car.toml"
-    car.write_text(vehicle_toml(table1_vehicle("under")))
-    return log, car
+    return big_sine_log(tmp_path_factory.mktemp("big"), 400)
 
 
 def start(log: Path, car: Path, out: Path, *extra: str) -> subprocess.Popen[bytes]:

@@ -22,9 +22,6 @@ import xml.etree.ElementTree as ET
 from collections.abc import Iterator
 from pathlib import Path
 
-import numpy as np
-import pyarrow as pa
-import pyarrow.parquet as pq
 import pytest
 import xmlschema
 from typer.testing import CliRunner
@@ -33,7 +30,7 @@ from yawq.batch import expand_inputs, output_stems
 from yawq.cli import app
 from yawq.errors import InputError, display_path
 
-from .conftest import vehicle_toml
+from .conftest import big_sine_log
 
 ROOT = Path(__file__).resolve().parent.parent
 SAMPLES = ROOT / "sample_logs"
@@ -248,20 +245,7 @@ def test_junit_that_cannot_be_written(tmp_path: Path, car: Path, where: str) -> 
 @pytest.fixture(scope="module")
 def big(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     """A 2000 s, 1 kHz sine-steer log (a run takes 2-3 s) and its vehicle."""
-    from yawq.samples import table1_vehicle
-
-    d = tmp_path_factory.mktemp("big")
-    n = 2_000_000
-    t = np.arange(n) / 1000.0
-    w = 2 * np.pi * 0.5 * t
-    table = pa.table({
-        "time": t, "steer": 0.02 * np.sin(w), "u": np.full(n, 10.0),
-        "v": -0.05 * np.sin(w + 0.3), "yaw_rate": 0.15 * np.sin(w + 0.1),
-        "fy_front": 1500 * np.sin(w + 0.05), "fy_rear": 1300 * np.sin(w + 0.2),
-    })  # fmt: skip
-    pq.write_table(table, d / "big.parquet")
-    (d / "car.toml").write_text(vehicle_toml(table1_vehicle("under")))
-    return d / "big.parquet", d / "car.toml"
+    return big_sine_log(tmp_path_factory.mktemp("big"), 2000)
 
 
 def start(*args: str | Path) -> subprocess.Popen[bytes]:

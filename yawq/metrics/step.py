@@ -94,16 +94,6 @@ class StepOptions:
     initial_steer: float | None = None
 
 
-# the defaults under their former names
-MIN_STEP_RAD = StepOptions.min_step
-HOLD_TOL = StepOptions.hold_tol
-MAX_RISE_S = StepOptions.max_rise_s
-MIN_HOLD_S = StepOptions.min_hold_s
-STEADY_FRACTION = StepOptions.steady_fraction
-SETTLE_TOL = StepOptions.settle_tol
-MIN_OVERSHOOT = StepOptions.min_overshoot
-
-
 @dataclass(frozen=True)
 class StepInfo:
     """A step steer found in (or declared for) a log.

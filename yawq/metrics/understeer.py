@@ -81,18 +81,6 @@ class GradientOptions:
     yaw_acc_term: bool = False
 
 
-# the defaults under their former names
-MIN_SPEED = GradientOptions.min_speed
-MIN_AY = GradientOptions.min_ay
-MAX_AY = GradientOptions.max_ay
-MAX_YAW_ACC = GradientOptions.max_yaw_acc
-MAX_AY_RATE = GradientOptions.max_ay_rate
-MAX_STEER_RATE = GradientOptions.max_steer_rate
-DERIV_WINDOW_S = GradientOptions.deriv_window_s
-MIN_SAMPLES = GradientOptions.min_samples
-STEADY_HOLD_S = GradientOptions.min_steady_s
-
-
 @dataclass(frozen=True)
 class UndersteerGradient:
     """Least-squares under-steer gradient over quasi-steady samples.
