@@ -194,7 +194,10 @@ def analyse(
     ] = None,
     lowpass_hz: Annotated[
         float | None,
-        typer.Option("--lowpass-hz", help="Zero-phase low-pass of the inputs [Hz] (default off)."),
+        typer.Option(
+            "--lowpass-hz",
+            help="Zero-phase low-pass of the inputs [Hz]; 0 off (default: chosen from the log's noise).",
+        ),
     ] = None,
     min_segment: Annotated[
         float | None,

@@ -74,7 +74,6 @@ def derive(
     """Return a copy of ``signals`` with everything the measures need derived."""
     ch = dict(signals.channels)
     notes: dict[str, Any] = {"convention": convention}
-    t = signals.time
     if convention not in CONVENTIONS:
         raise InputError(f"unknown convention '{convention}' (use iso or sae)", signals.source)
     if convention == "sae":
@@ -94,11 +93,37 @@ def derive(
     if "v" not in ch and "beta" in ch and "u" in ch:
         ch["v"] = ch["u"] * np.tan(ch["beta"])
         notes["v"] = "u * tan(beta)"
-    if lowpass_hz:
-        for name in FILTERED:
-            if name in ch:
-                ch[name] = _named(lowpass, signals.source, t, ch[name], lowpass_hz)
-        notes["lowpass"] = {"cutoff_hz": lowpass_hz, "filter": "Butterworth order 2, filtfilt"}
+    out = replace(signals, channels=ch, provenance={**signals.provenance, "derive": notes})
+    return lowpass_inputs(out, lowpass_hz) if lowpass_hz else out
+
+
+def auto_lowpass(signals: Signals) -> Signals:
+    """The default filter: estimate the noise (:func:`yawq.noise.estimate`) and
+    low-pass the inputs at the cut-off it gives, or leave a clean log untouched.
+    The estimate is recorded under ``provenance.noise``."""
+    from .noise import estimate
+
+    est = estimate(signals)
+    prov = {**signals.provenance, "noise": est.to_dict()}
+    if est.cutoff_hz is None:
+        return replace(signals, provenance=prov)
+    out = lowpass_inputs(signals, est.cutoff_hz)
+    notes = dict(out.provenance.get("derive", {}))
+    notes["lowpass"] = {
+        **notes["lowpass"],
+        "chosen": f"auto: white noise on {', '.join(est.noisy)}; 3 x the steer bandwidth",
+    }
+    return replace(out, provenance={**prov, "derive": notes})
+
+
+def lowpass_inputs(signals: Signals, cutoff_hz: float) -> Signals:
+    """Every filtered input channel through the zero-phase low-pass (recorded)."""
+    ch = dict(signals.channels)
+    for name in FILTERED:
+        if name in ch:
+            ch[name] = _named(lowpass, signals.source, signals.time, ch[name], cutoff_hz)
+    notes = dict(signals.provenance.get("derive", {}))
+    notes["lowpass"] = {"cutoff_hz": cutoff_hz, "filter": "Butterworth order 2, filtfilt"}
     return replace(signals, channels=ch, provenance={**signals.provenance, "derive": notes})
 
 

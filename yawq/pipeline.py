@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from . import measures, plausibility
 from .arrays import F64
-from .derive import CONVENTIONS, derive
+from .derive import CONVENTIONS, auto_lowpass, derive
 from .errors import InputError, check_keys
 from .forces import METHODS, AxleForces, axle_forces
 from .measures import NEUTRAL, OVER, UNDEFINED, UNDER
@@ -45,7 +45,7 @@ class Options:
     forces: str = "auto"  # auto | logged | wheels | accel
     derivative_window_s: float = 0.05  # s, Savitzky-Golay window for ṙ (and V̇) when not logged
     convention: str = "iso"  # iso | sae: the log's lateral sign convention
-    lowpass_hz: float = 0.0  # Hz, zero-phase low-pass of the inputs; 0 = off
+    lowpass_hz: float | None = None  # Hz, zero-phase low-pass of the inputs; 0 off, None auto
     min_segment_s: float = 0.0  # s, shorter over/under/neutral runs join their predecessor; 0 = off
     hysteresis: float = 0.0  # -, Q_s leaves a state only beyond ε ± hysteresis; 0 = off
     plausibility: bool = True  # warn about suspected sign flips and unit mistakes
@@ -261,6 +261,8 @@ def analyse(signals: Signals, vehicle: Vehicle, options: Options | None = None) 
 
 def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
     signals = derive(signals, vehicle, opt.convention, opt.lowpass_hz or None)
+    if opt.lowpass_hz is None:  # auto: filter only what the log's own noise calls for
+        signals = auto_lowpass(signals)
     signals.require(("steer", "u", "v", "yaw_rate"))
     forces = axle_forces(signals, vehicle, opt.forces, opt.derivative_window_s)
     a, b = vehicle.a, vehicle.b

@@ -289,6 +289,7 @@ def markdown(summ: Summary | dict[str, Any]) -> str:
             f"I_zz = {v['yaw_inertia']:g} kg m², a = {v['a']:g} m, b = {v['b']:g} m)",
             f"- duration: {_fmt_s(s.duration_s)}, {s.samples} samples, "
             f"ε = {st.epsilon:g}, axle forces: {st.forces['method']}",
+            *_filter_line(st.provenance),
             "",
         ]
     lines += [
@@ -314,6 +315,15 @@ def markdown(summ: Summary | dict[str, Any]) -> str:
     if s.warnings:
         lines += ["", "Warnings:", *(f"- {display_text(w)}" for w in s.warnings)]
     return "\n".join(lines) + "\n"
+
+
+def _filter_line(provenance: dict[str, Any]) -> list[str]:
+    """How the inputs were filtered, when they were."""
+    lp = (provenance.get("derive") or {}).get("lowpass")
+    if not lp:
+        return []
+    how = lp.get("chosen") or "--lowpass-hz"
+    return [f"- inputs low-passed at {lp['cutoff_hz']:.2f} Hz ({how})"]
 
 
 def combined_table(summaries: list[tuple[str, Summary | None]]) -> str:

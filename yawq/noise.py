@@ -1,0 +1,126 @@
+"""Measurement noise estimated from the log itself, and the low-pass it calls for.
+
+Real logs carry white sensor noise that dominates the per-sample verdict
+(``docs/method.md`` § 11). It is told apart from the signal by differences:
+for white noise of standard deviation σ, first differences have σ·√2 and
+second differences σ·√6 (ratio √3); for a signal that is smooth at the
+sampling rate, second differences are much smaller than first differences
+(ratio ≈ 2π·f·dt ≪ 1). So a channel is *noisy* when the robust ratio
+MAD(Δ²x) / MAD(Δx) exceeds :data:`NOISY_RATIO`; its σ is then
+1.4826·MAD(Δ²x)/√6 (:func:`yawq.filters.noise_sigma`).
+
+The manoeuvre's bandwidth comes from the steer, the driver's input: the
+frequency below which :data:`BANDWIDTH_SHARE` of its variance above the
+white-noise floor lies (averaged periodogram). The default low-pass
+(``Options.lowpass_hz = None``, "auto") filters the inputs at
+:data:`BANDWIDTH_FACTOR` × that bandwidth, within
+[:data:`MIN_CUTOFF_HZ`, a quarter of the sampling rate], when any input
+channel is noisy — and not at all when none is, so a clean log (a
+simulation, an already filtered export) is analysed untouched.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .arrays import F64
+from .channels import FILTERED
+from .filters import noise_sigma
+from .signals import Signals
+
+#: MAD(Δ²x)/MAD(Δx) above this: white noise dominates the sample-to-sample change
+#: (√3 ≈ 1.73 for pure white noise; ≈ 2π·f·dt, far below 1, for a smooth signal)
+NOISY_RATIO = 1.0
+#: share of the steer's variance (above its noise floor) that defines the bandwidth
+BANDWIDTH_SHARE = 0.99
+#: the auto cut-off is this many times the manoeuvre bandwidth (zero-phase, order 2
+#: forward-backward: at the bandwidth the gain is 1/(1 + 3⁻⁴) = 0.988)
+BANDWIDTH_FACTOR = 3.0
+MIN_CUTOFF_HZ = 1.0  # Hz, never smooth a handling manoeuvre below this
+SEGMENT_S = 40.0  # s, periodogram segment length (resolution 1/40 Hz)
+
+
+@dataclass(frozen=True)
+class ChannelNoise:
+    """The noise of one channel."""
+
+    sigma: float  # estimated white-noise standard deviation, SI units
+    ratio: float  # MAD(Δ²x)/MAD(Δx): ≈ 1.73 white noise, ≪ 1 smooth
+    noisy: bool  # ratio > NOISY_RATIO
+
+
+@dataclass(frozen=True)
+class NoiseEstimate:
+    """Noise per input channel, the manoeuvre bandwidth and the cut-off they give."""
+
+    channels: dict[str, ChannelNoise]
+    bandwidth_hz: float | None  # None: no steer, or too short a log
+    cutoff_hz: float | None  # None: no channel is noisy (no filter)
+
+    @property
+    def noisy(self) -> list[str]:
+        """The channels where white noise dominates."""
+        return [k for k, c in self.channels.items() if c.noisy]
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON form (recorded under ``provenance.noise``)."""
+        return {
+            "sigma": {k: c.sigma for k, c in self.channels.items()},
+            "noisy": self.noisy,
+            "bandwidth_hz": self.bandwidth_hz,
+            "cutoff_hz": self.cutoff_hz,
+        }
+
+
+def channel_noise(x: F64) -> ChannelNoise:
+    """σ and the white-noise test of one channel (finite samples only)."""
+    y = x[np.isfinite(x)]
+    if y.size < 8:
+        return ChannelNoise(0.0, 0.0, False)
+    d1 = np.diff(y)
+    mad1 = float(np.median(np.abs(d1 - np.median(d1))))
+    sigma = noise_sigma(y)
+    ratio = 0.0 if mad1 == 0.0 else sigma * math.sqrt(6.0) / (1.4826 * mad1)
+    return ChannelNoise(sigma, ratio, ratio > NOISY_RATIO)
+
+
+def bandwidth(time: F64, x: F64, share: float = BANDWIDTH_SHARE) -> float | None:
+    """The frequency [Hz] below which ``share`` of the variance of ``x`` above its
+    white-noise floor lies (Hann-windowed periodogram averaged over segments of
+    :data:`SEGMENT_S`; the floor is the median power of the upper half band)."""
+    ok = np.isfinite(x)
+    if ok.sum() < 64 or time.size < 2:
+        return None
+    dt = float(np.median(np.diff(time)))
+    if not dt > 0:
+        return None
+    y = np.interp(time, time[ok], x[ok]) if not ok.all() else x
+    seg = min(y.size, 1 << max(math.ceil(math.log2(SEGMENT_S / dt)), 6))
+    k = y.size // seg
+    blocks = y[: k * seg].reshape(k, seg)
+    blocks = blocks - blocks.mean(axis=1, keepdims=True)
+    power = (np.abs(np.fft.rfft(blocks * np.hanning(seg), axis=1)) ** 2).mean(axis=0)[1:]
+    freqs = np.fft.rfftfreq(seg, dt)[1:]
+    floor = float(np.median(power[power.size // 2 :]))
+    excess = np.maximum(power - floor, 0.0)
+    total = float(excess.sum())
+    if total <= 0.0:
+        return None
+    cum = np.cumsum(excess) / total
+    return float(freqs[min(int(np.searchsorted(cum, share)), freqs.size - 1)])
+
+
+def estimate(signals: Signals) -> NoiseEstimate:
+    """The noise of every filtered input channel of ``signals`` and the auto cut-off."""
+    chans = {n: channel_noise(signals.get(n)) for n in FILTERED if signals.has(n)}
+    bw = bandwidth(signals.time, signals.get("steer")) if signals.has("steer") else None
+    cutoff = None
+    if any(c.noisy for c in chans.values()) and len(signals) > 1:
+        dt = float(np.median(np.diff(signals.time)))
+        top = 0.25 / dt if dt > 0 else MIN_CUTOFF_HZ
+        want = MIN_CUTOFF_HZ if bw is None else BANDWIDTH_FACTOR * bw
+        cutoff = float(min(max(want, MIN_CUTOFF_HZ), top))
+    return NoiseEstimate(chans, bw, cutoff)
