@@ -7,7 +7,10 @@ No figure of today's noisy verdicts is asserted here; the report script
 
 from __future__ import annotations
 
+import importlib.util
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -183,3 +186,26 @@ def test_score_results_matches_the_analysis_segments(drive: Drive) -> None:
     assert s.undefined_share_analysed == pytest.approx(
         logged.totals_s["undefined"] / logged.duration_s
     )
+
+
+def test_report_script_runs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``benchmarks/noisy_verdicts.py`` on short drives and a bundled sample as the real log."""
+    path = Path(__file__).resolve().parent.parent / "benchmarks" / "noisy_verdicts.py"
+    spec = importlib.util.spec_from_file_location("noisy_verdicts", path)
+    assert spec is not None and spec.loader is not None
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    samples = path.parent.parent / "sample_logs"
+    out = tmp_path / "figures.json"
+    argv = ["--seeds", "1", "--duration", "10", "--json", str(out),
+            "--real", str(samples / "table1_under_sine.parquet"),
+            "--vehicle", str(samples / "table1_under_sine.toml")]  # fmt: skip
+    assert script.main(argv) == 0
+    figures = json.loads(out.read_text("utf-8"))
+    assert set(figures["simulated"]) == set(script.CARS)
+    for per_opt in figures["simulated"].values():
+        assert set(per_opt) == {"default", "tuned"}
+        assert per_opt["default"]["segments_truth"] >= 1
+    assert figures["real"]["default"]["segments"] >= figures["real"]["tuned"]["segments"] >= 1
+    text = capsys.readouterr().out
+    assert "wrong" in text and "segs/s" in text
