@@ -173,8 +173,8 @@ def test_noise_options_reduce_chatter_without_moving_change_points() -> None:
         ("fy_rear", 5.0),
     ):
         noisy.channels[name] = noisy.channels[name] + rng.normal(0, sd, len(s))
-    raw = analyse(noisy, v, Options(lowpass_hz=0.0))  # explicitly unfiltered
-    smooth = analyse(noisy, v, Options(lowpass_hz=5.0, min_segment_s=0.03))
+    raw = analyse(noisy, v, Options(lowpass_hz=0.0, uncertain_k=0.0))  # explicitly unfiltered
+    smooth = analyse(noisy, v, Options(lowpass_hz=5.0, min_segment_s=0.03, uncertain_k=0.0))
     assert len(raw.segments) > 4 * len(smooth.segments)  # chatter reduced
     # Stated: every change point of the clean run is matched within 40 ms (the
     # 30 ms minimum segment plus the noise's jitter of the margin crossing;
@@ -195,8 +195,9 @@ def test_hysteresis_holds_state_inside_band() -> None:
     rng = np.random.default_rng(5)
     noisy = s.take(np.arange(len(s)))
     noisy.channels["fy_front"] = noisy.channels["fy_front"] + rng.normal(0, 8.0, len(s))
-    raw = analyse(noisy, v, Options(lowpass_hz=0.0))  # the hysteresis alone, unfiltered
-    hyst = analyse(noisy, v, Options(hysteresis=0.04, lowpass_hz=0.0))
+    alone = {"lowpass_hz": 0.0, "uncertain_k": 0.0}  # the hysteresis alone: no filter, all called
+    raw = analyse(noisy, v, Options(**alone))
+    hyst = analyse(noisy, v, Options(hysteresis=0.04, **alone))
     assert len(hyst.segments) < len(raw.segments) / 2
     # outside ε + h the plain and hysteresis classifications agree
     far = np.abs(raw.eps_d - raw.eps_n) > 0.09 * np.abs(raw.eps_n)

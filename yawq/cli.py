@@ -216,6 +216,14 @@ def analyse(
             help="Savitzky-Golay window for yaw acceleration [s] (default 0.05).",
         ),
     ] = None,
+    uncertain_k: Annotated[
+        float | None,
+        typer.Option(
+            "--uncertain-k",
+            help="Verdicts within k sigma of the neutral margin are undefined (uncertain) [-]; "
+            "0 calls every one (default 1).",
+        ),
+    ] = None,
     max_gap: Annotated[
         float | None,
         typer.Option(
@@ -328,6 +336,7 @@ def analyse(
                 "lowpass_hz": lowpass_hz, "min_segment_s": min_segment, "hysteresis": hysteresis,
                 "derivative_window_s": derivative_window, "plausibility": plausibility,
                 "step_time": step_time, "classic": classic, "max_gap_s": max_gap,
+                "uncertain_k": uncertain_k,
             },
             criteria={
                 "max_over": max_over, "max_under": max_under,

@@ -20,7 +20,7 @@ module used to define there (``derivative``, ``lowpass``, ``sg_filter``,
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -29,6 +29,9 @@ from .channels import FILTERED, LATERAL
 from .errors import InputError
 from .filters import FFT_MIN_TAPS, derivative, lowpass, sg_coeffs, sg_filter, uniform_step
 from .signals import Signals
+
+if TYPE_CHECKING:
+    from .noise import NoiseEstimate
 from .vehicle import Vehicle
 
 CONVENTIONS = ("iso", "sae")
@@ -97,23 +100,28 @@ def derive(
     return lowpass_inputs(out, lowpass_hz) if lowpass_hz else out
 
 
-def auto_lowpass(signals: Signals) -> Signals:
-    """The default filter: estimate the noise (:func:`yawq.noise.estimate`) and
-    low-pass the inputs at the cut-off it gives, or leave a clean log untouched.
-    The estimate is recorded under ``provenance.noise``."""
+def condition(signals: Signals, lowpass_hz: float | None) -> tuple[Signals, NoiseEstimate]:
+    """Estimate the noise (:func:`yawq.noise.estimate`) and low-pass the inputs:
+    at ``lowpass_hz`` when given (0: not at all), else at the cut-off the noise
+    calls for, or not at all on a clean log. Both recorded (``provenance.noise``,
+    ``provenance.derive.lowpass``)."""
     from .noise import estimate
 
     est = estimate(signals)
     prov = {**signals.provenance, "noise": est.to_dict()}
-    if est.cutoff_hz is None:
-        return replace(signals, provenance=prov)
-    out = lowpass_inputs(signals, est.cutoff_hz)
-    notes = dict(out.provenance.get("derive", {}))
-    notes["lowpass"] = {
-        **notes["lowpass"],
-        "chosen": f"auto: white noise on {', '.join(est.noisy)}; 3 x the steer bandwidth",
-    }
-    return replace(out, provenance={**prov, "derive": notes})
+    cutoff = est.cutoff_hz if lowpass_hz is None else (lowpass_hz or None)
+    out = replace(signals, provenance=prov)
+    if cutoff is None:
+        return out, est
+    out = lowpass_inputs(out, cutoff)
+    if lowpass_hz is None:
+        notes = dict(out.provenance["derive"])
+        notes["lowpass"] = {
+            **notes["lowpass"],
+            "chosen": f"auto: white noise on {', '.join(est.noisy)}; 3 x the steer bandwidth",
+        }
+        out = replace(out, provenance={**out.provenance, "derive": notes})
+    return out, est
 
 
 def lowpass_inputs(signals: Signals, cutoff_hz: float) -> Signals:

@@ -15,12 +15,13 @@ from numpy.typing import NDArray
 
 from . import measures, plausibility
 from .arrays import F64
-from .derive import CONVENTIONS, auto_lowpass, derive
+from .derive import CONVENTIONS, condition, derive
 from .errors import InputError, check_keys
 from .forces import METHODS, AxleForces, axle_forces
 from .measures import NEUTRAL, OVER, UNDEFINED, UNDER
 from .segments import Segment, debounce, find_segments, segment_ids, totals
 from .signals import Signals
+from .uncertainty import confidence, decision, verdict_sigma
 from .vehicle import Vehicle
 
 if TYPE_CHECKING:
@@ -52,6 +53,7 @@ class Options:
     classic: bool = True  # ISO 7401 step metrics and the understeer gradient beside Mavros'
     step_time: float | None = None  # s, a declared step-steer time (None: detect)
     max_gap_s: float | None = None  # s, longer steps between stamps are gaps (None: 3 median steps)
+    uncertain_k: float = 1.0  # -, a verdict within k·σ_D of the margin is not called; 0 = off
 
     UNITS = {  # noqa: RUF012 - documentation of the fields' units
         "epsilon": "-",
@@ -66,6 +68,7 @@ class Options:
         "hysteresis": "-",
         "step_time": "s",
         "max_gap_s": "s",
+        "uncertain_k": "-",
     }
 
     #: valid range of each numeric option: (low, low included, high, high included)
@@ -82,6 +85,7 @@ class Options:
         "hysteresis": (0.0, True, 1.0, False),
         "step_time": (-math.inf, False, math.inf, False),
         "max_gap_s": (0.0, False, math.inf, False),
+        "uncertain_k": (0.0, True, 10.0, True),
     }
 
     def to_dict(self) -> dict[str, Any]:
@@ -165,6 +169,7 @@ class Result:
     q: F64  # NaN where undefined
     q_s: F64  # -1, 0, +1; NaN where undefined
     q_reliable: NDArray[np.bool_]
+    confidence: F64  # Φ(|D|/σ_D): the chance the noise did not flip the call; NaN undefined
     state: NDArray[np.int8]  # UNDER, NEUTRAL, OVER, UNDEFINED
     segment: NDArray[np.int64]
     segments: list[Segment]
@@ -260,9 +265,7 @@ def analyse(signals: Signals, vehicle: Vehicle, options: Options | None = None) 
 
 
 def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
-    signals = derive(signals, vehicle, opt.convention, opt.lowpass_hz or None)
-    if opt.lowpass_hz is None:  # auto: filter only what the log's own noise calls for
-        signals = auto_lowpass(signals)
+    signals, noise = condition(derive(signals, vehicle, opt.convention), opt.lowpass_hz)
     signals.require(("steer", "u", "v", "yaw_rate"))
     forces = axle_forces(signals, vehicle, opt.forces, opt.derivative_window_s)
     a, b = vehicle.a, vehicle.b
@@ -285,6 +288,17 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
     reasons["gap"] = gap
     if opt.hysteresis > 0:
         qs = measures.q_s_hysteresis(ed, en, opt.epsilon, opt.hysteresis, opt.compare_floor)
+    sigma = verdict_sigma(signals, forces, vehicle, noise, opt.derivative_window_s,
+                          opt.epsilon, ed, en)  # fmt: skip
+    d = decision(ed, en, opt.epsilon)
+    conf = np.where(np.isfinite(d), 1.0, np.nan) if sigma is None else confidence(d, sigma)
+    uncertain = np.zeros(len(signals), dtype=bool)
+    if sigma is not None and opt.uncertain_k > 0:
+        with np.errstate(invalid="ignore"):
+            uncertain = ~np.isnan(qs) & ~(np.abs(d) >= opt.uncertain_k * sigma)
+        qs = np.where(uncertain, np.nan, qs)
+        reliable = reliable & ~uncertain
+    reasons["uncertain"] = uncertain
     codes = state_codes(qs)
     if opt.min_segment_s > 0:
         codes = debounce(signals.time, codes, opt.min_segment_s)
@@ -333,6 +347,7 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
         q=q,
         q_s=qs,
         q_reliable=reliable,
+        confidence=conf,
         state=codes,
         segment=segment_ids(codes),
         segments=segs,

@@ -31,7 +31,9 @@ META_PREFIX = "yawq."
 META_RENAMED = "yawq.renamed_columns"
 
 #: the columns yawq adds to the annotated output (see ``writers.annotated_table``)
-ANNOTATION_COLUMNS = ("eps_d", "eps_n", "q", "q_s", "q_reliable", "state", "segment")
+ANNOTATION_COLUMNS = (
+    "eps_d", "eps_n", "q", "q_s", "q_reliable", "confidence", "state", "segment",
+)  # fmt: skip
 #: every name the annotated output may use for a column of its own: input columns
 #: carried through under one of these names are renamed (:func:`free_name`)
 RESERVED_COLUMNS = frozenset(CHANNELS) | frozenset(ANNOTATION_COLUMNS)

@@ -63,6 +63,7 @@ def annotated_table(result: Result, summary_sha256: str | None = None) -> pa.Tab
     cols["q"] = result.q
     cols["q_s"] = pa.array(result.q_s, mask=undefined, type=pa.float64())
     cols["q_reliable"] = result.q_reliable
+    cols["confidence"] = result.confidence
     cols["state"] = pa.DictionaryArray.from_arrays(pa.array(state_idx), pa.array(list(STATES)))
     cols["segment"] = result.segment.astype(np.int32)
     table = pa.table(cols)
@@ -75,7 +76,7 @@ def annotated_table(result: Result, summary_sha256: str | None = None) -> pa.Tab
         "yawq.epsilon": repr(result.options.epsilon),
         "yawq.units": {
             **{c.name: c.unit for c in REGISTRY.values() if c.core},
-            **dict.fromkeys(("eps_d", "eps_n", "q", "q_s"), "-"),
+            **dict.fromkeys(("eps_d", "eps_n", "q", "q_s", "confidence"), "-"),
         },
     }
     if renamed:

@@ -1,0 +1,111 @@
+"""Per-sample uncertainty (yawq.uncertainty): the propagation against Monte
+Carlo, the filtered-noise gains against filtered white noise, and what the
+pipeline does with it (``uncertain`` reason, ``confidence``)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from yawq import measures, uncertainty
+from yawq.filters import derivative, lowpass
+from yawq.measures import OVER, UNDEFINED
+from yawq.pipeline import Options, analyse
+from yawq.signals import Signals
+
+from .conftest import KINDS, sim
+
+RNG = np.random.default_rng(21)
+N_MC = 200_000
+
+
+def test_sigma_eps_n_matches_monte_carlo() -> None:
+    a, b, d, u, v, r = 1.2, 1.4, 0.03, 12.0, -0.15, 0.2
+    s_d, s_v, s_r = 2e-4, 4e-3, 1e-3
+    one = np.ones(1)
+    want = uncertainty.sigma_eps_n(d * one, u * one, v * one, r * one, a, b, s_d, s_v, s_r)[0]
+    en = measures.eps_n(d + RNG.normal(0, s_d, N_MC), u, v + RNG.normal(0, s_v, N_MC),
+                        r + RNG.normal(0, s_r, N_MC), a, b)  # fmt: skip
+    assert float(np.std(en)) == pytest.approx(want, rel=0.03)
+
+
+def test_sigma_eps_d_matches_monte_carlo_for_forces_and_accelerations() -> None:
+    a, b, ff, fr, s_f, s_r = 1.2, 1.4, 3000.0, 2500.0, 40.0, 30.0
+    one = np.ones(1)
+    want = uncertainty.sigma_eps_d_forces(ff * one, fr * one, a, b, s_f, s_r)[0]
+    ed = measures.eps_d(ff + RNG.normal(0, s_f, N_MC), fr + RNG.normal(0, s_r, N_MC), a, b)
+    assert float(np.std(ed)) == pytest.approx(want, rel=0.03)
+    v, _ = sim("under")
+    ay, racc, s_ay, s_racc = 3.0, 0.4, 0.05, 0.02
+    want = uncertainty.sigma_eps_d_accel(ay * one, racc * one, v, s_ay, s_racc)[0]
+    ays, raccs = ay + RNG.normal(0, s_ay, N_MC), racc + RNG.normal(0, s_racc, N_MC)
+    m, izz, l_ = v.mass, v.yaw_inertia, v.wheelbase
+    ed = izz * raccs / ((2 * v.a * v.b * m * ays + (v.b - v.a) * izz * raccs) / l_)
+    assert float(np.std(ed)) == pytest.approx(want, rel=0.03)
+
+
+@pytest.mark.parametrize("cutoff", [1.0, 2.5, 5.0])
+def test_noise_gains_match_filtered_white_noise(cutoff: float) -> None:
+    rate = 100.0
+    t = np.arange(200_000) / rate
+    x = RNG.normal(0.0, 1.0, t.size)
+    g = uncertainty.noise_gain(rate, cutoff, 0.05)
+    xf = lowpass(t, x, cutoff)
+    assert float(np.std(xf)) == pytest.approx(g.value, rel=0.03)
+    assert float(np.std(derivative(t, xf, 0.05))) == pytest.approx(g.derivative, rel=0.05)
+    unfiltered = uncertainty.noise_gain(rate, None, 0.05)
+    assert float(np.std(derivative(t, x, 0.05))) == pytest.approx(unfiltered.derivative, rel=0.03)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_clean_log_has_no_uncertain_sample(kind: str) -> None:
+    v, s = sim(kind, "sine", frequency=0.5, duration=4.0, rate=500.0)
+    res = analyse(s, v)
+    assert res.undefined_counts["uncertain"] == 0
+    defined = res.state != UNDEFINED
+    assert (res.confidence[defined] == 1.0).all()
+
+
+def _noisy(kind: str, seconds: float = 40.0) -> tuple[object, Signals]:
+    v, s = sim(kind, "sine", frequency=0.5, duration=seconds, rate=100.0)
+    rng = np.random.default_rng(8)
+    ch = dict(s.channels)
+    for name, sd in (("steer", 1e-3), ("v", 0.02), ("yaw_rate", 0.006)):
+        ch[name] = ch[name] + rng.normal(0.0, sd, len(s))
+    del ch["fy_front"], ch["fy_rear"]  # a test car: forces from a_y and a differentiated r
+    ch["ay"] = s.get("ay") + rng.normal(0.0, 0.5, len(s))
+    return v, Signals(time=s.time, channels=ch, source="noisy")
+
+
+def test_uncertain_samples_are_undefined_counted_and_less_confident() -> None:
+    v, s = _noisy("under")
+    res = analyse(s, v)
+    unc = res.undefined_counts["uncertain"]
+    assert 0 < unc < len(s) / 2
+    assert res.n_undefined >= unc
+    called = res.state != UNDEFINED
+    phi1 = 0.5 * (1 + math.erf(1 / math.sqrt(2)))  # Φ(k) at the default k = 1
+    assert (res.confidence[called] >= phi1 - 1e-12).all()
+    loose = analyse(s, v, Options(uncertain_k=0.0))
+    assert loose.undefined_counts["uncertain"] == 0
+    assert loose.n_undefined < res.n_undefined
+
+
+def test_noisy_straight_running_is_not_over_steer() -> None:
+    """Driving straight: δ, V, r are noise around 0; ε_n → l/(a − b) would read 'over'.
+    With the default one-σ band some noise excursions are still called (4 % here);
+    without the noise handling a quarter of the log was 'over'."""
+    v, _ = sim("under")
+    n = 6000
+    rng = np.random.default_rng(9)
+    t = np.arange(n) / 100.0
+    ch = {"steer": rng.normal(0, 1e-3, n), "u": 15.0 + rng.normal(0, 0.02, n),
+          "v": rng.normal(0, 0.02, n), "yaw_rate": rng.normal(0, 0.006, n),
+          "ay": rng.normal(0, 0.5, n)}  # fmt: skip
+    res = analyse(Signals(time=t, channels=ch, source="straight"), v)
+    assert np.count_nonzero(res.state == OVER) < 0.05 * n
+    off = analyse(Signals(time=t, channels=ch, source="straight"), v,
+                  Options(lowpass_hz=0.0, uncertain_k=0.0))  # fmt: skip
+    assert np.count_nonzero(off.state == OVER) > 0.2 * n  # what the noise alone made of it
