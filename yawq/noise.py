@@ -41,6 +41,9 @@ BANDWIDTH_SHARE = 0.99
 BANDWIDTH_FACTOR = 3.0
 MIN_CUTOFF_HZ = 1.0  # Hz, never smooth a handling manoeuvre below this
 SEGMENT_S = 40.0  # s, periodogram segment length (resolution 1/40 Hz)
+MAX_SEGMENTS = 16  # at most this many periodogram segments, evenly spaced
+BLOCK = 4096  # samples per block of a long log's noise estimate
+SAMPLE_BLOCKS = 64  # blocks (262 144 samples) the estimate of a long log uses
 
 
 @dataclass(frozen=True)
@@ -75,14 +78,24 @@ class NoiseEstimate:
         }
 
 
+def _blocks(y: F64) -> list[F64]:
+    """``y`` itself, or :data:`SAMPLE_BLOCKS` evenly spaced contiguous blocks of
+    :data:`BLOCK` samples of it for a long log: differences need neighbours,
+    not the whole log, and the medians then cost the same for any length."""
+    if y.size <= SAMPLE_BLOCKS * BLOCK:
+        return [y[np.isfinite(y)]]
+    starts = np.linspace(0, y.size - BLOCK, SAMPLE_BLOCKS).astype(np.int64)
+    return [b[np.isfinite(b)] for b in y[starts[:, None] + np.arange(BLOCK)]]
+
+
 def channel_noise(x: F64) -> ChannelNoise:
     """σ and the white-noise test of one channel (finite samples only)."""
-    y = x[np.isfinite(x)]
-    if y.size < 8:
+    parts = _blocks(x)
+    if sum(b.size for b in parts) < 8:
         return ChannelNoise(0.0, 0.0, False)
-    d1 = np.diff(y)
+    d1 = np.concatenate([np.diff(b) for b in parts])
     mad1 = float(np.median(np.abs(d1 - np.median(d1))))
-    sigma = noise_sigma(y)
+    sigma = noise_sigma(*parts)
     ratio = 0.0 if mad1 == 0.0 else sigma * math.sqrt(6.0) / (1.4826 * mad1)
     return ChannelNoise(sigma, ratio, ratio > NOISY_RATIO)
 
@@ -100,7 +113,8 @@ def bandwidth(time: F64, x: F64, share: float = BANDWIDTH_SHARE) -> float | None
     y = np.interp(time, time[ok], x[ok]) if not ok.all() else x
     seg = min(y.size, 1 << max(math.ceil(math.log2(SEGMENT_S / dt)), 6))
     k = y.size // seg
-    blocks = y[: k * seg].reshape(k, seg)
+    starts = np.linspace(0, y.size - seg, min(k, MAX_SEGMENTS)).astype(np.int64)
+    blocks = y[starts[:, None] + np.arange(seg)]
     blocks = blocks - blocks.mean(axis=1, keepdims=True)
     power = (np.abs(np.fft.rfft(blocks * np.hanning(seg), axis=1)) ** 2).mean(axis=0)[1:]
     freqs = np.fft.rfftfreq(seg, dt)[1:]

@@ -217,7 +217,8 @@ def time_gaps(time: F64, max_gap_s: float | None) -> tuple[NDArray[np.bool_], fl
     n = time.size
     if steps.size == 0:
         return np.zeros(n, dtype=bool), math.inf, []
-    limit = float(max_gap_s) if max_gap_s is not None else 3.0 * float(np.median(steps))
+    typical = np.median(steps[:: max(1, steps.size // 262_144)])  # a long log: a sample of it
+    limit = float(max_gap_s) if max_gap_s is not None else 3.0 * float(typical)
     big = steps > limit
     gap = np.concatenate((big, [False]))
     if not big.any():
@@ -290,9 +291,13 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
         qs = measures.q_s_hysteresis(ed, en, opt.epsilon, opt.hysteresis, opt.compare_floor)
     sigma = verdict_sigma(signals, forces, vehicle, noise, opt.derivative_window_s,
                           opt.epsilon, ed, en)  # fmt: skip
-    d = decision(ed, en, opt.epsilon)
-    conf = np.where(np.isfinite(d), 1.0, np.nan) if sigma is None else confidence(d, sigma)
     uncertain = np.zeros(len(signals), dtype=bool)
+    if sigma is None:  # no noisy channel: every verdict stands
+        conf = np.ones(len(signals))
+        conf[np.isnan(ed)] = np.nan  # ε_d and ε_n are NaN together (undefined samples)
+    else:
+        d = decision(ed, en, opt.epsilon)
+        conf = confidence(d, sigma)
     if sigma is not None and opt.uncertain_k > 0:
         with np.errstate(invalid="ignore"):
             uncertain = ~np.isnan(qs) & ~(np.abs(d) >= opt.uncertain_k * sigma)
