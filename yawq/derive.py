@@ -72,9 +72,9 @@ def derive(
     signals: Signals,
     vehicle: Vehicle,
     convention: str = "iso",
-    lowpass_hz: float | None = None,
 ) -> Signals:
-    """Return a copy of ``signals`` with everything the measures need derived."""
+    """Return a copy of ``signals`` with everything the measures need derived
+    (the low-pass is :func:`condition`'s)."""
     ch = dict(signals.channels)
     notes: dict[str, Any] = {"convention": convention}
     if convention not in CONVENTIONS:
@@ -96,8 +96,7 @@ def derive(
     if "v" not in ch and "beta" in ch and "u" in ch:
         ch["v"] = ch["u"] * np.tan(ch["beta"])
         notes["v"] = "u * tan(beta)"
-    out = replace(signals, channels=ch, provenance={**signals.provenance, "derive": notes})
-    return lowpass_inputs(out, lowpass_hz) if lowpass_hz else out
+    return replace(signals, channels=ch, provenance={**signals.provenance, "derive": notes})
 
 
 def condition(signals: Signals, lowpass_hz: float | None) -> tuple[Signals, NoiseEstimate]:
@@ -113,25 +112,25 @@ def condition(signals: Signals, lowpass_hz: float | None) -> tuple[Signals, Nois
     out = replace(signals, provenance=prov)
     if cutoff is None:
         return out, est
-    out = lowpass_inputs(out, cutoff)
-    if lowpass_hz is None:
-        notes = dict(out.provenance["derive"])
-        notes["lowpass"] = {
-            **notes["lowpass"],
-            "chosen": f"auto: white noise on {', '.join(est.noisy)}; 3 x the steer bandwidth",
-        }
-        out = replace(out, provenance={**out.provenance, "derive": notes})
-    return out, est
+    how = (
+        None
+        if lowpass_hz
+        else f"auto: white noise on {', '.join(est.noisy)}; 3 x the steer bandwidth"
+    )
+    return lowpass_inputs(out, cutoff, how), est
 
 
-def lowpass_inputs(signals: Signals, cutoff_hz: float) -> Signals:
-    """Every filtered input channel through the zero-phase low-pass (recorded)."""
+def lowpass_inputs(signals: Signals, cutoff_hz: float, chosen: str | None = None) -> Signals:
+    """Every filtered input channel through the zero-phase low-pass (recorded,
+    with how the cut-off was ``chosen`` when it was not given)."""
     ch = dict(signals.channels)
     for name in FILTERED:
         if name in ch:
             ch[name] = _named(lowpass, signals.source, signals.time, ch[name], cutoff_hz)
     notes = dict(signals.provenance.get("derive", {}))
     notes["lowpass"] = {"cutoff_hz": cutoff_hz, "filter": "Butterworth order 2, filtfilt"}
+    if chosen:
+        notes["lowpass"]["chosen"] = chosen
     return replace(signals, channels=ch, provenance={**signals.provenance, "derive": notes})
 
 

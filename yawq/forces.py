@@ -37,6 +37,7 @@ class AxleForces:
     rear: F64
     method: str
     details: dict[str, Any] = field(default_factory=dict)
+    accelerations: tuple[F64, F64] | None = None  # (a_y, ṙ) for method "accel"
 
 
 def wheel_to_axle(signals: Signals, axle: str) -> F64:
@@ -120,4 +121,4 @@ def axle_forces(
     except InputError as exc:
         raise InputError(exc.problem, signals.source) from None
     front, rear = accel_to_axle(ay, yaw_acc, vehicle)
-    return AxleForces(front, rear, "accel", details)
+    return AxleForces(front, rear, "accel", details, (ay, yaw_acc))

@@ -62,6 +62,7 @@ class NoiseEstimate:
     channels: dict[str, ChannelNoise]
     bandwidth_hz: float | None  # None: no steer, or too short a log
     cutoff_hz: float | None  # None: no channel is noisy (no filter)
+    rate_hz: float = 0.0  # the sampling rate (1 / median step; 0: not known)
 
     @property
     def noisy(self) -> list[str]:
@@ -100,14 +101,24 @@ def channel_noise(x: F64) -> ChannelNoise:
     return ChannelNoise(sigma, ratio, ratio > NOISY_RATIO)
 
 
-def bandwidth(time: F64, x: F64, share: float = BANDWIDTH_SHARE) -> float | None:
+def median_step(time: F64) -> float:
+    """The median step between stamps [s] (of a sample of the steps for a long log)."""
+    steps = np.diff(time)
+    if steps.size == 0:
+        return 0.0
+    return float(np.median(steps[:: max(1, steps.size // (SAMPLE_BLOCKS * BLOCK))]))
+
+
+def bandwidth(
+    time: F64, x: F64, share: float = BANDWIDTH_SHARE, dt: float | None = None
+) -> float | None:
     """The frequency [Hz] below which ``share`` of the variance of ``x`` above its
     white-noise floor lies (Hann-windowed periodogram averaged over segments of
     :data:`SEGMENT_S`; the floor is the median power of the upper half band)."""
     ok = np.isfinite(x)
     if ok.sum() < 64 or time.size < 2:
         return None
-    dt = float(np.median(np.diff(time)))
+    dt = median_step(time) if dt is None else dt
     if not dt > 0:
         return None
     y = np.interp(time, time[ok], x[ok]) if not ok.all() else x
@@ -130,11 +141,10 @@ def bandwidth(time: F64, x: F64, share: float = BANDWIDTH_SHARE) -> float | None
 def estimate(signals: Signals) -> NoiseEstimate:
     """The noise of every filtered input channel of ``signals`` and the auto cut-off."""
     chans = {n: channel_noise(signals.get(n)) for n in FILTERED if signals.has(n)}
-    bw = bandwidth(signals.time, signals.get("steer")) if signals.has("steer") else None
+    dt = median_step(signals.time)
+    bw = bandwidth(signals.time, signals.get("steer"), dt=dt) if signals.has("steer") else None
     cutoff = None
-    if any(c.noisy for c in chans.values()) and len(signals) > 1:
-        dt = float(np.median(np.diff(signals.time)))
-        top = 0.25 / dt if dt > 0 else MIN_CUTOFF_HZ
+    if any(c.noisy for c in chans.values()) and dt > 0:
         want = MIN_CUTOFF_HZ if bw is None else BANDWIDTH_FACTOR * bw
-        cutoff = float(min(max(want, MIN_CUTOFF_HZ), top))
-    return NoiseEstimate(chans, bw, cutoff)
+        cutoff = float(min(max(want, MIN_CUTOFF_HZ), 0.25 / dt))
+    return NoiseEstimate(chans, bw, cutoff, 1.0 / dt if dt > 0 else 0.0)

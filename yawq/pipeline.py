@@ -19,6 +19,7 @@ from .derive import CONVENTIONS, condition, derive
 from .errors import InputError, check_keys
 from .forces import METHODS, AxleForces, axle_forces
 from .measures import NEUTRAL, OVER, UNDEFINED, UNDER
+from .noise import median_step
 from .segments import Segment, debounce, find_segments, segment_ids, totals
 from .signals import Signals
 from .uncertainty import confidence, decision, verdict_sigma
@@ -217,8 +218,7 @@ def time_gaps(time: F64, max_gap_s: float | None) -> tuple[NDArray[np.bool_], fl
     n = time.size
     if steps.size == 0:
         return np.zeros(n, dtype=bool), math.inf, []
-    typical = np.median(steps[:: max(1, steps.size // 262_144)])  # a long log: a sample of it
-    limit = float(max_gap_s) if max_gap_s is not None else 3.0 * float(typical)
+    limit = float(max_gap_s) if max_gap_s is not None else 3.0 * median_step(time)
     big = steps > limit
     gap = np.concatenate((big, [False]))
     if not big.any():
@@ -289,20 +289,18 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
     reasons["gap"] = gap
     if opt.hysteresis > 0:
         qs = measures.q_s_hysteresis(ed, en, opt.epsilon, opt.hysteresis, opt.compare_floor)
-    sigma = verdict_sigma(signals, forces, vehicle, noise, opt.derivative_window_s,
-                          opt.epsilon, ed, en)  # fmt: skip
+    sigma = verdict_sigma(signals, forces, vehicle, noise, opt.derivative_window_s, opt.epsilon)
     uncertain = np.zeros(len(signals), dtype=bool)
     if sigma is None:  # no noisy channel: every verdict stands
-        conf = np.ones(len(signals))
-        conf[np.isnan(ed)] = np.nan  # ε_d and ε_n are NaN together (undefined samples)
+        conf = np.where(np.isnan(ed), np.nan, 1.0)  # ε_d, ε_n are NaN where undefined
     else:
         d = decision(ed, en, opt.epsilon)
         conf = confidence(d, sigma)
-    if sigma is not None and opt.uncertain_k > 0:
-        with np.errstate(invalid="ignore"):
-            uncertain = ~np.isnan(qs) & ~(np.abs(d) >= opt.uncertain_k * sigma)
-        qs = np.where(uncertain, np.nan, qs)
-        reliable = reliable & ~uncertain
+        if opt.uncertain_k > 0:
+            with np.errstate(invalid="ignore"):
+                uncertain = ~np.isnan(qs) & ~(np.abs(d) >= opt.uncertain_k * sigma)
+            qs = np.where(uncertain, np.nan, qs)
+            reliable = reliable & ~uncertain
     reasons["uncertain"] = uncertain
     codes = state_codes(qs)
     if opt.min_segment_s > 0:

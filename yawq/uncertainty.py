@@ -103,12 +103,12 @@ def sigma_decision(s_ed: F64, s_en: F64, epsilon: float) -> F64:
 
 
 def confidence(d: F64, sigma: F64) -> F64:
-    """Φ(|D|/σ_D): 1 where σ_D = 0 (no noise), 0.5 on the boundary."""
+    """Φ(|D|/σ_D): 1 where σ_D = 0 (no noise), 0.5 on the boundary, NaN where D is."""
     from scipy.special import erf
 
     with np.errstate(all="ignore"):
         z = np.abs(d) / (sigma * math.sqrt(2.0))
-        out: F64 = np.where(sigma > 0, 0.5 * (1.0 + erf(z)), 1.0)
+        out: F64 = np.where(np.isnan(d), np.nan, np.where(sigma > 0, 0.5 * (1.0 + erf(z)), 1.0))
     return out
 
 
@@ -119,17 +119,14 @@ def verdict_sigma(
     noise: NoiseEstimate,
     derivative_window_s: float,
     epsilon: float,
-    eps_d: F64,
-    eps_n: F64,
 ) -> F64 | None:
     """σ_D per sample, or None when no input channel is noisy (a clean log:
     every verdict stands). ``signals`` are the conditioned inputs (their
     ``provenance.derive.lowpass`` says which low-pass they went through)."""
-    if not noise.noisy or len(signals) < 2:
+    if not noise.noisy or noise.rate_hz <= 0:
         return None
-    rate = 1.0 / float(np.median(np.diff(signals.time)))
     lp = (signals.provenance.get("derive") or {}).get("lowpass") or {}
-    gain = noise_gain(rate, lp.get("cutoff_hz"), derivative_window_s)
+    gain = noise_gain(noise.rate_hz, lp.get("cutoff_hz"), derivative_window_s)
 
     def sd(name: str, deriv: bool = False) -> float:
         c = noise.channels.get(name)
@@ -140,28 +137,18 @@ def verdict_sigma(
     u, r = signals.get("u"), signals.get("yaw_rate")
     s_en = sigma_eps_n(signals.get("steer"), u, signals.get("v"), r, a, b,
                        sd("steer"), sd("v"), sd("yaw_rate"))  # fmt: skip
-    if forces.method == "accel":
+    if forces.accelerations is not None:  # forces from a_y and ṙ
         logged = forces.details
         s_racc = sd("yaw_acc") if logged.get("yaw_acc") == "logged" else sd("yaw_rate", True)
         if logged.get("ay") == "logged":
             s_ay = sd("ay")
         else:  # a_y = dV/dt + U·r
             s_ay = math.hypot(sd("v", True), float(np.nanmedian(np.abs(u))) * sd("yaw_rate"))
-        ay, racc = _accelerations(forces, vehicle)
+        ay, racc = forces.accelerations
         s_ed = sigma_eps_d_accel(ay, racc, vehicle, s_ay, s_racc)
-    else:
-        names = ("fy_front", "fy_rear") if forces.method == "logged" else None
-        if names is None:  # per wheel: the two wheels of an axle add
-            s_f = math.hypot(sd("fy_fl"), sd("fy_fr"))
-            s_r = math.hypot(sd("fy_rl"), sd("fy_rr"))
-        else:
-            s_f, s_r = sd(names[0]), sd(names[1])
+    elif forces.method == "logged":
+        s_ed = sigma_eps_d_forces(forces.front, forces.rear, a, b, sd("fy_front"), sd("fy_rear"))
+    else:  # per wheel: the two wheels of an axle add
+        s_f, s_r = math.hypot(sd("fy_fl"), sd("fy_fr")), math.hypot(sd("fy_rl"), sd("fy_rr"))
         s_ed = sigma_eps_d_forces(forces.front, forces.rear, a, b, s_f, s_r)
     return sigma_decision(s_ed, s_en, epsilon)
-
-
-def _accelerations(forces: AxleForces, vehicle: Vehicle) -> tuple[F64, F64]:
-    """a_y and ṙ back from accel-derived axle forces (the rigid-body equations)."""
-    total = forces.front + forces.rear
-    moment = vehicle.a * forces.front - vehicle.b * forces.rear
-    return total / vehicle.mass, moment / vehicle.yaw_inertia
