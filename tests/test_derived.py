@@ -109,27 +109,30 @@ def test_sae_log_gives_identical_measures() -> None:
 
 
 def test_flipped_channel_is_flagged() -> None:
+    """One mistake, one warning naming the channel and the fix (yawq.plausibility; more
+    cases in tests/test_plausibility.py)."""
     v, s = sim("under", "ramp", ramp_time=6.0, duration=8.0, rate=200.0, amplitude=0.05, speed=20.0)
     assert analyse(s, v).warnings == []  # the clean log passes
     flipped = s.take(np.arange(len(s)))
     flipped.channels["yaw_rate"] = -flipped.channels["yaw_rate"]
     flipped.channels["yaw_acc"] = -flipped.channels["yaw_acc"]
-    w = analyse(flipped, v).warnings
-    assert any("steer and yaw rate have opposite signs" in x for x in w), w
-    assert any("lateral acceleration and u·r have opposite signs" in x for x in w), w
+    (w,) = analyse(flipped, v).warnings
+    assert w.startswith("plausibility: yaw_rate ") and "set sign = -1 in [channels.yaw_rate]" in w
 
 
 def test_unit_mistakes_are_flagged() -> None:
     v, s = sim("under", "ramp", ramp_time=6.0, duration=8.0, rate=200.0, amplitude=0.05, speed=20.0)
     deg = s.take(np.arange(len(s)))
     deg.channels["steer"] = np.degrees(deg.channels["steer"])  # degrees logged as rad
-    assert any("degrees logged as radians" in x for x in analyse(deg, v).warnings)
+    (w,) = analyse(deg, v).warnings
+    assert w.startswith("plausibility: steer ")
+    assert 'degrees read as radians? (set unit = "deg"' in w
     dps = s.take(np.arange(len(s)))
     dps.channels["yaw_rate"] = np.degrees(dps.channels["yaw_rate"])
     dps.channels["yaw_acc"] = np.degrees(dps.channels["yaw_acc"])
-    assert any(
-        "u·r/57: yaw rate logged in deg/s but read as rad/s" in x for x in analyse(dps, v).warnings
-    )
+    (w,) = analyse(dps, v).warnings
+    assert w.startswith("plausibility: yaw_rate and yaw_acc both logged in degrees but read as ")
+    assert 'unit = "deg/s" in [channels.yaw_rate] and unit = "deg/s^2"' in w
 
 
 def test_steering_wheel_angle_with_ratio_equals_road_wheel() -> None:

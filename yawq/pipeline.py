@@ -317,7 +317,7 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
             f"from '{forces.method}'"
         )
     if opt.plausibility:
-        warnings += plausibility.check(signals)
+        warnings += plausibility.check(signals, vehicle)
     n_missing = counts["missing"]
     if n_missing:
         warnings.append(f"{n_missing} sample(s) with missing or non-finite inputs are undefined")

@@ -1,108 +1,577 @@
-"""Plausibility checks that catch flipped channels and unit mistakes.
+"""Whole-log plausibility: catch a channel mapped with the wrong sign, unit or axis.
 
-In quasi-steady cornering (yaw acceleration small, lateral acceleration
-clear of zero, speed above walking pace) the steer angle δ, the yaw rate r
-and the lateral acceleration a_y share a sign, and a_y ≈ U·r. A road-wheel
-steer above ~0.6 rad is not a road-wheel angle of a car at speed: degrees
-logged as radians, or a steering-wheel angle. The checks only warn: they
-never change the data.
+A mapping mistake on one channel (a flipped sign, deg/s read as rad/s, g read
+as m/s², degrees read as radians, a steering-wheel angle taken for the
+road-wheel angle, the longitudinal accelerometer axis taken for the lateral
+one) gives confident, wrong verdicts. Rigid-body kinematics tie the channels
+together, so over a whole log (``docs/method.md`` § 9):
+
+- lateral acceleration: a_y = U·r + V̇ (``ay_ur``; ``ay_vdot``: V against
+  ∫(a_y − U·r) dt, high-passed at 0.1 Hz, since integrated the fit weights
+  the low frequencies where V lives and the accelerometer noise is weakest);
+- Ackermann steer: δ ≈ l·r/U + K·U·r at moderate a_y (``steer_r``; K from
+  the vehicle's cornering stiffnesses, else fitted when the speed varies);
+- yaw acceleration: yaw_acc = ṙ (``yaw_acc_rdot``);
+- axle forces: F_yf ≈ m·b/l·a_y, F_yr ≈ m·a/l·a_y (``fy_front_ay``,
+  ``fy_rear_ay``; without a vehicle only their signs).
+
+Each relation is fitted over the whole log, not only in steady cornering:
+the channels are thinned to about 100 Hz (block means of a long log),
+low-passed at 1.5 Hz (zero phase: every channel alike), and the samples above
+walking pace (U > 2 m/s) enter a least-squares fit (with an intercept, which
+absorbs sensor biases, when the regressor varies; one pass drops residuals
+beyond 4 robust σ). A fit counts when the regressor is excited above a floor
+(a log that never corners says nothing) and its partial correlation is at
+least 0.6; a strongly excited regressor with a partial correlation below 0.45
+is *uncorrelated* (a channel from the wrong axis). The steer magnitude (99th
+percentile beyond 0.8 rad is no road-wheel angle) counts when no Ackermann
+fit can be made.
+
+Each fitted slope scales as a product of the channels' scales (a_y/(U·r) as
+ay·u⁻¹·r⁻¹), so each single mistake predicts what every fit shows. If the
+slopes are all in their correct bands nothing is said; else the single
+mistakes that explain every fit are named (one warning: the channel, the
+evidence and the fix, e.g. ``set sign = -1 in [channels.v]``); one channel
+wrong is preferred to channels flipped together (an IMU upside down), and a
+wrong axis is the explanation of last resort. Findings that no single mistake
+explains are reported relation by relation. The checks warn; they never
+change the data.
 """
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
 import numpy as np
 
-from .arrays import F64
-from .filters import derivative
+from .arrays import F64, Mask
+from .errors import InputError
+from .filters import lowpass, uniform_step
 from .signals import Signals
+from .vehicle import Vehicle
 
-#: quasi-steady selection
-MIN_SPEED = 5.0  # m/s
-MIN_AY = 1.0  # m/s^2
-MAX_YAW_ACC = 0.1  # rad/s^2
-MIN_SAMPLES = 20
-MAX_ROAD_WHEEL = 0.6  # rad
+GRID_HZ = 100.0  # Hz, the channels are thinned to about this rate
+LOWPASS_HZ = 1.5  # Hz, zero-phase low-pass before the fits (at most a quarter of the rate)
+MIN_SPEED = 2.0  # m/s, above walking pace: samples below take no part
+MODERATE_AY = 6.0  # m/s², the Ackermann fit uses |U·r| up to this
+DEFAULT_WHEELBASE = 2.7  # m, when no vehicle is known (inspect)
+MIN_SECONDS = 1.5  # s, the fewest seconds of samples a fit needs
+VALUE_CORR = 0.6  # |partial correlation| from which a fit counts
+UNCORRELATED = 0.45  # |partial correlation| below which a strongly excited fit is "uncorrelated"
+MAX_ROAD_WHEEL = 0.8  # rad, no road-wheel angle goes beyond (99th percentile of |δ|)
+HIGHPASS_HZ = 0.1  # Hz, the integrated lateral-velocity fit is high-passed here
+COLLINEAR = 0.97  # |correlation| of l·r/U and U·r beyond which K·a_y is not fitted
+ACCEL_AXIS_CORR = 0.6  # |correlation| with U̇ from which a_y is called the longitudinal axis
 
+DEG = math.pi / 180.0
+G = 9.80665
 
-def _steady(sig: Signals) -> np.ndarray | None:
-    if not all(sig.has(c) for c in ("u", "yaw_rate")) or len(sig) < 5:
-        return None
-    r = sig.get("yaw_rate")
-    try:
-        racc = sig.get("yaw_acc") if sig.has("yaw_acc") else _coarse_derivative(sig.time, r)
-    except Exception:  # a log too short to differentiate: no steady check
-        return None
-    mask = np.isfinite(r) & (sig.get("u") > MIN_SPEED) & (np.abs(racc) < MAX_YAW_ACC)
-    mask &= np.abs(r) > 0.02
-    if sig.has("ay"):
-        mask &= np.abs(sig.get("ay")) > MIN_AY
-    return mask if mask.sum() >= MIN_SAMPLES else None
+State = Literal["value", "uncorrelated", "skip"]
 
 
-def _coarse_derivative(t: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """dx/dt over 0.2 s, computed at ~100 Hz and interpolated back (cheap on long logs)."""
-    stride = 1
-    if t.size > 100_000:
-        stride = max(1, int((t.size - 1) / max(float(t[-1] - t[0]), 1e-12) // 100.0))
-    if stride == 1:
-        return derivative(t, x, 0.2)
-    out: F64 = np.interp(t, t[::stride], derivative(t[::stride], x[::stride], 0.2))
+@dataclass(frozen=True)
+class Fit:
+    """One relation fitted over the log: ``y ≈ value·x`` for the regressor named."""
+
+    key: str  # e.g. "ay_ur"
+    state: State
+    value: float  # the slope (NaN when skipped)
+    corr: float  # partial correlation
+    #: the slope scales as the product of the channels' scales to these powers
+    powers: dict[str, int]
+    band: tuple[float, float]  # slopes of a correct map
+    text: str  # how the evidence reads, e.g. "a_y ≈ 1.00·u·r"
+    regressor: str = ""  # what y should follow, e.g. "u·r"
+
+
+@dataclass(frozen=True)
+class Mistake:
+    """One mapping mistake on one channel and what it does to the channel's values."""
+
+    channel: str
+    kind: Literal["sign", "unit", "ratio", "axis"]
+    lo: float  # the channel reads lo..hi times its true value (axis: unrelated)
+    hi: float
+    what: str  # e.g. "logged in deg/s but read as rad/s"
+    fix: str  # e.g. 'set unit = "deg/s" in {where}'
+    also: tuple[str, ...] = ()  # channels flipped together with it (an IMU upside down)
+
+    @property
+    def channels(self) -> tuple[str, ...]:
+        """Every channel the mistake changes."""
+        return (self.channel, *self.also)
+
+    def power(self, fit: Fit) -> int:
+        """How the fit's slope scales with the mistake's factor."""
+        return sum(fit.powers.get(c, 0) for c in self.channels)
+
+
+_SIGN = "set sign = -1 in {where}"
+_TOGETHER = "flipped together, as by a yaw axis pointing down"
+_UPSIDE_DOWN = "flipped together, as by an IMU mounted upside down (z down)"
+
+#: the single mistakes looked for (the steer ratio is any factor 6-5000)
+MISTAKES: tuple[Mistake, ...] = (
+    Mistake("steer", "sign", -1.0, -1.0, "flipped (opposite sign to the yaw rate)", _SIGN),
+    Mistake("steer", "ratio", 6.0, 5000.0, "", ""),  # message made from the factor
+    Mistake("u", "unit", 3.6, 3.6, "logged in km/h but read as m/s", 'set unit = "km/h" in {where}'),
+    Mistake("v", "sign", -1.0, -1.0, "flipped (V̇ opposite to a_y − u·r)", _SIGN),
+    Mistake("yaw_rate", "sign", -1.0, -1.0, "flipped", _SIGN),
+    Mistake("yaw_rate", "unit", 1 / DEG, 1 / DEG, "logged in deg/s but read as rad/s",
+            'set unit = "deg/s" in {where}'),
+    Mistake("yaw_rate", "unit", DEG, DEG, "logged in rad/s but converted from deg/s",
+            'remove unit = "deg/s" from {where}'),
+    Mistake("yaw_rate", "axis", 0.0, 0.0, "not the yaw axis (another gyro axis?)",
+            "map the gyro's z axis in {where}"),
+    Mistake("ay", "sign", -1.0, -1.0, "flipped (opposite sign to u·r)", _SIGN),
+    Mistake("ay", "unit", 1 / G, 1 / G, "logged in g but read as m/s²", 'set unit = "g" in {where}'),
+    Mistake("ay", "axis", 0.0, 0.0, "", ""),  # message made from the evidence
+    Mistake("yaw_acc", "sign", -1.0, -1.0, "flipped (opposite sign to ṙ)", _SIGN),
+    Mistake("yaw_acc", "unit", 1 / DEG, 1 / DEG, "logged in deg/s² but read as rad/s²",
+            'set unit = "deg/s^2" in {where}'),
+    Mistake("fy_front", "sign", -1.0, -1.0, "flipped (opposite sign to a_y)", _SIGN),
+    Mistake("fy_front", "unit", 1e-3, 1e-3, "logged in kN but read as N", 'set unit = "kN" in {where}'),
+    Mistake("fy_rear", "sign", -1.0, -1.0, "flipped (opposite sign to a_y)", _SIGN),
+    Mistake("fy_rear", "unit", 1e-3, 1e-3, "logged in kN but read as N", 'set unit = "kN" in {where}'),
+    Mistake("yaw_rate", "sign", -1.0, -1.0, _TOGETHER, _SIGN, ("yaw_acc",)),
+    Mistake("yaw_rate", "unit", 1 / DEG, 1 / DEG, "both logged in degrees but read as radians",
+            'set unit = "deg/s" in [channels.yaw_rate] and unit = "deg/s^2" in '
+            "[channels.yaw_acc]", ("yaw_acc",)),
+    Mistake("ay", "sign", -1.0, -1.0, _UPSIDE_DOWN, _SIGN, ("yaw_rate",)),
+    Mistake("ay", "sign", -1.0, -1.0, _UPSIDE_DOWN, _SIGN, ("yaw_rate", "yaw_acc")),
+)  # fmt: skip
+
+
+# ---------------------------------------------------------------------------
+# the channels on a ~100 Hz grid, low-passed
+
+
+@dataclass
+class _Grid:
+    """The log's channels thinned to ~100 Hz on a uniform grid and low-passed."""
+
+    dt: float
+    cutoff_hz: float
+    ch: dict[str, F64] = field(default_factory=dict)  # low-passed
+    raw: dict[str, F64] = field(default_factory=dict)  # thinned, not low-passed
+
+    def d(self, name: str) -> F64:
+        """d/dt of a low-passed channel (central differences: it is smooth)."""
+        out: F64 = np.gradient(self.ch[name], self.dt)
+        return out
+
+
+def _thin(x: F64, k: int) -> F64:
+    """Means of blocks of ``k`` samples (an anti-alias filter and decimation in one)."""
+    if k == 1:
+        return x
+    m = x.size // k
+    out: F64 = x[: m * k].reshape(m, k).mean(axis=1)
     return out
 
 
-def _agree(x: np.ndarray, y: np.ndarray) -> float:
-    return float(np.mean(np.sign(x) == np.sign(y)))
+def _grid(sig: Signals, names: list[str]) -> _Grid | None:
+    t = sig.time
+    n = t.size
+    if n < 8 or not np.isfinite(t[[0, -1]]).all() or not t[-1] > t[0]:
+        return None
+    k = max(1, int(1.0 / (GRID_HZ * (float(t[-1] - t[0]) / (n - 1)))))
+    tt = _thin(t, k)
+    dt = uniform_step(tt)
+    raw = {c: _thin(sig.get(c), k) for c in names}
+    if dt is None:  # irregular stamps or gaps: onto a uniform grid, holes left NaN
+        steps = np.diff(tt)
+        dt = float(np.median(steps)) if steps.size else 0.0
+        if not dt > 0 or (tt[-1] - tt[0]) / dt > 20 * tt.size + 1000:
+            return None
+        tg = np.arange(tt[0], tt[-1] + 0.5 * dt, dt)
+        i = np.clip(np.searchsorted(tt, tg), 1, tt.size - 1)
+        hole = (tt[i] - tt[i - 1]) > 3.0 * dt
+        raw = {c: np.where(hole, np.nan, np.interp(tg, tt, x)) for c, x in raw.items()}
+        tt = tg
+    cutoff = min(LOWPASS_HZ, 0.25 / dt)
+    try:
+        ch = {c: lowpass(tt, x, cutoff) for c, x in raw.items()}
+    except InputError:  # too short for the filter: no fit is made
+        return None
+    return _Grid(dt, cutoff, ch, raw)
 
 
-def check(sig: Signals) -> list[str]:
-    """Warnings about suspected sign flips and unit mistakes (empty if none)."""
-    out: list[str] = []
-    if sig.has("steer"):
-        d = np.abs(sig.get("steer"))
-        d = d[np.isfinite(d)]
-        if d.size and np.percentile(d, 99) > MAX_ROAD_WHEEL:
+# ---------------------------------------------------------------------------
+# fits
+
+
+def _fit(
+    y: F64,
+    xs: list[F64],
+    sel: Mask,
+    floors: list[tuple[float, float]],
+    min_n: int,
+) -> list[tuple[State, float, float]]:
+    """Least squares y ≈ Σ c_j·x_j (+ an intercept when x_0 varies) over ``sel``:
+    (state, c_j, partial correlation) per regressor. ``floors`` = (weak, strong)
+    excitation of each regressor, the rms of its part the others do not explain:
+    below weak the slope is not judged, from strong a low correlation is."""
+    skip: tuple[State, float, float] = ("skip", math.nan, math.nan)
+    keep = sel & np.isfinite(y)
+    for x in xs:
+        keep &= np.isfinite(x)
+    if int(keep.sum()) < max(min_n, len(xs) + 3):
+        return [skip] * len(xs)
+    yy = y[keep]
+    cols = [x[keep] for x in xs]
+    rms0 = math.sqrt(float(np.mean(cols[0] ** 2)))
+    centred = bool(rms0 > 0 and float(np.std(cols[0])) > 0.3 * rms0)
+    spread = [float(np.std(c)) if centred else math.sqrt(float(np.mean(c**2))) for c in cols]
+    use = [j for j, c in enumerate(cols) if spread[j] > 0 and spread[j] >= floors[j][0]]
+    if not use or use[0] != 0:  # the first regressor is the relation itself
+        return [skip] * len(xs)
+    X = np.stack([cols[j] for j in use], axis=1)
+    k = len(use)
+    for _ in range(2):  # the fit, then once more without the outliers
+        if centred:
+            X = X - X.mean(axis=0)
+            yy = yy - yy.mean()
+        n = yy.size
+        gram = X.T @ X
+        if not np.all(np.isfinite(gram)) or np.linalg.cond(gram) > 1e12:
+            return [skip] * len(xs)
+        ginv = np.linalg.inv(gram)
+        coef = ginv @ (X.T @ yy)
+        res = yy - X @ coef
+        mad = float(np.median(np.abs(res - np.median(res))))
+        out = np.abs(res) > 4.0 * 1.4826 * mad
+        if mad == 0.0 or not out.any() or n - int(out.sum()) < max(min_n, k + 3):
+            break
+        X, yy = X[~out], yy[~out]
+    df = max(n - k - int(centred), 1)
+    sigma2 = float(res @ res) / df
+    found = [skip] * len(xs)
+    for i, j in enumerate(use):
+        perp = math.sqrt(1.0 / (float(ginv[i, i]) * n))  # rms of x_j beyond the others
+        c = float(coef[i])
+        se = math.sqrt(sigma2 * float(ginv[i, i]))
+        corr = math.copysign(1.0, c) if se == 0 else (c / se) / math.hypot(c / se, math.sqrt(df))
+        weak, strong = floors[j]
+        if perp < weak:
+            continue
+        if abs(corr) >= VALUE_CORR:
+            found[j] = ("value", c, corr)
+        elif abs(corr) < UNCORRELATED and perp >= strong:
+            found[j] = ("uncorrelated", c, corr)
+        else:
+            found[j] = ("skip", c, corr)
+    return found
+
+
+def _times(value: float, what: str) -> str:
+    """``1.02·u·r``, ``u·r/57``, ``−u·r/57``, ``15·l·r/u``: a slope as the evidence reads."""
+    if not math.isfinite(value):
+        return f"?·{what}"
+    sign = "−" if value < 0 else ""
+    a = abs(value)
+    if a < 0.2:
+        return f"{sign}{what}/{1 / a:.3g}" if a > 0 else f"0·{what}"
+    return f"{sign}{a:.2f}·{what}" if a < 10 else f"{sign}{a:.0f}·{what}"
+
+
+def _v_fit(g: _Grid, ay: F64, ur: F64, c1: float, moving: Mask, min_n: int) -> Fit:
+    """V̇ = a_y − U·r, integrated: V against ∫(a_y − c₁·U·r) dt, both high-passed at
+    :data:`HIGHPASS_HZ` (biases integrate to drift). Integrated, the fit weights the
+    low frequencies where the lateral velocity lives and the accelerometer's white
+    noise is weakest; the slope is that of a_y ≈ c₁·U·r + c₂·V̇."""
+    rest = np.where(np.isfinite(ay) & np.isfinite(ur), ay - c1 * ur, 0.0)
+    integral: F64 = np.cumsum(rest) * g.dt
+    v = g.ch["v"]
+    ok = np.isfinite(v)
+    vv: F64 = np.where(ok, v, 0.0)
+    t: F64 = np.arange(v.size, dtype=np.float64) * g.dt
+    hp = max(HIGHPASS_HZ, 2.0 / max(float(t[-1]), g.dt))  # a short log: a higher corner
+    hp_i = integral - lowpass(t, integral, hp)
+    hp_v = vv - lowpass(t, vv, hp)
+    edge = int(0.25 / (hp * g.dt))  # the filter's start-up at both ends
+    sel = moving & ok
+    sel[:edge] = False
+    sel[v.size - edge :] = False
+    ((s2, c2, k2),) = _fit(hp_i, [hp_v], sel, [(0.02, math.inf)], min_n)
+    text = f"∫(a_y − {_times(c1, 'u·r')}) ≈ {_times(c2, 'V')}"
+    return Fit("ay_vdot", s2, c2, k2, {"ay": 1, "v": -1}, (0.4, 2.5), text, "V")
+
+
+def _steer_fit(g: _Grid, ur: F64, moving: Mask, min_n: int, vehicle: Vehicle | None) -> Fit:
+    """δ ≈ l·r/U + K·a_y (a_y = U·r) at moderate a_y: with the vehicle's K_us one
+    regressor, else K fitted too when the speed varies enough to tell them apart."""
+    u, r = g.ch["u"], g.ch["yaw_rate"]
+    wheelbase = vehicle.wheelbase if vehicle is not None else DEFAULT_WHEELBASE
+    ack = wheelbase * r / u
+    moderate = max(MODERATE_AY, float(np.nanmedian(np.abs(ur[moving])))) if moving.any() else 0.0
+    sel = moving & (np.abs(ur) <= moderate) & np.isfinite(ack) & np.isfinite(ur)
+    floor = (0.004, 0.015)
+    k_us = vehicle.k_us if vehicle is not None else None
+    if k_us is not None:
+        found = _fit(g.ch["steer"], [ack + (k_us / G) * ur], sel, [floor], min_n)[0]
+        what = "(l·r/u + K·u·r)"
+    else:
+        col = 1.0
+        if int(sel.sum()) > 2 and ack[sel].std() > 0 and ur[sel].std() > 0:
+            col = abs(float(np.corrcoef(ack[sel], ur[sel])[0, 1]))
+        found = ("skip", math.nan, math.nan)
+        if col < COLLINEAR:
+            found = _fit(g.ch["steer"], [ack, ur], sel, [floor, (0.0, math.inf)], min_n)[0]
+        if found[0] == "skip":
+            found = _fit(g.ch["steer"], [ack], sel, [floor], min_n)[0]
+        what = "l·r/u"
+    s1, c1, k1 = found
+    text = f"steer ≈ {_times(c1, what)}"
+    return Fit("steer_r", s1, c1, k1, {"steer": 1, "u": 1, "yaw_rate": -1}, (0.1, 4.5), text, what)
+
+
+def fits(sig: Signals, vehicle: Vehicle | None = None) -> tuple[list[Fit], dict[str, float]]:
+    """Every relation the log's channels allow, fitted; and side facts
+    (``steer_p99``: 99th percentile of |δ| [rad]; ``ay_udot_corr``: correlation
+    of a_y with U̇)."""
+    names = ("steer", "u", "v", "yaw_rate", "ay", "yaw_acc", "fy_front", "fy_rear")
+    have = [c for c in names if sig.has(c)]
+    facts: dict[str, float] = {}
+    g = _grid(sig, have) if "u" in have and "yaw_rate" in have else None
+    if g is None:
+        return [], facts
+    u, r = g.ch["u"], g.ch["yaw_rate"]
+    moving = np.isfinite(u) & (u > MIN_SPEED)
+    min_n = int(MIN_SECONDS / g.dt) + 1
+    ur = u * r
+    out: list[Fit] = []
+    ur_powers = {"u": -1, "yaw_rate": -1}
+
+    if "ay" in have:
+        ay = g.ch["ay"]
+        xs, floors = [ur], [(0.3, 0.5)]
+        if "v" in have:  # a_y = U·r + V̇: V̇ in the fit sharpens the U·r slope
+            xs, floors = [ur, g.d("v")], [(0.3, 0.5), (0.0, math.inf)]
+        s1, c1, k1 = _fit(ay, xs, moving, floors, min_n)[0]
+        text = f"a_y ≈ {_times(c1, 'u·r')}"
+        out.append(Fit("ay_ur", s1, c1, k1, {"ay": 1, **ur_powers}, (0.75, 1.35), text, "u·r"))
+        if "v" in have:
+            out.append(_v_fit(g, ay, ur, c1 if s1 == "value" else 1.0, moving, min_n))
+        ud = g.d("u")
+        both = moving & np.isfinite(ay) & np.isfinite(ud)
+        if int(both.sum()) > min_n:
+            a0, b0 = ay[both] - ay[both].mean(), ud[both] - ud[both].mean()
+            den = math.sqrt(float(a0 @ a0) * float(b0 @ b0))
+            facts["ay_udot_corr"] = float(a0 @ b0) / den if den > 0 else 0.0
+    if "steer" in have:
+        raw = np.abs(g.raw["steer"])
+        raw = raw[np.isfinite(raw)]
+        if raw.size:
+            facts["steer_p99"] = float(np.percentile(raw, 99))
+        out.append(_steer_fit(g, ur, moving, min_n, vehicle))
+    if "yaw_acc" in have:
+        ((s1, c1, k1),) = _fit(g.ch["yaw_acc"], [g.d("yaw_rate")], moving, [(0.05, 0.2)], min_n)
+        text = f"yaw_acc ≈ {_times(c1, 'ṙ')}"
+        out.append(Fit("yaw_acc_rdot", s1, c1, k1, {"yaw_acc": 1, "yaw_rate": -1}, (0.6, 1.6),
+                       text, "ṙ"))  # fmt: skip
+    if "ay" in have:
+        ref, ref_powers, ref_text = g.ch["ay"], {"ay": -1}, "a_y"
+    else:
+        ref, ref_powers, ref_text = ur, ur_powers, "u·r"
+    for axle, arm in (("fy_front", "b"), ("fy_rear", "a")):
+        if axle not in have:
+            continue
+        ((s1, c1, k1),) = _fit(g.ch[axle], [ref], moving, [(0.3, 1.0)], min_n)
+        band: tuple[float, float] = (1e-12, math.inf)  # without a vehicle: the sign only
+        text = f"{axle} ≈ {c1:.3g}·{ref_text}"
+        if vehicle is not None:
+            expect = vehicle.mass * (vehicle.b if arm == "b" else vehicle.a) / vehicle.wheelbase
+            c1, band = c1 / expect, (0.3, 3.0)
+            text = f"{axle} ≈ {_times(c1, f'm·{arm}/l·{ref_text}')}"
+        out.append(Fit(f"{axle}_ay", s1, c1, k1, {axle: 1, **ref_powers}, band, text, ref_text))
+    return out, facts
+
+
+# ---------------------------------------------------------------------------
+# which single mistake explains the fits
+
+
+def _scaled(band: tuple[float, float], lo: float, hi: float, power: int) -> tuple[float, float]:
+    """The slopes a correct ``band`` becomes when a channel reads lo..hi times true."""
+    if power == 0:
+        return band
+    if lo < 0:  # a flip: -1 to an odd power
+        return (-band[1], -band[0]) if power % 2 else band
+    if power > 0:
+        return (band[0] * lo, band[1] * hi)
+    return (band[0] / hi, band[1] / lo)
+
+
+def _consistent(fit: Fit, m: Mistake | None) -> bool:
+    if fit.state == "skip":
+        return True
+    p = 0 if m is None else m.power(fit)
+    if m is not None and m.kind == "axis" and p:
+        return fit.state == "uncorrelated"  # a channel of the wrong axis fits nothing
+    if fit.state == "uncorrelated":
+        return False
+    if m is not None and m.kind == "ratio" and p:
+        lo, hi = m.lo, m.hi  # a factor, whatever the correct slope
+    else:
+        lo, hi = fit.band if m is None else _scaled(fit.band, m.lo, m.hi, p)
+    return lo <= fit.value <= hi
+
+
+def _steer_big(facts: dict[str, float], fitted: list[Fit]) -> bool:
+    """|δ| beyond any road-wheel angle, when no Ackermann fit says otherwise."""
+    ack = [f for f in fitted if f.key == "steer_r" and f.state != "skip"]
+    return not ack and facts.get("steer_p99", 0.0) > MAX_ROAD_WHEEL
+
+
+def explain(fitted: list[Fit], facts: dict[str, float], have: set[str]) -> list[Mistake] | None:
+    """The single mistakes that explain every fit: [] if the map is consistent,
+    None if no single mistake does (then there are several)."""
+    big = _steer_big(facts, fitted)
+    if not big and all(_consistent(f, None) for f in fitted):
+        return []
+    found = []
+    for m in MISTAKES:
+        if not set(m.channels) <= have or (
+            big and not (m.channel == "steer" and m.kind == "ratio")
+        ):
+            continue
+        if not all(_consistent(f, m) for f in fitted):
+            continue
+        if m.kind == "axis" and not any(
+            f.state == "uncorrelated" and f.powers.get(m.channel) for f in fitted
+        ):
+            continue
+        found.append(m)
+    if any(not m.also for m in found):  # one channel wrong is likelier than several
+        found = [m for m in found if not m.also]
+    if any(m.kind != "axis" for m in found):  # a wrong axis is the explanation of last resort
+        found = [m for m in found if m.kind != "axis"]
+    return found or None
+
+
+# ---------------------------------------------------------------------------
+# warnings
+
+
+def _label(sig: Signals, channel: str) -> tuple[str, str]:
+    """How a channel is named in a warning, and the map section(s) to fix."""
+    notes = sig.provenance.get("derive", {})
+    how = str(notes.get(channel, "")) if isinstance(notes, dict) else ""
+    if channel == "steer" and "steering-wheel" in how:
+        return f"steer ({how})", "[channels.steering_wheel]"
+    if channel == "steer" and "steer_fl" in how:
+        return f"steer ({how})", "[channels.steer_fl] and [channels.steer_fr]"
+    if channel == "v" and how:
+        return f"v ({how})", "[channels.beta]"
+    return channel, f"[channels.{channel}]"
+
+
+def _evidence(fitted: list[Fit], channels: tuple[str, ...] | None = None) -> str:
+    """The fits (of ``channels``; all failing ones without) as the warning quotes them."""
+    texts: list[str] = []
+    for f in fitted:
+        if f.state == "skip" or (channels is None and _consistent(f, None)):
+            continue
+        if channels is not None and not any(f.powers.get(c) for c in channels):
+            continue
+        t = f.text
+        if f.state == "uncorrelated":
+            t = f"{f.text.split(' ≈')[0]} does not follow {f.regressor} (partial correlation {f.corr:.2f})"
+        if t not in texts:
+            texts.append(t)
+    return "; ".join(texts)
+
+
+def _steer_message(sig: Signals, fitted: list[Fit], facts: dict[str, float]) -> str:
+    label, where = _label(sig, "steer")
+    fit = next((f for f in fitted if f.key == "steer_r" and f.state == "value"), None)
+    p99 = facts.get("steer_p99", math.nan)
+    if fit is None:  # the magnitude alone
+        return (
+            f"plausibility: {label} reaches {p99:.2f} rad (99th percentile), beyond any "
+            "road-wheel angle: degrees read as radians, or a steering-wheel angle? "
+            f'(set unit = "deg", or scale = 1/steering ratio, in {where})'
+        )
+    k = fit.value
+    ev = f"{fit.text}, expected ≈ 1-2; 99th percentile {p99:.2f} rad"
+    if "steering_wheel" in where:  # the road-wheel angle came through the ratio
+        diag = (
+            "the steering ratio or the steering-wheel unit is wrong? (check steering_ratio "
+            f'in [vehicle], and unit = "deg" in {where})'
+        )
+    elif k < 24:
+        diag = (
+            f"a steering-wheel angle, not the road-wheel angle? (steering ratio ≈ {k:.0f}: map "
+            f"it as steering_wheel with steering_ratio = {k:.0f} in [vehicle], or set "
+            f"scale = {1 / k:.3g} in {where})"
+        )
+    elif k <= 40:
+        diag = (
+            f'degrees read as radians (set unit = "deg" in {where}) or a steering-wheel angle '
+            f"(steering ratio ≈ {k:.0f}: steering_wheel with steering_ratio = {k:.0f} in "
+            "[vehicle])?"
+        )
+    elif k <= 300:
+        diag = f'degrees read as radians? (set unit = "deg" in {where})'
+    else:
+        diag = (
+            "a steering-wheel angle in degrees read as radians? (steering ratio ≈ "
+            f'{k / 57.3:.0f}: map it as steering_wheel with unit = "deg" and steering_ratio = '
+            f"{k / 57.3:.0f} in [vehicle])"
+        )
+    return f"plausibility: {label} is {k:.0f}× the Ackermann angle ({ev}): {diag}"
+
+
+def _message(sig: Signals, m: Mistake, fitted: list[Fit], facts: dict[str, float]) -> str:
+    if m.channel == "steer" and m.kind == "ratio":
+        return _steer_message(sig, fitted, facts)
+    labels = [_label(sig, c) for c in m.channels]
+    label, where = " and ".join(x[0] for x in labels), " and ".join(x[1] for x in labels)
+    what, fix = m.what, m.fix
+    if m.channel == "ay" and m.kind == "axis":
+        corr = facts.get("ay_udot_corr", 0.0)
+        what = (
+            f"is the longitudinal acceleration, not the lateral one (it follows u̇, correlation {corr:.2f})"
+            if abs(corr) >= ACCEL_AXIS_CORR
+            else "is not the lateral acceleration (the wrong axis or channel)"
+        )
+        fix = "map the accelerometer's lateral (y) axis as ay in {where}"
+    return f"plausibility: {label} {what}? ({_evidence(fitted, m.channels)}): {fix.format(where=where)}"
+
+
+def check(sig: Signals, vehicle: Vehicle | None = None) -> list[str]:
+    """Warnings about suspected sign flips, unit and axis mistakes (empty if none).
+
+    ``vehicle`` gives the wheelbase and the expected axle-force scale (without
+    it: 2.7 m, and only the signs of the forces are checked).
+    """
+    with np.errstate(all="ignore"):
+        fitted, facts = fits(sig, vehicle)
+    found = explain(fitted, facts, set(sig.channels))
+    if found == []:
+        return []
+    if found is not None:
+        groups = list(dict.fromkeys(m.channels for m in found))
+        if len(groups) == 1:
+            return [_message(sig, found[0], fitted, facts)]
+        names = " or ".join(" and ".join(_label(sig, c)[0] for c in grp) for grp in groups)
+        fixes = " or ".join(
+            m.fix.format(where=" and ".join(_label(sig, c)[1] for c in m.channels)) for m in found
+        )
+        return [
+            f"plausibility: {names} is wrong ({_evidence(fitted)}), and nothing else logged "
+            f"tells which: {fixes}"
+        ]
+    out = []  # no single mistake explains it: relation by relation
+    if _steer_big(facts, fitted):
+        out.append(_steer_message(sig, fitted, facts))
+    for f in fitted:
+        if not _consistent(f, None):
             out.append(
-                f"plausibility: road-wheel steer reaches {np.percentile(d, 99):.2f} rad (99th "
-                "percentile): degrees logged as radians, or a steering-wheel angle? "
-                '(set unit = "deg" or steering_ratio)'
-            )
-    m = _steady(sig)
-    if m is None:
-        return out
-    r = sig.get("yaw_rate")[m]
-    u = sig.get("u")[m]
-    if sig.has("steer"):
-        agree = _agree(sig.get("steer")[m], r)
-        if agree < 0.3:
-            out.append(
-                f"plausibility: steer and yaw rate have opposite signs in {100 * (1 - agree):.0f} % "
-                "of steady cornering: one of them is flipped (sign = -1) or the log is SAE"
-            )
-    if sig.has("ay"):
-        ay = sig.get("ay")[m]
-        ratio = float(np.median(ay / (u * r)))
-        if ratio < 0:
-            out.append(
-                f"plausibility: lateral acceleration and u·r have opposite signs (median ratio "
-                f"{ratio:.2f}): ay or yaw_rate is flipped"
-            )
-        ratio = abs(ratio)
-        if 40 < ratio < 80:  # r reads 57× too small
-            out.append(
-                f"plausibility: a_y ≈ {ratio:.0f}·u·r: yaw rate converted from deg/s but "
-                "logged in rad/s?"
-            )
-        elif 1 / 80 < ratio < 1 / 40:  # r reads 57× too large
-            out.append(
-                f"plausibility: a_y ≈ u·r/{1 / ratio:.0f}: yaw rate logged in deg/s but read "
-                'as rad/s? (set unit = "deg/s")'
-            )
-        elif 0.07 < ratio < 0.14:
-            out.append(
-                f"plausibility: a_y ≈ u·r/{1 / ratio:.1f}: lateral acceleration logged in g?"
-            )
-        elif ratio > 3 or ratio < 0.33:
-            out.append(
-                f"plausibility: a_y = {ratio:.2f}·u·r in steady cornering (expected ≈ 1): check units"
+                f"plausibility: {_evidence([f])} (expected {f.band[0]:g}-{f.band[1]:g}): "
+                f"check the sign, unit and axis of {', '.join(f.powers)}"
             )
     return out
