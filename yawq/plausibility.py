@@ -16,7 +16,7 @@ together, so over a whole log (``docs/method.md`` § 9):
   ``fy_rear_ay``; without a vehicle only their signs).
 
 Each relation is fitted over the whole log, not only in steady cornering:
-the channels are thinned to about 100 Hz (block means of a long log),
+the channels are thinned to about 100 Hz (every k-th sample; at most 100 000),
 low-passed at 1.5 Hz (zero phase: every channel alike), and the samples above
 walking pace (U > 2 m/s) enter a least-squares fit (with an intercept, which
 absorbs sensor biases, when the regressor varies; one pass drops residuals
@@ -53,6 +53,7 @@ from .signals import Signals
 from .vehicle import Vehicle
 
 GRID_HZ = 100.0  # Hz, the channels are thinned to about this rate
+MAX_GRID = 100_000  # samples at most: a longer log is thinned further (10 Hz for 10 000 s)
 LOWPASS_HZ = 1.5  # Hz, zero-phase low-pass before the fits (at most a quarter of the rate)
 MIN_SPEED = 2.0  # m/s, above walking pace: samples below take no part
 MODERATE_AY = 6.0  # m/s², the Ackermann fit uses |U·r| up to this
@@ -163,24 +164,15 @@ class _Grid:
         return out
 
 
-def _thin(x: F64, k: int) -> F64:
-    """Means of blocks of ``k`` samples (an anti-alias filter and decimation in one)."""
-    if k == 1:
-        return x
-    m = x.size // k
-    out: F64 = x[: m * k].reshape(m, k).mean(axis=1)
-    return out
-
-
 def _grid(sig: Signals, names: list[str]) -> _Grid | None:
     t = sig.time
     n = t.size
     if n < 8 or not np.isfinite(t[[0, -1]]).all() or not t[-1] > t[0]:
         return None
-    k = max(1, int(1.0 / (GRID_HZ * (float(t[-1] - t[0]) / (n - 1)))))
-    tt = _thin(t, k)
+    k = max(1, int(1.0 / (GRID_HZ * (float(t[-1] - t[0]) / (n - 1)))), -(-n // MAX_GRID))
+    tt = t[::k]  # every k-th sample: a view, nothing copied of a long log
     dt = uniform_step(tt)
-    raw = {c: _thin(sig.get(c), k) for c in names}
+    raw = {c: sig.get(c)[::k] for c in names}
     if dt is None:  # irregular stamps or gaps: onto a uniform grid, holes left NaN
         steps = np.diff(tt)
         dt = float(np.median(steps)) if steps.size else 0.0
