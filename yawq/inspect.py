@@ -1,27 +1,40 @@
 """``yawq inspect``: what a log holds, and a channel map for the fields that
 look like yawq channels.
 
-For message logs: topics, message types, counts, rates and time spans; for
-tables: columns, types, rows, rate and span. Suggestions come from the
-message type and field path (e.g. ``geometry_msgs/msg/TwistStamped`` →
-``twist.linear.x`` is ``u``) or from column names (``vx``, ``yawRate``, ...).
+For message logs: topics, message types, counts, rates and time spans, and
+the numeric fields of custom message types; for tables: columns, types,
+rows, rate and span (from the time column, or the one column that increases
+strictly when none is named like a time). Suggestions come from the message
+type and field path (``geometry_msgs/msg/TwistStamped`` → ``twist.linear.x``
+is ``u``) or from the names real loggers use (``vx``, ``speedo``, ``yawRate``,
+``gyro_z``, ``LatAcc``, ``SW_pos``, ``VehSpd_kph``, ``yaw_rate[deg/s]``, ...:
+:mod:`yawq.naming`), with units from name suffixes and value ranges (a yaw
+rate beyond 3 is deg/s). The log is then read with the suggested map and
+checked (:mod:`yawq.plausibility`): its warnings, and advice such as
+``--exact-kinematics`` when the steer is large at low speed, end the report.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import re
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
+from .channels import REGISTRY as CHANNELS
+from .channels import UNITS
 from .errors import InputError, YawqError
 from .io.mapping import ChannelSpec, parse_channel_map
 from .io.raw import LogInventory
 from .io.readers import TableInventory, detect_format, get_reader, read_log
 from .io.tabular import column_f64
 from .io.timebase import table_time
+from .naming import channel_of, unit_of
 from .plausibility import check
+from .signals import Signals
 
 #: (message-type pattern, field path) → channel
 TYPE_FIELDS: list[tuple[str, str, str]] = [
@@ -42,25 +55,33 @@ TYPE_FIELDS: list[tuple[str, str, str]] = [
     (r"VelocityReport$", "lateral_velocity", "v"),
     (r"VelocityReport$", "heading_rate", "yaw_rate"),
 ]
-#: (topic or column name pattern) → channel, tried in order, case-insensitive
-NAME_PATTERNS: list[tuple[str, str]] = [
-    (r"^(t|time|timestamp|time_s)$", "time"),
-    (r"(steer|delta)(_?angle)?(_?rear|_?r)$", "steer_rear"),
-    (r"steering_?wheel|swa|hand_?wheel", "steering_wheel"),
-    (r"(delta|steer)_?fl$", "steer_fl"),
-    (r"(delta|steer)_?fr$", "steer_fr"),
-    (r"^(delta|steer|steer_angle|steering_angle|road_?wheel_?angle)$", "steer"),
-    (r"steer|delta(?!fl|fr)", "steer"),
-    (r"^(u|vx|v_x|speed|velocity_x|vel_x|forward_velocity)$", "u"),
-    (r"^(v|vy|v_y|velocity_y|vel_y|lateral_velocity)$", "v"),
-    (r"yaw_?rate|^r$|^wz$|heading_rate", "yaw_rate"),
-    (r"yaw_?(ang)?_?acc", "yaw_acc"),
-    (r"^(ay|a_y|acc_?y|ay_?cg|lat_?acc)", "ay"),
-    (r"(fy|force_y).*(front|_f$|^fyf)|^fyf", "fy_front"),
-    (r"(fy|force_y).*(rear|_r$|^fyr)|^fyr", "fy_rear"),
-    (r"^beta|side_?slip", "beta"),
-]
+#: message types whose fields are known: only the suggested ones are listed
+STANDARD_TYPES = re.compile(
+    r"^(geometry_msgs|sensor_msgs|nav_msgs|std_msgs|ackermann_msgs|autoware_\w+|builtin_interfaces)/"
+)
 _FORCE_FIELDS = ("wrench.force.y", "force.y", "data")
+MAX_FIELDS_LISTED = 40  # numeric fields of a custom type shown per topic
+
+#: value ranges that give a unit away (99.9th percentile of |x|, in the unit yawq assumes):
+#: dimension → (above this, the unit it likely is, why)
+RANGE_UNITS: dict[str, tuple[float, str, str]] = {
+    "rate": (3.0, "deg/s", "a yaw rate beyond 3 rad/s (170°/s) is deg/s"),
+    "angle": (1.0, "deg", "a road-wheel angle beyond 1 rad is degrees (or a steering-wheel angle)"),
+    "angacc": (15.0, "deg/s^2", "a yaw acceleration beyond 15 rad/s² is deg/s²"),
+    "speed": (90.0, "km/h", "a speed beyond 90 m/s is km/h"),
+}  # fmt: skip
+STEERING_WHEEL_DEG = 45.0  # |steer| beyond this many "degrees" is a steering-wheel angle
+STEERING_WHEEL_RAD_LIMIT = 12.0  # a steering-wheel angle beyond 12 "rad" is degrees
+TYPICAL_STEERING_RATIO = 15.0  # for the checks of a steering-wheel angle without a vehicle file
+EXACT_STEER = 0.15  # rad: small-angle slip angles err by > 0.7 % beyond this
+EXACT_SPEED = 5.0  # m/s: "low speed" for the exact-kinematics advice
+EXACT_MIN_S = 0.5  # s of such samples before the advice is given
+
+
+def suggest_name(name: str) -> str | None:
+    """The canonical channel a column (or topic) name probably is, or None."""
+    hit = channel_of(name)
+    return None if hit is None else hit[1]
 
 
 def suggest_topic_field(topic: str, msgtype: str, field: str) -> tuple[int, str] | None:
@@ -75,34 +96,74 @@ def suggest_topic_field(topic: str, msgtype: str, field: str) -> tuple[int, str]
             return rank, "fy_front"
         if "rear" in name:
             return rank, "fy_rear"
+    last = topic.rstrip("/").rsplit("/", 1)[-1]
     if field == "data":  # std_msgs scalars: go by the topic name
-        ch = suggest_name(topic.rsplit("/", 1)[-1])
-        return None if ch is None else (rank, ch)
-    return None
+        hit = channel_of(last)
+        return None if hit is None else (rank + 1 + hit[0], hit[1])
+    if STANDARD_TYPES.match(msgtype):
+        return None  # a standard type's other fields are what their names say
+    parts = field.split(".")  # a custom type: the field's own name, then with its parent
+    names = [parts[-1], "_".join(parts[-2:]), f"{last}_{parts[-1]}"]
+    hits = [h for h in (channel_of(n) for n in names) if h is not None and h[1] != "time"]
+    if not hits:
+        return None
+    best = min(hits)
+    return rank + 1 + best[0], best[1]
 
 
-def suggest_name(name: str) -> str | None:
-    """The canonical channel a column (or topic) name probably is, or None."""
-    low = name.strip().lower()
-    for pat, channel in NAME_PATTERNS:
-        if re.search(pat, low):
-            return channel
-    return None
+@dataclass(frozen=True)
+class _Pick:
+    rank: int
+    channel: str
+    spec: dict[str, Any]
 
 
-def _best(pairs: list[tuple[int, str, dict[str, Any]]]) -> dict[str, dict[str, Any]]:
+def _best(pairs: list[_Pick]) -> dict[str, dict[str, Any]]:
     """For each channel the suggestion of lowest rank (the first on ties)."""
-    out: dict[str, tuple[int, dict[str, Any]]] = {}
-    for rank, channel, spec in pairs:
-        if channel not in out or rank < out[channel][0]:
-            out[channel] = (rank, spec)
-    return {ch: spec for ch, (_, spec) in out.items()}
+    out: dict[str, _Pick] = {}
+    for p in pairs:
+        if p.channel not in out or p.rank < out[p.channel].rank:
+            out[p.channel] = p
+    return {ch: p.spec for ch, p in out.items()}
+
+
+def _with_name_unit(channel: str, name: str, spec: dict[str, Any]) -> dict[str, Any]:
+    """``spec`` with the unit a suffix of ``name`` gives (``steer_deg``), if any."""
+    if channel == "time":
+        return spec
+    unit = unit_of(name, CHANNELS[channel].dimension)
+    if unit is None or unit == CHANNELS[channel].unit:
+        return spec
+    return {**spec, "unit": unit}
+
+
+def _p999(x: np.ndarray) -> float | None:
+    """99.9th percentile of |x| over the finite values (a sample of a long series)."""
+    x = x[:: max(1, x.size // 1_000_000)]
+    x = np.abs(x[np.isfinite(x)])
+    return float(np.percentile(x, 99.9)) if x.size else None
+
+
+def range_unit(channel: str, values: np.ndarray) -> tuple[str, str] | None:
+    """(unit, why) that the values of a channel read in SI suggest instead, or None."""
+    dim = CHANNELS[channel].dimension if channel in CHANNELS else ""
+    p = _p999(values)
+    if p is None:
+        return None
+    if channel == "steering_wheel":
+        if p > STEERING_WHEEL_RAD_LIMIT:
+            return "deg", f"|values| up to {p:.3g}: a steering-wheel angle beyond 12 rad is degrees"
+        return None
+    if dim not in RANGE_UNITS or p <= RANGE_UNITS[dim][0]:
+        return None
+    _, unit, why = RANGE_UNITS[dim]
+    return unit, f"|values| up to {p:.3g} (99.9th percentile): {why}"
 
 
 def inspect_messages(inv: LogInventory) -> dict[str, Any]:
     """The inspect report of a message log."""
     topics = []
-    pairs: list[tuple[int, str, dict[str, Any]]] = []
+    pairs: list[_Pick] = []
     for t in inv.topics:
         span = None if t.start_ns is None or t.end_ns is None else (t.end_ns - t.start_ns) * 1e-9
         rate = (t.count - 1) / span if span and t.count > 1 else None
@@ -111,11 +172,14 @@ def inspect_messages(inv: LogInventory) -> dict[str, Any]:
             hit = suggest_topic_field(t.topic, t.msgtype, f)
             if hit:
                 found[f] = hit[1]
-                pairs.append((hit[0], hit[1], {"topic": t.topic, "field": f}))
+                spec = _with_name_unit(hit[1], f, {"topic": t.topic, "field": f})
+                pairs.append(_Pick(hit[0], hit[1], spec))
+        custom = not STANDARD_TYPES.match(t.msgtype)
         topics.append({
             "topic": t.topic, "type": t.msgtype, "encoding": t.encoding, "count": t.count,
             "rate_hz": rate, "start_s": None if t.start_ns is None else t.start_ns * 1e-9,
             "span_s": span, "numeric_fields": t.numeric_fields, "suggested": found,
+            "custom_type": custom,
         })  # fmt: skip
     return {
         "file": inv.path,
@@ -127,20 +191,48 @@ def inspect_messages(inv: LogInventory) -> dict[str, Any]:
     }
 
 
+def _increasing(table: Any, name: str, path: str) -> bool:
+    try:
+        x = column_f64(table, name, path, name)
+    except YawqError:
+        return False
+    return bool(x.size > 1 and np.isfinite(x).all() and np.all(np.diff(x) > 0))
+
+
 def inspect_table(inv: TableInventory) -> dict[str, Any]:
     """The inspect report of a tabular log (CSV, Parquet)."""
     path, fmt, table = inv.path, inv.format, inv.table
     cols = []
-    pairs: list[tuple[int, str, dict[str, Any]]] = []
+    pairs: list[_Pick] = []
     for name in table.column_names:
-        ch = suggest_name(name)
-        cols.append({"column": name, "type": str(table.column(name).type), "suggested": ch})
-        if ch:
-            pairs.append((0, ch, {"field": name}))
+        hit = channel_of(name)
+        ch = None if hit is None else hit[1]
+        col: dict[str, Any] = {
+            "column": name,
+            "type": str(table.column(name).type),
+            "suggested": ch,
+        }
+        cols.append(col)
+        if hit is not None:
+            pairs.append(_Pick(hit[0], hit[1], _with_name_unit(hit[1], name, {"field": name})))
     info: dict[str, Any] = {"file": path, "format": fmt, "rows": table.num_rows, "columns": cols}
     suggested = _best(pairs)
-    tcol = suggested.get("time", {}).get("field")
     info["warnings"] = []
+    if "time" not in suggested and table.num_rows > 1:  # the one column that increases
+        rising = [c["column"] for c in cols if _increasing(table, c["column"], path)]
+        if rising:
+            suggested = {"time": {"field": rising[0]}, **suggested}
+            info["time_guessed"] = rising[0]
+            info["warnings"].append(
+                f"time: no column is named like a time stamp; '{rising[0]}' increases "
+                "strictly and is taken as the time (check it, and its unit)"
+            )
+        else:
+            info["warnings"].append(
+                "time: no column is named like a time stamp and none increases strictly: "
+                "name the time column in [channels.time]"
+            )
+    tcol = suggested.get("time", {}).get("field")
     if tcol and table.num_rows > 1:
         try:  # the same time base as the analysis: units from the type, name or steps
             tb = table_time(table, ChannelSpec("time", tcol), path, column_f64)
@@ -153,29 +245,106 @@ def inspect_table(inv: TableInventory) -> dict[str, Any]:
         except InputError as exc:
             info["span_s"] = None
             info["warnings"].append(exc.problem)
+    for c in cols:  # units the values give away, also for the columns the map does not use
+        ch = c["suggested"]
+        if ch in (None, "time") or (ch in suggested and suggested[ch].get("field") == c["column"]):
+            continue
+        try:
+            hint = range_unit(ch, column_f64(table, c["column"], path, c["column"]))
+        except YawqError:
+            hint = None
+        used = suggested.get(ch, {}).get("field")
+        c["note"] = f"not used: the map takes '{used}'" + (f"; in {hint[0]}?" if hint else "")
     info["suggested_map"] = {"channels": suggested}
     return info
 
 
 def inspect_log(path: str) -> dict[str, Any]:
-    """Inspect any supported log, with plausibility warnings under the suggested map."""
+    """Inspect any supported log: the report, with the suggested map checked on the data."""
     fmt = detect_format(path)
     inv = get_reader(fmt).inventory(path)
     messages = isinstance(inv, LogInventory)
     info = inspect_messages(inv) if isinstance(inv, LogInventory) else inspect_table(inv)
-    info["warnings"] += _plausibility(path, fmt, info["suggested_map"], messages)
+    sig = _read_suggested(path, fmt, info["suggested_map"], messages)
+    info["unit_notes"] = {}
+    info["suggestions"] = []
+    if sig is not None:
+        sig = _range_units(sig, info)
+        info["warnings"] += check(_derived(sig))
+        info["suggestions"] += _advice(sig)
     return info
 
 
-def _plausibility(path: str, fmt: str, suggested: dict[str, Any], messages: bool) -> list[str]:
-    """Plausibility warnings of the log read with the suggested map (none if unreadable)."""
+def _read_suggested(
+    path: str, fmt: str, suggested: dict[str, Any], messages: bool
+) -> Signals | None:
+    """The log read with the suggested map (None if it cannot be)."""
     try:
         cmap = parse_channel_map(suggested["channels"], None, "suggested map")
         if messages and not cmap.channels:
-            return []
-        return check(read_log(path, fmt, cmap).signals)
+            return None
+        return read_log(path, fmt, cmap).signals
     except YawqError:
+        return None
+
+
+def _range_units(sig: Signals, info: dict[str, Any]) -> Signals:
+    """Units the values give away, put into the suggested map (and applied to ``sig``)."""
+    chans = info["suggested_map"]["channels"]
+    out = dict(sig.channels)
+    for ch, spec in list(chans.items()):
+        if ch == "time" or "unit" in spec or ch not in out:
+            continue
+        hint = range_unit(ch, out[ch])
+        if hint is None:
+            continue
+        unit, why = hint
+        if ch == "steer" and (_p999(out[ch]) or 0.0) > STEERING_WHEEL_DEG:
+            why += "; beyond 45 it is a steering-wheel angle in degrees: map it as steering_wheel"
+            why += " and give steering_ratio in [vehicle]"
+        chans[ch] = {**spec, "unit": unit}
+        info["unit_notes"][ch] = why
+        out[ch] = out[ch] * UNITS[CHANNELS[ch].dimension][unit]
+    return replace(sig, channels=out)
+
+
+def _derived(sig: Signals) -> Signals:
+    """The road-wheel steer and V the analysis would derive, without a vehicle file (a
+    steering-wheel angle through a typical ratio: the checks tolerate 6-40)."""
+    ch = dict(sig.channels)
+    notes: dict[str, str] = {}
+    if "steer" not in ch and "steer_fl" in ch and "steer_fr" in ch:
+        ch["steer"] = 0.5 * (ch["steer_fl"] + ch["steer_fr"])
+        notes["steer"] = "mean of steer_fl and steer_fr"
+    elif "steer" not in ch and "steering_wheel" in ch:
+        ch["steer"] = ch["steering_wheel"] / TYPICAL_STEERING_RATIO
+        notes["steer"] = f"steering-wheel angle / a typical ratio {TYPICAL_STEERING_RATIO:g}"
+    if "v" not in ch and "beta" in ch and "u" in ch:
+        ch["v"] = ch["u"] * np.tan(ch["beta"])
+        notes["v"] = "u * tan(beta)"
+    prov = {**sig.provenance, "derive": {**sig.provenance.get("derive", {}), **notes}}
+    return replace(sig, channels=ch, provenance=prov)
+
+
+def _advice(sig: Signals) -> list[str]:
+    """Options the data call for: ``--exact-kinematics`` when δ is large at low speed."""
+    d = _derived(sig)
+    if not (d.has("steer") and d.has("u")) or len(d) < 2:
         return []
+    steer, u = np.abs(d.get("steer")), d.get("u")
+    with np.errstate(invalid="ignore"):
+        slow = (u > 1.0) & (u < EXACT_SPEED) & (steer > EXACT_STEER)
+    span = float(d.time[-1] - d.time[0])
+    seconds = span * float(slow.mean())
+    if seconds < EXACT_MIN_S:
+        return []
+    top = float(np.percentile(steer[slow], 99))
+    err = 100.0 * (1.0 - math.atan(top) / top)
+    return [
+        f"the steer reaches {top:.2f} rad below {EXACT_SPEED:g} m/s ({seconds:.1f} s of the "
+        f"log): the small-angle slip angles err by up to {err:.1f} % there; consider "
+        "--exact-kinematics"
+    ]
 
 
 def render_text(info: dict[str, Any]) -> str:
@@ -187,8 +356,14 @@ def render_text(info: dict[str, Any]) -> str:
             rate = "" if t["rate_hz"] is None else f"{t['rate_hz']:.1f}"
             span = "" if t["span_s"] is None else f"{t['span_s']:.3f}"
             lines.append(f"{t['topic']:32} {t['type']:44} {t['count']:>7} {rate:>8} {span:>8}")
-            for f, ch in t["suggested"].items():
-                lines.append(f"    {f}  → {ch}")
+            listed = list(t["suggested"])
+            if t.get("custom_type"):  # all its fields but the header's
+                listed = [f for f in t["numeric_fields"] if not f.startswith("header.")]
+            for f in listed[:MAX_FIELDS_LISTED]:
+                ch = t["suggested"].get(f)
+                lines.append(f"    {f}  → {ch}" if ch else f"    {f}")
+            if len(listed) > MAX_FIELDS_LISTED:
+                lines.append(f"    ... {len(listed) - MAX_FIELDS_LISTED} more numeric fields")
     else:
         hz = info.get("rate_hz")
         lines.append(
@@ -198,13 +373,18 @@ def render_text(info: dict[str, Any]) -> str:
         )
         for c in info["columns"]:
             sug = f"  → {c['suggested']}" if c["suggested"] else ""
-            lines.append(f"  {c['column']:28} {c['type']:12}{sug}")
+            note = f" ({c['note']})" if c.get("note") else ""
+            lines.append(f"  {c['column']:28} {c['type']:12}{sug}{note}")
     for w in info.get("warnings", []):
         lines.append(f"warning: {w}")
+    for s in info.get("suggestions", []):
+        lines.append(f"suggestion: {s}")
     chans = info["suggested_map"]["channels"]
     if chans:
         lines += ["", "# suggested channel map (check units and signs):", "[channels]"]
+        notes = info.get("unit_notes", {})
         for ch, spec in chans.items():
             body = ", ".join(f"{k} = {json.dumps(v)}" for k, v in spec.items())
-            lines.append(f"{ch} = {{ {body} }}")
+            why = f"  # {notes[ch]}" if ch in notes else ""
+            lines.append(f"{ch} = {{ {body} }}{why}")
     return "\n".join(lines) + "\n"

@@ -288,7 +288,8 @@ def _v_fit(g: _Grid, ay: F64, ur: F64, c1: float, moving: Mask, min_n: int) -> F
     sel[:edge] = False
     sel[v.size - edge :] = False
     ((s2, c2, k2),) = _fit(hp_i, [hp_v], sel, [(0.02, math.inf)], min_n)
-    text = f"∫(a_y − {_times(c1, 'u·r')}) ≈ {_times(c2, 'V')}"
+    term = f"− {_times(c1, 'u·r')}" if c1 >= 0 else f"+ {_times(-c1, 'u·r')}"
+    text = f"∫(a_y {term}) ≈ {_times(c2, 'V')}"
     return Fit("ay_vdot", s2, c2, k2, {"ay": 1, "v": -1}, (0.4, 2.5), text, "V")
 
 

@@ -1,0 +1,220 @@
+"""``yawq inspect`` on logs named the way real loggers name things: channel and unit
+proposals from names (``yawq.naming``) and value ranges, custom message types, a time
+column found without its name, the plausibility checks and ``--exact-kinematics`` advice
+on the suggested map. Every log is generated here."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.csv as pacsv
+import pytest
+from typer.testing import CliRunner
+
+from yawq.cli import app
+from yawq.inspect import inspect_log, range_unit
+from yawq.naming import channel_of, split_name, unit_of
+from yawq.samples import table1_vehicle
+from yawq.samples.msgwrite import TopicData, write_message_log
+from yawq.sim import SensorNoise, random_drive
+
+from .conftest import vehicle_toml
+
+runner = CliRunner()
+UNDER = table1_vehicle("under")
+
+
+@pytest.mark.parametrize(
+    ("name", "channel"),
+    [("speed", "u"), ("speedo", "u"), ("vel", "u"), ("vx", "u"), ("Vx", "u"),
+     ("VehSpd_kph", "u"), ("vehicle_speed", "u"), ("gyro_z", "yaw_rate"),
+     ("yaw_rate", "yaw_rate"), ("yawRate", "yaw_rate"), ("YawRate[deg/s]", "yaw_rate"),
+     ("yawRateFilt", "yaw_rate"), ("accel_y", "ay"), ("LatAcc", "ay"), ("ayCG", "ay"),
+     ("ayCGFilt", "ay"), ("SW_pos", "steering_wheel"), ("steering_wheel_angle", "steering_wheel"),
+     ("SWA_deg", "steering_wheel"), ("delta", "steer"), ("steer_deg", "steer"),
+     ("deltaFL", "steer_fl"), ("vy_mps", "v"), ("yawAngAccFilt", "yaw_acc"),
+     ("Time_ms", "time"), ("t", "time"), ("timestamp", "time"), ("beta_true", "beta"),
+     ("axCG", None), ("gear", None), ("rpm", None)],
+)  # fmt: skip
+def test_names_real_loggers_use(name: str, channel: str | None) -> None:
+    hit = channel_of(name)
+    assert (None if hit is None else hit[1]) == channel
+
+
+@pytest.mark.parametrize(
+    ("name", "dimension", "unit"),
+    [("VehSpd_kph", "speed", "km/h"), ("speed_kmh", "speed", "km/h"), ("v_mps", "speed", "m/s"),
+     ("Speed (km/h)", "speed", "km/h"), ("steer_deg", "angle", "deg"),
+     ("yaw_rate_deg", "rate", "deg/s"), ("yaw_rate[deg/s]", "rate", "deg/s"),
+     ("gyro_z_dps", "rate", "deg/s"), ("ay_g", "accel", "g"), ("LatAcc[m/s^2]", "accel", "m/s^2"),
+     ("yaw_acc_deg", "angacc", "deg/s^2"), ("fy_front_kN", "force", "kN"), ("speed", "speed", None)],
+)  # fmt: skip
+def test_units_from_name_suffixes(name: str, dimension: str, unit: str | None) -> None:
+    assert unit_of(name, dimension) == unit
+
+
+def test_names_are_split_at_humps_separators_and_filter_words() -> None:
+    assert split_name("ayCGFilt").words == ("ay", "cg") and split_name("ayCGFilt").filtered
+    assert split_name("yaw_rate[deg/s]").unit == "deg/s"
+    assert split_name("SW_pos").base == "sw_pos"
+
+
+def test_raw_columns_are_preferred_but_a_filtered_yaw_acceleration() -> None:
+    rank = {n: channel_of(n)[0] for n in ("yawRate", "yawRateFilt", "yawAngAcc", "yawAngAccFilt")}  # type: ignore[index]
+    assert rank["yawRate"] < rank["yawRateFilt"]
+    assert rank["yawAngAccFilt"] < rank["yawAngAcc"]
+
+
+@pytest.mark.parametrize(
+    ("channel", "values", "unit"),
+    [("yaw_rate", np.degrees(np.linspace(-0.5, 0.5, 100)), "deg/s"),
+     ("yaw_rate", np.linspace(-0.5, 0.5, 100), None),
+     ("steer", np.degrees(np.linspace(-0.1, 0.1, 100)), "deg"),
+     ("steer", np.linspace(-0.5, 0.5, 100), None),
+     ("steering_wheel", np.linspace(-400, 400, 100), "deg"),
+     ("steering_wheel", np.linspace(-8, 8, 100), None),
+     ("yaw_acc", np.degrees(np.linspace(-2, 2, 100)), "deg/s^2"),
+     ("u", np.linspace(50, 130, 100), "km/h"), ("u", np.linspace(5, 60, 100), None)],
+)  # fmt: skip
+def test_units_from_value_ranges(channel: str, values: np.ndarray, unit: str | None) -> None:
+    hint = range_unit(channel, values)
+    assert (None if hint is None else hint[0]) == unit
+
+
+def _drive(seconds: float = 30.0, **kw: object) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    d = random_drive(UNDER, duration=seconds, noise=SensorNoise(), seed=2, **kw)  # type: ignore[arg-type]
+    return d.logged.time, dict(d.logged.channels)
+
+
+def _csv(path: Path, cols: dict[str, np.ndarray]) -> Path:
+    pacsv.write_csv(pa.table(cols), path)
+    return path
+
+
+@pytest.fixture(scope="module")
+def drive() -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    return _drive(speed_range=(8.0, 16.0))
+
+
+def test_a_logger_csv_gets_a_map_that_analyses_without_warnings(
+    drive: tuple[np.ndarray, dict[str, np.ndarray]], tmp_path: Path
+) -> None:
+    """Names and units as a data logger writes them; the suggested map, pasted, works."""
+    t, ch = drive
+    log = _csv(tmp_path / "logger.csv", {
+        "Time_ms": np.round(t * 1000.0), "VehSpd_kph": ch["u"] * 3.6,
+        "gyro_z": np.degrees(ch["yaw_rate"]), "LatAcc": ch["ay"], "delta": ch["steer"],
+        "vy_mps": ch["v"], "rpm": np.full(t.size, 2000.0),
+    })  # fmt: skip
+    res = runner.invoke(app, ["inspect", str(log), "--json"])
+    assert res.exit_code == 0, res.output
+    info = json.loads(res.stdout)
+    assert info["suggested_map"]["channels"] == {
+        "time": {"field": "Time_ms"},
+        "u": {"field": "VehSpd_kph", "unit": "km/h"},
+        "yaw_rate": {"field": "gyro_z", "unit": "deg/s"},
+        "ay": {"field": "LatAcc"},
+        "steer": {"field": "delta"},
+        "v": {"field": "vy_mps"},
+    }
+    assert "yaw rate beyond 3 rad/s" in info["unit_notes"]["yaw_rate"]
+    assert info["span_s"] == pytest.approx(30.0) and info["rate_hz"] == pytest.approx(100.0)
+    assert not [w for w in info["warnings"] if w.startswith("plausibility")], info["warnings"]
+    text = runner.invoke(app, ["inspect", str(log)]).stdout
+    m = tmp_path / "map.toml"
+    m.write_text(text[text.index("[channels]") :])
+    car = tmp_path / "car.toml"
+    car.write_text(vehicle_toml(UNDER))
+    res = runner.invoke(app, ["analyse", str(log), "--vehicle", str(car), "--map", str(m),
+                              "--json", "--no-write", "--no-classic"])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    summ = json.loads(res.stdout)
+    assert not [w for w in summ["warnings"] if w.startswith("plausibility")]
+    assert summ["totals_s"]["under"] > 10.0
+
+
+def test_inspect_warns_about_a_flipped_channel_under_its_suggested_map(
+    drive: tuple[np.ndarray, dict[str, np.ndarray]], tmp_path: Path
+) -> None:
+    t, ch = drive
+    log = _csv(tmp_path / "flip.csv", {"t": t, "vx": ch["u"], "yawRate": ch["yaw_rate"],
+                                        "ayCG": -ch["ay"], "delta": ch["steer"]})  # fmt: skip
+    info = inspect_log(str(log))
+    (w,) = [x for x in info["warnings"] if x.startswith("plausibility")]
+    assert w.startswith("plausibility: ay flipped") and "set sign = -1 in [channels.ay]" in w
+
+
+def test_span_and_rate_without_a_time_column_name(
+    drive: tuple[np.ndarray, dict[str, np.ndarray]], tmp_path: Path
+) -> None:
+    t, ch = drive
+    log = _csv(
+        tmp_path / "clock.csv", {"speed": ch["u"], "clock": t + 50.0, "yaw_rate": ch["yaw_rate"]}
+    )
+    info = inspect_log(str(log))
+    assert info["time_guessed"] == "clock" and info["suggested_map"]["channels"]["time"] == {
+        "field": "clock"
+    }
+    assert info["span_s"] == pytest.approx(30.0) and info["rate_hz"] == pytest.approx(100.0)
+    assert any("'clock' increases strictly" in w for w in info["warnings"])
+    none = _csv(tmp_path / "none.csv", {"speed": ch["u"], "yaw_rate": ch["yaw_rate"]})
+    info = inspect_log(str(none))
+    assert info.get("span_s") is None and any(
+        "none increases strictly" in w for w in info["warnings"]
+    )
+
+
+def test_alternatives_are_shown_with_their_likely_unit(
+    drive: tuple[np.ndarray, dict[str, np.ndarray]], tmp_path: Path
+) -> None:
+    """The real track log's columns: a filtered yaw rate in deg/s beside the SI one."""
+    t, ch = drive
+    log = _csv(tmp_path / "track.csv", {"t": t, "vx": ch["u"], "yawRate": ch["yaw_rate"],
+                                         "yawRateFilt": np.degrees(ch["yaw_rate"])})  # fmt: skip
+    text = runner.invoke(app, ["inspect", str(log)]).stdout
+    assert "yawRateFilt" in text and "(not used: the map takes 'yawRate'; in deg/s?)" in text
+    assert 'yaw_rate = { field = "yawRate" }' in text
+
+
+CAR_STATE = "my_car_msgs/msg/VehicleState"
+CAR_STATE_MSG = (
+    "std_msgs/Header header\nfloat64 speed\nfloat64 yaw_rate\nfloat64 steering_angle\n"
+    "float64 lat_acc\nfloat64 vy\nint32 gear\n"
+)
+
+
+def _custom_mcap(path: Path, seconds: float, lat_sign: float, **kw: object) -> Path:
+    t, ch = _drive(seconds, **kw)
+    t_ns = 1_700_000_000_000_000_000 + np.round(t * 1e9).astype(np.int64)
+    fields = {"speed": ch["u"], "yaw_rate": np.degrees(ch["yaw_rate"]),
+              "steering_angle": ch["steer"], "lat_acc": lat_sign * ch["ay"], "vy": ch["v"],
+              "gear": np.full(t.size, 3, dtype=np.int64)}  # fmt: skip
+    td = TopicData("/vehicle/state", CAR_STATE, t_ns, fields)
+    return write_message_log(path, "mcap-ros2", [td], extra_definitions={CAR_STATE: CAR_STATE_MSG})
+
+
+def test_custom_message_type_fields_units_checks_and_advice(tmp_path: Path) -> None:
+    """A car's own message type: its fields are listed and mapped by name, the yaw rate
+    (in deg/s) by its range; the flipped a_y is warned about; a slow, tight drive gets the
+    --exact-kinematics advice."""
+    log = _custom_mcap(tmp_path / "car.mcap", 30.0, -1.0, speed_range=(2.0, 8.0), ay_max=2.5)
+    res = runner.invoke(app, ["inspect", str(log)])
+    assert res.exit_code == 0, res.output
+    text = res.stdout
+    for line in ("    speed  → u", "    yaw_rate  → yaw_rate", "    steering_angle  → steer",
+                 "    lat_acc  → ay", "    vy  → v", "    gear\n"):  # fmt: skip
+        assert line in text, text
+    assert "header.stamp" not in text
+    assert 'yaw_rate = { topic = "/vehicle/state", field = "yaw_rate", unit = "deg/s" }' in text
+    assert "warning: plausibility: ay flipped" in text
+    assert "suggestion: the steer reaches" in text and "consider --exact-kinematics" in text
+
+
+def test_no_advice_and_no_warning_on_a_fast_correct_log(tmp_path: Path) -> None:
+    log = _custom_mcap(tmp_path / "fast.mcap", 30.0, 1.0, speed_range=(12.0, 18.0))
+    info = inspect_log(str(log))
+    assert info["suggestions"] == []
+    assert not [w for w in info["warnings"] if w.startswith("plausibility")], info["warnings"]
