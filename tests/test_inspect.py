@@ -62,10 +62,11 @@ def test_names_are_split_at_humps_separators_and_filter_words() -> None:
     assert split_name("SW_pos").base == "sw_pos"
 
 
-def test_raw_columns_are_preferred_but_a_filtered_yaw_acceleration() -> None:
-    rank = {n: channel_of(n)[0] for n in ("yawRate", "yawRateFilt", "yawAngAcc", "yawAngAccFilt")}  # type: ignore[index]
+def test_raw_columns_are_preferred_but_filtered_accelerations() -> None:
+    names = ("yawRate", "yawRateFilt", "yawAngAcc", "yawAngAccFilt", "ayCG", "ayCGFilt")
+    rank = {n: channel_of(n)[0] for n in names}  # type: ignore[index]
     assert rank["yawRate"] < rank["yawRateFilt"]
-    assert rank["yawAngAccFilt"] < rank["yawAngAcc"]
+    assert rank["yawAngAccFilt"] < rank["yawAngAcc"] and rank["ayCGFilt"] < rank["ayCG"]
 
 
 @pytest.mark.parametrize(
@@ -218,3 +219,22 @@ def test_no_advice_and_no_warning_on_a_fast_correct_log(tmp_path: Path) -> None:
     info = inspect_log(str(log))
     assert info["suggestions"] == []
     assert not [w for w in info["warnings"] if w.startswith("plausibility")], info["warnings"]
+
+
+def test_a_filtered_acceleration_is_used_only_if_it_does_not_lag(
+    drive: tuple[np.ndarray, dict[str, np.ndarray]], tmp_path: Path
+) -> None:
+    """A zero-phase filtered a_y beside the raw one is taken; one that lags is not."""
+    from yawq.filters import lowpass
+
+    t, ch = drive
+    base = {"t": t, "vx": ch["u"], "yawRate": ch["yaw_rate"], "ayCG": ch["ay"]}
+    zero = _csv(tmp_path / "zero.csv", {**base, "ayCGFilt": lowpass(t, ch["ay"], 2.0)})
+    info = inspect_log(str(zero))
+    assert info["suggested_map"]["channels"]["ay"] == {"field": "ayCGFilt"}
+    late = np.concatenate([np.zeros(20), lowpass(t, ch["ay"], 2.0)[:-20]])  # 0.2 s behind
+    lagged = _csv(tmp_path / "lagged.csv", {**base, "ayCGFilt": late})
+    info = inspect_log(str(lagged))
+    assert info["suggested_map"]["channels"]["ay"] == {"field": "ayCG"}
+    assert any("'ayCGFilt' looks like a filtered 'ayCG' but it lags by 0.2 s" in w
+               for w in info["warnings"])  # fmt: skip

@@ -24,15 +24,17 @@ from typing import Any
 
 import numpy as np
 
+from .arrays import F64
 from .channels import REGISTRY as CHANNELS
 from .channels import UNITS
 from .errors import InputError, YawqError
+from .filters import lowpass
 from .io.mapping import ChannelSpec, parse_channel_map
 from .io.raw import LogInventory
 from .io.readers import TableInventory, detect_format, get_reader, read_log
 from .io.tabular import column_f64
 from .io.timebase import table_time
-from .naming import channel_of, unit_of
+from .naming import PREFER_FILTERED, channel_of, split_name, unit_of
 from .plausibility import check
 from .signals import Signals
 
@@ -199,6 +201,42 @@ def _increasing(table: Any, name: str, path: str) -> bool:
     return bool(x.size > 1 and np.isfinite(x).all() and np.all(np.diff(x) > 0))
 
 
+def _lag_s(table: Any, path: str, raw: str, filtered: str, tcol: str | None) -> float | None:
+    """The delay [s] of a filtered column against its raw sibling (cross-correlation over
+    ±0.5 s of a block of up to 20 000 samples, both low-passed at 2 Hz); None if they are
+    not alike (r < 0.9)."""
+    try:
+        x, y = (column_f64(table, c, path, c) for c in (raw, filtered))
+        t = column_f64(table, tcol, path, tcol) if tcol else None
+    except YawqError:
+        return None
+    n = x.size
+    start = max(0, n // 2 - 10_000)
+    x, y = x[start : start + 20_000], y[start : start + 20_000]
+    dt = float(np.median(np.diff(t[start : start + 20_000]))) if t is not None and n > 2 else 0.0
+    ok = np.isfinite(x) & np.isfinite(y)
+    if ok.sum() < 50 or not dt > 0:
+        return None
+    if ok.all():  # compare what lies below 2 Hz: a raw derivative is mostly noise above
+        tt: F64 = np.arange(x.size, dtype=np.float64) * dt
+        try:
+            x, y = lowpass(tt, x, min(2.0, 0.2 / dt)), lowpass(tt, y, min(2.0, 0.2 / dt))
+        except YawqError:
+            return None
+    x, y = x[ok] - x[ok].mean(), y[ok] - y[ok].mean()
+    sx, sy = float(np.std(x)), float(np.std(y))
+    if not (sx > 0 and sy > 0):
+        return None
+    k = min(int(0.5 / dt), x.size // 4)
+    lags = np.arange(-k, k + 1)
+    corr = np.array([np.mean(x[max(0, -j) : x.size - max(0, j)] * y[max(0, j) : y.size - max(0, -j)])
+                     for j in lags]) / (sx * sy)  # fmt: skip
+    best = int(np.argmax(corr))
+    if corr[best] < 0.9:
+        return None
+    return float(lags[best]) * dt
+
+
 def inspect_table(inv: TableInventory) -> dict[str, Any]:
     """The inspect report of a tabular log (CSV, Parquet)."""
     path, fmt, table = inv.path, inv.format, inv.table
@@ -218,6 +256,21 @@ def inspect_table(inv: TableInventory) -> dict[str, Any]:
     info: dict[str, Any] = {"file": path, "format": fmt, "rows": table.num_rows, "columns": cols}
     suggested = _best(pairs)
     info["warnings"] = []
+    for ch in PREFER_FILTERED:  # a filtered copy only if it does not lag its raw sibling
+        chosen = suggested.get(ch, {}).get("field")
+        raw = [p for p in pairs if p.channel == ch and not split_name(p.spec["field"]).filtered]
+        if chosen is None or not split_name(chosen).filtered or not raw:
+            continue
+        lag = _lag_s(
+            table, path, raw[0].spec["field"], chosen, suggested.get("time", {}).get("field")
+        )
+        if lag is None or lag != 0.0:
+            suggested[ch] = raw[0].spec
+            why = "it is not a copy" if lag is None else f"it lags by {lag:.3g} s"
+            info["warnings"].append(
+                f"{ch}: '{chosen}' looks like a filtered '{raw[0].spec['field']}' but {why}: "
+                f"the raw column is suggested"
+            )
     if "time" not in suggested and table.num_rows > 1:  # the one column that increases
         rising = [c["column"] for c in cols if _increasing(table, c["column"], path)]
         if rising:

@@ -13,8 +13,10 @@
 then matched against patterns of the names real loggers use, in order of
 preference (the rank): exact names before names that merely contain a word.
 A name marked as filtered (``…Filt``, ``…_filtered``, ``…_lp``, ``…_smooth``)
-ranks after its raw sibling, except for the yaw acceleration, where a
-differentiated gyro is mostly noise and a filtered column is preferred.
+ranks after its raw sibling, except for accelerations (a_y, yaw
+acceleration), whose raw signals carry vibration or are differentiated gyro
+noise: there the filtered copy ranks first (``yawq inspect`` keeps it only if
+it does not lag the raw one).
 """
 
 from __future__ import annotations
@@ -64,6 +66,8 @@ UNIT_TOKENS: dict[str, dict[str, str]] = {
     "us": {"time": "us"},
     "ns": {"time": "ns"},
 }
+#: channels whose filtered copy is preferred to the raw one (noisy accelerations)
+PREFER_FILTERED = ("ay", "yaw_acc")
 #: words that mark a filtered copy of a signal
 FILTERED_WORDS = ("filt", "filtered", "lp", "lpf", "smooth", "smoothed")
 
@@ -153,7 +157,7 @@ def channel_of(name: str) -> tuple[int, str] | None:
     for rank, (pat, channel) in enumerate(_COMPILED):
         if pat.search(base):
             penalty = 0
-            if parts.filtered != (channel == "yaw_acc"):  # the raw one, or a smoothed ṙ
+            if parts.filtered != (channel in PREFER_FILTERED):
                 penalty = 1
             return 2 * rank + penalty, channel
     return None
