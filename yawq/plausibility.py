@@ -85,6 +85,8 @@ class Fit:
     band: tuple[float, float]  # slopes of a correct map
     text: str  # how the evidence reads, e.g. "a_y ≈ 1.00·u·r"
     regressor: str = ""  # what y should follow, e.g. "u·r"
+    #: channels whose scale the slope does not follow as a power (U in l·r/U + K·U·r)
+    blind: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -318,7 +320,9 @@ def _steer_fit(g: _Grid, ur: F64, moving: Mask, min_n: int, vehicle: Vehicle | N
         what = "l·r/u"
     s1, c1, k1 = found
     text = f"steer ≈ {_times(c1, what)}"
-    return Fit("steer_r", s1, c1, k1, {"steer": 1, "u": 1, "yaw_rate": -1}, (0.1, 4.5), text, what)
+    blind = ("u",) if k_us is not None else ()
+    powers = {"steer": 1, "u": 1, "yaw_rate": -1}
+    return Fit("steer_r", s1, c1, k1, powers, (0.1, 4.5), text, what, blind)
 
 
 def fits(sig: Signals, vehicle: Vehicle | None = None) -> tuple[list[Fit], dict[str, float]]:
@@ -399,7 +403,7 @@ def _scaled(band: tuple[float, float], lo: float, hi: float, power: int) -> tupl
 
 
 def _consistent(fit: Fit, m: Mistake | None) -> bool:
-    if fit.state == "skip":
+    if fit.state == "skip" or (m is not None and set(m.channels) & set(fit.blind)):
         return True
     p = 0 if m is None else m.power(fit)
     if m is not None and m.kind == "axis" and p:
