@@ -24,18 +24,16 @@ from typing import Any
 
 import numpy as np
 
-from .arrays import F64
 from .channels import REGISTRY as CHANNELS
 from .channels import UNITS
 from .errors import InputError, YawqError
-from .filters import lowpass
 from .io.mapping import ChannelSpec, parse_channel_map
 from .io.raw import LogInventory
 from .io.readers import TableInventory, detect_format, get_reader, read_log
 from .io.tabular import column_f64
 from .io.timebase import table_time
 from .naming import PREFER_FILTERED, channel_of, split_name, unit_of
-from .plausibility import check
+from .plausibility import check, smooth
 from .signals import Signals
 
 #: (message-type pattern, field path) → channel
@@ -217,13 +215,10 @@ def _lag_s(table: Any, path: str, raw: str, filtered: str, tcol: str | None) -> 
     ok = np.isfinite(x) & np.isfinite(y)
     if ok.sum() < 50 or not dt > 0:
         return None
-    if ok.all():  # compare what lies below 2 Hz: a raw derivative is mostly noise above
-        tt: F64 = np.arange(x.size, dtype=np.float64) * dt
-        try:
-            x, y = lowpass(tt, x, min(2.0, 0.2 / dt)), lowpass(tt, y, min(2.0, 0.2 / dt))
-        except YawqError:
-            return None
-    x, y = x[ok] - x[ok].mean(), y[ok] - y[ok].mean()
+    xs, ys = smooth(x, dt, min(2.0, 0.2 / dt)), smooth(y, dt, min(2.0, 0.2 / dt))
+    if xs is None or ys is None:  # compare what lies below 2 Hz: a raw ṙ is noise above
+        return None
+    x, y = xs[ok] - xs[ok].mean(), ys[ok] - ys[ok].mean()
     sx, sy = float(np.std(x)), float(np.std(y))
     if not (sx > 0 and sy > 0):
         return None

@@ -7,7 +7,7 @@ one) gives confident, wrong verdicts. Rigid-body kinematics tie the channels
 together, so over a whole log (``docs/method.md`` § 9):
 
 - lateral acceleration: a_y = U·r + V̇ (``ay_ur``; ``ay_vdot``: V against
-  ∫(a_y − U·r) dt, high-passed at 0.1 Hz, since integrated the fit weights
+  ∫(a_y − U·r) dt, high-passed at 0.05 Hz, since integrated the fit weights
   the low frequencies where V lives and the accelerometer noise is weakest);
 - Ackermann steer: δ ≈ l·r/U + K·U·r at moderate a_y (``steer_r``; K from
   the vehicle's cornering stiffnesses, else fitted when the speed varies);
@@ -17,7 +17,7 @@ together, so over a whole log (``docs/method.md`` § 9):
 
 Each relation is fitted over the whole log, not only in steady cornering:
 the channels are thinned to about 100 Hz (every k-th sample; at most 100 000),
-low-passed at 1.5 Hz (zero phase: every channel alike), and the samples above
+low-passed at 1.5 Hz (:func:`smooth`, zero phase, numpy: every channel alike), and the samples above
 walking pace (U > 2 m/s) enter a least-squares fit (with an intercept, which
 absorbs sensor biases, when the regressor varies; one pass drops residuals
 beyond 4 robust σ). A fit counts when the regressor is excited above a floor
@@ -47,8 +47,7 @@ from typing import Literal
 import numpy as np
 
 from .arrays import F64, Mask
-from .errors import InputError
-from .filters import lowpass, uniform_step
+from .filters import odd_window, sg_filter, uniform_step
 from .signals import Signals
 from .vehicle import Vehicle
 
@@ -62,7 +61,7 @@ MIN_SECONDS = 1.5  # s, the fewest seconds of samples a fit needs
 VALUE_CORR = 0.6  # |partial correlation| from which a fit counts
 UNCORRELATED = 0.45  # |partial correlation| below which a strongly excited fit is "uncorrelated"
 MAX_ROAD_WHEEL = 0.8  # rad, no road-wheel angle goes beyond (99th percentile of |δ|)
-HIGHPASS_HZ = 0.1  # Hz, the integrated lateral-velocity fit is high-passed here
+HIGHPASS_HZ = 0.05  # Hz, the integrated lateral-velocity fit is high-passed here
 COLLINEAR = 0.97  # |correlation| of l·r/U and U·r beyond which K·a_y is not fitted
 ACCEL_AXIS_CORR = 0.6  # |correlation| with U̇ from which a_y is called the longitudinal axis
 
@@ -151,6 +150,25 @@ MISTAKES: tuple[Mistake, ...] = (
 # the channels on a ~100 Hz grid, low-passed
 
 
+def smooth(x: F64, dt: float, cutoff_hz: float) -> F64 | None:
+    """Zero-phase low-pass in numpy (no ``scipy.signal``, ~1 s to import): a centred
+    moving average over T = 0.32/cutoff_hz s, twice (a triangular kernel; gain
+    sinc²(f·T), −3 dB at ``cutoff_hz``, side lobes below −26 dB). NaN samples are
+    bridged for the filter and stay NaN; None if the series is shorter than T."""
+    w = odd_window(0.32 / cutoff_hz, dt) or 1
+    bad = ~np.isfinite(x)
+    if w > x.size or bad.all():
+        return None
+    y = x
+    if bad.any():
+        idx = np.flatnonzero(~bad)
+        y = np.interp(np.arange(x.size, dtype=np.float64), idx.astype(np.float64), x[idx])
+    if w > 1:
+        y = sg_filter(sg_filter(y, w, 0), w, 0)
+    out: F64 = np.where(bad, np.nan, y)
+    return out
+
+
 @dataclass
 class _Grid:
     """The log's channels thinned to ~100 Hz on a uniform grid and low-passed."""
@@ -186,11 +204,10 @@ def _grid(sig: Signals, names: list[str]) -> _Grid | None:
         raw = {c: np.where(hole, np.nan, np.interp(tg, tt, x)) for c, x in raw.items()}
         tt = tg
     cutoff = min(LOWPASS_HZ, 0.25 / dt)
-    try:
-        ch = {c: lowpass(tt, x, cutoff) for c, x in raw.items()}
-    except InputError:  # too short for the filter: no fit is made
+    ch = {c: smooth(x, dt, cutoff) for c, x in raw.items()}
+    if any(x is None for x in ch.values()):  # shorter than the filter: no fit is made
         return None
-    return _Grid(dt, cutoff, ch, raw)
+    return _Grid(dt, cutoff, {c: x for c, x in ch.items() if x is not None}, raw)
 
 
 # ---------------------------------------------------------------------------
@@ -281,11 +298,12 @@ def _v_fit(g: _Grid, ay: F64, ur: F64, c1: float, moving: Mask, min_n: int) -> F
     v = g.ch["v"]
     ok = np.isfinite(v)
     vv: F64 = np.where(ok, v, 0.0)
-    t: F64 = np.arange(v.size, dtype=np.float64) * g.dt
-    hp = max(HIGHPASS_HZ, 2.0 / max(float(t[-1]), g.dt))  # a short log: a higher corner
-    hp_i = integral - lowpass(t, integral, hp)
-    hp_v = vv - lowpass(t, vv, hp)
-    edge = int(0.25 / (hp * g.dt))  # the filter's start-up at both ends
+    hp = max(HIGHPASS_HZ, 2.0 / max(v.size * g.dt, g.dt))  # a short log: a higher corner
+    low_i, low_v = smooth(integral, g.dt, hp), smooth(vv, g.dt, hp)
+    if low_i is None or low_v is None:
+        return Fit("ay_vdot", "skip", math.nan, math.nan, {"ay": 1, "v": -1}, (0.4, 2.5), "", "V")
+    hp_i, hp_v = integral - low_i, vv - low_v
+    edge = int(0.16 / (hp * g.dt))  # half the kernel at both ends: the constant extension
     sel = moving & ok
     sel[:edge] = False
     sel[v.size - edge :] = False
