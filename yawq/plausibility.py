@@ -117,7 +117,7 @@ _UPSIDE_DOWN = "flipped together, as by an IMU mounted upside down (z down)"
 #: the single mistakes looked for (the steer ratio is any factor 6-5000)
 MISTAKES: tuple[Mistake, ...] = (
     Mistake("steer", "sign", -1.0, -1.0, "flipped (opposite sign to the yaw rate)", _SIGN),
-    Mistake("steer", "ratio", 6.0, 5000.0, "", ""),  # message made from the factor
+    Mistake("steer", "ratio", 6.0, 5000.0, "", 'set unit = "deg" or a steering ratio in {where}'),
     Mistake("u", "unit", 3.6, 3.6, "logged in km/h but read as m/s", 'set unit = "km/h" in {where}'),
     Mistake("v", "sign", -1.0, -1.0, "flipped (V̇ opposite to a_y − u·r)", _SIGN),
     Mistake("yaw_rate", "sign", -1.0, -1.0, "flipped", _SIGN),
@@ -248,6 +248,8 @@ def _fit(
         n = yy.size
         gram = X.T @ X
         if not np.all(np.isfinite(gram)) or np.linalg.cond(gram) > 1e12:
+            if len(xs) > 1:  # the others are (nearly) the first: the first alone
+                return _fit(y, xs[:1], sel, floors[:1], min_n) + [skip] * (len(xs) - 1)
             return [skip] * len(xs)
         ginv = np.linalg.inv(gram)
         coef = ginv @ (X.T @ yy)
@@ -332,7 +334,7 @@ def _steer_fit(g: _Grid, ur: F64, moving: Mask, min_n: int, vehicle: Vehicle | N
             col = abs(float(np.corrcoef(ack[sel], ur[sel])[0, 1]))
         found = ("skip", math.nan, math.nan)
         if col < COLLINEAR:
-            found = _fit(g.ch["steer"], [ack, ur], sel, [floor, (0.0, math.inf)], min_n)[0]
+            found = _fit(g.ch["steer"], [ack, ur], sel, [floor, (0.05, math.inf)], min_n)[0]
         if found[0] == "skip":
             found = _fit(g.ch["steer"], [ack], sel, [floor], min_n)[0]
         what = "l·r/u"
@@ -364,7 +366,7 @@ def fits(sig: Signals, vehicle: Vehicle | None = None) -> tuple[list[Fit], dict[
         ay = g.ch["ay"]
         xs, floors = [ur], [(0.3, 0.5)]
         if "v" in have:  # a_y = U·r + V̇: V̇ in the fit sharpens the U·r slope
-            xs, floors = [ur, g.d("v")], [(0.3, 0.5), (0.0, math.inf)]
+            xs, floors = [ur, g.d("v")], [(0.3, 0.5), (0.01, math.inf)]
         s1, c1, k1 = _fit(ay, xs, moving, floors, min_n)[0]
         text = f"a_y ≈ {_times(c1, 'u·r')}"
         out.append(Fit("ay_ur", s1, c1, k1, {"ay": 1, **ur_powers}, (0.75, 1.35), text, "u·r"))
