@@ -253,6 +253,14 @@ def analyse(
             help="ISO 7401 step metrics and understeer gradient (default on).",
         ),
     ] = None,
+    estimate_v: Annotated[
+        bool | None,
+        typer.Option(
+            "--estimate-v",
+            help="Estimate the lateral velocity from a_y, u, r even when v is logged "
+            "(the logged v is kept as column v_logged); a log without v always gets it.",
+        ),
+    ] = None,
     criteria: Annotated[
         str | None, typer.Option("--criteria", help="TOML with a [criteria] table.")
     ] = None,
@@ -336,7 +344,7 @@ def analyse(
                 "lowpass_hz": lowpass_hz, "min_segment_s": min_segment, "hysteresis": hysteresis,
                 "derivative_window_s": derivative_window, "plausibility": plausibility,
                 "step_time": step_time, "classic": classic, "max_gap_s": max_gap,
-                "uncertain_k": uncertain_k,
+                "uncertain_k": uncertain_k, "estimate_v": estimate_v,
             },
             criteria={
                 "max_over": max_over, "max_under": max_under,

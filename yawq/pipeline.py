@@ -18,6 +18,7 @@ from .arrays import F64
 from .derive import CONVENTIONS, condition, derive
 from .errors import InputError, check_keys
 from .forces import METHODS, AxleForces, axle_forces
+from .lateral import with_lateral_velocity
 from .measures import NEUTRAL, OVER, UNDEFINED, UNDER
 from .noise import median_step
 from .segments import Segment, debounce, find_segments, segment_ids, totals
@@ -55,6 +56,7 @@ class Options:
     step_time: float | None = None  # s, a declared step-steer time (None: detect)
     max_gap_s: float | None = None  # s, longer steps between stamps are gaps (None: 3 median steps)
     uncertain_k: float = 1.0  # -, a verdict within k·σ_D of the margin is not called; 0 = off
+    estimate_v: bool = False  # estimate V (yawq.lateral) even when it is logged
 
     UNITS = {  # noqa: RUF012 - documentation of the fields' units
         "epsilon": "-",
@@ -128,7 +130,7 @@ def _label(key: str, source: str) -> str:
 def _checked(key: str, value: Any, source: str) -> Any:
     """One option value, type- and range-checked."""
     name = _label(key, source)
-    if key in ("exact_kinematics", "plausibility", "classic"):
+    if key in ("exact_kinematics", "plausibility", "classic", "estimate_v"):
         if not isinstance(value, bool):
             raise InputError(f"{name} must be true or false, got {value!r}", source)
         return value
@@ -266,7 +268,12 @@ def analyse(signals: Signals, vehicle: Vehicle, options: Options | None = None) 
 
 
 def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
-    signals, noise = condition(derive(signals, vehicle, opt.convention), opt.lowpass_hz)
+    # V estimated when it is not logged (or --estimate-v), docs/method.md § 13
+    signals = with_lateral_velocity(
+        derive(signals, vehicle, opt.convention), vehicle, force=opt.estimate_v,
+        forces=opt.forces, derivative_window_s=opt.derivative_window_s, max_gap_s=opt.max_gap_s,
+    )  # fmt: skip
+    signals, noise = condition(signals, opt.lowpass_hz)
     signals.require(("steer", "u", "v", "yaw_rate"))
     forces = axle_forces(signals, vehicle, opt.forces, opt.derivative_window_s)
     a, b = vehicle.a, vehicle.b

@@ -290,6 +290,7 @@ def markdown(summ: Summary | dict[str, Any]) -> str:
             f"- duration: {_fmt_s(s.duration_s)}, {s.samples} samples, "
             f"ε = {st.epsilon:g}, axle forces: {st.forces['method']}",
             *_filter_line(st.provenance),
+            *_v_line(st.provenance),
             "",
         ]
     lines += [
@@ -324,6 +325,18 @@ def _filter_line(provenance: dict[str, Any]) -> list[str]:
         return []
     how = lp.get("chosen") or "--lowpass-hz"
     return [f"- inputs low-passed at {lp['cutoff_hz']:.2f} Hz ({how})"]
+
+
+def _v_line(provenance: dict[str, Any]) -> list[str]:
+    """Says so when the verdict uses an estimated lateral velocity (yawq.lateral)."""
+    if provenance.get("v_source") != "estimated":
+        return []
+    tyre = (provenance.get("lateral") or {}).get("tyre") or {}
+    return [
+        "- lateral velocity v: estimated, not logged (kinematics and rear-axle tyre model, "
+        f"C_r = {tyre.get('c_r_n_per_rad', float('nan')):.0f} N/rad "
+        f"{tyre.get('c_r_source', '')}); the verdict uses the estimate"
+    ]
 
 
 def combined_table(summaries: list[tuple[str, Summary | None]]) -> str:

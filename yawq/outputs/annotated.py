@@ -79,6 +79,8 @@ def annotated_table(result: Result, summary_sha256: str | None = None) -> pa.Tab
             **dict.fromkeys(("eps_d", "eps_n", "q", "q_s", "confidence"), "-"),
         },
     }
+    if "v_source" in sig.provenance:  # logged | beta | estimated (yawq.lateral)
+        meta["yawq.v_source"] = sig.provenance["v_source"]
     if renamed:
         meta[META_RENAMED] = renamed
     if summary_sha256 is not None:
