@@ -26,7 +26,7 @@ STRICT = [
     "yawq/errors.py", "yawq/filters.py", "yawq/forces.py", "yawq/measures.py", "yawq/metrics",
     "yawq/pipeline.py", "yawq/plausibility.py", "yawq/report.py", "yawq/segments.py",
     "yawq/signals.py", "yawq/sim.py", "yawq/summary.py", "yawq/vehicle.py", "yawq/io",
-    "yawq/noise.py", "yawq/verdict_score.py", "yawq/uncertainty.py",
+    "yawq/noise.py", "yawq/verdict_score.py", "yawq/uncertainty.py", "yawq/lateral.py",
 ]  # fmt: skip
 
 
