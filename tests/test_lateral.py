@@ -124,7 +124,7 @@ def test_clean_drive_estimate_is_exact_up_to_the_integration_rule(drives, kind: 
     car = UNDER if kind == "under" else OVER
     truth_v = d.truth.get("v")
     est = estimate_lateral_velocity(without_v(clean_log(d.truth)), car)
-    assert est.tyre.source == "vehicle file" and est.tyre.k == 0.0
+    assert est.tyre.source == "from the vehicle file" and est.tyre.k == 0.0
     assert np.max(np.abs(est.v - truth_v)) < 3e-5
     assert rms(est.v - truth_v) < 1e-5 < 1e-3 * rms(truth_v)
     # without cr, the log itself gives it (the model is linear: k = 0)
@@ -301,7 +301,7 @@ def test_cli_on_a_log_without_v_marks_the_summary_and_the_parquet(tmp_path: Path
     assert "the verdict uses the estimate" in md
     summ = json.loads((out / "drive.summary.json").read_text())
     assert summ["provenance"]["v_source"] == "estimated"
-    assert summ["provenance"]["lateral"]["tyre"]["c_r_source"] == "vehicle file"
+    assert summ["provenance"]["lateral"]["tyre"]["c_r_source"] == "from the vehicle file"
     assert summ["options"]["estimate_v"] is False
     assert any("v not logged: estimated" in w for w in summ["warnings"])
     table = pq.read_table(out / "drive.yawq.parquet")

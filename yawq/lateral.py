@@ -77,7 +77,7 @@ class TyreCurve:
     c_r: float  # N/rad, cornering stiffness (the linear slope)
     k: float  # -, α_r = (F/C_r)·(1 + k·(F/F_zr)²)
     f_zr: float  # N, static rear axle load m·g·a/l
-    source: str  # "vehicle file" | "identified from the log"
+    source: str  # "from the vehicle file" | "identified from the log"
 
     def slip(self, f_yr: F64) -> F64:
         """α_r [rad] for the rear axle force ``f_yr`` [N]."""
@@ -412,7 +412,7 @@ def estimate_lateral_velocity(
     )  # fmt: skip
     warnings: list[str] = []
     if vehicle.cr is not None:
-        tyre = TyreCurve(vehicle.cr, fit.k if fit else 0.0, f_zr, "vehicle file")
+        tyre = TyreCurve(vehicle.cr, fit.k if fit else 0.0, f_zr, "from the vehicle file")
         free = fit.c_r_free if fit else None
         if free is not None and abs(free / vehicle.cr - 1.0) > CR_MISMATCH:
             warnings.append(

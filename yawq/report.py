@@ -334,7 +334,7 @@ def _v_line(provenance: dict[str, Any]) -> list[str]:
     tyre = (provenance.get("lateral") or {}).get("tyre") or {}
     return [
         "- lateral velocity v: estimated, not logged (kinematics and rear-axle tyre model, "
-        f"C_r = {tyre.get('c_r_n_per_rad', float('nan')):.0f} N/rad "
+        f"C_r = {tyre.get('c_r_n_per_rad', float('nan')):.0f} N/rad, "
         f"{tyre.get('c_r_source', '')}); the verdict uses the estimate"
     ]
 
