@@ -257,6 +257,9 @@ def test_what_cannot_be_estimated_is_a_clear_error(drives) -> None:
     with pytest.raises(InputError, match=r"cannot be identified from this log.*give cr"):
         with_lateral_velocity(short, replace(UNDER, cr=None))
     assert with_lateral_velocity(short, UNDER).provenance["v_source"] == "estimated"
+    slow = log.take(np.arange(0, len(log), 100))  # 1 Hz: the 0.3 Hz crossover needs 1.2 Hz
+    with pytest.raises(InputError, match=r"sampled too slowly \(1 Hz\)"):
+        with_lateral_velocity(slow, UNDER)
 
 
 # -- the wiring ------------------------------------------------------------------------

@@ -258,6 +258,9 @@ def identify_tyre(
     if not (syy > 0 and float(x1 @ x1) > 0):
         return None
 
+    if not all(math.isfinite(float(z @ z)) for z in (y, x1, x2)):
+        return None  # absurd magnitudes: nothing to fit
+
     def fit(cols: list[F64], target: F64) -> tuple[F64, F64, float]:
         mat = np.stack(cols, axis=1)
         coef, *_ = np.linalg.lstsq(mat, target, rcond=None)
@@ -406,10 +409,19 @@ def estimate_lateral_velocity(
 
     w_work = np.ones(-(-grid.size // q)) if weight is None else _block_means(weight, weight, q)[1]
     dt_work = q * dt
-    fit = identify_tyre(
-        work(u), work(v_zero), work(integral(v_zero)), work(f_yr), w_work, dt_work, f_zr,
-        vehicle.cr,
-    )  # fmt: skip
+    if not crossover_hz < 0.25 / dt_work:
+        raise InputError(
+            f"v not logged and the log is sampled too slowly ({1.0 / dt:.3g} Hz) to estimate "
+            f"it: the {crossover_hz:g} Hz crossover needs at least {4.0 * crossover_hz:g} Hz",
+            src,
+        )
+    try:
+        fit = identify_tyre(
+            work(u), work(v_zero), work(integral(v_zero)), work(f_yr), w_work, dt_work, f_zr,
+            vehicle.cr,
+        )  # fmt: skip
+    except np.linalg.LinAlgError:  # finite inputs whose products overflow inside the fit
+        fit = None
     warnings: list[str] = []
     if vehicle.cr is not None:
         tyre = TyreCurve(vehicle.cr, fit.k if fit else 0.0, f_zr, "from the vehicle file")
