@@ -221,10 +221,11 @@ def test_a_softening_tyre_is_identified_from_the_log() -> None:
 
 
 def test_missing_samples_and_gaps(drives) -> None:
-    """NaN inputs give NaN there and nothing else changes much; a 2 s hole in the
-    stamps (resampled internally) spoils only its neighbourhood: most the samples
-    whose yaw acceleration (a Savitzky-Golay derivative of r, 0.05 s) reaches
-    into the hole, as it does for the forces of the analysis."""
+    """NaN inputs give NaN there and change nothing else; a 2 s hole in the stamps
+    (resampled internally, the hole weighted 0, the integral across it following
+    the tyre model) changes nothing either when the yaw acceleration is logged.
+    Differentiated from r instead (Savitzky-Golay, 0.05 s), ṙ is wrong where the
+    window reaches into the hole, as for the forces of the analysis: there only."""
     d = drives["over"]
     truth_v = d.truth.get("v")
     log = without_v(clean_log(d.truth))
@@ -234,15 +235,16 @@ def test_missing_samples_and_gaps(drives) -> None:
     assert np.flatnonzero(np.isnan(est.v)).tolist() == [1000, 1001, 1002, 1003, 1004]
     assert np.nanmax(np.abs(est.v - truth_v)) < 3e-5
     keep = np.ones(len(log), dtype=bool)
-    keep[3000:3200] = False
-    holed = log.take(np.flatnonzero(keep))
-    holed = replace(holed, time=holed.time + log.time[0])
+    keep[3000:3200] = False  # 30.00-31.99 s
+    with_acc = replace(log, channels={**log.channels, "yaw_acc": d.truth.get("yaw_acc")})
+    holed = with_acc.take(np.flatnonzero(keep))
     est = estimate_lateral_velocity(holed, OVER)
-    err = np.abs(est.v - truth_v[keep])
-    near = np.abs(holed.time - 31.0) < 4.0
-    edge = (np.abs(holed.time - 30.0) < 0.05) | (np.abs(holed.time - 32.0) < 0.05)
     assert est.details["resampled_dt_s"] == pytest.approx(0.01)
-    assert err[~near].max() < 1e-4 and err[near & ~edge].max() < 2e-3 and err.max() < 0.05
+    assert np.max(np.abs(est.v - truth_v[keep])) < 3e-5
+    holed = log.take(np.flatnonzero(keep))
+    err = np.abs(estimate_lateral_velocity(holed, OVER).v - truth_v[keep])
+    edge = (np.abs(holed.time - 29.99) < 0.03) | (np.abs(holed.time - 32.0) < 0.03)
+    assert err[~edge].max() < 2e-3 and err.max() < 0.02
 
 
 def test_what_cannot_be_estimated_is_a_clear_error(drives) -> None:

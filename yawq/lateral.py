@@ -376,7 +376,11 @@ def estimate_lateral_velocity(
     for x in raw.values():
         bad |= ~np.isfinite(x)
     if bad.sum() > time.size - 2:
-        raise InputError("v not logged and cannot be estimated: no sample has all inputs", src)
+        raise InputError(
+            "v not logged and cannot be estimated: fewer than 2 samples have u, yaw_rate, "
+            "ay and the rear axle force all finite",
+            src,
+        )
     grid, dt, resampled = _grid(time)
     if resampled or bad.any():
         ch = {k: np.interp(grid, time[~bad], x[~bad]) for k, x in raw.items()}
@@ -442,7 +446,7 @@ def estimate_lateral_velocity(
 
     v_model = v_zero - u * tyre.slip(f_yr)
     v_kin = integral(v_model)
-    t_work = work(grid)
+    t_work = _block_means(grid, None, q)[0]  # the blocks' mid times (all samples count)
     drift = smooth(work(v_model - v_kin), w_work, alpha_for(crossover_hz, dt_work))
     v_grid = v_kin + np.interp(grid, t_work, drift)
     v = np.interp(time, grid, v_grid) if resampled else v_grid
