@@ -286,6 +286,9 @@ def test_forced_estimate_keeps_the_logged_v(drives) -> None:
     np.testing.assert_array_equal(res.signals.passthrough["v_logged"], d.truth.get("v"))
     warn = [w for w in res.warnings if w.startswith("v estimated (--estimate-v)")]
     assert len(warn) == 1 and "RMS difference to the logged v 0.000 m/s" in warn[0]
+    no_ay = replace(d.logged, channels={k: x for k, x in d.logged.channels.items() if k != "ay"})
+    with pytest.raises(InputError, match=r"^.*: --estimate-v: v cannot be estimated: no axle"):
+        with_lateral_velocity(no_ay, UNDER, force=True)  # not from a_y = V̇ + U·r of the logged v
     with pytest.raises(InputError, match=r"analysis\.estimate_v must be true or false"):
         Options().updated({"estimate_v": "yes"}, "car.toml")
 

@@ -347,6 +347,7 @@ def estimate_lateral_velocity(
     derivative_window_s: float = 0.05,
     max_gap_s: float | None = None,
     crossover_hz: float = CROSSOVER_HZ,
+    forced: bool = False,
 ) -> LateralEstimate:
     """V [m/s] from U, r, a_y and the rear axle force (module docstring).
 
@@ -355,15 +356,20 @@ def estimate_lateral_velocity(
     (:func:`yawq.forces.axle_forces`), a_y from the log or from the axle
     forces. NaN where an input is. Raises :class:`InputError` when the log
     lacks U, r or both a_y and axle forces, or when neither the vehicle file
-    nor the log gives C_r.
+    nor the log gives C_r; ``forced``: the messages say --estimate-v, not
+    that v is not logged (``signals`` must not hold v either way: it would
+    enter through a_y = V̇ + U·r).
     """
     src = signals.source
+    why = (
+        "--estimate-v: v cannot be estimated" if forced else "v not logged and cannot be estimated"
+    )
     if not all(signals.has(c) for c in ("u", "yaw_rate")):
         signals.require(("u", "yaw_rate"))
     try:
         fo = axle_forces(signals, vehicle, forces, derivative_window_s)
     except InputError as exc:
-        raise InputError(f"v not logged and cannot be estimated: {exc.problem}", src) from None
+        raise InputError(f"{why}: {exc.problem}", src) from None
     m, a, b = vehicle.mass, vehicle.a, vehicle.b
     if fo.accelerations is not None:
         ay_raw = fo.accelerations[0]
@@ -377,8 +383,7 @@ def estimate_lateral_velocity(
         bad |= ~np.isfinite(x)
     if bad.sum() > time.size - 2:
         raise InputError(
-            "v not logged and cannot be estimated: fewer than 2 samples have u, yaw_rate, "
-            "ay and the rear axle force all finite",
+            f"{why}: fewer than 2 samples have u, yaw_rate, ay and the rear axle force all finite",
             src,
         )
     grid, dt, resampled = _grid(time)
@@ -415,8 +420,8 @@ def estimate_lateral_velocity(
     dt_work = q * dt
     if not crossover_hz < 0.25 / dt_work:
         raise InputError(
-            f"v not logged and the log is sampled too slowly ({1.0 / dt:.3g} Hz) to estimate "
-            f"it: the {crossover_hz:g} Hz crossover needs at least {4.0 * crossover_hz:g} Hz",
+            f"{why}: the log is sampled too slowly ({1.0 / dt:.3g} Hz); the "
+            f"{crossover_hz:g} Hz crossover needs at least {4.0 * crossover_hz:g} Hz",
             src,
         )
     try:
@@ -437,8 +442,8 @@ def estimate_lateral_velocity(
             )
     elif fit is None:
         raise InputError(
-            "v not logged and the rear cornering stiffness cannot be identified from this log "
-            "(too little transient cornering above 5 m/s); give cr in [vehicle] or map v",
+            f"{why}: the rear cornering stiffness cannot be identified from this log (too "
+            "little transient cornering above 5 m/s); give cr in [vehicle] or map v",
             src,
         )
     else:
@@ -510,9 +515,10 @@ def with_lateral_velocity(
                     "(or the axle forces) is logged",
                     signals.source,
                 ) from None
+    blind = replace(signals, channels={k: x for k, x in signals.channels.items() if k != "v"})
     est = estimate_lateral_velocity(
-        signals, vehicle, forces=forces, derivative_window_s=derivative_window_s,
-        max_gap_s=max_gap_s,
+        blind, vehicle, forces=forces, derivative_window_s=derivative_window_s,
+        max_gap_s=max_gap_s, forced=logged,
     )  # fmt: skip
     tyre = est.tyre
     nonlin = f", k = {tyre.k:.2f}" if tyre.k else ""
