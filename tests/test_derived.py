@@ -13,6 +13,7 @@ from yawq.forces import axle_forces
 from yawq.measures import UNDEFINED
 from yawq.pipeline import Options, analyse
 from yawq.signals import Signals
+from yawq.thresholds import MIN_AY_CLEAN
 from yawq.vehicle import Vehicle
 
 from .conftest import nan_equal, sim
@@ -174,7 +175,9 @@ def test_noise_options_reduce_chatter_without_moving_change_points() -> None:
     ):
         noisy.channels[name] = noisy.channels[name] + rng.normal(0, sd, len(s))
     raw = analyse(noisy, v, Options(lowpass_hz=0.0, uncertain_k=0.0))  # explicitly unfiltered
-    smooth = analyse(noisy, v, Options(lowpass_hz=5.0, min_segment_s=0.03, uncertain_k=0.0))
+    # the clean run's floor on the yaw moment, so that only filter and minimum segment differ
+    floors = {"min_lateral_acc": MIN_AY_CLEAN, "uncertain_k": 0.0}
+    smooth = analyse(noisy, v, Options(lowpass_hz=5.0, min_segment_s=0.03, **floors))
     assert len(raw.segments) > 4 * len(smooth.segments)  # chatter reduced
     # Stated: every change point of the clean run is matched within 40 ms (the
     # 30 ms minimum segment plus the noise's jitter of the margin crossing;
@@ -195,7 +198,8 @@ def test_hysteresis_holds_state_inside_band() -> None:
     rng = np.random.default_rng(5)
     noisy = s.take(np.arange(len(s)))
     noisy.channels["fy_front"] = noisy.channels["fy_front"] + rng.normal(0, 8.0, len(s))
-    alone = {"lowpass_hz": 0.0, "uncertain_k": 0.0}  # the hysteresis alone: no filter, all called
+    # the hysteresis alone: no filter, all called, the clean log's floors
+    alone = {"lowpass_hz": 0.0, "uncertain_k": 0.0, "min_lateral_acc": MIN_AY_CLEAN}
     raw = analyse(noisy, v, Options(**alone))
     hyst = analyse(noisy, v, Options(hysteresis=0.04, **alone))
     assert len(hyst.segments) < len(raw.segments) / 2

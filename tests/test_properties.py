@@ -182,6 +182,8 @@ def test_analyse_never_raises_and_q_s_is_undefined_exactly_where_state_is(
     if res is None:
         return
     qs, state = res.q_s, res.state
+    th = res.thresholds
+    assert th is not None
     undefined = state == UNDEFINED
     assert (np.isnan(qs) == undefined).all()
     assert set(np.unique(qs[~undefined])) <= {-1.0, 0.0, 1.0}
@@ -191,10 +193,15 @@ def test_analyse_never_raises_and_q_s_is_undefined_exactly_where_state_is(
         reasons = measures.undefined_reasons(
             sg.get("steer"), sg.get("u"), sg.get("v"), sg.get("yaw_rate"),
             res.forces.front, res.forces.rear, A, B, min_speed=opt.min_speed,
-            min_slip=opt.min_slip, min_moment=opt.min_moment,
+            min_slip=th.min_slip, min_moment=th.min_moment,
             steer_rear=sg.get("steer_rear", 0.0), exact=opt.exact_kinematics,
         )  # fmt: skip
     for name, mask in reasons.items():  # every reason makes a sample undefined, never neutral
+        if name in ("no_slip", "no_moment") and th.min_segment_s > 0:
+            # ... except a zero crossing shorter than the minimum segment, which the
+            # state around it bridges (and which then is not counted as undefined)
+            assert res.undefined_counts[name] == int((mask & undefined).sum()), name
+            continue
         assert undefined[mask].all(), name
         assert res.undefined_counts[name] == int(mask.sum())
     assert res.n_undefined == int(undefined.sum())
@@ -236,8 +243,8 @@ def test_scaling_both_axle_forces_changes_nothing(
     sig: Signals, opt: Options, power: int, negative: bool
 ) -> None:
     """A factor 2**power is exact in floating point, so the results must be identical
-    (with ``min_moment`` scaled alike, it is in N·m); a negative factor flips both forces,
-    which ε_d, a ratio of forces, does not see."""
+    (with the ``min_moment`` the first run used scaled alike, it is in N·m); a negative
+    factor flips both forces, which ε_d, a ratio of forces, does not see."""
     from dataclasses import replace
 
     k = (-1.0 if negative else 1.0) * 2.0**power
@@ -245,10 +252,12 @@ def test_scaling_both_axle_forces_changes_nothing(
     ch["fy_front"], ch["fy_rear"] = ch["fy_front"] * k, ch["fy_rear"] * k
     scaled = Signals(time=sig.time, channels=ch, source=sig.source)
     r1 = run(sig, opt)
-    r2 = run(scaled, replace(opt, min_moment=opt.min_moment * abs(k)))
-    assert (r1 is None) == (r2 is None)
-    if r1 is None or r2 is None:
+    if r1 is None:
+        assert run(scaled, opt) is None
         return
+    assert r1.thresholds is not None
+    r2 = run(scaled, replace(opt, min_moment=r1.thresholds.min_moment * abs(k)))
+    assert r2 is not None
     assert_same_result(r1, r2)
 
 

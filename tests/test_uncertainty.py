@@ -81,22 +81,31 @@ def _noisy(kind: str, seconds: float = 40.0) -> tuple[object, Signals]:
 
 def test_uncertain_samples_are_undefined_counted_and_less_confident() -> None:
     v, s = _noisy("under")
-    res = analyse(s, v)
+    per_sample = Options(min_segment_s=0.0)  # the per-sample rule, no run merged
+    res = analyse(s, v, per_sample)
     unc = res.undefined_counts["uncertain"]
     assert 0 < unc < len(s) / 2
     assert res.n_undefined >= unc
     called = res.state != UNDEFINED
     phi1 = 0.5 * (1 + math.erf(1 / math.sqrt(2)))  # Φ(k) at the default k = 1
     assert (res.confidence[called] >= phi1 - 1e-12).all()
-    loose = analyse(s, v, Options(uncertain_k=0.0))
+    loose = analyse(s, v, Options(uncertain_k=0.0, min_segment_s=0.0))
     assert loose.undefined_counts["uncertain"] == 0
     assert loose.n_undefined < res.n_undefined
+    # by default a run of uncertain samples shorter than the minimum segment takes the
+    # state around it: those, and only those, are called below Φ(1), and not counted
+    auto = analyse(s, v)
+    assert auto.thresholds is not None and auto.thresholds.min_segment_s > 0
+    weak = (auto.state != UNDEFINED) & (auto.confidence < phi1 - 1e-12)
+    assert weak.any()
+    assert (res.state[weak] == UNDEFINED).all()
+    assert auto.undefined_counts["uncertain"] < unc
 
 
 def test_noisy_straight_running_is_not_over_steer() -> None:
     """Driving straight: δ, V, r are noise around 0; ε_n → l/(a − b) would read 'over'.
-    With the default one-σ band some noise excursions are still called (4 % here);
-    without the noise handling a quarter of the log was 'over'."""
+    On a noisy log the yaw-moment floor is that of a steady 0.2 m/s² turn, so straight
+    running is not assessed; without the noise handling a quarter of the log was 'over'."""
     v, _ = sim("under")
     n = 6000
     rng = np.random.default_rng(9)
@@ -105,7 +114,9 @@ def test_noisy_straight_running_is_not_over_steer() -> None:
           "v": rng.normal(0, 0.02, n), "yaw_rate": rng.normal(0, 0.006, n),
           "ay": rng.normal(0, 0.5, n)}  # fmt: skip
     res = analyse(Signals(time=t, channels=ch, source="straight"), v)
-    assert np.count_nonzero(res.state == OVER) < 0.05 * n
+    assert np.count_nonzero(res.state == OVER) < 0.01 * n
+    assert np.count_nonzero(res.state == UNDEFINED) > 0.9 * n
     off = analyse(Signals(time=t, channels=ch, source="straight"), v,
-                  Options(lowpass_hz=0.0, uncertain_k=0.0))  # fmt: skip
+                  Options(lowpass_hz=0.0, uncertain_k=0.0, min_lateral_acc=0.03,
+                          min_slip=5e-4))  # fmt: skip
     assert np.count_nonzero(off.state == OVER) > 0.2 * n  # what the noise alone made of it

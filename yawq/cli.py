@@ -176,10 +176,22 @@ def analyse(
         float | None, typer.Option(help="Minimum forward speed [m/s] (default 1.0).")
     ] = None,
     min_slip: Annotated[
-        float | None, typer.Option(help="Minimum |α_f + α_r| [rad] (default 5e-4).")
+        float | None,
+        typer.Option(help="Minimum |α_f + α_r| [rad] (default 5e-4, more on a noisy log)."),
     ] = None,
     min_moment: Annotated[
-        float | None, typer.Option(help="Minimum |a·F_yf + b·F_yr| [N m] (default 50).")
+        float | None,
+        typer.Option(help="Minimum |a·F_yf + b·F_yr| [N m] (default: from --min-lateral-acc)."),
+    ] = None,
+    min_lateral_acc: Annotated[
+        float | None,
+        typer.Option(
+            help="Assess where a·F_yf + b·F_yr is at least that of a steady turn at this "
+            "a_y [m/s²] (default 0.03, 0.2 on a noisy log)."
+        ),
+    ] = None,
+    event_ay: Annotated[
+        float | None, typer.Option(help="|a_y| a corner must reach to be an event [m/s²] (1.0).")
     ] = None,
     exact_kinematics: Annotated[
         bool | None,
@@ -203,7 +215,8 @@ def analyse(
         float | None,
         typer.Option(
             "--min-segment",
-            help="Merge shorter state runs into the previous one [s] (default off).",
+            help="Merge shorter state runs into the previous one [s]; 0 off (default: a quarter "
+            "period of the low-pass cut-off on a filtered log, else off).",
         ),
     ] = None,
     hysteresis: Annotated[
@@ -271,6 +284,14 @@ def analyse(
     min_defined_fraction: Annotated[
         float | None, typer.Option(help="Minimum defined time / duration [0..1] (data quality).")
     ] = None,
+    max_event_over: Annotated[
+        float | None,
+        typer.Option(help="Limit on the longest over-steer episode within any event [s]."),
+    ] = None,
+    max_event_over_fraction: Annotated[
+        float | None,
+        typer.Option(help="Limit on the over-steer share of any event's defined time [0..1]."),
+    ] = None,
     junit: Annotated[
         str | None,
         typer.Option(
@@ -336,12 +357,14 @@ def analyse(
                 "lowpass_hz": lowpass_hz, "min_segment_s": min_segment, "hysteresis": hysteresis,
                 "derivative_window_s": derivative_window, "plausibility": plausibility,
                 "step_time": step_time, "classic": classic, "max_gap_s": max_gap,
-                "uncertain_k": uncertain_k,
+                "uncertain_k": uncertain_k, "min_lateral_acc": min_lateral_acc,
+                "event_ay": event_ay,
             },
             criteria={
                 "max_over": max_over, "max_under": max_under,
                 "max_over_fraction": max_over_fraction, "max_under_fraction": max_under_fraction,
-                "min_defined_fraction": min_defined_fraction,
+                "min_defined_fraction": min_defined_fraction, "max_event_over": max_event_over,
+                "max_event_over_fraction": max_event_over_fraction,
             },
             out_dir=out, fmt=_value(fmt), sort_time=sort_time, salvage=salvage, write=not no_write,
             plot=plot, report=_value(report), debug=_debug,

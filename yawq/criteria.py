@@ -9,12 +9,14 @@ line options give optional limits::
     max_over_fraction = 0.10     # -, over-steer time / defined time (0..1)
     max_under_fraction = 0.80    # -, under-steer time / defined time (0..1)
     min_defined_fraction = 0.90  # -, defined time / duration (data quality)
+    max_event_over = 0.3         # s, longest over-steer episode within any event (corner)
+    max_event_over_fraction = 0.2  # -, largest over-steer share of an event's defined time
 
 A limit is met when the measured value is <= the limit (>= for
 ``min_defined_fraction``); exactly at the limit passes (within 1e-9, the
 round-off of differences of time stamps). A log with no defined time could
 not be assessed, so *every* criterion fails on it: yawq never passes data it
-could not assess.
+could not assess — and a per-event criterion fails on a log without events.
 
 :func:`evaluate` works only from the summary (or its JSON, read back), so
 logs analysed in other processes can be judged too.
@@ -47,6 +49,8 @@ class Criteria:
     max_over_fraction: float | None = None  # -, over time / defined time
     max_under_fraction: float | None = None  # -, under time / defined time
     min_defined_fraction: float | None = None  # -, defined time / duration
+    max_event_over: float | None = None  # s, longest over-steer episode within any event
+    max_event_over_fraction: float | None = None  # -, largest over share of an event
 
     UNITS = {  # noqa: RUF012 - documentation of the fields' units
         "max_over": "s",
@@ -54,6 +58,8 @@ class Criteria:
         "max_over_fraction": "-",
         "max_under_fraction": "-",
         "min_defined_fraction": "-",
+        "max_event_over": "s",
+        "max_event_over_fraction": "-",
     }
 
     @classmethod
@@ -249,6 +255,37 @@ def _defined(limit: float, s: Summary) -> Check:
     return Check(name, passed, measured, limit, "-", msg, span)
 
 
+def _event_over(name: str, limit: float, s: Summary) -> Check:
+    """The worst event: its longest over-steer episode, or its over-steer share."""
+    file = display_path(s.file)
+    share = name.endswith("_fraction")
+    what = "over-steer share of an event" if share else "longest over-steer episode in an event"
+    if s.defined_s <= 0:
+        return _unassessed(name, limit, file, what)
+    if not s.events:
+        msg = f"{file}: {what} could not be assessed: no event (no corner) found in the log"
+        return Check(name, False, None, limit, Criteria.UNITS[name], msg)
+    if share:
+        values = [e.fraction("over") or 0.0 for e in s.events]
+    else:
+        values = [0.0 if e.longest_over is None else e.longest_over.duration_s for e in s.events]
+    k = max(range(len(values)), key=values.__getitem__)
+    e, measured = s.events[k], values[k]
+    passed = measured <= limit + TOLERANCE
+    op = "<=" if passed else ">"
+    where = f"event {e.index} ({e.kind} {e.direction}, {e.start_s:.3f}–{e.end_s:.3f} s)"
+    if share:
+        m, lim = _pair(measured, limit, 1, 100.0)
+        msg = f"{file}: over-steer {m} % of {where} {op} limit {lim} % (worst of {len(values)})"
+        return Check(name, passed, measured, limit, "-", msg, e.span)
+    m, lim = _pair(measured, limit, 3)
+    ep = e.longest_over
+    span = e.span if ep is None else (ep.start_s, ep.end_s)
+    at = "" if ep is None else f" at {ep.start_s:.3f}–{ep.end_s:.3f} s ({ep.phase})"
+    msg = f"{file}: longest over-steer episode in an event {m} s {op} limit {lim} s in {where}{at}"
+    return Check(name, passed, measured, limit, "s", msg, span)
+
+
 def evaluate(criteria: Criteria, summary: Summary) -> list[Check]:
     """One :class:`Check` per given limit, in the order of the Criteria fields.
 
@@ -261,7 +298,9 @@ def evaluate(criteria: Criteria, summary: Summary) -> list[Check]:
         if limit is None:
             continue
         state = f.name.split("_")[1]
-        if f.name == "min_defined_fraction":
+        if f.name.startswith("max_event_"):
+            checks.append(_event_over(f.name, limit, summary))
+        elif f.name == "min_defined_fraction":
             checks.append(_defined(limit, summary))
         elif f.name.endswith("_fraction"):
             checks.append(_fraction(f.name, state, limit, summary))

@@ -13,15 +13,17 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from . import measures, plausibility
+from . import measures, plausibility, thresholds
 from .arrays import F64
 from .derive import CONVENTIONS, condition, derive
 from .errors import InputError, check_keys
+from .events import Events, find_events
 from .forces import METHODS, AxleForces, axle_forces
 from .measures import NEUTRAL, OVER, UNDEFINED, UNDER
 from .noise import median_step
 from .segments import Segment, debounce, find_segments, segment_ids, totals
 from .signals import Signals
+from .thresholds import Thresholds
 from .uncertainty import confidence, decision, verdict_sigma
 from .vehicle import Vehicle
 
@@ -39,8 +41,10 @@ class Options:
 
     epsilon: float = 0.05  # -, neutral margin on |Q − 1| (eqs. 18-19)
     min_speed: float = 1.0  # m/s, below it slip angles are not defined
-    min_slip: float = 5e-4  # rad, |α_f + α_r| below it: straight running, ε_n is 0/0
-    min_moment: float = 50.0  # N·m, |a·F_yf + b·F_yr| below it: ε_d is 0/0
+    min_slip: float | None = None  # rad, |α_f + α_r| below it: ε_n is 0/0 (None: 5e-4, more
+    # on a noisy log)
+    min_moment: float | None = None  # N·m, |a·F_yf + b·F_yr| below it: ε_d is 0/0 (None: from
+    min_lateral_acc: float | None = None  # m/s², … the moment of a steady turn at it; None auto
     q_min_eps_n: float = 0.05  # -, |ε_n| below it Q is kept but flagged unreliable
     compare_floor: float = 1e-9  # -, |ε_d − ε_n| below it counts as equal (rounding)
     exact_kinematics: bool = False  # α = δ − atan(...) instead of the small-angle form
@@ -48,19 +52,21 @@ class Options:
     derivative_window_s: float = 0.05  # s, Savitzky-Golay window for ṙ (and V̇) when not logged
     convention: str = "iso"  # iso | sae: the log's lateral sign convention
     lowpass_hz: float | None = None  # Hz, zero-phase low-pass of the inputs; 0 off, None auto
-    min_segment_s: float = 0.0  # s, shorter over/under/neutral runs join their predecessor; 0 = off
+    min_segment_s: float | None = None  # s, shorter runs join their predecessor; 0 off, None auto
     hysteresis: float = 0.0  # -, Q_s leaves a state only beyond ε ± hysteresis; 0 = off
     plausibility: bool = True  # warn about suspected sign flips and unit mistakes
     classic: bool = True  # ISO 7401 step metrics and the understeer gradient beside Mavros'
     step_time: float | None = None  # s, a declared step-steer time (None: detect)
     max_gap_s: float | None = None  # s, longer steps between stamps are gaps (None: 3 median steps)
     uncertain_k: float = 1.0  # -, a verdict within k·σ_D of the margin is not called; 0 = off
+    event_ay: float = 1.0  # m/s², the |a_y| a corner must reach to be an event
 
     UNITS = {  # noqa: RUF012 - documentation of the fields' units
         "epsilon": "-",
         "min_speed": "m/s",
         "min_slip": "rad",
         "min_moment": "N m",
+        "min_lateral_acc": "m/s^2",
         "q_min_eps_n": "-",
         "compare_floor": "-",
         "derivative_window_s": "s",
@@ -70,6 +76,7 @@ class Options:
         "step_time": "s",
         "max_gap_s": "s",
         "uncertain_k": "-",
+        "event_ay": "m/s^2",
     }
 
     #: valid range of each numeric option: (low, low included, high, high included)
@@ -78,6 +85,7 @@ class Options:
         "min_speed": (0.0, True, math.inf, False),
         "min_slip": (0.0, False, 0.5, True),
         "min_moment": (0.0, False, math.inf, False),
+        "min_lateral_acc": (0.0, False, math.inf, False),
         "q_min_eps_n": (0.0, True, math.inf, False),
         "compare_floor": (0.0, True, 0.01, True),
         "derivative_window_s": (0.0, False, 10.0, True),
@@ -87,6 +95,7 @@ class Options:
         "step_time": (-math.inf, False, math.inf, False),
         "max_gap_s": (0.0, False, math.inf, False),
         "uncertain_k": (0.0, True, 10.0, True),
+        "event_ay": (0.0, False, math.inf, False),
     }
 
     def to_dict(self) -> dict[str, Any]:
@@ -175,9 +184,13 @@ class Result:
     segment: NDArray[np.int64]
     segments: list[Segment]
     undefined_counts: dict[str, int]
+    #: bit i set where reason :data:`UNDEFINED_REASONS`\ [i] holds (several may)
+    reason_bits: NDArray[np.uint8] = field(default_factory=lambda: np.zeros(0, np.uint8))
     warnings: list[str] = field(default_factory=list)
     classic: ClassicMetrics | None = None  # yawq.metrics.assess_classic
     gap_threshold_s: float = math.inf  # s, steps between stamps beyond it are gaps
+    thresholds: Thresholds | None = None  # the floors and minimum segment used
+    events: Events | None = None  # the manoeuvres found (yawq.events)
 
     @property
     def duration_s(self) -> float:
@@ -194,6 +207,24 @@ class Result:
     def totals_s(self) -> dict[str, float]:
         """Seconds per state."""
         return totals(self.segments)
+
+
+#: every reason a sample can be undefined for, in the order of the bits of Result.reason_bits
+UNDEFINED_REASONS = (*measures.REASONS, "gap", "uncertain")
+
+
+def reason_bits(reasons: dict[str, NDArray[np.bool_]]) -> NDArray[np.uint8]:
+    """The reason masks packed into one byte per sample (bit i: UNDEFINED_REASONS[i])."""
+    n = next(iter(reasons.values())).size
+    bits = np.zeros(n, dtype=np.uint8)
+    for i, name in enumerate(UNDEFINED_REASONS):
+        bits |= reasons[name].astype(np.uint8) << np.uint8(i)
+    return bits
+
+
+#: reasons that only say a verdict is within the noise or at a zero crossing of the
+#: yaw moment or the slip sum: a short run of them may be bridged by the state around it
+TRANSIENT_BITS = sum(1 << UNDEFINED_REASONS.index(k) for k in ("no_slip", "no_moment", "uncertain"))
 
 
 def state_codes(q_s: F64) -> NDArray[np.int8]:
@@ -271,12 +302,17 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
     forces = axle_forces(signals, vehicle, opt.forces, opt.derivative_window_s)
     a, b = vehicle.a, vehicle.b
     steer, u, v, r = (signals.get(c) for c in ("steer", "u", "v", "yaw_rate"))
+    th = thresholds.resolve(
+        min_lateral_acc=opt.min_lateral_acc, min_moment=opt.min_moment, min_slip=opt.min_slip,
+        min_segment_s=opt.min_segment_s, derivative_window_s=opt.derivative_window_s,
+        vehicle=vehicle, noise=noise, signals=signals,
+    )  # fmt: skip
 
     core = measures.evaluate(
         steer, u, v, r, forces.front, forces.rear, a, b,
         steer_rear=signals.channels.get("steer_rear"), epsilon=opt.epsilon,
-        floor=opt.compare_floor, min_speed=opt.min_speed, min_slip=opt.min_slip,
-        min_moment=opt.min_moment, q_min_eps_n=opt.q_min_eps_n, exact=opt.exact_kinematics,
+        floor=opt.compare_floor, min_speed=opt.min_speed, min_slip=th.min_slip,
+        min_moment=th.min_moment, q_min_eps_n=opt.q_min_eps_n, exact=opt.exact_kinematics,
     )  # fmt: skip
     gap, gap_s, gap_warning = time_gaps(signals.time, opt.max_gap_s)
     ed, en, q, qs, reliable = core.eps_d, core.eps_n, core.q, core.q_s, core.q_reliable
@@ -291,21 +327,29 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
         qs = measures.q_s_hysteresis(ed, en, opt.epsilon, opt.hysteresis, opt.compare_floor)
     sigma = verdict_sigma(signals, forces, vehicle, noise, opt.derivative_window_s, opt.epsilon)
     uncertain = np.zeros(len(signals), dtype=bool)
+    firm = None  # where a call stands beyond the noise, however short its run
     if sigma is None:  # no noisy channel: every verdict stands
         conf = np.where(np.isnan(ed), np.nan, 1.0)  # ε_d, ε_n are NaN where undefined
     else:
         d = decision(ed, en, opt.epsilon)
         conf = confidence(d, sigma)
+        firm = np.abs(d) >= thresholds.FIRM_K * sigma
         if opt.uncertain_k > 0:
             with np.errstate(invalid="ignore"):
                 uncertain = ~np.isnan(qs) & ~(np.abs(d) >= opt.uncertain_k * sigma)
             qs = np.where(uncertain, np.nan, qs)
             reliable = reliable & ~uncertain
     reasons["uncertain"] = uncertain
+    bits = reason_bits(reasons)
     codes = state_codes(qs)
-    if opt.min_segment_s > 0:
-        codes = debounce(signals.time, codes, opt.min_segment_s)
+    if th.min_segment_s > 0:
+        transient = bits & ~np.uint8(TRANSIENT_BITS) == 0  # within noise / a zero crossing
+        codes = debounce(signals.time, codes, th.min_segment_s, transient, firm)
         qs = np.where(codes == UNDEFINED, np.nan, codes.astype(np.float64))
+        bridged = (codes != UNDEFINED) & (bits != 0)
+        if bridged.any():  # a short transient hole taken by the state around it
+            bits = np.where(bridged, np.uint8(0), bits)
+            reasons = {k: m & ~bridged for k, m in reasons.items()}
     segs = find_segments(signals.time, codes)
     counts = {k: int(m.sum()) for k, m in reasons.items()}
     warnings = list(signals.warnings) + gap_warning
@@ -339,7 +383,14 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
                 "step steer at the log start: the steer is constant and the yaw rate starts "
                 "from zero, as in a simulated step (declare another with --step-time)"
             )
+    step_t = None
+    if classic is not None and classic.step is not None:
+        step_t = classic.step.info.t0
+    with np.errstate(invalid="ignore"):
+        ay = (forces.front + forces.rear) / vehicle.mass
+    evs = find_events(signals.time, ay, codes, q, reliable, opt.event_ay, step_t)
     return Result(
+        events=evs,
         classic=classic,
         signals=signals,
         vehicle=vehicle,
@@ -355,6 +406,8 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
         segment=segment_ids(codes),
         segments=segs,
         undefined_counts=counts,
+        reason_bits=bits,
+        thresholds=th,
         warnings=warnings,
         gap_threshold_s=gap_s,
     )

@@ -4,12 +4,13 @@ short Markdown text an engineer reads."""
 from __future__ import annotations
 
 import math
-from dataclasses import asdict
+from dataclasses import MISSING, asdict
 from typing import Any
 
 from .channels import G
 from .criteria import Check, Criteria
 from .errors import display_path, display_text
+from .events import Episode, Event
 from .measures import STATES
 from .metrics._common import DEG_PER_RAD, json_number
 from .metrics.classic import ClassicMetrics, ClassicOptions, GradientReport, assess_classic
@@ -33,6 +34,7 @@ __all__ = [
     "classic_json",
     "classic_metrics",
     "combined_table",
+    "event_json",
     "markdown",
     "settings",
     "settings_json",
@@ -76,6 +78,7 @@ def summary_json(s: Summary) -> dict[str, Any]:
             "q_unreliable_samples": s.q_unreliable_samples,
             "classic": s.classic_read_back if s.classic is None else classic_json(s.classic),
             "segments": [asdict(seg) for seg in s.segments],
+            "events": [event_json(e) for e in s.events],
             "warnings": s.warnings,
         }
     )
@@ -91,6 +94,48 @@ def summary(result: Result) -> dict[str, Any]:
     """The summary JSON object of one analysis (:func:`summary_json` of
     :func:`yawq.summary.summarise`)."""
     return summary_json(summarise(result))
+
+
+def event_json(e: Event) -> dict[str, Any]:
+    """One event as JSON (times in s)."""
+    ep = e.longest_over
+    return {
+        "index": e.index,
+        "kind": e.kind,
+        "direction": e.direction,
+        "start_s": e.start_s,
+        "end_s": e.end_s,
+        "duration_s": e.duration_s,
+        "peak_ay": e.peak_ay,
+        "totals_s": e.totals_s,
+        "fractions_of_defined": {k: e.fraction(k) for k in STATES[:3]},
+        "longest_over": None if ep is None else {
+            "start_s": ep.start_s, "end_s": ep.end_s, "duration_s": ep.duration_s,
+            "phase": ep.phase,
+        },
+        "peak_q_deviation": e.peak_q_deviation,
+    }  # fmt: skip
+
+
+def _event_from_json(d: Any) -> Event | None:
+    """An event read back; None unless it has finite start and end times."""
+    if not isinstance(d, dict):
+        return None
+    t0, t1 = _num(d.get("start_s")), _num(d.get("end_s"))
+    if t0 is None or t1 is None:
+        return None
+    totals = d.get("totals_s") or {}
+    ep, episode = d.get("longest_over"), None
+    if isinstance(ep, dict) and _num(ep.get("start_s")) is not None:
+        e0, e1 = _num(ep.get("start_s")) or 0.0, _num(ep.get("end_s")) or 0.0
+        episode = Episode(e0, e1, str(ep.get("phase", "mid")))
+    idx = d.get("index")
+    return Event(
+        idx if isinstance(idx, int) else -1, str(d.get("kind", "corner")),
+        str(d.get("direction", "")), t0, t1, _num(d.get("peak_ay")) or 0.0,
+        {s: _num(totals.get(s)) or 0.0 for s in STATES}, episode,
+        _num(d.get("peak_q_deviation")),
+    )  # fmt: skip
 
 
 def _num(x: Any) -> float | None:
@@ -121,15 +166,16 @@ def _segment_from_json(d: Any) -> SegmentSummary | None:
 
 
 def _settings_from_json(d: dict[str, Any]) -> Settings | None:
-    names = list(Settings.__dataclass_fields__)
-    if not all(k in d for k in names):
+    fs = Settings.__dataclass_fields__
+    required = [k for k, f in fs.items() if f.default is MISSING]
+    if not all(k in d for k in required):
         return None
-    return Settings(**{k: d[k] for k in names})
+    return Settings(**{k: d[k] for k in fs if k in d})
 
 
 _KNOWN = {"schema", "samples", "duration_s", "defined_s", "totals_s", "fractions_of_defined",
           "longest_s", "undefined_samples", "undefined_samples_total", "q_unreliable_samples",
-          "classic", "segments", "warnings", "criteria", "checks", "passed",
+          "classic", "segments", "events", "warnings", "criteria", "checks", "passed",
           *Settings.__dataclass_fields__}  # fmt: skip
 
 
@@ -158,6 +204,7 @@ def summary_from_json(d: dict[str, Any]) -> Summary:
         classic=None,
         classic_read_back=d.get("classic"),
         segments=[x for x in map(_segment_from_json, d.get("segments") or []) if x is not None],
+        events=[x for x in map(_event_from_json, d.get("events") or []) if x is not None],
         warnings=list(d.get("warnings") or []),
         extra={k: v for k, v in d.items() if k not in _KNOWN},
     )
@@ -290,6 +337,7 @@ def markdown(summ: Summary | dict[str, Any]) -> str:
             f"- duration: {_fmt_s(s.duration_s)}, {s.samples} samples, "
             f"ε = {st.epsilon:g}, axle forces: {st.forces['method']}",
             *_filter_line(st.provenance),
+            *_threshold_line(st.thresholds),
             "",
         ]
     lines += [
@@ -305,7 +353,8 @@ def markdown(summ: Summary | dict[str, Any]) -> str:
             lines.append(f"{head} – | – |")
         else:
             lines.append(f"{head} {_fmt_s(seg.duration_s)} | {seg.start_s:.3f}–{seg.end_s:.3f} s |")
-    lines += ["", f"{len(s.segments)} segment(s)."]
+    lines += ["", f"{len(s.segments)} segment(s), {len(s.events)} event(s)."]
+    lines += _event_lines(s.events)
     lines += _classic_lines(s.classic_read_back if s.classic is None else classic_json(s.classic))
     if s.gate is not None and s.gate.checks:
         lines += ["", "Criteria:"]
@@ -315,6 +364,52 @@ def markdown(summ: Summary | dict[str, Any]) -> str:
     if s.warnings:
         lines += ["", "Warnings:", *(f"- {display_text(w)}" for w in s.warnings)]
     return "\n".join(lines) + "\n"
+
+
+#: at most this many events are listed in the Markdown (all are in the JSON)
+MAX_EVENT_ROWS = 100
+
+
+def _pct(x: float | None) -> str:
+    return "–" if x is None else f"{100 * x:.0f} %"
+
+
+def _event_lines(events: list[Event]) -> list[str]:
+    """The events table: one row per manoeuvre, its state shares and over-steer episode."""
+    if not events:
+        return []
+    lines = [
+        "",
+        "| event | kind | start | duration | peak a_y | under | neutral | over | undefined "
+        "| longest over | where | peak abs(Q−1) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for e in events[:MAX_EVENT_ROWS]:
+        ep = e.longest_over
+        over = "–" if ep is None else f"{ep.duration_s:.2f} s at {ep.start_s:.2f} s"
+        dev = "–" if e.peak_q_deviation is None else f"{e.peak_q_deviation:.2f}"
+        und = e.totals_s["undefined"] / e.duration_s if e.duration_s > 0 else None
+        lines.append(
+            f"| {e.index} | {e.kind} {e.direction} | {e.start_s:.2f} s | {e.duration_s:.2f} s "
+            f"| {e.peak_ay:.1f} m/s² | {_pct(e.fraction('under'))} | {_pct(e.fraction('neutral'))} "
+            f"| {_pct(e.fraction('over'))} | {_pct(und)} | {over} "
+            f"| {'–' if ep is None else ep.phase} | {dev} |"
+        )
+    if len(events) > MAX_EVENT_ROWS:
+        lines.append(f"\n… and {len(events) - MAX_EVENT_ROWS} more event(s) in the summary JSON.")
+    return lines
+
+
+def _threshold_line(th: dict[str, Any] | None) -> list[str]:
+    """The floors the analysis used."""
+    if not th:
+        return []
+    seg = th["min_segment_s"]
+    return [
+        f"- assessed where |a·F_yf + b·F_yr| ≥ {th['min_moment']:.3g} N·m (a steady "
+        f"a_y of {th['min_lateral_acc']:.3g} m/s²) and |α_f + α_r| ≥ {th['min_slip']:.3g} rad; "
+        + (f"minimum segment {seg:.3g} s" if seg > 0 else "no minimum segment")
+    ]
 
 
 def _filter_line(provenance: dict[str, Any]) -> list[str]:

@@ -86,13 +86,22 @@ def longest(segments: list[Segment]) -> dict[str, Segment | None]:
 
 
 def debounce(
-    time: NDArray[np.float64], codes: NDArray[np.integer], min_s: float
+    time: NDArray[np.float64],
+    codes: NDArray[np.integer],
+    min_s: float,
+    bridgeable: NDArray[np.bool_] | None = None,
+    firm: NDArray[np.bool_] | None = None,
 ) -> NDArray[np.int8]:
-    """Merge defined runs shorter than ``min_s`` seconds into the preceding run.
+    """Merge runs shorter than ``min_s`` seconds into the preceding run.
 
     A short under / neutral / over run takes the state of the last run that
-    is at least ``min_s`` long, if that run is defined; undefined runs are
-    never changed and never spread. Vectorised over runs.
+    is at least ``min_s`` long (or kept), if that run is defined — unless one
+    of its samples is ``firm`` (called well beyond the noise): such a run is
+    kept however short. Undefined runs are never spread, and are kept unless
+    every sample of a short one is ``bridgeable`` (undefined only because the
+    verdict was within the noise or a yaw moment / slip sum crossed zero):
+    such a run takes the preceding state like a short defined one.
+    Vectorised over runs.
     """
     codes8: NDArray[np.int8] = np.asarray(codes, dtype=np.int8)
     codes = codes8
@@ -103,12 +112,24 @@ def debounce(
     ends = np.concatenate((starts[1:], [n - 1]))
     dur = time[ends] - time[starts]
     run_code = codes[starts]
-    short = (dur < min_s) & (run_code != UNDEFINED_CODE)
+    undefined = run_code == UNDEFINED_CODE
+    short = dur < min_s
+    movable = short & ~undefined
+    if firm is not None:
+        movable &= ~_any_in_run(firm, starts)
+    if bridgeable is not None:
+        movable |= short & undefined & ~_any_in_run(~bridgeable, starts)
     k = np.arange(starts.size)
-    src = np.maximum.accumulate(np.where(~short, k, -1))
-    take = short & (src >= 0)
+    src = np.maximum.accumulate(np.where(~movable, k, -1))
+    take = movable & (src >= 0)
     take[take] &= run_code[src[take]] != UNDEFINED_CODE
     new = np.where(take, run_code[np.maximum(src, 0)], run_code)
     run_of_sample = np.cumsum(np.concatenate(([0], (codes[1:] != codes[:-1]).astype(np.int64))))
     merged: NDArray[np.int8] = new[run_of_sample].astype(np.int8)
     return merged
+
+
+def _any_in_run(mask: NDArray[np.bool_], starts: NDArray[np.intp]) -> NDArray[np.bool_]:
+    """Per run (given by its first samples): does any of its samples have ``mask``?"""
+    out: NDArray[np.bool_] = np.logical_or.reduceat(mask, starts)
+    return out

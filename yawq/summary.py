@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from . import __version__
+from .events import Event
 from .measures import STATES
 from .segments import Segment, longest
 
@@ -62,6 +63,7 @@ class Settings:
     gap_threshold_s: float | None
     time_origin_s: float
     provenance: dict[str, Any]
+    thresholds: dict[str, Any] | None = None  # Thresholds.to_dict(): the floors used
 
 
 @dataclass
@@ -94,6 +96,7 @@ class Summary:
     classic: ClassicMetrics | None
     segments: list[SegmentSummary]
     warnings: list[str]
+    events: list[Event] = field(default_factory=list)
     file: str = "<log>"
     schema: int = SCHEMA_VERSION
     gate: Gate | None = None
@@ -125,6 +128,7 @@ def settings_of(result: Result) -> Settings:
         gap_threshold_s=gap if np.isfinite(gap) else None,
         time_origin_s=sig.time_origin,
         provenance=sig.provenance,
+        thresholds=None if result.thresholds is None else result.thresholds.to_dict(),
     )
 
 
@@ -150,4 +154,5 @@ def summarise(result: Result) -> Summary:
         classic=result.classic,
         segments=[SegmentSummary.of(s) for s in result.segments],
         warnings=list(result.warnings),
+        events=[] if result.events is None else list(result.events.events),
     )

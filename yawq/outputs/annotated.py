@@ -30,7 +30,8 @@ META_SUMMARY_SHA256 = "yawq.summary_sha256"
 
 
 def annotated_table(result: Result, summary_sha256: str | None = None) -> pa.Table:
-    """Every input channel plus eps_d, eps_n, q, q_s, q_reliable, state, segment.
+    """Every input channel plus eps_d, eps_n, q, q_s, q_reliable, confidence, state,
+    segment and event (−1 outside the events).
 
     Input columns carried through under a name yawq writes itself (a canonical
     channel or one of :data:`~yawq.io.tabular.ANNOTATION_COLUMNS`) are renamed
@@ -66,6 +67,8 @@ def annotated_table(result: Result, summary_sha256: str | None = None) -> pa.Tab
     cols["confidence"] = result.confidence
     cols["state"] = pa.DictionaryArray.from_arrays(pa.array(state_idx), pa.array(list(STATES)))
     cols["segment"] = result.segment.astype(np.int32)
+    if result.events is not None:  # the event number of each sample, −1 outside events
+        cols["event"] = result.events.sample_event
     table = pa.table(cols)
     sett = settings(result)
     meta = {

@@ -1,0 +1,262 @@
+"""Events: the manoeuvres of a log, each with its own verdict (``docs/method.md`` § 14).
+
+A long log is a sequence of manoeuvres; thousands of short segments say
+little, the share of each state *per corner* says a lot. Events are found
+on the lateral acceleration a_y = (F_yf + F_yr)/m of the analysis (so for
+any force source), smoothed over :data:`SMOOTH_S`:
+
+- a **corner** is a stretch where |a_y| stays above half the corner threshold
+  with one sign and reaches the threshold (``Options.event_ay``, default
+  1 m/s²), lasting at least :data:`MIN_CORNER_S`; corners of one sign closer
+  than :data:`MERGE_GAP_S` are one corner;
+- a **reversal** is a corner entered within :data:`REVERSAL_GAP_S` of the end
+  of one of the other sign — the second half of a lane change, an S-bend, a
+  slalom, where transient over-steer shows at the entry;
+- a **step** is the corner that a step steer (found or declared by the
+  classic metrics) starts, from the step time on.
+
+Events never overlap; every sample carries the number of its event in the
+annotated table's ``event`` column (−1 outside every event). Per event:
+the time and share of each state, the longest over-steer episode within it
+and where it lies (entry / mid / exit third, or throughout), the peak |Q − 1| of the
+reliable samples and the peak |a_y|.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .arrays import F64
+from .measures import OVER, STATE_NAMES, STATES
+
+SMOOTH_S = 0.2  # s, moving-average window on a_y before the thresholds
+MIN_CORNER_S = 0.5  # s, a shorter excursion is not a corner
+MERGE_GAP_S = 0.5  # s, corners of one sign closer than this are one corner
+REVERSAL_GAP_S = 1.0  # s, opposite corners closer than this form a reversal
+OFF_SHARE = 0.5  # a corner lasts while |a_y| stays above this share of the threshold
+
+
+@dataclass(frozen=True)
+class Episode:
+    """The longest over-steer run within an event."""
+
+    start_s: float
+    end_s: float
+    phase: str  # entry | mid | exit: the third of the event its middle lies in; throughout
+    # when it covers more than two thirds of the event
+
+    @property
+    def duration_s(self) -> float:
+        """end_s − start_s [s]."""
+        return self.end_s - self.start_s
+
+
+@dataclass(frozen=True)
+class Event:
+    """One manoeuvre and what the verdict was during it (times in s)."""
+
+    index: int
+    kind: str  # corner | reversal | step
+    direction: str  # left | right (ISO: a_y > 0 is a left turn)
+    start_s: float
+    end_s: float
+    peak_ay: float  # m/s², the largest |a_y| (smoothed)
+    totals_s: dict[str, float]  # every state
+    longest_over: Episode | None
+    peak_q_deviation: float | None  # max |Q − 1| over the reliable samples, None if none
+
+    @property
+    def duration_s(self) -> float:
+        """end_s − start_s [s]."""
+        return self.end_s - self.start_s
+
+    @property
+    def defined_s(self) -> float:
+        """Time in a defined state [s]."""
+        return self.duration_s - self.totals_s["undefined"]
+
+    def fraction(self, state: str) -> float | None:
+        """Time in ``state`` / defined time of the event (None where nothing is defined)."""
+        d = self.defined_s
+        return self.totals_s[state] / d if d > 0 else None
+
+    @property
+    def span(self) -> tuple[float, float]:
+        """(start_s, end_s)."""
+        return (self.start_s, self.end_s)
+
+
+@dataclass(frozen=True)
+class Events:
+    """The events of a log and the event number of every sample."""
+
+    events: list[Event]
+    sample_event: NDArray[np.int32]  # event index per sample, −1 outside
+
+
+def moving_average(time: F64, x: F64, window_s: float) -> F64:
+    """Centred moving average over ``window_s`` (NaN counts as absent), via cumulative sums."""
+    n = x.size
+    if n < 3 or window_s <= 0:
+        return x.copy()
+    dt = float(np.median(np.diff(time)))
+    half = round(window_s / dt / 2) if dt > 0 else 0
+    if half < 1:
+        return x.copy()
+    ok = np.isfinite(x)
+    cs = np.concatenate(([0.0], np.cumsum(np.where(ok, x, 0.0))))
+    cn = np.concatenate(([0], np.cumsum(ok)))
+    lo = np.clip(np.arange(n) - half, 0, n)
+    hi = np.clip(np.arange(n) + half + 1, 0, n)
+    cnt = cn[hi] - cn[lo]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out: F64 = np.where(cnt > 0, (cs[hi] - cs[lo]) / cnt, np.nan)
+    return out
+
+
+def _runs(code: NDArray[np.int8]) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.int8]]:
+    """(first sample, last sample, code) of each maximal run of equal non-zero code."""
+    n = code.size
+    if n == 0:
+        e = np.zeros(0, dtype=np.intp)
+        return e, e, code[:0]
+    starts = np.flatnonzero(np.concatenate(([True], code[1:] != code[:-1])))
+    ends = np.concatenate((starts[1:], [n])) - 1
+    keep = code[starts] != 0
+    return starts[keep], ends[keep], code[starts[keep]]
+
+
+def find_corners(
+    time: F64, ay: F64, threshold: float
+) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.int8], F64]:
+    """Corners: (first sample, last sample, sign, peak |a_y|) of each, in time order."""
+    s = moving_average(time, ay, SMOOTH_S)
+    mag = np.where(np.isfinite(s), np.abs(s), 0.0)
+    sign = np.sign(np.where(np.isfinite(s), s, 0.0)).astype(np.int8)
+    code = np.where(mag >= OFF_SHARE * threshold, sign, 0).astype(np.int8)
+    i0, i1, sg = _runs(code)
+    if i0.size == 0:
+        return i0, i1, sg, np.zeros(0)
+    # merge runs of one sign separated by short gaps (a brief dip below the off level)
+    gap = time[i0[1:]] - time[i1[:-1]]
+    join = (sg[1:] == sg[:-1]) & (gap < MERGE_GAP_S)
+    first = np.flatnonzero(np.concatenate(([True], ~join)))
+    last = np.concatenate((first[1:], [i0.size])) - 1
+    i0, i1, sg = i0[first], i1[last], sg[first]
+    # between a span's end and the next span's start |a_y| is below the off level, so the
+    # maximum up to the next start is the span's own peak
+    peak = np.maximum.reduceat(mag, i0)
+    keep = (peak >= threshold) & (time[i1] - time[i0] >= MIN_CORNER_S)
+    return i0[keep], i1[keep], sg[keep], peak[keep]
+
+
+def _direction(sign: int) -> str:
+    return "left" if sign > 0 else "right"
+
+
+def find_events(
+    time: F64,
+    ay: F64,
+    state: NDArray[np.int8],
+    q: F64,
+    q_reliable: NDArray[np.bool_],
+    threshold: float,
+    step_time: float | None = None,
+) -> Events:
+    """The events of one analysed log (see the module docstring)."""
+    n = time.size
+    i0, i1, sg, peak = find_corners(time, ay, threshold)
+    # a corner entered straight from one of the other sign is (the second half of) a reversal
+    gap = time[i0[1:]] - time[i1[:-1]]
+    reversal = np.concatenate(([False], (sg[1:] != sg[:-1]) & (gap <= REVERSAL_GAP_S)))[: i0.size]
+    spans = [
+        (int(a), int(b), "reversal" if rev else "corner", _direction(int(g)), float(p))
+        for a, b, g, p, rev in zip(i0, i1, sg, peak, reversal, strict=True)
+    ]
+    if step_time is not None and n:
+        spans = _mark_step(time, moving_average(time, ay, SMOOTH_S), spans, step_time)
+    sample_event = np.full(n, -1, dtype=np.int32)
+    dur = np.concatenate((np.diff(time), [0.0]))
+    cum = {
+        name: np.concatenate(([0.0], np.cumsum(np.where(state == code, dur, 0.0))))
+        for code, name in STATE_NAMES.items()
+    }
+    over_first, over_last = _over_runs(state)
+    dev = np.where(q_reliable, np.abs(q - 1.0), np.nan)
+    events: list[Event] = []
+    for idx, (a, b, kind, direction, pk) in enumerate(spans):
+        sample_event[a : b + 1] = idx
+        totals = {s: float(cum[s][b] - cum[s][a]) for s in STATES}
+        window = dev[a : b + 1]
+        peak_dev = float(np.nanmax(window)) if np.isfinite(window).any() else None
+        ep = _longest_over(time, a, b, over_first, over_last)
+        events.append(
+            Event(idx, kind, direction, float(time[a]), float(time[b]), pk, totals, ep, peak_dev)
+        )
+    return Events(events, sample_event)
+
+
+def _mark_step(
+    time: F64, ay: F64, spans: list[tuple[int, int, str, str, float]], step_time: float
+) -> list[tuple[int, int, str, str, float]]:
+    """The corner a step steer starts becomes a ``step`` event from the step time on;
+    a step whose response stays below the corner threshold is an event of its own,
+    up to the next event or the end of the log."""
+    n = time.size
+    t0 = min(int(np.searchsorted(time, step_time)), n - 1)
+    for i, (a, b, kind, direction, pk) in enumerate(spans):
+        if b >= t0 and time[a] - step_time <= MIN_CORNER_S * 2 and kind == "corner":
+            prev_end = spans[i - 1][1] if i > 0 else -1
+            spans[i] = (max(min(a, t0), prev_end + 1), b, "step", direction, pk)
+            return spans
+    after = [i for i, sp in enumerate(spans) if sp[0] > t0]
+    if any(sp[0] <= t0 <= sp[1] for sp in spans):
+        return spans  # inside another event
+    end = spans[after[0]][0] - 1 if after else n - 1
+    if end <= t0:
+        return spans
+    window = ay[t0 : end + 1]
+    finite = window[np.isfinite(window)]
+    mean = float(finite.mean()) if finite.size else 0.0
+    peak = float(np.abs(finite).max()) if finite.size else 0.0
+    spans.append((t0, end, "step", "left" if mean >= 0 else "right", peak))
+    spans.sort()
+    return spans
+
+
+def _over_runs(state: NDArray[np.int8]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """(first sample, first sample after) of each over-steer run."""
+    is_over = (state == OVER).astype(np.int8)
+    edges = np.diff(np.concatenate(([0], is_over, [0])))
+    return np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+
+
+def _longest_over(
+    time: F64, a: int, b: int, first: NDArray[np.intp], after: NDArray[np.intp]
+) -> Episode | None:
+    """The longest over-steer run within samples a..b (runs clipped to the event), or None.
+
+    A run lasts from its first sample to the first sample after it (the tiling
+    rule of segments), clipped to the event's span.
+    """
+    lo = int(np.searchsorted(after, a, side="right"))
+    hi = int(np.searchsorted(first, b, side="left"))
+    if hi <= lo:
+        return None
+    f = np.maximum(first[lo:hi], a)
+    e = np.minimum(after[lo:hi], b)
+    d = time[e] - time[f]
+    if not (d > 0).any():
+        return None
+    k = int(np.argmax(d))
+    t_a, t_b = float(time[f[k]]), float(time[e[k]])
+    span = float(time[b] - time[a])
+    rel = ((t_a + t_b) / 2.0 - float(time[a])) / span if span > 0 else 0.5
+    if span > 0 and (t_b - t_a) > 2.0 / 3.0 * span:
+        phase = "throughout"
+    else:
+        phase = "entry" if rel < 1.0 / 3.0 else ("exit" if rel > 2.0 / 3.0 else "mid")
+    return Episode(t_a, t_b, phase)
