@@ -127,6 +127,8 @@ def test_inputs_table_result_dict_and_parquet_agree(sine: Result, tmp_path: Path
         "q": sine.q,
         "q_s": sine.q_s,
         "q_reliable": sine.q_reliable,
+        "confidence": sine.confidence,
+        "event": None if sine.events is None else sine.events.sample_event,
         "state": np.array(
             [{-1: "under", 0: "neutral", 1: "over", 2: "undefined"}[c] for c in sine.state]
         ),

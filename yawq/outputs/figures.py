@@ -50,6 +50,18 @@ MAX_RUNS = 20_000
 Q_RANGE = (-1.0, 3.0)
 
 COLORS = {"under": "#1f77b4", "neutral": "#2ca02c", "over": "#d62728", "undefined": "#9e9e9e"}
+STEER_C, YAW_C, ED_C, EN_C = "#333333", "#ff7f0e", "#9467bd", "#17becf"
+EVENT_C = "#fff3c4"  # events, shaded behind the overview's first panel and the zooms
+GREY: dict[str, Any] = {"facecolor": COLORS["undefined"], "alpha": 0.35, "lw": 0}
+UNCERTAIN: dict[str, Any] = {"facecolor": "#f2c14e", "alpha": 0.45, "lw": 0}
+#: at most this many zooms on events; only on logs at least ZOOM_MIN_LOG_S long
+ZOOMS = 3
+ZOOM_MIN_LOG_S = 30.0
+ZOOM_PAD_S = 1.0  # s shown before and after a zoomed event
+#: above this many state runs the band has no Q_s line (it would be a solid block)
+QS_MAX_RUNS = 200
+#: above this many events only the zoomed ones are numbered
+MAX_EVENT_LABELS = 30
 _CODE = {name: i for i, name in enumerate(STATES)}  # under 0, neutral 1, over 2, undefined 3
 
 
@@ -114,7 +126,8 @@ def _columns(data: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     meta: dict[str, Any] = {}
     cols: dict[str, Any] = {}
     states: NDArray[np.int8] | None = None
-    names = ("time", "steer", "yaw_rate", "eps_d", "eps_n", "q", "q_s", "q_reliable", "state")
+    names = ("time", "steer", "yaw_rate", "eps_d", "eps_n", "q", "q_s", "q_reliable", "state",
+             "confidence", "event")  # fmt: skip
     if hasattr(data, "signals") and hasattr(data, "q_s"):  # a pipeline Result
         sig = data.signals
         cols = {
@@ -127,6 +140,8 @@ def _columns(data: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
             "q_s": data.q_s,
             "q_reliable": data.q_reliable,
             "state": data.state,
+            "confidence": data.confidence,
+            "event": None if data.events is None else data.events.sample_event,
         }
         meta = {"file": sig.source, "epsilon": data.options.epsilon, "vehicle": data.vehicle.name}
     elif hasattr(data, "column_names") and hasattr(data, "schema"):  # a pyarrow Table
@@ -163,6 +178,10 @@ def _columns(data: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     out["q_s"] = np.asarray(qs, dtype=np.float64)
     rel = cols.get("q_reliable")
     out["q_reliable"] = np.ones(size, bool) if rel is None else np.asarray(rel, dtype=bool)
+    conf = cols.get("confidence")
+    out["confidence"] = np.full(size, np.nan) if conf is None else np.asarray(conf, np.float64)
+    ev = cols.get("event")
+    out["event"] = np.full(size, -1, np.int64) if ev is None else np.asarray(ev, np.int64)
     for c, v in out.items():
         if v.shape != (size,):
             raise ValueError(f"column '{c}' has {v.size} values, 'time' has {size}")
@@ -248,13 +267,17 @@ def decimate(
 # --- drawing ---------------------------------------------------------------
 
 
-def _robust_limits(*series: np.ndarray) -> tuple[tuple[float, float] | None, bool]:
-    """y limits covering the central 99 % when a few spikes dominate the range."""
+def _robust_limits(
+    *series: np.ndarray, share: float = 0.99
+) -> tuple[tuple[float, float] | None, bool]:
+    """y limits covering the central ``share`` of the values when a few spikes
+    dominate the range."""
     vals = np.concatenate([s[np.isfinite(s)] for s in series])
     if vals.size == 0:
         return None, False
     lo, hi = float(vals.min()), float(vals.max())
-    plo, phi = (float(x) for x in np.percentile(vals, (0.5, 99.5)))
+    tail = 50.0 * (1.0 - share)
+    plo, phi = (float(x) for x in np.percentile(vals, (tail, 100.0 - tail)))
     plo, phi = min(plo, 0.0), max(phi, 1.0)
     if hi - lo <= 3 * (phi - plo):
         return None, False
@@ -316,16 +339,112 @@ def _legend(ax: Axes, handles: list[Any]) -> None:
     )
 
 
+def _event_table(
+    t: np.ndarray, state: np.ndarray, event: np.ndarray
+) -> list[tuple[int, float, float, float]]:
+    """(event, start, end, over-steer seconds) of every event, from the per-sample columns."""
+    inside = event >= 0
+    if t.size < 2 or not inside.any():
+        return []
+    dur = np.concatenate((np.diff(t), [0.0]))
+    ids = event[inside]
+    k = int(ids.max()) + 1
+    over = np.bincount(
+        ids, weights=np.where(state[inside] == _CODE["over"], dur[inside], 0.0), minlength=k
+    )
+    idx = np.flatnonzero(inside)
+    first = np.full(k, -1, np.int64)
+    last = np.full(k, -1, np.int64)
+    first[ids[::-1]] = idx[::-1]
+    last[ids] = idx
+    return [
+        (e, float(t[first[e]]), float(t[last[e]]), float(over[e]))
+        for e in range(k)
+        if first[e] >= 0
+    ]
+
+
+def _masked(y: np.ndarray, keep: np.ndarray) -> np.ndarray:
+    return np.where(keep, y, np.nan)
+
+
+def _draw_eps(
+    ax: Axes, t: np.ndarray, cols: dict[str, np.ndarray], defined: np.ndarray, share: float
+) -> bool:
+    """ε_d and ε_n where the state is defined, on a robust scale (the central
+    ``share`` of the values when spikes dominate); True if trimmed."""
+    ed, en = _masked(cols["eps_d"], defined), _masked(cols["eps_n"], defined)
+    ax.axhline(0.0, color="0.6", lw=0.6)
+    lim, trimmed = _robust_limits(ed, en, share=share)
+    for y, ls in ((ed, "-"), (en, "--")):
+        ty, yy = decimate(t, y)
+        if lim is not None:  # no walls where ε_n passes through its pole
+            ty, yy = _break_poles(ty, yy, *lim)
+        ax.plot(ty, yy, color=ED_C if ls == "-" else EN_C, lw=1.1, ls=ls)
+    if lim is not None:
+        ax.set_ylim(*lim)
+    return trimmed
+
+
+def _draw_q(
+    ax: Axes, t: np.ndarray, cols: dict[str, np.ndarray], eps: float | None, unreliable: bool
+) -> None:
+    """Q where defined (and, if ``unreliable``, in grey where unreliable), the
+    neutral band, undefined and uncertain time shaded."""
+    state = cols["state"]
+    undefined = state == _CODE["undefined"]
+    uncertain = undefined & np.isfinite(cols["confidence"])
+    shade = np.where(uncertain, 1, undefined.astype(np.int8) * 2).astype(np.int8)
+    spans = _spans(t, shade, 3)
+    _shade(ax, spans.get(2, []), **GREY)
+    _shade(ax, spans.get(1, []), **UNCERTAIN)
+    qlo, qhi = Q_RANGE
+    if eps:
+        ax.axhspan(1 - eps, 1 + eps, color=COLORS["neutral"], alpha=0.2, lw=0)
+    ax.axhline(1.0, color=COLORS["neutral"], lw=1.0, ls="--")
+    q = _masked(cols["q"], ~undefined)
+    rel = cols["q_reliable"]
+    for keep, color in ((~rel, "0.65"), (rel, "black")):
+        if color != "black" and not unreliable:
+            continue
+        tq, qq = decimate(t, _masked(q, keep))
+        ax.plot(*_break_poles(tq, qq, qlo, qhi), color=color, lw=1.1)
+    ax.set_ylim(qlo - 0.1, qhi + 0.1)
+
+
+def _draw_band(ax: Axes, t: np.ndarray, state: np.ndarray, q_s: np.ndarray | None) -> None:
+    """The state as coloured bands (and Q_s over them when given)."""
+    bands = _spans(t, state, 4)
+    for s, code in _CODE.items():
+        _shade(ax, bands.get(code, []), facecolor=COLORS[s], alpha=0.6, lw=0)
+    if q_s is not None:
+        tq, qs = decimate(t, q_s)
+        ax.plot(tq, qs, color="black", lw=1.2, drawstyle="steps-post")
+        ax.set_ylim(-1.5, 1.5)
+        ax.set_yticks([-1, 0, 1], ["−1 under", "0 neutral", "+1 over"])
+    else:
+        ax.set_yticks([])
+
+
 def figure(data: Any, title: str | None = None, epsilon: float | None = None) -> Figure:
-    """The four-panel figure of one analysed log.
+    """The figure of one analysed log: an overview of the whole log and, for a long
+    log with events, zooms on the (up to :data:`ZOOMS`) events with the most over-steer.
+
+    The overview's four panels share the time axis: steer and yaw rate (events
+    shaded and numbered); ε_d and ε_n where defined, on a robust scale; Q where
+    defined (grey where unreliable), clipped, with the neutral band 1 ± ε and
+    undefined time shaded — in yellow where the verdict was within the noise
+    (uncertain); the state as a coloured band under the time axis (with Q_s
+    over it on a short log).
 
     ``data``: the annotated table (:func:`yawq.outputs.annotated.annotated_table`, or
     the ``*.yawq.parquet`` read back), a :class:`yawq.pipeline.Result`, or a
     dict of arrays with the columns time, steer, yaw_rate, eps_d, eps_n, q,
-    q_s, q_reliable and state (names ``under``/``neutral``/``over``/
-    ``undefined``, or the integer codes of :mod:`yawq.measures`). Only time and
-    state are required. ``title`` defaults to the source file in the table's
-    metadata; ``epsilon`` (for the neutral band) to the recorded ε.
+    q_s, q_reliable, state (names ``under``/``neutral``/``over``/
+    ``undefined``, or the integer codes of :mod:`yawq.measures`), confidence
+    and event. Only time and state are required. ``title`` defaults to the
+    source file in the table's metadata; ``epsilon`` (for the neutral band) to
+    the recorded ε.
     """
     from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
@@ -336,10 +455,22 @@ def figure(data: Any, title: str | None = None, epsilon: float | None = None) ->
     n = t.size
     eps = epsilon if epsilon is not None else meta.get("epsilon")
     name = title or meta.get("file") or "yawq"
+    state = cols["state"]
+    defined = state != _CODE["undefined"]
+    duration = float(t[-1] - t[0]) if n > 1 else 0.0
+    events = _event_table(t, state, cols["event"])
+    zooms = sorted((e for e in events if e[3] > 0), key=lambda e: -e[3])[:ZOOMS]
+    zooms = sorted(zooms) if duration >= ZOOM_MIN_LOG_S else []
+    long_log = runs(state)[0].size > QS_MAX_RUNS
 
-    fig = Figure(figsize=(11, 10.5), dpi=100, layout="constrained")
-    ax1, ax2, ax3, ax4 = fig.subplots(
-        4, 1, sharex=True, gridspec_kw={"height_ratios": [1, 1, 1.1, 0.55]}
+    fig = Figure(figsize=(11, 13.5 if zooms else 10.5), dpi=100, layout="constrained")
+    top: Any = fig
+    bottom: Any = None
+    if zooms:
+        parts: Any = fig.subfigures(2, 1, height_ratios=[2.6, 1])
+        top, bottom = parts[0], parts[1]
+    ax1, ax2, ax3, ax4 = top.subplots(
+        4, 1, sharex=True, gridspec_kw={"height_ratios": [1, 1, 1.1, 0.25 if long_log else 0.55]}
     )
     sub = [f"{n:,} samples"]
     if meta.get("vehicle"):
@@ -348,85 +479,76 @@ def figure(data: Any, title: str | None = None, epsilon: float | None = None) ->
         sub.append(f"ε = {eps:g}")
     if n > MAX_POINTS:
         sub.append(f"lines drawn as min/max of every {math.ceil(n / BUCKETS):,} samples")
+    if events:
+        sub.append(f"{len(events)} event(s)")
     fig.suptitle(f"{name}\n{', '.join(sub)}", fontsize=11)
 
-    # (1) steer and yaw rate, zero lines aligned
+    # (1) steer and yaw rate, zero lines aligned, events shaded
     ax1b = ax1.twinx()
-    steer_c, yaw_c = "#333333", "#ff7f0e"
+    _shade(ax1, [(a, b - a) for _, a, b, _ in events], facecolor=EVENT_C, lw=0)
+    label_all = len(events) <= MAX_EVENT_LABELS
+    for e, a, b, _over in events:
+        if label_all or any(z[0] == e for z in zooms):
+            ax1.text((a + b) / 2, 0.98, str(e), transform=ax1.get_xaxis_transform(),
+                     ha="center", va="top", fontsize=7, color="0.35")  # fmt: skip
     ax1.axhline(0.0, color="0.6", lw=0.6)
-    ax1.plot(*decimate(t, cols["steer"]), color=steer_c, lw=1.2)
-    ax1b.plot(*decimate(t, cols["yaw_rate"]), color=yaw_c, lw=1.2)
+    ax1.plot(*decimate(t, cols["steer"]), color=STEER_C, lw=1.2)
+    ax1b.plot(*decimate(t, cols["yaw_rate"]), color=YAW_C, lw=1.2)
     lim1, lim1b = _zero_aligned(cols["steer"], cols["yaw_rate"])
     ax1.set_ylim(*lim1)
     ax1b.set_ylim(*lim1b)
     ax1.set_ylabel(r"steer $\delta$ [rad]")
-    ax1b.set_ylabel(r"yaw rate $r$ [rad/s]", color=yaw_c)
-    ax1b.tick_params(axis="y", colors=yaw_c)
-    _legend(
-        ax1,
-        [
-            Line2D([], [], color=steer_c, lw=1.2, label=r"steer $\delta$ (left)"),
-            Line2D([], [], color=yaw_c, lw=1.2, label=r"yaw rate $r$ (right)"),
-        ],
-    )
+    ax1b.set_ylabel(r"yaw rate $r$ [rad/s]", color=YAW_C)
+    ax1b.tick_params(axis="y", colors=YAW_C)
+    handles1: list[Artist] = [
+        Line2D([], [], color=STEER_C, lw=1.2, label=r"steer $\delta$ (left)"),
+        Line2D([], [], color=YAW_C, lw=1.2, label=r"yaw rate $r$ (right)"),
+    ]
+    if events:
+        handles1.append(Patch(facecolor=EVENT_C, label="event (number above)"))
+    _legend(ax1, handles1)
 
-    # (2) eps_d and eps_n
-    ed_c, en_c = "#9467bd", "#17becf"
-    ax2.axhline(0.0, color="0.6", lw=0.6)
-    ax2.plot(*decimate(t, cols["eps_d"]), color=ed_c, lw=1.3)
-    ax2.plot(*decimate(t, cols["eps_n"]), color=en_c, lw=1.3, ls="--")
-    lim, trimmed = _robust_limits(cols["eps_d"], cols["eps_n"])
-    if lim is not None:
-        ax2.set_ylim(*lim)
-    ax2.set_ylabel(r"$\varepsilon$ [-]" + ("\n(central 99 % shown)" if trimmed else ""))
-    _legend(
-        ax2,
-        [
-            Line2D([], [], color=ed_c, lw=1.3, label=r"$\varepsilon_d$ dynamic (eq. 1)"),
-            Line2D([], [], color=en_c, lw=1.3, ls="--", label=r"$\varepsilon_n$ neutral (eq. 15)"),
-        ],
-    )
+    # (2) eps_d and eps_n where defined
+    share = 0.95 if long_log else 0.99
+    trimmed = _draw_eps(ax2, t, cols, defined, share)
+    central = f"\n(central {100 * share:.0f} % shown)" if trimmed else ""
+    ax2.set_ylabel(r"$\varepsilon$ [-]" + central)
+    eps_handles: list[Artist] = [
+        Line2D([], [], color=ED_C, lw=1.3, label=r"$\varepsilon_d$ dynamic (eq. 1)"),
+        Line2D([], [], color=EN_C, lw=1.3, ls="--", label=r"$\varepsilon_n$ neutral (eq. 15)"),
+    ]
+    _legend(ax2, eps_handles)
 
-    # (3) Q, clipped, with unreliable and undefined regions
-    state = cols["state"]
-    undefined = state == _CODE["undefined"]
-    unreliable = ~cols["q_reliable"] & ~undefined
-    shade = np.where(undefined, 2, unreliable.astype(np.int8)).astype(np.int8)
-    spans = _spans(t, shade, 3)
-    grey: dict[str, Any] = {"facecolor": COLORS["undefined"], "alpha": 0.35, "lw": 0}
-    hatch: dict[str, Any] = {"facecolor": "none", "edgecolor": "0.6", "hatch": "///", "lw": 0}
-    _shade(ax3, spans.get(2, []), **grey)
-    _shade(ax3, spans.get(1, []), **hatch)
+    # (3) Q
+    _draw_q(ax3, t, cols, eps, unreliable=not long_log)
     qlo, qhi = Q_RANGE
-    if eps:
-        ax3.axhspan(1 - eps, 1 + eps, color=COLORS["neutral"], alpha=0.2, lw=0)
-    ax3.axhline(1.0, color=COLORS["neutral"], lw=1.0, ls="--")
-    tq, qq = decimate(t, cols["q"])
-    ax3.plot(*_break_poles(tq, qq, qlo, qhi), color="black", lw=1.2)
-    ax3.set_ylim(qlo - 0.1, qhi + 0.1)
     ax3.set_ylabel(r"$Q = \varepsilon_d/\varepsilon_n$ [-]" + f"\n(clipped to {qlo:g}…{qhi:g})")
     handles3: list[Artist] = [
         Line2D([], [], color="black", lw=1.2, label="Q"),
+        Line2D(
+            [],
+            [],
+            color="0.65",
+            lw=1.2,
+            label="Q unreliable (|ε_n| small or signs differ)"
+            + (": in the zooms" if long_log else ""),
+        ),
         Line2D([], [], color=COLORS["neutral"], ls="--", label="Q = 1 (neutral)"),
-        Patch(**hatch, label="Q unreliable (|ε_n| small or signs differ)"),
-        Patch(**grey, label="undefined"),
+        Patch(**UNCERTAIN, label="uncertain (within the noise)"),
+        Patch(**GREY, label="undefined"),
     ]
     if eps:
-        handles3.insert(2, Patch(facecolor=COLORS["neutral"], alpha=0.2, label="1 ± ε"))
+        handles3.insert(3, Patch(facecolor=COLORS["neutral"], alpha=0.2, label="1 ± ε"))
     _legend(ax3, handles3)
 
-    # (4) state bands and Q_s
-    bands = _spans(t, state, 4)
-    for s, code in _CODE.items():
-        _shade(ax4, bands.get(code, []), facecolor=COLORS[s], alpha=0.45, lw=0)
-    tq, qs = decimate(t, cols["q_s"])
-    ax4.plot(tq, qs, color="black", lw=1.2, drawstyle="steps-post")
-    ax4.set_ylim(-1.5, 1.5)
-    ax4.set_yticks([-1, 0, 1], ["−1 under", "0 neutral", "+1 over"])
-    ax4.set_ylabel(r"state, $Q_s$ [-]")
+    # (4) the state band under the time axis
+    _draw_band(ax4, t, state, None if long_log else cols["q_s"])
+    ax4.set_ylabel("state" if long_log else r"state, $Q_s$ [-]", rotation=0 if long_log else 90,
+                   ha="right" if long_log else "center", va="center")  # fmt: skip
     ax4.set_xlabel(r"time $t$ [s]")
-    handles4: list[Artist] = [Patch(facecolor=COLORS[s], alpha=0.45, label=s) for s in STATES]
-    handles4.append(Line2D([], [], color="black", lw=1.2, label=r"$Q_s$"))
+    handles4: list[Artist] = [Patch(facecolor=COLORS[s], alpha=0.6, label=s) for s in STATES]
+    if not long_log:
+        handles4.append(Line2D([], [], color="black", lw=1.2, label=r"$Q_s$"))
     _legend(ax4, handles4)
 
     for ax in (ax1, ax2, ax3, ax4):
@@ -435,7 +557,40 @@ def figure(data: Any, title: str | None = None, epsilon: float | None = None) ->
     if n:
         t0, t1 = float(t[0]), float(t[-1])
         ax4.set_xlim(t0, t1 if t1 > t0 else t0 + 1.0)
+    if bottom is not None:
+        _zoom_panels(bottom, t, cols, eps, zooms)
     return fig
+
+
+def _zoom_panels(
+    sub: Any, t: np.ndarray, cols: dict[str, np.ndarray], eps: float | None,
+    zooms: list[tuple[int, float, float, float]],
+) -> None:  # fmt: skip
+    """One column per event: ε, Q and the state band over the event ± ZOOM_PAD_S."""
+    sub.suptitle("the events with the most over-steer", fontsize=10)
+    axes = sub.subplots(3, len(zooms), squeeze=False, sharex="col",
+                        gridspec_kw={"height_ratios": [1, 1, 0.3]})  # fmt: skip
+    for j, (e, a, b, over) in enumerate(zooms):
+        lo = int(np.searchsorted(t, a - ZOOM_PAD_S))
+        hi = int(np.searchsorted(t, b + ZOOM_PAD_S, side="right"))
+        w = slice(lo, hi)
+        tw = t[w]
+        cw = {k: v[w] for k, v in cols.items()}
+        defined = cw["state"] != _CODE["undefined"]
+        ae, aq, ab = axes[0, j], axes[1, j], axes[2, j]
+        _draw_eps(ae, tw, cw, defined, 0.99)
+        _draw_q(aq, tw, cw, eps, unreliable=True)
+        _draw_band(ab, tw, cw["state"], None)
+        for ax in (ae, aq):
+            ax.axvspan(a, b, facecolor=EVENT_C, lw=0, zorder=0)
+            ax.grid(True, color="0.9", lw=0.6)
+        ae.set_title(f"event {e}: {a:.1f}–{b:.1f} s, over-steer {over:.2f} s", fontsize=9)
+        ab.set_xlabel(r"$t$ [s]")
+        if j == 0:
+            ae.set_ylabel(r"$\varepsilon$ [-]")
+            aq.set_ylabel("Q [-]")
+        if tw.size > 1:
+            ab.set_xlim(float(tw[0]), float(tw[-1]))
 
 
 def png_bytes(fig: Figure, dpi: int | None = None) -> bytes:

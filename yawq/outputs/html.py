@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from ..criteria import Check
+from ..events import Event
 from ..measures import STATES
 from ..summary import SegmentSummary, Summary
 
@@ -40,7 +41,12 @@ img { max-width: 100%; height: auto; border: 1px solid #eee; }
 .pass { color: #1a7f37; font-weight: 600; } .fail { color: #c62828; font-weight: 600; }
 .warn { background: #fff8e1; border-left: 4px solid #f9a825; padding: 0.4em 0.8em; }
 .note { color: #666; font-size: 0.9em; }
+.bar { display: flex; width: 12em; height: 0.9em; border: 1px solid #ccc; }
+.bar span { display: block; height: 100%; }
 """
+
+#: segments are folded away (a <details> element) when there are more than this
+FOLD_SEGMENTS = 200
 
 
 def _e(x: Any) -> str:
@@ -196,8 +202,11 @@ def html_report(
             f'alt="steer, yaw rate, ε_d, ε_n, Q and state of {_e(file)}">',
         ]
 
+    out += _events_html(s.events)
+    fold = len(segments) > FOLD_SEGMENTS
     out += [
         f"<h2>Segments ({len(segments)})</h2>",
+        *(["<details><summary>show the segments</summary>"] if fold else []),
         '<table class="segments"><thead><tr><th class=num>#</th><th>state</th>'
         "<th class=num>start</th><th class=num>end</th><th class=num>duration</th>"
         "<th class=num>samples</th></tr></thead><tbody>",
@@ -212,6 +221,8 @@ def html_report(
             f"<td class=num>{_e(seg.samples)}</td></tr>"
         )
     out.append("</tbody></table>")
+    if fold:
+        out.append("</details>")
     if len(segments) > max_segments:
         out.append(
             f'<p class="note">{len(segments) - max_segments} more segment(s) not shown; '
@@ -219,6 +230,48 @@ def html_report(
         )
     out += ["</body></html>", ""]
     return "\n".join(out)
+
+
+def _share_bar(e: Event) -> str:
+    """The event's time per state as one stacked bar (undefined included)."""
+    if e.duration_s <= 0:
+        return ""
+    parts = "".join(
+        f'<span class="{st}" style="width:{100 * e.totals_s[st] / e.duration_s:.1f}%"></span>'
+        for st in STATES
+        if e.totals_s[st] > 0
+    )
+    return f'<div class="bar">{parts}</div>'
+
+
+def _events_html(events: Sequence[Event]) -> list[str]:
+    """The events table: kind, span, peak a_y, a bar of the states, shares, the longest
+    over-steer episode and where it lies."""
+    if not events:
+        return []
+    out = [
+        f"<h2>Events ({len(events)})</h2>",
+        '<table class="events"><thead><tr><th class=num>#</th><th>kind</th>'
+        "<th class=num>start</th><th class=num>duration</th><th class=num>peak a_y</th>"
+        "<th>states</th><th class=num>under</th><th class=num>over</th>"
+        "<th class=num>longest over</th><th>where</th><th class=num>peak |Q − 1|</th>"
+        "</tr></thead><tbody>",
+    ]
+    for e in events:
+        ep = e.longest_over
+        out.append(
+            f"<tr><td class=num>{e.index}</td><td>{_e(e.kind)} {_e(e.direction)}</td>"
+            f"<td class=num>{_s(e.start_s, 2)}</td><td class=num>{_s(e.duration_s, 2)}</td>"
+            f"<td class=num>{e.peak_ay:.1f} m/s²</td><td>{_share_bar(e)}</td>"
+            f"<td class=num>{_pct(e.fraction('under'))}</td>"
+            f"<td class=num>{_pct(e.fraction('over'))}</td>"
+            f"<td class=num>{'–' if ep is None else _s(ep.duration_s, 2)}</td>"
+            f"<td>{'–' if ep is None else _e(ep.phase)}</td>"
+            f"<td class=num>{'–' if e.peak_q_deviation is None else f'{e.peak_q_deviation:.2f}'}"
+            "</td></tr>"
+        )
+    out.append("</tbody></table>")
+    return out
 
 
 def write_html(path: str | Path, text: str, inputs: Sequence[str] = ()) -> Path:
