@@ -38,7 +38,7 @@ from .errors import (
 )
 from .io.mapping import ChannelMap, load_channel_map, parse_channel_map
 from .io.readers import LoadedLog, read_log
-from .outputs.atomic import check_output_file, remove_own_temporaries
+from .outputs.atomic import Writer, check_output_file, remove_own_temporaries
 from .outputs.files import output_stem, write_results
 from .outputs.logs import write_log
 from .pipeline import Options, Result, analyse
@@ -49,7 +49,10 @@ from .vehicle import Vehicle, VehicleFile, load_vehicle_file, parse_vehicle_file
 
 #: file name endings taken from a folder (yawq's own outputs are skipped)
 LOG_SUFFIXES = (".csv", ".parquet", ".pq", ".mcap", ".bag", ".db3")
-OUTPUT_ENDINGS = (".yawq.parquet", ".summary.json", ".summary.md")
+OUTPUT_ENDINGS = (".yawq.parquet", ".yawq.mcap", ".summary.json", ".summary.md")
+#: the annotated outputs ``--format-out`` chooses from (parquet: ``<stem>.yawq.parquet``,
+#: mcap: ``<stem>.yawq.mcap``)
+FORMATS_OUT = ("parquet", "mcap")
 
 
 @dataclass
@@ -69,6 +72,8 @@ class RunConfig:
     debug: bool = False  # let unexpected exceptions propagate (--debug shows the traceback)
     plot: bool = False  # <stem>.png
     report: str | None = None  # "html": <stem>.report.html
+    formats_out: tuple[str, ...] = ("parquet",)  # annotated outputs, of FORMATS_OUT
+    mcap_copy_input: bool = False  # an MCAP input's own records into <stem>.yawq.mcap
 
 
 @dataclass
@@ -97,6 +102,11 @@ def prepare(config: RunConfig) -> Prepared:
     crit = crit.merged(Criteria.from_dict(config.criteria, "command line"))
     if config.report not in (None, "html"):
         raise UsageError(f"unknown --report '{config.report}' (use html)")
+    bad = [f for f in config.formats_out if f not in FORMATS_OUT]
+    if bad or not config.formats_out:
+        raise UsageError(f"--format-out must be one of {', '.join(FORMATS_OUT)}, got {bad}")
+    if config.mcap_copy_input and "mcap" not in config.formats_out:
+        raise UsageError("--mcap-copy-input needs --format-out mcap")
     prep = Prepared(config, vf, cmap, crit)
     resolve_options(prep)  # validate early
     return prep
@@ -325,6 +335,23 @@ def _extras(result: Result, summ: Summary, cfg: RunConfig) -> dict[str, bytes | 
     return extra
 
 
+def _mcap_output(
+    result: Result, summ: Summary, cfg: RunConfig, log: LoadedLog, path: str
+) -> Writer:
+    """The ``<stem>.yawq.mcap`` writer; ``--mcap-copy-input`` of a log that is not an
+    MCAP file is a summary warning (its annotated MCAP holds the verdict only)."""
+    from .outputs.mcap_out import result_mcap_writer
+    from .report import summary_json
+
+    copy = cfg.mcap_copy_input and log.format == "mcap"
+    if cfg.mcap_copy_input and not copy:
+        summ.warnings.append(
+            f"--mcap-copy-input: the log is not an MCAP file ({log.format}); "
+            "its annotated MCAP holds the verdict only"
+        )
+    return result_mcap_writer(result, summary_json(summ), path if copy else None)
+
+
 def run_one(
     path: str, prep: Prepared, data: bytes | None = None, stem: str | None = None
 ) -> Outcome:
@@ -345,8 +372,12 @@ def run_one(
         summ.gate = Gate(prep.criteria, evaluate(prep.criteria, summ))
     outputs: dict[str, Path] = {}
     if cfg.write:
-        extra = _extras(result, summ, cfg)
-        outputs = write_results(result, summ, Path(cfg.out_dir), [path], stem, extra)
+        extra: dict[str, bytes | str | Writer] = {}
+        if "mcap" in cfg.formats_out:  # first: it may add a warning to the summary
+            extra[".yawq.mcap"] = _mcap_output(result, summ, cfg, log, path)
+        extra.update(_extras(result, summ, cfg))
+        parquet = "parquet" in cfg.formats_out
+        outputs = write_results(result, summ, Path(cfg.out_dir), [path], stem, extra, parquet)
     return Outcome(path, result, summ, outputs, log)
 
 

@@ -65,6 +65,13 @@ class LogFormat(StrEnum):
     ros2 = "ros2"
 
 
+class FormatOut(StrEnum):
+    """An annotated output format (yawq.batch.FORMATS_OUT)."""
+
+    parquet = "parquet"
+    mcap = "mcap"
+
+
 class Report(StrEnum):
     """Extra per-log report pages."""
 
@@ -310,6 +317,22 @@ def analyse(
             "and ignore a damaged summary, with a warning, instead of rejecting the log.",
         ),
     ] = False,
+    format_out: Annotated[
+        list[FormatOut] | None,
+        typer.Option(
+            "--format-out",
+            help="Annotated output, repeatable: parquet (<stem>.yawq.parquet, default) and/or "
+            "mcap (<stem>.yawq.mcap: the verdict as JSON topics for Foxglove / PlotJuggler).",
+        ),
+    ] = None,
+    mcap_copy_input: Annotated[
+        bool,
+        typer.Option(
+            "--mcap-copy-input",
+            help="With --format-out mcap: copy an MCAP input's own channels and messages "
+            "into <stem>.yawq.mcap, beside the verdict.",
+        ),
+    ] = False,
     no_write: Annotated[bool, typer.Option("--no-write", help="Write no output files.")] = False,
     quiet: Annotated[
         bool, typer.Option("--quiet", "-q", help="Nothing on stderr but errors.")
@@ -345,6 +368,8 @@ def analyse(
             },
             out_dir=out, fmt=_value(fmt), sort_time=sort_time, salvage=salvage, write=not no_write,
             plot=plot, report=_value(report), debug=_debug,
+            formats_out=tuple(dict.fromkeys(f.value for f in format_out or [FormatOut.parquet])),
+            mcap_copy_input=mcap_copy_input,
         )  # fmt: skip
         warn = None if quiet else lambda w: _err(f"yawq: warning: {w}")
         n, reports = analyse_logs(config, logs, jobs, scheduler, junit, warn)

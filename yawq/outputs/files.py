@@ -15,7 +15,7 @@ from ..pipeline import Result
 from ..report import markdown, summary_json
 from ..summary import Summary
 from .annotated import annotated_table, write_parquet
-from .atomic import atomic_outputs, write_any
+from .atomic import Writer, atomic_outputs, write_any
 
 
 def output_stem(source: str) -> str:
@@ -72,11 +72,13 @@ def write_results(
     out_dir: Path,
     inputs: list[str],
     stem: str | None = None,
-    extra: dict[str, bytes | str] | None = None,
+    extra: dict[str, bytes | str | Writer] | None = None,
+    parquet: bool = True,
 ) -> dict[str, Path]:
     """``<stem>.yawq.parquet``, ``<stem>.summary.json``, ``<stem>.summary.md`` and any
-    ``extra`` outputs (suffix → content, e.g. ``{".png": b"..."}``) in ``out_dir``,
-    all or none.
+    ``extra`` outputs (suffix → content, e.g. ``{".png": b"..."}``, or a writer
+    called with the temporary path) in ``out_dir``, all or none; ``parquet=False``:
+    no annotated Parquet.
 
     The summary JSON is renamed into place last, and the annotated Parquet
     records its SHA-256 (``yawq.summary_sha256``): if a run is killed between
@@ -89,12 +91,15 @@ def write_results(
         "json": out_dir / f"{stem}.summary.json",
         "markdown": out_dir / f"{stem}.summary.md",
     }
+    if not parquet:
+        del paths["parquet"]
     obj = summary_json(summ) if isinstance(summ, Summary) else summ
     data = summary_json_text(obj).encode("utf-8")
-    table = annotated_table(result, hashlib.sha256(data).hexdigest())
+    table = annotated_table(result, hashlib.sha256(data).hexdigest()) if parquet else None
     text = markdown(summ)
     with atomic_outputs(inputs) as add:
-        add(paths["parquet"], lambda p: write_parquet(table, p))
+        if table is not None:
+            add(paths["parquet"], lambda p: write_parquet(table, p))
         add(paths["markdown"], lambda p: p.write_text(text, "utf-8"))
         for suffix, content in (extra or {}).items():
             target = out_dir / f"{stem}{suffix}"
@@ -104,5 +109,8 @@ def write_results(
     return paths
 
 
-def _write_to(path: Path, content: bytes | str) -> None:
-    write_any(path, content)
+def _write_to(path: Path, content: bytes | str | Writer) -> None:
+    if callable(content):
+        content(path)
+    else:
+        write_any(path, content)

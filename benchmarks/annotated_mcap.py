@@ -1,0 +1,107 @@
+"""Writing the annotated MCAP against writing the annotated Parquet, in one run.
+
+    python benchmarks/annotated_mcap.py                # 1 M samples, best of 3
+    python benchmarks/annotated_mcap.py --rows 10000000 --repeat 1
+    python benchmarks/annotated_mcap.py --rows 2000 --repeat 1   # a smoke run (the tests)
+
+One analysis of N samples (the Table 1 under-steer vehicle on a 0.5 Hz sine at
+1 kHz) is written both ways from the same Result: ``<stem>.yawq.parquet``
+(:func:`yawq.outputs.annotated.write_parquet` of the annotated table) and
+``<stem>.yawq.mcap`` (:func:`yawq.outputs.mcap_out.result_mcap_writer`: the
+annotated table, the JSON text of every sample, zstd chunks and indexes). Also
+timed, for scale: the ``mcap`` library's own ``Writer.add_message`` loop over
+the same payloads (no formatting). Prints seconds, MB and the ratios.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+
+
+def best(fn: Callable[[], Any], repeat: int) -> float:
+    """Best wall time of ``repeat`` calls [s]."""
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def library_writer_loop(payloads: list[bytes], stamps: list[int], path: Path) -> None:
+    """What one message per ``Writer.add_message`` call costs (the payloads given)."""
+    from mcap.writer import CompressionType, Writer
+
+    with path.open("wb") as f:
+        w = Writer(f, compression=CompressionType.ZSTD)
+        w.start()
+        sid = w.register_schema("yawq.Verdict", "jsonschema", b"{}")
+        cid = w.register_channel("/yawq/verdict", "json", sid)
+        for t, p in zip(stamps, payloads, strict=True):
+            w.add_message(cid, t, p, t)
+        w.finish()
+
+
+def run(rows: int, repeat: int, workdir: Path) -> dict[str, Any]:
+    from yawq.outputs import mcap_out
+    from yawq.outputs.annotated import annotated_table, write_parquet
+    from yawq.pipeline import analyse
+    from yawq.report import summary_json
+    from yawq.samples import table1_vehicle
+    from yawq.sim import Manoeuvre, simulate
+    from yawq.summary import summarise
+
+    v = table1_vehicle("under")
+    sig = simulate(v, Manoeuvre(steer="sine", duration=(rows - 1) / 1000.0, rate=1000.0))
+    result = analyse(sig, v)
+    obj = summary_json(summarise(result))
+    pq_path, mcap_path, lib_path = (workdir / n for n in ("a.parquet", "a.mcap", "lib.mcap"))
+    t_parquet = best(lambda: write_parquet(annotated_table(result), pq_path), repeat)
+    t_mcap = best(lambda: mcap_out.result_mcap_writer(result, obj)(mcap_path), repeat)
+    table = annotated_table(result)
+    payloads = mcap_out.verdict_payloads(table, mcap_out.verdict_fields(table))
+    stamps = mcap_out.log_clock(sig.time_origin, sig.provenance).stamps(sig.time).tolist()
+    data = [s.encode() for s in payloads.to_pylist()]
+    t_lib = best(lambda: library_writer_loop(data, stamps, lib_path), 1)
+    return {
+        "rows": len(sig),
+        "parquet_s": t_parquet,
+        "parquet_mb": pq_path.stat().st_size / 1e6,
+        "mcap_s": t_mcap,
+        "mcap_mb": mcap_path.stat().st_size / 1e6,
+        "mcap_over_parquet": t_mcap / t_parquet,
+        "library_add_message_loop_s": t_lib,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rows", type=int, default=1_000_000)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--json", help="also write the results to this file")
+    args = ap.parse_args(argv)
+    with tempfile.TemporaryDirectory() as d:
+        r = run(args.rows, args.repeat, Path(d))
+    print(
+        f"{r['rows']} samples: annotated Parquet {r['parquet_s']:.3f} s ({r['parquet_mb']:.1f} MB), "
+        f"annotated MCAP {r['mcap_s']:.3f} s ({r['mcap_mb']:.1f} MB): "
+        f"{r['mcap_over_parquet']:.2f}x the Parquet; the mcap library's add_message loop "
+        f"over the same payloads alone: {r['library_add_message_loop_s']:.3f} s"
+    )
+    if args.json:
+        Path(args.json).write_text(json.dumps(r, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,470 @@
+"""The annotated MCAP (``--format-out mcap``), read back with the ``mcap`` library:
+message counts, stamps on the log's own clock, values equal to the analysis, the
+schemas (JSON messages, jsonschema schemas in the form Foxglove's parser takes),
+chunk and message indexes, ``--mcap-copy-input``, and the output contract
+(atomic, one-line errors, not read back from a folder)."""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import math
+import struct
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+import zstandard
+from mcap.data_stream import ReadDataStream
+from mcap.reader import make_reader
+from mcap.records import Chunk, Message, MessageIndex
+from typer.testing import CliRunner
+
+from yawq.batch import expand_inputs
+from yawq.cli import app
+from yawq.io.readers import read_log
+from yawq.outputs import mcap_out
+from yawq.outputs.logs import write_log
+from yawq.pipeline import analyse
+from yawq.samples import MESSAGE_MAP, message_topics
+from yawq.samples.msgwrite import write_message_log
+from yawq.vehicle import load_vehicle
+
+from .conftest import sim, vehicle_toml
+
+SAMPLES = Path(__file__).resolve().parent.parent / "sample_logs"
+runner = CliRunner()
+CODES = {"under": -1, "neutral": 0, "over": 1, "undefined": 2}
+
+
+def run(*args: str | Path) -> Any:
+    return runner.invoke(app, [str(a) for a in args])
+
+
+def read_back(p: Path) -> dict[str, Any]:
+    """Everything the mcap library reads from ``p`` (CRCs checked)."""
+    with p.open("rb") as f:
+        r = make_reader(f, validate_crcs=True)
+        summary = r.get_summary()
+        assert summary is not None
+        msgs: dict[str, list[Message]] = {}
+        for _, ch, m in r.iter_messages(log_time_order=False):
+            msgs.setdefault(ch.topic, []).append(m)
+        meta = {m.name: m.metadata for m in r.iter_metadata()}
+    return {"summary": summary, "messages": msgs, "metadata": meta}
+
+
+def verdicts(back: dict[str, Any]) -> list[dict[str, Any]]:
+    return [json.loads(m.data) for m in back["messages"][mcap_out.VERDICT_TOPIC]]
+
+
+def column(rows: list[dict[str, Any]], key: str) -> np.ndarray:
+    return np.array([np.nan if r[key] is None else r[key] for r in rows], dtype=np.float64)
+
+
+def foxglove_accepts(schema: dict[str, Any], path: str = "") -> None:
+    """The rules of Foxglove's JSON-schema parser (mcap-support parseJsonSchema):
+    an object with properties; each property one type of boolean, string, number,
+    integer, object (recursively) or array with typed items; no "null", no type lists."""
+    assert schema.get("type") == "object", path
+    assert isinstance(schema.get("properties"), dict), path
+    for name, prop in schema["properties"].items():
+        where = f"{path}.{name}"
+        typ = prop.get("type")
+        assert isinstance(typ, str), where
+        assert typ in ("boolean", "string", "number", "integer", "object", "array"), where
+        if typ == "object":
+            foxglove_accepts(prop, where)
+        if typ == "array":
+            item = prop["items"].get("type")
+            assert item in ("boolean", "string", "number", "integer", "object"), where
+            if item == "object":
+                foxglove_accepts(prop["items"], where + "[]")
+
+
+@pytest.fixture
+def csv_run(tmp_path: Path) -> tuple[Path, Path]:
+    v, s = sim("under", steer="sine", rate=200.0, duration=4.0)
+    log = tmp_path / "run.csv"
+    write_log(s, log)
+    car = tmp_path / "car.toml"
+    car.write_text(vehicle_toml(v))
+    return log, car
+
+
+# ------------------------------------------------------------------ a table log
+
+
+def test_csv_log_verdict_topic_equals_the_analysis(csv_run, tmp_path: Path) -> None:
+    log, car = csv_run
+    out = tmp_path / "out"
+    res = run("analyse", log, "--vehicle", car, "--out", out, "--format-out", "mcap")
+    assert res.exit_code == 0, res.output
+    assert sorted(p.name for p in out.iterdir()) == [
+        "run.summary.json", "run.summary.md", "run.yawq.mcap"
+    ]  # fmt: skip
+    back = read_back(out / "run.yawq.mcap")
+    lib = analyse(read_log(str(log)).signals, load_vehicle(car))
+    rows = verdicts(back)
+    n = len(lib.signals)
+    assert len(rows) == n
+    # stamps: the CSV's own clock (time starts at 0 s), log_time = publish_time, in order
+    msgs = back["messages"][mcap_out.VERDICT_TOPIC]
+    stamps = np.array([m.log_time for m in msgs], dtype=np.int64)
+    np.testing.assert_array_equal(stamps, np.rint(lib.signals.time * 1e9).astype(np.int64))
+    assert all(m.publish_time == m.log_time for m in msgs)
+    assert [m.sequence for m in msgs] == list(range(n))
+    # values: exactly the analysis's (shortest round-trip text), null where undefined
+    assert [r["time"] for r in rows] == lib.signals.time.tolist()
+    np.testing.assert_array_equal(column(rows, "eps_d"), lib.eps_d)
+    np.testing.assert_array_equal(column(rows, "eps_n"), lib.eps_n)
+    np.testing.assert_array_equal(column(rows, "q"), lib.q)
+    np.testing.assert_array_equal(column(rows, "q_s"), lib.q_s)
+    np.testing.assert_array_equal(column(rows, "confidence"), lib.confidence)
+    assert [r["segment"] for r in rows] == lib.segment.tolist()
+    assert [r["q_reliable"] for r in rows] == lib.q_reliable.tolist()
+    assert [CODES[r["state"]] for r in rows] == lib.state.tolist()
+    assert [r["state_code"] for r in rows] == lib.state.tolist()
+    undefined = [r for r in rows if r["state"] == "undefined"]
+    assert undefined and all(r["q_s"] is None and r["q"] is None for r in undefined)
+    states = {r["state"] for r in rows}
+    assert {"under", "over"} <= states
+    # the summary: once, at the first sample, equal to the summary JSON file
+    (summ,) = back["messages"][mcap_out.SUMMARY_TOPIC]
+    assert summ.log_time == summ.publish_time == int(stamps[0])
+    file_json = (out / "run.summary.json").read_bytes()
+    assert json.loads(summ.data) == json.loads(file_json)
+    meta = back["metadata"][mcap_out.METADATA_NAME]
+    assert meta["summary_sha256"] == hashlib.sha256(file_json).hexdigest()
+    assert meta["clock"] == "log" and meta["time_origin_ns"] == "0"
+    stats = back["summary"].statistics
+    assert stats.message_count == n + 1
+    assert stats.message_start_time == 0
+    assert stats.message_end_time == int(stamps[-1])
+
+
+def test_schemas_are_json_schemas_foxglove_and_plotjuggler_decode(csv_run, tmp_path) -> None:
+    log, car = csv_run
+    out = tmp_path / "out"
+    assert run("analyse", log, "-V", car, "-o", out, "--format-out", "mcap").exit_code == 0
+    back = read_back(out / "run.yawq.mcap")
+    summary = back["summary"]
+    by_topic = {c.topic: c for c in summary.channels.values()}
+    assert set(by_topic) == {mcap_out.VERDICT_TOPIC, mcap_out.SUMMARY_TOPIC}
+    for topic, name in (
+        (mcap_out.VERDICT_TOPIC, "yawq.Verdict"),
+        (mcap_out.SUMMARY_TOPIC, "yawq.Summary"),
+    ):
+        ch = by_topic[topic]
+        schema = summary.schemas[ch.schema_id]
+        # PlotJuggler picks its parser by the channel's message encoding ("json")
+        assert ch.message_encoding == "json"
+        assert (schema.name, schema.encoding) == (name, "jsonschema")
+        foxglove_accepts(json.loads(schema.data))
+    verdict_schema = json.loads(summary.schemas[by_topic[mcap_out.VERDICT_TOPIC].schema_id].data)
+    props = verdict_schema["properties"]
+    assert list(props) == [
+        "time", "state", "state_code", "q_s", "q", "eps_d", "eps_n", "q_reliable",
+        "confidence", "segment",
+    ]  # fmt: skip
+    assert props["state"]["enum"] == ["under", "neutral", "over", "undefined"]
+    assert (props["segment"]["type"], props["q_reliable"]["type"]) == ("integer", "boolean")
+    jsonschema = pytest.importorskip("jsonschema")
+    jsonschema.Draft202012Validator.check_schema(verdict_schema)
+    validator = jsonschema.Draft202012Validator(verdict_schema)
+    for row in verdicts(back)[::50]:  # nulls are described, not typed (Foxglove rejects "null")
+        validator.validate({k: v for k, v in row.items() if v is not None})
+
+
+def test_parquet_and_mcap_together_agree(csv_run, tmp_path: Path) -> None:
+    log, car = csv_run
+    out = tmp_path / "out"
+    args = ("analyse", log, "-V", car, "-o", out, "--format-out", "parquet", "--format-out", "mcap")
+    res = run(*args)
+    assert res.exit_code == 0, res.output
+    assert "yawq: wrote" in res.stderr and "run.yawq.mcap" in res.stderr
+    table = pq.read_table(out / "run.yawq.parquet")
+    rows = verdicts(read_back(out / "run.yawq.mcap"))
+    assert [r["state"] for r in rows] == table.column("state").to_pylist()
+    np.testing.assert_array_equal(column(rows, "eps_d"), table.column("eps_d").to_numpy())
+    np.testing.assert_array_equal(
+        column(rows, "q_s"), table.column("q_s").to_numpy(zero_copy_only=False)
+    )
+
+
+def test_chunks_and_message_indexes_point_at_their_messages(
+    csv_run, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(mcap_out, "MESSAGES_PER_CHUNK", 97)
+    log, car = csv_run
+    out = tmp_path / "out"
+    assert run("analyse", log, "-V", car, "-o", out, "--format-out", "mcap").exit_code == 0
+    p = out / "run.yawq.mcap"
+    data = p.read_bytes()
+    back = read_back(p)
+    summary = back["summary"]
+    n_verdicts = len(back["messages"][mcap_out.VERDICT_TOPIC])
+    assert len(summary.chunk_indexes) == 1 + math.ceil(n_verdicts / 97)  # + the summary's
+    assert summary.statistics.chunk_count == len(summary.chunk_indexes)
+    seen = 0
+    for ci in summary.chunk_indexes:
+        assert data[ci.chunk_start_offset] == 0x06  # a Chunk record
+        body = data[ci.chunk_start_offset + 9 : ci.chunk_start_offset + ci.chunk_length]
+        chunk = Chunk.read(ReadDataStream(io.BytesIO(body)))
+        assert chunk.compression == ci.compression == "zstd"
+        records = zstandard.decompress(chunk.data, max_output_size=chunk.uncompressed_size)
+        assert len(records) == chunk.uncompressed_size == ci.uncompressed_size
+        ((cid, at),) = ci.message_index_offsets.items()
+        assert data[at] == 0x07  # a MessageIndex record
+        (length,) = struct.unpack_from("<Q", data, at + 1)
+        index = MessageIndex.read(ReadDataStream(io.BytesIO(data[at + 9 : at + 9 + length])))
+        assert index.channel_id == cid
+        for t, off in index.records:
+            assert records[off] == 0x05  # a Message record
+            (mlen,) = struct.unpack_from("<Q", records, off + 1)
+            msg = Message.read(ReadDataStream(io.BytesIO(records[off + 9 : off + 9 + mlen])), mlen)
+            assert (msg.channel_id, msg.log_time) == (cid, t)
+            json.loads(msg.data)
+            seen += 1
+        assert ci.message_start_time == index.records[0][0]
+        assert ci.message_end_time == index.records[-1][0]
+    assert seen == n_verdicts + 1
+
+
+# ------------------------------------------------------------------ message logs
+
+
+def test_mcap_input_is_stamped_on_the_clock_its_messages_had(tmp_path: Path) -> None:
+    """Header stamps (the map's default clock) 5 s behind the log times: the verdict
+    is stamped on the header clock, the aligned grid's own instants (the steer topic,
+    std_msgs/Float64, has no header: its log time is on the header clock here)."""
+    v, s = sim("over", rate=1000.0, duration=1.0)
+    topics = message_topics(s)
+    for td in topics:
+        if td.msgtype != "std_msgs/msg/Float64":
+            td.log_offset_ns = np.full(len(td.t_ns), 5 * 10**9, dtype=np.int64)
+    meta = {"yawq": {"vehicle": json.dumps(v.to_dict()), "channels": json.dumps(MESSAGE_MAP)}}
+    log = write_message_log(tmp_path / "run.mcap", "mcap-ros2", topics, meta)
+    out = tmp_path / "out"
+    res = run("analyse", log, "-o", out, "--format-out", "mcap")
+    assert res.exit_code == 0, res.output
+    sig = read_log(str(log)).signals
+    start, _ = sig.provenance["align"]["span_ns"]
+    assert start == max(int(td.t_ns[0]) for td in topics)  # header stamps, not log times
+    msgs = read_back(out / "run.yawq.mcap")["messages"][mcap_out.VERDICT_TOPIC]
+    stamps = np.array([m.log_time for m in msgs], dtype=np.int64)
+    assert stamps[0] == start and len(stamps) == len(sig)
+    np.testing.assert_array_equal(stamps, start + np.rint(sig.time * 1e9).astype(np.int64))
+    # the map's [align] rate_hz = 100 grid, to the nanosecond
+    assert sig.provenance["align"]["base"] == "uniform 100 Hz"
+    np.testing.assert_array_equal(stamps, start + np.arange(len(sig)) * 10_000_000)
+
+
+def test_copy_input_holds_the_raw_signals_and_the_verdict(tmp_path: Path) -> None:
+    src = SAMPLES / "table1_over.mcap"
+    out = tmp_path / "out"
+    res = run("analyse", src, "-o", out, "--format-out", "mcap", "--mcap-copy-input")
+    assert res.exit_code == 0, res.output
+    p = out / "table1_over.yawq.mcap"
+    back = read_back(p)
+    orig = read_back(src)
+    for topic, msgs in orig["messages"].items():
+        got = back["messages"][topic]
+        assert [(m.log_time, m.publish_time, m.sequence, m.data) for m in got] == [
+            (m.log_time, m.publish_time, m.sequence, m.data) for m in msgs
+        ]
+    s_in, s_out = orig["summary"], back["summary"]
+    for cid, ch in s_in.channels.items():
+        assert s_out.channels[cid] == ch
+        assert s_out.schemas[ch.schema_id] == s_in.schemas[ch.schema_id]
+        assert (
+            s_out.statistics.channel_message_counts[cid]
+            == s_in.statistics.channel_message_counts[cid]
+        )
+    assert back["metadata"]["yawq"] == orig["metadata"]["yawq"]  # vehicle and map
+    n = len(back["messages"][mcap_out.VERDICT_TOPIC])
+    assert s_out.statistics.message_count == s_in.statistics.message_count + n + 1
+    assert back["metadata"][mcap_out.METADATA_NAME]["copied_input"] == str(src)
+    # one file: yawq reads it back as a log (its own CRC checks pass) to the same verdict
+    again = run("analyse", p, "--json", "--no-write")
+    first = run("analyse", src, "--json", "--no-write")
+    assert again.exit_code == first.exit_code == 0, again.output
+    assert json.loads(again.stdout)["totals_s"] == json.loads(first.stdout)["totals_s"]
+
+
+def test_copy_input_of_a_table_log_is_a_warning(csv_run, tmp_path: Path) -> None:
+    log, car = csv_run
+    out = tmp_path / "out"
+    res = run("analyse", log, "-V", car, "-o", out, "--format-out", "mcap", "--mcap-copy-input")
+    assert res.exit_code == 0, res.output
+    warnings = json.loads((out / "run.summary.json").read_text())["warnings"]
+    assert any("--mcap-copy-input: the log is not an MCAP file (csv)" in w for w in warnings)
+    topics = {c.topic for c in read_back(out / "run.yawq.mcap")["summary"].channels.values()}
+    assert topics == {mcap_out.VERDICT_TOPIC, mcap_out.SUMMARY_TOPIC}
+
+
+def test_copy_input_of_an_annotated_mcap_is_refused(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    args = ("-o", out, "--format-out", "mcap", "--mcap-copy-input")
+    assert run("analyse", SAMPLES / "table1_over.mcap", *args).exit_code == 0
+    again = tmp_path / "again"
+    res = run("analyse", out / "table1_over.yawq.mcap", "-o", again, *args[2:])
+    assert res.exit_code == 2
+    line = res.stderr.strip()
+    assert "\n" not in line and "already has yawq topics (/yawq/summary, /yawq/verdict)" in line
+    assert not again.exists()
+
+
+def test_copy_input_of_a_truncated_mcap_is_an_error_and_writes_nothing(tmp_path: Path) -> None:
+    full = SAMPLES / "table1_over.mcap"
+    data = full.read_bytes()
+    (summary_start,) = struct.unpack("<Q", data[-28:-20])
+    log = tmp_path / "cut.mcap"
+    log.write_bytes(data[:summary_start])  # readable (a warning), but no index to copy
+    out = tmp_path / "out"
+    assert run("analyse", log, "-o", out, "--no-write", "-q").exit_code == 0
+    res = run("analyse", log, "-o", out, "--format-out", "mcap", "--mcap-copy-input")
+    assert res.exit_code == 2
+    assert res.stderr.count("\n") == 1 and "Traceback" not in res.output
+    assert "cut.mcap: --mcap-copy-input: cannot read the file's index" in res.stderr
+    assert not out.exists() or not list(out.iterdir())
+
+
+# ------------------------------------------------------------------ contract
+
+
+def test_copy_input_needs_mcap_output(csv_run, tmp_path: Path) -> None:
+    log, car = csv_run
+    res = run("analyse", log, "-V", car, "-o", tmp_path / "o", "--mcap-copy-input")
+    assert res.exit_code == 2
+    assert res.stderr == "yawq: error: --mcap-copy-input needs --format-out mcap\n"
+    res = run("analyse", log, "-V", car, "--format-out", "mdf")
+    assert res.exit_code == 2 and res.stderr.startswith("yawq: error: command line:")
+
+
+def test_a_failed_mcap_write_leaves_nothing(
+    csv_run, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def full(self: Any, extra_counts: dict[int, int]) -> None:
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(mcap_out._Assembler, "finish", full)
+    log, car = csv_run
+    out = tmp_path / "out"
+    args = ("-V", car, "-o", out, "--format-out", "parquet", "--format-out", "mcap")
+    res = run("analyse", log, *args)
+    assert res.exit_code == 2
+    assert res.stderr.strip().endswith(
+        "run.yawq.mcap: cannot write output (No space left on device)"
+    )
+    assert list(out.iterdir()) == []  # no target, no temporary file
+
+
+def test_a_folder_analysis_does_not_read_the_mcap_output_back(csv_run, tmp_path: Path) -> None:
+    log, car = csv_run
+    assert run("analyse", log, "-V", car, "-o", tmp_path, "--format-out", "mcap").exit_code == 0
+    assert (tmp_path / "run.yawq.mcap").exists()
+    assert expand_inputs([str(tmp_path)]) == [str(log)]
+
+
+def test_negative_clock_is_stamped_from_the_first_sample(csv_run, tmp_path: Path) -> None:
+    log, car = csv_run
+    text = log.read_text().splitlines()
+    head, rows = text[0], text[1:]
+    shifted = [",".join([repr(float(r.split(",")[0]) - 10.0), *r.split(",")[1:]]) for r in rows]
+    neg = tmp_path / "neg.csv"
+    neg.write_text("\n".join([head, *shifted]) + "\n")
+    out = tmp_path / "out"
+    assert run("analyse", neg, "-V", car, "-o", out, "--format-out", "mcap").exit_code == 0
+    back = read_back(out / "neg.yawq.mcap")
+    assert back["metadata"][mcap_out.METADATA_NAME]["clock"] == "relative"
+    assert back["messages"][mcap_out.VERDICT_TOPIC][0].log_time == 0
+
+
+# ------------------------------------------------------------------ JSON text
+
+
+def test_json_values_are_exact_and_escaped() -> None:
+    rng = np.random.default_rng(7)
+    x = np.concatenate(
+        [rng.standard_normal(500) * 10.0 ** rng.integers(-300, 300, 500),
+         [0.0, -0.0, 5e-324, 1.7976931348623157e308, np.nan, np.inf, -np.inf, 1 / 3]]
+    )  # fmt: skip
+    texts = mcap_out.json_values(pa.array(x)).to_pylist()
+    back = [json.loads(s) for s in texts]
+    fin = np.isfinite(x)
+    assert all(b is None for b, f in zip(back, fin, strict=True) if not f)
+    np.testing.assert_array_equal(np.array([b for b in back if b is not None]), x[fin])
+    assert texts[500:504] == ["0", "-0", "5e-324", "1.7976931348623157e+308"]
+    words = ["plain", 'say "hi"', "back\\slash", "new\nline", "tab\t", "\x01", "é ✓", None]
+    assert [json.loads(s) for s in mcap_out.json_values(pa.array(words)).to_pylist()] == words
+    ints = pa.array([3, None, -7], pa.int32())
+    assert mcap_out.json_values(ints).to_pylist() == ["3", "null", "-7"]
+    assert mcap_out.json_values(pa.array([True, None])).to_pylist() == ["true", "null"]
+
+
+def test_an_event_column_is_carried_by_its_type() -> None:
+    """A column of the annotated table named in VERDICT_FIELDS (``event``) joins the
+    messages with its own JSON type; columns not named there do not."""
+    table = pa.table(
+        {
+            "time": [0.0, 0.01, 0.02],
+            "state": pa.DictionaryArray.from_arrays(
+                pa.array([0, 3, 2], pa.int8()), pa.array(["under", "neutral", "over", "undefined"])
+            ),
+            "q_s": pa.array([-1.0, None, 1.0]),
+            "event": pa.array([0, None, 1], pa.int32()),
+            "steer": [0.1, 0.2, 0.3],
+        }
+    )
+    fields = mcap_out.verdict_fields(table)
+    assert [f.key for f in fields] == ["time", "state", "state_code", "q_s", "event"]
+    rows = [json.loads(s) for s in mcap_out.verdict_payloads(table, fields).to_pylist()]
+    assert rows == [
+        {"time": 0.0, "state": "under", "state_code": -1, "q_s": -1, "event": 0},
+        {"time": 0.01, "state": "undefined", "state_code": 2, "q_s": None, "event": None},
+        {"time": 0.02, "state": "over", "state_code": 1, "q_s": 1, "event": 1},
+    ]
+    schema = mcap_out.verdict_schema(table, fields)
+    assert schema["properties"]["event"]["type"] == "integer"
+    foxglove_accepts(schema)
+
+
+def test_summary_schema_describes_the_summary() -> None:
+    value = {
+        "a": 1, "b": 0.5, "c": None, "d": "x", "e": True, "f": [],
+        "g": [{"k": 1}, {"k": 2, "m": "y"}], "h": {"i": {"j": [1.0, 2.0]}},
+    }  # fmt: skip
+    schema = mcap_out.schema_of(value)
+    foxglove_accepts(schema)
+    props = schema["properties"]
+    assert [props[k]["type"] for k in "abcdefgh"] == [
+        "integer", "number", "number", "string", "boolean", "array", "array", "object"
+    ]  # fmt: skip
+    assert set(props["g"]["items"]["properties"]) == {"k", "m"}
+
+
+def test_format_out_choices_are_the_library_choices() -> None:
+    from yawq import cli
+    from yawq.batch import FORMATS_OUT
+
+    assert tuple(e.value for e in cli.FormatOut) == FORMATS_OUT
+
+
+def test_benchmark_smoke(tmp_path: Path) -> None:
+    """benchmarks/annotated_mcap.py runs (tiny size; correctness only, no timing asserts)."""
+    import importlib.util
+
+    path = Path(__file__).resolve().parent.parent / "benchmarks" / "annotated_mcap.py"
+    spec = importlib.util.spec_from_file_location("annotated_mcap", path)
+    assert spec is not None and spec.loader is not None
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    out = tmp_path / "r.json"
+    assert bench.main(["--rows", "2000", "--repeat", "1", "--json", str(out)]) == 0
+    r = json.loads(out.read_text())
+    assert r["rows"] == 2000 and r["mcap_s"] > 0 and r["parquet_s"] > 0

@@ -1,0 +1,660 @@
+"""The annotated MCAP file ``<stem>.yawq.mcap``: the verdict of every sample as a
+JSON message on ``/yawq/verdict`` and the summary once on ``/yawq/summary``,
+stamped on the log's own clock, for Foxglove and PlotJuggler; for an MCAP input,
+optionally with the input's own schemas, channels, messages, metadata and
+attachments copied beside them.
+
+Messages are JSON (``message_encoding = "json"``) with a ``jsonschema`` schema
+that Foxglove's JSON-schema parser accepts (one type per property, objects
+with properties, arrays with typed items; it rejects ``"null"`` and type
+lists, so a field that can be null says so in its description). NaN and
+infinity are written as ``null``.
+
+The file is assembled here from :mod:`mcap`'s records and opcodes rather than
+through ``mcap.writer.Writer``, whose ``add_message`` is a Python call per
+message: the JSON text of a whole chunk of samples is formatted column by
+column with Arrow, the 31-byte message record headers are one numpy structured
+array, and the two are joined by Arrow into the chunk's records (no Python loop
+over samples). Chunks are zstd-compressed and indexed (chunk and message
+indexes, statistics, summary offsets, CRCs), like the library writer's.
+Copied input chunks are copied byte for byte, compressed as they are, with
+their message indexes; only the file offsets in their chunk indexes change.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import struct
+import zlib
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import zstandard
+from mcap.data_stream import ReadDataStream, RecordBuilder
+from mcap.exceptions import McapError
+from mcap.opcode import Opcode
+from mcap.reader import SeekingReader
+from mcap.records import (
+    AttachmentIndex,
+    Channel,
+    Chunk,
+    ChunkIndex,
+    DataEnd,
+    Footer,
+    Header,
+    Metadata,
+    MetadataIndex,
+    Schema,
+    Statistics,
+    SummaryOffset,
+)
+from mcap.summary import Summary as McapSummary
+from numpy.typing import NDArray
+
+from .. import __version__
+from ..errors import InputError
+from ..measures import STATES, State
+from ..pipeline import Result
+from .annotated import annotated_table
+from .files import json_text, summary_json_text
+
+VERDICT_TOPIC = "/yawq/verdict"
+SUMMARY_TOPIC = "/yawq/summary"
+VERDICT_SCHEMA_NAME = "yawq.Verdict"
+SUMMARY_SCHEMA_NAME = "yawq.Summary"
+#: the MCAP metadata record describing how the file was made
+METADATA_NAME = "yawq.output"
+#: verdict messages per chunk (about 0.8 MB of JSON before compression)
+MESSAGES_PER_CHUNK = 4096
+
+MAGIC = b"\x89MCAP0\r\n"
+#: a Message record's fixed part: opcode, record length, channel id, sequence,
+#: log time, publish time (31 bytes, packed), then the data
+_MESSAGE_HEAD = np.dtype(
+    [("op", "u1"), ("length", "<u8"), ("channel", "<u2"), ("sequence", "<u4"),
+     ("log_time", "<u8"), ("publish_time", "<u8")]
+)  # fmt: skip
+_MESSAGE_FIXED = _MESSAGE_HEAD.itemsize - 9  # the record length counts what follows opcode+length
+_INDEX_ENTRY = np.dtype([("log_time", "<u8"), ("offset", "<u8")])
+
+
+@dataclass(frozen=True)
+class VerdictField:
+    """One key of a ``/yawq/verdict`` message, from one annotated-table column."""
+
+    column: str  # in the annotated table
+    key: str  # in the JSON message
+    description: str
+
+
+#: the candidate fields, in message order; a message carries those whose column the
+#: annotated table has (so a column added to the table, e.g. ``event``, is picked up here
+#: by adding it to this list; its JSON type follows the column's Arrow type)
+VERDICT_FIELDS = (
+    VerdictField("time", "time", "s since the log's first sample; the message's log_time and "
+                 "publish_time are the same instant in ns on the log's own clock"),
+    VerdictField("state", "state", "under | neutral | over | undefined"),
+    VerdictField("state", "state_code", "-1 under, 0 neutral, 1 over, 2 undefined"),
+    VerdictField("q_s", "q_s", "Q_s: -1 under, 0 neutral, +1 over; null where undefined"),
+    VerdictField("q", "q", "Q = eps_d / eps_n; null where undefined"),
+    VerdictField("eps_d", "eps_d", "dynamic normalised yaw impulse eps_d (eq. 1); null if not finite"),
+    VerdictField("eps_n", "eps_n", "neutral kinematic yaw impulse eps_n (eq. 15); null if not finite"),
+    VerdictField("q_reliable", "q_reliable", "false where |eps_n| is small or eps_d, eps_n differ in sign"),
+    VerdictField("confidence", "confidence", "chance the noise did not flip the call (0.5-1); null where undefined"),
+    VerdictField("segment", "segment", "index of the run of equal state the sample belongs to"),
+    VerdictField("event", "event", "the event (corner) the sample belongs to; null outside events"),
+)  # fmt: skip
+
+
+# -- JSON text of whole columns ----------------------------------------------------------
+
+
+def _json_type(typ: pa.DataType) -> str:
+    """The JSON-schema type of an Arrow column's values."""
+    if pa.types.is_dictionary(typ):
+        return _json_type(typ.value_type)
+    if pa.types.is_boolean(typ):
+        return "boolean"
+    if pa.types.is_integer(typ):
+        return "integer"
+    if pa.types.is_floating(typ):
+        return "number"
+    if pa.types.is_string(typ) or pa.types.is_large_string(typ):
+        return "string"
+    raise TypeError(f"no JSON form for a column of type {typ}")
+
+
+def json_values(col: pa.Array | pa.ChunkedArray) -> pa.Array:
+    """The JSON text of every value of a column (``null`` for nulls, NaN and ±inf),
+    as a string array, computed by Arrow on the whole column.
+
+    Floats are written in their shortest round-trip form, so ``float(text)`` gives
+    back the very value; text is JSON-escaped once per distinct value.
+    """
+    if isinstance(col, pa.ChunkedArray):
+        col = col.combine_chunks()
+    typ = col.type
+    if pa.types.is_string(typ) or pa.types.is_large_string(typ):
+        col = pc.dictionary_encode(col)
+        typ = col.type
+    if pa.types.is_dictionary(typ):
+        _json_type(typ.value_type)  # a supported value type
+        words = pa.array(
+            [
+                None if v is None else json.dumps(v, ensure_ascii=False)
+                for v in col.dictionary.to_pylist()
+            ],
+            pa.string(),
+        )  # one per distinct value
+        text = pc.take(words, col.indices)
+    elif pa.types.is_floating(typ):
+        finite = pc.is_finite(col)
+        text = pc.cast(pc.if_else(finite, col, None), pa.string())
+    else:
+        _json_type(typ)
+        text = pc.cast(col, pa.string())
+    return pc.fill_null(text, "null")
+
+
+def _state_codes(state: pa.Array) -> pa.Array:
+    """The ``state_code`` text (:class:`~yawq.measures.State` values) of the annotated
+    table's ``state`` column (dictionary indices in :data:`~yawq.measures.STATES` order)."""
+    codes = {s.label: str(int(s)) for s in State}
+    if not pa.types.is_dictionary(state.type):
+        state = pc.dictionary_encode(state)
+    words = pa.array(
+        [codes.get(v, str(int(State.UNDEFINED))) for v in state.dictionary.to_pylist()]
+    )
+    return pc.fill_null(pc.take(words, state.indices), str(int(State.UNDEFINED)))
+
+
+def verdict_fields(table: pa.Table) -> list[VerdictField]:
+    """The :data:`VERDICT_FIELDS` whose column ``table`` has."""
+    names = set(table.column_names)
+    return [f for f in VERDICT_FIELDS if f.column in names]
+
+
+def verdict_payloads(table: pa.Table, fields: Sequence[VerdictField]) -> pa.Array:
+    """One JSON object per row of ``table`` (a string array)."""
+    pieces: list[Any] = []
+    for i, f in enumerate(fields):
+        col = table.column(f.column).combine_chunks()
+        pieces.append(("{" if i == 0 else ",") + json.dumps(f.key) + ":")
+        pieces.append(_state_codes(col) if f.key == "state_code" else json_values(col))
+    pieces.append("}")
+    return pc.binary_join_element_wise(*pieces, "")
+
+
+def verdict_schema(table: pa.Table, fields: Sequence[VerdictField]) -> dict[str, Any]:
+    """The JSON schema of the ``/yawq/verdict`` messages written from ``table``."""
+    props: dict[str, Any] = {}
+    for f in fields:
+        typ = "integer" if f.key == "state_code" else _json_type(table.schema.field(f.column).type)
+        props[f.key] = {"type": typ, "description": f.description}
+        if f.key == "state":
+            props[f.key]["enum"] = list(STATES)
+    return {
+        "title": VERDICT_SCHEMA_NAME,
+        "description": "yawq: Mavros' transient under/over-steer verdict of one sample",
+        "type": "object",
+        "properties": props,
+    }
+
+
+def schema_of(value: Any, sample: int = 100) -> dict[str, Any]:
+    """A JSON schema describing ``value`` (the summary) in the form Foxglove's parser
+    accepts: nested objects with properties, arrays with typed items (the union of the
+    first ``sample`` elements), and ``number`` for nulls (noted in the description)."""
+    if isinstance(value, bool):
+        return {"type": "boolean"}
+    if isinstance(value, int):
+        return {"type": "integer"}
+    if isinstance(value, float):
+        return {"type": "number"}
+    if isinstance(value, str):
+        return {"type": "string"}
+    if isinstance(value, dict):
+        return {"type": "object", "properties": {str(k): schema_of(v) for k, v in value.items()}}
+    if isinstance(value, list | tuple):
+        items: dict[str, Any] = {"type": "string"}
+        for v in value[:sample]:
+            items = _merge(items, schema_of(v)) if v is not value[0] else schema_of(v)
+        return {"type": "array", "items": items}
+    return {"type": "number", "description": "null in this file"}
+
+
+def _merge(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
+    """Two element schemas as one (objects: the union of their properties)."""
+    if a.get("type") == b.get("type") == "object":
+        props = dict(a["properties"])
+        for k, v in b["properties"].items():
+            props[k] = _merge(props[k], v) if k in props else v
+        return {"type": "object", "properties": props}
+    if a.get("description") == "null in this file":
+        return b
+    return a
+
+
+# -- stamps -------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Clock:
+    """How the messages are stamped: ``origin_ns`` + the sample's time."""
+
+    origin_ns: int
+    kind: str  # "log": the log's own clock | "relative": since the first sample
+
+    def stamps(self, time_s: NDArray[np.float64]) -> NDArray[np.uint64]:
+        """log_time = publish_time of each sample [ns]."""
+        rel = np.rint(np.asarray(time_s, dtype=np.float64) * 1e9).astype(np.int64)
+        return (rel + self.origin_ns).astype(np.uint64)
+
+
+def log_clock(time_origin_s: float, provenance: dict[str, Any]) -> Clock:
+    """The log's own clock: for a message log, the exact first instant of the aligned
+    span (``provenance.align.span_ns``, on the clock its messages had); else the time
+    origin in s (:attr:`yawq.signals.Signals.time_origin`, to float64 precision: about
+    0.2 µs for epoch stamps). A log whose clock starts before 0 (MCAP stores no
+    negative stamps) is stamped from 0 at its first sample instead."""
+    span = (provenance.get("align") or {}).get("span_ns")
+    origin = round(time_origin_s * 1e9)
+    start = span[0] if isinstance(span, list | tuple) and span else None
+    if isinstance(start, int) and abs(start - origin) <= 1000:  # not re-based since
+        origin = start
+    if origin < 0:
+        return Clock(0, "relative")
+    return Clock(origin, "log")
+
+
+# -- the file -----------------------------------------------------------------------------
+
+
+class _Assembler:
+    """An MCAP file written record by record: data section, summary, footer."""
+
+    def __init__(self, f: IO[bytes]) -> None:
+        self.f = f
+        self.pos = 0
+        self.crc = 0
+        self.schemas: dict[int, Schema] = {}
+        self.channels: dict[int, Channel] = {}
+        self.chunk_indexes: list[ChunkIndex] = []
+        self.attachment_indexes: list[AttachmentIndex] = []
+        self.metadata_indexes: list[MetadataIndex] = []
+        self.counts: dict[int, int] = {}
+        self.start_time: int | None = None
+        self.end_time: int | None = None
+        self.zstd = zstandard.ZstdCompressor(level=3)
+
+    def write(self, data: bytes | memoryview) -> None:
+        self.f.write(data)
+        self.crc = zlib.crc32(data, self.crc)
+        self.pos += len(data)
+
+    def record(self, rec: Any) -> int:
+        """Write one mcap record; returns its offset."""
+        b = RecordBuilder()
+        rec.write(b)
+        at = self.pos
+        self.write(b.end())
+        return at
+
+    def start(self) -> None:
+        self.write(MAGIC)
+        self.record(Header(profile="", library=f"yawq {__version__}"))
+
+    def add_schema(self, s: Schema) -> None:
+        self.schemas[s.id] = s
+        self.record(s)
+
+    def add_channel(self, c: Channel) -> None:
+        self.channels[c.id] = c
+        self.counts.setdefault(c.id, 0)
+        self.record(c)
+
+    def _times(self, first: int, last: int) -> None:
+        self.start_time = first if self.start_time is None else min(self.start_time, first)
+        self.end_time = last if self.end_time is None else max(self.end_time, last)
+
+    def add_messages(
+        self, channel: int, stamps: NDArray[np.uint64], payloads: pa.Array, seq0: int
+    ) -> None:
+        """One chunk holding one message per payload, with its message index."""
+        n = len(payloads)
+        if n == 0:
+            return
+        data = payloads.cast(pa.binary())
+        head = np.zeros(n, _MESSAGE_HEAD)
+        head["op"] = Opcode.MESSAGE
+        head["length"] = _MESSAGE_FIXED + pc.binary_length(data).to_numpy(zero_copy_only=False)
+        head["channel"] = channel
+        head["sequence"] = (np.arange(n, dtype=np.int64) + seq0) % (1 << 32)
+        head["log_time"] = stamps
+        head["publish_time"] = stamps
+        heads = pa.FixedSizeBinaryArray.from_buffers(
+            pa.binary(_MESSAGE_HEAD.itemsize), n, [None, pa.py_buffer(head)]
+        )
+        records = pc.binary_join_element_wise(heads.cast(pa.binary()), data, b"")
+        offsets = np.frombuffer(records.buffers()[1], np.int32, n + 1, records.offset * 4)
+        raw = memoryview(records.buffers()[2])[offsets[0] : offsets[-1]]
+        index = np.empty(n, _INDEX_ENTRY)
+        index["log_time"] = stamps
+        index["offset"] = offsets[:-1] - offsets[0]
+        first, last = int(stamps.min()), int(stamps.max())
+        chunk = Chunk(
+            compression="zstd",
+            data=self.zstd.compress(raw),
+            message_start_time=first,
+            message_end_time=last,
+            uncompressed_crc=zlib.crc32(raw),
+            uncompressed_size=len(raw),
+        )
+        at = self.record(chunk)
+        length = self.pos - at
+        entries = index.tobytes()
+        mi_at = self.pos
+        self.write(
+            struct.pack("<BQHI", Opcode.MESSAGE_INDEX, 2 + 4 + len(entries), channel, len(entries))
+        )
+        self.write(entries)
+        self.chunk_indexes.append(
+            ChunkIndex(
+                message_start_time=first,
+                message_end_time=last,
+                chunk_start_offset=at,
+                chunk_length=length,
+                message_index_offsets={channel: mi_at},
+                message_index_length=self.pos - mi_at,
+                compression="zstd",
+                compressed_size=len(chunk.data),
+                uncompressed_size=len(raw),
+            )
+        )
+        self.counts[channel] = self.counts.get(channel, 0) + n
+        self._times(first, last)
+
+    def copy_chunk(self, src: IO[bytes], ci: ChunkIndex) -> None:
+        """A chunk of another file and its message indexes, byte for byte."""
+        src.seek(ci.chunk_start_offset)
+        at = self.pos
+        self.write(_read_exactly(src, ci.chunk_length))
+        offsets: dict[int, int] = {}
+        if ci.message_index_offsets:
+            first = min(ci.message_index_offsets.values())
+            src.seek(first)
+            mi_at = self.pos
+            self.write(_read_exactly(src, ci.message_index_length))
+            offsets = {k: mi_at + (v - first) for k, v in ci.message_index_offsets.items()}
+        self.chunk_indexes.append(
+            ChunkIndex(
+                message_start_time=ci.message_start_time,
+                message_end_time=ci.message_end_time,
+                chunk_start_offset=at,
+                chunk_length=ci.chunk_length,
+                message_index_offsets=offsets,
+                message_index_length=ci.message_index_length if offsets else 0,
+                compression=ci.compression,
+                compressed_size=ci.compressed_size,
+                uncompressed_size=ci.uncompressed_size,
+            )
+        )
+        self._times(ci.message_start_time, ci.message_end_time)
+
+    def copy_attachment(self, src: IO[bytes], ai: AttachmentIndex) -> None:
+        """An attachment record of another file, byte for byte (in blocks)."""
+        src.seek(ai.offset)
+        at, left = self.pos, ai.length
+        while left > 0:
+            block = _read_exactly(src, min(left, 16 << 20))
+            self.write(block)
+            left -= len(block)
+        self.attachment_indexes.append(
+            AttachmentIndex(
+                offset=at,
+                length=ai.length,
+                log_time=ai.log_time,
+                create_time=ai.create_time,
+                data_size=ai.data_size,
+                name=ai.name,
+                media_type=ai.media_type,
+            )
+        )
+
+    def add_metadata(self, name: str, data: dict[str, str]) -> None:
+        at = self.record(Metadata(name=name, metadata=data))
+        self.metadata_indexes.append(MetadataIndex(offset=at, length=self.pos - at, name=name))
+
+    def finish(self, extra_counts: dict[int, int]) -> None:
+        """DataEnd, the summary section (schemas, channels, statistics, indexes,
+        offsets), the footer and the closing magic."""
+        self.record(DataEnd(data_section_crc=self.crc))
+        counts = {k: self.counts.get(k, 0) + extra_counts.get(k, 0) for k in self.channels}
+        summary_start = self.pos
+        b = RecordBuilder()
+        groups: list[SummaryOffset] = []
+
+        def group(opcode: int, records: Sequence[Any]) -> None:
+            if not records:
+                return
+            start = b.count
+            for r in records:
+                r.write(b)
+            groups.append(
+                SummaryOffset(
+                    group_opcode=opcode,
+                    group_start=summary_start + start,
+                    group_length=b.count - start,
+                )
+            )
+
+        group(Opcode.SCHEMA, list(self.schemas.values()))
+        group(Opcode.CHANNEL, list(self.channels.values()))
+        stats = Statistics(
+            message_count=sum(counts.values()),
+            schema_count=len(self.schemas),
+            channel_count=len(self.channels),
+            attachment_count=len(self.attachment_indexes),
+            metadata_count=len(self.metadata_indexes),
+            chunk_count=len(self.chunk_indexes),
+            message_start_time=self.start_time or 0,
+            message_end_time=self.end_time or 0,
+            channel_message_counts=counts,
+        )
+        group(Opcode.STATISTICS, [stats])
+        group(Opcode.CHUNK_INDEX, self.chunk_indexes)
+        group(Opcode.ATTACHMENT_INDEX, self.attachment_indexes)
+        group(Opcode.METADATA_INDEX, self.metadata_indexes)
+        offsets_start = summary_start + b.count
+        for g in groups:
+            g.write(b)
+        summary = b.end()
+        footer_head = struct.pack("<BQQQ", Opcode.FOOTER, 8 + 8 + 4, summary_start, offsets_start)
+        summary_crc = zlib.crc32(footer_head, zlib.crc32(summary))
+        self.f.write(summary)
+        self.pos += len(summary)
+        self.record(
+            Footer(
+                summary_start=summary_start,
+                summary_offset_start=offsets_start,
+                summary_crc=summary_crc,
+            )
+        )
+        self.f.write(MAGIC)
+
+
+def _json_schema(sid: int, name: str, text: str) -> Schema:
+    return Schema(id=sid, name=name, encoding="jsonschema", data=text.encode())
+
+
+def _json_channel(cid: int, topic: str, sid: int) -> Channel:
+    return Channel(id=cid, topic=topic, message_encoding="json", schema_id=sid, metadata={})
+
+
+def _read_exactly(src: IO[bytes], n: int) -> bytes:
+    data = src.read(n)
+    if len(data) != n:
+        raise McapError("unexpected end of file")
+    return data
+
+
+# -- what yawq analyse calls -----------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class McapInput:
+    """The input MCAP whose records are copied, with its index read."""
+
+    path: str
+    summary: McapSummary
+
+
+def open_input(path: str) -> McapInput:
+    """Read the index of an MCAP input to copy; an InputError when it has none usable."""
+    try:
+        with open(path, "rb") as f:
+            summary = SeekingReader(f, validate_crcs=False).get_summary()
+    except (OSError, McapError, ValueError, struct.error, KeyError) as exc:
+        raise InputError(
+            f"--mcap-copy-input: cannot read the file's index ({type(exc).__name__}: {exc})", path
+        ) from None
+    if summary is None or (not summary.chunk_indexes and _message_count(summary) > 0):
+        raise InputError(
+            "--mcap-copy-input needs an indexed, chunked MCAP (this one has no usable summary "
+            "or chunk index, e.g. it is truncated); copy without it, or re-index the file "
+            "(mcap recover)",
+            path,
+        )
+    clash = sorted({c.topic for c in summary.channels.values() if c.topic.startswith("/yawq/")})
+    if clash:
+        raise InputError(
+            f"--mcap-copy-input: the input already has yawq topics ({', '.join(clash)}): "
+            "is it an annotated MCAP? Analyse the original log",
+            path,
+        )
+    return McapInput(path, summary)
+
+
+def _message_count(summary: McapSummary) -> int:
+    return 0 if summary.statistics is None else summary.statistics.message_count
+
+
+def write_annotated_mcap(
+    path: Path,
+    table: pa.Table,
+    summary_json: dict[str, Any],
+    clock: Clock,
+    copy: McapInput | None = None,
+    meta: dict[str, str] | None = None,
+) -> None:
+    """Write ``path``: ``/yawq/verdict`` (one message per row of the annotated
+    ``table``), ``/yawq/summary`` (``summary_json`` once, at the first sample's
+    stamp), and with ``copy`` the input's records; ``meta`` goes into the
+    ``yawq.output`` metadata record."""
+    fields = verdict_fields(table)
+    time = table.column("time").to_numpy()
+    stamps = clock.stamps(time)
+    with open(path, "wb") as f:
+        out = _Assembler(f)
+        out.start()
+        extra_counts: dict[int, int] = {}
+        src: IO[bytes] | None = None
+        try:
+            if copy is not None:
+                src = open(copy.path, "rb")  # noqa: SIM115 - closed in finally
+                for s in copy.summary.schemas.values():
+                    out.add_schema(s)
+                for c in copy.summary.channels.values():
+                    out.add_channel(c)
+                stats = copy.summary.statistics
+                extra_counts = dict(stats.channel_message_counts) if stats is not None else {}
+            sid = max(out.schemas, default=0) + 1
+            cid = max(out.channels, default=0) + 1
+            vschema = json.dumps(verdict_schema(table, fields), ensure_ascii=False)
+            out.add_schema(_json_schema(sid, VERDICT_SCHEMA_NAME, vschema))
+            sschema = json.dumps(schema_of(summary_json), ensure_ascii=False)
+            out.add_schema(_json_schema(sid + 1, SUMMARY_SCHEMA_NAME, sschema))
+            out.add_channel(_json_channel(cid, VERDICT_TOPIC, sid))
+            out.add_channel(_json_channel(cid + 1, SUMMARY_TOPIC, sid + 1))
+            first = stamps[:1] if len(stamps) else np.zeros(1, np.uint64)
+            out.add_messages(cid + 1, first, pa.array([json_text(summary_json)]), 0)
+            for lo in range(0, table.num_rows, MESSAGES_PER_CHUNK):
+                part = table.slice(lo, MESSAGES_PER_CHUNK)
+                out.add_messages(
+                    cid, stamps[lo : lo + part.num_rows], verdict_payloads(part, fields), lo
+                )
+            if copy is not None and src is not None:
+                for ci in sorted(copy.summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
+                    out.copy_chunk(src, ci)
+                for ai in copy.summary.attachment_indexes:
+                    out.copy_attachment(src, ai)
+                _copy_metadata(src, copy.summary, out)
+            out.add_metadata(
+                METADATA_NAME,
+                {
+                    "yawq_version": __version__,
+                    "clock": clock.kind,
+                    "time_origin_ns": str(clock.origin_ns),
+                    "verdict_fields": json.dumps([f.key for f in fields]),
+                    "copied_input": "" if copy is None else copy.path,
+                    **(meta or {}),
+                },
+            )
+            out.finish(extra_counts)
+        except (McapError, struct.error) as exc:
+            where = copy.path if copy is not None else path
+            raise InputError(f"--mcap-copy-input: cannot copy the input ({exc})", where) from None
+        finally:
+            if src is not None:
+                src.close()
+
+
+def _copy_metadata(src: IO[bytes], summary: McapSummary, out: _Assembler) -> None:
+    """The input's metadata records (their name and key-value pairs)."""
+    for mi in summary.metadata_indexes:
+        src.seek(mi.offset)
+        raw = _read_exactly(src, mi.length)
+        if raw[0] != Opcode.METADATA:
+            continue
+        rec = Metadata.read(ReadDataStream(io.BytesIO(raw[9:])))
+        out.add_metadata(rec.name, dict(rec.metadata))
+
+
+def mcap_writer(
+    table: pa.Table,
+    summary_json: dict[str, Any],
+    clock: Clock,
+    copy: McapInput | None = None,
+    meta: dict[str, str] | None = None,
+) -> Callable[[Path], None]:
+    """A writer for :func:`yawq.outputs.atomic.atomic_outputs` (``writer(tmp_path)``)."""
+
+    def write(p: Path) -> None:
+        write_annotated_mcap(p, table, summary_json, clock, copy, meta)
+
+    return write
+
+
+def result_mcap_writer(
+    result: Result, summary_json: dict[str, Any], copy_from: str | None = None
+) -> Callable[[Path], None]:
+    """The ``<stem>.yawq.mcap`` writer of one analysis: the annotated table's verdict
+    columns on the log's clock, the summary, and with ``copy_from`` (an MCAP input)
+    its records. The input's index is read now, so that a problem with it is an
+    error before anything is written. The ``yawq.output`` metadata records the
+    source and the SHA-256 of the summary JSON file written beside it."""
+    data = summary_json_text(summary_json).encode("utf-8")
+    sha = hashlib.sha256(data).hexdigest()
+    table = annotated_table(result, sha)
+    sig = result.signals
+    clock = log_clock(sig.time_origin, sig.provenance)
+    copy = None if copy_from is None else open_input(copy_from)
+    meta = {"source": sig.source, "summary_sha256": sha}
+    return mcap_writer(table, summary_json, clock, copy, meta)
