@@ -431,6 +431,124 @@ def _progress(reports: Any, total: int, quiet: bool) -> Any:
             yield rep
 
 
+# -- compare -----------------------------------------------------------------------------
+
+
+@app.command(context_settings={"ignore_unknown_options": True})
+def compare(
+    inputs: Annotated[
+        list[str],
+        typer.Argument(
+            help="A B (two logs or .summary.json files), or A... --vs B... (two sets of runs; "
+            "folders and globs too).",
+            metavar="A B | A... --vs B...",
+        ),
+    ],
+    vehicle: Annotated[
+        str | None,
+        typer.Option("--vehicle", "-V", help="Vehicle TOML for the logs (else embedded)."),
+    ] = None,
+    map_file: Annotated[str | None, typer.Option("--map", help="Channel map TOML.")] = None,
+    vs_vehicle: Annotated[
+        str | None,
+        typer.Option("--vs-vehicle", help="Vehicle TOML for B's logs (default: --vehicle)."),
+    ] = None,
+    vs_map: Annotated[
+        str | None, typer.Option("--vs-map", help="Channel map for B's logs (default: --map).")
+    ] = None,
+    json_out: Annotated[bool, typer.Option("--json", help="Print the comparison as JSON.")] = False,
+    max_over_increase: Annotated[
+        float | None,
+        typer.Option(help="Limit on B − A over-steer time [s] (per run for sets): exit 1 beyond."),
+    ] = None,
+    max_over_share_increase: Annotated[
+        float | None,
+        typer.Option(
+            help="Limit on B − A over-steer share of defined time [-1..1]: exit 1 beyond."
+        ),
+    ] = None,
+    fmt: Annotated[LogFormat | None, typer.Option("--format", help="Log format.")] = None,
+    epsilon: Annotated[
+        float | None, typer.Option(help="Neutral margin ε [-] (default 0.05).")
+    ] = None,
+    min_speed: Annotated[float | None, typer.Option(help="Minimum forward speed [m/s].")] = None,
+    min_slip: Annotated[float | None, typer.Option(help="Minimum |α_f + α_r| [rad].")] = None,
+    min_moment: Annotated[
+        float | None, typer.Option(help="Minimum |a·F_yf + b·F_yr| [N m].")
+    ] = None,
+    exact_kinematics: Annotated[
+        bool | None, typer.Option("--exact-kinematics/--small-angle", help="Slip angles with atan.")
+    ] = None,
+    forces: Annotated[Forces | None, typer.Option(help="Axle force source.")] = None,
+    convention: Annotated[
+        Convention | None, typer.Option(help="The logs' sign convention.")
+    ] = None,
+    lowpass_hz: Annotated[
+        float | None, typer.Option("--lowpass-hz", help="Low-pass of the inputs [Hz]; 0 off.")
+    ] = None,
+    min_segment: Annotated[
+        float | None, typer.Option("--min-segment", help="Merge shorter state runs [s].")
+    ] = None,
+    hysteresis: Annotated[float | None, typer.Option(help="Hysteresis on the margin [-].")] = None,
+    derivative_window: Annotated[
+        float | None, typer.Option("--derivative-window", help="Window for yaw acceleration [s].")
+    ] = None,
+    uncertain_k: Annotated[
+        float | None, typer.Option("--uncertain-k", help="Verdicts within k sigma are undefined.")
+    ] = None,
+    max_gap: Annotated[
+        float | None, typer.Option("--max-gap", help="Longer steps are gaps [s].")
+    ] = None,
+    sort_time: Annotated[bool, typer.Option("--sort-time", help="Sort unordered stamps.")] = False,
+    salvage: Annotated[bool, typer.Option("--salvage", help="MCAP: skip damaged chunks.")] = False,
+    jobs: Annotated[int, typer.Option("--jobs", "-j", help="Parallel processes for the logs.")] = 1,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No warnings on stderr.")] = False,
+) -> None:
+    """Compare two logs (or sets of runs) of one manoeuvre: time and share per state,
+    the difference, the longest over-steer episode, a verdict line.
+
+    Logs are analysed with the options of yawq analyse; .summary.json files (and
+    yawq analyse --json lines) are used as they are. Exit code 0: B within the limits,
+    1: B worse than A beyond a limit, 2: a usage or input error.
+    """
+    from .batch import RunConfig
+    from .compare import CompareLimits, compare_inputs, comparison_json, comparison_markdown
+
+    with _errors():
+        config = RunConfig(
+            vehicle_file=vehicle, map_file=map_file,
+            options={
+                "epsilon": epsilon, "min_speed": min_speed, "min_slip": min_slip,
+                "min_moment": min_moment, "exact_kinematics": exact_kinematics,
+                "forces": _value(forces), "convention": _value(convention),
+                "lowpass_hz": lowpass_hz, "min_segment_s": min_segment, "hysteresis": hysteresis,
+                "derivative_window_s": derivative_window, "max_gap_s": max_gap,
+                "uncertain_k": uncertain_k, "classic": False,
+            },
+            fmt=_value(fmt), sort_time=sort_time, salvage=salvage, write=False, debug=_debug,
+        )  # fmt: skip
+        limits = CompareLimits(max_over_increase, max_over_share_increase)
+        warn = None if quiet else lambda w: _err(f"yawq: warning: {w}")
+        comp, errors = compare_inputs(inputs, config, limits, vs_vehicle, vs_map, jobs, warn)
+        for e in errors:
+            _err(f"yawq: error: {e}")
+        if comp is None:
+            raise typer.Exit(2)
+        if not quiet:
+            for w in comp.warnings:
+                _err(f"yawq: warning: {display_text(w)}")
+        if json_out:
+            import json
+
+            typer.echo(json.dumps(comparison_json(comp), ensure_ascii=False, allow_nan=False))
+        else:
+            typer.echo(comparison_markdown(comp), nl=False)
+        for c in comp.checks:
+            if not c.passed:
+                _err(f"yawq: FAIL {display_text(c.message)}")
+    raise typer.Exit(1 if comp.passed is False else 0)
+
+
 # -- inspect -----------------------------------------------------------------------------
 
 
