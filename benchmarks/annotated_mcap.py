@@ -8,7 +8,8 @@ One analysis of N samples (the Table 1 under-steer vehicle on a 0.5 Hz sine at
 1 kHz) is written both ways from the same Result: ``<stem>.yawq.parquet``
 (:func:`yawq.outputs.annotated.write_parquet` of the annotated table) and
 ``<stem>.yawq.mcap`` (:func:`yawq.outputs.mcap_out.result_mcap_writer`: the
-annotated table, the JSON text of every sample, zstd chunks and indexes). Also
+annotated table, the JSON text of every sample, zstd chunks and indexes, built by
+``mcap_out.THREADS`` threads). Wall and CPU times are reported. Also
 timed, for scale: the ``mcap`` library's own ``Writer.add_message`` loop over
 the same payloads (no formatting). Prints seconds, MB and the ratios.
 """
@@ -28,14 +29,16 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
 
-def best(fn: Callable[[], Any], repeat: int) -> float:
-    """Best wall time of ``repeat`` calls [s]."""
-    times = []
+def best(fn: Callable[[], Any], repeat: int) -> tuple[float, float]:
+    """Best wall time and best CPU time (all threads) of ``repeat`` calls [s]: on a
+    shared machine the CPU time says more about the cost than the wall time."""
+    walls, cpus = [], []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+        walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    return min(walls), min(cpus)
 
 
 def library_writer_loop(payloads: list[bytes], stamps: list[int], path: Path) -> None:
@@ -66,18 +69,20 @@ def run(rows: int, repeat: int, workdir: Path) -> dict[str, Any]:
     result = analyse(sig, v)
     obj = summary_json(summarise(result))
     pq_path, mcap_path, lib_path = (workdir / n for n in ("a.parquet", "a.mcap", "lib.mcap"))
-    t_parquet = best(lambda: write_parquet(annotated_table(result), pq_path), repeat)
-    t_mcap = best(lambda: mcap_out.result_mcap_writer(result, obj)(mcap_path), repeat)
+    t_parquet, c_parquet = best(lambda: write_parquet(annotated_table(result), pq_path), repeat)
+    t_mcap, c_mcap = best(lambda: mcap_out.result_mcap_writer(result, obj)(mcap_path), repeat)
     table = annotated_table(result)
     payloads = mcap_out.verdict_payloads(table, mcap_out.verdict_fields(table))
     stamps = mcap_out.log_clock(sig.time_origin, sig.provenance).stamps(sig.time).tolist()
     data = [s.encode() for s in payloads.to_pylist()]
-    t_lib = best(lambda: library_writer_loop(data, stamps, lib_path), 1)
+    t_lib, _ = best(lambda: library_writer_loop(data, stamps, lib_path), 1)
     return {
         "rows": len(sig),
         "parquet_s": t_parquet,
+        "parquet_cpu_s": c_parquet,
         "parquet_mb": pq_path.stat().st_size / 1e6,
         "mcap_s": t_mcap,
+        "mcap_cpu_s": c_mcap,
         "mcap_mb": mcap_path.stat().st_size / 1e6,
         "mcap_over_parquet": t_mcap / t_parquet,
         "library_add_message_loop_s": t_lib,
@@ -93,10 +98,11 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as d:
         r = run(args.rows, args.repeat, Path(d))
     print(
-        f"{r['rows']} samples: annotated Parquet {r['parquet_s']:.3f} s ({r['parquet_mb']:.1f} MB), "
-        f"annotated MCAP {r['mcap_s']:.3f} s ({r['mcap_mb']:.1f} MB): "
-        f"{r['mcap_over_parquet']:.2f}x the Parquet; the mcap library's add_message loop "
-        f"over the same payloads alone: {r['library_add_message_loop_s']:.3f} s"
+        f"{r['rows']} samples: annotated Parquet {r['parquet_s']:.3f} s "
+        f"(CPU {r['parquet_cpu_s']:.3f} s, {r['parquet_mb']:.1f} MB), annotated MCAP "
+        f"{r['mcap_s']:.3f} s (CPU {r['mcap_cpu_s']:.3f} s, {r['mcap_mb']:.1f} MB): "
+        f"{r['mcap_over_parquet']:.2f}x the Parquet's time; the mcap library's add_message "
+        f"loop over the same payloads alone: {r['library_add_message_loop_s']:.3f} s"
     )
     if args.json:
         Path(args.json).write_text(json.dumps(r, indent=2) + "\n")

@@ -513,16 +513,14 @@ def comparison_markdown(c: Comparison) -> str:
         "|---|---|---|---|---|---|---|",
     ]
     for st in STATES:
-        fa, fb = (c.a.fraction(st), c.b.fraction(st)) if st in CALLED else (None, None)
-        share = (
-            f"{_pct(fa)} | {_pct(fb)} | {_points(c.difference_share(st))}"
-            if st in CALLED
-            else " | | "
-        )
-        lines.append(
-            f"| {st} | {c.a.per_run_s(st):.3f} s | {c.b.per_run_s(st):.3f} s "
-            f"| {c.difference_s(st):+.3f} s | {share} |"
-        )
+        cells = [st, f"{c.a.per_run_s(st):.3f} s", f"{c.b.per_run_s(st):.3f} s",
+                 f"{c.difference_s(st):+.3f} s"]  # fmt: skip
+        if st in CALLED:
+            cells += [_pct(c.a.fraction(st)), _pct(c.b.fraction(st))]
+            cells.append(_points(c.difference_share(st)))
+        else:
+            cells += ["", "", ""]
+        lines.append("| " + " | ".join(cells) + " |")
     several = c.a.runs > 1 or c.b.runs > 1
     lines += [
         "",

@@ -26,9 +26,12 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import os
 import struct
 import zlib
-from collections.abc import Callable, Sequence
+from collections import deque
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
@@ -73,6 +76,8 @@ SUMMARY_SCHEMA_NAME = "yawq.Summary"
 METADATA_NAME = "yawq.output"
 #: verdict messages per chunk (about 0.8 MB of JSON before compression)
 MESSAGES_PER_CHUNK = 4096
+#: threads that build chunks (format, join, compress) while the file is written
+THREADS = min(4, os.cpu_count() or 1)
 
 MAGIC = b"\x89MCAP0\r\n"
 #: a Message record's fixed part: opcode, record length, channel id, sequence,
@@ -277,6 +282,55 @@ def log_clock(time_origin_s: float, provenance: dict[str, Any]) -> Clock:
 # -- the file -----------------------------------------------------------------------------
 
 
+@dataclass(frozen=True)
+class BuiltChunk:
+    """A compressed Chunk record of one channel's messages and its MessageIndex record."""
+
+    channel: int
+    messages: int
+    chunk: Chunk
+    message_index: bytes
+
+
+def build_chunk(
+    channel: int, stamps: NDArray[np.uint64], payloads: pa.Array, seq0: int
+) -> BuiltChunk:
+    """One chunk holding one message per payload (stamps: log time = publish time,
+    sequence numbers from ``seq0``), zstd-compressed, with its message index. Pure:
+    chunks are built in parallel threads (Arrow, numpy, zlib and zstd release the GIL)."""
+    n = len(payloads)
+    data = payloads.cast(pa.binary())
+    head = np.zeros(n, _MESSAGE_HEAD)
+    head["op"] = Opcode.MESSAGE
+    head["length"] = _MESSAGE_FIXED + pc.binary_length(data).to_numpy(zero_copy_only=False)
+    head["channel"] = channel
+    head["sequence"] = (np.arange(n, dtype=np.int64) + seq0) % (1 << 32)
+    head["log_time"] = stamps
+    head["publish_time"] = stamps
+    heads = pa.FixedSizeBinaryArray.from_buffers(
+        pa.binary(_MESSAGE_HEAD.itemsize), n, [None, pa.py_buffer(head)]
+    )
+    records = pc.binary_join_element_wise(heads.cast(pa.binary()), data, b"")
+    offsets = np.frombuffer(records.buffers()[1], np.int32, n + 1, records.offset * 4)
+    raw = memoryview(records.buffers()[2])[offsets[0] : offsets[-1]]
+    index = np.empty(n, _INDEX_ENTRY)
+    index["log_time"] = stamps
+    index["offset"] = offsets[:-1] - offsets[0]
+    entries = index.tobytes()
+    chunk = Chunk(
+        compression="zstd",
+        data=zstandard.ZstdCompressor(level=3).compress(raw),
+        message_start_time=int(stamps.min()),
+        message_end_time=int(stamps.max()),
+        uncompressed_crc=zlib.crc32(raw),
+        uncompressed_size=len(raw),
+    )
+    head_mi = struct.pack(
+        "<BQHI", Opcode.MESSAGE_INDEX, 2 + 4 + len(entries), channel, len(entries)
+    )
+    return BuiltChunk(channel, n, chunk, head_mi + entries)
+
+
 class _Assembler:
     """An MCAP file written record by record: data section, summary, footer."""
 
@@ -292,7 +346,6 @@ class _Assembler:
         self.counts: dict[int, int] = {}
         self.start_time: int | None = None
         self.end_time: int | None = None
-        self.zstd = zstandard.ZstdCompressor(level=3)
 
     def write(self, data: bytes | memoryview) -> None:
         self.f.write(data)
@@ -324,62 +377,27 @@ class _Assembler:
         self.start_time = first if self.start_time is None else min(self.start_time, first)
         self.end_time = last if self.end_time is None else max(self.end_time, last)
 
-    def add_messages(
-        self, channel: int, stamps: NDArray[np.uint64], payloads: pa.Array, seq0: int
-    ) -> None:
-        """One chunk holding one message per payload, with its message index."""
-        n = len(payloads)
-        if n == 0:
-            return
-        data = payloads.cast(pa.binary())
-        head = np.zeros(n, _MESSAGE_HEAD)
-        head["op"] = Opcode.MESSAGE
-        head["length"] = _MESSAGE_FIXED + pc.binary_length(data).to_numpy(zero_copy_only=False)
-        head["channel"] = channel
-        head["sequence"] = (np.arange(n, dtype=np.int64) + seq0) % (1 << 32)
-        head["log_time"] = stamps
-        head["publish_time"] = stamps
-        heads = pa.FixedSizeBinaryArray.from_buffers(
-            pa.binary(_MESSAGE_HEAD.itemsize), n, [None, pa.py_buffer(head)]
-        )
-        records = pc.binary_join_element_wise(heads.cast(pa.binary()), data, b"")
-        offsets = np.frombuffer(records.buffers()[1], np.int32, n + 1, records.offset * 4)
-        raw = memoryview(records.buffers()[2])[offsets[0] : offsets[-1]]
-        index = np.empty(n, _INDEX_ENTRY)
-        index["log_time"] = stamps
-        index["offset"] = offsets[:-1] - offsets[0]
-        first, last = int(stamps.min()), int(stamps.max())
-        chunk = Chunk(
-            compression="zstd",
-            data=self.zstd.compress(raw),
-            message_start_time=first,
-            message_end_time=last,
-            uncompressed_crc=zlib.crc32(raw),
-            uncompressed_size=len(raw),
-        )
-        at = self.record(chunk)
+    def add_chunk(self, built: BuiltChunk) -> None:
+        """Write a chunk made by :func:`build_chunk`, its message index, and index it."""
+        at = self.record(built.chunk)
         length = self.pos - at
-        entries = index.tobytes()
         mi_at = self.pos
-        self.write(
-            struct.pack("<BQHI", Opcode.MESSAGE_INDEX, 2 + 4 + len(entries), channel, len(entries))
-        )
-        self.write(entries)
+        self.write(built.message_index)
         self.chunk_indexes.append(
             ChunkIndex(
-                message_start_time=first,
-                message_end_time=last,
+                message_start_time=built.chunk.message_start_time,
+                message_end_time=built.chunk.message_end_time,
                 chunk_start_offset=at,
                 chunk_length=length,
-                message_index_offsets={channel: mi_at},
+                message_index_offsets={built.channel: mi_at},
                 message_index_length=self.pos - mi_at,
-                compression="zstd",
-                compressed_size=len(chunk.data),
-                uncompressed_size=len(raw),
+                compression=built.chunk.compression,
+                compressed_size=len(built.chunk.data),
+                uncompressed_size=built.chunk.uncompressed_size,
             )
         )
-        self.counts[channel] = self.counts.get(channel, 0) + n
-        self._times(first, last)
+        self.counts[built.channel] = self.counts.get(built.channel, 0) + built.messages
+        self._times(built.chunk.message_start_time, built.chunk.message_end_time)
 
     def copy_chunk(self, src: IO[bytes], ci: ChunkIndex) -> None:
         """A chunk of another file and its message indexes, byte for byte."""
@@ -498,6 +516,22 @@ def _json_channel(cid: int, topic: str, sid: int) -> Channel:
     return Channel(id=cid, topic=topic, message_encoding="json", schema_id=sid, metadata={})
 
 
+def _in_order(fn: Callable[[int], BuiltChunk], starts: range) -> Iterator[BuiltChunk]:
+    """``fn`` of each start, computed by :data:`THREADS` threads a few ahead, in order
+    (memory stays bounded: at most ``2 * THREADS`` chunks in flight)."""
+    if THREADS <= 1 or len(starts) <= 1:
+        yield from map(fn, starts)
+        return
+    with ThreadPoolExecutor(max_workers=THREADS) as pool:
+        pending: deque[Future[BuiltChunk]] = deque()
+        for lo in starts:
+            pending.append(pool.submit(fn, lo))
+            if len(pending) >= 2 * THREADS:
+                yield pending.popleft().result()
+        while pending:
+            yield pending.popleft().result()
+
+
 def _read_exactly(src: IO[bytes], n: int) -> bytes:
     data = src.read(n)
     if len(data) != n:
@@ -584,12 +618,15 @@ def write_annotated_mcap(
             out.add_channel(_json_channel(cid, VERDICT_TOPIC, sid))
             out.add_channel(_json_channel(cid + 1, SUMMARY_TOPIC, sid + 1))
             first = stamps[:1] if len(stamps) else np.zeros(1, np.uint64)
-            out.add_messages(cid + 1, first, pa.array([json_text(summary_json)]), 0)
-            for lo in range(0, table.num_rows, MESSAGES_PER_CHUNK):
+            out.add_chunk(build_chunk(cid + 1, first, pa.array([json_text(summary_json)]), 0))
+
+            def verdict_chunk(lo: int) -> BuiltChunk:
                 part = table.slice(lo, MESSAGES_PER_CHUNK)
-                out.add_messages(
-                    cid, stamps[lo : lo + part.num_rows], verdict_payloads(part, fields), lo
-                )
+                payloads = verdict_payloads(part, fields)
+                return build_chunk(cid, stamps[lo : lo + part.num_rows], payloads, lo)
+
+            for built in _in_order(verdict_chunk, range(0, table.num_rows, MESSAGES_PER_CHUNK)):
+                out.add_chunk(built)
             if copy is not None and src is not None:
                 for ci in sorted(copy.summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
                     out.copy_chunk(src, ci)
