@@ -342,3 +342,25 @@ def test_comparison_json_keys(logs) -> None:
     assert got["limits"] == {"max_over_increase": 1.0}
     assert got["checks"][0]["name"] == "max_over_increase" and got["passed"] is False
     json.dumps(got, allow_nan=False)
+
+
+def test_readme_section_shows_real_output(tmp_path: Path) -> None:
+    import shutil
+
+    from .readme_run import matches, shown
+    from .readme_run import run as shell
+
+    shutil.copytree(
+        Path(__file__).resolve().parent.parent / "sample_logs", tmp_path / "sample_logs"
+    )
+    for command in (
+        "yawq compare sample_logs/table1_under_sine.parquet sample_logs/table1_over_sine.parquet "
+        "--max-over-increase 0.5",
+        "yawq analyse sample_logs/table2_under_izz*.parquet --out base/ -q > /dev/null",
+        "yawq analyse sample_logs/table3_over_izz*.parquet --json --no-write -q > cand.jsonl",
+        "yawq compare 'base/*.summary.json' --vs cand.jsonl --json -q | jq -r .verdict",
+    ):
+        got, code = shell(command, tmp_path)
+        want, want_code = shown(command)
+        assert matches(got.splitlines(), want), got
+        assert code == (0 if want_code is None else want_code)

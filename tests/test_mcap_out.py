@@ -468,3 +468,25 @@ def test_benchmark_smoke(tmp_path: Path) -> None:
     assert bench.main(["--rows", "2000", "--repeat", "1", "--json", str(out)]) == 0
     r = json.loads(out.read_text())
     assert r["rows"] == 2000 and r["mcap_s"] > 0 and r["parquet_s"] > 0
+
+
+def test_readme_section_shows_real_output(tmp_path: Path) -> None:
+    import shutil
+
+    from .readme_run import matches, shown
+    from .readme_run import run as shell
+
+    shutil.copytree(SAMPLES, tmp_path / "sample_logs")
+    for command in (
+        "yawq analyse sample_logs/table1_over.mcap --format-out parquet --format-out mcap "
+        "--mcap-copy-input --out results/ > /dev/null",
+        "yawq inspect results/table1_over.yawq.mcap",
+    ):
+        got, code = shell(command, tmp_path)
+        want, _ = shown(command)
+        assert code == 0 and matches(got.splitlines(), want), got
+    with (tmp_path / "results" / "table1_over.yawq.mcap").open("rb") as f:
+        msgs = [m for _, _, m in make_reader(f).iter_messages(topics=[mcap_out.VERDICT_TOPIC])]
+    m = msgs[150]
+    readme = (SAMPLES.parent / "README.md").read_text("utf-8")
+    assert f"`{m.data.decode()}`" in readme and f"(above: {m.log_time})" in readme
