@@ -490,3 +490,48 @@ def test_readme_section_shows_real_output(tmp_path: Path) -> None:
     m = msgs[150]
     readme = (SAMPLES.parent / "README.md").read_text("utf-8")
     assert f"`{m.data.decode()}`" in readme and f"(above: {m.log_time})" in readme
+
+
+def test_copy_input_without_statistics_counts_from_message_indexes(tmp_path: Path) -> None:
+    """An input written without a statistics record, with an attachment (a video, say):
+    the counts come from its message indexes, the attachment is copied."""
+    from mcap.writer import Writer
+
+    src = tmp_path / "nostats.mcap"
+    orig = read_back(SAMPLES / "table1_over.mcap")
+    with (SAMPLES / "table1_over.mcap").open("rb") as f, src.open("wb") as out:
+        r = make_reader(f)
+        w = Writer(out, use_statistics=False, chunk_size=4096)
+        w.start()
+        summary = r.get_summary()
+        assert summary is not None
+        sids = {
+            s.id: w.register_schema(s.name, s.encoding, s.data) for s in summary.schemas.values()
+        }
+        cids = {
+            c.id: w.register_channel(c.topic, c.message_encoding, sids[c.schema_id])
+            for c in summary.channels.values()
+        }
+        for _, ch, m in r.iter_messages(log_time_order=False):
+            w.add_message(cids[ch.id], m.log_time, m.data, m.publish_time, m.sequence)
+        w.add_attachment(1, 2, "front.mp4", "video/mp4", b"\x00\x01video" * 1000)
+        for meta in r.iter_metadata():
+            w.add_metadata(meta.name, meta.metadata)
+        w.finish()
+    out = tmp_path / "out"
+    res = run("analyse", src, "-o", out, "--format-out", "mcap", "--mcap-copy-input")
+    assert res.exit_code == 0, res.output
+    p = out / "nostats.yawq.mcap"
+    back = read_back(p)
+    counts = back["summary"].statistics.channel_message_counts
+    by_topic = {c.topic: c.id for c in back["summary"].channels.values()}
+    for topic, msgs in orig["messages"].items():
+        assert counts[by_topic[topic]] == len(msgs) == len(back["messages"][topic])
+    with p.open("rb") as f:
+        (att,) = list(make_reader(f).iter_attachments())
+    assert (att.name, att.media_type, att.data) == (
+        "front.mp4",
+        "video/mp4",
+        b"\x00\x01video" * 1000,
+    )
+    assert (att.log_time, att.create_time) == (2, 1)

@@ -411,8 +411,9 @@ def _warnings(a: Sequence[Summary], b: Sequence[Summary], sa: Side, sb: Side) ->
         out.append("A and B use different vehicle data (expected if the setups differ in it)")
     da, db = sa.duration_s / sa.runs, sb.duration_s / sb.runs
     if min(da, db) > 0 and max(da, db) / min(da, db) > DURATION_RATIO_WARNING:
+        per_run = " per run" if sa.runs + sb.runs > 2 else ""
         out.append(
-            f"the logs differ in length (A {da:.3f} s, B {db:.3f} s{' per run' if sa.runs + sb.runs > 2 else ''}): "
+            f"the logs differ in length (A {da:.3f} s, B {db:.3f} s{per_run}): "
             "are they the same manoeuvre?"
         )
     spread = _spread_note(sa, sb)

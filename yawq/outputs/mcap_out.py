@@ -344,6 +344,9 @@ class _Assembler:
         self.attachment_indexes: list[AttachmentIndex] = []
         self.metadata_indexes: list[MetadataIndex] = []
         self.counts: dict[int, int] = {}
+        #: messages per channel of copied chunks, from their message indexes
+        self.indexed_counts: dict[int, int] = {}
+        self.unindexed_chunks = 0  # copied chunks without message indexes
         self.start_time: int | None = None
         self.end_time: int | None = None
 
@@ -409,8 +412,13 @@ class _Assembler:
             first = min(ci.message_index_offsets.values())
             src.seek(first)
             mi_at = self.pos
-            self.write(_read_exactly(src, ci.message_index_length))
+            region = _read_exactly(src, ci.message_index_length)
+            self.write(region)
             offsets = {k: mi_at + (v - first) for k, v in ci.message_index_offsets.items()}
+            for cid, n in _index_counts(region).items():
+                self.indexed_counts[cid] = self.indexed_counts.get(cid, 0) + n
+        else:
+            self.unindexed_chunks += 1
         self.chunk_indexes.append(
             ChunkIndex(
                 message_start_time=ci.message_start_time,
@@ -532,6 +540,17 @@ def _in_order(fn: Callable[[int], BuiltChunk], starts: range) -> Iterator[BuiltC
             yield pending.popleft().result()
 
 
+def _index_counts(region: bytes) -> dict[int, int]:
+    """Messages per channel in a run of MessageIndex records (16 bytes per entry)."""
+    counts: dict[int, int] = {}
+    at = 0
+    while at + 15 <= len(region) and region[at] == Opcode.MESSAGE_INDEX:
+        length, channel, entries = struct.unpack_from("<QHI", region, at + 1)
+        counts[channel] = counts.get(channel, 0) + entries // 16
+        at += 9 + length
+    return counts
+
+
 def _read_exactly(src: IO[bytes], n: int) -> bytes:
     data = src.read(n)
     if len(data) != n:
@@ -607,8 +626,6 @@ def write_annotated_mcap(
                     out.add_schema(s)
                 for c in copy.summary.channels.values():
                     out.add_channel(c)
-                stats = copy.summary.statistics
-                extra_counts = dict(stats.channel_message_counts) if stats is not None else {}
             sid = max(out.schemas, default=0) + 1
             cid = max(out.channels, default=0) + 1
             vschema = json.dumps(verdict_schema(table, fields), ensure_ascii=False)
@@ -633,6 +650,7 @@ def write_annotated_mcap(
                 for ai in copy.summary.attachment_indexes:
                     out.copy_attachment(src, ai)
                 _copy_metadata(src, copy.summary, out)
+                extra_counts = _copied_counts(copy, out)
             out.add_metadata(
                 METADATA_NAME,
                 {
@@ -651,6 +669,20 @@ def write_annotated_mcap(
         finally:
             if src is not None:
                 src.close()
+
+
+def _copied_counts(copy: McapInput, out: _Assembler) -> dict[int, int]:
+    """Messages per copied channel: the input's statistics, else its message indexes."""
+    stats = copy.summary.statistics
+    if stats is not None:
+        return dict(stats.channel_message_counts)
+    if out.unindexed_chunks:
+        raise InputError(
+            "--mcap-copy-input: the input has neither statistics nor message indexes for "
+            f"{out.unindexed_chunks} chunk(s), so its message counts are unknown",
+            copy.path,
+        )
+    return dict(out.indexed_counts)
 
 
 def _copy_metadata(src: IO[bytes], summary: McapSummary, out: _Assembler) -> None:
