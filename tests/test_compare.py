@@ -364,3 +364,33 @@ def test_readme_section_shows_real_output(tmp_path: Path) -> None:
         want, want_code = shown(command)
         assert matches(got.splitlines(), want), got
         assert code == (0 if want_code is None else want_code)
+
+
+def test_events_of_two_drives_compared_side_by_side(tmp_path: Path) -> None:
+    """The same random corners driven by an under- and an over-steering car: every
+    corner is matched by time and B over-steers more in each matched pair."""
+    from yawq.samples import table1_vehicle
+    from yawq.sim import random_drive
+
+    paths = []
+    for kind in ("under", "over"):
+        v = table1_vehicle(kind)
+        d = random_drive(v, steer="corners", seed=5, duration=40.0)
+        p = tmp_path / f"{kind}.parquet"
+        write_log(d.truth, p, v.to_dict())
+        paths.append(p)
+    res = run("compare", *paths, "--json")
+    assert res.exit_code == 0, res.output
+    got = json.loads(res.stdout)
+    a, b = summary_of(paths[0]), summary_of(paths[1])
+    assert a.events and b.events
+    rows = got["events"]
+    matched = [r for r in rows if r["matched_by"] == "time"]
+    assert len(matched) >= min(len(a.events), len(b.events)) - 1
+    for r in matched:
+        ea, eb = a.events[r["a"]["index"]], b.events[r["b"]["index"]]
+        assert r["a"]["over_s"] == ea.totals_s["over"]
+        assert r["over_difference_s"] == eb.totals_s["over"] - ea.totals_s["over"]
+        assert eb.totals_s["over"] >= ea.totals_s["over"]
+    md = run("compare", *paths)
+    assert "| A event | B event |" in md.stdout

@@ -72,7 +72,7 @@ def check_complete(path: Path) -> dict:
         return {"epsilon": summ["epsilon"]}
     assert name.endswith(".summary.md")
     text = path.read_text()
-    assert text.startswith("# yawq summary") and "segment(s)." in text
+    assert text.startswith("# yawq summary") and "event(s)." in text
     return {}
 
 

@@ -169,7 +169,7 @@ def test_schemas_are_json_schemas_foxglove_and_plotjuggler_decode(csv_run, tmp_p
     props = verdict_schema["properties"]
     assert list(props) == [
         "time", "state", "state_code", "q_s", "q", "eps_d", "eps_n", "q_reliable",
-        "confidence", "segment",
+        "confidence", "segment", "event",
     ]  # fmt: skip
     assert props["state"]["enum"] == ["under", "neutral", "over", "undefined"]
     assert (props["segment"]["type"], props["q_reliable"]["type"]) == ("integer", "boolean")

@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 from .criteria import TOLERANCE
 from .errors import InputError, UsageError, YawqError, display_path, display_text
+from .events import Event
 from .measures import STATES
 from .report import summary_from_json
 from .summary import Summary
@@ -236,6 +237,16 @@ class Comparison:
     checks: list[LimitCheck] = field(default_factory=list)
     limits: CompareLimits = field(default_factory=CompareLimits)
     events: list[EventPair] = field(default_factory=list)
+    events_a: list[Event] = field(default_factory=list)  # A's events (one log a side)
+    events_b: list[Event] = field(default_factory=list)
+
+    def event_rows(self) -> list[tuple[EventPair, Event | None, Event | None]]:
+        """Each pair with its two events (None where a side has no partner)."""
+        return [
+            (p, None if p.a is None else self.events_a[p.a],
+             None if p.b is None else self.events_b[p.b])
+            for p in self.events
+        ]  # fmt: skip
 
     def difference_s(self, state: str) -> float:
         """B − A, time per run in ``state`` [s]."""
@@ -259,8 +270,11 @@ def compare(
     limits = limits or CompareLimits()
     sa, sb = side("A", a), side("B", b)
     pairs = _event_pairs(a, b)
+    ea = list(a[0].events) if pairs else []
+    eb = list(b[0].events) if pairs else []
     base = Comparison(sa, sb, "", _warnings(a, b, sa, sb), limits=limits, events=pairs)
-    return Comparison(sa, sb, _verdict(base), base.warnings, _checks(base, limits), limits, pairs)
+    return Comparison(sa, sb, _verdict(base), base.warnings, _checks(base, limits), limits,
+                      pairs, ea, eb)  # fmt: skip
 
 
 def _events_of(s: Summary) -> list[Span] | None:
@@ -476,7 +490,11 @@ def comparison_json(c: Comparison) -> dict[str, Any]:
         "warnings": list(c.warnings),
     }
     if c.events:
-        out["events"] = [{"a": p.a, "b": p.b, "matched_by": p.matched_by or None} for p in c.events]
+        out["events"] = [
+            {"a": _event_brief(ea), "b": _event_brief(eb), "matched_by": p.matched_by or None,
+             "over_difference_s": _over_s(eb) - _over_s(ea)}
+            for p, ea, eb in c.event_rows()
+        ]  # fmt: skip
     if not c.limits.is_empty:
         out["limits"] = {
             f.name: getattr(c.limits, f.name)
@@ -490,6 +508,60 @@ def comparison_json(c: Comparison) -> dict[str, Any]:
         ]  # fmt: skip
         out["passed"] = c.passed
     return out
+
+
+def _over_s(e: Event | None) -> float:
+    return 0.0 if e is None else e.totals_s["over"]
+
+
+def _longest_over_s(e: Event | None) -> float | None:
+    if e is None:
+        return None
+    return 0.0 if e.longest_over is None else e.longest_over.duration_s
+
+
+def _event_brief(e: Event | None) -> dict[str, Any] | None:
+    """One side of an event pair in the comparison JSON."""
+    if e is None:
+        return None
+    ep = e.longest_over
+    return {
+        "index": e.index, "kind": e.kind, "direction": e.direction, "start_s": e.start_s,
+        "duration_s": e.duration_s, "over_s": e.totals_s["over"], "over_share": e.fraction("over"),
+        "longest_over_s": _longest_over_s(e), "longest_over_phase": None if ep is None else ep.phase,
+    }  # fmt: skip
+
+
+#: at most this many event pairs are listed in the Markdown (all are in the JSON)
+MAX_EVENT_ROWS = 60
+
+
+def _event_md(e: Event | None) -> str:
+    return "–" if e is None else f"{e.index} {e.kind} {e.direction} at {e.start_s:.2f} s"
+
+
+def _event_table(c: Comparison) -> list[str]:
+    """Matched events side by side: over-steer time and longest episode in each."""
+    rows = c.event_rows()
+    lines = [
+        "",
+        f"Events ({len(rows)} pair(s), matched by {rows[0][0].matched_by or 'order'}):",
+        "",
+        "| A event | B event | A over | B over | B − A | A longest over | B longest over |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for _, ea, eb in rows[:MAX_EVENT_ROWS]:
+        la, lb = _longest_over_s(ea), _longest_over_s(eb)
+        lines.append(
+            f"| {_event_md(ea)} | {_event_md(eb)} | "
+            f"{'–' if ea is None else f'{_over_s(ea):.2f} s'} | "
+            f"{'–' if eb is None else f'{_over_s(eb):.2f} s'} | "
+            f"{_over_s(eb) - _over_s(ea):+.2f} s | "
+            f"{'–' if la is None else f'{la:.2f} s'} | {'–' if lb is None else f'{lb:.2f} s'} |"
+        )
+    if len(rows) > MAX_EVENT_ROWS:
+        lines.append(f"\n… and {len(rows) - MAX_EVENT_ROWS} more pair(s) in --json.")
+    return lines
 
 
 def _files_line(s: Side) -> str:
@@ -539,7 +611,7 @@ def comparison_markdown(c: Comparison) -> str:
         )
     lines += ["", f"**{c.verdict}**"]
     if c.events:
-        lines += ["", f"{len(c.events)} event pair(s) (see --json)."]
+        lines += _event_table(c)
     if c.checks:
         lines += ["", "Limits:"]
         lines += [f"- {'PASS' if k.passed else 'FAIL'} {k.message}" for k in c.checks]
