@@ -1,5 +1,5 @@
 """The lateral velocity estimate for logs without V (``yawq.lateral``,
-``docs/method.md`` § 13): its smoother against exact properties, the
+``docs/method.md`` § 15): its smoother against exact properties, the
 estimate against the known V of simulated drives (clean: exact but for the
 integration rule; noisy: the error the sensor noise predicts), the tyre
 curve identified from a log built to have one, and the wiring: the CLI on a

@@ -1,4 +1,4 @@
-"""Lateral velocity V when the log has none (``docs/method.md`` § 13).
+"""Lateral velocity V when the log has none (``docs/method.md`` § 15).
 
 Most test cars log U, r, a_y and δ but not V. The measures need V only
 through the rear slip angle α_r = δ_r − (V − b·r)/U: ε_n's numerator
@@ -224,7 +224,7 @@ def identify_tyre(
     f_zr: float,
     c_r: float | None = None,
 ) -> Identification | None:
-    """The rear tyre curve from the log (``docs/method.md`` § 13).
+    """The rear tyre curve from the log (``docs/method.md`` § 15).
 
     In the band :data:`ID_BAND_HZ` (at most a fifth of the sampling rate),
     where the kinematic integral ``v_kin`` = ∫(a_y − U·r)dt is right up to
