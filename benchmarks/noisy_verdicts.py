@@ -24,8 +24,11 @@ shows the mean over the drives (seeds 0 … N−1) of each figure:
 - ``segs T/L``, ``ratio``: segment counts and log / truth.
 
 Targets of the issue "Verdicts you can trust on noisy real logs" (for the
-defaults, later): wrong ≤ 3 %, recall ≥ 85 %, ratio ≤ 2. Nothing here fails
-on them; the script reports.
+defaults): wrong ≤ 3 %, recall ≥ 85 %, ratio ≤ 2; on a real log at most one
+segment per second. Nothing here fails on them; the script reports (the
+tests in ``tests/test_noisy_drives.py`` hold the defaults to them). The
+``previous`` option set is the defaults before the noise-scaled floors and
+the minimum segment (before / after in one run).
 """
 
 from __future__ import annotations
@@ -51,6 +54,9 @@ from yawq.verdict_score import VerdictScore, score_results  # noqa: E402
 
 OPTION_SETS = {
     "default": Options(),
+    # the defaults before the floors scaled with the noise and the minimum segment: per
+    # sample, the Table 1 car's 50 N·m moment floor, the fixed 5e-4 rad slip floor
+    "previous": Options(min_segment_s=0.0, min_lateral_acc=0.03, min_slip=5e-4),
     "tuned": Options(lowpass_hz=2.0, min_segment_s=0.2, hysteresis=0.02),
 }
 SMALL_CAR = Vehicle(
@@ -121,7 +127,7 @@ def simulated(n_seeds: int, duration: float = 120.0) -> dict[str, dict[str, dict
             m = mean_scores([s[opt] for s in per_seed])
             table[car][opt] = m
             print(row(car, opt, m))
-    print("targets (default options, later): wrong <= 3 %, recall >= 85 %, ratio <= 2")
+    print("targets (default options): wrong <= 3 %, recall >= 85 %, ratio <= 2")
     return table
 
 
@@ -138,7 +144,7 @@ def real_log(log: str, vehicle_path: str) -> dict[str, dict[str, Any]]:
     base = Options().updated(vf.analysis, vf.path) if vf.analysis else Options()
     print(f"\nreal log {log} ({len(sig)} samples) with {vehicle_path}")
     print(f"{'options':<8} {'segs':>6} {'segs/s':>7} {'under':>7} {'neutral':>7} "
-          f"{'over':>7} {'undef':>7} {'over/def':>8}")  # fmt: skip
+          f"{'over':>7} {'undef':>7} {'over/def':>8} {'under/def':>9} {'events':>6}")  # fmt: skip
     out: dict[str, dict[str, Any]] = {}
     for name, opt in OPTION_SETS.items():
         tuned = {k: v for k, v in opt.to_dict().items() if v != getattr(Options(), k)}
@@ -147,12 +153,15 @@ def real_log(log: str, vehicle_path: str) -> dict[str, dict[str, Any]]:
         defined = dur - tot["undefined"]
         shares = {k: tot[k] / dur if dur > 0 else float("nan") for k in tot}
         over_def = tot["over"] / defined if defined > 0 else float("nan")
+        under_def = tot["under"] / defined if defined > 0 else float("nan")
         n = len(res.segments)
+        n_ev = 0 if res.events is None else len(res.events.events)
         print(f"{name:<8} {n:>6} {n / dur:>7.2f} " + " ".join(
             f"{100 * shares[k]:>6.1f}%" for k in ("under", "neutral", "over", "undefined")
-        ) + f" {100 * over_def:>7.1f}%")  # fmt: skip
+        ) + f" {100 * over_def:>7.1f}% {100 * under_def:>8.1f}% {n_ev:>6}")  # fmt: skip
         out[name] = {"segments": n, "segments_per_s": n / dur, "duration_s": dur,
-                     "shares": shares, "over_share_of_defined": over_def}  # fmt: skip
+                     "shares": shares, "over_share_of_defined": over_def,
+                     "under_share_of_defined": under_def, "events": n_ev}  # fmt: skip
     return out
 
 

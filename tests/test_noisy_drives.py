@@ -1,8 +1,9 @@
 """Random test-car drives (``yawq.sim.random_drive``) and the verdict score
 (``yawq.verdict_score``): the measuring groundwork for verdicts on noisy logs.
 
-No figure of today's noisy verdicts is asserted here; the report script
-``benchmarks/noisy_verdicts.py`` prints them.
+The targets of noisy verdicts with default options are asserted on drives of
+our own seeds (not the report script's), cars and steer inputs; the report
+script ``benchmarks/noisy_verdicts.py`` prints the figures.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from yawq.sim import (
     simulate,
     simulate_varying_speed,
 )
+from yawq.vehicle import Vehicle
 from yawq.verdict_score import count_segments, score_results, score_states
 
 UNDER_CAR = table1_vehicle("under")
@@ -204,8 +206,46 @@ def test_report_script_runs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     figures = json.loads(out.read_text("utf-8"))
     assert set(figures["simulated"]) == set(script.CARS)
     for per_opt in figures["simulated"].values():
-        assert set(per_opt) == {"default", "tuned"}
+        assert set(per_opt) == {"default", "previous", "tuned"}
         assert per_opt["default"]["segments_truth"] >= 1
     assert figures["real"]["default"]["segments"] >= figures["real"]["tuned"]["segments"] >= 1
     text = capsys.readouterr().out
     assert "wrong" in text and "segs/s" in text
+
+
+OTHER_GEOMETRY = Vehicle(
+    mass=1600.0, yaw_inertia=2600.0, a=1.45, b=1.25, cf=55000.0, cr=95000.0,
+    name="front-heavy saloon, a = 1.45 m, b = 1.25 m, under-steer",
+)  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("car", "steer", "seeds"),
+    [
+        (table1_vehicle("under"), "bandlimited", (21, 22)),
+        (table1_vehicle("over"), "bandlimited", (23, 24)),
+        (OTHER_GEOMETRY, "bandlimited", (25, 26)),
+        (table1_vehicle("under"), "corners", (27, 28)),
+    ],
+    ids=["under", "over", "other-geometry", "corners"],
+)
+def test_noisy_drives_meet_the_verdict_targets_with_default_options(
+    car: Vehicle, steer: str, seeds: tuple[int, ...]
+) -> None:
+    """Realistic test-car noise (IMU a_y and r, INS u and v, steer encoder, biases),
+    default options, against the noise-free truth: the state is wrong on <= 3 % of
+    the samples both call under or over, >= 85 % of the truth's decisive time is
+    called correctly, and there are at most twice as many segments as in the truth
+    (mean over two 120 s drives)."""
+    scores = []
+    for seed in seeds:
+        d = random_drive(car, steer=steer, seed=seed)
+        truth = analyse(d.truth, car, FAST)
+        logged = analyse(d.logged, car, FAST)
+        scores.append(score_results(truth, logged))
+    wrong = float(np.mean([s.wrong_share for s in scores]))
+    recall = float(np.mean([s.decisive_recall for s in scores]))
+    ratio = float(np.mean([s.segment_ratio for s in scores]))
+    assert wrong <= 0.03, wrong
+    assert recall >= 0.85, recall
+    assert ratio <= 2.0, ratio
