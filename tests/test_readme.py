@@ -17,6 +17,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.readme_run import shown
+
 ROOT = Path(__file__).resolve().parent.parent
 README = (ROOT / "README.md").read_text("utf-8")
 
@@ -66,24 +68,6 @@ EXAMPLES: list[tuple[str, str, str | None, Post]] = [
         None, _jq_file_over_tsv_head3,
     ),
 ]  # fmt: skip
-
-
-def shown(command: str) -> tuple[list[str], int | None]:
-    """The output lines the README shows for ``$ command``, and the exit code
-    of a following ``$ echo $?``."""
-    marker = f"$ {command}\n"
-    assert marker in README, f"the README no longer shows: {command}"
-    lines = README.split(marker, 1)[1].split("```", 1)[0].splitlines()
-    out: list[str] = []
-    code = None
-    for i, line in enumerate(lines):
-        if line == "$ echo $?":
-            code = int(lines[i + 1])
-            break
-        if line.startswith("$ "):
-            break
-        out.append(line)
-    return out, code
 
 
 @pytest.fixture(scope="module")

@@ -136,6 +136,115 @@ def _version(value: bool) -> None:
         raise typer.Exit(0)
 
 
+# -- the analysis options, shared by analyse and compare ------------------------------
+
+EpsilonOpt = Annotated[
+    float | None, typer.Option(help="Neutral margin ε on |Q − 1| [-] (default 0.05).")
+]
+MinSpeedOpt = Annotated[
+    float | None, typer.Option(help="Minimum forward speed [m/s] (default 1.0).")
+]
+MinSlipOpt = Annotated[
+    float | None,
+    typer.Option(help="Minimum |α_f + α_r| [rad] (default 5e-4, more on a noisy log)."),
+]
+MinMomentOpt = Annotated[
+    float | None,
+    typer.Option(help="Minimum |a·F_yf + b·F_yr| [N m] (default: from --min-lateral-acc)."),
+]
+MinLateralAccOpt = Annotated[
+    float | None,
+    typer.Option(
+        help="Assess where a·F_yf + b·F_yr is at least that of a steady turn at this "
+        "a_y [m/s²] (default 0.03, 0.2 on a noisy log)."
+    ),
+]
+EventAyOpt = Annotated[
+    float | None, typer.Option(help="|a_y| a corner must reach to be an event [m/s²] (1.0).")
+]
+ExactKinematicsOpt = Annotated[
+    bool | None,
+    typer.Option(
+        "--exact-kinematics/--small-angle",
+        help="Slip angles with atan (default: small-angle, as the paper).",
+    ),
+]
+ForcesOpt = Annotated[Forces | None, typer.Option(help="Axle force source.")]
+ConventionOpt = Annotated[
+    Convention | None, typer.Option(help="The log's sign convention (flipped to ISO).")
+]
+LowpassHzOpt = Annotated[
+    float | None,
+    typer.Option(
+        "--lowpass-hz",
+        help="Zero-phase low-pass of the inputs [Hz]; 0 off (default: chosen from the log's noise).",
+    ),
+]
+MinSegmentOpt = Annotated[
+    float | None,
+    typer.Option(
+        "--min-segment",
+        help="Merge shorter state runs into the previous one [s]; 0 off (default: a quarter "
+        "period of the low-pass cut-off on a filtered log, else off).",
+    ),
+]
+HysteresisOpt = Annotated[
+    float | None, typer.Option(help="Hysteresis on the neutral margin [-] (default off).")
+]
+DerivativeWindowOpt = Annotated[
+    float | None,
+    typer.Option(
+        "--derivative-window",
+        help="Savitzky-Golay window for yaw acceleration [s] (default 0.05).",
+    ),
+]
+UncertainKOpt = Annotated[
+    float | None,
+    typer.Option(
+        "--uncertain-k",
+        help="Verdicts within k sigma of the neutral margin are undefined (uncertain) [-]; "
+        "0 calls every one (default 1).",
+    ),
+]
+MaxGapOpt = Annotated[
+    float | None,
+    typer.Option(
+        "--max-gap",
+        help="Steps between time stamps longer than this are gaps, undefined [s] "
+        "(default 3 median steps).",
+    ),
+]
+
+
+def _analysis_options(
+    *,
+    epsilon: float | None,
+    min_speed: float | None,
+    min_slip: float | None,
+    min_moment: float | None,
+    min_lateral_acc: float | None,
+    event_ay: float | None,
+    exact_kinematics: bool | None,
+    forces: Forces | None,
+    convention: Convention | None,
+    lowpass_hz: float | None,
+    min_segment: float | None,
+    hysteresis: float | None,
+    derivative_window: float | None,
+    uncertain_k: float | None,
+    max_gap: float | None,
+) -> dict[str, Any]:
+    """The command-line analysis options as :class:`~yawq.pipeline.Options` fields."""
+    return {
+        "epsilon": epsilon, "min_speed": min_speed, "min_slip": min_slip,
+        "min_moment": min_moment, "min_lateral_acc": min_lateral_acc, "event_ay": event_ay,
+        "exact_kinematics": exact_kinematics, "forces": _value(forces),
+        "convention": _value(convention), "lowpass_hz": lowpass_hz, "min_segment_s": min_segment,
+        "hysteresis": hysteresis, "derivative_window_s": derivative_window,
+        "uncertain_k": uncertain_k, "max_gap_s": max_gap,
+    }  # fmt: skip
+
+
 @app.callback()
 def main(
     version: Annotated[
@@ -176,82 +285,21 @@ def analyse(
         LogFormat | None,
         typer.Option("--format", help="Log format (default: from the name; needed for stdin)."),
     ] = None,
-    epsilon: Annotated[
-        float | None, typer.Option(help="Neutral margin ε on |Q − 1| [-] (default 0.05).")
-    ] = None,
-    min_speed: Annotated[
-        float | None, typer.Option(help="Minimum forward speed [m/s] (default 1.0).")
-    ] = None,
-    min_slip: Annotated[
-        float | None,
-        typer.Option(help="Minimum |α_f + α_r| [rad] (default 5e-4, more on a noisy log)."),
-    ] = None,
-    min_moment: Annotated[
-        float | None,
-        typer.Option(help="Minimum |a·F_yf + b·F_yr| [N m] (default: from --min-lateral-acc)."),
-    ] = None,
-    min_lateral_acc: Annotated[
-        float | None,
-        typer.Option(
-            help="Assess where a·F_yf + b·F_yr is at least that of a steady turn at this "
-            "a_y [m/s²] (default 0.03, 0.2 on a noisy log)."
-        ),
-    ] = None,
-    event_ay: Annotated[
-        float | None, typer.Option(help="|a_y| a corner must reach to be an event [m/s²] (1.0).")
-    ] = None,
-    exact_kinematics: Annotated[
-        bool | None,
-        typer.Option(
-            "--exact-kinematics/--small-angle",
-            help="Slip angles with atan (default: small-angle, as the paper).",
-        ),
-    ] = None,
-    forces: Annotated[Forces | None, typer.Option(help="Axle force source.")] = None,
-    convention: Annotated[
-        Convention | None, typer.Option(help="The log's sign convention (flipped to ISO).")
-    ] = None,
-    lowpass_hz: Annotated[
-        float | None,
-        typer.Option(
-            "--lowpass-hz",
-            help="Zero-phase low-pass of the inputs [Hz]; 0 off (default: chosen from the log's noise).",
-        ),
-    ] = None,
-    min_segment: Annotated[
-        float | None,
-        typer.Option(
-            "--min-segment",
-            help="Merge shorter state runs into the previous one [s]; 0 off (default: a quarter "
-            "period of the low-pass cut-off on a filtered log, else off).",
-        ),
-    ] = None,
-    hysteresis: Annotated[
-        float | None, typer.Option(help="Hysteresis on the neutral margin [-] (default off).")
-    ] = None,
-    derivative_window: Annotated[
-        float | None,
-        typer.Option(
-            "--derivative-window",
-            help="Savitzky-Golay window for yaw acceleration [s] (default 0.05).",
-        ),
-    ] = None,
-    uncertain_k: Annotated[
-        float | None,
-        typer.Option(
-            "--uncertain-k",
-            help="Verdicts within k sigma of the neutral margin are undefined (uncertain) [-]; "
-            "0 calls every one (default 1).",
-        ),
-    ] = None,
-    max_gap: Annotated[
-        float | None,
-        typer.Option(
-            "--max-gap",
-            help="Steps between time stamps longer than this are gaps, undefined [s] "
-            "(default 3 median steps).",
-        ),
-    ] = None,
+    epsilon: EpsilonOpt = None,
+    min_speed: MinSpeedOpt = None,
+    min_slip: MinSlipOpt = None,
+    min_moment: MinMomentOpt = None,
+    min_lateral_acc: MinLateralAccOpt = None,
+    event_ay: EventAyOpt = None,
+    exact_kinematics: ExactKinematicsOpt = None,
+    forces: ForcesOpt = None,
+    convention: ConventionOpt = None,
+    lowpass_hz: LowpassHzOpt = None,
+    min_segment: MinSegmentOpt = None,
+    hysteresis: HysteresisOpt = None,
+    derivative_window: DerivativeWindowOpt = None,
+    uncertain_k: UncertainKOpt = None,
+    max_gap: MaxGapOpt = None,
     plausibility: Annotated[
         bool | None,
         typer.Option(
@@ -374,14 +422,15 @@ def analyse(
             map_file=map_file,
             criteria_file=criteria,
             options={
-                "epsilon": epsilon, "min_speed": min_speed, "min_slip": min_slip,
-                "min_moment": min_moment, "exact_kinematics": exact_kinematics,
-                "forces": _value(forces), "convention": _value(convention),
-                "lowpass_hz": lowpass_hz, "min_segment_s": min_segment, "hysteresis": hysteresis,
-                "derivative_window_s": derivative_window, "plausibility": plausibility,
-                "step_time": step_time, "classic": classic, "max_gap_s": max_gap,
-                "uncertain_k": uncertain_k, "min_lateral_acc": min_lateral_acc,
-                "event_ay": event_ay,
+                **_analysis_options(
+                    epsilon=epsilon, min_speed=min_speed, min_slip=min_slip,
+                    min_moment=min_moment, min_lateral_acc=min_lateral_acc, event_ay=event_ay,
+                    exact_kinematics=exact_kinematics, forces=forces, convention=convention,
+                    lowpass_hz=lowpass_hz, min_segment=min_segment, hysteresis=hysteresis,
+                    derivative_window=derivative_window, uncertain_k=uncertain_k,
+                    max_gap=max_gap,
+                ),
+                "plausibility": plausibility, "step_time": step_time, "classic": classic,
             },
             criteria={
                 "max_over": max_over, "max_under": max_under,
@@ -491,37 +540,21 @@ def compare(
         ),
     ] = None,
     fmt: Annotated[LogFormat | None, typer.Option("--format", help="Log format.")] = None,
-    epsilon: Annotated[
-        float | None, typer.Option(help="Neutral margin ε [-] (default 0.05).")
-    ] = None,
-    min_speed: Annotated[float | None, typer.Option(help="Minimum forward speed [m/s].")] = None,
-    min_slip: Annotated[float | None, typer.Option(help="Minimum |α_f + α_r| [rad].")] = None,
-    min_moment: Annotated[
-        float | None, typer.Option(help="Minimum |a·F_yf + b·F_yr| [N m].")
-    ] = None,
-    exact_kinematics: Annotated[
-        bool | None, typer.Option("--exact-kinematics/--small-angle", help="Slip angles with atan.")
-    ] = None,
-    forces: Annotated[Forces | None, typer.Option(help="Axle force source.")] = None,
-    convention: Annotated[
-        Convention | None, typer.Option(help="The logs' sign convention.")
-    ] = None,
-    lowpass_hz: Annotated[
-        float | None, typer.Option("--lowpass-hz", help="Low-pass of the inputs [Hz]; 0 off.")
-    ] = None,
-    min_segment: Annotated[
-        float | None, typer.Option("--min-segment", help="Merge shorter state runs [s].")
-    ] = None,
-    hysteresis: Annotated[float | None, typer.Option(help="Hysteresis on the margin [-].")] = None,
-    derivative_window: Annotated[
-        float | None, typer.Option("--derivative-window", help="Window for yaw acceleration [s].")
-    ] = None,
-    uncertain_k: Annotated[
-        float | None, typer.Option("--uncertain-k", help="Verdicts within k sigma are undefined.")
-    ] = None,
-    max_gap: Annotated[
-        float | None, typer.Option("--max-gap", help="Longer steps are gaps [s].")
-    ] = None,
+    epsilon: EpsilonOpt = None,
+    min_speed: MinSpeedOpt = None,
+    min_slip: MinSlipOpt = None,
+    min_moment: MinMomentOpt = None,
+    min_lateral_acc: MinLateralAccOpt = None,
+    event_ay: EventAyOpt = None,
+    exact_kinematics: ExactKinematicsOpt = None,
+    forces: ForcesOpt = None,
+    convention: ConventionOpt = None,
+    lowpass_hz: LowpassHzOpt = None,
+    min_segment: MinSegmentOpt = None,
+    hysteresis: HysteresisOpt = None,
+    derivative_window: DerivativeWindowOpt = None,
+    uncertain_k: UncertainKOpt = None,
+    max_gap: MaxGapOpt = None,
     sort_time: Annotated[bool, typer.Option("--sort-time", help="Sort unordered stamps.")] = False,
     salvage: Annotated[bool, typer.Option("--salvage", help="MCAP: skip damaged chunks.")] = False,
     jobs: Annotated[int, typer.Option("--jobs", "-j", help="Parallel processes for the logs.")] = 1,
@@ -541,12 +574,15 @@ def compare(
         config = RunConfig(
             vehicle_file=vehicle, map_file=map_file,
             options={
-                "epsilon": epsilon, "min_speed": min_speed, "min_slip": min_slip,
-                "min_moment": min_moment, "exact_kinematics": exact_kinematics,
-                "forces": _value(forces), "convention": _value(convention),
-                "lowpass_hz": lowpass_hz, "min_segment_s": min_segment, "hysteresis": hysteresis,
-                "derivative_window_s": derivative_window, "max_gap_s": max_gap,
-                "uncertain_k": uncertain_k, "classic": False,
+                **_analysis_options(
+                    epsilon=epsilon, min_speed=min_speed, min_slip=min_slip,
+                    min_moment=min_moment, min_lateral_acc=min_lateral_acc, event_ay=event_ay,
+                    exact_kinematics=exact_kinematics, forces=forces, convention=convention,
+                    lowpass_hz=lowpass_hz, min_segment=min_segment, hysteresis=hysteresis,
+                    derivative_window=derivative_window, uncertain_k=uncertain_k,
+                    max_gap=max_gap,
+                ),
+                "classic": False,
             },
             fmt=_value(fmt), sort_time=sort_time, salvage=salvage, write=False, debug=_debug,
         )  # fmt: skip
