@@ -127,5 +127,5 @@ def _sigma_slip(
         return 0.0
     speed = float(np.median(moving))
     lever = abs(vehicle.a - vehicle.b)
-    return math.sqrt(sd("steer") ** 2 + (2.0 * sd("v") / speed) ** 2
-                     + (lever * sd("yaw_rate") / speed) ** 2)  # fmt: skip
+    # hypot: no overflow for absurd noise levels (a fuzzed log), inf at worst
+    return math.hypot(sd("steer"), 2.0 * sd("v") / speed, lever * sd("yaw_rate") / speed)
