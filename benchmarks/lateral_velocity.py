@@ -47,27 +47,16 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
+from benchmarks.drives import CARS  # noqa: E402
 from yawq.derive import derive  # noqa: E402
 from yawq.lateral import estimate_lateral_velocity  # noqa: E402
 from yawq.measures import OVER  # noqa: E402
 from yawq.pipeline import Options, Result, analyse  # noqa: E402
-from yawq.samples import table1_vehicle  # noqa: E402
 from yawq.signals import Signals  # noqa: E402
 from yawq.sim import LOGGED, random_drive  # noqa: E402
 from yawq.vehicle import Vehicle, parse_vehicle_file  # noqa: E402
 from yawq.verdict_score import score_results, score_states  # noqa: E402
 
-SMALL_CAR = Vehicle(
-    mass=1000.0, yaw_inertia=1300.0, a=1.0, b=1.5, cf=50000.0, cr=55000.0,
-    name="small car, a = 1.0 m, b = 1.5 m, under-steer",
-)  # fmt: skip
-#: label → (vehicle, steer input of random_drive), as in benchmarks/noisy_verdicts.py
-CARS: dict[str, tuple[Vehicle, str]] = {
-    "T1 under": (table1_vehicle("under"), "bandlimited"),
-    "T1 over": (table1_vehicle("over"), "bandlimited"),
-    "small under": (SMALL_CAR, "bandlimited"),
-    "T1 under, corners": (table1_vehicle("under"), "corners"),
-}
 #: the Stanford track log's vehicle and map (README, "Worked example: a real track log")
 STANFORD = {
     "vehicle": {"name": "Stanford test car (MBDS dataset)", "mass": 982.0,

@@ -46,8 +46,8 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
+from benchmarks.drives import CARS  # noqa: E402
 from yawq.pipeline import Options, Result, analyse  # noqa: E402
-from yawq.samples import table1_vehicle  # noqa: E402
 from yawq.sim import random_drive  # noqa: E402
 from yawq.vehicle import Vehicle  # noqa: E402
 from yawq.verdict_score import VerdictScore, score_results  # noqa: E402
@@ -59,17 +59,7 @@ OPTION_SETS = {
     "previous": Options(min_segment_s=0.0, min_lateral_acc=0.03, min_slip=5e-4),
     "tuned": Options(lowpass_hz=2.0, min_segment_s=0.2, hysteresis=0.02),
 }
-SMALL_CAR = Vehicle(
-    mass=1000.0, yaw_inertia=1300.0, a=1.0, b=1.5, cf=50000.0, cr=55000.0,
-    name="small car, a = 1.0 m, b = 1.5 m, under-steer",
-)  # fmt: skip
-#: label → (vehicle, steer input of random_drive)
-CARS: dict[str, tuple[Vehicle, str]] = {
-    "T1 under": (table1_vehicle("under"), "bandlimited"),
-    "T1 over": (table1_vehicle("over"), "bandlimited"),
-    "small under": (SMALL_CAR, "bandlimited"),
-    "T1 under, corners": (table1_vehicle("under"), "corners"),
-}
+
 FIELDS = [  # (column, width, VerdictScore field, scale, format)
     ("wrong", 6, "wrong_share", 100.0, "{:5.1f}%"),
     ("recall", 7, "decisive_recall", 100.0, "{:5.1f}%"),
