@@ -37,7 +37,7 @@ from .errors import (
     raise_if_interrupted,
 )
 from .io.mapping import ChannelMap, load_channel_map, parse_channel_map
-from .io.readers import LoadedLog, read_log
+from .io.readers import LoadedLog, is_table_run, read_log
 from .outputs.atomic import check_output_file, remove_own_temporaries
 from .outputs.files import output_stem, write_results
 from .outputs.logs import write_log
@@ -177,11 +177,26 @@ def _skip(path: str, warn: Warn | None) -> None:
         warn(f"{display_path(path)}: not a regular file, skipped")
 
 
-def _folder_logs(folder: Path, warn: Warn | None = None) -> list[str]:
+def _table_run(p: Path, cmap: ChannelMap | None) -> bool:
+    """A folder holding files that the map (else its sidecar's map) names: one run of tables."""
+    if cmap is None:
+        try:
+            side = sidecar(str(p))
+            if side is None or not side.channels:
+                return False
+            cmap = parse_channel_map(side.channels, side.align, side.path)
+        except YawqError:
+            return False  # reported when the folder's logs are read
+    return is_table_run(p, cmap)
+
+
+def _folder_logs(
+    folder: Path, warn: Warn | None = None, cmap: ChannelMap | None = None
+) -> list[str]:
     found: list[str] = []
     for root, dirs, files in os.walk(folder):
         here = Path(root)
-        if _is_ros2_folder(here) and here != folder:
+        if here != folder and (_is_ros2_folder(here) or _table_run(here, cmap)):
             found.append(str(here))
             dirs[:] = []
             continue
@@ -199,11 +214,15 @@ def _folder_logs(folder: Path, warn: Warn | None = None) -> list[str]:
     return sorted(found)
 
 
-def expand_inputs(args: list[str], warn: Warn | None = None) -> list[str]:
+def expand_inputs(
+    args: list[str], warn: Warn | None = None, cmap: ChannelMap | None = None
+) -> list[str]:
     """Paths, globs and folders → the logs to analyse, in order, without repeats.
 
     A folder that is a ROS 2 bag is one log; any other folder contributes
-    every log file below it (yawq's own outputs skipped). A glob that
+    every log file below it (yawq's own outputs skipped); so is a folder holding
+    files that the map ``cmap`` (else the folder's sidecar map) names by ``file``
+    (a run of several tables). A glob that
     matches nothing, or a missing path, is kept so that it is reported.
     A FIFO, socket or device found in a folder or by a glob is skipped, and
     ``warn`` is told (``<path>: not a regular file, skipped``); one named
@@ -212,10 +231,14 @@ def expand_inputs(args: list[str], warn: Warn | None = None) -> list[str]:
     out: list[str] = []
     for arg in args:
         p = Path(arg)
-        if arg == "-" or p.is_file() or (p.is_dir() and _is_ros2_folder(p)):
+        if (
+            arg == "-"
+            or p.is_file()
+            or (p.is_dir() and (_is_ros2_folder(p) or _table_run(p, cmap)))
+        ):
             out.append(arg)
         elif p.is_dir():
-            logs = _folder_logs(p, warn)
+            logs = _folder_logs(p, warn, cmap)
             out.extend(logs if logs else [arg])  # an empty folder is reported as such
         elif glob.has_magic(arg):
             matches = sorted(glob.glob(arg, recursive=True))
@@ -421,7 +444,7 @@ def analyse_logs(
         raise UsageError("--jobs must be at least 1")
     prefer_jemalloc()
     prep = prepare(config)
-    paths = expand_inputs(logs, warn)
+    paths = expand_inputs(logs, warn, prep.channel_map)
     if junit:
         check_output_file(junit, paths)  # before any log is analysed
     if "-" not in paths:

@@ -13,6 +13,8 @@ sections of the vehicle file::
     time = "header"            # header | log | publish (message logs)
     type = "geometry_msgs/msg/TwistStamped"  # pick one of several channels on the topic
     channel_id = 3             # ... or by MCAP channel / ROS 1 connection id
+    file = "imu.csv"           # a run of several tables (a folder): this channel's file
+    group = 1                  # MDF: the channel group of a name found in several
 
     [align]
     rate_hz = 100              # or base = "u"
@@ -37,7 +39,9 @@ CHANNELS = REGISTRY
 
 
 #: the keys of one ``[channels.<name>]`` entry
-SPEC_KEYS = ("field", "topic", "unit", "scale", "sign", "time", "type", "channel_id")
+SPEC_KEYS = (
+    "field", "topic", "unit", "scale", "sign", "time", "type", "channel_id", "file", "group",
+)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -53,6 +57,8 @@ class ChannelSpec:
     time: str = "header"
     type: str | None = None  # message logs: pick the topic's channel of this message type
     channel_id: int | None = None  # ... or with this id
+    file: str | None = None  # a run of several tables: the file (name or glob) holding it
+    group: int | None = None  # MDF: the channel group (index) of a name found in several
 
     @property
     def factor(self) -> float:
@@ -69,6 +75,11 @@ class AlignSpec:
     rate_hz: float | None = None
     base: str | None = None
     max_gap_s: float | None = None  # None: 3 median sample periods of each channel
+
+    @property
+    def given(self) -> bool:
+        """True when the map sets any of the keys (a table is then aligned too)."""
+        return self.rate_hz is not None or self.base is not None or self.max_gap_s is not None
 
 
 @dataclass
@@ -94,6 +105,11 @@ class ChannelMap:
     def is_message_map(self) -> bool:
         """True when channels name topics (MCAP / bags)."""
         return any(s.topic for s in self.channels.values())
+
+    @property
+    def files(self) -> list[str]:
+        """The files named by ``file`` entries (a run of several tables), in map order."""
+        return list(dict.fromkeys(s.file for s in self.channels.values() if s.file))
 
 
 def _spec_dict(spec: ChannelSpec) -> dict[str, Any]:
@@ -158,7 +174,17 @@ def parse_channel_map(
         cid = body.get("channel_id")
         if cid is not None and (isinstance(cid, bool) or not isinstance(cid, int) or cid < 0):
             raise InputError(f"channels.{name}.channel_id must be a whole number ≥ 0", src)
-        specs[name] = ChannelSpec(name, fld, topic, unit, scale, sign, clock, msgtype, cid)
+        fname = body.get("file")
+        if fname is not None and (not isinstance(fname, str) or not fname.strip()):
+            raise InputError(f"channels.{name}.file must be text (a file name in the run)", src)
+        group = body.get("group")
+        if group is not None and (
+            isinstance(group, bool) or not isinstance(group, int) or group < 0
+        ):
+            raise InputError(f"channels.{name}.group must be a whole number ≥ 0", src)
+        specs[name] = ChannelSpec(
+            name, fld, topic, unit, scale, sign, clock, msgtype, cid, fname, group
+        )
     return ChannelMap(specs, _parse_align(align or {}, specs, src), src)
 
 

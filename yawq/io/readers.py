@@ -15,7 +15,7 @@ from pathlib import Path
 from ..errors import InputError, UsageError
 from .formats.mcap_file import MCAP
 from .formats.ros_bags import ROS1_BAG, ROS2_BAG
-from .formats.table import CSV, PARQUET
+from .formats.table import CSV, PARQUET, TABLE_SET, holds_run_file
 from .mapping import ChannelMap
 from .protocol import Inventory, LoadedLog, LogReader, TableInventory
 
@@ -42,6 +42,7 @@ __all__ = [
     "TableInventory",
     "detect_format",
     "get_reader",
+    "is_table_run",
     "listed_suffixes",
     "read_log",
 ]
@@ -94,6 +95,12 @@ def detect_format(path: str, data: bytes | None = None) -> str:
     raise InputError(f"unknown log format (use --format {'|'.join(REGISTRY)})", path)
 
 
+def is_table_run(path: str | Path, channel_map: ChannelMap | None) -> bool:
+    """Whether the folder ``path`` is one run of several tables: it holds a file that the
+    map's ``file`` entries name (see :class:`~yawq.io.formats.table.TableSetReader`)."""
+    return holds_run_file(Path(path), channel_map)
+
+
 def read_log(
     path: str,
     fmt: str | None = None,
@@ -107,9 +114,12 @@ def read_log(
 
     Without ``channel_map`` the log's embedded map (message logs, Parquet
     metadata) is used, else ``fallback_map`` (a sidecar file's), else
-    canonical names. ``salvage``: an MCAP chunk that fails its CRC check is
+    canonical names. A folder holding files that the map's ``file`` entries name
+    is one run of several tables. ``salvage``: an MCAP chunk that fails its CRC check is
     skipped with a warning (its samples undefined) instead of being an error.
     """
+    if fmt is None and data is None and is_table_run(path, channel_map or fallback_map):
+        return TABLE_SET.read(path, channel_map, fallback_map=fallback_map, sort_time=sort_time)
     fmt = fmt or detect_format(path, data)
     reader = get_reader(fmt)
     if data is not None and not reader.reads_bytes:

@@ -19,9 +19,9 @@ import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 
 from ..errors import InputError
-from ..signals import Signals, check_time
+from ..signals import Series, Signals, align, check_time
 from .mapping import CHANNELS, ChannelMap
-from .timebase import table_time
+from .timebase import TableTime, median_step, origin_ns, table_time
 
 #: Parquet key-value metadata keys yawq reads and writes
 META_VEHICLE = "yawq.vehicle"
@@ -203,6 +203,12 @@ def table_to_signals(
             'give columns as field = "name" without topic',
             source,
         )
+    if cmap.files:
+        raise InputError(
+            f"channel map names files ({', '.join(cmap.files)}) of a run of several tables; "
+            "give the folder that holds them, not one table",
+            source,
+        )
     have = table.column_names
     if table.num_rows == 0:
         raise InputError(f"no data rows (columns: {', '.join(have) or 'none'})", source)
@@ -234,6 +240,14 @@ def table_to_signals(
             f"input column(s) named like yawq's own output columns are renamed in the annotated "
             f"output: {pairs} (listed in its metadata '{META_RENAMED}')"
         )
+    multirate = "map [align]" if cmap.align.given else multirate_reason(tt.t, channels)
+    if multirate is not None:
+        sig = _aligned_table(tt, channels, passthrough, source, cmap, sort_time)
+        sig.warnings[:0] = warnings
+        if not cmap.align.given:
+            sig.warnings.append(_multirate_warning(multirate, sig))
+        sig.provenance = {**provenance, **sig.provenance, "multirate": multirate}
+        return sig
     sig = Signals(
         time=tt.t,
         channels=channels,
@@ -247,6 +261,242 @@ def table_to_signals(
     if index is not None:
         sig = sig.take(index)
     sig.warnings.extend(time_warnings)
+    return sig
+
+
+#: a channel whose samples are spaced this many times wider than the rows is sampled at a
+#: lower rate than the table: the table is an outer join of sensors (NaN between samples)
+SPARSE_STEP_RATIO = 1.5
+
+
+def multirate_reason(t: np.ndarray, channels: dict[str, np.ndarray]) -> str | None:
+    """Why a table holds sensors at different rates, or None for an ordinary table.
+
+    Multi-rate: a channel's finite samples are spaced more than
+    :data:`SPARSE_STEP_RATIO` times wider than the rows (an outer join: NaN where
+    the sensor had no sample), or rows repeat a stamp to hold different channels
+    (a stack of sensors: no channel has two values at one stamp). A channel with
+    only isolated NaN keeps the ordinary handling (those samples are undefined).
+    """
+    if not np.isfinite(np.sum(t)):
+        return None  # missing stamps: check_time reports them
+    # a finite sum means every value is finite: the common case costs one pass per channel
+    holed = [n for n, v in channels.items() if not np.isfinite(np.sum(v))]
+    if not holed:
+        return None
+    row_step = median_step(t)
+    if row_step <= 0:
+        return None
+    sparse = []
+    for name in holed:
+        finite = np.isfinite(channels[name])
+        tf = t[finite]
+        if tf.size >= 2 and median_step(tf) > SPARSE_STEP_RATIO * row_step:
+            sparse.append(f"'{name}' every {median_step(tf) / row_step:.3g} rows")
+    if sparse:
+        return "sampled more sparsely than the rows: " + ", ".join(sparse)
+    dt = np.diff(t)
+    repeat = dt == 0
+    if repeat.any() and not (dt < 0).any():
+        group = np.concatenate(([0], np.cumsum(~repeat)))
+        if all(np.bincount(group, weights=np.isfinite(v)).max() <= 1 for v in channels.values()):
+            return f"{int(repeat.sum())} repeated stamp(s) holding different channels"
+    return None
+
+
+def _multirate_warning(reason: str, sig: Signals) -> str:
+    rates = sig.provenance.get("rates_hz", {})
+    listed = ", ".join(f"{k} {v:.4g} Hz" for k, v in rates.items())
+    how = sig.provenance["align"]["base"]
+    return (
+        f"multi-rate table ({reason}): each channel interpolated from its own samples "
+        f"onto the {how} ({listed}); set [align] in the map to choose the time base"
+    )
+
+
+def _aligned_table(
+    tt: TableTime,
+    channels: dict[str, np.ndarray],
+    passthrough: dict[str, Any],
+    source: str,
+    cmap: ChannelMap,
+    sort_time: bool,
+) -> Signals:
+    """A multi-rate table aligned like a message log: each channel's finite samples are a
+    series of its own, put on one time base (:func:`yawq.signals.align`). Passthrough
+    columns are kept at the rows of the base channel; on a uniform grid they are dropped."""
+    t = tt.t
+    bad = ~np.isfinite(t)
+    if bad.any():
+        raise InputError(
+            f"{int(bad.sum())} time stamp(s) are missing or not finite, "
+            f"first at {_row_desc(source, int(np.argmax(bad)))}",
+            source,
+        )
+    back = np.diff(t) < 0
+    if back.any() and not sort_time:
+        row = int(np.argmax(back)) + 1
+        raise InputError(
+            f"time stamps go backward: {int(back.sum())} backward step(s), first at "
+            f"{_row_desc(source, row)} (t = {t[row]:.9g}); rejected (use --sort-time to sort them)",
+            source,
+        )
+    t_ns = np.round(t * 1e9).astype(np.int64)
+    series: dict[str, Series] = {}
+    rows: dict[str, np.ndarray] = {}
+    for name, values in channels.items():
+        idx = np.flatnonzero(np.isfinite(values))
+        if idx.size == 0:
+            raise InputError(
+                f"column '{cmap.spec(name).field}' ({name}) has no finite value", source
+            )
+        series[name] = Series(t_ns[idx], values[idx])
+        rows[name] = idx
+    a = cmap.align
+    base = a.base
+    if a.rate_hz is None and base is None:
+        base = most_samples(series)
+    sig = align(series, source, a.rate_hz, base, a.max_gap_s)
+    sig.time_origin += tt.origin
+    sig.provenance["rates_hz"] = {k: _rate(s.t_ns) for k, s in series.items()}
+    if passthrough and a.rate_hz is None and base is not None:
+        idx = rows[base]
+        stamps = t_ns[idx]
+        order = np.argsort(stamps, kind="stable")
+        idx, stamps = idx[order], stamps[order]
+        keep = np.concatenate(([True], np.diff(stamps) > 0))
+        start, end = sig.provenance["align"]["span_ns"]
+        keep &= (stamps >= start) & (stamps <= end)
+        idx = idx[keep]
+        sig.passthrough = {
+            k: v.take(idx) if hasattr(v, "take") else np.asarray(v)[idx]
+            for k, v in passthrough.items()
+        }
+    elif passthrough:
+        sig.warnings.append(
+            f"columns not mapped to a channel are left out of the annotated output "
+            f"(the table is resampled at {a.rate_hz:g} Hz): {', '.join(passthrough)}"
+        )
+    return sig
+
+
+def most_samples(series: dict[str, Series]) -> str:
+    """The channel with the most samples in the span all of them cover (the default
+    time base of :func:`yawq.signals.align`)."""
+    start = max(int(s.t_ns.min()) for s in series.values())
+    end = min(int(s.t_ns.max()) for s in series.values())
+    return max(
+        series,
+        key=lambda k: int(np.count_nonzero((series[k].t_ns >= start) & (series[k].t_ns <= end))),
+    )
+
+
+def _rate(t_ns: np.ndarray) -> float:
+    step = median_step(np.sort(t_ns).astype(np.float64) * 1e-9)
+    return 1.0 / step if step > 0 else 0.0
+
+
+def tables_to_signals(
+    tables: dict[str, pa.Table],
+    named: dict[str, str],
+    source: str,
+    cmap: ChannelMap,
+    sort_time: bool = False,
+) -> Signals:
+    """One run from several tables (one per sensor, ``{path: table}``), each with its own
+    time column (the map's ``time`` field) and rate: every mapped column becomes a series
+    on the tables' common clock, aligned like message topics.
+
+    A channel comes from the table its ``file`` entry names (``named``: entry → path of
+    ``tables``), else from the one table that has its column; a column in several
+    tables is an error.
+    """
+    if cmap.is_message_map:
+        raise InputError("a run of tables takes no topics in its map; give file and field", source)
+    tspec = cmap.spec("time")
+    times: dict[str, tuple[np.ndarray, int]] = {}
+    warnings: list[str] = []
+    prov_time: dict[str, Any] = {}
+    for path, table in tables.items():
+        have = table.column_names
+        if table.num_rows == 0:
+            raise InputError(f"no data rows (columns: {', '.join(have) or 'none'})", path)
+        if tspec.field not in have:
+            raise InputError(_missing(tspec.field, "time", have), path)
+        tt = table_time(table, tspec, path, column_f64)
+        if not np.isfinite(np.sum(tt.t)):
+            bad = ~np.isfinite(tt.t)
+            raise InputError(
+                f"{int(bad.sum())} time stamp(s) are missing or not finite, "
+                f"first at {_row_desc(path, int(np.argmax(bad)))}",
+                path,
+            )
+        back = np.diff(tt.t) < 0
+        if back.any() and not sort_time:
+            row = int(np.argmax(back)) + 1
+            raise InputError(
+                f"time stamps go backward: {int(back.sum())} backward step(s), first at "
+                f"{_row_desc(path, row)} (t = {tt.t[row]:.9g}); rejected "
+                "(use --sort-time to sort them)",
+                path,
+            )
+        zero = origin_ns(table, tspec, tt)
+        times[path] = (np.round(tt.t * 1e9).astype(np.int64) + zero, zero)
+        warnings += [f"{Path(path).name}: {w}" for w in tt.warnings]
+        prov_time[path] = {"field": tspec.field, **tt.provenance()}
+    series: dict[str, Series] = {}
+    origin_of: dict[str, str] = {}
+    for name in CHANNELS:
+        if name == "time":
+            continue
+        spec = cmap.spec(name)
+        if spec.file is not None:
+            path = named[spec.file]
+            if spec.field not in tables[path].column_names:
+                raise InputError(_missing(spec.field, name, tables[path].column_names), path)
+        else:
+            holders = [p for p, tb in tables.items() if spec.field in tb.column_names]
+            if not holders:
+                if name in cmap.channels:
+                    listing = "; ".join(
+                        f"{Path(p).name}: {', '.join(tb.column_names[:20])}"
+                        for p, tb in tables.items()
+                    )
+                    raise InputError(
+                        f"column '{spec.field}' ({name}) is in none of the tables ({listing})",
+                        source,
+                    )
+                continue
+            if len(holders) > 1:
+                which = ", ".join(Path(p).name for p in holders)
+                raise InputError(
+                    f"column '{spec.field}' ({name}) is in several tables ({which}); "
+                    f'pick one with file = "..." in [channels.{name}]',
+                    source,
+                )
+            path = holders[0]
+        values = column_f64(tables[path], spec.field, path, name) * spec.factor
+        finite = np.isfinite(values)
+        if not finite.any():
+            raise InputError(f"column '{spec.field}' ({name}) has no finite value", path)
+        series[name] = Series(times[path][0][finite], values[finite])
+        origin_of[name] = path
+    if not series:
+        raise InputError("no channel found in the tables", source)
+    a = cmap.align
+    base = a.base
+    if a.rate_hz is None and base is None:
+        base = most_samples(series)
+    sig = align(series, source, a.rate_hz, base, a.max_gap_s)
+    sig.warnings[:0] = warnings
+    sig.provenance.update({
+        "reader": "tables",
+        "map": cmap.to_dict(),
+        "files": origin_of,
+        "time": prov_time,
+        "rates_hz": {k: _rate(s.t_ns) for k, s in series.items()},
+        "columns": [f"{Path(p).name}: {c}" for p, tb in tables.items() for c in tb.column_names],
+    })  # fmt: skip
     return sig
 
 

@@ -121,7 +121,7 @@ def _int_values(col: pa.ChunkedArray, spec: ChannelSpec, src: str) -> tuple[np.n
 MEDIAN_SAMPLE = 100_001
 
 
-def _median_step(v: np.ndarray) -> float:
+def median_step(v: np.ndarray) -> float:
     """Median positive step of the stamps in row order (0 if none)."""
     if v.size > MEDIAN_SAMPLE:
         at = np.linspace(0, v.size - 2, MEDIAN_SAMPLE).astype(np.intp)
@@ -146,7 +146,7 @@ def _hz(rate: float) -> str:
 
 def infer_unit(v: np.ndarray, spec: ChannelSpec, src: str) -> tuple[str, str]:
     """The unit of integer stamps ``v`` (valid ones only) and a warning saying why."""
-    step = _median_step(v)
+    step = median_step(v)
     lo, hi = float(v.min()), float(v.max())
     span = hi - lo
     if step <= 0:  # no increasing step: nothing to infer from; check_time rejects it
@@ -359,3 +359,23 @@ def _check_step(span: float, n: int, factor: float, spec: ChannelSpec, src: str)
             "check unit and scale in [channels.time]",
             src,
         )
+
+
+def origin_ns(table: pa.Table, spec: ChannelSpec, tt: TableTime) -> int:
+    """The first stamp of ``tt`` in integer nanoseconds of the log's own clock: exact for
+    integer stamps whose unit is a whole number of ns (epoch ns, us, ms), else rounded.
+
+    Tables read together (one per sensor) are put on one clock with it, so that epoch
+    stamps keep their nanoseconds (``tt.origin``, a float, keeps about 0.2 us of them).
+    """
+    col = table.column(spec.field)
+    scale = spec.scale if tt.unit_from == "map" else 1.0
+    per = UNITS["time"][tt.unit] * 1e9 * scale
+    valid = col.drop_null()
+    if len(valid) and per >= 1 and abs(per - round(per)) <= 1e-9 * per:
+        temporal = pa.types.is_timestamp(col.type) or pa.types.is_duration(col.type)
+        first = valid[0].cast(pa.int64()) if temporal else valid[0]
+        value = first.as_py()
+        if isinstance(value, int) or (isinstance(value, float) and value.is_integer()):
+            return int(value) * round(per)
+    return round(tt.origin * 1e9)

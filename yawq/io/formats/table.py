@@ -1,12 +1,14 @@
 """CSV and Parquet logs: a table of columns mapped to channels by name (see
 :mod:`yawq.io.tabular`); a Parquet file may carry the vehicle and the map in its
-metadata."""
+metadata. A run of several tables (one per sensor, in one folder) is one log when
+the map names their files (:data:`TABLE_SET`)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from yawq.errors import InputError
 from yawq.io.mapping import ChannelMap, embedded_channel_map
 from yawq.io.protocol import LoadedLog, TableInventory
 from yawq.io.tabular import (
@@ -16,6 +18,7 @@ from yawq.io.tabular import (
     read_csv_table,
     read_parquet_table,
     table_to_signals,
+    tables_to_signals,
 )
 
 if TYPE_CHECKING:
@@ -82,3 +85,74 @@ class ParquetReader(TableReader):
 
 CSV = CsvReader()
 PARQUET = ParquetReader()
+
+
+def run_files(folder: Path, cmap: ChannelMap) -> dict[str, Path]:
+    """The file of each ``file`` entry of ``cmap`` in ``folder``: its name, or a glob that
+    matches exactly one file there (``imu_*.csv``)."""
+    found: dict[str, Path] = {}
+    for pattern in cmap.files:
+        matches = sorted(p for p in folder.glob(pattern) if p.is_file())
+        if len(matches) != 1:
+            have = sorted(
+                p.name for p in folder.iterdir() if p.is_file() and not p.name.startswith(".")
+            )
+            shown = ", ".join(have[:30]) + (", ..." if len(have) > 30 else "")
+            what = (
+                f"matches {len(matches)} files ({', '.join(p.name for p in matches)}); name one"
+                if matches
+                else f"is not in the folder (have: {shown or 'nothing'})"
+            )
+            raise InputError(f"file '{pattern}' named by the channel map {what}", str(folder))
+        found[pattern] = matches[0]
+    return found
+
+
+def holds_run_file(folder: Path, cmap: ChannelMap | None) -> bool:
+    """Whether ``folder`` holds a file the map's ``file`` entries name: it is then one run
+    of several tables (one log), not a folder of logs."""
+    if cmap is None or not cmap.files or not folder.is_dir():
+        return False
+    return any(p.is_file() for pattern in cmap.files for p in folder.glob(pattern))
+
+
+class TableSetReader:
+    """A folder of tables (CSV, Parquet), one per sensor, that make one run: the map's
+    ``file`` entries say which table holds which channel; each table has its own time
+    column and rate, and the channels are aligned like message topics."""
+
+    name = "tables"
+    suffixes: tuple[str, ...] = ()
+    magic: tuple[bytes, ...] = ()
+    reads_bytes = False
+
+    def claims_folder(self, path: Path) -> bool:
+        return False  # only with a map naming files (see readers.read_log)
+
+    def read(
+        self,
+        path: str,
+        channel_map: ChannelMap | None,
+        *,
+        fallback_map: ChannelMap | None = None,
+        sort_time: bool = False,
+        data: bytes | None = None,
+        salvage: bool = False,
+    ) -> LoadedLog:
+        cmap = channel_map or fallback_map
+        if cmap is None or not cmap.files:
+            raise InputError("a run of several tables needs a map whose entries name files", path)
+        files = run_files(Path(path), cmap)
+        tables = {}
+        for file in dict.fromkeys(files.values()):
+            reader = PARQUET if file.suffix.lower() in PARQUET.suffixes else CSV
+            tables[str(file)] = reader.table(str(file))[0]
+        named = {pattern: str(file) for pattern, file in files.items()}
+        signals = tables_to_signals(tables, named, path, cmap, sort_time)
+        return LoadedLog(signals, self.name, None, None, {})
+
+    def inventory(self, path: str) -> TableInventory:
+        raise InputError("inspect one table of the run at a time", path)
+
+
+TABLE_SET = TableSetReader()
