@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_registry_entries_are_log_readers() -> None:
-    assert FORMATS == ("csv", "parquet", "mcap", "bag", "ros2")
+    assert FORMATS == ("csv", "parquet", "mcap", "bag", "ros2", "mdf")
     suffixes: list[str] = []
     for name, reader in REGISTRY.items():
         assert reader.name == name
@@ -24,7 +24,7 @@ def test_registry_entries_are_log_readers() -> None:
         assert all(s.startswith(".") and s == s.lower() for s in reader.suffixes)
         suffixes += reader.suffixes
     assert len(suffixes) == len(set(suffixes))
-    assert listed_suffixes() == (".csv", ".parquet", ".mcap", ".bag", ".db3")
+    assert listed_suffixes() == (".csv", ".parquet", ".mcap", ".bag", ".db3", ".mf4")
 
 
 @pytest.mark.parametrize(
@@ -34,6 +34,8 @@ def test_registry_entries_are_log_readers() -> None:
         (b"\x89MCAP0\r\n", "mcap"),
         (b"#ROSBAG V2.0\n", "bag"),
         (b"SQLite format 3\x00", "ros2"),
+        (b"MDF     4.10    ", "mdf"),
+        (b"UnFinMF 4.10    ", "mdf"),
         (b"t,u,v\n0,1,2\n", "csv"),
     ],
 )
@@ -58,7 +60,8 @@ def test_detect_by_suffix_and_folder(tmp_path: Path) -> None:
 
 def test_readers_do_not_import_the_writers() -> None:
     code = (
-        "import sys, yawq.io.readers, yawq.io.mcap_log, yawq.io.ros_bag, yawq.inspect; "
+        "import sys, yawq.io.readers, yawq.io.mcap_log, yawq.io.ros_bag, yawq.inspect, "
+        "yawq.io.formats.mdf; "
         "bad = [m for m in sys.modules if m.startswith('yawq.samples')]; "
         "assert not bad, bad"
     )

@@ -48,7 +48,7 @@ from .summary import Gate, Summary, summarise
 from .vehicle import Vehicle, VehicleFile, load_vehicle_file, parse_vehicle_file, read_toml
 
 #: file name endings taken from a folder (yawq's own outputs are skipped)
-LOG_SUFFIXES = (".csv", ".parquet", ".pq", ".mcap", ".bag", ".db3")
+LOG_SUFFIXES = (".csv", ".parquet", ".pq", ".mcap", ".bag", ".db3", ".mf4", ".mdf")
 OUTPUT_ENDINGS = (".yawq.parquet", ".summary.json", ".summary.md")
 
 

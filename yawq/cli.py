@@ -63,6 +63,7 @@ class LogFormat(StrEnum):
     mcap = "mcap"
     bag = "bag"
     ros2 = "ros2"
+    mdf = "mdf"
 
 
 class Report(StrEnum):

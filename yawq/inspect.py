@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from .errors import InputError, YawqError
+from .io.formats.mdf import MdfInventory, inspect_report, render_lines
 from .io.mapping import ChannelSpec, parse_channel_map
 from .io.raw import LogInventory
 from .io.readers import TableInventory, detect_format, get_reader, read_log
@@ -162,7 +163,12 @@ def inspect_log(path: str) -> dict[str, Any]:
     fmt = detect_format(path)
     inv = get_reader(fmt).inventory(path)
     messages = isinstance(inv, LogInventory)
-    info = inspect_messages(inv) if isinstance(inv, LogInventory) else inspect_table(inv)
+    if isinstance(inv, MdfInventory):  # channel groups, listed by the MDF reader
+        info = inspect_report(inv, suggest_name)
+    elif isinstance(inv, LogInventory):
+        info = inspect_messages(inv)
+    else:
+        info = inspect_table(inv)
     info["warnings"] += _plausibility(path, fmt, info["suggested_map"], messages)
     return info
 
@@ -181,7 +187,9 @@ def _plausibility(path: str, fmt: str, suggested: dict[str, Any], messages: bool
 def render_text(info: dict[str, Any]) -> str:
     """The human form of an inspect report, ending with a TOML map suggestion."""
     lines = [f"{info['file']}: {info['format']}"]
-    if "topics" in info:
+    if "groups" in info:
+        lines = render_lines(info)
+    elif "topics" in info:
         lines.append(f"{'topic':32} {'type':44} {'count':>7} {'rate Hz':>8} {'span s':>8}")
         for t in info["topics"]:
             rate = "" if t["rate_hz"] is None else f"{t['rate_hz']:.1f}"

@@ -14,6 +14,7 @@ from pathlib import Path
 
 from ..errors import InputError, UsageError
 from .formats.mcap_file import MCAP
+from .formats.mdf import MDF
 from .formats.ros_bags import ROS1_BAG, ROS2_BAG
 from .formats.table import CSV, PARQUET, TABLE_SET, holds_run_file
 from .mapping import ChannelMap
@@ -26,6 +27,7 @@ REGISTRY: dict[str, LogReader] = {
     "mcap": MCAP,
     "bag": ROS1_BAG,
     "ros2": ROS2_BAG,
+    "mdf": MDF,
 }
 FORMATS = tuple(REGISTRY)
 #: The format of bytes that match no magic: text, when read from stdin or ASCII at the start.

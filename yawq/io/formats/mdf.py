@@ -1,0 +1,669 @@
+"""ASAM MDF logs (MDF4 ``.mf4``, MDF3 ``.mdf``) through asammdf, the optional extra
+``yawq[mdf]`` (imported when a file is read).
+
+An MDF file holds channel groups, each with its own master (time) channel and rate;
+every channel stores its physical unit. A channel map names channels
+(``steer = "RoadWheelAngle"``); a name found in several groups is picked with
+``group = N`` (asammdf's 0-based group index, as ``yawq inspect`` lists it). Without
+``unit`` in the map the file's unit is used, translated to yawq's unit names
+(:func:`yawq_unit`); a unit yawq does not know is an error naming the channel. Only
+the mapped channels are read (their groups' records), never the whole file; the
+groups are then aligned on one time base like message topics
+(:func:`yawq.signals.align`), stamps in integer nanoseconds from the file's start
+time.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import gc
+import logging
+import sys
+import warnings
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from yawq.channels import REGISTRY as CHANNELS
+from yawq.channels import UNITS
+from yawq.errors import InputError
+from yawq.io.mapping import ChannelMap, ChannelSpec
+from yawq.io.protocol import LoadedLog
+from yawq.io.raw import LogInventory, TopicInfo
+from yawq.signals import Series, align
+
+#: what to install when asammdf is missing
+INSTALL = "pip install 'yawq[mdf]'"
+#: an MDF file starts with its identification block: finalised, or not (still recording)
+MAGIC = (b"MDF     ", b"UnFinMF ")
+#: channel names listed in an error message, at most
+LISTED = 30
+#: the largest |stamp| in ns since the epoch: 2**62 (146 years), so differences fit int64
+MAX_NS = 2**62
+
+#: units as MDF files write them (lower case, no spaces, ``°`` → ``deg``, ``²`` → ``^2``)
+#: → yawq's unit names (:data:`yawq.channels.UNITS`)
+UNIT_ALIASES: dict[str, str] = {
+    "rad": "rad", "radian": "rad", "radians": "rad",
+    "deg": "deg", "degree": "deg", "degrees": "deg",
+    "m/s": "m/s", "m/sec": "m/s", "mps": "m/s",
+    "km/h": "km/h", "kph": "km/h", "kmh": "km/h", "km/hr": "km/h", "mph": "mph",
+    "rad/s": "rad/s", "rad/sec": "rad/s", "1/s": "rad/s",
+    "deg/s": "deg/s", "deg/sec": "deg/s", "dps": "deg/s",
+    "n": "N", "kn": "kN",
+    "m/s^2": "m/s^2", "m/s2": "m/s^2", "m/s/s": "m/s^2", "m/sec^2": "m/s^2", "g": "g",
+    "rad/s^2": "rad/s^2", "rad/s2": "rad/s^2", "deg/s^2": "deg/s^2", "deg/s2": "deg/s^2",
+    "s": "s", "sec": "s", "ms": "ms", "us": "us", "ns": "ns",
+}  # fmt: skip
+
+
+def normalized_unit(text: str) -> str:
+    """A unit as written in a file, in the spelling :data:`UNIT_ALIASES` is keyed by."""
+    s = text.strip().replace("°", "deg").replace("²", "^2").replace("**", "^").replace("µ", "u")
+    return "".join(s.split()).lower()
+
+
+def yawq_unit(text: str, dimension: str) -> str | None:
+    """yawq's name of the unit ``text`` (from a file) for ``dimension``; None if unknown
+    or not a unit of that dimension. An empty unit is the SI unit."""
+    if not text.strip():
+        return next(iter(UNITS[dimension]))
+    unit = UNIT_ALIASES.get(normalized_unit(text))
+    return unit if unit in UNITS[dimension] else None
+
+
+# ------------------------------------------------------------------ asammdf access
+
+
+def _asammdf(path: str) -> Any:
+    try:
+        import asammdf
+    except ImportError:
+        raise InputError(f"reading {_suffix(path)} needs asammdf: {INSTALL}", path) from None
+    return asammdf
+
+
+def _suffix(path: str) -> str:
+    return Path(path).suffix.lower() or ".mf4"
+
+
+def _ignore(_: Any) -> None:
+    return None
+
+
+@contextlib.contextmanager
+def _quiet() -> Iterator[None]:
+    """Keep asammdf off yawq's stderr: it logs its errors besides raising them, warns,
+    and the destructor of a file it could not open raises into ``sys.unraisablehook``."""
+    log = logging.getLogger("asammdf")
+    level, hook = log.level, sys.unraisablehook
+    log.setLevel(logging.CRITICAL + 1)
+    sys.unraisablehook = _ignore
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            yield
+    finally:
+        log.setLevel(level)
+        sys.unraisablehook = hook
+
+
+def _problem(exc: BaseException) -> str:
+    text = str(exc).splitlines()[0].strip() if str(exc).strip() else ""
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def _damaged(path: str, what: str, exc: BaseException) -> InputError:
+    return InputError(
+        f"not a readable MDF file: {what} ({_problem(exc)}); damaged or truncated?", path
+    )
+
+
+class _File:
+    """An open MDF file (asammdf), closed on exit; asammdf's failures are input errors."""
+
+    def __init__(self, path: str) -> None:
+        self.path = path
+        p = Path(path)
+        if p.is_dir():
+            raise InputError("is a directory, not an MDF file", path)
+        if not p.exists():
+            raise InputError("file not found", path)
+        try:
+            with p.open("rb") as fh:
+                head = fh.read(8)
+        except OSError as exc:
+            raise InputError(f"cannot read ({exc.strerror})", path) from None
+        if not head:
+            raise InputError("file is empty", path)
+        if not head.startswith(MAGIC):
+            raise InputError(f"not an MDF file (it starts with {head!r}, not 'MDF     ')", path)
+        asammdf = _asammdf(path)
+        failure: str | None = None
+        with _quiet():
+            try:
+                self.mdf = asammdf.MDF(path)
+            except Exception as exc:  # asammdf raises anything on a damaged file
+                failure = _problem(exc)
+            if failure is not None:
+                gc.collect()  # the half-opened file's destructor, while its noise is off
+        if failure is not None:
+            raise InputError(f"not a readable MDF file ({failure}); damaged or truncated?", path)
+
+    def __enter__(self) -> _File:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        with _quiet(), contextlib.suppress(Exception):
+            self.mdf.close()
+
+    @property
+    def version(self) -> str:
+        return str(self.mdf.version)
+
+    def start_ns(self) -> int:
+        """The file's start time in ns since the epoch (UTC when the file gives no zone)."""
+        start = self.mdf.header.start_time
+        if not isinstance(start, datetime):
+            return 0
+        if start.tzinfo is None:
+            start = start.replace(tzinfo=UTC)
+        d = start - datetime(1970, 1, 1, tzinfo=UTC)
+        return (d.days * 86_400 + d.seconds) * 1_000_000_000 + d.microseconds * 1000
+
+    def groups(self) -> int:
+        return len(self.mdf.groups)
+
+    def master(self, g: int) -> int | None:
+        """The index of group ``g``'s master channel (None: the group has none)."""
+        idx = self.mdf.masters_db.get(g)
+        return None if idx is None else int(idx)
+
+    def names(self, g: int) -> list[str]:
+        """The non-master channel names of group ``g``, in file order."""
+        m = self.master(g)
+        return [c.name for i, c in enumerate(self.mdf.groups[g].channels) if i != m]
+
+    def label(self, g: int) -> str:
+        """``0 (Chassis)``: a group as messages name it."""
+        cg = self.mdf.groups[g].channel_group
+        name = str(getattr(cg, "acq_name", "") or "").strip()
+        return f"{g} ({name})" if name else str(g)
+
+    def samples(self, g: int) -> int:
+        return int(self.mdf.groups[g].channel_group.cycles_nr)
+
+    def unit(self, g: int, i: int) -> str:
+        with _quiet():
+            return str(self.mdf.get_channel_unit(group=g, index=i) or "")
+
+    def comment(self, g: int, i: int) -> str:
+        with _quiet():
+            return " ".join(str(self.mdf.get_channel_comment(group=g, index=i) or "").split())
+
+    def group_comment(self, g: int) -> str:
+        return " ".join(str(self.mdf.groups[g].channel_group.comment or "").split())
+
+    def time_factor(self, g: int) -> float:
+        """s per master unit of group ``g``; a master that is not time is an error."""
+        m = self.master(g)
+        if m is None:
+            raise InputError(
+                f"channel group {self.label(g)} has no master (time) channel", self.path
+            )
+        ch = self.mdf.groups[g].channels[m]
+        sync = getattr(ch, "sync_type", 1)  # MDF3 masters are time
+        if sync != 1:
+            kind = {2: "angle", 3: "distance", 4: "index"}.get(int(sync), f"sync type {sync}")
+            raise InputError(
+                f"channel group {self.label(g)} is sampled over {kind}, not time", self.path
+            )
+        unit = yawq_unit(self.unit(g, m), "time")
+        if unit is None:
+            raise InputError(
+                f"channel group {self.label(g)}: master channel '{ch.name}' has unit "
+                f"'{self.unit(g, m)}', not a unit of time (s | ms | us | ns)",
+                self.path,
+            )
+        return UNITS["time"][unit]
+
+    def check_layout(self, g: int, i: int) -> None:
+        """Refuse a channel whose bits lie outside its group's records: asammdf's C code
+        would read past its buffers (a damaged byte offset crashes the process)."""
+        grp = self.mdf.groups[g]
+        ch = grp.channels[i]
+        size = int(grp.channel_group.samples_byte_nr)
+        if hasattr(ch, "byte_offset"):  # MDF4; virtual channels (3, 6) store no bytes
+            if int(ch.channel_type) in (3, 6):
+                return
+            first = int(ch.byte_offset) * 8 + int(ch.bit_offset)
+        else:  # MDF3
+            first = int(ch.start_offset) + 8 * int(getattr(ch, "additional_byte_offset", 0))
+        bits = int(ch.bit_count)
+        if bits <= 0 or first < 0 or first + bits > 8 * size:
+            raise InputError(
+                f"not a readable MDF file: channel '{ch.name}' of group {self.label(g)} lies "
+                f"outside its records (bits {first}–{first + bits} of {8 * size}); "
+                "damaged or truncated?",
+                self.path,
+            )
+
+    def span_s(self, g: int) -> tuple[float, float] | None:
+        """(first, last) master value of group ``g`` in s, reading two records only."""
+        n = self.samples(g)
+        if n == 0 or self.master(g) is None:
+            return None
+        factor = self.time_factor(g)
+        self.check_layout(g, self.master(g) or 0)
+        try:
+            with _quiet():
+                first = self.mdf.get_master(g, record_offset=0, record_count=1)
+                last = self.mdf.get_master(g, record_offset=n - 1, record_count=1)
+        except Exception as exc:
+            raise _damaged(self.path, f"channel group {self.label(g)}", exc) from None
+        if len(first) == 0 or len(last) == 0:
+            raise InputError(
+                f"not a readable MDF file: channel group {self.label(g)} holds {n} records "
+                "that are not in the file; damaged or truncated?",
+                self.path,
+            )
+        return float(first[0]) * factor, float(last[-1]) * factor
+
+
+# ------------------------------------------------------------------ channels
+
+
+@dataclass(frozen=True)
+class Located:
+    """Where one canonical channel is in the file."""
+
+    channel: str  # canonical name
+    name: str  # the MDF channel name
+    group: int
+    index: int
+
+
+def locate(f: _File, spec: ChannelSpec, mapped: bool) -> Located | None:
+    """The (group, index) of ``spec.field``; None when an unmapped canonical name is
+    absent. Missing, ambiguous or wrongly grouped names are errors saying what the file has."""
+    name, path = spec.field, f.path
+    found = [(int(g), int(i)) for g, i in f.mdf.channels_db.get(name, ()) if i != f.master(int(g))]
+    if spec.group is not None:
+        if spec.group >= f.groups():
+            raise InputError(
+                f"channel '{name}' ({spec.name}): group {spec.group} does not exist "
+                f"(the file has groups 0–{f.groups() - 1})",
+                path,
+            )
+        inside = [o for o in found if o[0] == spec.group]
+        if not inside:
+            elsewhere = sorted({g for g, _ in found})
+            hint = (
+                f"; '{name}' is in group {', '.join(f.label(g) for g in elsewhere)}"
+                if elsewhere
+                else ""
+            )
+            raise InputError(
+                f"channel group {f.label(spec.group)} has no channel '{name}' ({spec.name}); "
+                f"its channels: {_listing(f.names(spec.group))}{hint}",
+                path,
+            )
+        found = inside
+    if not found:
+        if not mapped:
+            return None
+        groups = "; ".join(f"group {f.label(g)}: {_listing(f.names(g))}" for g in range(f.groups()))
+        raise InputError(f"channel '{name}' ({spec.name}) not found; channels: {groups}", path)
+    if len(found) > 1:
+        listed = ", ".join(f"{f.label(g)} [{f.samples(g)} samples]" for g, _ in found)
+        pick = f"pick one with group = N in [channels.{spec.name}]"
+        same = len({g for g, _ in found}) == 1
+        raise InputError(
+            f"channel '{name}' ({spec.name}) is "
+            + (f"{len(found)} times in group {listed}" if same else f"in groups {listed}")
+            + (": the file is ambiguous" if same else f"; {pick}"),
+            path,
+        )
+    g, i = found[0]
+    return Located(spec.name, name, g, i)
+
+
+def _listing(names: list[str]) -> str:
+    shown = ", ".join(names[:LISTED])
+    return shown + (f", ... ({len(names)} in all)" if len(names) > LISTED else "") or "none"
+
+
+def factor_of(f: _File, spec: ChannelSpec, loc: Located, warn: list[str]) -> tuple[float, str]:
+    """SI factor of a located channel and the unit it was read in: the map's unit,
+    else the file's (an unknown unit is an error naming channel and unit)."""
+    dim = CHANNELS[spec.name].dimension
+    file_unit = f.unit(loc.group, loc.index)
+    if spec.unit is not None:
+        known = yawq_unit(file_unit, dim) if file_unit.strip() else spec.unit
+        if known is not None and UNITS[dim][known] != UNITS[dim][spec.unit]:
+            warn.append(
+                f"channel '{loc.name}' ({spec.name}): the map's unit {spec.unit} overrides "
+                f"the file's {file_unit}"
+            )
+        return spec.factor, spec.unit
+    unit = yawq_unit(file_unit, dim)
+    if unit is None:
+        raise InputError(
+            f"channel '{loc.name}' ({spec.name}) has unit '{file_unit}' in the file, "
+            f"not a unit of {dim} yawq knows ({' | '.join(UNITS[dim])}); give unit (and "
+            f"scale) in [channels.{spec.name}]",
+            f.path,
+        )
+    if not file_unit.strip():
+        warn.append(
+            f"channel '{loc.name}' ({spec.name}) has no unit in the file: read as {unit} "
+            f'(set unit = "..." in [channels.{spec.name}] to say so)'
+        )
+    return UNITS[dim][unit] * spec.scale * spec.sign, unit
+
+
+def _values(sig: Any, loc: Located, path: str) -> np.ndarray:
+    samples = np.asarray(sig.samples)
+    what = f"channel '{loc.name}' ({loc.channel}) in group {loc.group}"
+    if samples.ndim != 1 or samples.dtype.names is not None:
+        raise InputError(f"{what} is not a scalar channel (shape {samples.shape})", path)
+    if samples.dtype.kind == "b":
+        raise InputError(f"{what} holds true/false, not numbers", path)
+    if samples.dtype.kind not in "iuf":
+        raise InputError(f"{what} is not numeric (values like {samples[:1].tolist()})", path)
+    values = samples.astype(np.float64)
+    invalid = getattr(sig, "invalidation_bits", None)
+    if invalid is not None:
+        mask = np.asarray(invalid, dtype=bool)
+        if mask.shape == values.shape and mask.any():
+            values[mask] = np.nan
+    return values
+
+
+def read_channels(f: _File, located: list[Located]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """``{channel: (t_ns, values as logged)}``, reading each group's records once."""
+    start = f.start_ns()
+    out: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    by_group: dict[int, list[Located]] = {}
+    for loc in located:
+        by_group.setdefault(loc.group, []).append(loc)
+    for g, locs in by_group.items():
+        factor = f.time_factor(g)
+        for i in [f.master(g) or 0, *(loc.index for loc in locs)]:
+            f.check_layout(g, i)
+        try:
+            with _quiet():
+                sigs = f.mdf.select([(loc.name, g, loc.index) for loc in locs])
+        except Exception as exc:
+            raise _damaged(f.path, f"channel group {f.label(g)}", exc) from None
+        n = f.samples(g)
+        for loc, sig in zip(locs, sigs, strict=True):
+            ts = np.asarray(sig.timestamps, dtype=np.float64)
+            values = _values(sig, loc, f.path)
+            if ts.size != n or values.size != n:
+                raise InputError(
+                    f"not a readable MDF file: channel group {f.label(g)} holds {n} records "
+                    f"but {min(ts.size, values.size)} could be read; damaged or truncated?",
+                    f.path,
+                )
+            ns = ts * (factor * 1e9)
+            bad = ~(np.abs(ns) <= MAX_NS - abs(start))  # NaN, inf, or beyond int64 ns
+            if bad.any():
+                raise InputError(
+                    f"channel group {f.label(g)}: {int(bad.sum())} time stamp(s) are not "
+                    f"finite or out of range (first: {ts[bad][0]:.6g} s); damaged?",
+                    f.path,
+                )
+            out[loc.channel] = (start + np.round(ns).astype(np.int64), values)
+    return out
+
+
+# ------------------------------------------------------------------ the reader
+
+
+def read_mdf(path: str, cmap: ChannelMap | None) -> LoadedLog:
+    """Read the channels a map names (else those with canonical names) from an MDF file."""
+    cmap = cmap or ChannelMap()
+    if cmap.is_message_map or cmap.files:
+        which = "topics" if cmap.is_message_map else "files"
+        raise InputError(
+            f"channel map names {which}, but an MDF file holds channels: give them as "
+            'field = "ChannelName" (and group = N where a name is in several groups)',
+            cmap.source or path,
+        )
+    warn: list[str] = []
+    if "time" in cmap.channels:
+        warn.append("[channels.time] is not used: MDF time comes from each group's master channel")
+    with _File(path) as f:
+        located: list[Located] = []
+        for name in CHANNELS:
+            if name == "time":
+                continue
+            loc = locate(f, cmap.spec(name), name in cmap.channels)
+            if loc is not None:
+                located.append(loc)
+        if not located:
+            groups = "; ".join(
+                f"group {f.label(g)}: {_listing(f.names(g))}" for g in range(f.groups())
+            )
+            raise InputError(
+                f"no channel to read: give a channel map (--map, or [channels] in <log>.toml "
+                f"beside it; `yawq inspect` suggests one); channels: {groups or 'none'}",
+                path,
+            )
+        units: dict[str, str] = {}
+        factors: dict[str, float] = {}
+        for loc in located:
+            factors[loc.channel], units[loc.channel] = factor_of(
+                f, cmap.spec(loc.channel), loc, warn
+            )
+        raw = read_channels(f, located)
+        version = f.version
+        columns = [f"{f.label(g)}: {n}" for g in range(f.groups()) for n in f.names(g)]
+    series = {k: Series(t, v * factors[k]) for k, (t, v) in raw.items()}
+    a = cmap.align
+    signals = align(series, path, a.rate_hz, a.base, a.max_gap_s)
+    signals.warnings[:0] = warn
+    signals.provenance.update({
+        "reader": "mdf",
+        "mdf_version": version,
+        "map": cmap.to_dict(),
+        "channels": {
+            loc.channel: {"name": loc.name, "group": loc.group, "unit": units[loc.channel]}
+            for loc in located
+        },
+        "columns": columns[:200],
+    })  # fmt: skip
+    return LoadedLog(signals, "mdf", None, None, {"mdf_version": version})
+
+
+# ------------------------------------------------------------------ inspect
+
+
+@dataclass
+class MdfChannelInfo:
+    """One channel of a group, as ``yawq inspect`` lists it."""
+
+    name: str
+    unit: str
+    comment: str
+
+
+@dataclass
+class MdfGroupInfo:
+    """One channel group: its samples, span and channels."""
+
+    index: int
+    name: str  # acquisition name
+    comment: str
+    samples: int
+    start_s: float | None
+    end_s: float | None
+    channels: list[MdfChannelInfo]
+
+    @property
+    def rate_hz(self) -> float | None:
+        if self.start_s is None or self.end_s is None or self.samples < 2:
+            return None
+        span = self.end_s - self.start_s
+        return (self.samples - 1) / span if span > 0 else None
+
+
+@dataclass
+class MdfInventory(LogInventory):
+    """An MDF file for ``yawq inspect``: its channel groups (``topics`` lists them too,
+    one per group, for code that knows only message logs)."""
+
+    version: str = ""
+    groups: list[MdfGroupInfo] = field(default_factory=list)
+
+
+def inventory_mdf(path: str) -> MdfInventory:
+    """The channel groups of an MDF file: samples, rate, span, channel names, units and
+    comments (two master records per group are read, no data)."""
+    groups: list[MdfGroupInfo] = []
+    warn: list[str] = []
+    with _File(path) as f:
+        for g in range(f.groups()):
+            m = f.master(g)
+            chans = [
+                MdfChannelInfo(c.name, f.unit(g, i), f.comment(g, i))
+                for i, c in enumerate(f.mdf.groups[g].channels)
+                if i != m
+            ]
+            span: tuple[float, float] | None = None
+            try:
+                span = f.span_s(g)
+            except InputError as exc:
+                if "not a readable MDF file" in exc.problem:
+                    raise
+                warn.append(exc.problem)
+            cg = f.mdf.groups[g].channel_group
+            groups.append(
+                MdfGroupInfo(
+                    g,
+                    str(getattr(cg, "acq_name", "") or "").strip(),
+                    f.group_comment(g),
+                    f.samples(g),
+                    None if span is None else span[0],
+                    None if span is None else span[1],
+                    chans,
+                )
+            )
+        version = f.version
+        start = f.start_ns()
+    topics = [
+        TopicInfo(
+            f"group {gi.index}" + (f" ({gi.name})" if gi.name else ""),
+            gi.comment,
+            f"mdf {version}",
+            gi.samples,
+            None if gi.start_s is None else start + round(gi.start_s * 1e9),
+            None if gi.end_s is None else start + round(gi.end_s * 1e9),
+            [c.name for c in gi.channels],
+        )
+        for gi in groups
+    ]
+    return MdfInventory(path, "mdf", topics, warnings=warn, version=version, groups=groups)
+
+
+def inspect_report(inv: MdfInventory, suggest: Any) -> dict[str, Any]:
+    """The ``yawq inspect`` report of an MDF file; ``suggest(name)`` gives the canonical
+    channel a channel name probably is (or None). A suggested channel whose file unit
+    yawq does not know for it is left out (the map would fail)."""
+    count: dict[str, int] = {}
+    for gi in inv.groups:
+        for c in gi.channels:
+            count[c.name] = count.get(c.name, 0) + 1
+    suggested: dict[str, dict[str, Any]] = {}
+    groups = []
+    for gi in inv.groups:
+        chans = []
+        for c in gi.channels:
+            ch = suggest(c.name)
+            ok = ch is not None and ch != "time" and yawq_unit(c.unit, CHANNELS[ch].dimension)
+            if ok and ch not in suggested:
+                spec: dict[str, Any] = {"field": c.name}
+                if count[c.name] > 1:
+                    spec["group"] = gi.index
+                suggested[ch] = spec
+            chans.append({
+                "name": c.name, "unit": c.unit, "comment": c.comment,
+                "suggested": ch if ok else None,
+            })  # fmt: skip
+        groups.append({
+            "group": gi.index, "name": gi.name, "comment": gi.comment, "samples": gi.samples,
+            "rate_hz": gi.rate_hz, "start_s": gi.start_s,
+            "span_s": None if gi.start_s is None or gi.end_s is None else gi.end_s - gi.start_s,
+            "channels": chans,
+        })  # fmt: skip
+    return {
+        "file": inv.path,
+        "format": "mdf",
+        "version": inv.version,
+        "groups": groups,
+        "suggested_map": {"channels": suggested},
+        "warnings": list(inv.warnings),
+    }
+
+
+def render_lines(info: dict[str, Any]) -> list[str]:
+    """The group and channel listing of an MDF inspect report (without the map)."""
+    lines = [f"{info['file']}: mdf {info['version']}"]
+    lines.append(f"{'group':28} {'samples':>8} {'rate Hz':>8} {'span s':>8}  comment")
+    for gr in info["groups"]:
+        label = f"{gr['group']}" + (f" {gr['name']}" if gr["name"] else "")
+        rate = "" if gr["rate_hz"] is None else f"{gr['rate_hz']:.1f}"
+        span = "" if gr["span_s"] is None else f"{gr['span_s']:.3f}"
+        lines.append(f"{label:28} {gr['samples']:>8} {rate:>8} {span:>8}  {gr['comment']}")
+        for c in gr["channels"]:
+            unit = f"[{c['unit']}]"
+            sug = f"→ {c['suggested']}" if c["suggested"] else ""
+            lines.append(f"    {c['name']:24} {unit:9} {sug:12} {c['comment']}".rstrip())
+    return lines
+
+
+class MdfReader:
+    """ASAM MDF4 (``.mf4``) and MDF3 (``.mdf``) files, read with asammdf (``yawq[mdf]``)."""
+
+    name = "mdf"
+    suffixes = (".mf4", ".mdf")
+    magic = MAGIC
+    reads_bytes = False
+
+    def claims_folder(self, path: Path) -> bool:
+        return False
+
+    def read(
+        self,
+        path: str,
+        channel_map: ChannelMap | None,
+        *,
+        fallback_map: ChannelMap | None = None,
+        sort_time: bool = False,
+        data: bytes | None = None,
+        salvage: bool = False,
+    ) -> LoadedLog:
+        return read_mdf(path, channel_map or fallback_map)
+
+    def inventory(self, path: str) -> MdfInventory:
+        return inventory_mdf(path)
+
+
+MDF = MdfReader()
+
+__all__ = [
+    "MDF",
+    "UNIT_ALIASES",
+    "MdfInventory",
+    "inspect_report",
+    "inventory_mdf",
+    "normalized_unit",
+    "read_mdf",
+    "render_lines",
+    "yawq_unit",
+]
