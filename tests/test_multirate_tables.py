@@ -70,9 +70,11 @@ def test_outer_joined_table_is_aligned_on_the_densest_channel(tmp_path: Path) ->
     sig = read_log(str(write_csv(tmp_path / "run.csv", outer_join()))).signals
     assert len(sig) == 601 and sig.time[-1] == pytest.approx(3.0, abs=1e-12)
     assert sig.provenance["align"]["base"] == "stamps of 'fy_front'"
-    assert (
-        "multi-rate table (sampled more sparsely than the rows: 'steer' every 4 rows"
-        in (sig.warnings[-1])
+    assert sig.warnings[-1] == (
+        "multi-rate table (steer, u, v, yaw_rate sampled more sparsely than the rows): each "
+        "channel interpolated from its own samples onto the stamps of 'fy_front' (steer 50 Hz; "
+        "u, v, yaw_rate 100 Hz; fy_front, fy_rear 200 Hz); set [align] in the map to choose "
+        "the time base"
     )
     rows = np.arange(0, len(S), 5)
     for name, n in EVERY.items():
@@ -133,7 +135,7 @@ def test_a_dense_table_with_isolated_nan_is_an_ordinary_table() -> None:
     dense["steer"][[7, 50, 200]] = np.nan
     assert multirate_reason(t, dense) is None
     dense["u"][1::2] = np.nan  # u at half the rate
-    assert multirate_reason(t, dense) == "sampled more sparsely than the rows: 'u' every 2 rows"
+    assert multirate_reason(t, dense) == "u sampled more sparsely than the rows"
 
 
 def test_hole_longer_than_max_gap_is_undefined_not_interpolated(tmp_path: Path) -> None:

@@ -292,9 +292,9 @@ def multirate_reason(t: np.ndarray, channels: dict[str, np.ndarray]) -> str | No
         finite = np.isfinite(channels[name])
         tf = t[finite]
         if tf.size >= 2 and median_step(tf) > SPARSE_STEP_RATIO * row_step:
-            sparse.append(f"'{name}' every {median_step(tf) / row_step:.3g} rows")
+            sparse.append(name)
     if sparse:
-        return "sampled more sparsely than the rows: " + ", ".join(sparse)
+        return f"{', '.join(sparse)} sampled more sparsely than the rows"
     dt = np.diff(t)
     repeat = dt == 0
     if repeat.any() and not (dt < 0).any():
@@ -305,8 +305,10 @@ def multirate_reason(t: np.ndarray, channels: dict[str, np.ndarray]) -> str | No
 
 
 def _multirate_warning(reason: str, sig: Signals) -> str:
-    rates = sig.provenance.get("rates_hz", {})
-    listed = ", ".join(f"{k} {v:.4g} Hz" for k, v in rates.items())
+    by_rate: dict[str, list[str]] = {}
+    for name, rate in sig.provenance.get("rates_hz", {}).items():
+        by_rate.setdefault(f"{rate:.4g} Hz", []).append(name)
+    listed = "; ".join(f"{', '.join(names)} {rate}" for rate, names in by_rate.items())
     how = sig.provenance["align"]["base"]
     return (
         f"multi-rate table ({reason}): each channel interpolated from its own samples "
