@@ -65,6 +65,12 @@ EXAMPLES: list[tuple[str, str, str | None, Post]] = [
         "yawq analyse sample_logs/ --json --no-write -q",
         None, _jq_file_over_tsv_head3,
     ),
+    ("yawq inspect sample_logs/table1_under_mdf.mf4", "", None, None),
+    (
+        "yawq analyse sample_logs/table1_under_joined.csv sample_logs/table1_under_sensors/ "
+        "sample_logs/table1_under.csv --no-write -q",
+        "", None, None,
+    ),
 ]  # fmt: skip
 
 
@@ -96,7 +102,7 @@ def workdir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.mark.parametrize(
     ("command", "run", "stdin", "post"),
     EXAMPLES,
-    ids=["analyse", "inspect", "gate", "json", "stdin", "json-lines"],
+    ids=["analyse", "inspect", "gate", "json", "stdin", "json-lines", "mdf-inspect", "multirate"],
 )
 def test_readme_example_prints_what_the_readme_shows(
     workdir: Path, command: str, run: str, stdin: str | None, post: Post

@@ -5,6 +5,10 @@ Table 1: m = 1300 kg, I_zz = 2000 kg m², a = 1.2 m, b = 1.4 m,
 C_f = 52 500 N/rad, C_r = 60 000 (under), 45 000 (neutral), 30 000 (over),
 U = 10 m/s, 0.02 rad step steer, and a 0.5 Hz sine of the same amplitude.
 Tables 2 / 3: the under / over vehicle with I_zz = 1280, 1600, 2000 kg m².
+``table1_under_mdf.mf4``: the under-steer step as an MDF4 logger writes it
+(:mod:`yawq.samples.mdfwrite`; needs the extra ``yawq[mdf]``);
+``table1_under_joined.csv``: its sensors outer-joined in one table, and
+``table1_under_sensors/``: one table per sensor (multi-rate tables).
 
 :mod:`yawq.samples.msgwrite` writes the message logs (MCAP, ROS bags) of the samples
 and of the test fixtures; the readers never import it.
@@ -12,16 +16,20 @@ and of the test fixtures; the readers never import it.
 
 from __future__ import annotations
 
+import importlib.util
 import json
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pyarrow as pa
 
-from ..outputs.logs import write_log
+from ..outputs.logs import write_csv, write_log
 from ..signals import Signals
 from ..sim import Manoeuvre, simulate
 from ..vehicle import Vehicle
+from .mdfwrite import MDF_MAP, mdf_groups, write_mdf
+from .mdfwrite import map_toml as mdf_map_toml
 from .msgwrite import TopicData, write_message_log
 
 CR = {"under": 60000.0, "neutral": 45000.0, "over": 30000.0}
@@ -104,6 +112,53 @@ def write_message_sample(signals: Signals, vehicle: Vehicle, path: Path, fmt: st
     )
 
 
+#: the sensors of the multi-rate table samples: channel → decimation of the 1 kHz run
+SENSOR_EVERY = {"steer": 20, "u": 10, "v": 10, "yaw_rate": 10, "fy_front": 5, "fy_rear": 5}
+#: one table per sensor: file → (columns: channel → column name)
+SENSOR_FILES = {
+    "steering.csv": {"steer": "angle"},
+    "ins.csv": {"u": "vx", "v": "vy", "yaw_rate": "yaw_rate"},
+    "axles.csv": {"fy_front": "fy_front", "fy_rear": "fy_rear"},
+}
+#: the map of the run of sensor tables (stamps in epoch ns, each file its own rate)
+SENSOR_MAP: dict[str, Any] = {
+    "channels": {
+        "time": {"field": "stamp", "unit": "ns"},
+        **{
+            ch: {"file": f, "field": col}
+            for f, cols in SENSOR_FILES.items()
+            for ch, col in cols.items()
+        },
+    },
+    "align": {"rate_hz": 100.0},
+}
+
+
+def joined_table(signals: Signals) -> pa.Table:
+    """The sensors outer-joined on their stamps (the 200 Hz rows): empty cells where a
+    sensor had no sample, as a logger export or a SQL join writes them."""
+    rows = np.arange(0, len(signals), min(SENSOR_EVERY.values()))
+    cols: dict[str, pa.Array] = {"time": pa.array(signals.time[rows])}
+    for name, every in SENSOR_EVERY.items():
+        cols[name] = pa.array(signals.get(name)[rows], mask=rows % every != 0)
+    return pa.table(cols)
+
+
+def write_sensor_run(signals: Signals, folder: Path) -> list[Path]:
+    """One CSV per sensor, each at its own rate, stamped in epoch nanoseconds."""
+    folder.mkdir(parents=True, exist_ok=True)
+    t_ns = EPOCH_NS + np.round(signals.time * 1e9).astype(np.int64)
+    paths = []
+    for name, cols in SENSOR_FILES.items():
+        every = SENSOR_EVERY[next(iter(cols))]
+        table = pa.table(
+            {"stamp": t_ns[::every], **{c: signals.get(ch)[::every] for ch, c in cols.items()}}
+        )
+        write_csv(table, folder / name)
+        paths.append(folder / name)
+    return paths
+
+
 def make_samples(out: Path) -> list[Path]:
     """Write every sample log and vehicle file into ``out``; return the paths."""
     out.mkdir(parents=True, exist_ok=True)
@@ -136,6 +191,19 @@ def make_samples(out: Path) -> list[Path]:
     side.write_text(vehicle_toml(v) + "\n" + map_toml(MESSAGE_MAP), "utf-8")
     written.append(side)
     written.append(write_message_sample(sig, v, out / "table1_under_ros2", "ros2bag-sqlite3"))
+    joined = out / "table1_under_joined.csv"  # a multi-rate table: aligned, with a warning
+    write_csv(joined_table(sig), joined)
+    (out / "table1_under_joined.toml").write_text(vehicle_toml(v), "utf-8")
+    written += [joined, out / "table1_under_joined.toml"]
+    written += write_sensor_run(sig, out / "table1_under_sensors")
+    side = out / "table1_under_sensors.toml"  # the run folder's vehicle and map beside it
+    side.write_text(vehicle_toml(v) + "\n" + map_toml(SENSOR_MAP), "utf-8")
+    written.append(side)
+    if importlib.util.find_spec("asammdf") is not None:  # the extra yawq[mdf]
+        written.append(write_mdf(out / "table1_under_mdf.mf4", mdf_groups(sig)))
+        side = out / "table1_under_mdf.toml"  # the vehicle and the logger's map beside it
+        side.write_text(vehicle_toml(v) + "\n" + mdf_map_toml(MDF_MAP), "utf-8")
+        written.append(side)
     mp = out / "message_map.toml"
     mp.write_text(map_toml(MESSAGE_MAP), "utf-8")
     written.append(mp)
