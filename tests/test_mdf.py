@@ -212,6 +212,10 @@ def test_the_maps_unit_wins_with_a_warning_and_no_unit_is_si_with_one(tmp_path: 
         "channel 'Vy' (v) has no unit in the file: read as m/s "
         '(set unit = "..." in [channels.v] to say so)'
     ]
+    timed = parse_channel_map({**spec, "time": "t"}, None, "m")
+    assert read_log(str(log), channel_map=timed).signals.warnings[0] == (
+        "[channels.time] is not used: MDF time comes from each group's master channel"
+    )
     over = {**spec, "steer": {"field": "RoadWheelAngle", "unit": "rad", "scale": DEG}}
     sig = read_log(str(log), channel_map=parse_channel_map(over, None, "m")).signals
     assert close(sig.get("steer"), S.get("steer")[::5], 1e-15)

@@ -367,3 +367,18 @@ def test_map_file_and_group_keys_are_validated(tmp_path: Path) -> None:
 def test_message_map_round_trip_is_unchanged() -> None:
     """The map keys added here do not change what a message map writes."""
     assert "file" not in map_toml(MESSAGE_MAP) and "group" not in map_toml(MESSAGE_MAP)
+
+
+def test_the_bundled_multirate_samples_are_what_yawq_samples_writes(tmp_path: Path) -> None:
+    from yawq.outputs.logs import write_csv
+    from yawq.samples import joined_table, table1_vehicle, write_sensor_run
+    from yawq.sim import Manoeuvre, simulate
+
+    man = Manoeuvre(speed=10.0, steer="step", amplitude=0.02, duration=3.0, rate=1000.0)
+    sig = simulate(table1_vehicle("under"), man)
+    samples = Path(__file__).resolve().parent.parent / "sample_logs"
+    write_csv(joined_table(sig), tmp_path / "joined.csv")
+    want = (samples / "table1_under_joined.csv").read_bytes()
+    assert (tmp_path / "joined.csv").read_bytes() == want
+    for p in write_sensor_run(sig, tmp_path / "run"):
+        assert p.read_bytes() == (samples / "table1_under_sensors" / p.name).read_bytes()

@@ -30,7 +30,7 @@ import numpy as np
 
 from yawq.channels import REGISTRY as CHANNELS
 from yawq.channels import UNITS
-from yawq.errors import InputError
+from yawq.errors import InputError, YawqError
 from yawq.io.mapping import ChannelMap, ChannelSpec
 from yawq.io.protocol import LoadedLog
 from yawq.io.raw import LogInventory, TopicInfo
@@ -118,9 +118,22 @@ def _problem(exc: BaseException) -> str:
 
 
 def _damaged(path: str, what: str, exc: BaseException) -> InputError:
+    where = f": {what}" if what else ""
     return InputError(
-        f"not a readable MDF file: {what} ({_problem(exc)}); damaged or truncated?", path
+        f"not a readable MDF file{where} ({_problem(exc)}); damaged or truncated?", path
     )
+
+
+@contextlib.contextmanager
+def _damage_is_input_error(path: str) -> Iterator[None]:
+    """asammdf raises anything (ValueError, IndexError, struct.error, ...) where a damaged
+    file's blocks make no sense, also from its properties: each is an input error."""
+    try:
+        yield
+    except YawqError:
+        raise
+    except Exception as exc:
+        raise _damaged(path, "", exc) from None
 
 
 class _File:
@@ -410,8 +423,9 @@ def read_channels(f: _File, located: list[Located]) -> dict[str, tuple[np.ndarra
                     f"but {min(ts.size, values.size)} could be read; damaged or truncated?",
                     f.path,
                 )
-            ns = ts * (factor * 1e9)
-            bad = ~(np.abs(ns) <= MAX_NS - abs(start))  # NaN, inf, or beyond int64 ns
+            with np.errstate(over="ignore", invalid="ignore"):
+                ns = ts * (factor * 1e9)
+                bad = ~(np.abs(ns) <= MAX_NS - abs(start))  # NaN, inf, or beyond int64 ns
             if bad.any():
                 raise InputError(
                     f"channel group {f.label(g)}: {int(bad.sum())} time stamp(s) are not "
@@ -438,7 +452,7 @@ def read_mdf(path: str, cmap: ChannelMap | None) -> LoadedLog:
     warn: list[str] = []
     if "time" in cmap.channels:
         warn.append("[channels.time] is not used: MDF time comes from each group's master channel")
-    with _File(path) as f:
+    with _damage_is_input_error(path), _File(path) as f:
         located: list[Located] = []
         for name in CHANNELS:
             if name == "time":
@@ -527,7 +541,7 @@ def inventory_mdf(path: str) -> MdfInventory:
     comments (two master records per group are read, no data)."""
     groups: list[MdfGroupInfo] = []
     warn: list[str] = []
-    with _File(path) as f:
+    with _damage_is_input_error(path), _File(path) as f:
         for g in range(f.groups()):
             m = f.master(g)
             chans = [
