@@ -278,10 +278,9 @@ def multirate_reason(t: np.ndarray, channels: dict[str, np.ndarray]) -> str | No
     (a stack of sensors: no channel has two values at one stamp). A channel with
     only isolated NaN keeps the ordinary handling (those samples are undefined).
     """
-    if not np.isfinite(np.sum(t)):
+    if not _all_finite(t):
         return None  # missing stamps: check_time reports them
-    # a finite sum means every value is finite: the common case costs one pass per channel
-    holed = [n for n, v in channels.items() if not np.isfinite(np.sum(v))]
+    holed = [n for n, v in channels.items() if not _all_finite(v)]
     if not holed:
         return None
     row_step = median_step(t)
@@ -302,6 +301,15 @@ def multirate_reason(t: np.ndarray, channels: dict[str, np.ndarray]) -> str | No
         if all(np.bincount(group, weights=np.isfinite(v)).max() <= 1 for v in channels.values()):
             return f"{int(repeat.sum())} repeated stamp(s) holding different channels"
     return None
+
+
+def _all_finite(x: np.ndarray) -> bool:
+    """Whether every value is finite, in one summing pass (a finite sum has no NaN or inf;
+    a sum that overflows falls back to the element test)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        if np.isfinite(np.sum(x)):
+            return True
+    return bool(np.isfinite(x).all())
 
 
 def _multirate_warning(reason: str, sig: Signals) -> str:
@@ -426,7 +434,7 @@ def tables_to_signals(
         if tspec.field not in have:
             raise InputError(_missing(tspec.field, "time", have), path)
         tt = table_time(table, tspec, path, column_f64)
-        if not np.isfinite(np.sum(tt.t)):
+        if not _all_finite(tt.t):
             bad = ~np.isfinite(tt.t)
             raise InputError(
                 f"{int(bad.sum())} time stamp(s) are missing or not finite, "
