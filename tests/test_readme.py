@@ -17,6 +17,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.readme_run import shown
+
 ROOT = Path(__file__).resolve().parent.parent
 README = (ROOT / "README.md").read_text("utf-8")
 
@@ -74,24 +76,6 @@ EXAMPLES: list[tuple[str, str, str | None, Post]] = [
 ]  # fmt: skip
 
 
-def shown(command: str) -> tuple[list[str], int | None]:
-    """The output lines the README shows for ``$ command``, and the exit code
-    of a following ``$ echo $?``."""
-    marker = f"$ {command}\n"
-    assert marker in README, f"the README no longer shows: {command}"
-    lines = README.split(marker, 1)[1].split("```", 1)[0].splitlines()
-    out: list[str] = []
-    code = None
-    for i, line in enumerate(lines):
-        if line == "$ echo $?":
-            code = int(lines[i + 1])
-            break
-        if line.startswith("$ "):
-            break
-        out.append(line)
-    return out, code
-
-
 @pytest.fixture(scope="module")
 def workdir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     d = tmp_path_factory.mktemp("readme")
@@ -121,6 +105,8 @@ def test_readme_example_prints_what_the_readme_shows(
     want, code = shown(command)
     # the README shows stdout, then stderr (a pipe shows only stdout)
     got = (post(stdout) if post else stdout + stderr).splitlines()
+    while got and not got[-1].strip():  # shown() drops the block's trailing blank lines too
+        got.pop()
     if "..." in want:
         want = want[: want.index("...")]
         got = got[: len(want)]
