@@ -67,6 +67,12 @@ EXAMPLES: list[tuple[str, str, str | None, Post]] = [
         "yawq analyse sample_logs/ --json --no-write -q",
         None, _jq_file_over_tsv_head3,
     ),
+    ("yawq inspect sample_logs/table1_under_mdf.mf4", "", None, None),
+    (
+        "yawq analyse sample_logs/table1_under_joined.csv sample_logs/table1_under_sensors/ "
+        "sample_logs/table1_under.csv --no-write -q",
+        "", None, None,
+    ),
 ]  # fmt: skip
 
 
@@ -80,7 +86,7 @@ def workdir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.mark.parametrize(
     ("command", "run", "stdin", "post"),
     EXAMPLES,
-    ids=["analyse", "inspect", "gate", "json", "stdin", "json-lines"],
+    ids=["analyse", "inspect", "gate", "json", "stdin", "json-lines", "mdf-inspect", "multirate"],
 )
 def test_readme_example_prints_what_the_readme_shows(
     workdir: Path, command: str, run: str, stdin: str | None, post: Post
@@ -99,6 +105,8 @@ def test_readme_example_prints_what_the_readme_shows(
     want, code = shown(command)
     # the README shows stdout, then stderr (a pipe shows only stdout)
     got = (post(stdout) if post else stdout + stderr).splitlines()
+    while got and not got[-1].strip():  # shown() drops the block's trailing blank lines too
+        got.pop()
     if "..." in want:
         want = want[: want.index("...")]
         got = got[: len(want)]
