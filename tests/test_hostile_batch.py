@@ -291,13 +291,28 @@ def assert_interrupted(proc: subprocess.Popen[bytes], code: int, out: Path) -> N
 def test_signal_during_start_up(
     big: tuple[Path, Path], tmp_path: Path, sig: signal.Signals, delay: float
 ) -> None:
-    """During the imports (~0.3-0.5 s): no swallowed Ctrl-C, no click "Aborted!"."""
+    """During the imports (~0.3-0.5 s): no swallowed Ctrl-C, no click "Aborted!".
+
+    On a loaded machine the interpreter may not have reached yawq's first line
+    (where the handlers are installed) after ``delay``: the signal's default
+    action then ends it before anything of yawq ran, which is tried again later."""
     log, car = big
     out = tmp_path / "out"
-    proc = start(log, "-V", car, "-o", out)
-    time.sleep(delay)
-    proc.send_signal(sig)
-    assert_interrupted(proc, 128 + sig, out)
+    for attempt in range(4):
+        proc = start(log, "-V", car, "-o", out)
+        time.sleep(delay * (attempt + 1))
+        proc.send_signal(sig)
+        if sig == signal.SIGTERM:
+            _, err = proc.communicate(timeout=60)
+            if proc.returncode == -sig and not err:
+                continue  # killed before yawq started: nothing to check yet
+            assert proc.returncode == 128 + sig, err.decode()
+            assert err.decode() == "yawq: interrupted\n"
+        else:
+            assert_interrupted(proc, 128 + sig, out)
+        break
+    else:
+        pytest.fail("the interpreter never reached yawq before the signal")
     assert not out.exists() or list(out.iterdir()) == []
 
 
