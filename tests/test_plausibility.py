@@ -312,3 +312,13 @@ def test_the_corpus_script_runs(capsys: pytest.CaptureFixture[str]) -> None:
     assert mod.main(["--duration", "40", "--kinds", "T1 under, noisy"]) == 0
     out = capsys.readouterr().out
     assert "| correct map" in out and "0 cell(s) not ok" in out
+
+
+def test_an_estimated_lateral_velocity_is_not_checked(noisy: Signals) -> None:
+    """V from yawq.lateral is made from a_y, U and r: a fit against them proves nothing
+    (with a_y flipped, a_y = U·r + V̇ would hold for the V made from it)."""
+    sig = replace(edited(noisy, ay=flip("ay")), provenance={"v_source": "estimated"})
+    fits, _ = plausibility.fits(sig, UNDER)
+    assert "ay_vdot" not in {f.key for f in fits}
+    (w,) = check(sig)
+    assert w.startswith("plausibility: ay flipped")

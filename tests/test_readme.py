@@ -17,6 +17,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.readme_run import shown
+
 ROOT = Path(__file__).resolve().parent.parent
 README = (ROOT / "README.md").read_text("utf-8")
 
@@ -65,25 +67,13 @@ EXAMPLES: list[tuple[str, str, str | None, Post]] = [
         "yawq analyse sample_logs/ --json --no-write -q",
         None, _jq_file_over_tsv_head3,
     ),
+    ("yawq inspect sample_logs/table1_under_mdf.mf4", "", None, None),
+    (
+        "yawq analyse sample_logs/table1_under_joined.csv sample_logs/table1_under_sensors/ "
+        "sample_logs/table1_under.csv --no-write -q",
+        "", None, None,
+    ),
 ]  # fmt: skip
-
-
-def shown(command: str) -> tuple[list[str], int | None]:
-    """The output lines the README shows for ``$ command``, and the exit code
-    of a following ``$ echo $?``."""
-    marker = f"$ {command}\n"
-    assert marker in README, f"the README no longer shows: {command}"
-    lines = README.split(marker, 1)[1].split("```", 1)[0].splitlines()
-    out: list[str] = []
-    code = None
-    for i, line in enumerate(lines):
-        if line == "$ echo $?":
-            code = int(lines[i + 1])
-            break
-        if line.startswith("$ "):
-            break
-        out.append(line)
-    return out, code
 
 
 @pytest.fixture(scope="module")
@@ -96,7 +86,7 @@ def workdir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.mark.parametrize(
     ("command", "run", "stdin", "post"),
     EXAMPLES,
-    ids=["analyse", "inspect", "gate", "json", "stdin", "json-lines"],
+    ids=["analyse", "inspect", "gate", "json", "stdin", "json-lines", "mdf-inspect", "multirate"],
 )
 def test_readme_example_prints_what_the_readme_shows(
     workdir: Path, command: str, run: str, stdin: str | None, post: Post
@@ -115,6 +105,8 @@ def test_readme_example_prints_what_the_readme_shows(
     want, code = shown(command)
     # the README shows stdout, then stderr (a pipe shows only stdout)
     got = (post(stdout) if post else stdout + stderr).splitlines()
+    while got and not got[-1].strip():  # shown() drops the block's trailing blank lines too
+        got.pop()
     if "..." in want:
         want = want[: want.index("...")]
         got = got[: len(want)]

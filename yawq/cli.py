@@ -63,6 +63,14 @@ class LogFormat(StrEnum):
     mcap = "mcap"
     bag = "bag"
     ros2 = "ros2"
+    mdf = "mdf"
+
+
+class FormatOut(StrEnum):
+    """An annotated output format (yawq.batch.FORMATS_OUT)."""
+
+    parquet = "parquet"
+    mcap = "mcap"
 
 
 class Report(StrEnum):
@@ -129,6 +137,115 @@ def _version(value: bool) -> None:
         raise typer.Exit(0)
 
 
+# -- the analysis options, shared by analyse and compare ------------------------------
+
+EpsilonOpt = Annotated[
+    float | None, typer.Option(help="Neutral margin ε on |Q − 1| [-] (default 0.05).")
+]
+MinSpeedOpt = Annotated[
+    float | None, typer.Option(help="Minimum forward speed [m/s] (default 1.0).")
+]
+MinSlipOpt = Annotated[
+    float | None,
+    typer.Option(help="Minimum |α_f + α_r| [rad] (default 5e-4, more on a noisy log)."),
+]
+MinMomentOpt = Annotated[
+    float | None,
+    typer.Option(help="Minimum |a·F_yf + b·F_yr| [N m] (default: from --min-lateral-acc)."),
+]
+MinLateralAccOpt = Annotated[
+    float | None,
+    typer.Option(
+        help="Assess where a·F_yf + b·F_yr is at least that of a steady turn at this "
+        "a_y [m/s²] (default 0.03, 0.2 on a noisy log)."
+    ),
+]
+EventAyOpt = Annotated[
+    float | None, typer.Option(help="|a_y| a corner must reach to be an event [m/s²] (1.0).")
+]
+ExactKinematicsOpt = Annotated[
+    bool | None,
+    typer.Option(
+        "--exact-kinematics/--small-angle",
+        help="Slip angles with atan (default: small-angle, as the paper).",
+    ),
+]
+ForcesOpt = Annotated[Forces | None, typer.Option(help="Axle force source.")]
+ConventionOpt = Annotated[
+    Convention | None, typer.Option(help="The log's sign convention (flipped to ISO).")
+]
+LowpassHzOpt = Annotated[
+    float | None,
+    typer.Option(
+        "--lowpass-hz",
+        help="Zero-phase low-pass of the inputs [Hz]; 0 off (default: chosen from the log's noise).",
+    ),
+]
+MinSegmentOpt = Annotated[
+    float | None,
+    typer.Option(
+        "--min-segment",
+        help="Merge shorter state runs into the previous one [s]; 0 off (default: a quarter "
+        "period of the low-pass cut-off on a filtered log, else off).",
+    ),
+]
+HysteresisOpt = Annotated[
+    float | None, typer.Option(help="Hysteresis on the neutral margin [-] (default off).")
+]
+DerivativeWindowOpt = Annotated[
+    float | None,
+    typer.Option(
+        "--derivative-window",
+        help="Savitzky-Golay window for yaw acceleration [s] (default 0.05).",
+    ),
+]
+UncertainKOpt = Annotated[
+    float | None,
+    typer.Option(
+        "--uncertain-k",
+        help="Verdicts within k sigma of the neutral margin are undefined (uncertain) [-]; "
+        "0 calls every one (default 1).",
+    ),
+]
+MaxGapOpt = Annotated[
+    float | None,
+    typer.Option(
+        "--max-gap",
+        help="Steps between time stamps longer than this are gaps, undefined [s] "
+        "(default 3 median steps).",
+    ),
+]
+
+
+def _analysis_options(
+    *,
+    epsilon: float | None,
+    min_speed: float | None,
+    min_slip: float | None,
+    min_moment: float | None,
+    min_lateral_acc: float | None,
+    event_ay: float | None,
+    exact_kinematics: bool | None,
+    forces: Forces | None,
+    convention: Convention | None,
+    lowpass_hz: float | None,
+    min_segment: float | None,
+    hysteresis: float | None,
+    derivative_window: float | None,
+    uncertain_k: float | None,
+    max_gap: float | None,
+) -> dict[str, Any]:
+    """The command-line analysis options as :class:`~yawq.pipeline.Options` fields."""
+    return {
+        "epsilon": epsilon, "min_speed": min_speed, "min_slip": min_slip,
+        "min_moment": min_moment, "min_lateral_acc": min_lateral_acc, "event_ay": event_ay,
+        "exact_kinematics": exact_kinematics, "forces": _value(forces),
+        "convention": _value(convention), "lowpass_hz": lowpass_hz, "min_segment_s": min_segment,
+        "hysteresis": hysteresis, "derivative_window_s": derivative_window,
+        "uncertain_k": uncertain_k, "max_gap_s": max_gap,
+    }  # fmt: skip
+
+
 @app.callback()
 def main(
     version: Annotated[
@@ -169,69 +286,21 @@ def analyse(
         LogFormat | None,
         typer.Option("--format", help="Log format (default: from the name; needed for stdin)."),
     ] = None,
-    epsilon: Annotated[
-        float | None, typer.Option(help="Neutral margin ε on |Q − 1| [-] (default 0.05).")
-    ] = None,
-    min_speed: Annotated[
-        float | None, typer.Option(help="Minimum forward speed [m/s] (default 1.0).")
-    ] = None,
-    min_slip: Annotated[
-        float | None, typer.Option(help="Minimum |α_f + α_r| [rad] (default 5e-4).")
-    ] = None,
-    min_moment: Annotated[
-        float | None, typer.Option(help="Minimum |a·F_yf + b·F_yr| [N m] (default 50).")
-    ] = None,
-    exact_kinematics: Annotated[
-        bool | None,
-        typer.Option(
-            "--exact-kinematics/--small-angle",
-            help="Slip angles with atan (default: small-angle, as the paper).",
-        ),
-    ] = None,
-    forces: Annotated[Forces | None, typer.Option(help="Axle force source.")] = None,
-    convention: Annotated[
-        Convention | None, typer.Option(help="The log's sign convention (flipped to ISO).")
-    ] = None,
-    lowpass_hz: Annotated[
-        float | None,
-        typer.Option(
-            "--lowpass-hz",
-            help="Zero-phase low-pass of the inputs [Hz]; 0 off (default: chosen from the log's noise).",
-        ),
-    ] = None,
-    min_segment: Annotated[
-        float | None,
-        typer.Option(
-            "--min-segment",
-            help="Merge shorter state runs into the previous one [s] (default off).",
-        ),
-    ] = None,
-    hysteresis: Annotated[
-        float | None, typer.Option(help="Hysteresis on the neutral margin [-] (default off).")
-    ] = None,
-    derivative_window: Annotated[
-        float | None,
-        typer.Option(
-            "--derivative-window",
-            help="Savitzky-Golay window for yaw acceleration [s] (default 0.05).",
-        ),
-    ] = None,
-    uncertain_k: Annotated[
-        float | None,
-        typer.Option(
-            "--uncertain-k",
-            help="Verdicts within k sigma of the neutral margin are undefined (uncertain) [-]; "
-            "0 calls every one (default 1).",
-        ),
-    ] = None,
-    max_gap: Annotated[
-        float | None,
-        typer.Option(
-            "--max-gap",
-            help="Steps between time stamps longer than this are gaps, undefined [s] "
-            "(default 3 median steps).",
-        ),
-    ] = None,
+    epsilon: EpsilonOpt = None,
+    min_speed: MinSpeedOpt = None,
+    min_slip: MinSlipOpt = None,
+    min_moment: MinMomentOpt = None,
+    min_lateral_acc: MinLateralAccOpt = None,
+    event_ay: EventAyOpt = None,
+    exact_kinematics: ExactKinematicsOpt = None,
+    forces: ForcesOpt = None,
+    convention: ConventionOpt = None,
+    lowpass_hz: LowpassHzOpt = None,
+    min_segment: MinSegmentOpt = None,
+    hysteresis: HysteresisOpt = None,
+    derivative_window: DerivativeWindowOpt = None,
+    uncertain_k: UncertainKOpt = None,
+    max_gap: MaxGapOpt = None,
     plausibility: Annotated[
         bool | None,
         typer.Option(
@@ -253,6 +322,14 @@ def analyse(
             help="ISO 7401 step metrics and understeer gradient (default on).",
         ),
     ] = None,
+    estimate_v: Annotated[
+        bool | None,
+        typer.Option(
+            "--estimate-v",
+            help="Estimate the lateral velocity from a_y, u, r even when v is logged "
+            "(the logged v is kept as column v_logged); a log without v always gets it.",
+        ),
+    ] = None,
     criteria: Annotated[
         str | None, typer.Option("--criteria", help="TOML with a [criteria] table.")
     ] = None,
@@ -270,6 +347,14 @@ def analyse(
     ] = None,
     min_defined_fraction: Annotated[
         float | None, typer.Option(help="Minimum defined time / duration [0..1] (data quality).")
+    ] = None,
+    max_event_over: Annotated[
+        float | None,
+        typer.Option(help="Limit on the longest over-steer episode within any event [s]."),
+    ] = None,
+    max_event_over_fraction: Annotated[
+        float | None,
+        typer.Option(help="Limit on the over-steer share of any event's defined time [0..1]."),
     ] = None,
     junit: Annotated[
         str | None,
@@ -310,6 +395,22 @@ def analyse(
             "and ignore a damaged summary, with a warning, instead of rejecting the log.",
         ),
     ] = False,
+    format_out: Annotated[
+        list[FormatOut] | None,
+        typer.Option(
+            "--format-out",
+            help="Annotated output, repeatable: parquet (<stem>.yawq.parquet, default) and/or "
+            "mcap (<stem>.yawq.mcap: the verdict as JSON topics for Foxglove / PlotJuggler).",
+        ),
+    ] = None,
+    mcap_copy_input: Annotated[
+        bool,
+        typer.Option(
+            "--mcap-copy-input",
+            help="With --format-out mcap: copy an MCAP input's own channels and messages "
+            "into <stem>.yawq.mcap, beside the verdict.",
+        ),
+    ] = False,
     no_write: Annotated[bool, typer.Option("--no-write", help="Write no output files.")] = False,
     quiet: Annotated[
         bool, typer.Option("--quiet", "-q", help="Nothing on stderr but errors.")
@@ -330,21 +431,27 @@ def analyse(
             map_file=map_file,
             criteria_file=criteria,
             options={
-                "epsilon": epsilon, "min_speed": min_speed, "min_slip": min_slip,
-                "min_moment": min_moment, "exact_kinematics": exact_kinematics,
-                "forces": _value(forces), "convention": _value(convention),
-                "lowpass_hz": lowpass_hz, "min_segment_s": min_segment, "hysteresis": hysteresis,
-                "derivative_window_s": derivative_window, "plausibility": plausibility,
-                "step_time": step_time, "classic": classic, "max_gap_s": max_gap,
-                "uncertain_k": uncertain_k,
+                **_analysis_options(
+                    epsilon=epsilon, min_speed=min_speed, min_slip=min_slip,
+                    min_moment=min_moment, min_lateral_acc=min_lateral_acc, event_ay=event_ay,
+                    exact_kinematics=exact_kinematics, forces=forces, convention=convention,
+                    lowpass_hz=lowpass_hz, min_segment=min_segment, hysteresis=hysteresis,
+                    derivative_window=derivative_window, uncertain_k=uncertain_k,
+                    max_gap=max_gap,
+                ),
+                "plausibility": plausibility, "step_time": step_time, "classic": classic,
+                "estimate_v": estimate_v,
             },
             criteria={
                 "max_over": max_over, "max_under": max_under,
                 "max_over_fraction": max_over_fraction, "max_under_fraction": max_under_fraction,
-                "min_defined_fraction": min_defined_fraction,
+                "min_defined_fraction": min_defined_fraction, "max_event_over": max_event_over,
+                "max_event_over_fraction": max_event_over_fraction,
             },
             out_dir=out, fmt=_value(fmt), sort_time=sort_time, salvage=salvage, write=not no_write,
             plot=plot, report=_value(report), debug=_debug,
+            formats_out=tuple(dict.fromkeys(f.value for f in format_out or [FormatOut.parquet])),
+            mcap_copy_input=mcap_copy_input,
         )  # fmt: skip
         warn = None if quiet else lambda w: _err(f"yawq: warning: {w}")
         n, reports = analyse_logs(config, logs, jobs, scheduler, junit, warn)
@@ -404,6 +511,111 @@ def _progress(reports: Any, total: int, quiet: bool) -> Any:
         for rep in reports:
             bar.advance(task)
             yield rep
+
+
+# -- compare -----------------------------------------------------------------------------
+
+
+@app.command(context_settings={"ignore_unknown_options": True})
+def compare(
+    inputs: Annotated[
+        list[str],
+        typer.Argument(
+            help="A B (two logs or .summary.json files), or A... --vs B... (two sets of runs; "
+            "folders and globs too).",
+            metavar="A B | A... --vs B...",
+        ),
+    ],
+    vehicle: Annotated[
+        str | None,
+        typer.Option("--vehicle", "-V", help="Vehicle TOML for the logs (else embedded)."),
+    ] = None,
+    map_file: Annotated[str | None, typer.Option("--map", help="Channel map TOML.")] = None,
+    vs_vehicle: Annotated[
+        str | None,
+        typer.Option("--vs-vehicle", help="Vehicle TOML for B's logs (default: --vehicle)."),
+    ] = None,
+    vs_map: Annotated[
+        str | None, typer.Option("--vs-map", help="Channel map for B's logs (default: --map).")
+    ] = None,
+    json_out: Annotated[bool, typer.Option("--json", help="Print the comparison as JSON.")] = False,
+    max_over_increase: Annotated[
+        float | None,
+        typer.Option(help="Limit on B − A over-steer time [s] (per run for sets): exit 1 beyond."),
+    ] = None,
+    max_over_share_increase: Annotated[
+        float | None,
+        typer.Option(
+            help="Limit on B − A over-steer share of defined time [-1..1]: exit 1 beyond."
+        ),
+    ] = None,
+    fmt: Annotated[LogFormat | None, typer.Option("--format", help="Log format.")] = None,
+    epsilon: EpsilonOpt = None,
+    min_speed: MinSpeedOpt = None,
+    min_slip: MinSlipOpt = None,
+    min_moment: MinMomentOpt = None,
+    min_lateral_acc: MinLateralAccOpt = None,
+    event_ay: EventAyOpt = None,
+    exact_kinematics: ExactKinematicsOpt = None,
+    forces: ForcesOpt = None,
+    convention: ConventionOpt = None,
+    lowpass_hz: LowpassHzOpt = None,
+    min_segment: MinSegmentOpt = None,
+    hysteresis: HysteresisOpt = None,
+    derivative_window: DerivativeWindowOpt = None,
+    uncertain_k: UncertainKOpt = None,
+    max_gap: MaxGapOpt = None,
+    sort_time: Annotated[bool, typer.Option("--sort-time", help="Sort unordered stamps.")] = False,
+    salvage: Annotated[bool, typer.Option("--salvage", help="MCAP: skip damaged chunks.")] = False,
+    jobs: Annotated[int, typer.Option("--jobs", "-j", help="Parallel processes for the logs.")] = 1,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No warnings on stderr.")] = False,
+) -> None:
+    """Compare two logs (or sets of runs) of one manoeuvre: time and share per state,
+    the difference, the longest over-steer episode, a verdict line.
+
+    Logs are analysed with the options of yawq analyse; .summary.json files (and
+    yawq analyse --json lines) are used as they are. Exit code 0: B within the limits,
+    1: B worse than A beyond a limit, 2: a usage or input error.
+    """
+    from .batch import RunConfig
+    from .compare import CompareLimits, compare_inputs, comparison_json, comparison_markdown
+
+    with _errors():
+        config = RunConfig(
+            vehicle_file=vehicle, map_file=map_file,
+            options={
+                **_analysis_options(
+                    epsilon=epsilon, min_speed=min_speed, min_slip=min_slip,
+                    min_moment=min_moment, min_lateral_acc=min_lateral_acc, event_ay=event_ay,
+                    exact_kinematics=exact_kinematics, forces=forces, convention=convention,
+                    lowpass_hz=lowpass_hz, min_segment=min_segment, hysteresis=hysteresis,
+                    derivative_window=derivative_window, uncertain_k=uncertain_k,
+                    max_gap=max_gap,
+                ),
+                "classic": False,
+            },
+            fmt=_value(fmt), sort_time=sort_time, salvage=salvage, write=False, debug=_debug,
+        )  # fmt: skip
+        limits = CompareLimits(max_over_increase, max_over_share_increase)
+        warn = None if quiet else lambda w: _err(f"yawq: warning: {w}")
+        comp, errors = compare_inputs(inputs, config, limits, vs_vehicle, vs_map, jobs, warn)
+        for e in errors:
+            _err(f"yawq: error: {e}")
+        if comp is None:
+            raise typer.Exit(2)
+        if not quiet:
+            for w in comp.warnings:
+                _err(f"yawq: warning: {display_text(w)}")
+        if json_out:
+            import json
+
+            typer.echo(json.dumps(comparison_json(comp), ensure_ascii=False, allow_nan=False))
+        else:
+            typer.echo(comparison_markdown(comp), nl=False)
+        for c in comp.checks:
+            if not c.passed:
+                _err(f"yawq: FAIL {display_text(c.message)}")
+    raise typer.Exit(1 if comp.passed is False else 0)
 
 
 # -- inspect -----------------------------------------------------------------------------

@@ -27,6 +27,7 @@ import numpy as np
 from .channels import REGISTRY as CHANNELS
 from .channels import UNITS
 from .errors import InputError, YawqError
+from .io.formats.mdf import MdfInventory, inspect_report, render_lines
 from .io.mapping import ChannelSpec, parse_channel_map
 from .io.raw import LogInventory
 from .io.readers import TableInventory, detect_format, get_reader, read_log
@@ -312,7 +313,12 @@ def inspect_log(path: str) -> dict[str, Any]:
     fmt = detect_format(path)
     inv = get_reader(fmt).inventory(path)
     messages = isinstance(inv, LogInventory)
-    info = inspect_messages(inv) if isinstance(inv, LogInventory) else inspect_table(inv)
+    if isinstance(inv, MdfInventory):  # channel groups, listed by the MDF reader
+        info = inspect_report(inv, suggest_name)
+    elif isinstance(inv, LogInventory):
+        info = inspect_messages(inv)
+    else:
+        info = inspect_table(inv)
     sig = _read_suggested(path, fmt, info["suggested_map"], messages)
     info["unit_notes"] = {}
     info["suggestions"] = []
@@ -340,6 +346,8 @@ def _range_units(sig: Signals, info: dict[str, Any]) -> Signals:
     """Units the values give away, put into the suggested map (and applied to ``sig``)."""
     chans = info["suggested_map"]["channels"]
     out = dict(sig.channels)
+    if "groups" in info:  # MDF: the file's units are applied by the reader
+        return sig
     for ch, spec in list(chans.items()):
         if ch == "time" or "unit" in spec or ch not in out:
             continue
@@ -398,7 +406,9 @@ def _advice(sig: Signals) -> list[str]:
 def render_text(info: dict[str, Any]) -> str:
     """The human form of an inspect report, ending with a TOML map suggestion."""
     lines = [f"{info['file']}: {info['format']}"]
-    if "topics" in info:
+    if "groups" in info:
+        lines = render_lines(info)
+    elif "topics" in info:
         lines.append(f"{'topic':32} {'type':44} {'count':>7} {'rate Hz':>8} {'span s':>8}")
         for t in info["topics"]:
             rate = "" if t["rate_hz"] is None else f"{t['rate_hz']:.1f}"

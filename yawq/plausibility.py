@@ -351,6 +351,8 @@ def fits(sig: Signals, vehicle: Vehicle | None = None) -> tuple[list[Fit], dict[
     of a_y with U̇)."""
     names = ("steer", "u", "v", "yaw_rate", "ay", "yaw_acc", "fy_front", "fy_rear")
     have = [c for c in names if sig.has(c)]
+    if sig.provenance.get("v_source") == "estimated" and "v" in have:  # made from a_y, U, r
+        have.remove("v")  # (yawq.lateral): checking it against them would prove nothing
     facts: dict[str, float] = {}
     g = _grid(sig, have) if "u" in have and "yaw_rate" in have else None
     if g is None:
