@@ -315,3 +315,22 @@ def noise_sigma(*segments: F64) -> float:
     if d.size < 2:
         return 0.0
     return float(1.4826 * np.median(np.abs(d - np.median(d))) / math.sqrt(6.0))
+
+
+def smooth(x: F64, dt: float, cutoff_hz: float) -> F64 | None:
+    """Zero-phase low-pass in numpy (no ``scipy.signal``, ~1 s to import): a centred
+    moving average over T = 0.32/cutoff_hz s, twice (a triangular kernel; gain
+    sinc²(f·T), −3 dB at ``cutoff_hz``, side lobes below −26 dB). NaN samples are
+    bridged for the filter and stay NaN; None if the series is shorter than T."""
+    w = odd_window(0.32 / cutoff_hz, dt) or 1
+    bad = ~np.isfinite(x)
+    if w > x.size or bad.all():
+        return None
+    y = x
+    if bad.any():
+        idx = np.flatnonzero(~bad)
+        y = np.interp(np.arange(x.size, dtype=np.float64), idx.astype(np.float64), x[idx])
+    if w > 1:
+        y = sg_filter(sg_filter(y, w, 0), w, 0)
+    out: F64 = np.where(bad, np.nan, y)
+    return out

@@ -27,6 +27,7 @@ import numpy as np
 from .channels import REGISTRY as CHANNELS
 from .channels import UNITS
 from .errors import InputError, YawqError
+from .filters import smooth
 from .io.formats.mdf import MdfInventory, inspect_report, render_lines
 from .io.mapping import ChannelSpec, parse_channel_map
 from .io.raw import LogInventory
@@ -34,7 +35,7 @@ from .io.readers import TableInventory, detect_format, get_reader, read_log
 from .io.tabular import column_f64
 from .io.timebase import table_time
 from .naming import PREFER_FILTERED, channel_of, split_name, unit_of
-from .plausibility import check, smooth
+from .plausibility import check
 from .signals import Signals
 
 #: (message-type pattern, field path) → channel

@@ -17,7 +17,7 @@ together, so over a whole log (``docs/method.md`` § 9):
 
 Each relation is fitted over the whole log, not only in steady cornering:
 the channels are thinned to about 100 Hz (every k-th sample; at most 100 000),
-low-passed at 1.5 Hz (:func:`smooth`, zero phase, numpy: every channel alike), and the samples above
+low-passed at 1.5 Hz (:func:`yawq.filters.smooth`, zero phase, numpy: every channel alike), and the samples above
 walking pace (U > 2 m/s) enter a least-squares fit (with an intercept, which
 absorbs sensor biases, when the regressor varies; one pass drops residuals
 beyond 4 robust σ). A fit counts when the regressor is excited above a floor
@@ -47,7 +47,7 @@ from typing import Literal
 import numpy as np
 
 from .arrays import F64, Mask
-from .filters import odd_window, sg_filter, uniform_step
+from .filters import smooth, uniform_step
 from .signals import Signals
 from .vehicle import Vehicle
 
@@ -148,25 +148,6 @@ MISTAKES: tuple[Mistake, ...] = (
 
 # ---------------------------------------------------------------------------
 # the channels on a ~100 Hz grid, low-passed
-
-
-def smooth(x: F64, dt: float, cutoff_hz: float) -> F64 | None:
-    """Zero-phase low-pass in numpy (no ``scipy.signal``, ~1 s to import): a centred
-    moving average over T = 0.32/cutoff_hz s, twice (a triangular kernel; gain
-    sinc²(f·T), −3 dB at ``cutoff_hz``, side lobes below −26 dB). NaN samples are
-    bridged for the filter and stay NaN; None if the series is shorter than T."""
-    w = odd_window(0.32 / cutoff_hz, dt) or 1
-    bad = ~np.isfinite(x)
-    if w > x.size or bad.all():
-        return None
-    y = x
-    if bad.any():
-        idx = np.flatnonzero(~bad)
-        y = np.interp(np.arange(x.size, dtype=np.float64), idx.astype(np.float64), x[idx])
-    if w > 1:
-        y = sg_filter(sg_filter(y, w, 0), w, 0)
-    out: F64 = np.where(bad, np.nan, y)
-    return out
 
 
 @dataclass
