@@ -341,3 +341,32 @@ def test_cli_without_v_and_without_ay_is_one_line_exit_2(tmp_path: Path, drives)
     assert err.startswith(f"yawq: error: {log}: column 'v' missing (have: time, steer, u,")
     assert "estimates v when the lateral acceleration 'ay'" in err
     assert not list(tmp_path.glob("bare.*.json"))
+
+
+def test_an_estimate_that_fails_names_the_mapping_mistake_behind_it(monkeypatch) -> None:
+    """When the estimate of V cannot be made and the plausibility checks see a mapping
+    mistake (here a flipped a_y), the one-line error says both."""
+    import yawq.pipeline as pipeline
+    from yawq.errors import InputError
+    from yawq.samples import table1_vehicle
+    from yawq.signals import Signals
+    from yawq.sim import SensorNoise, random_drive
+
+    car = table1_vehicle("under")
+    d = random_drive(car, seed=3, duration=60.0, noise=SensorNoise())
+    ch = {k: x for k, x in d.logged.channels.items() if k != "v"}
+    ch["ay"] = -ch["ay"]
+
+    def fails(*args: object, **kw: object) -> Signals:
+        raise InputError("cannot identify C_r from this log", "flip.csv")
+
+    monkeypatch.setattr(pipeline, "with_lateral_velocity", fails)
+    sig = Signals(time=d.logged.time, channels=ch, source="flip.csv")
+    with pytest.raises(InputError) as err:
+        pipeline.analyse(sig, car)
+    text = str(err.value)
+    assert text.startswith("flip.csv: cannot identify C_r from this log; plausibility: ay flipped")
+    assert "sign = -1" in text and "\n" not in text
+    ch["ay"] = -ch["ay"]  # a correct map: the estimator's own error, unchanged
+    with pytest.raises(InputError, match=r"^flip.csv: cannot identify C_r from this log$"):
+        pipeline.analyse(Signals(time=d.logged.time, channels=ch, source="flip.csv"), car)

@@ -300,10 +300,17 @@ def analyse(signals: Signals, vehicle: Vehicle, options: Options | None = None) 
 
 def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
     # V estimated when it is not logged (or --estimate-v), docs/method.md § 15
-    signals = with_lateral_velocity(
-        derive(signals, vehicle, opt.convention), vehicle, force=opt.estimate_v,
-        forces=opt.forces, derivative_window_s=opt.derivative_window_s, max_gap_s=opt.max_gap_s,
-    )  # fmt: skip
+    derived = derive(signals, vehicle, opt.convention)
+    try:
+        signals = with_lateral_velocity(
+            derived, vehicle, force=opt.estimate_v, forces=opt.forces,
+            derivative_window_s=opt.derivative_window_s, max_gap_s=opt.max_gap_s,
+        )  # fmt: skip
+    except InputError as e:  # a mapping mistake (a flipped a_y, a unit) often is why
+        hints = plausibility.check(derived, vehicle) if opt.plausibility else []
+        if not hints:
+            raise
+        raise InputError(f"{e.problem}; {hints[0]}", e.path) from e
     signals, noise = condition(signals, opt.lowpass_hz)
     signals.require(("steer", "u", "v", "yaw_rate"))
     forces = axle_forces(signals, vehicle, opt.forces, opt.derivative_window_s)
