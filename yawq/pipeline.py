@@ -42,10 +42,12 @@ class Options:
 
     epsilon: float = 0.05  # -, neutral margin on |Q − 1| (eqs. 18-19)
     min_speed: float = 1.0  # m/s, below it slip angles are not defined
-    min_slip: float | None = None  # rad, |α_f + α_r| below it: ε_n is 0/0 (None: 5e-4, more
-    # on a noisy log)
-    min_moment: float | None = None  # N·m, |a·F_yf + b·F_yr| below it: ε_d is 0/0 (None: from
-    min_lateral_acc: float | None = None  # m/s², … the moment of a steady turn at it; None auto
+    # rad, |α_f + α_r| below it: ε_n is 0/0 (None: 5e-4, at least 2 σ on a noisy log)
+    min_slip: float | None = None
+    # N·m, |a·F_yf + b·F_yr| below it: ε_d is 0/0 (None: that of a steady turn at min_lateral_acc)
+    min_moment: float | None = None
+    # m/s², the moment floor as a lateral acceleration (None: 0.03, 0.2 on a noisy log)
+    min_lateral_acc: float | None = None
     q_min_eps_n: float = 0.05  # -, |ε_n| below it Q is kept but flagged unreliable
     compare_floor: float = 1e-9  # -, |ε_d − ε_n| below it counts as equal (rounding)
     exact_kinematics: bool = False  # α = δ − atan(...) instead of the small-angle form
