@@ -13,6 +13,19 @@ Cases (targets in brackets, as ratios because shared machines are noisy):
   columns with the same writer options [≤ 3× the time], at 1/10 and full
   length (time should grow linearly), with peak RSS against the size of the
   decoded channels plus outputs [≤ 3×];
+- ``floor``: ``yawq analyse`` of an N-row *noisy* sine-steer Parquet log
+  (1 kHz, test-car sensor noise on steer, u, v, yaw rate and a_y, no force
+  transducers: noise estimate, low-pass, accel-derived forces, uncertainty
+  and events all run) against the floor of the job, measured in the same
+  run: pyarrow reading the same file and writing it back with the columns
+  yawq adds (yawq's own values, loaded before the clock starts: nothing
+  computed) and the same writer options [≤ 2× the time]. Both in-process
+  (``read_log`` → ``analyse`` → ``summarise`` → ``write_results`` timed in a
+  fresh process after the imports, against read + write) and as whole
+  commands (``yawq analyse`` against ``python -c`` read + write, start-up
+  and imports included); wall and CPU time, min and median of ``--repeat``
+  interleaved runs; at 1/10 and full length (time linear in rows), with
+  peak RSS against the decoded inputs plus outputs [≤ 3×];
 - ``mcap``, ``ros1bag``, ``db3``: ingest of M TwistStamped messages through
   yawq's reader vs the per-message library decoder (``mcap_ros2``
   ``iter_decoded_messages``; rosbags ``deserialize_ros1`` / ``deserialize_cdr``)
@@ -21,7 +34,7 @@ Cases (targets in brackets, as ratios because shared machines are noisy):
   the chunk CRCs alone and with a stored data-section CRC (a second pass over
   the file) [reported, no target].
 
-Every timing is the best of ``--repeat`` runs. Data is generated (and cached
+Every timing is the best of ``--repeat`` runs (``floor``: min and median). Data is generated (and cached
 in ``--workdir``); nothing here depends on files outside the repository.
 """
 
@@ -169,6 +182,216 @@ def case_parquet(n: int, repeat: int, work: Path) -> dict[str, Any]:
     }  # fmt: skip
 
 
+# -- floor: the noisy log against pyarrow's read + write of the same width ------------------
+
+#: white noise added to the 1 kHz sine-steer log (yawq.sim.SensorNoise's test-car levels)
+NOISE = {"steer": 0.001, "u": 0.02, "v": 0.02, "yaw_rate": 0.006, "ay": 0.5}
+STEER_QUANTUM = 0.0005  # rad, the steer encoder's step
+
+
+def noisy_signals(n: int) -> Any:
+    """n samples of the Table 1 under-steer vehicle at 15 m/s on a 0.2 Hz, 0.05 rad sine
+    steer (|a_y| ≈ 3.2 m/s²: 0.4 corners a second) at 1 kHz, logged as a test car
+    without force transducers logs it: steer, u, v, yaw rate and a_y with white noise."""
+    from yawq.samples import table1_vehicle
+    from yawq.signals import Signals
+    from yawq.sim import Manoeuvre, simulate
+
+    v = table1_vehicle("under")
+    man = Manoeuvre(speed=15.0, steer="sine", amplitude=0.05, frequency=0.2,
+                    duration=(n - 1) / 1000.0, rate=1000.0)  # fmt: skip
+    s = simulate(v, man)
+    rng = np.random.default_rng(7)
+    ch = {k: s.channels[k] + sd * rng.standard_normal(n) for k, sd in NOISE.items()}
+    ch["steer"] = np.round(ch["steer"] / STEER_QUANTUM) * STEER_QUANTUM
+    return v, Signals(time=s.time, channels=ch, source="<noisy sine>")
+
+
+def _make_noisy_parquet(n: int, work: Path) -> Path:
+    path = work / f"noisy_{n}.parquet"
+    if not path.exists():
+        from yawq.outputs.logs import write_log
+
+        v, s = noisy_signals(n)
+        write_log(s, path, v.to_dict())
+    return path
+
+
+#: the floor: read the log, add yawq's columns (loaded before the clock starts), write
+FLOOR = """
+import json, time
+t_load = time.perf_counter()
+import pyarrow as pa, pyarrow.ipc as ipc, pyarrow.parquet as pq
+try:
+    pa.set_memory_pool(pa.jemalloc_memory_pool())  # as yawq analyse does
+except (NotImplementedError, pa.ArrowException):
+    pass
+log, out, extras_path, options = sys.argv[1], sys.argv[2], sys.argv[3], json.loads(sys.argv[4])
+with pa.OSFile(extras_path) as f:
+    extras = ipc.open_file(f).read_all()  # in memory: the clock starts after this
+t_load = time.perf_counter() - t_load
+t0, c0 = time.perf_counter(), time.process_time()
+t = pq.ParquetFile(log).read()
+for i, name in enumerate(extras.column_names):
+    t = t.append_column(extras.schema.field(i), extras.column(i))
+t = t.replace_schema_metadata(extras.schema.metadata)
+pq.write_table(t, out, **options)
+times = {"s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0, "load_s": t_load}
+open(sys.argv[5], "w").write(json.dumps(times))
+"""
+#: yawq as a library: the imports first, then read, analyse, summarise, write
+LIBRARY = """
+import json, time
+from pathlib import Path
+from yawq import analyse, read_log, summarise
+from yawq.batch import prefer_jemalloc, resolve_vehicle, Prepared, RunConfig
+from yawq.criteria import Criteria
+from yawq.outputs.files import write_results
+prefer_jemalloc()  # as yawq analyse does
+log, out = sys.argv[1], Path(sys.argv[2])
+t0, c0 = time.perf_counter(), time.process_time()
+loaded = read_log(log)
+vehicle = resolve_vehicle(Prepared(RunConfig(), None, None, Criteria()), loaded, log, None)
+result = analyse(loaded.signals, vehicle)
+write_results(result, summarise(result), out, [log])
+times = {"s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0}
+open(sys.argv[3], "w").write(json.dumps(times))
+"""
+
+
+def _timed_child(body: str, argv: list[str], work: Path, timed: bool = True) -> dict[str, float]:
+    """Run ``body`` in a fresh Python: its wall time, CPU time (all its threads), peak
+    RSS and (``timed``) the in-process times it wrote to the file named by its last
+    argument."""
+    inner = work / "inner.json"
+    inner.unlink(missing_ok=True)
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    wall, rss = _child_run(body, [*argv, str(inner)] if timed else argv, work)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    out = {"wall_s": wall, "wall_cpu_s": cpu, "rss": rss}
+    if inner.exists():
+        out.update({f"in_{k}": v for k, v in json.loads(inner.read_text()).items()})
+    return out
+
+
+def _extras(annotated: Path, log: Path, work: Path) -> tuple[Path, int]:
+    """The columns yawq added to ``log`` in ``annotated``, as an uncompressed Arrow
+    file with the annotated file's metadata, and their decoded size in bytes."""
+    import pyarrow as pa
+    import pyarrow.ipc as ipc
+    import pyarrow.parquet as pq
+
+    table = pq.ParquetFile(annotated).read()
+    inputs = set(pq.read_schema(log).names)
+    keep = [name for name in table.column_names if name not in inputs]
+    extra = table.select(keep).replace_schema_metadata(table.schema.metadata)
+    path = work / f"extras_{annotated.stem}.arrow"
+    with pa.OSFile(str(path), "wb") as f, ipc.new_file(f, extra.schema) as w:
+        w.write_table(extra)
+    width = 0
+    for field in extra.schema:
+        typ = field.type.index_type if pa.types.is_dictionary(field.type) else field.type
+        width += 1 if pa.types.is_boolean(typ) else typ.bit_width // 8
+    return path, width * table.num_rows
+
+
+def _stats(xs: list[float]) -> tuple[float, float]:
+    return min(xs), float(np.median(xs))
+
+
+def case_floor(n: int, repeat: int, work: Path) -> dict[str, Any]:
+    """``yawq analyse`` of the noisy log against the floor (see the module docstring)."""
+    import pyarrow.parquet as pq
+
+    from yawq.outputs.annotated import parquet_options
+
+    log = _make_noisy_parquet(n, work)
+    out = work / f"floor_out_{n}"
+    out.mkdir(exist_ok=True)
+    cmd = ["yawq", "analyse", str(log), "--out", str(out), "-q"]
+    first = _child_run(YAWQ, cmd, work)  # also the reference output the floor writes again
+    annotated = out / f"{log.stem}.yawq.parquet"
+    extras, extra_bytes = _extras(annotated, log, work)
+    schema = pq.read_schema(annotated)
+    options = json.dumps(parquet_options(schema.empty_table()))
+    floor_argv = ["x", str(log), str(work / "floor.parquet"), str(extras), options]
+    runs: dict[str, list[dict[str, float]]] = {"floor": [], "library": [], "command": []}
+    for _ in range(repeat):  # interleaved: the machine's load changes alike for all three
+        runs["floor"].append(_timed_child(FLOOR, floor_argv, work))
+        runs["library"].append(_timed_child(LIBRARY, ["x", str(log), str(out)], work))
+        runs["command"].append(_timed_child(YAWQ, cmd, work, timed=False))
+    res: dict[str, Any] = {"case": "floor", "rows": n}
+    # whole commands: wall from spawn to exit; the floor's, less loading yawq's columns
+    # (which the floor is given, not made)
+    cols = {
+        "floor_cmd": [r["wall_s"] - r["in_load_s"] for r in runs["floor"]],
+        "floor_cmd_cpu": [r["wall_cpu_s"] for r in runs["floor"]],
+        "floor_in": [r["in_s"] for r in runs["floor"]],
+        "floor_in_cpu": [r["in_cpu_s"] for r in runs["floor"]],
+        "library": [r["in_s"] for r in runs["library"]],
+        "library_cpu": [r["in_cpu_s"] for r in runs["library"]],
+        "command": [r["wall_s"] for r in runs["command"]],
+        "command_cpu": [r["wall_cpu_s"] for r in runs["command"]],
+    }
+    for k, xs in cols.items():
+        res[f"{k}_min_s"], res[f"{k}_median_s"] = _stats(xs)
+    for mine, base in (("library", "floor_in"), ("command", "floor_cmd")):
+        for cpu in ("", "_cpu"):
+            for stat in ("min", "median"):
+                res[f"{mine}{cpu}_ratio_{stat}"] = (
+                    res[f"{mine}{cpu}_{stat}_s"] / res[f"{base}{cpu}_{stat}_s"]
+                )
+    rss = max(r["rss"] for r in runs["command"] + [{"rss": first[1]}])
+    decoded = n * 8 * len(pq.read_schema(log).names) + extra_bytes
+    res.update({
+        "baseline": "pyarrow ParquetFile.read + write_table of the log with yawq's columns added",
+        "ratio": res["command_ratio_min"], "target": "<= 2 (time ratio)",
+        "ok": res["command_ratio_min"] <= 2 and res["library_ratio_min"] <= 2,
+        "peak_rss_mb": rss / 1e6, "decoded_plus_outputs_mb": decoded / 1e6,
+        "rss_ratio": rss / decoded, "rss_ok": rss / decoded <= 3,
+        "floor_peak_rss_mb": max(r["rss"] for r in runs["floor"]) / 1e6,
+        "annotated_mb": annotated.stat().st_size / 1e6, "repeat": repeat,
+    })  # fmt: skip
+    return res
+
+
+def _linear(small: dict[str, Any], big: dict[str, Any], keys: list[str]) -> None:
+    """Growth from ``small`` to ``big`` and the cost per extra million rows, free of
+    the fixed start-up, against the baseline's (``keys``: pairs mine/baseline)."""
+    rows = big["rows"] - small["rows"]
+    for mine, base in zip(keys[::2], keys[1::2], strict=True):
+        big[f"{mine}_growth"] = big[mine] / small[mine]
+        big[f"{base}_growth"] = big[base] / small[base]
+        per = (big[mine] - small[mine]) / rows * 1e6
+        per_base = (big[base] - small[base]) / rows * 1e6
+        big[f"{mine}_per_million_s"], big[f"{base}_per_million_s"] = per, per_base
+        big[f"{mine}_marginal_ratio"] = per / per_base
+    big["rss_growth"] = big["peak_rss_mb"] / small["peak_rss_mb"]
+
+
+def _floor_line(r: dict[str, Any]) -> str:
+    def pair(k: str) -> str:
+        return f"{r[k + '_ratio_min']:.2f}/{r[k + '_ratio_median']:.2f}"
+
+    line = (
+        f"floor    n={r['rows']:>10,}  command {r['command_min_s']:.2f} s vs floor "
+        f"{r['floor_cmd_min_s']:.2f} s: ratio min/median wall {pair('command')} CPU "
+        f"{pair('command_cpu')}; library {r['library_min_s']:.2f} s vs "
+        f"{r['floor_in_min_s']:.2f} s: wall {pair('library')} CPU {pair('library_cpu')}; "
+        f"target <= 2 {'ok' if r['ok'] else 'MISSED'}; peak RSS {r['peak_rss_mb']:.0f} MB = "
+        f"{r['rss_ratio']:.2f}x decoded+outputs ({'ok' if r['rss_ok'] else 'MISSED'})"
+    )
+    if "command_min_s_growth" in r:
+        line += (
+            f"; 10x length: command time x{r['command_min_s_growth']:.1f} (floor "
+            f"x{r['floor_cmd_min_s_growth']:.1f}), "
+            f"per extra million rows {r['command_min_s_per_million_s']:.2f} s = "
+            f"{r['command_min_s_marginal_ratio']:.2f}x the floor's, RSS x{r['rss_growth']:.1f}"
+        )
+    return line
+
+
 # -- message-log ingest --------------------------------------------------------------------
 
 
@@ -285,7 +508,7 @@ def main(argv: list[str] | None = None) -> int:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     ap.add_argument("--quick", action="store_true", help="tiny sizes, for the test suite")
-    ap.add_argument("--only", default="core,parquet,mcap,ros1bag,db3")
+    ap.add_argument("--only", default="core,parquet,floor,mcap,ros1bag,db3")
     ap.add_argument("--samples", type=int, default=10_000_000)
     ap.add_argument("--messages", type=int, default=1_000_000)
     ap.add_argument("--repeat", type=int, default=3)
@@ -315,10 +538,18 @@ def main(argv: list[str] | None = None) -> int:
         big["marginal_ratio"] = (
             big["marginal_s_per_million_rows"] / big["baseline_marginal_s_per_million_rows"]
         )
+    if "floor" in only:
+        small = case_floor(max(args.samples // 10, 2), args.repeat, work)
+        big = case_floor(args.samples, args.repeat, work)
+        _linear(small, big, ["command_min_s", "floor_cmd_min_s", "library_min_s", "floor_in_min_s"])
+        results += [small, big]
     for kind in ("mcap", "ros1bag", "db3"):
         if kind in only:
             results.append(case_ingest(kind, args.messages, args.repeat, work))
     for r in results:
+        if r["case"] == "floor":
+            print(_floor_line(r))
+            continue
         extra = ""
         if r["case"] == "parquet":
             extra = (f"  peak RSS {r['peak_rss_mb']:.0f} MB = {r['rss_ratio']:.2f}x decoded+outputs "

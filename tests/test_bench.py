@@ -17,7 +17,9 @@ def test_benchmark_quick_mode(tmp_path: Path, capsys) -> None:
     out = tmp_path / "r.json"
     assert bench.main(["--quick", "--workdir", str(tmp_path / "w"), "--json", str(out)]) == 0
     results = json.loads(out.read_text())
-    assert [r["case"] for r in results] == ["core", "parquet", "parquet", "mcap", "ros1bag", "db3"]
+    assert [r["case"] for r in results] == [
+        "core", "parquet", "parquet", "floor", "floor", "mcap", "ros1bag", "db3"
+    ]  # fmt: skip
     for r in results:
         assert r["ratio"] > 0 and "baseline" in r
     assert "ratio" in capsys.readouterr().out
