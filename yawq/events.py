@@ -98,22 +98,48 @@ class Events:
 
 
 def moving_average(time: F64, x: F64, window_s: float) -> F64:
-    """Centred moving average over ``window_s`` (NaN counts as absent), via cumulative sums."""
+    """Centred moving average over ``window_s`` (NaN counts as absent), via cumulative sums.
+
+    Sample i averages the finite samples ``i − h … i + h`` (clipped to the log),
+    h = round(window_s / median step / 2). The window sums are differences of
+    one cumulative sum, taken as slices (the interior) and gathers (the ``h``
+    samples at each end), and the counts are known when every sample is finite.
+    """
     n = x.size
     if n < 3 or window_s <= 0:
         return x.copy()
-    dt = float(np.median(np.diff(time)))
+    dt = float(np.median(np.diff(time), overwrite_input=True))  # no copy of the steps
     half = round(window_s / dt / 2) if dt > 0 else 0
     if half < 1:
         return x.copy()
     ok = np.isfinite(x)
-    cs = np.concatenate(([0.0], np.cumsum(np.where(ok, x, 0.0))))
-    cn = np.concatenate(([0], np.cumsum(ok)))
-    lo = np.clip(np.arange(n) - half, 0, n)
-    hi = np.clip(np.arange(n) + half + 1, 0, n)
-    cnt = cn[hi] - cn[lo]
+    finite = bool(ok.all())
+    cs = np.empty(n + 1)
+    cs[0] = 0.0
+    np.cumsum(x if finite else np.where(ok, x, 0.0), out=cs[1:])
+    cn: NDArray[np.intp] | None = None
+    if not finite:
+        cn = np.empty(n + 1, dtype=np.intp)
+        cn[0] = 0
+        np.cumsum(ok, out=cn[1:])
+    out = np.empty(n)
+    w = 2 * half + 1
+    if n > 2 * half:  # interior: the whole window inside the log
+        inner = slice(half, n - half)
+        np.subtract(cs[w:], cs[: n + 1 - w], out=out[inner])
+        if cn is None:
+            out[inner] /= w
+        else:
+            cnt = cn[w:] - cn[: n + 1 - w]
+            with np.errstate(invalid="ignore", divide="ignore"):
+                out[inner] = np.where(cnt > 0, out[inner] / cnt, np.nan)
+    # the ends: windows clipped to the log (every sample when there is no interior)
+    edge = np.arange(n) if n <= 2 * half else np.r_[0:half, n - half : n]
+    lo = np.clip(edge - half, 0, n)
+    hi = np.clip(edge + half + 1, 0, n)
+    ecnt = (hi - lo) if cn is None else (cn[hi] - cn[lo])
     with np.errstate(invalid="ignore", divide="ignore"):
-        out: F64 = np.where(cnt > 0, (cs[hi] - cs[lo]) / cnt, np.nan)
+        out[edge] = np.where(ecnt > 0, (cs[hi] - cs[lo]) / ecnt, np.nan)
     return out
 
 
@@ -133,10 +159,20 @@ def find_corners(
     time: F64, ay: F64, threshold: float
 ) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.int8], F64]:
     """Corners: (first sample, last sample, sign, peak |a_y|) of each, in time order."""
-    s = moving_average(time, ay, SMOOTH_S)
-    mag = np.where(np.isfinite(s), np.abs(s), 0.0)
-    sign = np.sign(np.where(np.isfinite(s), s, 0.0)).astype(np.int8)
-    code = np.where(mag >= OFF_SHARE * threshold, sign, 0).astype(np.int8)
+    return _corners(time, moving_average(time, ay, SMOOTH_S), threshold)
+
+
+def _corners(
+    time: F64, s: F64, threshold: float
+) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.int8], F64]:
+    """:func:`find_corners` of the smoothed a_y ``s``."""
+    off = OFF_SHARE * threshold
+    if off > 0 and np.isfinite(s).all():  # the usual case: two comparisons, no temporaries
+        code = (s >= off).view(np.int8) - (s <= -off).view(np.int8)
+    else:
+        mag = np.where(np.isfinite(s), np.abs(s), 0.0)
+        sign = np.sign(np.where(np.isfinite(s), s, 0.0)).astype(np.int8)
+        code = np.where(mag >= off, sign, 0).astype(np.int8)
     i0, i1, sg = _runs(code)
     if i0.size == 0:
         return i0, i1, sg, np.zeros(0)
@@ -147,8 +183,13 @@ def find_corners(
     last = np.concatenate((first[1:], [i0.size])) - 1
     i0, i1, sg = i0[first], i1[last], sg[first]
     # between a span's end and the next span's start |a_y| is below the off level, so the
-    # maximum up to the next start is the span's own peak
-    peak = np.maximum.reduceat(mag, i0)
+    # maximum up to the next start is the span's own peak; |a_y| only from the first span
+    # on (non-finite as 0, as the peak of a span is at least the off level)
+    tail = s[i0[0] :]
+    mag = (
+        np.abs(tail) if np.isfinite(tail).all() else np.where(np.isfinite(tail), np.abs(tail), 0.0)
+    )
+    peak = np.maximum.reduceat(mag, i0 - i0[0])
     keep = (peak >= threshold) & (time[i1] - time[i0] >= MIN_CORNER_S)
     return i0[keep], i1[keep], sg[keep], peak[keep]
 
@@ -166,9 +207,16 @@ def find_events(
     threshold: float,
     step_time: float | None = None,
 ) -> Events:
-    """The events of one analysed log (see the module docstring)."""
+    """The events of one analysed log (see the module docstring).
+
+    The cost beyond the smoothing and thresholding of a_y is proportional to
+    what is found: the per-state times come from cumulative sums over each
+    state's own samples, taken only at the events' ends, and the |Q − 1| peak
+    from each event's own samples.
+    """
     n = time.size
-    i0, i1, sg, peak = find_corners(time, ay, threshold)
+    smooth = moving_average(time, ay, SMOOTH_S)
+    i0, i1, sg, peak = _corners(time, smooth, threshold)
     # a corner entered straight from one of the other sign is (the second half of) a reversal
     gap = time[i0[1:]] - time[i1[:-1]]
     reversal = np.concatenate(([False], (sg[1:] != sg[:-1]) & (gap <= REVERSAL_GAP_S)))[: i0.size]
@@ -177,26 +225,45 @@ def find_events(
         for a, b, g, p, rev in zip(i0, i1, sg, peak, reversal, strict=True)
     ]
     if step_time is not None and n:
-        spans = _mark_step(time, moving_average(time, ay, SMOOTH_S), spans, step_time)
+        spans = _mark_step(time, smooth, spans, step_time)
     sample_event = np.full(n, -1, dtype=np.int32)
-    dur = np.concatenate((np.diff(time), [0.0]))
-    cum = {
-        name: np.concatenate(([0.0], np.cumsum(np.where(state == code, dur, 0.0))))
-        for code, name in STATE_NAMES.items()
-    }
+    if not spans:
+        return Events([], sample_event)
+    ends = np.array([(a, b) for a, b, *_ in spans], dtype=np.intp)
+    cum = _state_time_at(time, state, ends.ravel())
     over_first, over_last = _over_runs(state)
-    dev = np.where(q_reliable, np.abs(q - 1.0), np.nan)
     events: list[Event] = []
     for idx, (a, b, kind, direction, pk) in enumerate(spans):
         sample_event[a : b + 1] = idx
-        totals = {s: float(cum[s][b] - cum[s][a]) for s in STATES}
-        window = dev[a : b + 1]
-        peak_dev = float(np.nanmax(window)) if np.isfinite(window).any() else None
+        totals = {s: float(cum[s][2 * idx + 1] - cum[s][2 * idx]) for s in STATES}
         ep = _longest_over(time, a, b, over_first, over_last)
+        dev = np.abs(q[a : b + 1][q_reliable[a : b + 1]] - 1.0)
+        peak_dev = float(np.nanmax(dev)) if np.isfinite(dev).any() else None
         events.append(
             Event(idx, kind, direction, float(time[a]), float(time[b]), pk, totals, ep, peak_dev)
         )
     return Events(events, sample_event)
+
+
+def _state_time_at(time: F64, state: NDArray[np.int8], at: NDArray[np.intp]) -> dict[str, F64]:
+    """Per state, the time spent in it before each sample of ``at``: Σ over the samples
+    i < k of that state of time[i+1] − time[i] (the last sample lasts 0).
+
+    Summed in sample order over the state's own samples: the same numbers as a
+    cumulative sum over the whole log with zeros elsewhere (adding 0.0 changes
+    nothing), for the cost of one pass.
+    """
+    n = time.size
+    dur = np.empty(n)
+    np.subtract(time[1:], time[:-1], out=dur[:-1])
+    dur[-1:] = 0.0
+    out: dict[str, F64] = {}
+    for code, name in STATE_NAMES.items():
+        idx = np.flatnonzero(state == code)
+        cs = np.zeros(idx.size + 1)
+        np.cumsum(dur[idx], out=cs[1:])
+        out[name] = cs[np.searchsorted(idx, at, side="left")]
+    return out
 
 
 def _mark_step(
