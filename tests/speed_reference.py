@@ -26,7 +26,10 @@ from yawq.events import (
     _over_runs,
     _runs,
 )
+from yawq.filters import noise_sigma
 from yawq.measures import STATE_NAMES, STATES
+from yawq.metrics.step import StepInfo, StepOptions, _crossing
+from yawq.metrics.understeer import GradientOptions, _held, _rate
 
 # -- yawq.events ---------------------------------------------------------------------------
 
@@ -108,3 +111,123 @@ def find_events(
             Event(idx, kind, direction, float(time[a]), float(time[b]), pk, totals, ep, peak_dev)
         )
     return Events(events, sample_event)
+
+
+# -- yawq.metrics.step: detection ------------------------------------------------------------
+
+
+def detected_step(t: F64, d: F64, opts: StepOptions, n_end: int) -> StepInfo | str:
+    sigma = noise_sigma(d)
+    first = t <= t[0] + opts.min_hold_s
+    lo, hi = float(np.median(d[first])), float(np.median(d[-n_end:]))
+    for _ in range(2):
+        holds = _holds(d, lo, hi, sigma, opts)
+        if isinstance(holds, str):
+            return holds
+        ia, ib, tol = holds
+        lo, hi = float(np.median(d[: ia + 1])), float(np.median(d[ib:]))
+    return _checked_step(t, d, (lo, hi), (ia, ib), tol, opts)
+
+
+def _holds(
+    d: F64, lo: float, hi: float, sigma: float, opts: StepOptions
+) -> tuple[int, int, float] | str:
+    step = hi - lo
+    if abs(step) < opts.min_step:
+        return (
+            f"no step: steer change {step:.3g} rad is smaller than min_step {opts.min_step:g} rad"
+        )
+    s = (d - lo) / step
+    tol = opts.hold_tol + 5.0 * sigma / abs(step)
+    if tol >= 0.4:
+        return f"no step: steer noise σ = {sigma:.3g} rad is too large for the step"
+    above = np.flatnonzero(s >= 0.9)
+    if above.size == 0:
+        return "no step: the steer never reaches 90 % of its final value"
+    i90 = int(above[0])
+    in_lo = np.flatnonzero(np.abs(s[:i90]) <= tol)
+    if in_lo.size == 0:
+        return "no step: no initial hold before the rise"
+    in_hi = np.flatnonzero(np.abs(s[i90:] - 1.0) <= tol)
+    if in_hi.size == 0:
+        return "no step: the steer does not settle at a final value"
+    return int(in_lo[-1]), i90 + int(in_hi[0]), tol
+
+
+def _checked_step(
+    t: F64,
+    d: F64,
+    levels: tuple[float, float],
+    holds: tuple[int, int],
+    tol: float,
+    opts: StepOptions,
+) -> StepInfo | str:
+    (lo, hi), (ia, ib) = levels, holds
+    step = hi - lo
+    s = (d - lo) / step
+    if np.any(np.abs(s[: ia + 1]) > tol):
+        return (
+            f"no step: the steer is not constant before t = {t[ia]:.4g} s "
+            f"(varies by more than {tol:.3g} of the step)"
+        )
+    if np.any(np.abs(s[ib:] - 1.0) > tol):
+        return (
+            f"no step: the steer does not hold its final value after t = {t[ib]:.4g} s "
+            f"(varies by more than {tol:.3g} of the step)"
+        )
+    if t[ia] - t[0] < opts.min_hold_s:
+        return (
+            f"no step: initial hold {t[ia] - t[0]:.3g} s is shorter than min_hold_s "
+            f"{opts.min_hold_s:g} s"
+        )
+    seg = slice(ia, ib + 1)
+    t10, _ = _crossing(t[seg], s[seg], 0.1)
+    t50, n50 = _crossing(t[seg], s[seg], 0.5)
+    t90, _ = _crossing(t[seg], s[seg], 0.9)
+    if t10 is None or t50 is None or t90 is None:
+        return "no step: the steer rise has no 10/50/90 % crossings"
+    rise = t90 - t10
+    if rise > opts.max_rise_s:
+        return f"no step: steer rise time {rise:.3g} s exceeds max_rise_s {opts.max_rise_s:g} s"
+    notes = [f"step detected: {step:+.4g} rad, 10-90 % rise {rise:.4g} s, t0 = {t50:.6g} s"]
+    if n50 > 1:
+        notes.append(f"the steer crosses 50 % {n50} times (noise): median crossing used")
+    return StepInfo(
+        t0=t50,
+        steer_initial=lo,
+        steer_final=hi,
+        rise_time=rise,
+        hold_end=float(t[ia]),
+        declared=False,
+        notes=tuple(notes),
+    )
+
+
+# -- yawq.metrics.understeer: the quasi-steady selection --------------------------------------
+
+
+def quasi_steady(
+    t: F64 | None,
+    dt: float | None,
+    d: F64,
+    r: F64,
+    u: F64,
+    a: F64,
+    rdot: F64,
+    opts: GradientOptions,
+) -> NDArray[np.bool_]:
+    with np.errstate(invalid="ignore"):
+        sel: NDArray[np.bool_] = (
+            (u >= opts.min_speed)
+            & (np.abs(a) >= opts.min_ay)
+            & (np.abs(a) <= opts.max_ay)
+            & (np.abs(rdot) <= opts.max_yaw_acc)
+            & np.isfinite(d)
+            & np.isfinite(r)
+        )
+        if t is not None:
+            sel &= np.abs(_rate(t, d, opts.deriv_window_s, dt)) <= opts.max_steer_rate
+            sel &= np.abs(_rate(t, a, opts.deriv_window_s, dt)) <= opts.max_ay_rate
+            if opts.min_steady_s > 0:
+                sel = _held(t, sel, opts.min_steady_s)
+    return sel

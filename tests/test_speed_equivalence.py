@@ -1,14 +1,22 @@
-"""The faster events (issue 15) give the numbers the code before them gave, bit
-for bit (``tests/speed_reference.py`` is that code), on random logs with noise,
-NaN and inf, jittered time stamps and short logs."""
+"""The faster events and classic metrics (issue 15) give the numbers the code
+before them gave, bit for bit (``tests/speed_reference.py`` is that code), on
+random logs with noise, NaN and inf, jittered time stamps, short logs and
+every branch of the step detection and the quasi-steady selection."""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pytest
 
 from tests import speed_reference as ref
 from yawq import events
+from yawq.metrics import step, understeer
+from yawq.metrics.step import StepOptions
+from yawq.metrics.understeer import GradientOptions
+from yawq.samples import table1_vehicle
+from yawq.sim import Manoeuvre, simulate
 
 
 def _time(rng: np.random.Generator, n: int, dt: float, jitter: bool) -> np.ndarray:
@@ -58,3 +66,79 @@ def test_moving_average_and_events_equal_the_former_code(seed: int) -> None:
         for x, y in corners:
             assert np.array_equal(x, y)
     assert found > 100  # the logs have events to compare
+
+
+def _steer_logs(rng: np.random.Generator):
+    """(time, steer) of steps, ramps, sines and holds, clean and noisy."""
+    v = table1_vehicle("under")
+    for trial in range(120):
+        kind = ["step", "ramp", "sine"][trial % 3]
+        rate = [1000.0, 100.0, 50.0][trial % 3]
+        man = Manoeuvre(
+            speed=10.0, steer=kind, amplitude=float(rng.uniform(0.001, 0.08)),
+            duration=float(rng.uniform(0.5, 20.0)), rate=rate,
+            frequency=float(rng.uniform(0.05, 1)), ramp_time=float(rng.uniform(0.05, 3)),
+        )  # fmt: skip
+        s = simulate(v, man)
+        d = s.get("steer").copy()
+        if trial % 4 == 1:  # straight running before the step
+            k = int(rng.integers(1, max(2, d.size // 2)))
+            d = np.concatenate((np.zeros(k), d[:-k]))
+        if trial % 2:
+            d = d + rng.normal(0, 1e-3 * rng.uniform(0, 3), d.size)
+        yield _time(rng, d.size, 1.0 / rate, trial % 7 == 3), d
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_step_detection_equals_the_former_code(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    detected = 0
+    for t, d in _steer_logs(rng):
+        for opts in (StepOptions(), StepOptions(hold_tol=0.2, min_hold_s=0.01, max_rise_s=5.0)):
+            n_end = max(3, math.ceil(opts.steady_fraction * t.size))
+            fast = step._detected_step(t, d, opts, n_end)
+            assert repr(fast) == repr(ref.detected_step(t, d, opts, n_end))
+            detected += not isinstance(fast, str)
+    assert detected > 10
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_quasi_steady_selection_equals_the_former_code(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    v = table1_vehicle("under")
+    selected = 0
+    for trial in range(40):
+        kind = ["ramp", "step", "sine"][trial % 3]
+        rate = [200.0, 100.0, 1000.0][trial % 3]
+        man = Manoeuvre(
+            speed=float(rng.uniform(3, 30)), steer=kind, amplitude=float(rng.uniform(0.005, 0.06)),
+            duration=float(rng.uniform(2.0, 30.0)), rate=rate,
+            frequency=float(rng.uniform(0.05, 1)), ramp_time=float(rng.uniform(0.5, 20)),
+        )  # fmt: skip
+        s = simulate(v, man)
+        t = _time(rng, s.time.size, 1.0 / rate, trial % 5 == 4)
+        d, r, u, a = (s.get(c).copy() for c in ("steer", "yaw_rate", "u", "ay"))
+        if trial % 2:
+            d += rng.normal(0, 2e-4, d.size)
+            a += rng.normal(0, 0.05, d.size)
+        if trial % 6 == 3:
+            r[rng.integers(0, r.size, 4)] = np.nan
+        for opts in (
+            GradientOptions(),
+            GradientOptions(min_steady_s=0.0),
+            GradientOptions(max_yaw_acc=1.0, max_steer_rate=1.0, max_ay_rate=5.0),
+            GradientOptions(min_steady_s=0.1, min_ay=0.05),
+        ):
+            dt = understeer.uniform_step(t, understeer.STEP_RTOL)
+            rdot = understeer._rate(t, r, opts.deriv_window_s, dt)
+            slow = ref.quasi_steady(t, dt, d, r, u, a, rdot, opts)
+            fast, fast_rdot = understeer._quasi_steady(t, dt, d, r, u, a, None, opts)
+            assert np.array_equal(fast, slow)
+            if fast.any():
+                assert fast_rdot is not None and np.array_equal(fast_rdot, rdot, equal_nan=True)
+            given, _ = understeer._quasi_steady(t, dt, d, r, u, a, rdot, opts)
+            assert np.array_equal(given, slow)
+            no_time, _ = understeer._quasi_steady(None, None, d, r, u, a, rdot, opts)
+            assert np.array_equal(no_time, ref.quasi_steady(None, None, d, r, u, a, rdot, opts))
+            selected += int(slow.sum())
+    assert selected > 1000

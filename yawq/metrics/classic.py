@@ -158,12 +158,13 @@ def _finite_samples(signals: Signals) -> tuple[_Samples, list[str]]:
     d, r, u = signals.get("steer"), signals.get("yaw_rate"), signals.get("u")
     ay = signals.get("ay") if signals.has("ay") else None
     racc = signals.get("yaw_acc") if signals.has("yaw_acc") else None
+    channels = [c for c in (t, d, r, u, ay, racc) if c is not None]
+    if all(np.isfinite(c).all() for c in channels):  # the usual case: no mask to build
+        return _Samples(t, d, r, u, ay, racc), []
     ok = np.isfinite(t) & np.isfinite(d) & np.isfinite(r) & np.isfinite(u)
     for extra in (ay, racc):
         if extra is not None:
             ok &= np.isfinite(extra)
-    if ok.all():
-        return _Samples(t, d, r, u, ay, racc), []
     note = f"{int((~ok).sum())} sample(s) with a missing value left out"
     kept = _Samples(
         t[ok],

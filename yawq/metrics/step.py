@@ -28,10 +28,11 @@ keyword-argument forms.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from ..arrays import F64
 from ..filters import noise_sigma, odd_window, sg_filter, sg_noise_gain, uniform_step
@@ -346,41 +347,74 @@ def _detected_step(t: F64, d: F64, opts: StepOptions, n_end: int) -> StepInfo | 
     sigma = noise_sigma(d)
     first = t <= t[0] + opts.min_hold_s
     lo, hi = float(np.median(d[first])), float(np.median(d[-n_end:]))
+    seen: tuple[int, int] | None = None
     for _ in range(2):  # first pass from the robust levels, second from the hold means
         holds = _holds(d, lo, hi, sigma, opts)
         if isinstance(holds, str):
             return holds
         ia, ib, tol = holds
-        # medians: robust to the few rise samples that fall inside the bands
-        lo, hi = float(np.median(d[: ia + 1])), float(np.median(d[ib:]))
+        if (ia, ib) != seen:  # the same holds give the same medians
+            # medians: robust to the few rise samples that fall inside the bands
+            lo, hi = float(np.median(d[: ia + 1])), float(np.median(d[ib:]))
+        seen = (ia, ib)
     return _checked_step(t, d, (lo, hi), (ia, ib), tol, opts)
+
+
+#: samples per block of the scans below: they stop at the first block that answers
+_SCAN = 1 << 16
+
+
+def _first(d: F64, lo: float, step: float, test: Callable[[F64], NDArray[np.bool_]],
+           start: int = 0, stop: int | None = None) -> int | None:  # fmt: skip
+    """The first index in ``start:stop`` where ``test((d − lo)/step)`` holds, or None;
+    scanned block by block, so the cost is proportional to how far it is."""
+    stop = d.size if stop is None else stop
+    for i in range(start, stop, _SCAN):
+        hit = test((d[i : min(i + _SCAN, stop)] - lo) / step)
+        if hit.any():
+            return i + int(np.argmax(hit))
+    return None
+
+
+def _last(d: F64, lo: float, step: float, test: Callable[[F64], NDArray[np.bool_]],
+          stop: int) -> int | None:  # fmt: skip
+    """The last index before ``stop`` where ``test((d − lo)/step)`` holds, or None;
+    scanned block by block backwards from ``stop``."""
+    for j in range(stop, 0, -_SCAN):
+        i = max(j - _SCAN, 0)
+        hit = test((d[i:j] - lo) / step)
+        if hit.any():
+            return i + int(np.flatnonzero(hit)[-1])
+    return None
 
 
 def _holds(
     d: F64, lo: float, hi: float, sigma: float, opts: StepOptions
 ) -> tuple[int, int, float] | str:
     """The last sample of the initial hold, the first of the final hold and
-    the band (fraction of the step) for levels ``lo`` → ``hi``; or why not."""
+    the band (fraction of the step) for levels ``lo`` → ``hi``; or why not.
+
+    With ``s = (d − lo)/step``: the first sample at 90 % of the step, the last
+    one within the initial band before it and the first one within the final
+    band after it, each found by a scan that stops there."""
     step = hi - lo
     if abs(step) < opts.min_step:
         return (
             f"no step: steer change {step:.3g} rad is smaller than min_step {opts.min_step:g} rad"
         )
-    s = (d - lo) / step
     tol = opts.hold_tol + 5.0 * sigma / abs(step)
     if tol >= 0.4:
         return f"no step: steer noise σ = {sigma:.3g} rad is too large for the step"
-    above = np.flatnonzero(s >= 0.9)
-    if above.size == 0:
+    i90 = _first(d, lo, step, lambda s: s >= 0.9)
+    if i90 is None:
         return "no step: the steer never reaches 90 % of its final value"
-    i90 = int(above[0])
-    in_lo = np.flatnonzero(np.abs(s[:i90]) <= tol)
-    if in_lo.size == 0:
+    ia = _last(d, lo, step, lambda s: np.abs(s) <= tol, i90)
+    if ia is None:
         return "no step: no initial hold before the rise"
-    in_hi = np.flatnonzero(np.abs(s[i90:] - 1.0) <= tol)
-    if in_hi.size == 0:
+    ib = _first(d, lo, step, lambda s: np.abs(s - 1.0) <= tol, i90)
+    if ib is None:
         return "no step: the steer does not settle at a final value"
-    return int(in_lo[-1]), i90 + int(in_hi[0]), tol
+    return ia, ib, tol
 
 
 def _checked_step(
@@ -392,16 +426,16 @@ def _checked_step(
     opts: StepOptions,
 ) -> StepInfo | str:
     """The step between the refined ``levels`` if both holds stay in their
-    band, the initial one is long enough and the rise fast enough; or why not."""
+    band, the initial one is long enough and the rise fast enough; or why not.
+    Each test computes ``s = (d − lo)/step`` over the samples it reads only."""
     (lo, hi), (ia, ib) = levels, holds
     step = hi - lo
-    s = (d - lo) / step
-    if np.any(np.abs(s[: ia + 1]) > tol):
+    if _first(d, lo, step, lambda s: np.abs(s) > tol, 0, ia + 1) is not None:
         return (
             f"no step: the steer is not constant before t = {t[ia]:.4g} s "
             f"(varies by more than {tol:.3g} of the step)"
         )
-    if np.any(np.abs(s[ib:] - 1.0) > tol):
+    if _first(d, lo, step, lambda s: np.abs(s - 1.0) > tol, ib) is not None:
         return (
             f"no step: the steer does not hold its final value after t = {t[ib]:.4g} s "
             f"(varies by more than {tol:.3g} of the step)"
@@ -412,9 +446,10 @@ def _checked_step(
             f"{opts.min_hold_s:g} s"
         )
     seg = slice(ia, ib + 1)
-    t10, _ = _crossing(t[seg], s[seg], 0.1)
-    t50, n50 = _crossing(t[seg], s[seg], 0.5)
-    t90, _ = _crossing(t[seg], s[seg], 0.9)
+    s = (d[seg] - lo) / step
+    t10, _ = _crossing(t[seg], s, 0.1)
+    t50, n50 = _crossing(t[seg], s, 0.5)
+    t90, _ = _crossing(t[seg], s, 0.9)
     if t10 is None or t50 is None or t90 is None:  # pragma: no cover - bracketed above
         return "no step: the steer rise has no 10/50/90 % crossings"
     rise = t90 - t10

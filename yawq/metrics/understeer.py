@@ -19,6 +19,7 @@ keyword-argument form.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -253,12 +254,10 @@ def fit_understeer_gradient(
         raise ValueError("understeer_gradient needs time or yaw_acc to select quasi-steady samples")
     t = None if time is None else as_f64(time)
     dt = None if t is None else uniform_step(t, STEP_RTOL)  # once for the three derivatives
-    if yaw_acc is not None:
-        rdot = as_f64(yaw_acc)
-    else:
-        assert t is not None  # checked above
-        rdot = _rate(t, r, opts.deriv_window_s, dt)
-    sel = _quasi_steady(t, dt, d, r, u, a, rdot, opts)
+    rdot = None if yaw_acc is None else as_f64(yaw_acc)
+    if rdot is None and t is None:  # pragma: no cover - checked above
+        raise ValueError("understeer_gradient needs time or yaw_acc")
+    sel, rdot = _quasi_steady(t, dt, d, r, u, a, rdot, opts)
     n = int(sel.sum())
     if n < opts.min_samples:
         return GradientFit(
@@ -267,6 +266,7 @@ def fit_understeer_gradient(
             f"{opts.max_ay:g} m/s², |ṙ| ≤ {opts.max_yaw_acc:g} rad/s², u ≥ {opts.min_speed:g} "
             f"m/s, held ≥ {opts.min_steady_s:g} s), fewer than {opts.min_samples}",
         )
+    assert rdot is not None  # computed: some samples passed every test
     x = a[sel]
     yv = d[sel] - wheelbase * r[sel] / u[sel]
     return GradientFit(_least_squares(x, yv, rdot[sel], opts, source, notes))
@@ -279,27 +279,57 @@ def _quasi_steady(
     r: F64,
     u: F64,
     a: F64,
-    rdot: F64,
+    rdot: F64 | None,
     opts: GradientOptions,
-) -> NDArray[np.bool_]:
-    """The quasi-steady samples (see :func:`fit_understeer_gradient`); ``dt``
-    the uniform step of ``t`` (None: not uniform); without ``t`` the
-    steer-rate and a_y-rate checks and the hold are skipped."""
+) -> tuple[NDArray[np.bool_], F64 | None]:
+    """The quasi-steady samples (see :func:`fit_understeer_gradient`) and ṙ
+    (``rdot``, or the derivative of r when it is None and was needed); ``dt``
+    the uniform step of ``t`` (None: not uniform); without ``t`` the steer-rate
+    and a_y-rate checks and the hold are skipped.
+
+    The cheap tests come first and each derivative is computed only while some
+    run of the samples still passing could last ``min_steady_s``: a run of the
+    final selection lies within a run of every earlier one, so once no run is
+    long enough none will be (on a uniform time base, where run durations grow
+    with the runs). A log without quasi-steady cornering costs a few
+    comparisons, not three Savitzky-Golay derivatives."""
+    hold = t is not None and opts.min_steady_s > 0
+    # a run's duration only bounds those of the runs within it on an increasing time base
+    prune = hold and dt is not None
+
+    def hopeless(sel: NDArray[np.bool_]) -> bool:
+        if not sel.any():
+            return True
+        return prune and t is not None and not _held(t, sel, opts.min_steady_s).any()
+
     with np.errstate(invalid="ignore"):
         sel: NDArray[np.bool_] = (
             (u >= opts.min_speed)
             & (np.abs(a) >= opts.min_ay)
             & (np.abs(a) <= opts.max_ay)
-            & (np.abs(rdot) <= opts.max_yaw_acc)
             & np.isfinite(d)
             & np.isfinite(r)
         )
+        steps: list[Callable[[], NDArray[np.bool_]]] = []
         if t is not None:
-            sel &= np.abs(_rate(t, d, opts.deriv_window_s, dt)) <= opts.max_steer_rate
-            sel &= np.abs(_rate(t, a, opts.deriv_window_s, dt)) <= opts.max_ay_rate
-            if opts.min_steady_s > 0:
-                sel = _held(t, sel, opts.min_steady_s)
-    return sel
+            steps += [
+                lambda: np.abs(_rate(t, d, opts.deriv_window_s, dt)) <= opts.max_steer_rate,
+                lambda: np.abs(_rate(t, a, opts.deriv_window_s, dt)) <= opts.max_ay_rate,
+            ]
+        if rdot is None:
+            assert t is not None
+            if not hopeless(sel):
+                rdot = _rate(t, r, opts.deriv_window_s, dt)
+        if rdot is not None:
+            sel &= np.abs(rdot) <= opts.max_yaw_acc
+        for test in steps:
+            if hopeless(sel):
+                return np.zeros(sel.shape, dtype=bool), rdot
+            sel &= test()
+        if hold:
+            assert t is not None
+            sel = _held(t, sel, opts.min_steady_s)
+    return sel, rdot
 
 
 def _least_squares(
