@@ -231,3 +231,60 @@ def quasi_steady(
             if opts.min_steady_s > 0:
                 sel = _held(t, sel, opts.min_steady_s)
     return sel
+
+
+# -- yawq.thresholds ---------------------------------------------------------------------------
+
+
+def moving_speed(u_signal: F64) -> float | None:
+    """The median |u| over the finite samples faster than 1 m/s (None: none)."""
+    u = np.abs(u_signal)
+    moving = u[np.isfinite(u) & (u > 1.0)]
+    return float(np.median(moving)) if moving.size else None
+
+
+# -- yawq.segments -----------------------------------------------------------------------------
+
+
+def segment_ids(codes: NDArray[np.integer]) -> NDArray[np.int64]:
+    if codes.size == 0:
+        return np.zeros(0, dtype=np.int64)
+    change = np.concatenate(([0], (codes[1:] != codes[:-1]).astype(np.int64)))
+    out: NDArray[np.int64] = np.cumsum(change)
+    return out
+
+
+def debounce(
+    time: NDArray[np.float64],
+    codes: NDArray[np.integer],
+    min_s: float,
+    bridgeable: NDArray[np.bool_] | None = None,
+    firm: NDArray[np.bool_] | None = None,
+) -> NDArray[np.int8]:
+    from yawq.measures import UNDEFINED as UNDEFINED_CODE
+    from yawq.segments import _any_in_run
+
+    codes8: NDArray[np.int8] = np.asarray(codes, dtype=np.int8)
+    codes = codes8
+    n = codes.size
+    if n == 0 or min_s <= 0:
+        return codes8
+    starts = np.flatnonzero(np.concatenate(([True], codes[1:] != codes[:-1])))
+    ends = np.concatenate((starts[1:], [n - 1]))
+    dur = time[ends] - time[starts]
+    run_code = codes[starts]
+    undefined = run_code == UNDEFINED_CODE
+    short = dur < min_s
+    movable = short & ~undefined
+    if firm is not None:
+        movable &= ~_any_in_run(firm, starts)
+    if bridgeable is not None:
+        movable |= short & undefined & ~_any_in_run(~bridgeable, starts)
+    k = np.arange(starts.size)
+    src = np.maximum.accumulate(np.where(~movable, k, -1))
+    take = movable & (src >= 0)
+    take[take] &= run_code[src[take]] != UNDEFINED_CODE
+    new = np.where(take, run_code[np.maximum(src, 0)], run_code)
+    run_of_sample = np.cumsum(np.concatenate(([0], (codes[1:] != codes[:-1]).astype(np.int64))))
+    merged: NDArray[np.int8] = new[run_of_sample].astype(np.int8)
+    return merged

@@ -39,7 +39,10 @@ def _lateral(rng: np.random.Generator, t: np.ndarray, trial: int) -> np.ndarray:
 
 
 @pytest.mark.parametrize("seed", range(4))
-def test_moving_average_and_events_equal_the_former_code(seed: int) -> None:
+def test_moving_average_and_events_equal_the_former_code(
+    seed: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(events, "_BLOCK", [1 << 16, 1, 7, 256][seed])  # blocks of every size
     rng = np.random.default_rng(seed)
     found = 0
     for trial in range(60):
@@ -89,8 +92,9 @@ def _steer_logs(rng: np.random.Generator):
         yield _time(rng, d.size, 1.0 / rate, trial % 7 == 3), d
 
 
-@pytest.mark.parametrize("seed", range(2))
-def test_step_detection_equals_the_former_code(seed: int) -> None:
+@pytest.mark.parametrize("seed", range(3))
+def test_step_detection_equals_the_former_code(seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(step, "_SCAN", [1 << 16, 1, 61][seed])  # scans in blocks of every size
     rng = np.random.default_rng(seed)
     detected = 0
     for t, d in _steer_logs(rng):
@@ -142,3 +146,56 @@ def test_quasi_steady_selection_equals_the_former_code(seed: int) -> None:
             assert np.array_equal(no_time, ref.quasi_steady(None, None, d, r, u, a, rdot, opts))
             selected += int(slow.sum())
     assert selected > 1000
+
+
+def test_slip_floor_speed_equals_the_former_code() -> None:
+    """The median moving speed behind the noisy slip floor, with and without samples
+    that are stopped, NaN or inf (the fast path takes the whole copy of |u|)."""
+    from yawq import thresholds
+    from yawq.noise import ChannelNoise, NoiseEstimate
+    from yawq.signals import Signals
+
+    rng = np.random.default_rng(5)
+    sigma = {"steer": 1e-3, "v": 0.02, "yaw_rate": 0.006}
+    noise = NoiseEstimate(
+        {k: ChannelNoise(x, 2.0, True) for k, x in sigma.items()}, None, 1.0, 100.0
+    )
+    v = table1_vehicle("under")
+    gain = thresholds.noise_gain(100.0, 1.0, 0.05).value
+    for trial in range(40):
+        n = int(rng.integers(1, 3000))
+        u = rng.normal(10, 5, n) * (1 if trial % 2 else -1)
+        if trial % 3 == 1:
+            u[rng.integers(0, n, 5)] = [np.nan, np.inf, -np.inf, 0.5, 1.0]
+        if trial % 7 == 6:
+            u[:] = 0.3
+        sig = Signals(np.arange(n) * 0.01, {"u": u.copy()}, "x")
+        got = thresholds._sigma_slip(sig, v, noise, 1.0, 0.05)
+        speed = ref.moving_speed(u)
+        if speed is None:
+            assert got == 0.0
+        else:
+            s_d, s_v, s_r = (sigma[k] * gain for k in ("steer", "v", "yaw_rate"))
+            assert got == math.hypot(s_d, 2.0 * s_v / speed, abs(v.a - v.b) * s_r / speed)
+        assert np.array_equal(sig.get("u"), u, equal_nan=True)  # the input is left alone
+
+
+def test_segment_ids_and_debounce_equal_the_former_code() -> None:
+    from yawq import segments
+
+    rng = np.random.default_rng(9)
+    for trial in range(60):
+        n = int(rng.integers(0, 5000))
+        run = int(rng.integers(1, 40))
+        codes = np.repeat(rng.integers(0, 4, n // run + 1), run)[:n].astype(np.int8)
+        flips = rng.random(n) < 0.05
+        codes[flips] = rng.integers(0, 4, int(flips.sum()))
+        assert np.array_equal(segments.segment_ids(codes), ref.segment_ids(codes))
+        assert segments.segment_ids(codes).dtype == np.int64
+        t = _time(rng, n, 0.01, trial % 2 == 0)
+        bridge = rng.random(n) < 0.5 if trial % 3 else None
+        firm = rng.random(n) < 0.02 if trial % 4 else None
+        for min_s in (0.0, 0.05, 0.3):
+            got = segments.debounce(t, codes, min_s, bridge, firm)
+            assert got.dtype == np.int8
+            assert np.array_equal(got, ref.debounce(t, codes, min_s, bridge, firm))

@@ -108,21 +108,26 @@ def moving_average(time: F64, x: F64, window_s: float) -> F64:
     n = x.size
     if n < 3 or window_s <= 0:
         return x.copy()
-    dt = float(np.median(np.diff(time), overwrite_input=True))  # no copy of the steps
+    cs = np.empty(n + 1)  # first the steps (for their median), then the cumulative sum
+    steps = cs[: n - 1]
+    np.subtract(time[1:], time[:-1], out=steps)
+    dt = float(np.median(steps, overwrite_input=True))
     half = round(window_s / dt / 2) if dt > 0 else 0
     if half < 1:
         return x.copy()
+    out = np.empty(n)
     ok = np.isfinite(x)
     finite = bool(ok.all())
-    cs = np.empty(n + 1)
+    if not finite:  # out holds the finite values, 0 elsewhere, until it holds the averages
+        np.copyto(out, x)
+        out[~ok] = 0.0
     cs[0] = 0.0
-    np.cumsum(x if finite else np.where(ok, x, 0.0), out=cs[1:])
+    np.cumsum(x if finite else out, out=cs[1:])
     cn: NDArray[np.intp] | None = None
     if not finite:
         cn = np.empty(n + 1, dtype=np.intp)
         cn[0] = 0
         np.cumsum(ok, out=cn[1:])
-    out = np.empty(n)
     w = 2 * half + 1
     if n > 2 * half:  # interior: the whole window inside the log
         inner = slice(half, n - half)
@@ -183,13 +188,16 @@ def _corners(
     last = np.concatenate((first[1:], [i0.size])) - 1
     i0, i1, sg = i0[first], i1[last], sg[first]
     # between a span's end and the next span's start |a_y| is below the off level, so the
-    # maximum up to the next start is the span's own peak; |a_y| only from the first span
-    # on (non-finite as 0, as the peak of a span is at least the off level)
+    # maximum up to the next start is the span's own peak; and within a span of one sign,
+    # where the samples of the other sign stay below the off level, the largest |a_y| is the
+    # largest (left) or the smallest (right) a_y: no |a_y| array (non-finite counts as 0)
+    at = i0 - i0[0]
     tail = s[i0[0] :]
-    mag = (
-        np.abs(tail) if np.isfinite(tail).all() else np.where(np.isfinite(tail), np.abs(tail), 0.0)
-    )
-    peak = np.maximum.reduceat(mag, i0 - i0[0])
+    if np.isfinite(tail).all():
+        peak = np.where(sg > 0, np.maximum.reduceat(tail, at), -np.minimum.reduceat(tail, at))
+    else:
+        mag = np.where(np.isfinite(tail), np.abs(tail), 0.0)
+        peak = np.maximum.reduceat(mag, at)
     keep = (peak >= threshold) & (time[i1] - time[i0] >= MIN_CORNER_S)
     return i0[keep], i1[keep], sg[keep], peak[keep]
 
@@ -245,25 +253,42 @@ def find_events(
     return Events(events, sample_event)
 
 
+#: samples per block of :func:`_state_time_at`
+_BLOCK = 1 << 16
+
+
 def _state_time_at(time: F64, state: NDArray[np.int8], at: NDArray[np.intp]) -> dict[str, F64]:
     """Per state, the time spent in it before each sample of ``at``: Σ over the samples
     i < k of that state of time[i+1] − time[i] (the last sample lasts 0).
 
-    Summed in sample order over the state's own samples: the same numbers as a
-    cumulative sum over the whole log with zeros elsewhere (adding 0.0 changes
-    nothing), for the cost of one pass.
+    Summed in sample order over the state's own samples, block by block, each
+    block's sum carried into the next: the same numbers as a cumulative sum over
+    the whole log with zeros elsewhere (adding 0.0 changes nothing), with no
+    temporary larger than a block.
     """
     n = time.size
-    dur = np.empty(n)
-    np.subtract(time[1:], time[:-1], out=dur[:-1])
-    dur[-1:] = 0.0
-    out: dict[str, F64] = {}
-    for code, name in STATE_NAMES.items():
-        idx = np.flatnonzero(state == code)
-        cs = np.zeros(idx.size + 1)
-        np.cumsum(dur[idx], out=cs[1:])
-        out[name] = cs[np.searchsorted(idx, at, side="left")]
-    return out
+    order = np.argsort(at, kind="stable")
+    where = at[order]
+    carry = dict.fromkeys(STATE_NAMES, 0.0)
+    found = {code: np.zeros(at.size) for code in STATE_NAMES}
+    dur = np.empty(_BLOCK)
+    for lo in range(0, n, _BLOCK):
+        hi = min(lo + _BLOCK, n)
+        d = dur[: hi - lo]
+        m = min(hi, n - 1) - lo  # steps within the log; the last sample lasts 0
+        np.subtract(time[lo + 1 : lo + 1 + m], time[lo : lo + m], out=d[:m])
+        d[m:] = 0.0
+        a, b = np.searchsorted(where, (lo, hi))
+        blk = state[lo:hi]
+        for code in STATE_NAMES:
+            idx = np.flatnonzero(blk == code)
+            cs = np.empty(idx.size + 1)
+            cs[0] = carry[code]
+            np.cumsum(np.concatenate(([carry[code]], d[idx])), out=cs)
+            if b > a:
+                found[code][order[a:b]] = cs[np.searchsorted(idx, where[a:b] - lo)]
+            carry[code] = float(cs[-1])
+    return {name: found[code] for code, name in STATE_NAMES.items()}
 
 
 def _mark_step(
