@@ -46,10 +46,10 @@ class Segment:
 
 def segment_ids(codes: NDArray[np.integer]) -> NDArray[np.int64]:
     """Segment number of every sample (0-based), a new one at each change of code."""
-    if codes.size == 0:
-        return np.zeros(0, dtype=np.int64)
-    change = np.concatenate(([0], (codes[1:] != codes[:-1]).astype(np.int64)))
-    return np.cumsum(change)
+    ids = np.zeros(codes.size, dtype=np.int64)
+    if codes.size > 1:  # a running count of the changes, straight into the result
+        np.cumsum(codes[1:] != codes[:-1], out=ids[1:])
+    return ids
 
 
 def find_segments(time: NDArray[np.float64], codes: NDArray[np.integer]) -> list[Segment]:
@@ -124,8 +124,8 @@ def debounce(
     take = movable & (src >= 0)
     take[take] &= run_code[src[take]] != UNDEFINED_CODE
     new = np.where(take, run_code[np.maximum(src, 0)], run_code)
-    run_of_sample = np.cumsum(np.concatenate(([0], (codes[1:] != codes[:-1]).astype(np.int64))))
-    merged: NDArray[np.int8] = new[run_of_sample].astype(np.int8)
+    lengths = np.diff(np.append(starts, n))
+    merged: NDArray[np.int8] = np.repeat(new.astype(np.int8), lengths)
     return merged
 
 

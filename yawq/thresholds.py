@@ -121,11 +121,12 @@ def _sigma_slip(
         c = noise.channels.get(name)
         return 0.0 if c is None else c.sigma * gain
 
-    u = np.abs(signals.get("u"))
-    moving = u[np.isfinite(u) & (u > 1.0)]
+    u = np.abs(signals.get("u"))  # a copy: the median may reorder it
+    above = u > 1.0  # NaN is not; inf is, and is left out below
+    moving = u if above.all() and np.isfinite(u).all() else u[np.isfinite(u) & above]
     if moving.size == 0:
         return 0.0
-    speed = float(np.median(moving))
+    speed = float(np.median(moving, overwrite_input=True))  # no third copy of u
     lever = abs(vehicle.a - vehicle.b)
     # hypot: no overflow for absurd noise levels (a fuzzed log), inf at worst
     return math.hypot(sd("steer"), 2.0 * sd("v") / speed, lever * sd("yaw_rate") / speed)
