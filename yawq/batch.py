@@ -511,11 +511,42 @@ def run_many(
         return
     pool = ProcessPoolExecutor(max_workers=jobs, initializer=_worker_init)
     try:
-        yield from pool.map(_worker_task, work)
+        for reports in pool.map(_worker_chunk, task_chunks(work, jobs)):
+            yield from reports
     except BaseException:  # a signal (or the caller stopped): stop the workers now
         stop_workers(pool)
         raise
     pool.shutdown()
+
+
+#: per-task overhead against load balance: a task takes consecutive logs up to this
+#: many, and up to CHUNK_BYTES of input, and there are at least CHUNKS_PER_WORKER
+#: tasks per worker; a log larger than CHUNK_BYTES (or a folder) is a task alone
+CHUNK_LOGS = 16
+CHUNK_BYTES = 4 << 20
+CHUNKS_PER_WORKER = 4
+
+Work = tuple[str, Prepared, str]
+
+
+def task_chunks(work: list[Work], workers: int) -> list[list[Work]]:
+    """``work`` cut into tasks of consecutive logs, in order: one process or Dask task
+    per small log costs more than analysing it (a 2,000-row log takes ~15 ms; a task
+    crossing processes ~1 ms locally, ~3 ms on Dask), so small logs go in groups."""
+    most = max(1, min(CHUNK_LOGS, len(work) // max(1, CHUNKS_PER_WORKER * workers)))
+    chunks: list[list[Work]] = []
+    size = 0
+    for item in work:
+        try:
+            n = os.stat(item[0]).st_size if os.path.isfile(item[0]) else CHUNK_BYTES + 1
+        except OSError:
+            n = 0  # reported when it is read
+        if not chunks or len(chunks[-1]) >= most or size + n > CHUNK_BYTES:
+            chunks.append([])
+            size = 0
+        chunks[-1].append(item)
+        size += n
+    return chunks
 
 
 def stop_workers(pool: ProcessPoolExecutor) -> None:
@@ -547,6 +578,14 @@ def _worker_signal(signum: int, frame: FrameType | None) -> None:
     if _IN_TASK:
         raise note_signal(signum)  # unwinds through the writers' clean-up
     os._exit(128 + signum)  # idle: nothing to clean
+
+
+def _worker_chunk(items: list[Work]) -> list[LogReport]:
+    return [_worker_task(item) for item in items]
+
+
+def _process_chunk(items: list[Work]) -> list[LogReport]:
+    return [process(*item) for item in items]
 
 
 def _worker_task(args: tuple[str, Prepared, str]) -> LogReport:
@@ -612,6 +651,7 @@ def _run_dask(work: list[tuple[str, Prepared, str]], scheduler: str) -> Iterator
     except (OSError, TimeoutError) as exc:
         raise UsageError(f"cannot reach the Dask scheduler at {scheduler} ({exc})") from None
     with client:
-        futures = client.map(_process_star, work, pure=False)
+        threads = sum(client.nthreads().values()) or 1
+        futures = client.map(_process_chunk, task_chunks(work, threads), pure=False)
         for fut in futures:
-            yield fut.result()
+            yield from fut.result()
