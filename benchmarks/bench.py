@@ -3,6 +3,7 @@
     python benchmarks/bench.py             # full sizes (several minutes, ~6 GB RAM peak)
     python benchmarks/bench.py --quick     # tiny sizes: correctness only (the test suite runs this)
     python benchmarks/bench.py --only core,parquet --json results.json
+    python benchmarks/bench.py --only floor --before /tmp/main-checkout --repeat 5
 
 Cases (targets in brackets, as ratios because shared machines are noisy):
 
@@ -25,7 +26,9 @@ Cases (targets in brackets, as ratios because shared machines are noisy):
   commands (``yawq analyse`` against ``python -c`` read + write, start-up
   and imports included); wall and CPU time, min and median of ``--repeat``
   interleaved runs; at 1/10 and full length (time linear in rows), with
-  peak RSS against the decoded inputs plus outputs [≤ 3×];
+  peak RSS against the decoded inputs plus outputs [≤ 3×]; ``--before DIR``
+  adds the same library and command runs of another checkout's yawq (e.g. the
+  commit before a change), interleaved, for before/after ratios in one run;
 - ``mcap``, ``ros1bag``, ``db3``: ingest of M TwistStamped messages through
   yawq's reader vs the per-message library decoder (``mcap_ros2``
   ``iter_decoded_messages``; rosbags ``deserialize_ros1`` / ``deserialize_cdr``)
@@ -117,13 +120,16 @@ sys.argv = {argv!r}
 """
 
 
-def _child_run(body: str, argv: list[str], work: Path) -> tuple[float, float]:
-    """Wall time and peak RSS (bytes) of ``body`` run in a fresh Python process."""
+def _child_run(
+    body: str, argv: list[str], work: Path, cwd: Path | None = None
+) -> tuple[float, float]:
+    """Wall time and peak RSS (bytes) of ``body`` run in a fresh Python process (in
+    ``cwd``, default the repository: the yawq it imports)."""
     out = work / "peak_kb.txt"
     code = PEAK.format(out=str(out), argv=argv, body=body)
     t0 = time.perf_counter()
     proc = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, cwd=HERE.parent
+        [sys.executable, "-c", code], capture_output=True, text=True, cwd=cwd or HERE.parent
     )
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
@@ -220,23 +226,24 @@ def _make_noisy_parquet(n: int, work: Path) -> Path:
 #: the floor: read the log, add yawq's columns (loaded before the clock starts), write
 FLOOR = """
 import json, time
-t_load = time.perf_counter()
 import pyarrow as pa, pyarrow.ipc as ipc, pyarrow.parquet as pq
 try:
     pa.set_memory_pool(pa.jemalloc_memory_pool())  # as yawq analyse does
 except (NotImplementedError, pa.ArrowException):
     pass
 log, out, extras_path, options = sys.argv[1], sys.argv[2], sys.argv[3], json.loads(sys.argv[4])
+t_load, c_load = time.perf_counter(), time.process_time()
 with pa.OSFile(extras_path) as f:
     extras = ipc.open_file(f).read_all()  # in memory: the clock starts after this
-t_load = time.perf_counter() - t_load
+t_load, c_load = time.perf_counter() - t_load, time.process_time() - c_load
 t0, c0 = time.perf_counter(), time.process_time()
 t = pq.ParquetFile(log).read()
 for i, name in enumerate(extras.column_names):
     t = t.append_column(extras.schema.field(i), extras.column(i))
 t = t.replace_schema_metadata(extras.schema.metadata)
 pq.write_table(t, out, **options)
-times = {"s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0, "load_s": t_load}
+times = {"s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
+         "load_s": t_load, "load_cpu_s": c_load}
 open(sys.argv[5], "w").write(json.dumps(times))
 """
 #: yawq as a library: the imports first, then read, analyse, summarise, write
@@ -259,14 +266,16 @@ open(sys.argv[3], "w").write(json.dumps(times))
 """
 
 
-def _timed_child(body: str, argv: list[str], work: Path, timed: bool = True) -> dict[str, float]:
+def _timed_child(
+    body: str, argv: list[str], work: Path, timed: bool = True, cwd: Path | None = None
+) -> dict[str, float]:
     """Run ``body`` in a fresh Python: its wall time, CPU time (all its threads), peak
     RSS and (``timed``) the in-process times it wrote to the file named by its last
     argument."""
     inner = work / "inner.json"
     inner.unlink(missing_ok=True)
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    wall, rss = _child_run(body, [*argv, str(inner)] if timed else argv, work)
+    wall, rss = _child_run(body, [*argv, str(inner)] if timed else argv, work, cwd)
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     out = {"wall_s": wall, "wall_cpu_s": cpu, "rss": rss}
@@ -300,8 +309,10 @@ def _stats(xs: list[float]) -> tuple[float, float]:
     return min(xs), float(np.median(xs))
 
 
-def case_floor(n: int, repeat: int, work: Path) -> dict[str, Any]:
-    """``yawq analyse`` of the noisy log against the floor (see the module docstring)."""
+def case_floor(n: int, repeat: int, work: Path, before: Path | None = None) -> dict[str, Any]:
+    """``yawq analyse`` of the noisy log against the floor (see the module docstring);
+    ``before``: another checkout (e.g. the commit before a change), whose library and
+    command runs are interleaved with these and reported as ``*_before``."""
     import pyarrow.parquet as pq
 
     from yawq.outputs.annotated import parquet_options
@@ -317,16 +328,22 @@ def case_floor(n: int, repeat: int, work: Path) -> dict[str, Any]:
     options = json.dumps(parquet_options(schema.empty_table()))
     floor_argv = ["x", str(log), str(work / "floor.parquet"), str(extras), options]
     runs: dict[str, list[dict[str, float]]] = {"floor": [], "library": [], "command": []}
-    for _ in range(repeat):  # interleaved: the machine's load changes alike for all three
+    trees: list[tuple[str, Path | None]] = [("", None)]
+    if before is not None:
+        trees.append(("_before", before))
+        runs.update({"library_before": [], "command_before": []})
+    for _ in range(repeat):  # interleaved: the machine's load changes alike for all of them
         runs["floor"].append(_timed_child(FLOOR, floor_argv, work))
-        runs["library"].append(_timed_child(LIBRARY, ["x", str(log), str(out)], work))
-        runs["command"].append(_timed_child(YAWQ, cmd, work, timed=False))
+        for tag, tree in trees:
+            lib = _timed_child(LIBRARY, ["x", str(log), str(out)], work, cwd=tree)
+            runs["library" + tag].append(lib)
+            runs["command" + tag].append(_timed_child(YAWQ, cmd, work, timed=False, cwd=tree))
     res: dict[str, Any] = {"case": "floor", "rows": n}
-    # whole commands: wall from spawn to exit; the floor's, less loading yawq's columns
-    # (which the floor is given, not made)
+    # whole commands: from spawn to exit; the floor's less reading yawq's columns from
+    # their Arrow file (which the floor is given, not made)
     cols = {
         "floor_cmd": [r["wall_s"] - r["in_load_s"] for r in runs["floor"]],
-        "floor_cmd_cpu": [r["wall_cpu_s"] for r in runs["floor"]],
+        "floor_cmd_cpu": [r["wall_cpu_s"] - r["in_load_cpu_s"] for r in runs["floor"]],
         "floor_in": [r["in_s"] for r in runs["floor"]],
         "floor_in_cpu": [r["in_cpu_s"] for r in runs["floor"]],
         "library": [r["in_s"] for r in runs["library"]],
@@ -334,9 +351,19 @@ def case_floor(n: int, repeat: int, work: Path) -> dict[str, Any]:
         "command": [r["wall_s"] for r in runs["command"]],
         "command_cpu": [r["wall_cpu_s"] for r in runs["command"]],
     }
+    if before is not None:
+        cols.update({
+            "library_before": [r["in_s"] for r in runs["library_before"]],
+            "library_before_cpu": [r["in_cpu_s"] for r in runs["library_before"]],
+            "command_before": [r["wall_s"] for r in runs["command_before"]],
+            "command_before_cpu": [r["wall_cpu_s"] for r in runs["command_before"]],
+        })  # fmt: skip
     for k, xs in cols.items():
         res[f"{k}_min_s"], res[f"{k}_median_s"] = _stats(xs)
-    for mine, base in (("library", "floor_in"), ("command", "floor_cmd")):
+    pairs = [("library", "floor_in"), ("command", "floor_cmd")]
+    if before is not None:
+        pairs += [("library_before", "floor_in"), ("command_before", "floor_cmd")]
+    for mine, base in pairs:
         for cpu in ("", "_cpu"):
             for stat in ("min", "median"):
                 res[f"{mine}{cpu}_ratio_{stat}"] = (
@@ -382,6 +409,12 @@ def _floor_line(r: dict[str, Any]) -> str:
         f"target <= 2 {'ok' if r['ok'] else 'MISSED'}; peak RSS {r['peak_rss_mb']:.0f} MB = "
         f"{r['rss_ratio']:.2f}x decoded+outputs ({'ok' if r['rss_ok'] else 'MISSED'})"
     )
+    if "command_before_ratio_min" in r:
+        line += (
+            f"; before: command {r['command_before_min_s']:.2f} s ({pair('command_before')} "
+            f"wall, CPU {pair('command_before_cpu')}), library {r['library_before_min_s']:.2f} s "
+            f"({pair('library_before')}, CPU {pair('library_before_cpu')})"
+        )
     if "command_min_s_growth" in r:
         line += (
             f"; 10x length: command time x{r['command_min_s_growth']:.1f} (floor "
@@ -514,6 +547,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--workdir", default=None, help="where generated data is cached")
     ap.add_argument("--json", default=None, help="also write the results here")
+    ap.add_argument(
+        "--before", default=None,
+        help="floor case: also run the yawq of this checkout (e.g. the previous commit), "
+        "interleaved, for before/after ratios in one run",
+    )  # fmt: skip
     args = ap.parse_args(argv)
     if args.quick:
         args.samples, args.messages, args.repeat = 20_000, 3_000, 1
@@ -539,8 +577,9 @@ def main(argv: list[str] | None = None) -> int:
             big["marginal_s_per_million_rows"] / big["baseline_marginal_s_per_million_rows"]
         )
     if "floor" in only:
-        small = case_floor(max(args.samples // 10, 2), args.repeat, work)
-        big = case_floor(args.samples, args.repeat, work)
+        before = Path(args.before).resolve() if args.before else None
+        small = case_floor(max(args.samples // 10, 2), args.repeat, work, before)
+        big = case_floor(args.samples, args.repeat, work, before)
         _linear(small, big, ["command_min_s", "floor_cmd_min_s", "library_min_s", "floor_in_min_s"])
         results += [small, big]
     for kind in ("mcap", "ros1bag", "db3"):
