@@ -51,6 +51,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -332,12 +333,18 @@ def case_floor(n: int, repeat: int, work: Path, before: Path | None = None) -> d
     if before is not None:
         trees.append(("_before", before))
         runs.update({"library_before": [], "command_before": []})
-    for _ in range(repeat):  # interleaved: the machine's load changes alike for all of them
-        runs["floor"].append(_timed_child(FLOOR, floor_argv, work))
-        for tag, tree in trees:
-            lib = _timed_child(LIBRARY, ["x", str(log), str(out)], work, cwd=tree)
-            runs["library" + tag].append(lib)
-            runs["command" + tag].append(_timed_child(YAWQ, cmd, work, timed=False, cwd=tree))
+    ways: list[tuple[str, Callable[[], dict[str, float]]]] = [
+        ("floor", partial(_timed_child, FLOOR, floor_argv, work))
+    ]
+    for tag, tree in trees:
+        lib_argv = ["x", str(log), str(out)]
+        ways.append(("library" + tag, partial(_timed_child, LIBRARY, lib_argv, work, cwd=tree)))
+        ways.append(("command" + tag, partial(_timed_child, YAWQ, cmd, work, False, tree)))
+    # interleaved, in the reverse order every other round (A B C, C B A, ...): the load and
+    # the state a run leaves (page cache, freed memory) then fall alike on every way
+    for i in range(repeat):
+        for way, fn in ways if i % 2 == 0 else ways[::-1]:
+            runs[way].append(fn())
     res: dict[str, Any] = {"case": "floor", "rows": n}
     # whole commands: from spawn to exit; the floor's less reading yawq's columns from
     # their Arrow file (which the floor is given, not made)
@@ -360,6 +367,7 @@ def case_floor(n: int, repeat: int, work: Path, before: Path | None = None) -> d
         })  # fmt: skip
     for k, xs in cols.items():
         res[f"{k}_min_s"], res[f"{k}_median_s"] = _stats(xs)
+        res[f"{k}_runs_s"] = xs
     pairs = [("library", "floor_in"), ("command", "floor_cmd")]
     if before is not None:
         pairs += [("library_before", "floor_in"), ("command_before", "floor_cmd")]
