@@ -174,6 +174,7 @@ def test_schemas_are_json_schemas_foxglove_and_plotjuggler_decode(csv_run, tmp_p
     assert props["state"]["enum"] == ["under", "neutral", "over", "undefined"]
     assert (props["segment"]["type"], props["q_reliable"]["type"]) == ("integer", "boolean")
     import jsonschema  # in the test extra
+
     jsonschema.Draft202012Validator.check_schema(verdict_schema)
     validator = jsonschema.Draft202012Validator(verdict_schema)
     for row in verdicts(back)[::50]:  # nulls are described, not typed (Foxglove rejects "null")
