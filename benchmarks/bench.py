@@ -252,10 +252,10 @@ LIBRARY = """
 import json, time
 from pathlib import Path
 from yawq import analyse, read_log, summarise
-from yawq.batch import prefer_jemalloc, resolve_vehicle, Prepared, RunConfig
+from yawq.batch import tune_allocators, resolve_vehicle, Prepared, RunConfig
 from yawq.criteria import Criteria
 from yawq.outputs.files import write_results
-prefer_jemalloc()  # as yawq analyse does
+tune_allocators()  # as yawq analyse does
 log, out = sys.argv[1], Path(sys.argv[2])
 t0, c0 = time.perf_counter(), time.process_time()
 loaded = read_log(log)

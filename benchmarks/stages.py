@@ -96,9 +96,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workdir", default=tempfile.gettempdir())
     args = ap.parse_args(argv)
     sys.path.insert(0, str(Path(__file__).parent))
-    from yawq.batch import prefer_jemalloc
+    from yawq.batch import tune_allocators
 
-    prefer_jemalloc()  # as yawq analyse does
+    tune_allocators()  # as yawq analyse does
     log = args.log
     if args.noisy:
         import bench

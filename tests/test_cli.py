@@ -4,6 +4,9 @@ one line, exit 2, and leave nothing behind."""
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -299,6 +302,21 @@ def test_prefer_jemalloc_unless_the_environment_chooses(monkeypatch: pytest.Monk
             assert pa.default_memory_pool().backend_name == "jemalloc"
     finally:
         pa.set_memory_pool(before)
+
+
+def test_keep_freed_memory_unless_the_environment_chooses() -> None:
+    """glibc takes the thresholds (Linux); an explicit malloc tunable in the
+    environment stands. In fresh processes: the setting is process-wide."""
+    import platform
+
+    code = "from yawq.batch import keep_freed_memory; print(keep_freed_memory())"
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("MALLOC_", "GLIBC_TUNABLES"))}
+    took = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    glibc = sys.platform.startswith("linux") and platform.libc_ver()[0] == "glibc"
+    assert took.stdout.strip() == str(glibc)
+    env["MALLOC_MMAP_THRESHOLD_"] = "65536"
+    mine = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert mine.stdout.strip() == "False"
 
 
 def test_choice_enums_are_the_library_choices() -> None:

@@ -290,3 +290,56 @@ def test_numpy_savgol_keeps_a_nan_local() -> None:
     bad = np.flatnonzero(~np.isfinite(y))
     assert bad.min() >= 10 * w - w // 2 and bad.max() <= 10 * w + w // 2
     np.testing.assert_allclose(y[np.isfinite(y)], 1.0 / (x.size - 1), rtol=1e-9)
+
+
+# (cut-off, sampling rate): the analysis' usual 1.5 Hz on 1 kHz, slow and fast cut-offs
+BUTTER_CASES = [(1.46, 1000.0), (0.1, 1000.0), (10.0, 100.0), (45.0, 100.0), (3.0, 20.0)]
+
+
+@pytest.mark.parametrize(("cutoff", "rate"), BUTTER_CASES)
+@pytest.mark.parametrize("n", [10, 11, 63, 64, 65, 1000, 12_345, 200_000])
+def test_numpy_butterworth_equals_scipy_sosfiltfilt(cutoff: float, rate: float, n: int) -> None:
+    """filtfilt2 (numpy, block-parallel) is scipy's butter(2) + sosfiltfilt: the
+    same coefficients, and the same output to rounding for every length (whole
+    64-sample blocks and a tail, shorter than one block, just above the 9-sample
+    padding), on a random walk with white noise and an offset."""
+    from scipy.signal import butter, sosfiltfilt
+
+    from yawq.filters import Butterworth2, filtfilt2
+
+    sos = butter(2, cutoff / (0.5 * rate), output="sos")
+    f = Butterworth2(cutoff / rate)
+    a1, a2 = -2.0 * f.alpha, f.alpha**2 + f.omega**2
+    np.testing.assert_allclose([f.b0, 2 * f.b0, f.b0, 1.0, a1, a2], sos[0], rtol=1e-12, atol=1e-15)
+    rng = np.random.default_rng(n)
+    x = np.cumsum(rng.standard_normal(n)) + 5.0 + 3.0 * rng.standard_normal(n)
+    want = sosfiltfilt(sos, x)
+    # scipy's direct form carries ~1e-10 relative at 0.1 Hz on 1 kHz (its a₁, a₂
+    # are ~1e-16 off and the DC gain is their difference); the coupled form is exact
+    tol = 5e-9 if cutoff / rate < 1e-3 else 1e-11
+    np.testing.assert_allclose(filtfilt2(x, f), want, rtol=0, atol=tol * np.max(np.abs(want)))
+
+
+def test_numpy_butterworth_passes_a_constant_and_stops_nyquist() -> None:
+    """Gain 1 at 0 Hz (a constant comes out unchanged, ends included) and 0 at
+    Nyquist (an alternating sequence is removed), independently of scipy."""
+    from yawq.filters import Butterworth2, filtfilt2
+
+    f = Butterworth2(1.46 / 1000.0)
+    np.testing.assert_allclose(filtfilt2(np.full(5000, 7.25), f), 7.25, rtol=1e-12)
+    alt = 1.0 + (-1.0) ** np.arange(20_000)
+    # the odd extension turns the alternation into a step at each end: 5 s to settle
+    np.testing.assert_allclose(filtfilt2(alt, f)[5000:-5000], 1.0, atol=1e-9)
+
+
+def test_lowpass_does_not_import_scipy() -> None:
+    """The low-pass of the analysis needs no scipy.signal (~1 s to import)."""
+    code = (
+        "import sys, numpy as np; from yawq.filters import lowpass; t = np.arange(2000) * 1e-3; "
+        "lowpass(t, np.sin(t), 2.0); print('scipy' in sys.modules)"
+    )
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"

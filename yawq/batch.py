@@ -163,6 +163,47 @@ def prefer_jemalloc() -> None:
         pa.set_memory_pool(pa.jemalloc_memory_pool())
 
 
+#: glibc's mallopt parameters (malloc.h)
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+
+
+def keep_freed_memory() -> bool:
+    """Let glibc's malloc reuse freed large blocks instead of returning them to
+    the system; True if it took the setting.
+
+    numpy allocates each array of a long log (80 MB at 10 M samples) with
+    malloc, and glibc serves blocks above 32 MB with a fresh ``mmap`` and
+    unmaps them on free, so every temporary costs its page faults again: on
+    this project's 2-core test machine faulting in fresh pages made about
+    half of the analysis time at 10 M rows (benchmarks/stages.py). With both
+    thresholds at 1-2 GiB the blocks stay in the heap and are reused; the peak
+    resident memory is the same high-water mark. Linux with glibc only; an
+    explicit ``MALLOC_MMAP_THRESHOLD_``, ``MALLOC_TRIM_THRESHOLD_`` or
+    ``GLIBC_TUNABLES`` in the environment wins.
+    """
+    if not sys.platform.startswith("linux") or any(
+        k in os.environ
+        for k in ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_", "GLIBC_TUNABLES")
+    ):
+        return False
+    import ctypes
+
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+        return bool(
+            libc.mallopt(_M_MMAP_THRESHOLD, 1 << 30) and libc.mallopt(_M_TRIM_THRESHOLD, 1 << 31)
+        )
+    except (OSError, AttributeError):  # not glibc (musl has no libc.so.6 / mallopt)
+        return False
+
+
+def tune_allocators() -> None:
+    """Once per ``yawq`` process (and per worker): :func:`prefer_jemalloc` and
+    :func:`keep_freed_memory`. The library leaves both alone."""
+    prefer_jemalloc()
+    keep_freed_memory()
+
+
 # -- inputs -----------------------------------------------------------------------------
 
 
@@ -473,7 +514,7 @@ def analyse_logs(
     """
     if jobs < 1:
         raise UsageError("--jobs must be at least 1")
-    prefer_jemalloc()
+    tune_allocators()
     prep = prepare(config)
     paths = expand_inputs(logs, warn, prep.channel_map)
     if junit:
@@ -572,6 +613,7 @@ def _worker_init() -> None:
     workers); SIGTERM ends the current log with its temporary files removed."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _worker_signal)
+    tune_allocators()  # spawned workers do not inherit the settings
 
 
 def _worker_signal(signum: int, frame: FrameType | None) -> None:

@@ -746,7 +746,7 @@ def compare_inputs(
     (``config``: the options of ``yawq analyse``; B's vehicle and map may differ),
     and compare. Returns the comparison, or None and the errors (one line each):
     a comparison is never made on part of a side."""
-    from .batch import expand_inputs, prefer_jemalloc, prepare, run_many
+    from .batch import expand_inputs, prepare, run_many, tune_allocators
 
     if jobs < 1:
         raise UsageError("--jobs must be at least 1")
@@ -758,7 +758,7 @@ def compare_inputs(
         map_file=vs_map or config.map_file,
     )
     preps = {"A": prepare(config), "B": prepare(b_config)}  # fail fast, before any log
-    prefer_jemalloc()
+    tune_allocators()
     sides: dict[str, list[Summary]] = {}
     errors: list[str] = []
     for label, args in (("A", a_args), ("B", b_args)):

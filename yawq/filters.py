@@ -16,7 +16,8 @@ here:
 - :func:`derivative`: d/dt by a Savitzky-Golay derivative, with explicit
   rules (``fallback``) for what the fit cannot take as given: NaN samples,
   a non-uniform time base, a window longer than the log;
-- :func:`lowpass`: zero-phase Butterworth low-pass;
+- :func:`lowpass`: zero-phase Butterworth low-pass (:class:`Butterworth2`,
+  :func:`filtfilt2`: scipy's ``sosfiltfilt`` in numpy, block-parallel);
 - :func:`noise_sigma`: white-noise σ of a smooth signal.
 
 A module of its own rather than part of ``yawq.derive``: ``derive`` turns
@@ -267,9 +268,12 @@ def _sg_or_gradient(
     return grad
 
 
-def lowpass(time: F64, x: F64, cutoff_hz: float, order: int = 2) -> F64:
-    """Zero-phase Butterworth low-pass (forward-backward, so twice ``order``).
+def lowpass(time: F64, x: F64, cutoff_hz: float) -> F64:
+    """Zero-phase Butterworth low-pass: order 2, forward and backward (so 4 in all).
 
+    The same result as ``scipy.signal.sosfiltfilt(butter(2, cutoff_hz / nyq,
+    output="sos"), x)`` (odd extension of 9 samples at each end, each pass
+    started at rest on its first value), to rounding: see :func:`filtfilt2`.
     NaN samples are bridged by interpolation for the filter and stay NaN;
     an irregular log is filtered on a uniform grid and interpolated back.
     """
@@ -281,20 +285,129 @@ def lowpass(time: F64, x: F64, cutoff_hz: float, order: int = 2) -> F64:
         nyq = 0.5 / dt
         if cutoff_hz >= nyq:
             raise InputError(f"low-pass cut-off {cutoff_hz:g} Hz is not below Nyquist ({nyq:g} Hz)")
-        from scipy.signal import butter, sosfiltfilt
-
-        sos = butter(order, cutoff_hz / nyq, output="sos")
-        try:
-            filtered: F64 = sosfiltfilt(sos, values)
-        except ValueError:  # fewer samples than the filter's edge padding
+        if values.size <= _EDGE:
             raise InputError(
                 f"log too short ({values.size} samples) for the {cutoff_hz:g} Hz low-pass filter"
-            ) from None
-        return filtered
+            )
+        return filtfilt2(values, Butterworth2(cutoff_hz * dt))
 
     xf = np.interp(time, time[~bad], x[~bad]) if bad.any() else x
     out = _on_uniform_grid(time, xf, filt, uniform_step(time))
     out[bad] = np.nan
+    return out
+
+
+# ---------------------------------------------------------------------------
+# the Butterworth recursion, block-parallel in numpy
+
+#: samples each end of the odd extension (scipy's default padlen: 3 x 3 taps)
+_EDGE = 9
+_BLOCK = 64  # samples per block of the recursion (one small matrix product each)
+_ROWS = 16384  # blocks per product with the states: a bounded temporary (8 MB)
+
+
+class Butterworth2:
+    """The second-order digital Butterworth low-pass at ``cutoff`` (a fraction
+    of the sampling rate, below 0.5): the bilinear transform with the cut-off
+    pre-warped, as ``scipy.signal.butter(2, 2 * cutoff)``.
+
+    With K = tan(π·cutoff) and g = 1/(1 + √2·K + K²):
+    H(z) = b₀·(1 + z⁻¹)² / ((1 − p·z⁻¹)(1 − p̄·z⁻¹)), b₀ = K²·g, poles
+    p = α ± iω = ((1 − K²) ± i·√2·K)·g. Realised in the *coupled form*
+    s' = A·s + B·x, y = C·s + D·x with A = r·R(θ) (p = r·e^{iθ}), B = (1, 0):
+    A is a scaled rotation, so its powers A^k = r^k·R(kθ) are exact in closed
+    form and never grow — unlike the direct forms, whose states cancel each
+    other for a cut-off far below the sampling rate (errors ×1e4 at 0.01 Hz
+    on a 1 kHz log). Every coefficient is computed from K without differences
+    of nearly equal numbers.
+    """
+
+    def __init__(self, cutoff: float) -> None:
+        k = math.tan(math.pi * cutoff)
+        g = 1.0 / (1.0 + math.sqrt(2.0) * k + k * k)
+        self.b0 = k * k * g
+        self.alpha, self.omega = (1.0 - k * k) * g, math.sqrt(2.0) * k * g
+        self.r, self.theta = math.hypot(self.alpha, self.omega), math.atan2(self.omega, self.alpha)
+        # C from H(z) − b₀ = (β₁·z⁻¹ + β₂·z⁻²)/(1 + a₁·z⁻¹ + a₂·z⁻²), β₁ = b₁ − a₁·b₀ and
+        # β₂ = b₂ − a₂·b₀, with 1 − a₂ = 2√2·K·g and 1 − α = (√2·K + 2K²)·g in closed form
+        beta1 = 2.0 * self.b0 * (1.0 + self.alpha)
+        beta2 = self.b0 * 2.0 * math.sqrt(2.0) * k * g
+        self.c = np.array([beta1, (beta2 + beta1 * self.alpha) / self.omega])
+        one_minus_alpha = (math.sqrt(2.0) * k + 2.0 * k * k) * g
+        det = one_minus_alpha**2 + self.omega**2
+        self.rest = np.array([one_minus_alpha, self.omega]) / det  # (I − A)⁻¹·B: at rest on 1
+
+    def powers(self, k: NDArray[np.int64]) -> tuple[F64, F64]:
+        """A^k = r^k·[[cos kθ, −sin kθ], [sin kθ, cos kθ]] as (r^k·cos kθ, r^k·sin kθ)."""
+        rk = self.r ** k.astype(np.float64)
+        return rk * np.cos(k * self.theta), rk * np.sin(k * self.theta)
+
+    def run(self, x: F64, x0: float, out: F64 | None = None) -> F64:
+        """The causal filter over ``x`` (contiguous), at rest on ``x0`` before it
+        (input and output constant at x0: ``scipy.signal.sosfilt_zi`` · x0), into
+        ``out`` (another array of that size) if given."""
+        n, w = x.size, _BLOCK
+        cos, sin = self.powers(np.arange(w + 1))
+        c1, c2 = self.c
+        h = np.empty(w)  # impulse response: h₀ = D, h_k = C·A^(k−1)·B
+        h[0], h[1:] = self.b0, c1 * cos[:-2] + c2 * sin[:-2]
+        lag = np.subtract.outer(np.arange(w), np.arange(w))
+        toeplitz = np.where(lag >= 0, h[np.maximum(lag, 0)], 0.0)  # zero-state response in a block
+        from_state = np.stack(
+            (c1 * cos[:w] + c2 * sin[:w], c2 * cos[:w] - c1 * sin[:w]), 1
+        )  # C·A^j
+        to_state = np.stack((cos[w - 1 :: -1], sin[w - 1 :: -1]), 1)  # A^(w−1−i)·B
+        nb = n // w
+        blocks = x[: nb * w].reshape(nb, w)
+        # the state at the start of each block (the last one: the tail's) as s₀ + i·s₁,
+        # on which A acts as multiplication by p = r·e^(iθ)
+        state = np.empty(nb + 1, dtype=np.complex128)
+        pairs = state.view(np.float64).reshape(nb + 1, 2)
+        pairs[0] = self.rest * x0
+        np.matmul(blocks, to_state, out=pairs[1:])  # each block's own contribution
+        # s_k = p^w·s_(k−1) + c_k by doubling: after the pass at lag d each state holds its
+        # last 2d terms; stop once |p^(w·d)| is below rounding
+        pw, d = complex(cos[w], sin[w]), 1
+        while d < nb + 1 and abs(pw) > 1e-18:
+            state[d:] += pw * state[:-d]
+            pw, d = pw * pw, 2 * d
+        out = np.empty(n) if out is None else out
+        rows = out[: nb * w].reshape(nb, w)
+        np.matmul(blocks, toeplitz.T, out=rows)  # one call: BLAS is slow to start
+        starts = pairs[:nb]
+        for i in range(0, nb, _ROWS):  # a loop over chunks of blocks, not samples
+            rows[i : i + _ROWS] += starts[i : i + _ROWS] @ from_state.T
+        tail = n - nb * w
+        if tail:
+            rest = np.zeros(w)
+            rest[:tail] = x[nb * w :]
+            out[nb * w :] = (toeplitz @ rest + from_state @ pairs[nb])[:tail]
+        return out
+
+
+def filtfilt2(x: F64, f: Butterworth2) -> F64:
+    """``f`` forward then backward over ``x`` (finite, more than 9 samples) extended
+    by 9 samples of odd symmetry at each end — ``scipy.signal.sosfiltfilt``'s
+    defaults — so the result has no phase lag and no start-up transient.
+
+    Each pass is a linear recursion, computed block-parallel (no loop over
+    samples): in blocks of 64 samples, the response to the block's own samples
+    is one matrix product with the 64 × 64 Toeplitz matrix of the impulse
+    response, and the states at the block starts follow from
+    s_k = A^64·s_(k−1) + (the block's own contribution) by a doubling scan,
+    log₂ of the filter's memory in blocks steps. Equal to scipy's sequential
+    recursion to rounding (≤ 1e-12 relative at 1.5 Hz on 1 kHz, tested).
+    """
+    n, e = x.size, _EDGE
+    ext = np.empty(n + 2 * e)
+    ext[:e] = 2.0 * x[0] - x[e:0:-1]
+    ext[e : e + n] = x
+    ext[e + n :] = 2.0 * x[-1] - x[-2 : -(e + 2) : -1]
+    y = f.run(ext, float(ext[0]))
+    ext[:] = y[::-1]  # two buffers in all: each pass writes into the other
+    f.run(ext, float(ext[0]), out=y)
+    ext[:n] = y[::-1][e : e + n]
+    out: F64 = ext[:n]
     return out
 
 

@@ -92,7 +92,8 @@ def _propagate(phi: F64, w: F64) -> F64:
     z = np.zeros((2, n), dtype=complex)
     for i in range(2):  # two modes, each a first-order recursion in C
         z[i, 1:] = _lfilter()([1.0], [1.0, -lam[i]], wz[i])
-    return (P @ z).real.T
+    states: F64 = (P @ z).real.T
+    return states
 
 
 def simulate(

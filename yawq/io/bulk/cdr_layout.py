@@ -251,10 +251,12 @@ class _Walk:
     def at(self, base: np.ndarray) -> np.ndarray:
         """Absolute offsets of the current position (``base``: each message's origin)."""
         if self.dyn is None:
-            return base + self.c
+            fixed: np.ndarray = base + self.c
+            return fixed
         if self._based is None:
             self._based = base + self.dyn
-        return self._based + self.c
+        moved: np.ndarray = self._based + self.c
+        return moved
 
     def align(self, a: int) -> None:
         if a == 1:
