@@ -66,15 +66,17 @@ class Signals:
         """A copy restricted / reordered to ``index`` (time is re-based)."""
         t = self.time[index]
         t0 = float(t[0]) if t.size else 0.0
+        passthrough = {}
+        if self.passthrough:  # Arrow columns, or NumPy ones from a library caller
+            from .arrowconv import take
+
+            passthrough = {k: take(v, index) for k, v in self.passthrough.items()}
         return Signals(
             time=t - t0,
             channels={k: v[index] for k, v in self.channels.items()},
             source=self.source,
             time_origin=self.time_origin + t0,
-            passthrough={
-                k: v.take(index) if hasattr(v, "take") else np.asarray(v)[index]
-                for k, v in self.passthrough.items()
-            },
+            passthrough=passthrough,
             warnings=list(self.warnings),
             provenance=dict(self.provenance),
         )

@@ -18,6 +18,7 @@ import pyarrow.compute as pc
 import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 
+from ..arrowconv import from_strings, null_mask, take, to_bool, to_f64
 from ..errors import InputError
 from ..signals import Series, Signals, align, check_time
 from .mapping import CHANNELS, ChannelMap
@@ -147,20 +148,18 @@ def column_f64(table: pa.Table, col: str, source: str, what: str) -> np.ndarray:
     arr = table.column(col)
     typ = arr.type
     if pa.types.is_timestamp(typ) or pa.types.is_duration(typ):
-        ints: np.ndarray = arr.cast(pa.int64()).to_numpy(zero_copy_only=False)
-        return ints.astype(np.float64)
+        return to_f64(arr.cast(pa.int64()))
     if pa.types.is_boolean(typ):
         raise InputError(
             f"column '{col}' ({what}) holds true/false, not numbers (type {typ})", source
         )
     if pa.types.is_integer(typ) or pa.types.is_floating(typ) or pa.types.is_null(typ):
-        floats: np.ndarray = arr.cast(pa.float64()).to_numpy(zero_copy_only=False)
-        return floats
+        return to_f64(arr.cast(pa.float64()))
     if pa.types.is_string(typ) or pa.types.is_large_string(typ):
         stripped = pc.utf8_trim_whitespace(arr)
         values = pd_to_numeric(stripped)
-        bad = np.isnan(values) & ~pc.is_null(stripped).to_numpy(zero_copy_only=False)
-        bad &= pc.not_equal(stripped, "").fill_null(False).to_numpy(zero_copy_only=False)
+        bad = np.isnan(values) & ~null_mask(stripped)
+        bad &= to_bool(pc.not_equal(stripped, from_strings([""])[0]), null=False)
         if bad.any():
             row = int(np.argmax(bad))
             text = stripped[row].as_py()
@@ -378,10 +377,7 @@ def _aligned_table(
         start, end = sig.provenance["align"]["span_ns"]
         keep &= (stamps >= start) & (stamps <= end)
         idx = idx[keep]
-        sig.passthrough = {
-            k: v.take(idx) if hasattr(v, "take") else np.asarray(v)[idx]
-            for k, v in passthrough.items()
-        }
+        sig.passthrough = {k: take(v, idx) for k, v in passthrough.items()}
     elif passthrough:
         sig.warnings.append(
             f"columns not mapped to a channel are left out of the annotated output "

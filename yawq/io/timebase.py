@@ -31,6 +31,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 from numpy.typing import NDArray
 
+from ..arrowconv import to_int64
 from ..channels import UNITS
 from ..errors import InputError
 from .mapping import ChannelSpec
@@ -110,11 +111,7 @@ def _int_values(col: pa.ChunkedArray, spec: ChannelSpec, src: str) -> tuple[np.n
         top = pc.max(col).as_py()
         if top is not None and top > np.iinfo(np.int64).max:
             raise _err(spec, f"has a stamp {top} beyond the range of int64", src)
-    ints = col.cast(pa.int64())
-    if ints.null_count == 0:
-        return ints.to_numpy(zero_copy_only=False), np.zeros(len(ints), dtype=bool)
-    nulls = ints.is_null().to_numpy(zero_copy_only=False)
-    return ints.fill_null(0).to_numpy(zero_copy_only=False), nulls
+    return to_int64(col.cast(pa.int64()))
 
 
 #: the median step of a long log is taken over this many evenly spread steps
