@@ -12,6 +12,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from ..arrowconv import as_arrow, from_numpy, from_strings
 from ..channels import REGISTRY
 from ..io.tabular import META_RENAMED, META_VEHICLE, RESERVED_COLUMNS, free_name
 from ..measures import STATES, state_index
@@ -62,14 +63,15 @@ def annotated_table(result: Result, summary_sha256: str | None = None) -> pa.Tab
     cols["eps_d"] = result.eps_d
     cols["eps_n"] = result.eps_n
     cols["q"] = result.q
-    cols["q_s"] = pa.array(result.q_s, mask=undefined, type=pa.float64())
+    cols["q_s"] = from_numpy(np.asarray(result.q_s, dtype=np.float64), mask=undefined)
     cols["q_reliable"] = result.q_reliable
     cols["confidence"] = result.confidence
-    cols["state"] = pa.DictionaryArray.from_arrays(pa.array(state_idx), pa.array(list(STATES)))
+    cols["state"] = pa.DictionaryArray.from_arrays(from_numpy(state_idx), from_strings(STATES))
     cols["segment"] = result.segment.astype(np.int32)
     if result.events is not None:  # the event number of each sample, −1 outside events
         cols["event"] = result.events.sample_event
-    table = pa.table(cols)
+    # through the buffers: pa.table of NumPy arrays would import pandas (yawq.arrowconv)
+    table = pa.table({k: as_arrow(v) for k, v in cols.items()})
     sett = settings(result)
     meta = {
         "yawq.settings": sett,

@@ -62,6 +62,8 @@ from mcap.summary import Summary as McapSummary
 from numpy.typing import NDArray
 
 from .. import __version__
+from ..arrowconv import from_strings, null, to_f64, values
+from ..arrowconv import text as as_text
 from ..errors import InputError
 from ..measures import STATES, State
 from ..pipeline import Result
@@ -151,21 +153,20 @@ def json_values(col: pa.Array | pa.ChunkedArray) -> pa.Array:
         typ = col.type
     if pa.types.is_dictionary(typ):
         _json_type(typ.value_type)  # a supported value type
-        words = pa.array(
+        words = from_strings(
             [
                 None if v is None else json.dumps(v, ensure_ascii=False)
                 for v in col.dictionary.to_pylist()
-            ],
-            pa.string(),
+            ]
         )  # one per distinct value
         text = pc.take(words, col.indices)
     elif pa.types.is_floating(typ):
         finite = pc.is_finite(col)
-        text = pc.cast(pc.if_else(finite, col, None), pa.string())
+        text = pc.cast(pc.if_else(finite, col, null(typ)), pa.string())
     else:
         _json_type(typ)
         text = pc.cast(col, pa.string())
-    return pc.fill_null(text, "null")
+    return pc.fill_null(text, as_text("null"))
 
 
 def _state_codes(state: pa.Array) -> pa.Array:
@@ -174,10 +175,10 @@ def _state_codes(state: pa.Array) -> pa.Array:
     codes = {s.label: str(int(s)) for s in State}
     if not pa.types.is_dictionary(state.type):
         state = pc.dictionary_encode(state)
-    words = pa.array(
+    words = from_strings(
         [codes.get(v, str(int(State.UNDEFINED))) for v in state.dictionary.to_pylist()]
     )
-    return pc.fill_null(pc.take(words, state.indices), str(int(State.UNDEFINED)))
+    return pc.fill_null(pc.take(words, state.indices), as_text(str(int(State.UNDEFINED))))
 
 
 def verdict_fields(table: pa.Table) -> list[VerdictField]:
@@ -191,10 +192,10 @@ def verdict_payloads(table: pa.Table, fields: Sequence[VerdictField]) -> pa.Arra
     pieces: list[Any] = []
     for i, f in enumerate(fields):
         col = table.column(f.column).combine_chunks()
-        pieces.append(("{" if i == 0 else ",") + json.dumps(f.key) + ":")
+        pieces.append(as_text(("{" if i == 0 else ",") + json.dumps(f.key) + ":"))
         pieces.append(_state_codes(col) if f.key == "state_code" else json_values(col))
-    pieces.append("}")
-    return pc.binary_join_element_wise(*pieces, "")
+    pieces.append(as_text("}"))
+    return pc.binary_join_element_wise(*pieces, as_text(""))
 
 
 def verdict_schema(table: pa.Table, fields: Sequence[VerdictField]) -> dict[str, Any]:
@@ -302,7 +303,7 @@ def build_chunk(
     data = payloads.cast(pa.binary())
     head = np.zeros(n, _MESSAGE_HEAD)
     head["op"] = Opcode.MESSAGE
-    head["length"] = _MESSAGE_FIXED + pc.binary_length(data).to_numpy(zero_copy_only=False)
+    head["length"] = _MESSAGE_FIXED + values(pc.binary_length(data))
     head["channel"] = channel
     head["sequence"] = (np.arange(n, dtype=np.int64) + seq0) % (1 << 32)
     head["log_time"] = stamps
@@ -310,7 +311,7 @@ def build_chunk(
     heads = pa.FixedSizeBinaryArray.from_buffers(
         pa.binary(_MESSAGE_HEAD.itemsize), n, [None, pa.py_buffer(head)]
     )
-    records = pc.binary_join_element_wise(heads.cast(pa.binary()), data, b"")
+    records = pc.binary_join_element_wise(heads.cast(pa.binary()), data, as_text(b""))
     offsets = np.frombuffer(records.buffers()[1], np.int32, n + 1, records.offset * 4)
     raw = memoryview(records.buffers()[2])[offsets[0] : offsets[-1]]
     index = np.empty(n, _INDEX_ENTRY)
@@ -612,7 +613,7 @@ def write_annotated_mcap(
     stamp), and with ``copy`` the input's records; ``meta`` goes into the
     ``yawq.output`` metadata record."""
     fields = verdict_fields(table)
-    time = table.column("time").to_numpy()
+    time = to_f64(table.column("time"))
     stamps = clock.stamps(time)
     with open(path, "wb") as f:
         out = _Assembler(f)
@@ -635,7 +636,7 @@ def write_annotated_mcap(
             out.add_channel(_json_channel(cid, VERDICT_TOPIC, sid))
             out.add_channel(_json_channel(cid + 1, SUMMARY_TOPIC, sid + 1))
             first = stamps[:1] if len(stamps) else np.zeros(1, np.uint64)
-            out.add_chunk(build_chunk(cid + 1, first, pa.array([json_text(summary_json)]), 0))
+            out.add_chunk(build_chunk(cid + 1, first, from_strings([json_text(summary_json)]), 0))
 
             def verdict_chunk(lo: int) -> BuiltChunk:
                 part = table.slice(lo, MESSAGES_PER_CHUNK)
