@@ -70,7 +70,8 @@ _CODE = {name: i for i, name in enumerate(STATES)}  # under 0, neutral 1, over 2
 
 def _arrow_column(table: Any, name: str) -> np.ndarray | None:
     import pyarrow as pa
-    import pyarrow.compute as pc
+
+    from ..arrowconv import to_bool, to_f64, to_numpy, values
 
     if name not in table.column_names:
         return None
@@ -78,11 +79,12 @@ def _arrow_column(table: Any, name: str) -> np.ndarray | None:
     if name == "state" and not pa.types.is_integer(col.type):
         return _arrow_states(col)
     if pa.types.is_boolean(col.type):
-        return pc.fill_null(col, False).to_numpy()
+        return to_bool(col, null=False)
     if pa.types.is_timestamp(col.type):
-        ns = col.cast(pa.timestamp("ns")).cast(pa.int64()).to_numpy()
+        ints = col.cast(pa.timestamp("ns")).cast(pa.int64())
+        ns = values(ints) if ints.null_count == 0 else to_f64(ints)
         return (ns - ns[0]) / 1e9 if len(ns) else ns.astype(float)
-    return col.to_numpy()
+    return to_numpy(col)
 
 
 def _is_integer_arrow(table: Any, name: str) -> bool:
@@ -96,6 +98,8 @@ def _arrow_states(col: Any) -> NDArray[np.int8]:
     import pyarrow as pa
     import pyarrow.compute as pc
 
+    from ..arrowconv import to_int64
+
     undefined = _CODE["undefined"]
     out = np.full(len(col), undefined, dtype=np.int8)
     pos = 0
@@ -103,7 +107,8 @@ def _arrow_states(col: Any) -> NDArray[np.int8]:
         enc = chunk if pa.types.is_dictionary(chunk.type) else pc.dictionary_encode(chunk)
         names = enc.dictionary.to_pylist()
         lut = np.array([_CODE.get(n, undefined) for n in names] + [undefined], dtype=np.int8)
-        idx = pc.fill_null(enc.indices, len(names)).to_numpy().astype(np.int64)
+        idx, nulls = to_int64(enc.indices)
+        idx = np.where(nulls, len(names), idx)
         out[pos : pos + len(chunk)] = lut[idx]
         pos += len(chunk)
     return out
@@ -631,14 +636,13 @@ def load_annotated_figure(
             path,
         )
     if start is not None or end is not None:
-        import pyarrow.compute as pc
+        from ..arrowconv import from_numpy, to_f64
 
-        t = table.column("time")
-        keep = pc.and_(
-            pc.greater_equal(t, -np.inf if start is None else start),
-            pc.less_equal(t, np.inf if end is None else end),
+        t = to_f64(table.column("time"))  # null → NaN: outside every window, as Arrow drops it
+        keep = (t >= (-np.inf if start is None else start)) & (
+            t <= (np.inf if end is None else end)
         )
-        table = table.filter(keep)
+        table = table.filter(from_numpy(keep))
         if table.num_rows < 2:
             raise InputError(f"fewer than 2 samples between {start} and {end} s", path)
     return figure(table.replace_schema_metadata(meta_table.metadata))
