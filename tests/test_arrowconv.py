@@ -1,10 +1,18 @@
 """The Arrow ⇄ NumPy converters of :mod:`yawq.arrowconv` against pyarrow's own
-conversions (which import pandas: fine in the test process)."""
+conversions (which import pandas: fine in the test process), and ``yawq analyse``
+run in a fresh process, which must never import pandas."""
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
 import numpy as np
 import pyarrow as pa
+import pyarrow.parquet as pq
 import pytest
 
 from yawq.arrowconv import (
@@ -22,6 +30,9 @@ from yawq.arrowconv import (
     values,
 )
 
+from .conftest import sim, vehicle_toml
+
+ROOT = Path(__file__).resolve().parent.parent
 NUMERIC = ["int8", "int16", "int32", "int64", "uint8", "uint16", "uint32", "uint64",
            "float16", "float32", "float64"]  # fmt: skip
 #: (offset, length) of the slices: around byte boundaries of the bitmaps, empty, whole
@@ -170,3 +181,85 @@ def test_null_typed_and_temporal() -> None:
     assert ints.tolist() == [0, 0, 5] and mask.tolist() == [False, True, False]
     with pytest.raises(TypeError):
         values(pa.array(["a"]))
+
+
+# -- no pandas on the analyse path ----------------------------------------------------------
+
+#: run the CLI in this process, then say whether pandas was imported
+NO_PANDAS = """
+import sys
+sys.argv = ["yawq", *sys.argv[1:]]
+from yawq.cli import app
+try:
+    app(prog_name="yawq")
+except SystemExit as exc:
+    code = exc.code
+else:
+    code = 0
+assert code == 0, f"exit {code}"
+loaded = sorted(m for m in sys.modules if m == "pandas" or m.startswith("pandas."))
+assert not loaded, f"pandas imported: {loaded[:5]}"
+print("no pandas")
+"""
+
+
+def _hostile_logs(d: Path) -> tuple[Path, Path, Path]:
+    """A Parquet log (several row groups) and a CSV log with nulls, NaN, text, integer
+    and boolean columns, two rows swapped (``--sort-time``), and the vehicle file."""
+    v, s = sim("under", steer="sine", rate=200.0)
+    n = len(s.time)
+    rng = np.random.default_rng(5)
+    cols: dict[str, pa.Array] = {"time": pa.array(s.time)}
+    cols.update({k: pa.array(x) for k, x in s.channels.items()})
+    cols["steer"] = pa.array(s.channels["steer"], mask=rng.random(n) < 0.02)
+    yaw = s.channels["yaw_rate"].copy()
+    yaw[rng.integers(0, n, 5)] = np.nan
+    cols["yaw_rate"] = pa.array(yaw)
+    cols["note"] = pa.array([None if i % 7 == 0 else f"row {i}" for i in range(n)])
+    cols["count"] = pa.array(np.arange(n, dtype=np.int32), mask=rng.random(n) < 0.1)
+    cols["flag"] = pa.array(rng.random(n) < 0.5, mask=rng.random(n) < 0.1)
+    cols["q"] = pa.array(rng.random(n))  # named like an output column: renamed
+    order = np.arange(n)
+    order[[50, 51]] = order[[51, 50]]
+    table = pa.table(cols).take(pa.array(order))
+    parquet = d / "log.parquet"
+    pq.write_table(table, parquet, row_group_size=100)
+    csv = d / "log.csv"
+    import pyarrow.csv as pacsv
+
+    pacsv.write_csv(table.drop_columns(["flag"]), csv)
+    car = d / "car.toml"
+    car.write_text(vehicle_toml(v))
+    return parquet, csv, car
+
+
+def _run_without_pandas(args: list[str], cwd: Path) -> subprocess.CompletedProcess[str]:
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}  # this checkout's yawq
+    return subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(NO_PANDAS), *args],
+        capture_output=True, text=True, cwd=cwd, env=env, timeout=300,
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "case",
+    ["parquet", "csv", "parquet-mcap", "sample-parquet", "sample-csv", "multirate-csv", "sensors"],
+)
+def test_analyse_never_imports_pandas(tmp_path: Path, case: str) -> None:
+    parquet, csv, car = _hostile_logs(tmp_path)
+    samples = ROOT / "sample_logs"
+    out = ["--out", str(tmp_path / "out"), "-q"]
+    args = {
+        "parquet": [str(parquet), "-V", str(car), "--sort-time"],
+        "csv": [str(csv), "-V", str(car), "--sort-time", "--plot", "--report", "html"],
+        "parquet-mcap": [str(parquet), "-V", str(car), "--sort-time",
+                         "--format-out", "parquet", "--format-out", "mcap"],
+        "sample-parquet": [str(samples / "table1_under.parquet")],
+        "sample-csv": [str(samples / "table1_over_sine.csv")],
+        "multirate-csv": [str(samples / "table1_under_joined.csv")],
+        "sensors": [str(samples / "table1_under_sensors")],
+    }[case]  # fmt: skip
+    proc = _run_without_pandas(["analyse", *args, *out], tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "no pandas" in proc.stdout
+    assert any((tmp_path / "out").glob("*.yawq.parquet"))
