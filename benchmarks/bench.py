@@ -150,8 +150,9 @@ def _make_parquet(n: int, work: Path) -> Path:
 
 BASELINE_RW = """
 import pyarrow.parquet as pq
+from yawq.io.tabular import PARQUET_READ
 from yawq.outputs.annotated import parquet_options
-t = pq.read_table(sys.argv[1])
+t = pq.ParquetFile(sys.argv[1], **PARQUET_READ).read()  # as yawq reads
 pq.write_table(t, sys.argv[2], **parquet_options(t))
 """
 YAWQ = """
@@ -181,7 +182,7 @@ def case_parquet(n: int, repeat: int, work: Path) -> dict[str, Any]:
     assert annotated.num_rows == n
     return {
         "case": "parquet", "rows": n, "yawq_s": t_yawq, "baseline_s": t_base,
-        "baseline": "pyarrow read_table + write_table, same columns and writer options",
+        "baseline": "pyarrow read + write_table, same columns, reader and writer options",
         "ratio": t_yawq / t_base, "target": "<= 3 (time ratio)", "ok": t_yawq / t_base <= 3,
         "peak_rss_mb": rss / 1e6, "baseline_peak_rss_mb": max(b[1] for b in base) / 1e6,
         "decoded_plus_outputs_mb": (decoded + outputs) / 1e6,
@@ -238,7 +239,7 @@ with pa.OSFile(extras_path) as f:
     extras = ipc.open_file(f).read_all()  # in memory: the clock starts after this
 t_load, c_load = time.perf_counter() - t_load, time.process_time() - c_load
 t0, c0 = time.perf_counter(), time.process_time()
-t = pq.ParquetFile(log).read()
+t = pq.ParquetFile(log, pre_buffer=False, buffer_size=1 << 20).read()  # as yawq reads (PARQUET_READ)
 for i, name in enumerate(extras.column_names):
     t = t.append_column(extras.schema.field(i), extras.column(i))
 t = t.replace_schema_metadata(extras.schema.metadata)

@@ -23,3 +23,14 @@ def test_benchmark_quick_mode(tmp_path: Path, capsys) -> None:
     for r in results:
         assert r["ratio"] > 0 and "baseline" in r
     assert "ratio" in capsys.readouterr().out
+
+
+def test_the_floor_reads_parquet_as_yawq_does() -> None:
+    """The floor's pyarrow read (no yawq import: its start-up is timed) uses the reader
+    options of yawq.io.tabular.PARQUET_READ, so the ratio compares the same read."""
+    from yawq.io.tabular import PARQUET_READ
+
+    text = BENCH.read_text()
+    options = ", ".join(f"{k}={v!r}" for k, v in PARQUET_READ.items())
+    assert options == "pre_buffer=False, buffer_size=1048576"
+    assert "pq.ParquetFile(log, pre_buffer=False, buffer_size=1 << 20).read()" in text

@@ -96,6 +96,12 @@ def _stripped_names(names: list[str], source: str) -> list[str]:
     return stripped  # not reached
 
 
+#: how Parquet files are read: column chunks streamed through a 1 MB buffer instead of
+#: pre-buffered whole — the same table, no slower, and the transient memory is a buffer,
+#: not the file: at 10 M rows × 6 columns 532 MB above the start instead of 859 MB
+PARQUET_READ: dict[str, Any] = {"pre_buffer": False, "buffer_size": 1 << 20}
+
+
 def read_parquet_table(
     source: str | Path, data: bytes | None = None
 ) -> tuple[pa.Table, dict[str, str]]:
@@ -109,7 +115,7 @@ def read_parquet_table(
             raise InputError("file not found", name)
         # ParquetFile, not read_table: one file needs no dataset layer, whose
         # import (pyarrow.dataset, which loads pandas) costs ~0.17 s per run
-        table = pq.ParquetFile(src).read()
+        table = pq.ParquetFile(src, **PARQUET_READ).read()
         table.column_names  # noqa: B018 - decoded lazily, may not be UTF-8
     except InputError:
         raise
