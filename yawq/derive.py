@@ -19,6 +19,7 @@ module used to define there (``derivative``, ``lowpass``, ``sg_filter``,
 
 from __future__ import annotations
 
+import functools
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
@@ -124,9 +125,12 @@ def lowpass_inputs(signals: Signals, cutoff_hz: float, chosen: str | None = None
     """Every filtered input channel through the zero-phase low-pass (recorded,
     with how the cut-off was ``chosen`` when it was not given)."""
     ch = dict(signals.channels)
+    dt = uniform_step(signals.time) or False  # one time base for every channel
     for name in FILTERED:
         if name in ch:
-            ch[name] = _named(lowpass, signals.source, signals.time, ch[name], cutoff_hz)
+            ch[name] = _named(
+                functools.partial(lowpass, dt=dt), signals.source, signals.time, ch[name], cutoff_hz
+            )
     notes = dict(signals.provenance.get("derive", {}))
     notes["lowpass"] = {"cutoff_hz": cutoff_hz, "filter": "Butterworth order 2, filtfilt"}
     if chosen:

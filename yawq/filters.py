@@ -268,7 +268,9 @@ def _sg_or_gradient(
     return grad
 
 
-def lowpass(time: F64, x: F64, cutoff_hz: float) -> F64:
+def lowpass(
+    time: F64, x: F64, cutoff_hz: float, *, dt: float | Literal[False] | None = None
+) -> F64:
     """Zero-phase Butterworth low-pass: order 2, forward and backward (so 4 in all).
 
     The same result as ``scipy.signal.sosfiltfilt(butter(2, cutoff_hz / nyq,
@@ -276,6 +278,8 @@ def lowpass(time: F64, x: F64, cutoff_hz: float) -> F64:
     started at rest on its first value), to rounding: see :func:`filtfilt2`.
     NaN samples are bridged by interpolation for the filter and stay NaN;
     an irregular log is filtered on a uniform grid and interpolated back.
+    ``dt`` as for :func:`derivative` (the uniform step if the caller has it,
+    ``False`` if the time base is not uniform, None: found here).
     """
     bad = ~np.isfinite(x)
     if bad.all():
@@ -292,7 +296,8 @@ def lowpass(time: F64, x: F64, cutoff_hz: float) -> F64:
         return filtfilt2(values, Butterworth2(cutoff_hz * dt))
 
     xf = np.interp(time, time[~bad], x[~bad]) if bad.any() else x
-    out = _on_uniform_grid(time, xf, filt, uniform_step(time))
+    step = uniform_step(time) if dt is None else (dt or None)
+    out = _on_uniform_grid(time, xf, filt, step)
     out[bad] = np.nan
     return out
 
