@@ -36,7 +36,7 @@ STAGES: list[tuple[str, str, int]] = [
     ("yawq.measures", "evaluate", 1),
     ("yawq.pipeline", "time_gaps", 1),
     ("yawq.pipeline", "verdict_sigma", 1),
-    ("yawq.pipeline", "confidence", 1),
+    ("yawq.pipeline", "verdict_calls", 1),
     ("yawq.pipeline", "reason_bits", 1),
     ("yawq.pipeline", "debounce", 1),
     ("yawq.pipeline", "find_segments", 1),

@@ -8,6 +8,8 @@ package.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -27,9 +29,13 @@ from yawq.events import (
     _runs,
 )
 from yawq.filters import noise_sigma
+from yawq.forces import AxleForces
 from yawq.measures import STATE_NAMES, STATES
 from yawq.metrics.step import StepInfo, StepOptions, _crossing
 from yawq.metrics.understeer import GradientOptions, _held, _rate
+from yawq.noise import NoiseEstimate
+from yawq.signals import Signals
+from yawq.vehicle import Vehicle
 
 # -- yawq.events ---------------------------------------------------------------------------
 
@@ -288,3 +294,112 @@ def debounce(
     run_of_sample = np.cumsum(np.concatenate(([0], (codes[1:] != codes[:-1]).astype(np.int64))))
     merged: NDArray[np.int8] = new[run_of_sample].astype(np.int8)
     return merged
+
+
+# -- yawq.uncertainty: full-length formulas, scipy's erf --------------------------------------
+
+
+def sigma_eps_n(
+    steer: F64, u: F64, v: F64, r: F64, a: float, b: float, s_d: float, s_v: float, s_r: float
+) -> F64:
+    with np.errstate(all="ignore"):
+        af = steer - (v + a * r) / u
+        ar = -(v - b * r) / u
+        s, d = af + ar, af - ar
+        s2 = s * s
+        g_d = 2.0 * ar / s2
+        g_v = 2.0 * d / (u * s2)
+        g_r = (-(a + b) * s - (b - a) * d) / (u * s2)
+        out: F64 = np.sqrt((g_d * s_d) ** 2 + (g_v * s_v) ** 2 + (g_r * s_r) ** 2)
+    return out
+
+
+def sigma_eps_d_forces(ff: F64, fr: F64, a: float, b: float, s_f: float, s_r: float) -> F64:
+    with np.errstate(all="ignore"):
+        m2 = (a * ff + b * fr) ** 2
+        out: F64 = np.sqrt((2 * a * b * fr / m2 * s_f) ** 2 + (2 * a * b * ff / m2 * s_r) ** 2)
+    return out
+
+
+def sigma_eps_d_accel(ay: F64, racc: F64, vehicle: Vehicle, s_ay: float, s_racc: float) -> F64:
+    m, izz, a, b, wb = vehicle.mass, vehicle.yaw_inertia, vehicle.a, vehicle.b, vehicle.wheelbase
+    k = 2 * a * b * m / wb
+    with np.errstate(all="ignore"):
+        mom = k * ay + (b - a) * izz * racc / wb
+        m2 = mom * mom
+        out: F64 = np.sqrt((izz * k * ay / m2 * s_racc) ** 2 + (izz * racc * k / m2 * s_ay) ** 2)
+    return out
+
+
+def decision(eps_d: F64, eps_n: F64, epsilon: float) -> F64:
+    out: F64 = np.abs(eps_d - eps_n) - epsilon * np.abs(eps_n)
+    return out
+
+
+def sigma_decision(s_ed: F64, s_en: F64, epsilon: float) -> F64:
+    out: F64 = np.sqrt(s_ed**2 + ((1.0 + epsilon) * s_en) ** 2)
+    return out
+
+
+def confidence(d: F64, sigma: F64) -> F64:
+    from scipy.special import erf
+
+    with np.errstate(all="ignore"):
+        z = np.abs(d) / (sigma * math.sqrt(2.0))
+        out: F64 = np.where(np.isnan(d), np.nan, np.where(sigma > 0, 0.5 * (1.0 + erf(z)), 1.0))
+    return out
+
+
+def verdict_calls(
+    eps_d: F64, eps_n: F64, sigma: F64, q_s: F64, epsilon: float, firm_k: float, uncertain_k: float
+) -> tuple[F64, NDArray[np.bool_], NDArray[np.bool_]]:
+    """What the pipeline computed from D and σ_D (confidence, firm, uncertain)."""
+    with np.errstate(all="ignore"):
+        d = decision(eps_d, eps_n, epsilon)
+        conf = confidence(d, sigma)
+        firm = np.abs(d) >= firm_k * sigma
+        uncertain = np.zeros(eps_d.size, dtype=bool)
+        if uncertain_k > 0:
+            uncertain = ~np.isnan(q_s) & ~(np.abs(d) >= uncertain_k * sigma)
+    return conf, firm, uncertain
+
+
+def verdict_sigma(
+    signals: Signals,
+    forces: AxleForces,
+    vehicle: Vehicle,
+    noise: NoiseEstimate,
+    derivative_window_s: float,
+    epsilon: float,
+) -> F64 | None:
+    from yawq.uncertainty import noise_gain
+
+    if not noise.noisy or noise.rate_hz <= 0:
+        return None
+    lp = (signals.provenance.get("derive") or {}).get("lowpass") or {}
+    gain = noise_gain(noise.rate_hz, lp.get("cutoff_hz"), derivative_window_s)
+
+    def sd(name: str, deriv: bool = False) -> float:
+        c = noise.channels.get(name)
+        raw = 0.0 if c is None else c.sigma
+        return raw * (gain.derivative if deriv else gain.value)
+
+    a, b = vehicle.a, vehicle.b
+    u, r = signals.get("u"), signals.get("yaw_rate")
+    s_en = sigma_eps_n(signals.get("steer"), u, signals.get("v"), r, a, b,
+                       sd("steer"), sd("v"), sd("yaw_rate"))  # fmt: skip
+    if forces.accelerations is not None:
+        logged = forces.details
+        s_racc = sd("yaw_acc") if logged.get("yaw_acc") == "logged" else sd("yaw_rate", True)
+        if logged.get("ay") == "logged":
+            s_ay = sd("ay")
+        else:
+            s_ay = math.hypot(sd("v", True), float(np.nanmedian(np.abs(u))) * sd("yaw_rate"))
+        ay, racc = forces.accelerations
+        s_ed = sigma_eps_d_accel(ay, racc, vehicle, s_ay, s_racc)
+    elif forces.method == "logged":
+        s_ed = sigma_eps_d_forces(forces.front, forces.rear, a, b, sd("fy_front"), sd("fy_rear"))
+    else:
+        s_f, s_r = math.hypot(sd("fy_fl"), sd("fy_fr")), math.hypot(sd("fy_rl"), sd("fy_rr"))
+        s_ed = sigma_eps_d_forces(forces.front, forces.rear, a, b, s_f, s_r)
+    return sigma_decision(s_ed, s_en, epsilon)

@@ -27,7 +27,7 @@ STRICT = [
     "yawq/pipeline.py", "yawq/plausibility.py", "yawq/report.py", "yawq/segments.py",
     "yawq/signals.py", "yawq/sim.py", "yawq/summary.py", "yawq/vehicle.py", "yawq/io",
     "yawq/noise.py", "yawq/verdict_score.py", "yawq/uncertainty.py", "yawq/lateral.py",
-    "yawq/naming.py", "yawq/inspect.py",
+    "yawq/naming.py", "yawq/inspect.py", "yawq/blocks.py",
 ]  # fmt: skip
 
 

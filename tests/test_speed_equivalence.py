@@ -1,7 +1,8 @@
-"""The faster events and classic metrics (issue 15) give the numbers the code
-before them gave, bit for bit (``tests/speed_reference.py`` is that code), on
-random logs with noise, NaN and inf, jittered time stamps, short logs and
-every branch of the step detection and the quasi-steady selection."""
+"""The faster events, classic metrics and uncertainty (issue 15) give the numbers
+the code before them gave (``tests/speed_reference.py`` is that code), bit for bit
+— the confidence to 1e-13, its erf being numpy's instead of scipy's —, on random
+logs with noise, NaN and inf, jittered time stamps, short logs and every branch of
+the step detection and the quasi-steady selection."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import numpy as np
 import pytest
 
 from tests import speed_reference as ref
-from yawq import events
+from yawq import blocks, events, uncertainty
 from yawq.metrics import step, understeer
 from yawq.metrics.step import StepOptions
 from yawq.metrics.understeer import GradientOptions
@@ -199,3 +200,99 @@ def test_segment_ids_and_debounce_equal_the_former_code() -> None:
             got = segments.debounce(t, codes, min_s, bridge, firm)
             assert got.dtype == np.int8
             assert np.array_equal(got, ref.debounce(t, codes, min_s, bridge, firm))
+
+
+def _hostile(rng: np.random.Generator, n: int, scale: float) -> np.ndarray:
+    """Normal samples with NaN, ±inf, zeros and huge values sprinkled in."""
+    x = rng.normal(0.0, scale, n)
+    for value, share in ((np.nan, 0.01), (np.inf, 0.003), (-np.inf, 0.003), (0.0, 0.01),
+                         (1e300, 0.002), (-0.0, 0.002)):  # fmt: skip
+        x[rng.random(n) < share] = value
+    return x
+
+
+def _same(x: np.ndarray, y: np.ndarray) -> bool:
+    """Equal to the last bit, NaN where NaN, and the sign of zeros too."""
+    return (
+        x.dtype == y.dtype
+        and np.array_equal(x, y, equal_nan=True)
+        and np.array_equal(np.signbit(x), np.signbit(y))
+    )
+
+
+@pytest.mark.parametrize("n", [1, 5, blocks.BLOCK, 3 * blocks.BLOCK + 17])
+def test_blocked_uncertainty_formulas_equal_the_former_code(n: int) -> None:
+    """Block by block, the σ formulas give the full-length formulas' numbers bit for bit,
+    and the confidence (numpy's erf instead of scipy's) is within 1e-13."""
+    rng = np.random.default_rng(n)
+    v = table1_vehicle("under")
+    d, u, vv, r = (_hostile(rng, n, s) for s in (0.03, 15.0, 0.2, 0.2))
+    ff, fr, ay, racc = (_hostile(rng, n, s) for s in (3000.0, 3000.0, 3.0, 0.5))
+    a, b = v.a, v.b
+    pairs = [
+        (uncertainty.sigma_eps_n(d, u, vv, r, a, b, 2e-4, 4e-3, 1e-3),
+         ref.sigma_eps_n(d, u, vv, r, a, b, 2e-4, 4e-3, 1e-3)),
+        (uncertainty.sigma_eps_d_forces(ff, fr, a, b, 40.0, 30.0),
+         ref.sigma_eps_d_forces(ff, fr, a, b, 40.0, 30.0)),
+        (uncertainty.sigma_eps_d_accel(ay, racc, v, 0.05, 0.02),
+         ref.sigma_eps_d_accel(ay, racc, v, 0.05, 0.02)),
+    ]  # fmt: skip
+    with np.errstate(all="ignore"):
+        pairs += [
+            (uncertainty.decision(d, vv, 0.05), ref.decision(d, vv, 0.05)),
+            (uncertainty.sigma_decision(ff, fr, 0.05), ref.sigma_decision(ff, fr, 0.05)),
+        ]
+    for fast, slow in pairs:
+        assert _same(fast, slow)
+    sigma = np.abs(_hostile(rng, n, 0.1))
+    ed, en, qs = _hostile(rng, n, 1.0), _hostile(rng, n, 1.0), _hostile(rng, n, 1.0)
+    for k in (0.0, 1.0, 2.5):
+        conf, firm, unc = uncertainty.verdict_calls(ed, en, sigma, qs, 0.05, 2.0, k)
+        c0, f0, u0 = ref.verdict_calls(ed, en, sigma, qs, 0.05, 2.0, k)
+        assert np.array_equal(firm, f0) and np.array_equal(unc, u0)
+        assert np.array_equal(np.isnan(conf), np.isnan(c0))
+        assert np.nanmax(np.abs(conf - c0), initial=0.0) <= 1e-13
+    d = _hostile(rng, n, 1.0)
+    c1, c0 = uncertainty.confidence(d, sigma), ref.confidence(d, sigma)
+    assert np.array_equal(np.isnan(c1), np.isnan(c0))
+    assert np.nanmax(np.abs(c1 - c0), initial=0.0) <= 1e-13
+
+
+@pytest.mark.parametrize("forces", ["accel", "logged", "wheels"])
+def test_fused_verdict_sigma_equals_the_former_code(forces: str) -> None:
+    """σ_D in one blocked pass equals σ_εn, σ_εd and σ_D computed one after the other,
+    for every force source (and a_y derived as well as logged)."""
+    from yawq.derive import condition
+    from yawq.forces import axle_forces
+    from yawq.signals import Signals
+
+    rng = np.random.default_rng(3)
+    v = table1_vehicle("under")
+    s = simulate(v, Manoeuvre(speed=15.0, steer="sine", amplitude=0.05, frequency=0.5,
+                              duration=3 * blocks.BLOCK / 1000.0, rate=1000.0))  # fmt: skip
+    n = len(s)
+    ch = {k: x + rng.normal(0, 0.01 * (np.std(x) + 1e-3), n) for k, x in s.channels.items()}
+    for c in ("fl", "fr", "rl", "rr"):
+        ch[f"fy_{c}"] = ch["fy_front" if c[0] == "f" else "fy_rear"] / 2 + rng.normal(0, 20, n)
+    ch["u"][rng.integers(0, n, 30)] = np.nan
+    for logged_ay in (True, False):
+        chans = dict(ch) if logged_ay else {k: x for k, x in ch.items() if k != "ay"}
+        sig, noise = condition(Signals(s.time, chans, "noisy"), None)
+        f = axle_forces(sig, v, forces, 0.05)
+        with np.errstate(all="ignore"):
+            fast = uncertainty.verdict_sigma(sig, f, v, noise, 0.05, 0.05)
+            slow = ref.verdict_sigma(sig, f, v, noise, 0.05, 0.05)
+        assert fast is not None and slow is not None
+        assert _same(fast, slow)
+
+
+def test_blockwise_cuts_any_length_and_passes_scalars() -> None:
+    x = np.arange(10.0)
+    got = blocks.blockwise(lambda a, k, b: a * k + b, x, 3.0, x[::-1].copy(), block=3)
+    assert np.array_equal(got, x * 3.0 + x[::-1])
+    lo, hi = blocks.blockwise(lambda a: (a < 5, a.astype(np.int8)), x, dtypes=(bool, np.int8),
+                              block=4)  # fmt: skip
+    assert lo.dtype == bool and hi.dtype == np.int8 and lo.sum() == 5
+    assert blocks.blockwise(np.sqrt, np.zeros(0)).shape == (0,)
+    with pytest.raises(ValueError):
+        blocks.blockwise(np.add, x, x[:3])

@@ -120,3 +120,60 @@ def test_noisy_straight_running_is_not_over_steer() -> None:
                   Options(lowpass_hz=0.0, uncertain_k=0.0, min_lateral_acc=0.03,
                           min_slip=5e-4))  # fmt: skip
     assert np.count_nonzero(off.state == OVER) > 0.2 * n  # what the noise alone made of it
+
+
+def test_erf_matches_scipy_and_math() -> None:
+    """numpy's erf (a cubic Hermite table, yawq.uncertainty.erf) against scipy.special.erf
+    over [0, 10] and beyond, and against math.erf, to 1e-13 absolute; the special values."""
+    from scipy.special import erf as scipy_erf
+
+    z = np.concatenate((np.linspace(0.0, 10.0, 2_000_001), RNG.uniform(0.0, 7.0, 500_000),
+                        np.arange(0, 6 * 1024 + 3) / 1024.0, [5.999999, 6.0, 6.000001, 1e300]))  # fmt: skip
+    got = uncertainty.erf(z)
+    assert np.max(np.abs(got - scipy_erf(z))) <= 1e-13
+    assert (
+        max(abs(float(g) - math.erf(float(x))) for g, x in zip(got[::97], z[::97], strict=True))
+        <= 1e-13
+    )
+    assert np.array_equal(uncertainty.erf(-z), -got)  # odd
+    special = np.array([0.0, -0.0, np.inf, -np.inf, np.nan])
+    out = uncertainty.erf(special)
+    assert out[0] == 0.0 and not np.signbit(out[0]) and out[1] == 0.0 and np.signbit(out[1])
+    assert out[2] == 1.0 and out[3] == -1.0 and np.isnan(out[4])
+    assert (np.diff(got[:2_000_001]) >= 0).all()  # monotonic, as erf is
+    assert uncertainty.erf(np.float64(0.5)) == pytest.approx(math.erf(0.5), abs=1e-15)
+
+
+def test_confidence_special_values() -> None:
+    d = np.array([1.0, 0.0, np.nan, np.inf, 1.0, 1.0, np.inf, -3.0])
+    s = np.array([0.0, 1.0, 1.0, 1.0, np.nan, np.inf, np.inf, 1.0])
+    got = uncertainty.confidence(d, s)
+    want = [1.0, 0.5, np.nan, 1.0, 1.0, 0.5, np.nan, 0.5 * (1 + math.erf(3 / math.sqrt(2)))]
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-15)
+
+
+def test_the_verdict_on_a_noisy_log_imports_no_scipy() -> None:
+    """confidence used scipy.special.erf, ~0.2 s to import per run: an analysis that
+    needs no low-pass (the one user of scipy.signal) imports no scipy at all."""
+    import subprocess
+    import sys
+
+    code = """
+import sys, numpy as np
+from yawq.pipeline import Options, analyse
+from yawq.samples import table1_vehicle
+from yawq.signals import Signals
+rng = np.random.default_rng(1)
+n = 20000
+t = np.arange(n) / 100.0
+ay = 3.0 * np.sin(0.5 * t)
+ch = {"steer": 0.02 * np.sin(0.5 * t) + rng.normal(0, 1e-3, n), "u": 15.0 + rng.normal(0, 0.02, n),
+      "v": -0.1 * np.sin(0.5 * t) + rng.normal(0, 0.02, n),
+      "yaw_rate": ay / 15.0 + rng.normal(0, 0.006, n), "ay": ay + rng.normal(0, 0.5, n)}
+res = analyse(Signals(t, ch, "noisy"), table1_vehicle("under"), Options(lowpass_hz=0.0))
+assert res.undefined_counts["uncertain"] > 0, res.undefined_counts
+assert np.nanmin(res.confidence) < 1.0
+print(sorted(m for m in sys.modules if m.split(".")[0] == "scipy"))
+"""
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert proc.stdout.strip() == "[]", proc.stdout + proc.stderr

@@ -25,7 +25,7 @@ from .noise import median_step
 from .segments import Segment, debounce, find_segments, segment_ids, totals
 from .signals import Signals
 from .thresholds import Thresholds
-from .uncertainty import confidence, decision, verdict_sigma
+from .uncertainty import verdict_calls, verdict_sigma
 from .vehicle import Vehicle
 
 if TYPE_CHECKING:
@@ -347,14 +347,12 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
     if sigma is None:  # no noisy channel: every verdict stands
         conf = np.where(np.isnan(ed), np.nan, 1.0)  # ε_d, ε_n are NaN where undefined
     else:
-        d = decision(ed, en, opt.epsilon)
-        conf = confidence(d, sigma)
-        firm = np.abs(d) >= thresholds.FIRM_K * sigma
+        conf, firm, uncertain = verdict_calls(
+            ed, en, sigma, qs, opt.epsilon, thresholds.FIRM_K, opt.uncertain_k
+        )
         if opt.uncertain_k > 0:
-            with np.errstate(invalid="ignore"):
-                uncertain = ~np.isnan(qs) & ~(np.abs(d) >= opt.uncertain_k * sigma)
-            qs = np.where(uncertain, np.nan, qs)
-            reliable = reliable & ~uncertain
+            np.copyto(qs, np.nan, where=uncertain)  # qs and reliable are this run's own
+            reliable &= ~uncertain
     reasons["uncertain"] = uncertain
     bits = reason_bits(reasons)
     codes = state_codes(qs)

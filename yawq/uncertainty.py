@@ -18,12 +18,15 @@ is the Savitzky–Golay one, whose noise gain is the norm of its weights.
 
 from __future__ import annotations
 
+import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-from .arrays import F64
+from .arrays import F64, Mask
+from .blocks import blockwise
 from .filters import sg_coeffs
 from .forces import AxleForces
 from .noise import NoiseEstimate
@@ -54,61 +57,191 @@ def noise_gain(rate_hz: float, cutoff_hz: float | None, derivative_window_s: flo
     return NoiseGain(1.0, float(np.sqrt(np.sum(w**2))))
 
 
+def _sigma_eps_n(
+    steer: F64, u: F64, v: F64, r: F64, a: float, b: float, s_d: float, s_v: float, s_r: float
+) -> F64:
+    af = steer - (v + a * r) / u
+    ar = -(v - b * r) / u
+    s, d = af + ar, af - ar
+    s2 = s * s
+    g_d = 2.0 * ar / s2
+    g_v = 2.0 * d / (u * s2)
+    g_r = (-(a + b) * s - (b - a) * d) / (u * s2)
+    out: F64 = np.sqrt((g_d * s_d) ** 2 + (g_v * s_v) ** 2 + (g_r * s_r) ** 2)
+    return out
+
+
 def sigma_eps_n(
     steer: F64, u: F64, v: F64, r: F64, a: float, b: float, s_d: float, s_v: float, s_r: float
 ) -> F64:
     """σ of ε_n = (α_f − α_r)/(α_f + α_r) from σ of δ, V and r (first order)."""
     with np.errstate(all="ignore"):
-        af = steer - (v + a * r) / u
-        ar = -(v - b * r) / u
-        s, d = af + ar, af - ar
-        s2 = s * s
-        g_d = 2.0 * ar / s2
-        g_v = 2.0 * d / (u * s2)
-        g_r = (-(a + b) * s - (b - a) * d) / (u * s2)
-        out: F64 = np.sqrt((g_d * s_d) ** 2 + (g_v * s_v) ** 2 + (g_r * s_r) ** 2)
+        out: F64 = blockwise(_sigma_eps_n, steer, u, v, r, a, b, s_d, s_v, s_r)
+    return out
+
+
+def _sigma_eps_d_forces(ff: F64, fr: F64, a: float, b: float, s_f: float, s_r: float) -> F64:
+    m2 = (a * ff + b * fr) ** 2
+    out: F64 = np.sqrt((2 * a * b * fr / m2 * s_f) ** 2 + (2 * a * b * ff / m2 * s_r) ** 2)
     return out
 
 
 def sigma_eps_d_forces(ff: F64, fr: F64, a: float, b: float, s_f: float, s_r: float) -> F64:
     """σ of ε_d = (a·F_f − b·F_r)/(a·F_f + b·F_r) from σ of the axle forces."""
     with np.errstate(all="ignore"):
-        m2 = (a * ff + b * fr) ** 2
-        out: F64 = np.sqrt((2 * a * b * fr / m2 * s_f) ** 2 + (2 * a * b * ff / m2 * s_r) ** 2)
+        out: F64 = blockwise(_sigma_eps_d_forces, ff, fr, a, b, s_f, s_r)
     return out
+
+
+def _sigma_eps_d_accel(
+    ay: F64, racc: F64, k: float, izz: float, lever: float, wb: float, s_ay: float, s_racc: float
+) -> F64:
+    mom = k * ay + lever * racc / wb
+    m2 = mom * mom
+    out: F64 = np.sqrt((izz * k * ay / m2 * s_racc) ** 2 + (izz * racc * k / m2 * s_ay) ** 2)
+    return out
+
+
+def _accel_constants(vehicle: Vehicle) -> tuple[float, float, float, float]:
+    """k = 2ab·m/l, I_zz, (b − a)·I_zz and l: the constants of :func:`sigma_eps_d_accel`."""
+    m, izz, a, b, wb = vehicle.mass, vehicle.yaw_inertia, vehicle.a, vehicle.b, vehicle.wheelbase
+    return 2 * a * b * m / wb, izz, (b - a) * izz, wb
 
 
 def sigma_eps_d_accel(ay: F64, racc: F64, vehicle: Vehicle, s_ay: float, s_racc: float) -> F64:
     """σ of ε_d = I·ṙ / M, M = (2ab·m·a_y + (b − a)·I·ṙ)/l, from σ of a_y and ṙ."""
-    m, izz, a, b, wb = vehicle.mass, vehicle.yaw_inertia, vehicle.a, vehicle.b, vehicle.wheelbase
-    k = 2 * a * b * m / wb
     with np.errstate(all="ignore"):
-        mom = k * ay + (b - a) * izz * racc / wb
-        m2 = mom * mom
-        out: F64 = np.sqrt((izz * k * ay / m2 * s_racc) ** 2 + (izz * racc * k / m2 * s_ay) ** 2)
+        out: F64 = blockwise(_sigma_eps_d_accel, ay, racc, *_accel_constants(vehicle), s_ay, s_racc)
+    return out
+
+
+def _decision(eps_d: F64, eps_n: F64, epsilon: float) -> F64:
+    out: F64 = np.abs(eps_d - eps_n) - epsilon * np.abs(eps_n)
     return out
 
 
 def decision(eps_d: F64, eps_n: F64, epsilon: float) -> F64:
     """D = |ε_d − ε_n| − ε·|ε_n|: > 0 over / under, ≤ 0 neutral."""
-    out: F64 = np.abs(eps_d - eps_n) - epsilon * np.abs(eps_n)
+    with np.errstate(all="ignore"):
+        out: F64 = blockwise(_decision, eps_d, eps_n, epsilon)
+    return out
+
+
+def _sigma_decision(s_ed: F64, s_en: F64, epsilon: float) -> F64:
+    out: F64 = np.sqrt(s_ed**2 + ((1.0 + epsilon) * s_en) ** 2)
     return out
 
 
 def sigma_decision(s_ed: F64, s_en: F64, epsilon: float) -> F64:
     """σ_D, the errors of ε_d and ε_n taken as independent (a white-noise value
     and its derivative at one instant are uncorrelated)."""
-    out: F64 = np.sqrt(s_ed**2 + ((1.0 + epsilon) * s_en) ** 2)
+    with np.errstate(all="ignore"):
+        out: F64 = blockwise(_sigma_decision, s_ed, s_en, epsilon)
+    return out
+
+
+#: the erf table: nodes every 1/ERF_STEPS on [0, ERF_MAX]; math.erf(6.0) is 1.0 exactly
+ERF_STEPS = 1024
+ERF_MAX = 6.0
+
+
+@functools.cache
+def _erf_table() -> tuple[F64, F64, F64, F64]:
+    """Per interval [z_k, z_k + h] (h = 1/ERF_STEPS, and one more from ERF_MAX, where
+    erf is 1 to double precision) the coefficients c0..c3 of the cubic Hermite
+    interpolant of erf in t = (z − z_k)/h: the values from math.erf, the slopes
+    erf'(z) = 2/√π·exp(−z²) exactly."""
+    n = round(ERF_MAX * ERF_STEPS)
+    z = np.arange(n + 2) / ERF_STEPS  # exact: a power of two step
+    y = np.array([math.erf(x) for x in z])
+    dy = 2.0 / math.sqrt(math.pi) * np.exp(-z * z) / ERF_STEPS  # slopes per unit t
+    y0, y1, d0, d1 = y[:-1], y[1:], dy[:-1], dy[1:]
+    c2 = 3.0 * (y1 - y0) - 2.0 * d0 - d1
+    c3 = 2.0 * (y0 - y1) + d0 + d1
+    c1 = d0.copy()
+    for c in (c1, c2, c3):  # beyond ERF_MAX erf is the constant 1.0
+        c[n:] = 0.0
+    y0 = y0.copy()
+    y0[n:] = 1.0
+    return y0, c1, c2, c3
+
+
+def _erf_nonneg(z: F64) -> F64:
+    """erf of z ≥ 0 (or NaN): the cubic Hermite interpolant of :func:`_erf_table`,
+    exact at the nodes, within 1.1e-14 of erf in between (the interpolation
+    error h⁴/384·max|erf⁗| with h = 1/1024; see ``tests/test_uncertainty.py``)."""
+    c0, c1, c2, c3 = _erf_table()
+    s = np.minimum(z, ERF_MAX)  # inf → ERF_MAX; NaN stays NaN
+    s *= ERF_STEPS  # exact
+    k = s.astype(np.intp)  # NaN gives some index: "clip" keeps it in the table ...
+    t = s
+    t -= k  # ... and t = NaN makes the result NaN
+    p = c3.take(k, mode="clip")
+    p *= t
+    p += c2.take(k, mode="clip")
+    p *= t
+    p += c1.take(k, mode="clip")
+    p *= t
+    p += c0.take(k, mode="clip")
+    return p
+
+
+def erf(z: F64) -> F64:
+    """The error function, elementwise, to ≤ 1.1e-14 absolute, in numpy (no scipy:
+    importing scipy.special costs ~0.2 s per run); odd, NaN for NaN, ±1 for ±inf."""
+    x = np.asarray(z, dtype=np.float64)
+    if x.ndim != 1:
+        return erf(x.ravel()).reshape(x.shape)
+    with np.errstate(invalid="ignore"):
+        out: F64 = blockwise(lambda b: np.copysign(_erf_nonneg(np.abs(b)), b), x)
+    return out
+
+
+def _confidence(d: F64, sigma: F64) -> F64:
+    z = np.abs(d) / (sigma * math.sqrt(2.0))
+    out: F64 = np.where(np.isnan(d), np.nan, np.where(sigma > 0, 0.5 * (1.0 + _erf_nonneg(z)), 1.0))
     return out
 
 
 def confidence(d: F64, sigma: F64) -> F64:
     """Φ(|D|/σ_D): 1 where σ_D = 0 (no noise), 0.5 on the boundary, NaN where D is."""
-    from scipy.special import erf
+    with np.errstate(all="ignore"):
+        out: F64 = blockwise(_confidence, d, sigma)
+    return out
+
+
+def verdict_calls(
+    eps_d: F64,
+    eps_n: F64,
+    sigma: F64,
+    q_s: F64,
+    epsilon: float,
+    firm_k: float,
+    uncertain_k: float,
+) -> tuple[F64, Mask, Mask]:
+    """What the noise σ_D does to the calls, in one pass (D never full length):
+
+    - the confidence Φ(|D|/σ_D) (:func:`confidence`);
+    - ``firm``: |D| ≥ ``firm_k``·σ_D, a call beyond the noise;
+    - ``uncertain``: a call (Q_s not NaN) with |D| < ``uncertain_k``·σ_D (or σ_D
+      NaN), none when ``uncertain_k`` is 0.
+    """
+
+    def kernel(ed: F64, en: F64, sg: F64, qs: F64) -> tuple[F64, Mask, Mask]:
+        d = _decision(ed, en, epsilon)
+        conf = _confidence(d, sg)
+        ad = np.abs(d)
+        firm = ad >= firm_k * sg
+        if uncertain_k > 0:
+            uncertain = ~np.isnan(qs) & ~(ad >= uncertain_k * sg)
+        else:
+            uncertain = np.zeros(ed.shape, dtype=bool)
+        return conf, firm, uncertain
 
     with np.errstate(all="ignore"):
-        z = np.abs(d) / (sigma * math.sqrt(2.0))
-        out: F64 = np.where(np.isnan(d), np.nan, np.where(sigma > 0, 0.5 * (1.0 + erf(z)), 1.0))
+        out: tuple[F64, Mask, Mask] = blockwise(
+            kernel, eps_d, eps_n, sigma, q_s, dtypes=(np.float64, bool, bool)
+        )
     return out
 
 
@@ -135,8 +268,8 @@ def verdict_sigma(
 
     a, b = vehicle.a, vehicle.b
     u, r = signals.get("u"), signals.get("yaw_rate")
-    s_en = sigma_eps_n(signals.get("steer"), u, signals.get("v"), r, a, b,
-                       sd("steer"), sd("v"), sd("yaw_rate"))  # fmt: skip
+    s_n = (sd("steer"), sd("v"), sd("yaw_rate"))
+    ed_kernel: Callable[[F64, F64], F64]
     if forces.accelerations is not None:  # forces from a_y and ṙ
         logged = forces.details
         s_racc = sd("yaw_acc") if logged.get("yaw_acc") == "logged" else sd("yaw_rate", True)
@@ -144,11 +277,27 @@ def verdict_sigma(
             s_ay = sd("ay")
         else:  # a_y = dV/dt + U·r
             s_ay = math.hypot(sd("v", True), float(np.nanmedian(np.abs(u))) * sd("yaw_rate"))
-        ay, racc = forces.accelerations
-        s_ed = sigma_eps_d_accel(ay, racc, vehicle, s_ay, s_racc)
-    elif forces.method == "logged":
-        s_ed = sigma_eps_d_forces(forces.front, forces.rear, a, b, sd("fy_front"), sd("fy_rear"))
-    else:  # per wheel: the two wheels of an axle add
-        s_f, s_r = math.hypot(sd("fy_fl"), sd("fy_fr")), math.hypot(sd("fy_rl"), sd("fy_rr"))
-        s_ed = sigma_eps_d_forces(forces.front, forces.rear, a, b, s_f, s_r)
-    return sigma_decision(s_ed, s_en, epsilon)
+        ed_inputs = forces.accelerations
+        consts = _accel_constants(vehicle)
+
+        def ed_kernel(ay: F64, racc: F64) -> F64:
+            return _sigma_eps_d_accel(ay, racc, *consts, s_ay, s_racc)
+
+    else:
+        if forces.method == "logged":
+            s_f, s_r = sd("fy_front"), sd("fy_rear")
+        else:  # per wheel: the two wheels of an axle add
+            s_f, s_r = math.hypot(sd("fy_fl"), sd("fy_fr")), math.hypot(sd("fy_rl"), sd("fy_rr"))
+        ed_inputs = (forces.front, forces.rear)
+
+        def ed_kernel(ff: F64, fr: F64) -> F64:
+            return _sigma_eps_d_forces(ff, fr, a, b, s_f, s_r)
+
+    def kernel(steer: F64, u: F64, v: F64, r: F64, x1: F64, x2: F64) -> F64:
+        s_en = _sigma_eps_n(steer, u, v, r, a, b, *s_n)
+        return _sigma_decision(ed_kernel(x1, x2), s_en, epsilon)
+
+    # one pass: σ_εn, σ_εd and σ_D of a block at a time, no full-length temporary
+    with np.errstate(all="ignore"):
+        out: F64 = blockwise(kernel, signals.get("steer"), u, signals.get("v"), r, *ed_inputs)
+    return out
