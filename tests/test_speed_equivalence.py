@@ -7,6 +7,7 @@ the step detection and the quasi-steady selection."""
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -96,6 +97,9 @@ def _steer_logs(rng: np.random.Generator):
 @pytest.mark.parametrize("seed", range(3))
 def test_step_detection_equals_the_former_code(seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(step, "_SCAN", [1 << 16, 1, 61][seed])  # scans in blocks of every size
+    # the medians and the noise σ by counting (yawq.blocks.median), on these short logs too
+    monkeypatch.setattr(step, "_MEDIAN_BLOCK", [1 << 14, 7, 61][seed])
+    monkeypatch.setattr(blocks, "BLOCK", [1 << 15, 5, 64][seed])
     rng = np.random.default_rng(seed)
     detected = 0
     for t, d in _steer_logs(rng):
@@ -296,3 +300,64 @@ def test_blockwise_cuts_any_length_and_passes_scalars() -> None:
     assert blocks.blockwise(np.sqrt, np.zeros(0)).shape == (0,)
     with pytest.raises(ValueError):
         blocks.blockwise(np.add, x, x[:3])
+
+
+def test_blocked_median_equals_numpy() -> None:
+    """yawq.blocks.median (a bracket from a sample, one counting pass) gives np.median's
+    number: noise, ties, a step, a sorted (drifting) series, NaN, ±inf, heavy tails."""
+    rng = np.random.default_rng(5)
+    for trial in range(300):
+        n = int(rng.integers(0, 60_000))
+        kind = trial % 6
+        if kind == 0:
+            x = rng.normal(size=n)
+        elif kind == 1:  # ties
+            x = np.round(rng.normal(size=n) * 3) / 3
+        elif kind == 2:
+            x = (rng.random(n) < 0.3).astype(float)
+        elif kind == 3:  # a drift: the sample blocks are unlike each other
+            x = np.sort(rng.normal(size=n))
+        elif kind == 4:  # a step: the median between two levels
+            x = np.concatenate((np.zeros(n // 2), np.ones(n - n // 2)))
+        else:
+            x = rng.standard_cauchy(n)
+        if trial % 7 == 0 and n:
+            x[rng.integers(0, n, 3)] = np.nan
+        if trial % 11 == 0 and n:
+            x[rng.random(n) < 0.05] = np.inf
+            x[rng.random(n) < 0.05] = -np.inf
+        size = int(rng.integers(1, 700))
+        got = blocks.median(lambda i, x=x, size=size: x[i * size : (i + 1) * size], -(-n // size))
+        with np.errstate(invalid="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            want = float(np.median(x))
+        assert got == want or (math.isnan(got) and math.isnan(want)), (trial, got, want)
+
+
+def test_long_steer_noise_equals_filters_noise_sigma(monkeypatch: pytest.MonkeyPatch) -> None:
+    from yawq.filters import noise_sigma
+
+    monkeypatch.setattr(step, "_MEDIAN_BLOCK", 1 << 10)  # the blocked way from 32 k samples
+    rng = np.random.default_rng(6)
+    for trial in range(24):
+        n = int(rng.integers(40_000, 200_000))
+        t = np.arange(n) * 1e-3
+        x = 0.05 * np.sin(2 * np.pi * 0.2 * t) + rng.normal(0, 1e-3, n)
+        if trial % 3 == 1:  # an encoder's steps: most second differences are 0
+            x = np.round(x / 5e-4) * 5e-4
+        if trial % 3 == 2:
+            x = np.where(t > t[-1] / 2, 0.03, 0.0) + rng.normal(0, 1e-4, n)
+        assert step._noise_sigma(x) == noise_sigma(x)
+
+
+def test_all_finite_is_isfinite_all() -> None:
+    rng = np.random.default_rng(7)
+    for x in (np.zeros(0), rng.normal(size=100_001), np.full(70_000, 1e308)):
+        assert blocks.all_finite(x)
+    for bad in (np.nan, np.inf, -np.inf):
+        x = rng.normal(size=100_001)
+        x[77_777] = bad
+        assert not blocks.all_finite(x)
+    x = np.full(70_000, 1e308)
+    x[-1] = np.inf
+    assert not blocks.all_finite(x)

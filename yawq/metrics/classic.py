@@ -13,6 +13,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ..arrays import F64
+from ..blocks import all_finite
 from ..signals import Signals
 from ..vehicle import Vehicle
 from ._common import DEG_PER_RAD, json_number
@@ -159,7 +160,7 @@ def _finite_samples(signals: Signals) -> tuple[_Samples, list[str]]:
     ay = signals.get("ay") if signals.has("ay") else None
     racc = signals.get("yaw_acc") if signals.has("yaw_acc") else None
     channels = [c for c in (t, d, r, u, ay, racc) if c is not None]
-    if all(np.isfinite(c).all() for c in channels):  # the usual case: no mask to build
+    if all(all_finite(c) for c in channels):  # the usual case: no mask to build
         return _Samples(t, d, r, u, ay, racc), []
     ok = np.isfinite(t) & np.isfinite(d) & np.isfinite(r) & np.isfinite(u)
     for extra in (ay, racc):

@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..arrays import F64
+from ..blocks import SAMPLE_BLOCKS, all_finite, median, median_of
 from ..filters import noise_sigma, odd_window, sg_filter, sg_noise_gain, uniform_step
 from ._common import as_f64
 
@@ -306,7 +307,7 @@ def find_step(
     t, d = as_f64(time), as_f64(steer)
     if t.shape != d.shape or t.ndim != 1:
         raise ValueError("time and steer must be 1-D arrays of the same length")
-    if t.size < 5 or not (np.isfinite(t).all() and np.isfinite(d).all()):
+    if t.size < 5 or not (all_finite(t) and all_finite(d)):
         return StepDetection(None, "no step: fewer than 5 samples or non-finite time/steer values")
     n_end = max(3, math.ceil(opts.steady_fraction * t.size))
     if t0 is not None:
@@ -344,9 +345,11 @@ def _declared_step(t: F64, d: F64, t0: float, initial_steer: float | None, n_end
 
 def _detected_step(t: F64, d: F64, opts: StepOptions, n_end: int) -> StepInfo | str:
     """The step detected in ``d``, or why there is none."""
-    sigma = noise_sigma(d)
-    first = t <= t[0] + opts.min_hold_s
-    lo, hi = float(np.median(d[first])), float(np.median(d[-n_end:]))
+    sigma = _noise_sigma(d)
+    lim = t[0] + opts.min_hold_s  # the samples at or before it, in order, block by block
+    first = np.concatenate([d[i : i + _SCAN][t[i : i + _SCAN] <= lim]
+                            for i in range(0, d.size, _SCAN)])  # fmt: skip
+    lo, hi = float(np.median(first)), median_of(d[-n_end:])
     seen: tuple[int, int] | None = None
     for _ in range(2):  # first pass from the robust levels, second from the hold means
         holds = _holds(d, lo, hi, sigma, opts)
@@ -355,9 +358,32 @@ def _detected_step(t: F64, d: F64, opts: StepOptions, n_end: int) -> StepInfo | 
         ia, ib, tol = holds
         if (ia, ib) != seen:  # the same holds give the same medians
             # medians: robust to the few rise samples that fall inside the bands
-            lo, hi = float(np.median(d[: ia + 1])), float(np.median(d[ib:]))
+            lo, hi = median_of(d[: ia + 1]), median_of(d[ib:])
         seen = (ia, ib)
     return _checked_step(t, d, (lo, hi), (ia, ib), tol, opts)
+
+
+#: samples per block of the second differences of :func:`_noise_sigma`
+_MEDIAN_BLOCK = 1 << 14
+
+
+def _noise_sigma(d: F64) -> float:
+    """:func:`yawq.filters.noise_sigma` of ``d``, the same number, but for a long
+    series without its full-length second difference and the two copies its
+    medians take: the second differences are made block by block, twice per
+    median (:func:`yawq.blocks.median`)."""
+    n2, size = d.size - 2, _MEDIAN_BLOCK
+    if n2 <= 2 * SAMPLE_BLOCKS * size:
+        return noise_sigma(d)
+
+    def d2(i: int) -> F64:
+        lo = i * size
+        return np.diff(d[lo : min(lo + size, n2) + 2], 2)
+
+    n_blocks = -(-n2 // size)
+    m = median(d2, n_blocks)
+    mad = median(lambda i: np.abs(d2(i) - m), n_blocks)
+    return float(1.4826 * np.float64(mad) / math.sqrt(6.0))
 
 
 #: samples per block of the scans below: they stop at the first block that answers
