@@ -25,12 +25,10 @@ from yawq.events import (
     _direction,
     _longest_over,
     _mark_step,
-    _over_runs,
-    _runs,
 )
 from yawq.filters import noise_sigma
 from yawq.forces import AxleForces
-from yawq.measures import STATE_NAMES, STATES
+from yawq.measures import OVER, STATE_NAMES, STATES
 from yawq.metrics.step import StepInfo, StepOptions, _crossing
 from yawq.metrics.understeer import GradientOptions, _held, _rate
 from yawq.noise import NoiseEstimate
@@ -38,6 +36,23 @@ from yawq.signals import Signals
 from yawq.vehicle import Vehicle
 
 # -- yawq.events ---------------------------------------------------------------------------
+
+
+def _runs(code: NDArray[np.int8]) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.int8]]:
+    n = code.size
+    if n == 0:
+        e = np.zeros(0, dtype=np.intp)
+        return e, e, code[:0]
+    starts = np.flatnonzero(np.concatenate(([True], code[1:] != code[:-1])))
+    ends = np.concatenate((starts[1:], [n])) - 1
+    keep = code[starts] != 0
+    return starts[keep], ends[keep], code[starts[keep]]
+
+
+def _over_runs(state: NDArray[np.int8]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    is_over = (state == OVER).astype(np.int8)
+    edges = np.diff(np.concatenate(([0], is_over, [0])))
+    return np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
 
 
 def moving_average(time: F64, x: F64, window_s: float) -> F64:

@@ -60,6 +60,11 @@ def test_moving_average_and_events_equal_the_former_code(
         reliable = rng.random(n) < 0.8
         threshold = [1.0, 0.5, 2.0, 0.0][trial % 4]
         step_time = None if trial % 2 else float(t[rng.integers(0, n)])
+        for x, y in zip(events._over_runs(state), ref._over_runs(state), strict=True):
+            assert np.array_equal(x, y)
+        code = np.sign(np.nan_to_num(np.round(ay / 2))).astype(np.int8) if trial % 2 else state
+        for x, y in zip(events._runs(code), ref._runs(code), strict=True):
+            assert np.array_equal(x, y) and x.dtype == y.dtype
         a = events.find_events(t, ay, state, q, reliable, threshold, step_time)
         b = ref.find_events(t, ay, state, q, reliable, threshold, step_time)
         assert np.array_equal(a.sample_event, b.sample_event)
@@ -71,6 +76,18 @@ def test_moving_average_and_events_equal_the_former_code(
         for x, y in corners:
             assert np.array_equal(x, y)
     assert found > 100  # the logs have events to compare
+
+
+def test_long_moving_average_equals_the_former_code() -> None:
+    """Blocks of the default size, windows longer than a block, a last block of one sample."""
+    rng = np.random.default_rng(11)
+    for n, dt, window in ((300_001, 0.001, events.SMOOTH_S), (200_000, 1e-4, 20.0),
+                          (events._BLOCK * 3 + 1, 0.01, 0.2), (70_000, 0.001, 1e3)):  # fmt: skip
+        t = _time(rng, n, dt, False)
+        ay = _lateral(rng, t, 1)
+        got, want = events.moving_average(t, ay, window), ref.moving_average(t, ay, window)
+        assert np.array_equal(got, want, equal_nan=True)
+        assert np.array_equal(np.signbit(got), np.signbit(want))
 
 
 def _steer_logs(rng: np.random.Generator):

@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .arrays import F64
+from .blocks import all_finite, blockwise, median
 from .measures import OVER, STATE_NAMES, STATES
 
 SMOOTH_S = 0.2  # s, moving-average window on a_y before the thresholds
@@ -102,25 +103,27 @@ def moving_average(time: F64, x: F64, window_s: float) -> F64:
 
     Sample i averages the finite samples ``i − h … i + h`` (clipped to the log),
     h = round(window_s / median step / 2). The window sums are differences of
-    one cumulative sum, taken as slices (the interior) and gathers (the ``h``
-    samples at each end), and the counts are known when every sample is finite.
+    one cumulative sum: on a finite log it is made block by block, each block
+    beside the one before it (the window reaches back one block at most), so no
+    full-length sum exists; with non-finite samples a whole one is kept, with
+    the counts of finite samples beside it.
     """
     n = x.size
     if n < 3 or window_s <= 0:
         return x.copy()
-    cs = np.empty(n + 1)  # first the steps (for their median), then the cumulative sum
-    steps = cs[: n - 1]
-    np.subtract(time[1:], time[:-1], out=steps)
-    dt = float(np.median(steps, overwrite_input=True))
+    dt = _median_step(time)
     half = round(window_s / dt / 2) if dt > 0 else 0
     if half < 1:
         return x.copy()
+    if n > 2 * half and all_finite(x):
+        return _blocked_average(x, half)
     out = np.empty(n)
     ok = np.isfinite(x)
     finite = bool(ok.all())
     if not finite:  # out holds the finite values, 0 elsewhere, until it holds the averages
         np.copyto(out, x)
         out[~ok] = 0.0
+    cs = np.empty(n + 1)
     cs[0] = 0.0
     np.cumsum(x if finite else out, out=cs[1:])
     cn: NDArray[np.intp] | None = None
@@ -148,13 +151,73 @@ def moving_average(time: F64, x: F64, window_s: float) -> F64:
     return out
 
 
+def _median_step(time: F64) -> float:
+    """``float(np.median(np.diff(time)))``, the steps made and counted block by block."""
+    m = time.size - 1
+    return median(lambda i: np.diff(time[i * _BLOCK : min((i + 1) * _BLOCK, m) + 1]),
+                  -(-m // _BLOCK))  # fmt: skip
+
+
+def _blocked_average(x: F64, half: int) -> F64:
+    """:func:`moving_average` of a finite ``x`` longer than the window ``w = 2·half + 1``.
+
+    cs[k] = x[0] + … + x[k−1], summed in sample order as one np.cumsum does, is made
+    a block of B ≥ w samples at a time after the block before it, in one buffer
+    ``buf`` holding cs[base … base + 2B] (base = the block's start − B): the interior
+    average of sample k − half − 1 is (cs[k] − cs[k − w]) / w, and k − w lies in
+    the buffer. The clipped windows of the first and last ``half`` samples use the
+    first and last w + 1 sums, kept aside.
+    """
+    n, w = x.size, 2 * half + 1
+    size = max(_BLOCK, w)
+    out = np.empty(n)
+    buf = np.empty(2 * size + 1)
+    head = tail = buf[:0]
+    for lo in range(0, n, size):
+        hi = min(lo + size, n)
+        base = lo - size  # buf[j] is cs[base + j]
+        cur = buf[size : size + hi - lo + 1]  # cs[lo … hi]
+        if lo == 0:
+            cur[0] = 0.0
+            np.cumsum(x[:hi], out=cur[1:])  # cs[1] is x[0] itself, as in one cumsum
+            head = cur[: w + 1].copy()
+        else:  # the carry cs[lo] (already at cur[0]) added first, then the block in order
+            cur[1:] = x[lo:hi]
+            np.cumsum(cur, out=cur)
+        k0 = max(lo + 1, w)  # the new sums cs[k0 … hi] that close an interior window
+        if k0 <= hi:
+            dst = out[k0 - half - 1 : hi - half]
+            np.subtract(buf[k0 - base : hi - base + 1], buf[k0 - w - base : hi - w - base + 1],
+                        out=dst)  # fmt: skip
+            dst /= w
+        if hi == n:
+            tail = buf[n - w - base : n - base + 1].copy()  # cs[n − w … n]
+        else:
+            buf[: size + 1] = buf[size:]  # this block's sums become the ones before
+    # the ends: the first half windows clipped at 0, the last at n (cs[n] = tail[-1])
+    j = np.arange(half)
+    np.divide(head[j + half + 1] - head[0], (j + half + 1).astype(np.intp), out=out[:half])
+    jj = np.arange(n - half, n)
+    lo_k = jj - half  # cs index of each window's start, in [n − w + 1, n − half)
+    np.divide(tail[-1] - tail[lo_k - (n - w)], (n - lo_k).astype(np.intp), out=out[n - half :])
+    return out
+
+
+def _changes(x: NDArray[np.int8] | NDArray[np.bool_]) -> NDArray[np.intp]:
+    """The samples i ≥ 1 where x[i] ≠ x[i − 1], found block by block (no full-length mask)."""
+    n = x.size
+    found = [np.flatnonzero(x[lo : min(lo + _BLOCK, n)] != x[lo - 1 : min(lo + _BLOCK, n) - 1]) + lo
+             for lo in range(1, n, _BLOCK)]  # fmt: skip
+    return np.concatenate(found) if found else np.zeros(0, dtype=np.intp)
+
+
 def _runs(code: NDArray[np.int8]) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.int8]]:
     """(first sample, last sample, code) of each maximal run of equal non-zero code."""
     n = code.size
     if n == 0:
         e = np.zeros(0, dtype=np.intp)
         return e, e, code[:0]
-    starts = np.flatnonzero(np.concatenate(([True], code[1:] != code[:-1])))
+    starts = np.concatenate(([0], _changes(code)))
     ends = np.concatenate((starts[1:], [n])) - 1
     keep = code[starts] != 0
     return starts[keep], ends[keep], code[starts[keep]]
@@ -172,8 +235,14 @@ def _corners(
 ) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.int8], F64]:
     """:func:`find_corners` of the smoothed a_y ``s``."""
     off = OFF_SHARE * threshold
-    if off > 0 and np.isfinite(s).all():  # the usual case: two comparisons, no temporaries
-        code = (s >= off).view(np.int8) - (s <= -off).view(np.int8)
+    finite = all_finite(s)
+    if off > 0 and finite:  # the usual case: two comparisons, block by block
+
+        def kernel(b: F64) -> NDArray[np.int8]:
+            out: NDArray[np.int8] = (b >= off).view(np.int8) - (b <= -off).view(np.int8)
+            return out
+
+        code: NDArray[np.int8] = blockwise(kernel, s, dtypes=(np.int8,))
     else:
         mag = np.where(np.isfinite(s), np.abs(s), 0.0)
         sign = np.sign(np.where(np.isfinite(s), s, 0.0)).astype(np.int8)
@@ -193,7 +262,7 @@ def _corners(
     # largest (left) or the smallest (right) a_y: no |a_y| array (non-finite counts as 0)
     at = i0 - i0[0]
     tail = s[i0[0] :]
-    if np.isfinite(tail).all():
+    if finite or all_finite(tail):
         peak = np.where(sg > 0, np.maximum.reduceat(tail, at), -np.minimum.reduceat(tail, at))
     else:
         mag = np.where(np.isfinite(tail), np.abs(tail), 0.0)
@@ -321,9 +390,19 @@ def _mark_step(
 
 def _over_runs(state: NDArray[np.int8]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
     """(first sample, first sample after) of each over-steer run."""
-    is_over = (state == OVER).astype(np.int8)
-    edges = np.diff(np.concatenate(([0], is_over, [0])))
-    return np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    n = state.size
+    if n == 0:
+        e = np.zeros(0, dtype=np.intp)
+        return e, e
+    is_over: NDArray[np.bool_] = blockwise(lambda b: b == OVER, state, dtypes=(bool,))
+    at = _changes(is_over)  # where a run starts or ends
+    up = is_over[at]
+    first, after = at[up], at[~up]
+    if is_over[0]:
+        first = np.concatenate(([0], first))
+    if is_over[-1]:
+        after = np.concatenate((after, [n]))
+    return first, after
 
 
 def _longest_over(
