@@ -418,3 +418,25 @@ def verdict_sigma(
         s_f, s_r = math.hypot(sd("fy_fl"), sd("fy_fr")), math.hypot(sd("fy_rl"), sd("fy_rr"))
         s_ed = sigma_eps_d_forces(forces.front, forces.rear, a, b, s_f, s_r)
     return sigma_decision(s_ed, s_en, epsilon)
+
+
+# -- yawq.forces -------------------------------------------------------------------------------
+
+
+def wheel_to_axle(signals: Signals, axle: str) -> F64:
+    from yawq.forces import CORNERS
+
+    total = np.zeros(len(signals))
+    for c in CORNERS[axle]:
+        fy = signals.get(f"fy_{c}")
+        fx = signals.get(f"fx_{c}", 0.0)
+        default = signals.get("steer", 0.0) if axle == "front" else signals.get("steer_rear", 0.0)
+        delta = signals.channels.get(f"steer_{c}", default)
+        total = total + fy * np.cos(delta) + fx * np.sin(delta)
+    return total
+
+
+def accel_to_axle(ay: F64, yaw_acc: F64, vehicle: Vehicle) -> tuple[F64, F64]:
+    m, izz, a, b = vehicle.mass, vehicle.yaw_inertia, vehicle.a, vehicle.b
+    wb = vehicle.wheelbase
+    return (b * m * ay + izz * yaw_acc) / wb, (a * m * ay - izz * yaw_acc) / wb

@@ -170,10 +170,16 @@ def test_quasi_steady_selection_equals_the_former_code(seed: int) -> None:
     assert selected > 1000
 
 
-def test_slip_floor_speed_equals_the_former_code() -> None:
+@pytest.mark.parametrize("block", [1 << 15, 13, 50])
+def test_slip_floor_speed_equals_the_former_code(
+    block: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """The median moving speed behind the noisy slip floor, with and without samples
-    that are stopped, NaN or inf (the fast path takes the whole copy of |u|)."""
+    that are stopped, NaN or inf (counted block by block: small blocks take the
+    bracketing path of yawq.blocks.median on these short logs)."""
     from yawq import thresholds
+
+    monkeypatch.setattr(thresholds, "BLOCK", block)
     from yawq.noise import ChannelNoise, NoiseEstimate
     from yawq.signals import Signals
 
@@ -378,3 +384,26 @@ def test_all_finite_is_isfinite_all() -> None:
     x = np.full(70_000, 1e308)
     x[-1] = np.inf
     assert not blocks.all_finite(x)
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # inf − inf, overflows: as before
+def test_blocked_axle_forces_equal_the_former_code() -> None:
+    from yawq import forces
+    from yawq.signals import Signals
+
+    rng = np.random.default_rng(12)
+    v = table1_vehicle("under")
+    for n in (1, 7, blocks.BLOCK + 3):
+        ay, racc = _hostile(rng, n, 3.0), _hostile(rng, n, 0.5)
+        for x, y in zip(forces.accel_to_axle(ay, racc, v), ref.accel_to_axle(ay, racc, v),
+                        strict=True):  # fmt: skip
+            assert _same(x, y)
+        ch = {f"fy_{c}": _hostile(rng, n, 2000.0) for c in ("fl", "fr", "rl", "rr")}
+        ch["steer"] = _hostile(rng, n, 0.05)
+        variants = [dict(ch), {**ch, "fx_fl": _hostile(rng, n, 500.0), "steer_rl": ch["steer"]},
+                    {k: x for k, x in ch.items() if k != "steer"},
+                    {**ch, "steer_rear": _hostile(rng, n, 0.01), "fx_rr": _hostile(rng, n, 9.0)}]  # fmt: skip
+        for chans in variants:
+            sig = Signals(np.arange(n) * 0.01, chans, "x")
+            for axle in ("front", "rear"):
+                assert _same(forces.wheel_to_axle(sig, axle), ref.wheel_to_axle(sig, axle))

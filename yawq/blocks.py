@@ -28,6 +28,7 @@ def blockwise(
     *args: Any,
     dtypes: tuple[DTypeLike, ...] = (np.float64,),
     block: int = BLOCK,
+    out: tuple[NDArray[Any], ...] | None = None,
 ) -> Any:
     """``fn(*args)`` computed on slices of ``block`` samples.
 
@@ -35,7 +36,8 @@ def blockwise(
     anything else (a float, a 0-d array) is passed to each call as is. ``fn``
     returns one array per entry of ``dtypes`` (a tuple when there are several)
     for the slice it was given; the result is that many arrays of length n, in
-    those dtypes (a single array when ``dtypes`` has one entry).
+    those dtypes (a single array when ``dtypes`` has one entry), or written
+    into ``out`` (arrays of length n, e.g. views into larger ones) and returned.
     """
     arrays = [a for a in args if isinstance(a, np.ndarray) and a.ndim == 1]
     if not arrays:
@@ -44,7 +46,11 @@ def blockwise(
     if any(a.shape[0] != n for a in arrays):
         raise ValueError("blockwise: the 1-D arrays must have one length")
     sliced = [isinstance(a, np.ndarray) and a.ndim == 1 for a in args]
-    outs: list[NDArray[Any]] = [np.empty(n, dtype=dt) for dt in dtypes]
+    if out is not None and any(o.shape != (n,) for o in out):
+        raise ValueError("blockwise: out must be arrays of the inputs' length")
+    outs: list[NDArray[Any]] = (
+        list(out) if out is not None else [np.empty(n, dtype=dt) for dt in dtypes]
+    )
     for lo in range(0, n, block):
         sl = slice(lo, min(lo + block, n))
         res = fn(*(a[sl] if s else a for a, s in zip(args, sliced, strict=True)))
@@ -87,13 +93,12 @@ def median(part: Callable[[int], NDArray[np.float64]], n_blocks: int) -> float:
     sample unlike the rest), x is built and np.median has it.
     """
     if n_blocks <= 2 * SAMPLE_BLOCKS:
-        parts = [part(i) for i in range(n_blocks)]
-        return float(np.median(np.concatenate(parts))) if parts else math.nan
+        return _plain_median(part, n_blocks)
     picks = np.linspace(0, n_blocks - 1, SAMPLE_BLOCKS).round().astype(np.intp)
     sample = np.concatenate([part(int(i)) for i in picks])
     sample = sample[~np.isnan(sample)]
     if sample.size == 0:
-        return float(np.median(np.concatenate([part(i) for i in range(n_blocks)])))
+        return _plain_median(part, n_blocks)
     mid, margin = (sample.size - 1) / 2.0, 4.0 * math.sqrt(sample.size) + 16.0
     ja, jb = max(int(mid - margin), 0), min(int(mid + margin) + 1, sample.size - 1)
     sample.partition([ja, jb])
@@ -118,7 +123,7 @@ def median(part: Callable[[int], NDArray[np.float64]], n_blocks: int) -> float:
     inside = np.concatenate(between) if between else np.zeros(0)
     ranks = [total // 2] if total % 2 else [total // 2 - 1, total // 2]
     if not (lt_a <= ranks[0] and ranks[-1] < le_b):  # the bracket missed: the plain way
-        return float(np.median(np.concatenate([part(i) for i in range(n_blocks)])))
+        return _plain_median(part, n_blocks)
     within = sorted({k - le_a for k in ranks if 0 <= k - le_a < inside.size})
     if within:
         inside.partition(within)
@@ -133,3 +138,9 @@ def median(part: Callable[[int], NDArray[np.float64]], n_blocks: int) -> float:
     if len(ranks) == 1:
         return float(order_stat(ranks[0]))
     return float(np.mean(np.array([order_stat(ranks[0]), order_stat(ranks[1])])))
+
+
+def _plain_median(part: Callable[[int], NDArray[np.float64]], n_blocks: int) -> float:
+    """np.median of all the parts together; NaN, and no warning, when there are none."""
+    x = np.concatenate([part(i) for i in range(n_blocks)]) if n_blocks else np.zeros(0)
+    return float(np.median(x)) if x.size else math.nan

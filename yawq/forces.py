@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from .arrays import F64
+from .blocks import blockwise
 from .errors import InputError
 from .filters import derivative
 from .signals import Signals
@@ -41,22 +42,41 @@ class AxleForces:
 
 
 def wheel_to_axle(signals: Signals, axle: str) -> F64:
-    """Sum of the two wheels' forces of ``axle`` projected on the vehicle y axis."""
-    total = np.zeros(len(signals))
+    """Sum of the two wheels' forces of ``axle`` projected on the vehicle y axis
+    (block by block: no full-length temporary)."""
+    wheels: list[Any] = []
     for c in CORNERS[axle]:
-        fy = signals.get(f"fy_{c}")
-        fx = signals.get(f"fx_{c}", 0.0)
-        default = signals.get("steer", 0.0) if axle == "front" else signals.get("steer_rear", 0.0)
-        delta = signals.channels.get(f"steer_{c}", default)
-        total = total + fy * np.cos(delta) + fx * np.sin(delta)
-    return total
+        # an absent channel is the scalar 0.0, not a full array of it: the same numbers
+        ch = signals.channels
+        default = ch.get("steer", 0.0) if axle == "front" else ch.get("steer_rear", 0.0)
+        wheels += [signals.get(f"fy_{c}"), ch.get(f"fx_{c}", 0.0), ch.get(f"steer_{c}", default)]
+
+    def kernel(*cols: Any) -> F64:
+        total: F64 = np.zeros(np.shape(cols[0]))
+        for i in range(0, len(cols), 3):
+            fy, fx, delta = cols[i : i + 3]
+            total = total + fy * np.cos(delta) + fx * np.sin(delta)
+        return total
+
+    if len(signals) == 0:
+        return kernel(*wheels)
+    out: F64 = blockwise(kernel, *wheels)
+    return out
 
 
 def accel_to_axle(ay: F64, yaw_acc: F64, vehicle: Vehicle) -> tuple[F64, F64]:
-    """F_yf, F_yr [N] from a_y [m/s²] and ṙ [rad/s²] (rigid-body equations)."""
+    """F_yf, F_yr [N] from a_y [m/s²] and ṙ [rad/s²] (rigid-body equations);
+    block by block for arrays (:func:`yawq.blocks.blockwise`), the same numbers."""
     m, izz, a, b = vehicle.mass, vehicle.yaw_inertia, vehicle.a, vehicle.b
     wb = vehicle.wheelbase
-    return (b * m * ay + izz * yaw_acc) / wb, (a * m * ay - izz * yaw_acc) / wb
+
+    def kernel(ay: F64, yaw_acc: F64) -> tuple[F64, F64]:
+        return (b * m * ay + izz * yaw_acc) / wb, (a * m * ay - izz * yaw_acc) / wb
+
+    if np.ndim(ay) == 1 and np.shape(ay) == np.shape(yaw_acc):
+        forces: tuple[F64, F64] = blockwise(kernel, ay, yaw_acc, dtypes=(np.float64, np.float64))
+        return forces
+    return kernel(ay, yaw_acc)
 
 
 def available(signals: Signals) -> list[str]:
@@ -87,7 +107,7 @@ def accelerations(signals: Signals, window_s: float) -> tuple[F64, F64, dict[str
         details["ay"] = "logged"
     else:
         vdot = derivative(signals.time, signals.get("v"), window_s)
-        ay = vdot + signals.get("u") * signals.get("yaw_rate")
+        ay = blockwise(lambda a, u, r: a + u * r, vdot, signals.get("u"), signals.get("yaw_rate"))
         details["ay"] = {"from": "dv/dt + u*yaw_rate", **sg}
     return ay, yaw_acc, details
 

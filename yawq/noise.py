@@ -103,10 +103,11 @@ def channel_noise(x: F64) -> ChannelNoise:
 
 def median_step(time: F64) -> float:
     """The median step between stamps [s] (of a sample of the steps for a long log)."""
-    steps = np.diff(time)
-    if steps.size == 0:
+    m = time.size - 1  # steps
+    if m <= 0:
         return 0.0
-    return float(np.median(steps[:: max(1, steps.size // (SAMPLE_BLOCKS * BLOCK))]))
+    k = max(1, m // (SAMPLE_BLOCKS * BLOCK))  # every k-th step, made alone: no np.diff(time)
+    return float(np.median(time[1::k] - time[:-1:k]))
 
 
 def bandwidth(

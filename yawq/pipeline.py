@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 
 from . import measures, plausibility, thresholds
 from .arrays import F64
+from .blocks import blockwise
 from .derive import CONVENTIONS, condition, derive
 from .errors import InputError, check_keys
 from .events import Events, find_events
@@ -219,11 +220,18 @@ UNDEFINED_REASONS = (*measures.REASONS, "gap", "uncertain")
 
 def reason_bits(reasons: dict[str, NDArray[np.bool_]]) -> NDArray[np.uint8]:
     """The reason masks packed into one byte per sample (bit i: UNDEFINED_REASONS[i])."""
-    n = next(iter(reasons.values())).size
-    bits = np.zeros(n, dtype=np.uint8)
-    for i, name in enumerate(UNDEFINED_REASONS):
-        bits |= reasons[name].astype(np.uint8) << np.uint8(i)
-    return bits
+    masks = [reasons[name] for name in UNDEFINED_REASONS]
+
+    def kernel(*ms: NDArray[np.bool_]) -> NDArray[np.uint8]:
+        bits = np.zeros(ms[0].shape, dtype=np.uint8)
+        for i, m in enumerate(ms):
+            bits |= m.astype(np.uint8) << np.uint8(i)
+        return bits
+
+    if masks[0].size == 0:
+        return kernel(*masks)
+    out: NDArray[np.uint8] = blockwise(kernel, *masks, dtypes=(np.uint8,))
+    return out
 
 
 #: reasons that only say a verdict is within the noise or at a zero crossing of the
@@ -233,11 +241,18 @@ TRANSIENT_BITS = sum(1 << UNDEFINED_REASONS.index(k) for k in ("no_slip", "no_mo
 
 def state_codes(q_s: F64) -> NDArray[np.int8]:
     """Q_s (with NaN for undefined) → state codes."""
-    codes = np.full(q_s.shape, UNDEFINED, dtype=np.int8)
-    codes[q_s == -1] = UNDER
-    codes[q_s == 0] = NEUTRAL
-    codes[q_s == 1] = OVER
-    return codes
+
+    def kernel(q: F64) -> NDArray[np.int8]:
+        codes = np.full(q.shape, UNDEFINED, dtype=np.int8)
+        codes[q == -1] = UNDER
+        codes[q == 0] = NEUTRAL
+        codes[q == 1] = OVER
+        return codes
+
+    if q_s.ndim != 1 or q_s.size == 0:
+        return kernel(q_s)
+    out: NDArray[np.int8] = blockwise(kernel, q_s, dtypes=(np.int8,))
+    return out
 
 
 def time_gaps(time: F64, max_gap_s: float | None) -> tuple[NDArray[np.bool_], float, list[str]]:
@@ -249,21 +264,22 @@ def time_gaps(time: F64, max_gap_s: float | None) -> tuple[NDArray[np.bool_], fl
     would be credited with the whole hole: it is ``undefined`` (reason
     ``gap``) instead, so the hole counts as undefined time.
     """
-    steps = np.diff(time)
     n = time.size
-    if steps.size == 0:
+    if n < 2:
         return np.zeros(n, dtype=bool), math.inf, []
     limit = float(max_gap_s) if max_gap_s is not None else 3.0 * median_step(time)
-    big = steps > limit
-    gap = np.concatenate((big, [False]))
-    if not big.any():
+    gap = np.zeros(n, dtype=bool)  # the last sample is never before a gap
+    # time[i + 1] − time[i] > limit, block by block: no full-length array of steps
+    blockwise(lambda t1, t0: t1 - t0 > limit, time[1:], time[:-1], out=(gap[:-1],))
+    if not gap.any():
         return gap, limit, []
-    where = np.flatnonzero(big)
-    worst = int(where[np.argmax(steps[where])])
+    where = np.flatnonzero(gap)
+    steps = time[where + 1] - time[where]  # the gaps' own steps
+    worst = int(where[np.argmax(steps)])
     how = "--max-gap" if max_gap_s is not None else "3 median steps"
     warning = (
         f"{where.size} gap(s) in the time stamps longer than {limit:.4g} s ({how}), "
-        f"{float(steps[where].sum()):.3f} s in all, the longest {float(steps[worst]):.3f} s "
+        f"{float(steps.sum()):.3f} s in all, the longest {float(time[worst + 1] - time[worst]):.3f} s "
         f"after {float(time[worst]):.3f} s: counted as undefined (reason 'gap')"
     )
     return gap, limit, [warning]
@@ -278,6 +294,12 @@ def _starts_at_step(sig: Signals) -> bool:
     return bool(
         abs(d[0]) > 1e-3 and span <= 0.01 * abs(d[0]) and abs(r[0]) < 0.05 * np.max(np.abs(r))
     )
+
+
+def _qs_bridged(codes: NDArray[np.int8], bits: NDArray[np.uint8]) -> tuple[F64, NDArray[np.bool_]]:
+    """Q_s of the debounced codes, and where a state now covers a sample with a reason."""
+    qs: F64 = np.where(codes == UNDEFINED, np.nan, codes.astype(np.float64))
+    return qs, (codes != UNDEFINED) & (bits != 0)
 
 
 def analyse(signals: Signals, vehicle: Vehicle, options: Options | None = None) -> Result:
@@ -359,8 +381,7 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
     if th.min_segment_s > 0:
         transient = bits & ~np.uint8(TRANSIENT_BITS) == 0  # within noise / a zero crossing
         codes = debounce(signals.time, codes, th.min_segment_s, transient, firm)
-        qs = np.where(codes == UNDEFINED, np.nan, codes.astype(np.float64))
-        bridged = (codes != UNDEFINED) & (bits != 0)
+        qs, bridged = blockwise(_qs_bridged, codes, bits, dtypes=(np.float64, bool))
         if bridged.any():  # a short transient hole taken by the state around it
             bits = np.where(bridged, np.uint8(0), bits)
             reasons = {k: m & ~bridged for k, m in reasons.items()}
@@ -401,7 +422,7 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
     if classic is not None and classic.step is not None:
         step_t = classic.step.info.t0
     with np.errstate(invalid="ignore"):
-        ay = (forces.front + forces.rear) / vehicle.mass
+        ay = blockwise(lambda f, r: (f + r) / vehicle.mass, forces.front, forces.rear)
     evs = find_events(signals.time, ay, codes, q, reliable, opt.event_ay, step_t)
     return Result(
         events=evs,

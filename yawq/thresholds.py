@@ -30,6 +30,8 @@ from typing import Any
 
 import numpy as np
 
+from .arrays import F64
+from .blocks import BLOCK, median
 from .noise import NoiseEstimate
 from .signals import Signals
 from .uncertainty import noise_gain
@@ -121,12 +123,17 @@ def _sigma_slip(
         c = noise.channels.get(name)
         return 0.0 if c is None else c.sigma * gain
 
-    u = np.abs(signals.get("u"))  # a copy: the median may reorder it
-    above = u > 1.0  # NaN is not; inf is, and is left out below
-    moving = u if above.all() and np.isfinite(u).all() else u[np.isfinite(u) & above]
-    if moving.size == 0:
+    u = signals.get("u")
+
+    def moving(i: int) -> F64:  # |u| > 1 m/s and finite (NaN is not > 1; inf is left out)
+        b = np.abs(u[i * BLOCK : (i + 1) * BLOCK])
+        out: F64 = b[np.isfinite(b) & (b > 1.0)]
+        return out
+
+    # the median of the moving samples, counted block by block: no copy of u
+    speed = median(moving, -(-u.size // BLOCK))
+    if math.isnan(speed):  # no moving sample
         return 0.0
-    speed = float(np.median(moving, overwrite_input=True))  # no third copy of u
     lever = abs(vehicle.a - vehicle.b)
     # hypot: no overflow for absurd noise levels (a fuzzed log), inf at worst
     return math.hypot(sd("steer"), 2.0 * sd("v") / speed, lever * sd("yaw_rate") / speed)
