@@ -1,17 +1,19 @@
-"""The faster events and classic metrics (issue 15) give the numbers the code
-before them gave, bit for bit (``tests/speed_reference.py`` is that code), on
-random logs with noise, NaN and inf, jittered time stamps, short logs and
-every branch of the step detection and the quasi-steady selection."""
+"""The faster events, classic metrics and uncertainty (issue 15) give the numbers
+the code before them gave (``tests/speed_reference.py`` is that code), bit for bit
+— the confidence to 1e-13, its erf being numpy's instead of scipy's —, on random
+logs with noise, NaN and inf, jittered time stamps, short logs and every branch of
+the step detection and the quasi-steady selection."""
 
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
 
 from tests import speed_reference as ref
-from yawq import events
+from yawq import blocks, events, uncertainty
 from yawq.metrics import step, understeer
 from yawq.metrics.step import StepOptions
 from yawq.metrics.understeer import GradientOptions
@@ -58,6 +60,11 @@ def test_moving_average_and_events_equal_the_former_code(
         reliable = rng.random(n) < 0.8
         threshold = [1.0, 0.5, 2.0, 0.0][trial % 4]
         step_time = None if trial % 2 else float(t[rng.integers(0, n)])
+        for x, y in zip(events._over_runs(state), ref._over_runs(state), strict=True):
+            assert np.array_equal(x, y)
+        code = np.sign(np.nan_to_num(np.round(ay / 2))).astype(np.int8) if trial % 2 else state
+        for x, y in zip(events._runs(code), ref._runs(code), strict=True):
+            assert np.array_equal(x, y) and x.dtype == y.dtype
         a = events.find_events(t, ay, state, q, reliable, threshold, step_time)
         b = ref.find_events(t, ay, state, q, reliable, threshold, step_time)
         assert np.array_equal(a.sample_event, b.sample_event)
@@ -69,6 +76,18 @@ def test_moving_average_and_events_equal_the_former_code(
         for x, y in corners:
             assert np.array_equal(x, y)
     assert found > 100  # the logs have events to compare
+
+
+def test_long_moving_average_equals_the_former_code() -> None:
+    """Blocks of the default size, windows longer than a block, a last block of one sample."""
+    rng = np.random.default_rng(11)
+    for n, dt, window in ((300_001, 0.001, events.SMOOTH_S), (200_000, 1e-4, 20.0),
+                          (events._BLOCK * 3 + 1, 0.01, 0.2), (70_000, 0.001, 1e3)):  # fmt: skip
+        t = _time(rng, n, dt, False)
+        ay = _lateral(rng, t, 1)
+        got, want = events.moving_average(t, ay, window), ref.moving_average(t, ay, window)
+        assert np.array_equal(got, want, equal_nan=True)
+        assert np.array_equal(np.signbit(got), np.signbit(want))
 
 
 def _steer_logs(rng: np.random.Generator):
@@ -95,6 +114,9 @@ def _steer_logs(rng: np.random.Generator):
 @pytest.mark.parametrize("seed", range(3))
 def test_step_detection_equals_the_former_code(seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(step, "_SCAN", [1 << 16, 1, 61][seed])  # scans in blocks of every size
+    # the medians and the noise σ by counting (yawq.blocks.median), on these short logs too
+    monkeypatch.setattr(step, "_MEDIAN_BLOCK", [1 << 14, 7, 61][seed])
+    monkeypatch.setattr(blocks, "BLOCK", [1 << 15, 5, 64][seed])
     rng = np.random.default_rng(seed)
     detected = 0
     for t, d in _steer_logs(rng):
@@ -148,10 +170,16 @@ def test_quasi_steady_selection_equals_the_former_code(seed: int) -> None:
     assert selected > 1000
 
 
-def test_slip_floor_speed_equals_the_former_code() -> None:
+@pytest.mark.parametrize("block", [1 << 15, 13, 50])
+def test_slip_floor_speed_equals_the_former_code(
+    block: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """The median moving speed behind the noisy slip floor, with and without samples
-    that are stopped, NaN or inf (the fast path takes the whole copy of |u|)."""
+    that are stopped, NaN or inf (counted block by block: small blocks take the
+    bracketing path of yawq.blocks.median on these short logs)."""
     from yawq import thresholds
+
+    monkeypatch.setattr(thresholds, "BLOCK", block)
     from yawq.noise import ChannelNoise, NoiseEstimate
     from yawq.signals import Signals
 
@@ -199,3 +227,183 @@ def test_segment_ids_and_debounce_equal_the_former_code() -> None:
             got = segments.debounce(t, codes, min_s, bridge, firm)
             assert got.dtype == np.int8
             assert np.array_equal(got, ref.debounce(t, codes, min_s, bridge, firm))
+
+
+def _hostile(rng: np.random.Generator, n: int, scale: float) -> np.ndarray:
+    """Normal samples with NaN, ±inf, zeros and huge values sprinkled in."""
+    x = rng.normal(0.0, scale, n)
+    for value, share in ((np.nan, 0.01), (np.inf, 0.003), (-np.inf, 0.003), (0.0, 0.01),
+                         (1e300, 0.002), (-0.0, 0.002)):  # fmt: skip
+        x[rng.random(n) < share] = value
+    return x
+
+
+def _same(x: np.ndarray, y: np.ndarray) -> bool:
+    """Equal to the last bit, NaN where NaN, and the sign of zeros too."""
+    return (
+        x.dtype == y.dtype
+        and np.array_equal(x, y, equal_nan=True)
+        and np.array_equal(np.signbit(x), np.signbit(y))
+    )
+
+
+@pytest.mark.parametrize("n", [1, 5, blocks.BLOCK, 3 * blocks.BLOCK + 17])
+def test_blocked_uncertainty_formulas_equal_the_former_code(n: int) -> None:
+    """Block by block, the σ formulas give the full-length formulas' numbers bit for bit,
+    and the confidence (numpy's erf instead of scipy's) is within 1e-13."""
+    rng = np.random.default_rng(n)
+    v = table1_vehicle("under")
+    d, u, vv, r = (_hostile(rng, n, s) for s in (0.03, 15.0, 0.2, 0.2))
+    ff, fr, ay, racc = (_hostile(rng, n, s) for s in (3000.0, 3000.0, 3.0, 0.5))
+    a, b = v.a, v.b
+    pairs = [
+        (uncertainty.sigma_eps_n(d, u, vv, r, a, b, 2e-4, 4e-3, 1e-3),
+         ref.sigma_eps_n(d, u, vv, r, a, b, 2e-4, 4e-3, 1e-3)),
+        (uncertainty.sigma_eps_d_forces(ff, fr, a, b, 40.0, 30.0),
+         ref.sigma_eps_d_forces(ff, fr, a, b, 40.0, 30.0)),
+        (uncertainty.sigma_eps_d_accel(ay, racc, v, 0.05, 0.02),
+         ref.sigma_eps_d_accel(ay, racc, v, 0.05, 0.02)),
+    ]  # fmt: skip
+    with np.errstate(all="ignore"):
+        pairs += [
+            (uncertainty.decision(d, vv, 0.05), ref.decision(d, vv, 0.05)),
+            (uncertainty.sigma_decision(ff, fr, 0.05), ref.sigma_decision(ff, fr, 0.05)),
+        ]
+    for fast, slow in pairs:
+        assert _same(fast, slow)
+    sigma = np.abs(_hostile(rng, n, 0.1))
+    ed, en, qs = _hostile(rng, n, 1.0), _hostile(rng, n, 1.0), _hostile(rng, n, 1.0)
+    for k in (0.0, 1.0, 2.5):
+        conf, firm, unc = uncertainty.verdict_calls(ed, en, sigma, qs, 0.05, 2.0, k)
+        c0, f0, u0 = ref.verdict_calls(ed, en, sigma, qs, 0.05, 2.0, k)
+        assert np.array_equal(firm, f0) and np.array_equal(unc, u0)
+        assert np.array_equal(np.isnan(conf), np.isnan(c0))
+        assert np.nanmax(np.abs(conf - c0), initial=0.0) <= 1e-13
+    d = _hostile(rng, n, 1.0)
+    c1, c0 = uncertainty.confidence(d, sigma), ref.confidence(d, sigma)
+    assert np.array_equal(np.isnan(c1), np.isnan(c0))
+    assert np.nanmax(np.abs(c1 - c0), initial=0.0) <= 1e-13
+
+
+@pytest.mark.parametrize("forces", ["accel", "logged", "wheels"])
+def test_fused_verdict_sigma_equals_the_former_code(forces: str) -> None:
+    """σ_D in one blocked pass equals σ_εn, σ_εd and σ_D computed one after the other,
+    for every force source (and a_y derived as well as logged)."""
+    from yawq.derive import condition
+    from yawq.forces import axle_forces
+    from yawq.signals import Signals
+
+    rng = np.random.default_rng(3)
+    v = table1_vehicle("under")
+    s = simulate(v, Manoeuvre(speed=15.0, steer="sine", amplitude=0.05, frequency=0.5,
+                              duration=3 * blocks.BLOCK / 1000.0, rate=1000.0))  # fmt: skip
+    n = len(s)
+    ch = {k: x + rng.normal(0, 0.01 * (np.std(x) + 1e-3), n) for k, x in s.channels.items()}
+    for c in ("fl", "fr", "rl", "rr"):
+        ch[f"fy_{c}"] = ch["fy_front" if c[0] == "f" else "fy_rear"] / 2 + rng.normal(0, 20, n)
+    ch["u"][rng.integers(0, n, 30)] = np.nan
+    for logged_ay in (True, False):
+        chans = dict(ch) if logged_ay else {k: x for k, x in ch.items() if k != "ay"}
+        sig, noise = condition(Signals(s.time, chans, "noisy"), None)
+        f = axle_forces(sig, v, forces, 0.05)
+        with np.errstate(all="ignore"):
+            fast = uncertainty.verdict_sigma(sig, f, v, noise, 0.05, 0.05)
+            slow = ref.verdict_sigma(sig, f, v, noise, 0.05, 0.05)
+        assert fast is not None and slow is not None
+        assert _same(fast, slow)
+
+
+def test_blockwise_cuts_any_length_and_passes_scalars() -> None:
+    x = np.arange(10.0)
+    got = blocks.blockwise(lambda a, k, b: a * k + b, x, 3.0, x[::-1].copy(), block=3)
+    assert np.array_equal(got, x * 3.0 + x[::-1])
+    lo, hi = blocks.blockwise(lambda a: (a < 5, a.astype(np.int8)), x, dtypes=(bool, np.int8),
+                              block=4)  # fmt: skip
+    assert lo.dtype == bool and hi.dtype == np.int8 and lo.sum() == 5
+    assert blocks.blockwise(np.sqrt, np.zeros(0)).shape == (0,)
+    with pytest.raises(ValueError):
+        blocks.blockwise(np.add, x, x[:3])
+
+
+def test_blocked_median_equals_numpy() -> None:
+    """yawq.blocks.median (a bracket from a sample, one counting pass) gives np.median's
+    number: noise, ties, a step, a sorted (drifting) series, NaN, ±inf, heavy tails."""
+    rng = np.random.default_rng(5)
+    for trial in range(300):
+        n = int(rng.integers(0, 60_000))
+        kind = trial % 6
+        if kind == 0:
+            x = rng.normal(size=n)
+        elif kind == 1:  # ties
+            x = np.round(rng.normal(size=n) * 3) / 3
+        elif kind == 2:
+            x = (rng.random(n) < 0.3).astype(float)
+        elif kind == 3:  # a drift: the sample blocks are unlike each other
+            x = np.sort(rng.normal(size=n))
+        elif kind == 4:  # a step: the median between two levels
+            x = np.concatenate((np.zeros(n // 2), np.ones(n - n // 2)))
+        else:
+            x = rng.standard_cauchy(n)
+        if trial % 7 == 0 and n:
+            x[rng.integers(0, n, 3)] = np.nan
+        if trial % 11 == 0 and n:
+            x[rng.random(n) < 0.05] = np.inf
+            x[rng.random(n) < 0.05] = -np.inf
+        size = int(rng.integers(1, 700))
+        got = blocks.median(lambda i, x=x, size=size: x[i * size : (i + 1) * size], -(-n // size))
+        with np.errstate(invalid="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            want = float(np.median(x))
+        assert got == want or (math.isnan(got) and math.isnan(want)), (trial, got, want)
+
+
+def test_long_steer_noise_equals_filters_noise_sigma(monkeypatch: pytest.MonkeyPatch) -> None:
+    from yawq.filters import noise_sigma
+
+    monkeypatch.setattr(step, "_MEDIAN_BLOCK", 1 << 10)  # the blocked way from 32 k samples
+    rng = np.random.default_rng(6)
+    for trial in range(24):
+        n = int(rng.integers(40_000, 200_000))
+        t = np.arange(n) * 1e-3
+        x = 0.05 * np.sin(2 * np.pi * 0.2 * t) + rng.normal(0, 1e-3, n)
+        if trial % 3 == 1:  # an encoder's steps: most second differences are 0
+            x = np.round(x / 5e-4) * 5e-4
+        if trial % 3 == 2:
+            x = np.where(t > t[-1] / 2, 0.03, 0.0) + rng.normal(0, 1e-4, n)
+        assert step._noise_sigma(x) == noise_sigma(x)
+
+
+def test_all_finite_is_isfinite_all() -> None:
+    rng = np.random.default_rng(7)
+    for x in (np.zeros(0), rng.normal(size=100_001), np.full(70_000, 1e308)):
+        assert blocks.all_finite(x)
+    for bad in (np.nan, np.inf, -np.inf):
+        x = rng.normal(size=100_001)
+        x[77_777] = bad
+        assert not blocks.all_finite(x)
+    x = np.full(70_000, 1e308)
+    x[-1] = np.inf
+    assert not blocks.all_finite(x)
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # inf − inf, overflows: as before
+def test_blocked_axle_forces_equal_the_former_code() -> None:
+    from yawq import forces
+    from yawq.signals import Signals
+
+    rng = np.random.default_rng(12)
+    v = table1_vehicle("under")
+    for n in (1, 7, blocks.BLOCK + 3):
+        ay, racc = _hostile(rng, n, 3.0), _hostile(rng, n, 0.5)
+        for x, y in zip(forces.accel_to_axle(ay, racc, v), ref.accel_to_axle(ay, racc, v),
+                        strict=True):  # fmt: skip
+            assert _same(x, y)
+        ch = {f"fy_{c}": _hostile(rng, n, 2000.0) for c in ("fl", "fr", "rl", "rr")}
+        ch["steer"] = _hostile(rng, n, 0.05)
+        variants = [dict(ch), {**ch, "fx_fl": _hostile(rng, n, 500.0), "steer_rl": ch["steer"]},
+                    {k: x for k, x in ch.items() if k != "steer"},
+                    {**ch, "steer_rear": _hostile(rng, n, 0.01), "fx_rr": _hostile(rng, n, 9.0)}]  # fmt: skip
+        for chans in variants:
+            sig = Signals(np.arange(n) * 0.01, chans, "x")
+            for axle in ("front", "rear"):
+                assert _same(forces.wheel_to_axle(sig, axle), ref.wheel_to_axle(sig, axle))
