@@ -14,7 +14,6 @@ from typing import Any
 
 import numpy as np
 import pyarrow as pa
-import pyarrow.compute as pc
 import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 
@@ -159,9 +158,13 @@ def column_f64(table: pa.Table, col: str, source: str, what: str) -> np.ndarray:
         raise InputError(
             f"column '{col}' ({what}) holds true/false, not numbers (type {typ})", source
         )
+    if typ == pa.float64():  # no cast: it would import pyarrow.compute (~40 ms)
+        return to_f64(arr)
     if pa.types.is_integer(typ) or pa.types.is_floating(typ) or pa.types.is_null(typ):
         return to_f64(arr.cast(pa.float64()))
     if pa.types.is_string(typ) or pa.types.is_large_string(typ):
+        import pyarrow.compute as pc  # lazy: ~40 ms to import, for text columns only
+
         stripped = pc.utf8_trim_whitespace(arr)
         values = pd_to_numeric(stripped)
         bad = np.isnan(values) & ~null_mask(stripped)

@@ -28,7 +28,6 @@ from typing import Any
 
 import numpy as np
 import pyarrow as pa
-import pyarrow.compute as pc
 from numpy.typing import NDArray
 
 from ..arrowconv import to_int64
@@ -108,6 +107,8 @@ def _int_values(col: pa.ChunkedArray, spec: ChannelSpec, src: str) -> tuple[np.n
     """int64 values (nulls → 0) and the null mask of an integer / timestamp column."""
     typ = col.type
     if pa.types.is_unsigned_integer(typ) and typ.bit_width == 64:
+        import pyarrow.compute as pc  # lazy: ~40 ms to import, for uint64 stamps only
+
         top = pc.max(col).as_py()
         if top is not None and top > np.iinfo(np.int64).max:
             raise _err(spec, f"has a stamp {top} beyond the range of int64", src)
