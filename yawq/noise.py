@@ -43,7 +43,7 @@ MIN_CUTOFF_HZ = 1.0  # Hz, never smooth a handling manoeuvre below this
 SEGMENT_S = 40.0  # s, periodogram segment length (resolution 1/40 Hz)
 MAX_SEGMENTS = 16  # at most this many periodogram segments, evenly spaced
 BLOCK = 4096  # samples per block of a long log's noise estimate
-SAMPLE_BLOCKS = 64  # blocks (262 144 samples) the estimate of a long log uses
+SAMPLE_BLOCKS = 16  # blocks (65 536 samples, σ to ~0.5 %) the estimate of a long log uses
 
 
 @dataclass(frozen=True)
