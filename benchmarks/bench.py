@@ -156,8 +156,8 @@ t = pq.ParquetFile(sys.argv[1], **PARQUET_READ).read()  # as yawq reads
 pq.write_table(t, sys.argv[2], **parquet_options(t))
 """
 YAWQ = """
-from yawq.cli import app
-app(prog_name="yawq")
+from yawq.entry import entry  # the console script's entry point: yawq analyse as users run it
+entry()
 """
 
 
@@ -252,6 +252,8 @@ open(sys.argv[5], "w").write(json.dumps(times))
 LIBRARY = """
 import json, time
 from pathlib import Path
+from yawq.entry import single_threaded_blas
+single_threaded_blas()  # as yawq analyse does, before numpy is imported
 from yawq import analyse, read_log, summarise
 from yawq.batch import tune_allocators, resolve_vehicle, Prepared, RunConfig
 from yawq.criteria import Criteria

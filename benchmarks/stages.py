@@ -96,6 +96,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workdir", default=tempfile.gettempdir())
     args = ap.parse_args(argv)
     sys.path.insert(0, str(Path(__file__).parent))
+    from yawq.entry import single_threaded_blas
+
+    single_threaded_blas()  # as yawq analyse does (numpy is not imported yet)
     from yawq.batch import tune_allocators
 
     tune_allocators()  # as yawq analyse does

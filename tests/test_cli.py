@@ -319,6 +319,20 @@ def test_keep_freed_memory_unless_the_environment_chooses() -> None:
     assert mine.stdout.strip() == "False"
 
 
+def test_one_blas_thread_unless_the_environment_chooses() -> None:
+    """The command sets one BLAS thread before numpy loads; a user's setting stands."""
+    code = (
+        "import os, sys; from yawq.entry import single_threaded_blas; single_threaded_blas(); "
+        "print(os.environ['OPENBLAS_NUM_THREADS'], 'numpy' in sys.modules)"
+    )
+    env = {k: v for k, v in os.environ.items() if not k.endswith("_NUM_THREADS")}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert out.stdout.split() == ["1", "False"]
+    env["OPENBLAS_NUM_THREADS"] = "2"
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert out.stdout.split() == ["2", "False"]
+
+
 def test_choice_enums_are_the_library_choices() -> None:
     """Every fixed choice of the CLI is exactly the library's list, in its order."""
     from yawq import cli

@@ -74,9 +74,27 @@ def clean_up() -> None:
         writers.remove_own_temporaries()
 
 
+#: the BLAS thread count the command sets (unless the environment already does)
+BLAS_THREADS = {"OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
+def single_threaded_blas() -> None:
+    """One BLAS thread, before numpy is imported (it reads the variables then).
+
+    The only large matrix products are the low-pass's blocks (``yawq.filters``):
+    on 2 cores, OpenBLAS's own threads made them 2-3 times slower and their time
+    vary tenfold while anything else ran, and ``--jobs N`` workers each start
+    their own. A value already in the environment stands; the variables are
+    inherited by the workers."""
+    if "numpy" not in sys.modules:
+        for name, value in BLAS_THREADS.items():
+            os.environ.setdefault(name, value)
+
+
 def entry(argv: list[str] | None = None) -> None:
     """Run the ``yawq`` command line; exit codes 0, 1, 2, and 130 / 143 on a signal."""
     install_handlers()
+    single_threaded_blas()
     code: int | str | None = 0
     try:
         try:
