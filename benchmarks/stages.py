@@ -36,7 +36,9 @@ STAGES: list[tuple[str, str, int]] = [
     ("yawq.measures", "evaluate", 1),
     ("yawq.pipeline", "time_gaps", 1),
     ("yawq.pipeline", "verdict_sigma", 1),
+    ("yawq.pipeline", "confidence", 1),  # before issue 15's verdict_calls
     ("yawq.pipeline", "verdict_calls", 1),
+    ("yawq.pipeline", "verdict", 1),  # σ_D and the calls in one pass
     ("yawq.pipeline", "reason_bits", 1),
     ("yawq.pipeline", "debounce", 1),
     ("yawq.pipeline", "find_segments", 1),
@@ -65,10 +67,12 @@ def _wrap(times: dict[str, float], key: str, fn: Callable[..., Any]) -> Callable
 
 
 def install(times: dict[str, float]) -> None:
-    """Wrap every stage of :data:`STAGES` (once) so that it adds its time to ``times``."""
+    """Wrap every stage of :data:`STAGES` (once) so that it adds its time to ``times``;
+    a stage the imported yawq does not have (an older or newer tree) is left out."""
     for mod_name, attr, _ in STAGES:
         mod = importlib.import_module(mod_name)
-        setattr(mod, attr, _wrap(times, f"{mod_name}.{attr}", getattr(mod, attr)))
+        if hasattr(mod, attr):
+            setattr(mod, attr, _wrap(times, f"{mod_name}.{attr}", getattr(mod, attr)))
 
 
 def run_once(log: str, out: Path, vehicle_file: str | None) -> float:

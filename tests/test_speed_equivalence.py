@@ -45,6 +45,7 @@ def test_moving_average_and_events_equal_the_former_code(
     seed: int, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     monkeypatch.setattr(events, "_BLOCK", [1 << 16, 1, 7, 256][seed])  # blocks of every size
+    monkeypatch.setattr(events, "_BLOCKED_FROM", [1 << 21, 0, 0, 0][seed])  # short logs too
     rng = np.random.default_rng(seed)
     found = 0
     for trial in range(60):
@@ -78,8 +79,9 @@ def test_moving_average_and_events_equal_the_former_code(
     assert found > 100  # the logs have events to compare
 
 
-def test_long_moving_average_equals_the_former_code() -> None:
+def test_long_moving_average_equals_the_former_code(monkeypatch: pytest.MonkeyPatch) -> None:
     """Blocks of the default size, windows longer than a block, a last block of one sample."""
+    monkeypatch.setattr(events, "_BLOCKED_FROM", 0)
     rng = np.random.default_rng(11)
     for n, dt, window in ((300_001, 0.001, events.SMOOTH_S), (200_000, 1e-4, 20.0),
                           (events._BLOCK * 3 + 1, 0.01, 0.2), (70_000, 0.001, 1e3)):  # fmt: skip
@@ -311,6 +313,27 @@ def test_fused_verdict_sigma_equals_the_former_code(forces: str) -> None:
             slow = ref.verdict_sigma(sig, f, v, noise, 0.05, 0.05)
         assert fast is not None and slow is not None
         assert _same(fast, slow)
+        ed, en, qs = (_hostile(rng, n, 1.0) for _ in range(3))
+        calls = uncertainty.verdict(sig, f, v, noise, 0.05, ed, en, qs, 0.05, 2.0, 1.0)
+        assert calls is not None
+        c0, f0, u0 = ref.verdict_calls(ed, en, slow, qs, 0.05, 2.0, 1.0)
+        assert np.array_equal(calls[1], f0) and np.array_equal(calls[2], u0)
+        assert np.array_equal(np.isnan(calls[0]), np.isnan(c0))
+        assert np.nanmax(np.abs(calls[0] - c0)) <= 1e-13
+
+
+@pytest.mark.parametrize("block", [1 << 15, 3, 40])
+def test_median_speed_equals_nanmedian(block: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(uncertainty, "BLOCK", block)
+    rng = np.random.default_rng(13)
+    for n in (1, 2, 500, 5_000, 20_001):
+        u = _hostile(rng, n, 10.0) + 3.0
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            want = float(np.nanmedian(np.abs(u)))
+        got = uncertainty._median_speed(u)
+        assert got == want or (math.isnan(got) and math.isnan(want))
+    assert math.isnan(uncertainty._median_speed(np.full(9000, np.nan)))
 
 
 def test_blockwise_cuts_any_length_and_passes_scalars() -> None:

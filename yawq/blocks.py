@@ -72,8 +72,12 @@ def all_finite(x: NDArray[np.float64]) -> bool:
 
 
 def median_of(x: NDArray[np.float64]) -> float:
-    """``float(np.median(x))`` of a 1-D array, without its copy (:func:`median`)."""
-    return median(lambda i: x[i * BLOCK : (i + 1) * BLOCK], -(-x.size // BLOCK))
+    """``float(np.median(x))`` of a 1-D array, without its copy (:func:`median`) when it
+    is long (up to :data:`SAMPLE_BLOCKS` · 2 blocks a copy is cheaper)."""
+    n_blocks = -(-x.size // BLOCK)
+    if n_blocks <= 2 * SAMPLE_BLOCKS:
+        return float(np.median(x)) if x.size else math.nan
+    return median(lambda i: x[i * BLOCK : (i + 1) * BLOCK], n_blocks)
 
 
 #: :func:`median` brackets the median between these many blocks' sample ranks ± margin
@@ -143,4 +147,4 @@ def median(part: Callable[[int], NDArray[np.float64]], n_blocks: int) -> float:
 def _plain_median(part: Callable[[int], NDArray[np.float64]], n_blocks: int) -> float:
     """np.median of all the parts together; NaN, and no warning, when there are none."""
     x = np.concatenate([part(i) for i in range(n_blocks)]) if n_blocks else np.zeros(0)
-    return float(np.median(x)) if x.size else math.nan
+    return float(np.median(x, overwrite_input=True)) if x.size else math.nan  # x is ours

@@ -103,10 +103,10 @@ def moving_average(time: F64, x: F64, window_s: float) -> F64:
 
     Sample i averages the finite samples ``i − h … i + h`` (clipped to the log),
     h = round(window_s / median step / 2). The window sums are differences of
-    one cumulative sum: on a finite log it is made block by block, each block
-    beside the one before it (the window reaches back one block at most), so no
-    full-length sum exists; with non-finite samples a whole one is kept, with
-    the counts of finite samples beside it.
+    one cumulative sum: on a long finite log (:data:`_BLOCKED_FROM` samples) it is
+    made block by block, each block beside the one before it (the window reaches
+    back one block at most), so no full-length sum exists; otherwise a whole one
+    is kept, with the counts of finite samples beside it where some are not.
     """
     n = x.size
     if n < 3 or window_s <= 0:
@@ -115,7 +115,7 @@ def moving_average(time: F64, x: F64, window_s: float) -> F64:
     half = round(window_s / dt / 2) if dt > 0 else 0
     if half < 1:
         return x.copy()
-    if n > 2 * half and all_finite(x):
+    if n >= _BLOCKED_FROM and n > 2 * half and all_finite(x):
         return _blocked_average(x, half)
     out = np.empty(n)
     ok = np.isfinite(x)
@@ -322,8 +322,11 @@ def find_events(
     return Events(events, sample_event)
 
 
-#: samples per block of :func:`_state_time_at`
+#: samples per block of :func:`_state_time_at`, the moving average and the scans
 _BLOCK = 1 << 16
+#: from this length on the moving average sums block by block: its full-length sum
+#: (16 MB and more) would cost more in fresh pages than the blocks in copies
+_BLOCKED_FROM = 1 << 21
 
 
 def _state_time_at(time: F64, state: NDArray[np.int8], at: NDArray[np.intp]) -> dict[str, F64]:

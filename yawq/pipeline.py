@@ -26,7 +26,7 @@ from .noise import median_step
 from .segments import Segment, debounce, find_segments, segment_ids, totals
 from .signals import Signals
 from .thresholds import Thresholds
-from .uncertainty import verdict_calls, verdict_sigma
+from .uncertainty import verdict
 from .vehicle import Vehicle
 
 if TYPE_CHECKING:
@@ -363,15 +363,15 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
     reasons["gap"] = gap
     if opt.hysteresis > 0:
         qs = measures.q_s_hysteresis(ed, en, opt.epsilon, opt.hysteresis, opt.compare_floor)
-    sigma = verdict_sigma(signals, forces, vehicle, noise, opt.derivative_window_s, opt.epsilon)
+    # σ_D of the noise and what it does to the calls, in one pass (uncertainty.verdict)
+    calls = verdict(signals, forces, vehicle, noise, opt.derivative_window_s, ed, en, qs,
+                    opt.epsilon, thresholds.FIRM_K, opt.uncertain_k)  # fmt: skip
     uncertain = np.zeros(len(signals), dtype=bool)
     firm = None  # where a call stands beyond the noise, however short its run
-    if sigma is None:  # no noisy channel: every verdict stands
+    if calls is None:  # no noisy channel: every verdict stands
         conf = np.where(np.isnan(ed), np.nan, 1.0)  # ε_d, ε_n are NaN where undefined
     else:
-        conf, firm, uncertain = verdict_calls(
-            ed, en, sigma, qs, opt.epsilon, thresholds.FIRM_K, opt.uncertain_k
-        )
+        conf, firm, uncertain = calls
         if opt.uncertain_k > 0:
             np.copyto(qs, np.nan, where=uncertain)  # qs and reliable are this run's own
             reliable &= ~uncertain
@@ -381,7 +381,8 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
     if th.min_segment_s > 0:
         transient = bits & ~np.uint8(TRANSIENT_BITS) == 0  # within noise / a zero crossing
         codes = debounce(signals.time, codes, th.min_segment_s, transient, firm)
-        qs, bridged = blockwise(_qs_bridged, codes, bits, dtypes=(np.float64, bool))
+        bridged = np.empty(codes.size, dtype=bool)  # qs is rewritten in place: it is ours
+        blockwise(_qs_bridged, codes, bits, out=(qs, bridged))
         if bridged.any():  # a short transient hole taken by the state around it
             bits = np.where(bridged, np.uint8(0), bits)
             reasons = {k: m & ~bridged for k, m in reasons.items()}

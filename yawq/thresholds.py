@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from .arrays import F64
-from .blocks import BLOCK, median
+from .blocks import BLOCK, SAMPLE_BLOCKS, median
 from .noise import NoiseEstimate
 from .signals import Signals
 from .uncertainty import noise_gain
@@ -124,14 +124,21 @@ def _sigma_slip(
         return 0.0 if c is None else c.sigma * gain
 
     u = signals.get("u")
+    size = 2 * BLOCK  # blocks for the median of a long log (over 2·16 of them, 2 M samples)
+    if u.size <= 2 * SAMPLE_BLOCKS * size:  # a short one: one copy of |u| is cheaper
+        au = np.abs(u)
+        above = au > 1.0  # NaN is not; inf is, and is left out below
+        fast = au if above.all() and np.isfinite(au).all() else au[np.isfinite(au) & above]
+        speed = float(np.median(fast, overwrite_input=True)) if fast.size else math.nan
+    else:
 
-    def moving(i: int) -> F64:  # |u| > 1 m/s and finite (NaN is not > 1; inf is left out)
-        b = np.abs(u[i * BLOCK : (i + 1) * BLOCK])
-        out: F64 = b[np.isfinite(b) & (b > 1.0)]
-        return out
+        def moving(i: int) -> F64:  # |u| > 1 m/s and finite (NaN is not > 1; inf left out)
+            b = np.abs(u[i * size : (i + 1) * size])
+            out: F64 = b[np.isfinite(b) & (b > 1.0)]
+            return out
 
-    # the median of the moving samples, counted block by block: no copy of u
-    speed = median(moving, -(-u.size // BLOCK))
+        # the median of the moving samples, counted block by block: no copy of u
+        speed = median(moving, -(-u.size // size))
     if math.isnan(speed):  # no moving sample
         return 0.0
     lever = abs(vehicle.a - vehicle.b)

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .arrays import F64, Mask
-from .blocks import blockwise
+from .blocks import BLOCK, SAMPLE_BLOCKS, blockwise, median
 from .filters import sg_coeffs
 from .forces import AxleForces
 from .noise import NoiseEstimate
@@ -210,6 +210,25 @@ def confidence(d: F64, sigma: F64) -> F64:
     return out
 
 
+def _calls_kernel(
+    epsilon: float, firm_k: float, uncertain_k: float
+) -> Callable[[F64, F64, F64, F64], tuple[F64, Mask, Mask]]:
+    """The per-block function of :func:`verdict_calls`: (ε_d, ε_n, σ_D, Q_s) → the calls."""
+
+    def kernel(ed: F64, en: F64, sg: F64, qs: F64) -> tuple[F64, Mask, Mask]:
+        d = _decision(ed, en, epsilon)
+        conf = _confidence(d, sg)
+        ad = np.abs(d)
+        firm = ad >= firm_k * sg
+        if uncertain_k > 0:
+            uncertain = ~np.isnan(qs) & ~(ad >= uncertain_k * sg)
+        else:
+            uncertain = np.zeros(ed.shape, dtype=bool)
+        return conf, firm, uncertain
+
+    return kernel
+
+
 def verdict_calls(
     eps_d: F64,
     eps_n: F64,
@@ -226,21 +245,43 @@ def verdict_calls(
     - ``uncertain``: a call (Q_s not NaN) with |D| < ``uncertain_k``·σ_D (or σ_D
       NaN), none when ``uncertain_k`` is 0.
     """
-
-    def kernel(ed: F64, en: F64, sg: F64, qs: F64) -> tuple[F64, Mask, Mask]:
-        d = _decision(ed, en, epsilon)
-        conf = _confidence(d, sg)
-        ad = np.abs(d)
-        firm = ad >= firm_k * sg
-        if uncertain_k > 0:
-            uncertain = ~np.isnan(qs) & ~(ad >= uncertain_k * sg)
-        else:
-            uncertain = np.zeros(ed.shape, dtype=bool)
-        return conf, firm, uncertain
-
+    kernel = _calls_kernel(epsilon, firm_k, uncertain_k)
     with np.errstate(all="ignore"):
         out: tuple[F64, Mask, Mask] = blockwise(
             kernel, eps_d, eps_n, sigma, q_s, dtypes=(np.float64, bool, bool)
+        )
+    return out
+
+
+def verdict(
+    signals: Signals,
+    forces: AxleForces,
+    vehicle: Vehicle,
+    noise: NoiseEstimate,
+    derivative_window_s: float,
+    eps_d: F64,
+    eps_n: F64,
+    q_s: F64,
+    epsilon: float,
+    firm_k: float,
+    uncertain_k: float,
+) -> tuple[F64, Mask, Mask] | None:
+    """:func:`verdict_calls` of :func:`verdict_sigma` in one pass, σ_D never full
+    length either: the confidence, ``firm`` and ``uncertain`` per sample, or None
+    on a clean log (as :func:`verdict_sigma`)."""
+    found = _sigma_kernel(signals, forces, vehicle, noise, derivative_window_s, epsilon)
+    if found is None:
+        return None
+    sigma_kernel, inputs = found
+    calls = _calls_kernel(epsilon, firm_k, uncertain_k)
+    m = len(inputs)
+
+    def kernel(*cols: F64) -> tuple[F64, Mask, Mask]:
+        return calls(cols[m], cols[m + 1], sigma_kernel(*cols[:m]), cols[m + 2])
+
+    with np.errstate(all="ignore"):
+        out: tuple[F64, Mask, Mask] = blockwise(
+            kernel, *inputs, eps_d, eps_n, q_s, dtypes=(np.float64, bool, bool)
         )
     return out
 
@@ -256,6 +297,26 @@ def verdict_sigma(
     """σ_D per sample, or None when no input channel is noisy (a clean log:
     every verdict stands). ``signals`` are the conditioned inputs (their
     ``provenance.derive.lowpass`` says which low-pass they went through)."""
+    found = _sigma_kernel(signals, forces, vehicle, noise, derivative_window_s, epsilon)
+    if found is None:
+        return None
+    kernel, inputs = found
+    # one pass: σ_εn, σ_εd and σ_D of a block at a time, no full-length temporary
+    with np.errstate(all="ignore"):
+        out: F64 = blockwise(kernel, *inputs)
+    return out
+
+
+def _sigma_kernel(
+    signals: Signals,
+    forces: AxleForces,
+    vehicle: Vehicle,
+    noise: NoiseEstimate,
+    derivative_window_s: float,
+    epsilon: float,
+) -> tuple[Callable[..., F64], list[F64]] | None:
+    """The per-block function of :func:`verdict_sigma` and the arrays it takes
+    (None: a clean log)."""
     if not noise.noisy or noise.rate_hz <= 0:
         return None
     lp = (signals.provenance.get("derive") or {}).get("lowpass") or {}
@@ -276,7 +337,7 @@ def verdict_sigma(
         if logged.get("ay") == "logged":
             s_ay = sd("ay")
         else:  # a_y = dV/dt + U·r
-            s_ay = math.hypot(sd("v", True), float(np.nanmedian(np.abs(u))) * sd("yaw_rate"))
+            s_ay = math.hypot(sd("v", True), _median_speed(u) * sd("yaw_rate"))
         ed_inputs = forces.accelerations
         consts = _accel_constants(vehicle)
 
@@ -297,7 +358,21 @@ def verdict_sigma(
         s_en = _sigma_eps_n(steer, u, v, r, a, b, *s_n)
         return _sigma_decision(ed_kernel(x1, x2), s_en, epsilon)
 
-    # one pass: σ_εn, σ_εd and σ_D of a block at a time, no full-length temporary
-    with np.errstate(all="ignore"):
-        out: F64 = blockwise(kernel, signals.get("steer"), u, signals.get("v"), r, *ed_inputs)
-    return out
+    return kernel, [signals.get("steer"), u, signals.get("v"), r, *ed_inputs]
+
+
+def _median_speed(u: F64) -> float:
+    """``float(np.nanmedian(np.abs(u)))``; on a long log counted block by block
+    (:func:`yawq.blocks.median`), without the copy of |u|. NaN if u is all NaN."""
+    size = 2 * BLOCK
+    if u.size <= 2 * SAMPLE_BLOCKS * size:
+        au = np.abs(u)
+        au = au[~np.isnan(au)]
+        return float(np.median(au, overwrite_input=True)) if au.size else math.nan
+
+    def part(i: int) -> F64:
+        b = np.abs(u[i * size : (i + 1) * size])
+        out: F64 = b[~np.isnan(b)]
+        return out
+
+    return median(part, -(-u.size // size))

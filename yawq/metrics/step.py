@@ -363,8 +363,9 @@ def _detected_step(t: F64, d: F64, opts: StepOptions, n_end: int) -> StepInfo | 
     return _checked_step(t, d, (lo, hi), (ia, ib), tol, opts)
 
 
-#: samples per block of the second differences of :func:`_noise_sigma`
-_MEDIAN_BLOCK = 1 << 14
+#: samples per block of the second differences of :func:`_noise_sigma` (from 2·16 blocks
+#: on, 2 M samples: below, the full-length arrays are cheaper than the counting passes)
+_MEDIAN_BLOCK = 1 << 16
 
 
 def _noise_sigma(d: F64) -> float:
