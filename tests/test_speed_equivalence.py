@@ -55,6 +55,9 @@ def test_moving_average_and_events_equal_the_former_code(
         for window in (events.SMOOTH_S, 0.0, 1.0, 1e4):
             fast, slow = events.moving_average(t, ay, window), ref.moving_average(t, ay, window)
             assert np.array_equal(fast, slow, equal_nan=True)
+            mine = ay.copy()
+            over = events.moving_average(t, mine, window, overwrite_input=True)
+            assert np.array_equal(over, slow, equal_nan=True)
         state = np.repeat(rng.integers(0, 4, n // 7 + 1).astype(np.int8), 7)[:n]
         q = rng.normal(1, 1, n)
         q[rng.random(n) < 0.1] = np.nan
@@ -67,6 +70,9 @@ def test_moving_average_and_events_equal_the_former_code(
         for x, y in zip(events._runs(code), ref._runs(code), strict=True):
             assert np.array_equal(x, y) and x.dtype == y.dtype
         a = events.find_events(t, ay, state, q, reliable, threshold, step_time)
+        again = events.find_events(t, ay.copy(), state, q, reliable, threshold, step_time,
+                                   overwrite_ay=True)  # fmt: skip
+        assert repr(again) == repr(a)
         b = ref.find_events(t, ay, state, q, reliable, threshold, step_time)
         assert np.array_equal(a.sample_event, b.sample_event)
         assert repr(a.events) == repr(b.events)  # repr: every float to the last bit
@@ -90,6 +96,8 @@ def test_long_moving_average_equals_the_former_code(monkeypatch: pytest.MonkeyPa
         got, want = events.moving_average(t, ay, window), ref.moving_average(t, ay, window)
         assert np.array_equal(got, want, equal_nan=True)
         assert np.array_equal(np.signbit(got), np.signbit(want))
+        over = events.moving_average(t, ay.copy(), window, overwrite_input=True)
+        assert _same(over, want)
 
 
 def _steer_logs(rng: np.random.Generator):

@@ -98,7 +98,7 @@ class Events:
     sample_event: NDArray[np.int32]  # event index per sample, −1 outside
 
 
-def moving_average(time: F64, x: F64, window_s: float) -> F64:
+def moving_average(time: F64, x: F64, window_s: float, *, overwrite_input: bool = False) -> F64:
     """Centred moving average over ``window_s`` (NaN counts as absent), via cumulative sums.
 
     Sample i averages the finite samples ``i − h … i + h`` (clipped to the log),
@@ -107,6 +107,8 @@ def moving_average(time: F64, x: F64, window_s: float) -> F64:
     made block by block, each block beside the one before it (the window reaches
     back one block at most), so no full-length sum exists; otherwise a whole one
     is kept, with the counts of finite samples beside it where some are not.
+    ``overwrite_input``: the averages may be written over ``x`` (each sample is
+    read into the sums before its average is written).
     """
     n = x.size
     if n < 3 or window_s <= 0:
@@ -116,8 +118,8 @@ def moving_average(time: F64, x: F64, window_s: float) -> F64:
     if half < 1:
         return x.copy()
     if n >= _BLOCKED_FROM and n > 2 * half and all_finite(x):
-        return _blocked_average(x, half)
-    out = np.empty(n)
+        return _blocked_average(x, half, x if overwrite_input else np.empty(n))
+    out = x if overwrite_input else np.empty(n)
     ok = np.isfinite(x)
     finite = bool(ok.all())
     if not finite:  # out holds the finite values, 0 elsewhere, until it holds the averages
@@ -158,7 +160,7 @@ def _median_step(time: F64) -> float:
                   -(-m // _BLOCK))  # fmt: skip
 
 
-def _blocked_average(x: F64, half: int) -> F64:
+def _blocked_average(x: F64, half: int, out: F64) -> F64:
     """:func:`moving_average` of a finite ``x`` longer than the window ``w = 2·half + 1``.
 
     cs[k] = x[0] + … + x[k−1], summed in sample order as one np.cumsum does, is made
@@ -166,11 +168,11 @@ def _blocked_average(x: F64, half: int) -> F64:
     ``buf`` holding cs[base … base + 2B] (base = the block's start − B): the interior
     average of sample k − half − 1 is (cs[k] − cs[k − w]) / w, and k − w lies in
     the buffer. The clipped windows of the first and last ``half`` samples use the
-    first and last w + 1 sums, kept aside.
+    first and last w + 1 sums, kept aside. ``out`` may be ``x``: a block's averages
+    go to samples before its end, whose values are in the sums already.
     """
     n, w = x.size, 2 * half + 1
     size = max(_BLOCK, w)
-    out = np.empty(n)
     buf = np.empty(2 * size + 1)
     head = tail = buf[:0]
     for lo in range(0, n, size):
@@ -283,16 +285,19 @@ def find_events(
     q_reliable: NDArray[np.bool_],
     threshold: float,
     step_time: float | None = None,
+    *,
+    overwrite_ay: bool = False,
 ) -> Events:
     """The events of one analysed log (see the module docstring).
 
     The cost beyond the smoothing and thresholding of a_y is proportional to
     what is found: the per-state times come from cumulative sums over each
     state's own samples, taken only at the events' ends, and the |Q − 1| peak
-    from each event's own samples.
+    from each event's own samples. ``overwrite_ay``: the smoothed a_y may be
+    written over ``ay`` (the pipeline's own array: no second one).
     """
     n = time.size
-    smooth = moving_average(time, ay, SMOOTH_S)
+    smooth = moving_average(time, ay, SMOOTH_S, overwrite_input=overwrite_ay)
     i0, i1, sg, peak = _corners(time, smooth, threshold)
     # a corner entered straight from one of the other sign is (the second half of) a reversal
     gap = time[i0[1:]] - time[i1[:-1]]

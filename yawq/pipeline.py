@@ -424,7 +424,8 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
         step_t = classic.step.info.t0
     with np.errstate(invalid="ignore"):
         ay = blockwise(lambda f, r: (f + r) / vehicle.mass, forces.front, forces.rear)
-    evs = find_events(signals.time, ay, codes, q, reliable, opt.event_ay, step_t)
+    evs = find_events(signals.time, ay, codes, q, reliable, opt.event_ay, step_t,
+                      overwrite_ay=True)  # fmt: skip
     return Result(
         events=evs,
         classic=classic,
