@@ -31,19 +31,41 @@ def write_json(data: bytes, path: Path) -> None:
     path.write_bytes(data)
 
 
+#: top-level lists written one element per line (their elements by the C encoder)
+LINE_LISTS = ("segments", "events")
+
+
+def _marker(key: str) -> str:
+    """A placeholder value no summary holds, replaced by the list's text afterwards."""
+    return f"\x00yawq-{key}\x00"
+
+
+def _item_json(obj: Any) -> str:
+    """One list element as compact JSON, NaN and ±inf as null; by the C encoder,
+    with the slow NaN → null pass only for the rare element that needs it."""
+    text = json.dumps(obj, ensure_ascii=False)
+    if "NaN" in text or "Infinity" in text:
+        text = json.dumps(_nan_to_none(obj), ensure_ascii=False, allow_nan=False)
+    return text
+
+
+def _split(obj: dict[str, Any]) -> tuple[dict[str, Any], dict[str, list[Any]]]:
+    """``obj`` with its :data:`LINE_LISTS` replaced by markers, and those lists."""
+    lists = {k: obj[k] for k in LINE_LISTS if isinstance(obj.get(k), list)}
+    return {**obj, **{k: _marker(k) for k in lists}}, lists
+
+
 def summary_json_text(obj: dict[str, Any]) -> str:
-    """Indented JSON with one segment per line: readable, and fast for logs with
-    many segments (the C encoder does each line; pretty-printing all of them
-    through Python's encoder costs seconds)."""
-    segments = obj.get("segments")
-    if not isinstance(segments, list) or not segments:
-        return json.dumps(_nan_to_none(obj), indent=2, ensure_ascii=False) + "\n"
-    head = json.dumps(_nan_to_none({**obj, "segments": []}), indent=2, ensure_ascii=False)
-    body = ",\n".join(
-        "    " + json.dumps(seg, ensure_ascii=False, allow_nan=False) for seg in segments
-    )
-    marker = '"segments": []'
-    return head.replace(marker, '"segments": [\n' + body + "\n  ]", 1) + "\n"
+    """Indented JSON with one segment and one event per line: readable, and fast
+    for logs with many of them (the C encoder does each line; pretty-printing
+    thousands through Python's encoder costs seconds)."""
+    head, lists = _split(obj)
+    text = json.dumps(_nan_to_none(head), indent=2, ensure_ascii=False)
+    for key, items in lists.items():
+        body = ",\n".join("    " + _item_json(item) for item in items)
+        value = "[\n" + body + "\n  ]" if items else "[]"
+        text = text.replace(json.dumps(_marker(key)), value, 1)
+    return text + "\n"
 
 
 def _nan_to_none(obj: Any) -> Any:
@@ -57,13 +79,13 @@ def _nan_to_none(obj: Any) -> Any:
 
 
 def json_text(obj: dict[str, Any]) -> str:
-    """Compact one-line JSON of a summary (NaN as null; segments are always finite)."""
-    segments = obj.get("segments")
-    if isinstance(segments, list):
-        text = json.dumps(_nan_to_none({**obj, "segments": None}), ensure_ascii=False)
-        seg = json.dumps(segments, ensure_ascii=False, allow_nan=False)
-        return text.replace('"segments": null', '"segments": ' + seg, 1)
-    return json.dumps(_nan_to_none(obj), ensure_ascii=False)
+    """Compact one-line JSON of a summary (NaN as null)."""
+    head, lists = _split(obj)
+    text = json.dumps(_nan_to_none(head), ensure_ascii=False)
+    for key, items in lists.items():
+        value = "[" + ", ".join(_item_json(item) for item in items) + "]"
+        text = text.replace(json.dumps(_marker(key)), value, 1)
+    return text
 
 
 def write_results(
