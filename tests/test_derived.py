@@ -297,11 +297,11 @@ BUTTER_CASES = [(1.46, 1000.0), (0.1, 1000.0), (10.0, 100.0), (45.0, 100.0), (3.
 
 
 @pytest.mark.parametrize(("cutoff", "rate"), BUTTER_CASES)
-@pytest.mark.parametrize("n", [10, 11, 63, 64, 65, 1000, 12_345, 200_000])
+@pytest.mark.parametrize("n", [10, 11, 31, 32, 33, 65, 1000, 12_345, 200_000])
 def test_numpy_butterworth_equals_scipy_sosfiltfilt(cutoff: float, rate: float, n: int) -> None:
     """filtfilt2 (numpy, block-parallel) is scipy's butter(2) + sosfiltfilt: the
     same coefficients, and the same output to rounding for every length (whole
-    64-sample blocks and a tail, shorter than one block, just above the 9-sample
+    32-sample blocks and a tail, shorter than one block, just above the 9-sample
     padding), on a random walk with white noise and an offset."""
     from scipy.signal import butter, sosfiltfilt
 

@@ -51,6 +51,7 @@ from numpy.polynomial import Polynomial
 from numpy.typing import NDArray
 
 from .arrays import F64
+from .blocks import all_finite
 from .errors import InputError
 
 FFT_MIN_TAPS = 151  # from this window on, FFT convolution beats numpy's direct one
@@ -281,8 +282,8 @@ def lowpass(
     ``dt`` as for :func:`derivative` (the uniform step if the caller has it,
     ``False`` if the time base is not uniform, None: found here).
     """
-    bad = ~np.isfinite(x)
-    if bad.all():
+    bad = None if all_finite(x) else ~np.isfinite(x)  # no full-length mask when all are
+    if bad is not None and bad.all():
         return x
 
     def filt(values: F64, dt: float) -> F64:
@@ -295,10 +296,11 @@ def lowpass(
             )
         return filtfilt2(values, Butterworth2(cutoff_hz * dt))
 
-    xf = np.interp(time, time[~bad], x[~bad]) if bad.any() else x
+    xf = x if bad is None else np.interp(time, time[~bad], x[~bad])
     step = uniform_step(time) if dt is None else (dt or None)
     out = _on_uniform_grid(time, xf, filt, step)
-    out[bad] = np.nan
+    if bad is not None:
+        out[bad] = np.nan
     return out
 
 
@@ -307,7 +309,7 @@ def lowpass(
 
 #: samples each end of the odd extension (scipy's default padlen: 3 x 3 taps)
 _EDGE = 9
-_BLOCK = 64  # samples per block of the recursion (one small matrix product each)
+_BLOCK = 32  # samples per block of the recursion (16-32: fastest, 64: 1.6x the time at 10 M)
 _ROWS = 16384  # blocks per product with the states: a bounded temporary (8 MB)
 
 
@@ -396,10 +398,10 @@ def filtfilt2(x: F64, f: Butterworth2) -> F64:
     defaults — so the result has no phase lag and no start-up transient.
 
     Each pass is a linear recursion, computed block-parallel (no loop over
-    samples): in blocks of 64 samples, the response to the block's own samples
-    is one matrix product with the 64 × 64 Toeplitz matrix of the impulse
+    samples): in blocks of 32 samples, the response to the block's own samples
+    is one matrix product with the 32 × 32 Toeplitz matrix of the impulse
     response, and the states at the block starts follow from
-    s_k = A^64·s_(k−1) + (the block's own contribution) by a doubling scan,
+    s_k = A^32·s_(k−1) + (the block's own contribution) by a doubling scan,
     log₂ of the filter's memory in blocks steps. Equal to scipy's sequential
     recursion to rounding (≤ 1e-12 relative at 1.5 Hz on 1 kHz, tested).
     """
