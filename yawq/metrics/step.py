@@ -344,15 +344,18 @@ def _declared_step(t: F64, d: F64, t0: float, initial_steer: float | None, n_end
 
 
 def _detected_step(t: F64, d: F64, opts: StepOptions, n_end: int) -> StepInfo | str:
-    """The step detected in ``d``, or why there is none."""
-    sigma = _noise_sigma(d)
+    """The step detected in ``d``, or why there is none (the steer's noise σ only
+    once there is a change of at least ``min_step`` to hold it against)."""
+    sigma: float | None = None
     lim = t[0] + opts.min_hold_s  # the samples at or before it, in order, block by block
     first = np.concatenate([d[i : i + _SCAN][t[i : i + _SCAN] <= lim]
                             for i in range(0, d.size, _SCAN)])  # fmt: skip
     lo, hi = float(np.median(first)), median_of(d[-n_end:])
     seen: tuple[int, int] | None = None
     for _ in range(2):  # first pass from the robust levels, second from the hold means
-        holds = _holds(d, lo, hi, sigma, opts)
+        if sigma is None and not abs(hi - lo) < opts.min_step:  # else _holds needs no σ
+            sigma = _noise_sigma(d)
+        holds = _holds(d, lo, hi, 0.0 if sigma is None else sigma, opts)
         if isinstance(holds, str):
             return holds
         ia, ib, tol = holds
