@@ -252,10 +252,17 @@ open(sys.argv[5], "w").write(json.dumps(times))
 LIBRARY = """
 import json, time
 from pathlib import Path
-from yawq.entry import single_threaded_blas
-single_threaded_blas()  # as yawq analyse does, before numpy is imported
+try:  # as yawq analyse does, before numpy is imported
+    from yawq.entry import single_threaded_blas
+    single_threaded_blas()
+except ImportError:  # an older checkout (--before) that did not
+    pass
 from yawq import analyse, read_log, summarise
-from yawq.batch import tune_allocators, resolve_vehicle, Prepared, RunConfig
+from yawq.batch import resolve_vehicle, Prepared, RunConfig
+try:
+    from yawq.batch import tune_allocators
+except ImportError:  # an older checkout (--before)
+    from yawq.batch import prefer_jemalloc as tune_allocators
 from yawq.criteria import Criteria
 from yawq.outputs.files import write_results
 tune_allocators()  # as yawq analyse does

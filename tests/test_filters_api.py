@@ -102,3 +102,28 @@ def test_noise_sigma_of_white_noise() -> None:
     y = np.linspace(0.0, 1.0, 20_000) + rng.normal(0.0, 0.01, 20_000)
     assert filters.noise_sigma(y) == pytest.approx(0.01, rel=0.05)
     assert filters.noise_sigma(y[:2]) == 0.0
+
+
+def test_uniform_step_equals_its_definition_on_long_logs() -> None:
+    """uniform_step (block by block) is the median step if every step is within rtol
+    of it, else None, exactly as on the full array of steps: uniform, offset and
+    jittered stamps, jitter beyond rtol, a NaN stamp, a gap, reversed and constant
+    time, short logs."""
+
+    def plain(t: np.ndarray, rtol: float = filters.UNIFORM_RTOL) -> float | None:
+        if t.size < 3:
+            return None
+        dt = np.diff(t)
+        med = float(np.median(dt))
+        return med if med > 0 and np.max(np.abs(dt - med)) <= rtol * med else None
+
+    rng = np.random.default_rng(3)
+    base = np.arange(2_000_001) * 1e-3
+    cases = [
+        base, base + 1e5, np.cumsum(rng.uniform(0.999e-3, 1.001e-3, 1_500_000)),
+        np.cumsum(rng.uniform(0.9e-3, 1.1e-3, 1_500_000)), np.r_[base, np.nan],
+        np.r_[base, 3e3 + base[:10]], base[::-1].copy(), np.zeros(100_000),
+        np.arange(5) * 0.1, np.arange(2) * 0.1,
+    ]  # fmt: skip
+    for t in cases:
+        assert filters.uniform_step(t) == plain(t)

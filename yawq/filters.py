@@ -51,7 +51,7 @@ from numpy.polynomial import Polynomial
 from numpy.typing import NDArray
 
 from .arrays import F64
-from .blocks import all_finite
+from .blocks import BLOCK, all_finite, median
 from .errors import InputError
 
 FFT_MIN_TAPS = 151  # from this window on, FFT convolution beats numpy's direct one
@@ -149,13 +149,25 @@ def sg_filter(x: F64, window: int, order: int, *, deriv: int = 0, delta: float =
 
 
 def uniform_step(time: F64, rtol: float = UNIFORM_RTOL) -> float | None:
-    """The sample period (median step) if every step is within ``rtol`` of it, else None."""
+    """The sample period (median step) if every step is within ``rtol`` of it, else None.
+
+    The steps are taken block by block (:func:`yawq.blocks.median`, exact), not as a
+    full-length array: at 10 M samples that array and its copies cost 0.2 s a call."""
     if time.size < 3:
         return None
-    dt = np.diff(time)
-    med = float(np.median(dt))
-    if not (med > 0 and np.max(np.abs(dt - med)) <= rtol * med):  # also None for NaN steps
+    n_blocks = -(-(time.size - 1) // BLOCK)
+
+    def steps(i: int) -> F64:
+        out: F64 = np.diff(time[i * BLOCK : (i + 1) * BLOCK + 1])
+        return out
+
+    med = median(steps, n_blocks)
+    if not med > 0:  # also None for NaN steps
         return None
+    limit = rtol * med
+    for i in range(n_blocks):  # a loop over blocks, not samples
+        if not float(np.max(np.abs(steps(i) - med))) <= limit:
+            return None
     return med
 
 

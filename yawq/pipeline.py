@@ -385,7 +385,8 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
         blockwise(_qs_bridged, codes, bits, out=(qs, bridged))
         if bridged.any():  # a short transient hole taken by the state around it
             bits = np.where(bridged, np.uint8(0), bits)
-            reasons = {k: m & ~bridged for k, m in reasons.items()}
+            kept = ~bridged
+            reasons = {k: m & kept for k, m in reasons.items()}
     segs = find_segments(signals.time, codes)
     counts = {k: int(m.sum()) for k, m in reasons.items()}
     warnings = list(signals.warnings) + gap_warning
