@@ -218,8 +218,13 @@ def test_slip_floor_speed_equals_the_former_code(
         assert np.array_equal(sig.get("u"), u, equal_nan=True)  # the input is left alone
 
 
-def test_segment_ids_and_debounce_equal_the_former_code() -> None:
+@pytest.mark.parametrize("block", [1 << 15, 1, 7])
+def test_segment_ids_and_debounce_equal_the_former_code(
+    block: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
     from yawq import segments
+
+    monkeypatch.setattr(segments, "BLOCK", block)  # segment ids counted in blocks
 
     rng = np.random.default_rng(9)
     for trial in range(60):

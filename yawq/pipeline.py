@@ -384,8 +384,10 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
         bridged = np.empty(codes.size, dtype=bool)  # qs is rewritten in place: it is ours
         blockwise(_qs_bridged, codes, bits, out=(qs, bridged))
         if bridged.any():  # a short transient hole taken by the state around it
-            bits = np.where(bridged, np.uint8(0), bits)
-            reasons = {k: m & ~bridged for k, m in reasons.items()}
+            np.copyto(bits, np.uint8(0), where=bridged)  # bits and the masks are ours
+            kept = ~bridged
+            for m in reasons.values():
+                m &= kept
     segs = find_segments(signals.time, codes)
     counts = {k: int(m.sum()) for k, m in reasons.items()}
     warnings = list(signals.warnings) + gap_warning
@@ -426,6 +428,7 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
         ay = blockwise(lambda f, r: (f + r) / vehicle.mass, forces.front, forces.rear)
     evs = find_events(signals.time, ay, codes, q, reliable, opt.event_ay, step_t,
                       overwrite_ay=True)  # fmt: skip
+    del ay  # its 8 bytes a sample free for what follows (segment ids)
     return Result(
         events=evs,
         classic=classic,

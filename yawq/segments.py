@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from .blocks import BLOCK
 from .measures import STATE_NAMES, STATES
 from .measures import UNDEFINED as UNDEFINED_CODE
 
@@ -46,9 +47,17 @@ class Segment:
 
 def segment_ids(codes: NDArray[np.integer]) -> NDArray[np.int64]:
     """Segment number of every sample (0-based), a new one at each change of code."""
-    ids = np.zeros(codes.size, dtype=np.int64)
-    if codes.size > 1:  # a running count of the changes, straight into the result
-        np.cumsum(codes[1:] != codes[:-1], out=ids[1:])
+    n = codes.size
+    ids = np.zeros(n, dtype=np.int64)
+    # a running count of the changes, straight into the result, a block at a time (a
+    # cumsum of booleans into int64 casts its whole input first: 8 bytes per sample)
+    carry = 0
+    for lo in range(1, n, BLOCK):
+        hi = min(lo + BLOCK, n)
+        out = ids[lo:hi]
+        np.cumsum(codes[lo:hi] != codes[lo - 1 : hi - 1], out=out)
+        out += carry
+        carry = int(out[-1])
     return ids
 
 
