@@ -112,15 +112,17 @@ def main(argv: list[str] | None = None) -> int:
         ap.error("give a LOG or --noisy N")
     times: dict[str, float] = defaultdict(float)
     install(times)
-    out = Path(tempfile.mkdtemp(prefix="yawq-stages-"))
-    first = run_once(log, out, args.vehicle)
     best: dict[str, float] = {}
     total = float("inf")
-    for _ in range(args.repeat):
-        times.clear()
-        total = min(total, run_once(log, out, args.vehicle))
-        for k, v in times.items():
-            best[k] = min(best.get(k, float("inf")), v)
+    # the outputs (~0.7 GB at 10 M rows) go away with the run
+    with tempfile.TemporaryDirectory(prefix="yawq-stages-") as tmp:
+        out = Path(tmp)
+        first = run_once(log, out, args.vehicle)
+        for _ in range(args.repeat):
+            times.clear()
+            total = min(total, run_once(log, out, args.vehicle))
+            for k, v in times.items():
+                best[k] = min(best.get(k, float("inf")), v)
     print(f"{log}: first run {first:.3f} s (lazy imports included), best of {args.repeat} "
           f"{total:.3f} s")  # fmt: skip
     for mod_name, attr, depth in STAGES:
