@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from tests import speed_reference as ref
-from yawq import blocks, events, uncertainty
+from yawq import blocks, events, filters, uncertainty
 from yawq.metrics import step, understeer
 from yawq.metrics.step import StepOptions
 from yawq.metrics.understeer import GradientOptions
@@ -125,7 +125,7 @@ def _steer_logs(rng: np.random.Generator):
 def test_step_detection_equals_the_former_code(seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(step, "_SCAN", [1 << 16, 1, 61][seed])  # scans in blocks of every size
     # the medians and the noise σ by counting (yawq.blocks.median), on these short logs too
-    monkeypatch.setattr(step, "_MEDIAN_BLOCK", [1 << 14, 7, 61][seed])
+    monkeypatch.setattr(filters, "_D2_BLOCK", [1 << 14, 7, 61][seed])
     monkeypatch.setattr(blocks, "BLOCK", [1 << 15, 5, 64][seed])
     rng = np.random.default_rng(seed)
     detected = 0
@@ -393,10 +393,16 @@ def test_blocked_median_equals_numpy() -> None:
         assert got == want or (math.isnan(got) and math.isnan(want)), (trial, got, want)
 
 
-def test_long_steer_noise_equals_filters_noise_sigma(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_long_noise_sigma_equals_the_full_length_formula(monkeypatch: pytest.MonkeyPatch) -> None:
+    """filters.noise_sigma of one long series (second differences block by block,
+    counting medians) is the full-length formula's number, exactly."""
     from yawq.filters import noise_sigma
 
-    monkeypatch.setattr(step, "_MEDIAN_BLOCK", 1 << 10)  # the blocked way from 32 k samples
+    def plain(y: np.ndarray) -> float:
+        d = np.diff(y, 2)
+        return float(1.4826 * np.median(np.abs(d - np.median(d))) / math.sqrt(6.0))
+
+    monkeypatch.setattr(filters, "_D2_BLOCK", 1 << 10)  # the blocked way from 32 k samples
     rng = np.random.default_rng(6)
     for trial in range(24):
         n = int(rng.integers(40_000, 200_000))
@@ -406,7 +412,7 @@ def test_long_steer_noise_equals_filters_noise_sigma(monkeypatch: pytest.MonkeyP
             x = np.round(x / 5e-4) * 5e-4
         if trial % 3 == 2:
             x = np.where(t > t[-1] / 2, 0.03, 0.0) + rng.normal(0, 1e-4, n)
-        assert step._noise_sigma(x) == noise_sigma(x)
+        assert noise_sigma(x) == plain(x)
 
 
 def test_all_finite_is_isfinite_all() -> None:

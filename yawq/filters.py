@@ -51,7 +51,7 @@ from numpy.polynomial import Polynomial
 from numpy.typing import NDArray
 
 from .arrays import F64
-from .blocks import BLOCK, all_finite, median
+from .blocks import BLOCK, SAMPLE_BLOCKS, all_finite, median
 from .errors import InputError
 
 FFT_MIN_TAPS = 151  # from this window on, FFT convolution beats numpy's direct one
@@ -443,10 +443,34 @@ def noise_sigma(*segments: F64) -> float:
     Segments shorter than 3 samples are skipped; 0 with fewer than 2
     differences in all.
     """
+    if len(segments) == 1 and segments[0].size - 2 > 2 * SAMPLE_BLOCKS * _D2_BLOCK:
+        return _long_noise_sigma(segments[0])
     d = np.concatenate([np.diff(y, 2) for y in segments if y.size >= 3] or [np.zeros(0)])
     if d.size < 2:
         return 0.0
     return float(1.4826 * np.median(np.abs(d - np.median(d))) / math.sqrt(6.0))
+
+
+#: samples per block of the second differences of a long series in :func:`noise_sigma`
+#: (from 2·16 blocks on, 2 M samples: below, the full-length arrays are cheaper)
+_D2_BLOCK = 1 << 16
+
+
+def _long_noise_sigma(y: F64) -> float:
+    """:func:`noise_sigma` of one long series, the same number, without its
+    full-length second difference and the two copies its medians take: the
+    second differences are made block by block, twice per median
+    (:func:`yawq.blocks.median`)."""
+    n2, size = y.size - 2, _D2_BLOCK
+
+    def d2(i: int) -> F64:
+        lo = i * size
+        return np.diff(y[lo : min(lo + size, n2) + 2], 2)
+
+    n_blocks = -(-n2 // size)
+    m = median(d2, n_blocks)
+    mad = median(lambda i: np.abs(d2(i) - m), n_blocks)
+    return float(1.4826 * np.float64(mad) / math.sqrt(6.0))
 
 
 def smooth(x: F64, dt: float, cutoff_hz: float) -> F64 | None:

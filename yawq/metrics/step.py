@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..arrays import F64
-from ..blocks import SAMPLE_BLOCKS, all_finite, median, median_of
+from ..blocks import all_finite, median_of
 from ..filters import noise_sigma, odd_window, sg_filter, sg_noise_gain, uniform_step
 from ._common import as_f64
 
@@ -354,7 +354,7 @@ def _detected_step(t: F64, d: F64, opts: StepOptions, n_end: int) -> StepInfo | 
     seen: tuple[int, int] | None = None
     for _ in range(2):  # first pass from the robust levels, second from the hold means
         if sigma is None and not abs(hi - lo) < opts.min_step:  # else _holds needs no σ
-            sigma = _noise_sigma(d)
+            sigma = noise_sigma(d)
         holds = _holds(d, lo, hi, 0.0 if sigma is None else sigma, opts)
         if isinstance(holds, str):
             return holds
@@ -364,30 +364,6 @@ def _detected_step(t: F64, d: F64, opts: StepOptions, n_end: int) -> StepInfo | 
             lo, hi = median_of(d[: ia + 1]), median_of(d[ib:])
         seen = (ia, ib)
     return _checked_step(t, d, (lo, hi), (ia, ib), tol, opts)
-
-
-#: samples per block of the second differences of :func:`_noise_sigma` (from 2·16 blocks
-#: on, 2 M samples: below, the full-length arrays are cheaper than the counting passes)
-_MEDIAN_BLOCK = 1 << 16
-
-
-def _noise_sigma(d: F64) -> float:
-    """:func:`yawq.filters.noise_sigma` of ``d``, the same number, but for a long
-    series without its full-length second difference and the two copies its
-    medians take: the second differences are made block by block, twice per
-    median (:func:`yawq.blocks.median`)."""
-    n2, size = d.size - 2, _MEDIAN_BLOCK
-    if n2 <= 2 * SAMPLE_BLOCKS * size:
-        return noise_sigma(d)
-
-    def d2(i: int) -> F64:
-        lo = i * size
-        return np.diff(d[lo : min(lo + size, n2) + 2], 2)
-
-    n_blocks = -(-n2 // size)
-    m = median(d2, n_blocks)
-    mad = median(lambda i: np.abs(d2(i) - m), n_blocks)
-    return float(1.4826 * np.float64(mad) / math.sqrt(6.0))
 
 
 #: samples per block of the scans below: they stop at the first block that answers
