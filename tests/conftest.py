@@ -1,11 +1,26 @@
-"""Shared fixtures: the paper's vehicles and exactly simulated manoeuvres."""
+"""Shared fixtures and helpers: the repository's paths, running the CLI in process, the
+paper's vehicles and exactly simulated manoeuvres, and comparisons of floats that another
+library computed (to a stated tolerance, never to the last bit)."""
 
 from __future__ import annotations
 
+import os
+import sys
+
+# One BLAS thread per test process, as the yawq command sets for itself: with a worker
+# per core, OpenBLAS's own threads would oversubscribe the machine (its spinning threads
+# made tests here up to 10x slower). numpy reads this when first imported, below.
+if "numpy" not in sys.modules:
+    for _name in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS"):
+        os.environ.setdefault(_name, "1")
+
+import io
 from pathlib import Path
 
 import numpy as np
 import pytest
+from click.testing import Result
+from typer.testing import CliRunner
 
 from yawq.outputs.logs import write_log
 from yawq.samples import table1_vehicle
@@ -13,7 +28,67 @@ from yawq.signals import Signals
 from yawq.sim import Manoeuvre, simulate
 from yawq.vehicle import Vehicle
 
+ROOT = Path(__file__).resolve().parent.parent
+SAMPLES = ROOT / "sample_logs"
 KINDS = ("under", "neutral", "over")
+
+#: relative tolerance for floats that numpy, scipy, pyarrow or asammdf computed or
+#: formatted: releases differ in the last bit or the last printed digit; no analysis
+#: can notice a change this small
+LIBRARY_RTOL = 1e-12
+
+
+@pytest.fixture
+def runner() -> CliRunner:
+    """typer's in-process runner (stdout and stderr kept apart)."""
+    return CliRunner()
+
+
+def invoke(*args: str | Path, input: bytes | str | None = None) -> Result:
+    """``yawq ARGS`` run in process: ``.exit_code``, ``.stdout``, ``.stderr``."""
+    from yawq.cli import app
+
+    return CliRunner().invoke(app, [str(a) for a in args], input=input)
+
+
+def one_error_line(res: Result) -> str:
+    """The single ``yawq: error: ...`` line of a run that refused its input (exit 2, no
+    traceback, nothing on stdout)."""
+    assert res.exit_code == 2, res.output
+    assert "Traceback" not in res.output and "Exception ignored" not in res.stderr
+    assert res.stderr.count("\n") == 1 and res.stdout == "", res.output
+    assert res.stderr.startswith("yawq: error: "), res.stderr
+    return res.stderr.strip()
+
+
+def assert_close(got: np.ndarray, want: np.ndarray, rtol: float = LIBRARY_RTOL) -> None:
+    """Equal up to ``rtol`` relative to the larger of each value and the array's largest
+    magnitude (a value near zero in a channel of order one may differ by 1e-17); NaN
+    where ``want`` has NaN."""
+    want = np.asarray(want, dtype=float)
+    got = np.asarray(got, dtype=float)
+    finite = want[np.isfinite(want)]
+    scale = float(np.max(np.abs(finite))) if finite.size else 0.0
+    np.testing.assert_allclose(got, want, rtol=rtol, atol=rtol * scale, equal_nan=True)
+
+
+def assert_same_csv(got: bytes, want: bytes, rtol: float = LIBRARY_RTOL) -> None:
+    """Two CSV files with the same header, rows and text columns, and numeric columns
+    equal to ``rtol`` (the float text of another library's release may end in another
+    digit)."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    a = pacsv.read_csv(io.BytesIO(got))
+    b = pacsv.read_csv(io.BytesIO(want))
+    assert a.column_names == b.column_names and a.num_rows == b.num_rows
+    for name in b.column_names:
+        x, y = a.column(name), b.column(name)
+        assert x.type == y.type, name
+        if pa.types.is_floating(y.type):
+            assert_close(x.to_numpy(), y.to_numpy(), rtol)
+        else:
+            assert x.equals(y), name
 
 
 def sim(

@@ -25,7 +25,7 @@ from yawq.io.mapping import ChannelMap, parse_channel_map
 from yawq.io.readers import detect_format, read_log
 from yawq.samples.mdfwrite import MDF_MAP, MdfChannel, MdfGroup, mdf_groups, write_mdf
 
-from .conftest import sim
+from .conftest import assert_close, sim
 
 pytest.importorskip("asammdf")
 
@@ -393,6 +393,7 @@ for k in range(int(sys.argv[3])):
 """
 
 
+@pytest.mark.slow
 def test_mutated_mdf_files_give_a_result_or_a_clean_error(tmp_path: Path) -> None:
     """Bytes changed across the sample (seeded), read and inspected in a child process:
     a crash of asammdf's C code could not hide. Only results and input errors."""
@@ -420,8 +421,9 @@ def test_without_asammdf_the_error_says_how_to_install_it(
 
 def test_sample_file_is_deterministic_and_current(tmp_path: Path) -> None:
     """The same bytes twice (asammdf would stamp the time of writing), and the bundled
-    sample holds what `yawq samples` writes today (bytes differ between asammdf versions:
-    the file names its writer)."""
+    sample holds what `yawq samples` writes today: the same stamps, and values equal to a
+    relative 1e-12 (bytes differ between asammdf versions, which name the writer, and the
+    simulation's last bit between numpy and scipy releases)."""
     from yawq.samples import STEP, table1_vehicle
     from yawq.sim import Manoeuvre, simulate
 
@@ -435,4 +437,5 @@ def test_sample_file_is_deterministic_and_current(tmp_path: Path) -> None:
     new = read_log(str(tmp_path / "a.mf4"), channel_map=cmap).signals
     old = read_log(str(SAMPLE), channel_map=cmap).signals
     assert old.time_origin == new.time_origin and np.array_equal(old.time, new.time)
-    assert all(np.array_equal(old.get(n), new.get(n)) for n in MDF_MAP)
+    for name in MDF_MAP:
+        assert_close(new.get(name), old.get(name))

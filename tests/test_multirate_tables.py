@@ -28,7 +28,7 @@ from yawq.io.readers import read_log
 from yawq.io.tabular import multirate_reason
 from yawq.samples import MESSAGE_MAP, map_toml, write_message_sample
 
-from .conftest import sim, vehicle_toml
+from .conftest import SAMPLES, assert_same_csv, sim, vehicle_toml
 
 runner = CliRunner()
 V, S = sim("under", rate=1000.0, duration=3.0)
@@ -376,9 +376,12 @@ def test_the_bundled_multirate_samples_are_what_yawq_samples_writes(tmp_path: Pa
 
     man = Manoeuvre(speed=10.0, steer="step", amplitude=0.02, duration=3.0, rate=1000.0)
     sig = simulate(table1_vehicle("under"), man)
-    samples = Path(__file__).resolve().parent.parent / "sample_logs"
     write_csv(joined_table(sig), tmp_path / "joined.csv")
-    want = (samples / "table1_under_joined.csv").read_bytes()
-    assert (tmp_path / "joined.csv").read_bytes() == want
-    for p in write_sensor_run(sig, tmp_path / "run"):
-        assert p.read_bytes() == (samples / "table1_under_sensors" / p.name).read_bytes()
+    want = (SAMPLES / "table1_under_joined.csv").read_bytes()
+    assert_same_csv((tmp_path / "joined.csv").read_bytes(), want)
+    written = write_sensor_run(sig, tmp_path / "run")
+    assert sorted(p.name for p in written) == sorted(
+        p.name for p in (SAMPLES / "table1_under_sensors").iterdir()
+    )
+    for p in written:
+        assert_same_csv(p.read_bytes(), (SAMPLES / "table1_under_sensors" / p.name).read_bytes())

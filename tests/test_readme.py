@@ -6,21 +6,14 @@ into ``jq`` (not on a fresh machine), the same selection is made in Python.
 
 from __future__ import annotations
 
-import glob
 import json
-import shlex
 import shutil
-import subprocess
-import sys
 from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 
-from tests.readme_run import shown
-
-ROOT = Path(__file__).resolve().parent.parent
-README = (ROOT / "README.md").read_text("utf-8")
+from .readme_run import ROOT, expand, same_lines, shown, yawq
 
 
 def _jq_compact_totals(out: str) -> str:  # jq -c .totals_s
@@ -91,17 +84,9 @@ def workdir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_readme_example_prints_what_the_readme_shows(
     workdir: Path, command: str, run: str, stdin: str | None, post: Post
 ) -> None:
-    args: list[str] = []
-    for a in shlex.split(run or command)[1:]:
-        args.extend(sorted(glob.glob(a, root_dir=workdir)) if "*" in a else [a])
-    proc = subprocess.run(
-        [sys.executable, "-m", "yawq", *args],
-        cwd=workdir,
-        input=(workdir / stdin).read_bytes() if stdin else None,
-        capture_output=True,
-        env={"PATH": "", "MPLBACKEND": "Agg", "PYTHONPATH": str(ROOT)},
+    stdout, stderr, exit_code = yawq(
+        expand(run or command, workdir), workdir, (workdir / stdin).read_bytes() if stdin else None
     )
-    stdout, stderr = proc.stdout.decode(), proc.stderr.decode()
     want, code = shown(command)
     # the README shows stdout, then stderr (a pipe shows only stdout)
     got = (post(stdout) if post else stdout + stderr).splitlines()
@@ -110,5 +95,19 @@ def test_readme_example_prints_what_the_readme_shows(
     if "..." in want:
         want = want[: want.index("...")]
         got = got[: len(want)]
-    assert got == want, "\n".join(got)
-    assert proc.returncode == (code if code is not None else 0), stderr
+    assert same_lines(got, want), "\n".join(got)
+    assert exit_code == (code if code is not None else 0), stderr
+
+
+def test_output_lines_agree_to_one_unit_in_the_last_printed_digit() -> None:
+    """The comparison above tolerates a last digit that another numpy or pyarrow release
+    rounds the other way, and nothing more."""
+    from .readme_run import same_line
+
+    assert same_line("| over | 0.54 s | 12.3 % |", "| over | 0.55 s | 12.3 % |")
+    assert same_line("q = 1.25e-03", "q = 1.26e-03")
+    assert not same_line("| over | 0.54 s |", "| over | 0.56 s |")
+    assert not same_line("| over | 0.54 s |", "| under | 0.54 s |")
+    assert not same_line("601 samples", "602 samples")  # counts are exact
+    assert not same_line("0.5 s", "0.50 s")  # the printed precision is part of the output
+    assert not same_line("q = 1.25e-03", "q = 1.25e-02")
