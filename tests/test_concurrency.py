@@ -101,6 +101,7 @@ def test_two_runs_into_one_folder_leave_only_complete_files(
             assert eps in (None, 0.05, 0.2)
 
 
+@pytest.mark.slow
 def test_sigkill_mid_write_leaves_no_partial_target(big: tuple[Path, Path], tmp_path: Path) -> None:
     log, car = big
     rng = random.Random(7)

@@ -72,6 +72,7 @@ def test_grouped_runs_give_the_serial_reports(tmp_path: Path, jobs: int) -> None
     ]
 
 
+@pytest.mark.slow
 def test_fleet_benchmark_quick_mode(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     spec = importlib.util.spec_from_file_location("fleet", FLEET)
     assert spec is not None and spec.loader is not None

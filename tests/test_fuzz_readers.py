@@ -7,7 +7,8 @@ outcomes are a result or a :class:`yawq.errors.YawqError` (see
 
 Reproducible: hypothesis is derandomized and keeps no example database, so CI
 runs the same mutations every time. ``YAWQ_FUZZ_EXAMPLES`` (default 150 per
-seed, 60 for ROS 1 MCAP: about 30 s in all on 2 cores) sets the budget; each
+seed; 60 for ROS 1 MCAP, 75 for a ROS 2 bag, whose every read opens SQLite and builds a
+type store: about 30 s of CPU in all) sets the budget; each
 test prints its executions and time. Longer runs:
 ``python tests/fuzz/run_fuzz.py --seconds 120``.
 """
@@ -26,8 +27,9 @@ from hypothesis import strategies as st
 from .fuzz.harness import INTERESTING, SEEDS, TOKENS, Seed, build_seeds, inputs_for, mutate, oracle
 
 EXAMPLES = int(os.environ.get("YAWQ_FUZZ_EXAMPLES", "150"))
-#: ROS 1 messages in MCAP decode ~10x slower (a decoder is generated per read)
-SHARE = {"mcap-ros1": 0.4}
+#: ROS 1 messages in MCAP decode ~10x slower (a decoder is generated per read); a ROS 2
+#: bag costs ~0.1 s a read
+SHARE = {"mcap-ros1": 0.4, "ros2-db3": 0.5, "ros2-metadata": 0.5}
 
 POS = st.floats(0.0, 1.0, exclude_max=True)
 OP = st.one_of(
@@ -49,6 +51,7 @@ def seeds(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, See
     return base, build_seeds(base)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(SEEDS))
 def test_mutated_log_gives_a_result_or_a_yawq_error(
     name: str,

@@ -248,11 +248,13 @@ def test_sidecar_vehicle_and_map_beside_the_log(tmp_path: Path) -> None:
     assert res.exit_code == 2 and "needs a channel map" in res.stderr
 
 
+@pytest.mark.slow
 def test_dask_cluster_gives_results_identical_to_serial(logs: Path, tmp_path: Path) -> None:
     distributed = pytest.importorskip("distributed")
     serial, remote = tmp_path / "s", tmp_path / "d"
     assert cli("analyse", str(logs), "--out", str(serial)).exit_code == 0
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+    # one worker process: the results still cross a process boundary (pickled)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=True,
                                   dashboard_address=None, host="127.0.0.1") as cluster:  # fmt: skip
         res = cli(
             "analyse",

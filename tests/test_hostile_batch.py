@@ -316,6 +316,7 @@ def test_signal_during_start_up(
     assert not out.exists() or list(out.iterdir()) == []
 
 
+@pytest.mark.slow
 @POSIX
 def test_sigint_mid_run_and_sigterm_mid_write(big: tuple[Path, Path], tmp_path: Path) -> None:
     log, car = big
@@ -332,6 +333,7 @@ def test_sigint_mid_run_and_sigterm_mid_write(big: tuple[Path, Path], tmp_path: 
         assert_interrupted(proc, 128 + sig, out)
 
 
+@pytest.mark.slow
 @POSIX
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc")
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])

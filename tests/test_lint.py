@@ -20,25 +20,11 @@ def test_ruff_is_clean(args: list[str]) -> None:
     assert proc.returncode == 0, proc.stdout + proc.stderr
 
 
-#: held to ``mypy --strict``: the analysis core and the readers
-STRICT = [
-    "yawq/arrays.py", "yawq/channels.py", "yawq/criteria.py", "yawq/derive.py",
-    "yawq/errors.py", "yawq/filters.py", "yawq/forces.py", "yawq/measures.py", "yawq/metrics",
-    "yawq/pipeline.py", "yawq/plausibility.py", "yawq/report.py", "yawq/segments.py",
-    "yawq/signals.py", "yawq/sim.py", "yawq/summary.py", "yawq/vehicle.py", "yawq/io",
-    "yawq/noise.py", "yawq/verdict_score.py", "yawq/uncertainty.py", "yawq/lateral.py",
-    "yawq/naming.py", "yawq/inspect.py", "yawq/arrowconv.py", "yawq/blocks.py",
-]  # fmt: skip
-
-
-@pytest.mark.parametrize("strict", [False, True], ids=["package", "strict-core-and-readers"])
-def test_mypy_is_clean(strict: bool) -> None:
-    """The whole package type-checks; the core and the readers under --strict."""
-    args = ["--strict", *STRICT] if strict else ["yawq"]
-    proc = subprocess.run(
-        [sys.executable, "-m", "mypy", "--ignore-missing-imports", *args],
-        cwd=ROOT, capture_output=True, text=True,
-    )  # fmt: skip
+@pytest.mark.slow
+def test_mypy_is_clean() -> None:
+    """The whole package type-checks, the core and the readers with every check that
+    ``--strict`` enables (the module list and the flags are in pyproject.toml)."""
+    proc = subprocess.run([sys.executable, "-m", "mypy"], cwd=ROOT, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stdout + proc.stderr
 
 

@@ -22,7 +22,7 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
@@ -179,8 +179,7 @@ def test_analyse_never_raises_and_q_s_is_undefined_exactly_where_state_is(
     sig: Signals, opt: Options
 ) -> None:
     res = run(sig, opt)
-    if res is None:
-        return
+    assume(res is not None)  # a legitimate input error; if all are, hypothesis fails
     qs, state = res.q_s, res.state
     th = res.thresholds
     assert th is not None
@@ -221,8 +220,7 @@ def test_sign_convention_flip_changes_nothing(sig: Signals, opt: Options) -> Non
     r1 = run(sig, opt)
     r2 = run(flipped(sig), opt)
     assert (r1 is None) == (r2 is None)
-    if r1 is None or r2 is None:
-        return
+    assume(r1 is not None and r2 is not None)
     assert_same_result(r1, r2)
     other = "sae" if opt.convention == "iso" else "iso"
     from dataclasses import replace
@@ -254,7 +252,7 @@ def test_scaling_both_axle_forces_changes_nothing(
     r1 = run(sig, opt)
     if r1 is None:
         assert run(scaled, opt) is None
-        return
+    assume(r1 is not None)
     assert r1.thresholds is not None
     r2 = run(scaled, replace(opt, min_moment=r1.thresholds.min_moment * abs(k)))
     assert r2 is not None
@@ -295,8 +293,7 @@ def test_segments_tile_the_log_and_add_up_to_its_duration(sig: Signals, opt: Opt
     they are summed per state (one rounding per addition), so the error is at most
     about 2·(segments + 1) ulps of the largest time stamp: 4·n·ε·max|t| bounds it."""
     res = run(sig, opt)
-    if res is None:
-        return
+    assume(res is not None)
     check_tiling(res.signals.time, res.state, res.segments)
     t = res.signals.time
     tol = 4 * (len(res.segments) + 1) * np.finfo(float).eps * float(np.max(np.abs(t)))

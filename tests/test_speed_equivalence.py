@@ -48,8 +48,9 @@ def test_moving_average_and_events_equal_the_former_code(
     monkeypatch.setattr(events, "_BLOCKED_FROM", [1 << 21, 0, 0, 0][seed])  # short logs too
     rng = np.random.default_rng(seed)
     found = 0
+    longest = [4000, 500, 1500, 4000][seed]  # blocks of 1 and 7 samples: shorter logs
     for trial in range(60):
-        n = int(rng.integers(2, 4000))
+        n = int(rng.integers(2, longest))
         t = _time(rng, n, [0.001, 0.01, 0.05, 0.3][trial % 4], trial % 3 == 0)
         ay = _lateral(rng, t, trial)
         for window in (events.SMOOTH_S, 0.0, 1.0, 1e4):
@@ -82,7 +83,7 @@ def test_moving_average_and_events_equal_the_former_code(
         )
         for x, y in corners:
             assert np.array_equal(x, y)
-    assert found > 100  # the logs have events to compare
+    assert found > 50  # the logs have events to compare
 
 
 def test_long_moving_average_equals_the_former_code(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -100,10 +101,10 @@ def test_long_moving_average_equals_the_former_code(monkeypatch: pytest.MonkeyPa
         assert _same(over, want)
 
 
-def _steer_logs(rng: np.random.Generator):
+def _steer_logs(rng: np.random.Generator, trials: int = 120):
     """(time, steer) of steps, ramps, sines and holds, clean and noisy."""
     v = table1_vehicle("under")
-    for trial in range(120):
+    for trial in range(trials):
         kind = ["step", "ramp", "sine"][trial % 3]
         rate = [1000.0, 100.0, 50.0][trial % 3]
         man = Manoeuvre(
@@ -129,13 +130,14 @@ def test_step_detection_equals_the_former_code(seed: int, monkeypatch: pytest.Mo
     monkeypatch.setattr(blocks, "BLOCK", [1 << 15, 5, 64][seed])
     rng = np.random.default_rng(seed)
     detected = 0
-    for t, d in _steer_logs(rng):
+    trials = 120 if seed != 1 else 48  # scans of one sample: fewer logs
+    for t, d in _steer_logs(rng, trials):
         for opts in (StepOptions(), StepOptions(hold_tol=0.2, min_hold_s=0.01, max_rise_s=5.0)):
             n_end = max(3, math.ceil(opts.steady_fraction * t.size))
             fast = step._detected_step(t, d, opts, n_end)
             assert repr(fast) == repr(ref.detected_step(t, d, opts, n_end))
             detected += not isinstance(fast, str)
-    assert detected > 10
+    assert detected > trials // 12  # steps found to compare (a third of the logs are steps)
 
 
 @pytest.mark.parametrize("seed", range(2))
