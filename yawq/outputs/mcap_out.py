@@ -65,6 +65,8 @@ from .. import __version__
 from ..arrowconv import from_strings, null, to_f64, values
 from ..arrowconv import text as as_text
 from ..errors import InputError
+from ..io.bulk.core import BulkUnavailableError
+from ..io.bulk.mcap_index import decompress_records, read_chunk_header
 from ..measures import STATES, State
 from ..pipeline import Result
 from .annotated import annotated_table
@@ -562,22 +564,42 @@ def _read_exactly(src: IO[bytes], n: int) -> bytes:
 # -- what yawq analyse calls -----------------------------------------------------------------
 
 
+#: the largest channel or schema id (both are uint16)
+MAX_ID = 0xFFFF
+
+
 @dataclass(frozen=True)
 class McapInput:
-    """The input MCAP whose records are copied, with its index read."""
+    """The input MCAP whose records are copied, with its index read, every Schema and
+    Channel record it defines (summary and data section, chunks included) and the
+    free ids the yawq schemas and channels take (verdict, summary)."""
 
     path: str
     summary: McapSummary
+    schemas: dict[int, Schema]
+    channels: dict[int, Channel]
+    yawq_schema_ids: tuple[int, int]
+    yawq_channel_ids: tuple[int, int]
 
 
 def open_input(path: str) -> McapInput:
-    """Read the index of an MCAP input to copy; an InputError when it has none usable."""
+    """Read the index of an MCAP input to copy, and the Schema and Channel records of its
+    data section (a summary need not repeat them); an InputError when it has no usable
+    index, when its records cannot be read, or when no ids are free for yawq's topics."""
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
     try:
         with open(path, "rb") as f:
             summary = SeekingReader(f, validate_crcs=False).get_summary()
+            if summary is not None:
+                schemas, channels = _data_definitions(f, summary)
     except (OSError, McapError, ValueError, struct.error, KeyError) as exc:
         raise InputError(
             f"--mcap-copy-input: cannot read the file's index ({type(exc).__name__}: {exc})", path
+        ) from None
+    except (BulkUnavailableError, _RecordsError) as exc:
+        raise InputError(
+            f"--mcap-copy-input: cannot read the file's records ({exc})", path
         ) from None
     if summary is None or (not summary.chunk_indexes and _message_count(summary) > 0):
         raise InputError(
@@ -586,14 +608,160 @@ def open_input(path: str) -> McapInput:
             "(mcap recover)",
             path,
         )
-    clash = sorted({c.topic for c in summary.channels.values() if c.topic.startswith("/yawq/")})
+    clash = sorted({c.topic for c in channels.values() if c.topic.startswith("/yawq/")})
     if clash:
         raise InputError(
             f"--mcap-copy-input: the input already has yawq topics ({', '.join(clash)}): "
             "is it an annotated MCAP? Analyse the original log",
             path,
         )
-    return McapInput(path, summary)
+    used_channels = set(channels)
+    for ci in summary.chunk_indexes:
+        used_channels.update(ci.message_index_offsets)
+    if summary.statistics is not None:
+        used_channels.update(summary.statistics.channel_message_counts)
+    used_schemas = set(schemas) | {c.schema_id for c in channels.values()}
+    sid = free_ids(used_schemas, 2, 1, "schema", path)
+    cid = free_ids(used_channels, 2, 0, "channel", path)
+    return McapInput(path, summary, schemas, channels, (sid[0], sid[1]), (cid[0], cid[1]))
+
+
+def free_ids(used: set[int], n: int, lowest: int, what: str, path: str | None = None) -> list[int]:
+    """``n`` ids of 0..65535 not in ``used`` and not below ``lowest``: the ones after the
+    largest used (as a writer numbering on would take) when they fit, else the lowest
+    free ones; an InputError when fewer than ``n`` are free."""
+    start = max(max(used, default=0) + 1, lowest)
+    if start + n - 1 <= MAX_ID:
+        return list(range(start, start + n))
+    taken = np.fromiter(used, dtype=np.int64, count=len(used))
+    free = np.setdiff1d(np.arange(lowest, MAX_ID + 1, dtype=np.int64), taken)[:n]
+    if free.size < n:
+        raise InputError(
+            f"--mcap-copy-input: no {what} id is free for the yawq topics (the input uses "
+            f"{MAX_ID + 1 - lowest - free.size} of the {MAX_ID + 1 - lowest} {what} ids); "
+            "copy without --mcap-copy-input",
+            path,
+        )
+    return [int(i) for i in free]
+
+
+class _RecordsError(Exception):
+    """The data section's records do not fit together."""
+
+
+_PREFIX = struct.Struct("<BQ")  # every record: opcode, body length
+
+
+def _data_definitions(
+    f: IO[bytes], summary: McapSummary
+) -> tuple[dict[int, Schema], dict[int, Channel]]:
+    """The Schema and Channel records of the summary and of the data section: those at
+    top level and those inside chunks (decompressed; a chunk's Message records are
+    skipped with numpy through its message indexes, only the records between them are
+    parsed). The summary's definition wins where both have an id."""
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    indexes = {int(ci.chunk_start_offset): ci for ci in summary.chunk_indexes}
+    dctx = zstandard.ZstdDecompressor()
+    size = f.seek(0, io.SEEK_END)
+    pos = len(MAGIC)
+    while pos + _PREFIX.size <= size:
+        f.seek(pos)
+        op, length = _PREFIX.unpack(f.read(_PREFIX.size))
+        # the data section ends at DataEnd (or the summary, footer); 0 is a reserved opcode
+        if op in (0, Opcode.DATA_END, Opcode.FOOTER) or op in _SUMMARY_OPCODES:
+            break
+        if pos + _PREFIX.size + length > size:
+            raise _RecordsError(f"the record at byte {pos} runs past the end of the file")
+        if op in (Opcode.SCHEMA, Opcode.CHANNEL):
+            _define(op, f.read(length), schemas, channels)
+        elif op == Opcode.CHUNK:
+            chunk = read_chunk_header(memoryview(f.read(length)))
+            raw = decompress_records(chunk.data, chunk.compression, chunk.uncompressed_size, dctx)
+            ci = indexes.get(pos)
+            starts = None if ci is None else _message_offsets(f, ci)
+            for at, end in _between_messages(raw, starts):
+                _walk(raw, at, end, schemas, channels)
+        pos += _PREFIX.size + length
+    return {**schemas, **summary.schemas}, {**channels, **summary.channels}
+
+
+#: records only the summary section holds (a data section ends before the first)
+_SUMMARY_OPCODES = frozenset(
+    {Opcode.CHUNK_INDEX, Opcode.ATTACHMENT_INDEX, Opcode.METADATA_INDEX, Opcode.STATISTICS,
+     Opcode.SUMMARY_OFFSET}
+)  # fmt: skip
+
+
+def _define(
+    op: int, body: bytes | memoryview, schemas: dict[int, Schema], channels: dict[int, Channel]
+) -> None:
+    stream = ReadDataStream(io.BytesIO(body))
+    if op == Opcode.SCHEMA:
+        s = Schema.read(stream)
+        schemas.setdefault(s.id, s)
+    else:
+        c = Channel.read(stream)
+        channels.setdefault(c.id, c)
+
+
+def _walk(
+    raw: bytes, at: int, end: int, schemas: dict[int, Schema], channels: dict[int, Channel]
+) -> None:
+    """The Schema and Channel records among the records of ``raw[at:end]``."""
+    while at < end:
+        if at + _PREFIX.size > end:
+            raise _RecordsError("a chunk's records do not fit in it")
+        op, length = _PREFIX.unpack_from(raw, at)
+        body_at = at + _PREFIX.size
+        if body_at + length > end:
+            raise _RecordsError("a chunk's records do not fit in it")
+        if op in (Opcode.SCHEMA, Opcode.CHANNEL):
+            _define(op, memoryview(raw)[body_at : body_at + length], schemas, channels)
+        at = body_at + length
+
+
+def _message_offsets(f: IO[bytes], ci: ChunkIndex) -> NDArray[np.int64] | None:
+    """The offsets of a chunk's Message records from its MessageIndex records (None
+    when it has none, or they do not read as such)."""
+    if not ci.message_index_offsets or not ci.message_index_length:
+        return None
+    first = min(ci.message_index_offsets.values())
+    f.seek(first)
+    region = f.read(ci.message_index_length)
+    parts: list[NDArray[np.int64]] = []
+    at = 0
+    while at + 15 <= len(region) and region[at] == Opcode.MESSAGE_INDEX:
+        length, _channel, nbytes = struct.unpack_from("<QHI", region, at + 1)
+        if nbytes % _INDEX_ENTRY.itemsize or at + 15 + nbytes > len(region):
+            return None
+        entries = np.frombuffer(region, _INDEX_ENTRY, nbytes // _INDEX_ENTRY.itemsize, at + 15)
+        parts.append(entries["offset"].astype(np.int64))
+        at += 9 + length
+    if not parts:
+        return None
+    return np.unique(np.concatenate(parts))
+
+
+def _between_messages(raw: bytes, starts: NDArray[np.int64] | None) -> list[tuple[int, int]]:
+    """The byte ranges of ``raw`` (a chunk's records) outside its Message records at
+    ``starts``; the whole of it when ``starts`` is None or does not point at messages."""
+    whole = [(0, len(raw))]
+    if starts is None or not starts.size:
+        return whole
+    if starts[0] < 0 or starts[-1] + _MESSAGE_HEAD.itemsize > len(raw):
+        return whole
+    view = np.frombuffer(raw, np.uint8)
+    if (view[starts] != Opcode.MESSAGE).any():
+        return whole
+    lengths = np.ndarray((len(raw) - 8,), "<u8", raw, 1, (1,))[starts].astype(np.int64)
+    ends = starts + _PREFIX.size + lengths
+    if (ends > len(raw)).any() or (ends[:-1] > starts[1:]).any():
+        return whole
+    lo = np.concatenate([[0], ends])
+    hi = np.concatenate([starts, [len(raw)]])
+    gap = lo < hi
+    return [(int(a), int(b)) for a, b in zip(lo[gap], hi[gap], strict=True)]
 
 
 def _message_count(summary: McapSummary) -> int:
@@ -623,20 +791,21 @@ def write_annotated_mcap(
         try:
             if copy is not None:
                 src = open(copy.path, "rb")  # noqa: SIM115 - closed in finally
-                for s in copy.summary.schemas.values():
+                for _, s in sorted(copy.schemas.items()):  # every schema before a channel
                     out.add_schema(s)
-                for c in copy.summary.channels.values():
+                for _, c in sorted(copy.channels.items()):
                     out.add_channel(c)
-            sid = max(out.schemas, default=0) + 1
-            cid = max(out.channels, default=0) + 1
+                (sid, sid2), (cid, cid2) = copy.yawq_schema_ids, copy.yawq_channel_ids
+            else:
+                sid, sid2, cid, cid2 = 1, 2, 1, 2
             vschema = json.dumps(verdict_schema(table, fields), ensure_ascii=False)
             out.add_schema(_json_schema(sid, VERDICT_SCHEMA_NAME, vschema))
             sschema = json.dumps(schema_of(summary_json), ensure_ascii=False)
-            out.add_schema(_json_schema(sid + 1, SUMMARY_SCHEMA_NAME, sschema))
+            out.add_schema(_json_schema(sid2, SUMMARY_SCHEMA_NAME, sschema))
             out.add_channel(_json_channel(cid, VERDICT_TOPIC, sid))
-            out.add_channel(_json_channel(cid + 1, SUMMARY_TOPIC, sid + 1))
+            out.add_channel(_json_channel(cid2, SUMMARY_TOPIC, sid2))
             first = stamps[:1] if len(stamps) else np.zeros(1, np.uint64)
-            out.add_chunk(build_chunk(cid + 1, first, from_strings([json_text(summary_json)]), 0))
+            out.add_chunk(build_chunk(cid2, first, from_strings([json_text(summary_json)]), 0))
 
             def verdict_chunk(lo: int) -> BuiltChunk:
                 part = table.slice(lo, MESSAGES_PER_CHUNK)

@@ -75,7 +75,12 @@ class ChunkCrcError(BulkUnavailableError):
         self.bad = bad
 
 
-def _decompress(data: Any, compression: str, size: int, dctx: Any) -> bytes:
+def decompress_records(data: Any, compression: str, size: int, dctx: Any) -> bytes:
+    """The records of a chunk: its ``data`` decompressed (``""``, zstd or lz4) to ``size`` bytes.
+
+    Raises:
+        BulkUnavailableError: another compression, or a size other than ``size``.
+    """
     if compression == "":
         raw = bytes(data)
     elif compression == "zstd":
@@ -205,7 +210,7 @@ def _read_chunk(
     if blob[0] != Opcode.CHUNK:
         raise BulkUnavailableError("chunk index does not point at a chunk")
     chunk = read_chunk_header(memoryview(blob)[RECORD_PREFIX.size : chunk_length])
-    raw = _decompress(chunk.data, chunk.compression, chunk.uncompressed_size, dctx)
+    raw = decompress_records(chunk.data, chunk.compression, chunk.uncompressed_size, dctx)
     bad = None
     if check_crc and chunk.uncompressed_crc:
         computed = zlib.crc32(raw)

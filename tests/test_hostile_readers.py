@@ -1,0 +1,203 @@
+"""Hostile inputs to the log readers and to ``--mcap-copy-input``, through the real CLI.
+
+* ``--mcap-copy-input`` on legal MCAP files whose summary does not repeat the
+  Channel or Schema records, or whose ids reach the top of the 16-bit range: the
+  output, read back, holds every input topic with its message count and schema,
+  and the verdict channel holds exactly the verdicts.
+* MDF4: a master channel that jumps back, a channel unit that overrides its
+  conversion's unit, a cycle count larger than the records stored.
+* MCAP read under a memory limit (a child process with ``RLIMIT_AS``): out of
+  memory is an error of its own, never "damaged", never a partial analysis.
+* A truncated MCAP followed by zero bytes (a reserved opcode): read to the
+  truncation point, quickly.
+* A large file of zero bytes named ``.csv`` (sparse, under a memory limit):
+  refused as binary data from its first bytes.
+
+The contract for input that cannot be used is the one of ``tests/test_bad_inputs.py``:
+exactly one line ``yawq: error: <file>: <problem>``, exit code 2, no traceback,
+no output, the input unchanged.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections import OrderedDict
+from pathlib import Path
+from typing import Any
+
+import pytest
+from mcap.reader import NonSeekingReader, make_reader
+from mcap.writer import Writer
+from typer.testing import CliRunner
+
+from yawq.cli import app
+from yawq.errors import InputError
+from yawq.outputs import mcap_out
+
+SAMPLES = Path(__file__).resolve().parent.parent / "sample_logs"
+MCAP_SAMPLE = SAMPLES / "table1_over.mcap"  # carries its vehicle and map as metadata
+runner = CliRunner()
+
+
+def run(*args: str | Path) -> Any:
+    return runner.invoke(app, [str(a) for a in args])
+
+
+def sha(p: Path) -> str:
+    return hashlib.sha256(p.read_bytes()).hexdigest()
+
+
+def one_error(res: Any, path: Path, problem: str) -> None:
+    """The contract for unusable input: one ``yawq: error: <file>: ...`` line, exit 2."""
+    assert res.exception is None or isinstance(res.exception, SystemExit), res.exception
+    assert res.exit_code == 2, res.output
+    assert "Traceback" not in res.output and "internal error" not in res.stderr, res.stderr
+    lines = res.stderr.splitlines()
+    assert len(lines) == 1, res.stderr
+    assert lines[0].startswith(f"yawq: error: {path}: "), res.stderr
+    assert problem in lines[0], res.stderr
+    assert res.stdout == ""
+
+
+# ------------------------------------------------------- --mcap-copy-input and ids
+
+
+class _Ids(OrderedDict[int, Any]):
+    """The id table of mcap's ``Writer`` (which takes ``len(table) + 1`` as the next
+    id), shifted so that the ids handed out start at ``first``."""
+
+    def __init__(self, first: int) -> None:
+        super().__init__()
+        self.shift = first - 1
+
+    def __len__(self) -> int:
+        return super().__len__() + self.shift
+
+
+def rewrite_mcap(
+    src: Path, dst: Path, *, first_channel: int = 1, first_schema: int = 1, **opts: bool
+) -> Path:
+    """``src`` rewritten by mcap's own Writer with its options ``opts`` (e.g.
+    ``repeat_channels=False``), small chunks, channel and schema ids from the given
+    first ones on."""
+    with src.open("rb") as f, dst.open("wb") as out:
+        r = make_reader(f)
+        summary = r.get_summary()
+        assert summary is not None
+        w = Writer(out, chunk_size=4096, **opts)
+        w._Writer__channels = _Ids(first_channel)  # type: ignore[attr-defined]
+        w._Writer__schemas = _Ids(first_schema)  # type: ignore[attr-defined]
+        w.start()
+        sids = {
+            s.id: w.register_schema(s.name, s.encoding, s.data) for s in summary.schemas.values()
+        }
+        cids = {
+            c.id: w.register_channel(c.topic, c.message_encoding, sids[c.schema_id])
+            for c in summary.channels.values()
+        }
+        for _, ch, m in r.iter_messages(log_time_order=False):
+            w.add_message(cids[ch.id], m.log_time, m.data, m.publish_time, m.sequence)
+        for meta in r.iter_metadata():
+            w.add_metadata(meta.name, meta.metadata)
+        w.finish()
+    return dst
+
+
+def topics_linearly(p: Path) -> dict[str, tuple[int, tuple[str, str, bytes] | None]]:
+    """Messages per topic and the schema (name, encoding, data) of each, read record by
+    record (as a streaming reader does: ids resolved by the definitions met so far).
+    Every channel and schema id must be defined once, or the same each time."""
+    channels: dict[int, Any] = {}
+    schemas: dict[int, Any] = {}
+    out: dict[str, tuple[int, tuple[str, str, bytes] | None]] = {}
+    with p.open("rb") as f:
+        reader = NonSeekingReader(f, validate_crcs=True)
+        for schema, channel, _m in reader.iter_messages():
+            assert channels.setdefault(channel.id, channel) == channel, "channel id reused"
+            if schema is not None:
+                assert schemas.setdefault(schema.id, schema) == schema, "schema id reused"
+            n, _ = out.get(channel.topic, (0, None))
+            kind = None if schema is None else (schema.name, schema.encoding, schema.data)
+            out[channel.topic] = (n + 1, kind)
+    return out
+
+
+def topics_indexed(p: Path) -> dict[str, tuple[int, tuple[str, str, bytes] | None]]:
+    """The same through the summary (a seeking reader: its channels and schemas)."""
+    out: dict[str, tuple[int, tuple[str, str, bytes] | None]] = {}
+    with p.open("rb") as f:
+        reader = make_reader(f, validate_crcs=True)
+        summary = reader.get_summary()
+        assert summary is not None
+        for schema, channel, _m in reader.iter_messages(log_time_order=False):
+            n, _ = out.get(channel.topic, (0, None))
+            kind = None if schema is None else (schema.name, schema.encoding, schema.data)
+            out[channel.topic] = (n + 1, kind)
+        counts = summary.statistics.channel_message_counts
+        for c in summary.channels.values():
+            assert counts.get(c.id, 0) == out.get(c.topic, (0, None))[0], c.topic
+    return out
+
+
+def check_copy(src: Path, tmp_path: Path) -> None:
+    """``--mcap-copy-input`` of ``src``: exit 0, the input unchanged, and the output
+    holds every input topic (count and schema), the verdicts and the summary only."""
+    before = sha(src)
+    out = tmp_path / "out"
+    res = run("analyse", src, "-o", out, "--format-out", "mcap", "--mcap-copy-input", "-q")
+    assert res.exit_code == 0, res.output
+    assert sha(src) == before
+    samples = json.loads((out / f"{src.stem}.summary.json").read_text())["samples"]
+    p = out / f"{src.stem}.yawq.mcap"
+    want = topics_linearly(src)
+    for got in (topics_linearly(p), topics_indexed(p)):
+        assert {t: got[t] for t in want} == want
+        assert set(got) == set(want) | {mcap_out.VERDICT_TOPIC, mcap_out.SUMMARY_TOPIC}
+        n, schema = got[mcap_out.VERDICT_TOPIC]
+        assert n == samples and schema is not None and schema[0] == mcap_out.VERDICT_SCHEMA_NAME
+        n, schema = got[mcap_out.SUMMARY_TOPIC]
+        assert n == 1 and schema is not None and schema[0] == mcap_out.SUMMARY_SCHEMA_NAME
+
+
+@pytest.mark.parametrize(
+    "opts",
+    [
+        pytest.param({"repeat_channels": False}, id="no-channels-in-summary"),
+        pytest.param({"repeat_channels": False, "repeat_schemas": False}, id="neither"),
+        pytest.param({"repeat_schemas": False}, id="no-schemas-in-summary"),
+    ],
+)
+def test_copy_input_takes_ids_from_the_chunks_too(opts: dict[str, bool], tmp_path: Path) -> None:
+    """Channel and schema records only in the chunks (legal): the verdict channel and
+    schema must not take an id the copied input uses."""
+    src = rewrite_mcap(MCAP_SAMPLE, tmp_path / "run.mcap", **opts)
+    check_copy(src, tmp_path)
+
+
+@pytest.mark.parametrize("repeat", [True, False], ids=["summary", "chunks-only"])
+def test_copy_input_whose_ids_reach_65535_gets_free_ids(repeat: bool, tmp_path: Path) -> None:
+    """The input's channel ids end at 65535 and its schema ids too: the yawq channels
+    and schemas take free ids below (no ``ushort format requires`` error)."""
+    src = rewrite_mcap(
+        MCAP_SAMPLE,
+        tmp_path / "run.mcap",
+        first_channel=65531,
+        first_schema=65531,
+        repeat_channels=repeat,
+        repeat_schemas=repeat,
+    )
+    with src.open("rb") as f:
+        ids = sorted(c.id for _s, c, _m in NonSeekingReader(f).iter_messages())
+    assert ids[-1] == 65535
+    check_copy(src, tmp_path)
+
+
+def test_copy_input_ids_with_none_free_is_one_error_line() -> None:
+    """Every id taken: a clear message (the picker; a file with 65,536 channels is
+    not built here)."""
+    with pytest.raises(InputError, match="no channel id is free"):
+        mcap_out.free_ids(set(range(65536)), 2, 0, "channel")
+    assert mcap_out.free_ids({1, 2, 65535}, 2, 1, "schema") == [3, 4]
+    assert mcap_out.free_ids({1, 65534, 65535}, 2, 1, "schema") == [2, 3]
+    assert mcap_out.free_ids(set(), 2, 0, "channel") == [1, 2]
