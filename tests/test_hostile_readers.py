@@ -26,18 +26,26 @@ from collections import OrderedDict
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from mcap.reader import NonSeekingReader, make_reader
 from mcap.writer import Writer
 from typer.testing import CliRunner
 
+from yawq.channels import DEG
 from yawq.cli import app
 from yawq.errors import InputError
+from yawq.io.mapping import parse_channel_map
+from yawq.io.readers import read_log
 from yawq.outputs import mcap_out
+from yawq.samples.mdfwrite import MDF_MAP, MdfGroup, map_toml, mdf_groups, write_mdf
+
+from .conftest import sim, vehicle_toml
 
 SAMPLES = Path(__file__).resolve().parent.parent / "sample_logs"
 MCAP_SAMPLE = SAMPLES / "table1_over.mcap"  # carries its vehicle and map as metadata
 runner = CliRunner()
+V, S1K = sim("under", rate=1000.0, duration=3.0)  # the MDF sample logger's groups from it
 
 
 def run(*args: str | Path) -> Any:
@@ -201,3 +209,59 @@ def test_copy_input_ids_with_none_free_is_one_error_line() -> None:
     assert mcap_out.free_ids({1, 2, 65535}, 2, 1, "schema") == [3, 4]
     assert mcap_out.free_ids({1, 65534, 65535}, 2, 1, "schema") == [2, 3]
     assert mcap_out.free_ids(set(), 2, 0, "channel") == [1, 2]
+
+
+# ------------------------------------------------------------------------- MDF4
+
+
+def mdf_log(d: Path, groups: list[MdfGroup] | None = None, name: str = "run.mf4") -> Path:
+    """The sample logger's two groups (0 Chassis 50 Hz, 1 INS 200 Hz), its vehicle and
+    map in the sidecar ``<stem>.toml``."""
+    (d / name).with_suffix(".toml").write_text(vehicle_toml(V) + "\n" + map_toml(MDF_MAP))
+    return write_mdf(d / name, mdf_groups(S1K) if groups is None else groups)
+
+
+def _unit_log(d: Path, unit: str, conversion: dict[str, Any], raw: np.ndarray) -> Path:
+    """One group, canonical channel names in SI; ``steer`` stored as ``raw`` with the
+    channel unit ``unit`` and the conversion ``conversion`` (its own ``unit``)."""
+    from asammdf import MDF, Signal
+
+    t = S1K.time[::5]
+    mdf = MDF(version="4.10")
+    sigs = [
+        Signal(S1K.get(c)[::5], t, name=c, unit=u)
+        for c, u in (("u", "m/s"), ("v", "m/s"), ("yaw_rate", "rad/s"), ("fy_front", "N"),
+                     ("fy_rear", "N"))
+    ]  # fmt: skip
+    sigs.append(Signal(raw, t, name="steer", unit=unit, conversion=conversion))
+    mdf.append(sigs)
+    mdf.save(d / "units.mf4", overwrite=True)
+    mdf.close()
+    return d / "units.mf4"
+
+
+STEER_MAP = parse_channel_map({"steer": "steer"}, None, "test map")
+
+
+@pytest.mark.parametrize(
+    ("unit", "conversion", "scale", "expect"),
+    [
+        pytest.param("deg", {"a": 1.0, "b": 0.0, "unit": "rad"}, 1.0, "deg", id="deg-over-rad"),
+        pytest.param("deg", {"a": 0.01, "b": 0.0, "unit": "rad"}, 0.01, "deg", id="counts"),
+        pytest.param("", {"a": 1.0, "b": 0.0, "unit": "deg"}, 1.0, "deg", id="only-conversion"),
+    ],
+)
+def test_mdf_channel_unit_overrides_the_conversion_unit(
+    unit: str, conversion: dict[str, Any], scale: float, expect: str, tmp_path: Path
+) -> None:
+    """ASAM MDF4: the channel's own unit (cn_md_unit) overrides its conversion's
+    (cc_md_unit), which applies only when the channel has none."""
+    steer_deg = S1K.get("steer")[::5] / DEG
+    log = _unit_log(tmp_path, unit, conversion, steer_deg / scale)
+    sig = read_log(str(log), channel_map=STEER_MAP).signals
+    assert sig.provenance["channels"]["steer"]["unit"] == expect
+    assert np.allclose(sig.get("steer"), steer_deg * DEG, rtol=1e-12, atol=0)
+    res = run("inspect", log, "--json")
+    assert res.exit_code == 0, res.output
+    (group,) = json.loads(res.stdout)["groups"]
+    assert {c["name"]: c["unit"] for c in group["channels"]}["steer"] == expect

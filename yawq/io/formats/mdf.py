@@ -211,8 +211,17 @@ class _File:
         return int(self.mdf.groups[g].channel_group.cycles_nr)
 
     def unit(self, g: int, i: int) -> str:
+        """The physical unit of channel ``i`` of group ``g``. MDF4: the channel's own
+        unit (cn_md_unit), which overrides its conversion's (cc_md_unit, used when the
+        channel has none; asammdf gives the conversion's precedence); MDF3 stores units
+        in the conversion only."""
+        ch = self.mdf.groups[g].channels[i]
+        own = str(getattr(ch, "unit", "") or "") if hasattr(ch, "byte_offset") else ""
+        if own.strip():
+            return own
         with _quiet():
             return str(self.mdf.get_channel_unit(group=g, index=i) or "")
+
 
     def comment(self, g: int, i: int) -> str:
         with _quiet():
