@@ -22,7 +22,9 @@ from __future__ import annotations
 
 import hashlib
 import json
+import struct
 from collections import OrderedDict
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -221,6 +223,21 @@ def mdf_log(d: Path, groups: list[MdfGroup] | None = None, name: str = "run.mf4"
     return write_mdf(d / name, mdf_groups(S1K) if groups is None else groups)
 
 
+def set_cycles(p: Path, group: int, cycles: Callable[[int], int]) -> int:
+    """Patch the cycle count of channel group ``group`` (the ``group``-th CGBLOCK) in
+    place; returns the count it had."""
+    data = bytearray(p.read_bytes())
+    at = -1
+    for _ in range(group + 1):
+        at = data.index(b"##CG", at + 1)
+    (links,) = struct.unpack_from("<Q", data, at + 16)  # block id, reserved, length, links
+    where = at + 24 + 8 * links + 8  # after the links: record id (u64), cycle count (u64)
+    (n,) = struct.unpack_from("<Q", data, where)
+    struct.pack_into("<Q", data, where, cycles(n))
+    p.write_bytes(bytes(data))
+    return int(n)
+
+
 def _unit_log(d: Path, unit: str, conversion: dict[str, Any], raw: np.ndarray) -> Path:
     """One group, canonical channel names in SI; ``steer`` stored as ``raw`` with the
     channel unit ``unit`` and the conversion ``conversion`` (its own ``unit``)."""
@@ -265,3 +282,28 @@ def test_mdf_channel_unit_overrides_the_conversion_unit(
     assert res.exit_code == 0, res.output
     (group,) = json.loads(res.stdout)["groups"]
     assert {c["name"]: c["unit"] for c in group["channels"]}["steer"] == expect
+
+
+@pytest.mark.parametrize(
+    ("group", "cycles", "declared", "stored"),
+    [
+        pytest.param(1, lambda n: 2 * n, 1202, 601, id="twice"),
+        pytest.param(0, lambda n: n + 1, 152, 151, id="one-more"),
+    ],
+)
+def test_mdf_cycle_count_beyond_the_records_stored_is_one_error_line(
+    group: int, cycles: Callable[[int], int], declared: int, stored: int, tmp_path: Path
+) -> None:
+    """A group declares more records than its data blocks hold: an error (not zeros
+    padded and dropped as repeats with "out of time order" warnings)."""
+    log = mdf_log(tmp_path)
+    assert set_cycles(log, group, cycles) == stored
+    before = sha(log)
+    label = ["0 (Chassis)", "1 (INS)"][group]
+    problem = (
+        f"not a readable MDF file: channel group {label} declares {declared} records but "
+        f"its data blocks hold {stored}; damaged or truncated?"
+    )
+    one_error(run("analyse", log, "-o", tmp_path / "out"), log, problem)
+    one_error(run("inspect", log), log, problem)
+    assert sha(log) == before and not (tmp_path / "out").exists()

@@ -222,6 +222,35 @@ class _File:
         with _quiet():
             return str(self.mdf.get_channel_unit(group=g, index=i) or "")
 
+    def stored_records(self, g: int) -> int | None:
+        """How many records of group ``g`` its data blocks hold (None where that is not
+        known from the blocks: a data group shared by several channel groups)."""
+        grp = self.mdf.groups[g]
+        shared = int(getattr(grp.data_group, "record_id_len", 0) or 0) > 0
+        if shared or not getattr(grp, "sorted", True):
+            return None
+        cg = grp.channel_group
+        size = int(cg.samples_byte_nr)
+        if not getattr(grp, "uses_ld", False):
+            size += int(getattr(cg, "invalidation_bytes_nr", 0) or 0)
+        if size <= 0:
+            return None
+        with _quiet():
+            total = sum(int(b.original_size) for b in grp.get_data_blocks())
+        return total // size
+
+    def check_records(self, g: int) -> int:
+        """The record count group ``g`` declares; an error when its data blocks hold fewer
+        (asammdf would pad the rest with zeros)."""
+        n = self.samples(g)
+        stored = self.stored_records(g)
+        if stored is not None and stored < n:
+            raise InputError(
+                f"not a readable MDF file: channel group {self.label(g)} declares {n} records "
+                f"but its data blocks hold {stored}; damaged or truncated?",
+                self.path,
+            )
+        return n
 
     def comment(self, g: int, i: int) -> str:
         with _quiet():
@@ -276,7 +305,7 @@ class _File:
 
     def span_s(self, g: int) -> tuple[float, float] | None:
         """(first, last) master value of group ``g`` in s, reading two records only."""
-        n = self.samples(g)
+        n = self.check_records(g)
         if n == 0 or self.master(g) is None:
             return None
         factor = self.time_factor(g)
@@ -417,12 +446,12 @@ def read_channels(f: _File, located: list[Located]) -> dict[str, tuple[np.ndarra
         factor = f.time_factor(g)
         for i in [f.master(g) or 0, *(loc.index for loc in locs)]:
             f.check_layout(g, i)
+        n = f.check_records(g)
         try:
             with _quiet():
                 sigs = f.mdf.select([(loc.name, g, loc.index) for loc in locs])
         except Exception as exc:
             raise _damaged(f.path, f"channel group {f.label(g)}", exc) from None
-        n = f.samples(g)
         for loc, sig in zip(locs, sigs, strict=True):
             ts = np.asarray(sig.timestamps, dtype=np.float64)
             values = _values(sig, loc, f.path)
