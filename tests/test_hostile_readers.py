@@ -223,6 +223,13 @@ def mdf_log(d: Path, groups: list[MdfGroup] | None = None, name: str = "run.mf4"
     return write_mdf(d / name, mdf_groups(S1K) if groups is None else groups)
 
 
+def shifted(group: MdfGroup, at_s: float, by_s: float) -> MdfGroup:
+    """``group`` with its master moved by ``by_s`` from ``at_s`` on."""
+    t = np.array(group.time_s, dtype=np.float64)
+    t[np.searchsorted(t, at_s) :] += by_s
+    return MdfGroup(group.name, group.comment, t, group.channels)
+
+
 def set_cycles(p: Path, group: int, cycles: Callable[[int], int]) -> int:
     """Patch the cycle count of channel group ``group`` (the ``group``-th CGBLOCK) in
     place; returns the count it had."""
@@ -236,6 +243,34 @@ def set_cycles(p: Path, group: int, cycles: Callable[[int], int]) -> int:
     struct.pack_into("<Q", data, where, cycles(n))
     p.write_bytes(bytes(data))
     return int(n)
+
+
+def test_mdf_master_that_jumps_back_is_one_error_line(tmp_path: Path) -> None:
+    """The INS group's clock jumps back 1 s at 2 s: refused like backward stamps in a
+    table (not sorted with a third of the group dropped as repeats)."""
+    groups = mdf_groups(S1K)
+    groups[1] = shifted(groups[1], 2.0, -1.0)
+    log = mdf_log(tmp_path, groups)
+    before = sha(log)
+    out = tmp_path / "out"
+    res = run("analyse", log, "-o", out)
+    one_error(res, log, "channel group 1 (INS): time stamps go backward: 1 backward step(s), ")
+    assert "first at record 401 (t = 1 s, after 1.995 s); rejected (use --sort-time" in res.stderr
+    assert sha(log) == before and not out.exists()
+
+
+def test_mdf_master_one_record_back_and_sort_time(tmp_path: Path) -> None:
+    """The Chassis group steps back one period at 1 s: the same error; with
+    ``--sort-time`` the log is read, sorted, and the summary says so."""
+    groups = mdf_groups(S1K)
+    groups[0] = shifted(groups[0], 1.0, -0.03)
+    log = mdf_log(tmp_path, groups)
+    res = run("analyse", log, "--no-write")
+    one_error(res, log, "channel group 0 (Chassis): time stamps go backward: 1 backward step(s)")
+    res = run("analyse", log, "--no-write", "--sort-time", "--json")
+    assert res.exit_code == 0, res.output
+    warnings = json.loads(res.stdout)["warnings"]
+    assert any("'steer': messages out of time order were sorted" in w for w in warnings)
 
 
 def _unit_log(d: Path, unit: str, conversion: dict[str, Any], raw: np.ndarray) -> Path:

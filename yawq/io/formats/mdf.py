@@ -435,8 +435,12 @@ def _values(sig: Any, loc: Located, path: str) -> np.ndarray:
     return values
 
 
-def read_channels(f: _File, located: list[Located]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """``{channel: (t_ns, values as logged)}``, reading each group's records once."""
+def read_channels(
+    f: _File, located: list[Located], sort_time: bool = False
+) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """``{channel: (t_ns, values as logged)}``, reading each group's records once. A
+    master that steps back is an error (as backward stamps in a table), unless
+    ``sort_time``: then alignment sorts the group's samples, with a warning."""
     start = f.start_ns()
     out: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     by_group: dict[int, list[Located]] = {}
@@ -470,15 +474,32 @@ def read_channels(f: _File, located: list[Located]) -> dict[str, tuple[np.ndarra
                     f"finite or out of range (first: {ts[bad][0]:.6g} s); damaged?",
                     f.path,
                 )
-            out[loc.channel] = (start + np.round(ns).astype(np.int64), values)
+            t_ns = np.round(ns).astype(np.int64)
+            if not sort_time:
+                _check_forward(f, g, t_ns, factor)
+            out[loc.channel] = (start + t_ns, values)
     return out
+
+
+def _check_forward(f: _File, g: int, t_ns: np.ndarray, factor: float) -> None:
+    """Group ``g``'s master stamps (ns since the file's start) do not step back."""
+    back = np.diff(t_ns) < 0
+    if back.any():
+        k = int(np.argmax(back)) + 1
+        raise InputError(
+            f"channel group {f.label(g)}: time stamps go backward: {int(back.sum())} backward "
+            f"step(s), first at record {k + 1} (t = {t_ns[k] * 1e-9:.9g} s, after "
+            f"{t_ns[k - 1] * 1e-9:.9g} s); rejected (use --sort-time to sort them)",
+            f.path,
+        )
 
 
 # ------------------------------------------------------------------ the reader
 
 
-def read_mdf(path: str, cmap: ChannelMap | None) -> LoadedLog:
-    """Read the channels a map names (else those with canonical names) from an MDF file."""
+def read_mdf(path: str, cmap: ChannelMap | None, sort_time: bool = False) -> LoadedLog:
+    """Read the channels a map names (else those with canonical names) from an MDF file;
+    ``sort_time`` sorts a group whose master steps back instead of refusing the file."""
     cmap = cmap or ChannelMap()
     if cmap.is_message_map or cmap.files:
         which = "topics" if cmap.is_message_map else "files"
@@ -513,7 +534,7 @@ def read_mdf(path: str, cmap: ChannelMap | None) -> LoadedLog:
             factors[loc.channel], units[loc.channel] = factor_of(
                 f, cmap.spec(loc.channel), loc, warn
             )
-        raw = read_channels(f, located)
+        raw = read_channels(f, located, sort_time)
         version = f.version
         columns = [f"{f.label(g)}: {n}" for g in range(f.groups()) for n in f.names(g)]
     series = {k: Series(t, v * factors[k]) for k, (t, v) in raw.items()}
@@ -700,7 +721,7 @@ class MdfReader:
         data: bytes | None = None,
         salvage: bool = False,
     ) -> LoadedLog:
-        return read_mdf(path, channel_map or fallback_map)
+        return read_mdf(path, channel_map or fallback_map, sort_time)
 
     def inventory(self, path: str) -> MdfInventory:
         return inventory_mdf(path)
