@@ -342,3 +342,171 @@ def test_mdf_cycle_count_beyond_the_records_stored_is_one_error_line(
     one_error(run("analyse", log, "-o", tmp_path / "out"), log, problem)
     one_error(run("inspect", log), log, problem)
     assert sha(log) == before and not (tmp_path / "out").exists()
+
+
+# -------------------------------------------------------------- out of memory
+
+#: a child process: one warm-up analysis (imports, allocator arenas), then the address
+#: space is limited to what it uses plus a margin, and the log is analysed or inspected
+LIMITED = """
+import json, os, resource, sys
+from typer.testing import CliRunner
+from yawq.cli import app
+warm, margin, args = sys.argv[1], int(sys.argv[2]), sys.argv[3:]
+runner = CliRunner()
+assert runner.invoke(app, ["analyse", warm, "--no-write", "-q"]).exit_code == 0
+with open("/proc/self/status") as f:
+    vm = next(int(line.split()[1]) * 1024 for line in f if line.startswith("VmSize:"))
+resource.setrlimit(resource.RLIMIT_AS, (vm + (margin << 20), vm + (margin << 20)))
+res = runner.invoke(app, args)
+print(json.dumps({"code": res.exit_code, "stderr": res.stderr, "stdout": res.stdout}))
+"""
+
+
+def limited(warm: Path, margin_mb: int, *args: str | Path, **env: str) -> dict[str, Any]:
+    """``yawq *args`` in a child process whose address space is limited (see LIMITED)."""
+    import os
+    import subprocess
+    import sys
+
+    cmd = [sys.executable, "-c", LIMITED, str(warm), str(margin_mb), *map(str, args)]
+    environ = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", **env}
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=120, env=environ)
+    assert done.returncode == 0, done.stderr
+    out: dict[str, Any] = json.loads(done.stdout.splitlines()[-1])
+    return out
+
+
+def mcap_with_blob(src: Path, dst: Path, blob_mb: int) -> Path:
+    """``src`` in small chunks with one message of ``blob_mb`` MB (spaces: a few KB
+    compressed) half-way, on a topic of its own: a valid log whose reading needs that
+    much memory at once, for the chunk holding it and the mapped messages beside it."""
+    with src.open("rb") as f, dst.open("wb") as out:
+        r = make_reader(f)
+        summary = r.get_summary()
+        assert summary is not None
+        w = Writer(out, chunk_size=4096)
+        w.start()
+        sids = {
+            s.id: w.register_schema(s.name, s.encoding, s.data) for s in summary.schemas.values()
+        }
+        cids = {
+            c.id: w.register_channel(c.topic, c.message_encoding, sids[c.schema_id])
+            for c in summary.channels.values()
+        }
+        blob = w.register_channel(
+            "/camera/raw", "json", w.register_schema("test/Blob", "jsonschema", b"{}")
+        )
+        msgs = list(r.iter_messages(log_time_order=True))
+        half = msgs[len(msgs) // 2][2].log_time
+        for _, ch, m in msgs:
+            if half is not None and m.log_time >= half:
+                w.add_message(blob, half, b" " * (blob_mb << 20), half, 0)
+                half = None
+            w.add_message(cids[ch.id], m.log_time, m.data, m.publish_time, m.sequence)
+        for meta in r.iter_metadata():
+            w.add_metadata(meta.name, meta.metadata)
+        w.finish()
+    return dst
+
+
+@pytest.fixture(scope="module")
+def blob_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return mcap_with_blob(MCAP_SAMPLE, tmp_path_factory.mktemp("blob") / "run.mcap", 64)
+
+
+@pytest.mark.parametrize(
+    ("command", "decoder"),
+    [
+        pytest.param("analyse", "auto", id="analyse"),
+        pytest.param("analyse", "library", id="analyse-library-decoder"),
+        pytest.param("inspect", "auto", id="inspect"),
+    ],
+)
+def test_mcap_out_of_memory_is_not_damage(
+    command: str, decoder: str, blob_log: Path, tmp_path: Path
+) -> None:
+    """A valid MCAP read with 24 MB to spare, one chunk of it needing 64 MB: exit 2, one
+    line "out of memory" naming the file; not "damaged record at byte ..." and half of
+    the log analysed (which a gate then passes)."""
+    before = sha(blob_log)
+    out = tmp_path / "out"
+    extra = ["-o", str(out)] if command == "analyse" else []
+    res = limited(MCAP_SAMPLE, 24, command, blob_log, *extra, YAWQ_DECODER=decoder)
+    assert res["code"] == 2, res
+    lines = res["stderr"].splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"yawq: error: {blob_log}: out of memory"), res
+    assert "damaged" not in res["stderr"] and "internal error" not in res["stderr"]
+    assert res["stdout"] == "" and not out.exists()
+    assert sha(blob_log) == before
+
+
+def _raise_memory(*args: Any, **kw: Any) -> Any:
+    raise MemoryError
+
+
+def _raise_arrow_memory(*args: Any, **kw: Any) -> Any:
+    import pyarrow as pa
+
+    raise pa.ArrowMemoryError("malloc of size 1073741824 failed")
+
+
+#: (sample log, what runs out of memory, decoder): every reader's paths that take
+#: failures for damage or fall back to another path
+OOM_CASES = [
+    ("table1_over.mcap", "yawq.io.bulk.mcap_index.decompress_records", _raise_memory, "auto"),
+    ("table1_over.mcap", "yawq.io.mcap_log.breakup_chunk", _raise_memory, "library"),
+    ("table1_over.mcap", "yawq.io.mcap_scan.SeekingReader.get_summary", _raise_memory, "auto"),
+    ("table1_over.csv", "pyarrow.csv.read_csv", _raise_memory, "auto"),
+    ("table1_over.parquet", "pyarrow.parquet.ParquetFile.read", _raise_arrow_memory, "auto"),
+    ("table1_under_mdf.mf4", "asammdf.MDF.select", _raise_memory, "auto"),
+    ("table1_under_mdf.mf4", "asammdf.MDF.__init__", _raise_memory, "auto"),
+    ("table1_under_ros1.bag", "rosbags.highlevel.AnyReader.open", _raise_memory, "auto"),
+    ("table1_under_ros1.bag", "yawq.io.ros_bag.decode", _raise_memory, "auto"),
+    ("table1_under_ros2", "rosbags.highlevel.AnyReader.open", _raise_memory, "auto"),
+    ("table1_under_ros2", "yawq.io.ros2_direct.decode", _raise_memory, "auto"),
+]
+
+
+@pytest.mark.parametrize(
+    ("name", "target", "fail", "decoder"),
+    [pytest.param(*c, id=f"{c[0]}:{'.'.join(c[1].split('.')[-2:])}:{c[3]}") for c in OOM_CASES],
+)
+def test_out_of_memory_in_any_reader_is_one_error_line(
+    name: str,
+    target: str,
+    fail: Any,
+    decoder: str,
+    monkeypatch: pytest.MonkeyPatch,
+    tmp_path: Path,
+) -> None:
+    """MemoryError where a reader reads: "out of memory", never "damaged", never read
+    by another path, never an internal error."""
+    log = SAMPLES / name
+    monkeypatch.setenv("YAWQ_DECODER", decoder)
+    monkeypatch.setattr(target, fail)
+    out = tmp_path / "out"
+    res = run("analyse", log, "-o", out)
+    one_error(res, log, "out of memory")
+    assert "damaged" not in res.stderr and not out.exists()
+
+
+def cut_mcap(src: Path, dst: Path, extra: bytes = b"") -> Path:
+    """``src`` cut where its summary starts (a recording that stopped), then ``extra``."""
+    data = src.read_bytes()
+    (summary_start,) = struct.unpack("<Q", data[-28:-20])  # the footer's first field
+    dst.write_bytes(data[:summary_start] + extra)
+    return dst
+
+
+def test_out_of_memory_in_the_linear_scan_is_one_error_line(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    """A truncated MCAP is scanned record by record: out of memory there is not "damaged
+    record at byte ..., read N samples from the complete part"."""
+    log = cut_mcap(MCAP_SAMPLE, tmp_path / "cut.mcap")
+    assert run("analyse", log, "--no-write", "-q").exit_code == 0  # a recovered truncation
+    monkeypatch.setattr("yawq.io.mcap_scan.breakup_chunk", _raise_memory)
+    res = run("analyse", log, "-o", tmp_path / "out")
+    one_error(res, log, "out of memory")
+    assert "damaged" not in res.stderr and not (tmp_path / "out").exists()

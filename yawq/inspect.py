@@ -30,6 +30,7 @@ from .errors import InputError, YawqError
 from .filters import smooth
 from .io.formats.mdf import MdfInventory, inspect_report, render_lines
 from .io.mapping import ChannelSpec, parse_channel_map
+from .io.memory import OutOfMemoryError, out_of_memory
 from .io.raw import LogInventory
 from .io.readers import TableInventory, detect_format, get_reader, read_log
 from .io.tabular import column_f64
@@ -312,7 +313,8 @@ def inspect_table(inv: TableInventory) -> dict[str, Any]:
 def inspect_log(path: str) -> dict[str, Any]:
     """Inspect any supported log: the report, with the suggested map checked on the data."""
     fmt = detect_format(path)
-    inv = get_reader(fmt).inventory(path)
+    with out_of_memory(path):
+        inv = get_reader(fmt).inventory(path)
     messages = isinstance(inv, LogInventory)
     if isinstance(inv, MdfInventory):  # channel groups, listed by the MDF reader
         info = inspect_report(inv, suggest_name)
@@ -339,6 +341,8 @@ def _read_suggested(
         if messages and not cmap.channels:
             return None
         return read_log(path, fmt, cmap).signals
+    except OutOfMemoryError:  # not a log the map does not fit: the report would be partial
+        raise
     except YawqError:
         return None
 

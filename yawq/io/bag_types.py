@@ -55,6 +55,8 @@ def fill_types(store: Any, msgtypes: set[str], ros1: bool) -> dict[str, str]:
     if add:
         try:
             store.register(add)
+        except MemoryError:
+            raise
         except Exception as exc:  # conflicting definitions etc.
             for typ in missing:
                 unknown.setdefault(typ, f"cannot register type {typ}: {short(exc)}")
@@ -111,6 +113,8 @@ def ros2_typestore(conns: list[Any]) -> Any:
         for msgtype, digest in digests.items():
             if store.hash_rihs01(msgtype) != digest:
                 return None
+    except MemoryError:
+        raise
     except Exception as exc:  # parse/registration errors: AnyReader reports them
         log.debug("cannot build the bag's types directly (%s)", short(exc))
         return None

@@ -153,6 +153,8 @@ class Decoders:
                 dec = factory.decoder_for(menc, schema)
         except InputError:
             raise
+        except MemoryError:
+            raise
         except Exception as exc:
             raise InputError(
                 f"{what}: cannot parse its {senc} schema {schema.name!r}: {short(exc)}",
@@ -171,6 +173,8 @@ def short(exc: BaseException) -> str:
 def decode_message(dec: Decoder, data: bytes, channel: Channel, index: int, path: Path) -> Any:
     try:
         return dec(data)
+    except MemoryError:
+        raise
     except Exception as exc:
         raise InputError(
             f"topic {channel.topic}: cannot decode message {index}: {short(exc)}", path

@@ -241,6 +241,8 @@ def read_mcap(
                     check_data_crc(f, scan, p, found)
                 except (InputError, BulkUnavailableError):
                     raise
+                except MemoryError:
+                    raise
                 except Exception as exc:
                     scan = Scan(damage=f"damaged chunk ({short(exc)})", salvage=salvage)
                     found.clear()
@@ -306,6 +308,8 @@ def _bulk_plan(
             (defs, name), cdr, library = idl_types(schema), True, "rosbags"
         else:
             (defs, name), cdr, library = msg_types(schema, 1), False, "genpy"
+    except MemoryError:
+        raise
     except Exception as exc:
         raise BulkUnavailableError(
             f"cannot parse the schema for bulk decoding ({short(exc)})"
@@ -357,6 +361,8 @@ def _read_bulk(
         done, failed = decode(batches, plans)
     except ChunkCrcError as exc:
         raise InputError(crc_problem(exc.bad), p) from None
+    except MemoryError:
+        raise
     except Exception as exc:  # damaged chunks etc.: the library path judges
         fall_back(
             mode,
@@ -460,6 +466,8 @@ def inventory_mcap(path: str | Path) -> LogInventory:
                         _tally(_iter_indexed(reader, None), stats, firsts)
                     scan.metadata = _read_metadata_indexed(reader)
                     ok = True
+                except MemoryError:
+                    raise
                 except Exception as exc:
                     scan = Scan(damage=f"damaged chunk ({short(exc)})", salvage=True)
                     stats.clear()
@@ -583,6 +591,8 @@ def mcap_metadata(path: str | Path) -> dict[str, dict[str, str]]:
             if reader is not None:
                 try:
                     return _read_metadata_indexed(reader)
+                except MemoryError:
+                    raise
                 except Exception:
                     pass
             scan = Scan(salvage=True)  # read_mcap reports CRC problems

@@ -4,7 +4,6 @@ damaged chunks drops (see :mod:`yawq.io.mcap_log`)."""
 
 from __future__ import annotations
 
-import contextlib
 import io
 import zlib
 from collections.abc import Iterator
@@ -183,6 +182,8 @@ def open_summary(f: IO[bytes], scan: Scan, p: Path) -> SeekingReader | None:
             scan.damage = "file is truncated (no footer)"
             return None
         summary = reader.get_summary()
+    except MemoryError:
+        raise
     except Exception as exc:
         scan.damage = f"summary section is damaged ({short(exc)})"
         return None
@@ -249,6 +250,8 @@ def linear(
             scan.drop(_linear_bad_chunk(pos, body, exc, scan, topics, seen), path)
             pos += RECORD_PREFIX.size + length
             continue
+        except MemoryError:
+            raise
         except Exception as exc:
             scan.damage = f"damaged record at byte {pos} ({short(exc)})"
             return
@@ -286,7 +289,7 @@ def _linear_bad_chunk(
     schemas and channels it defines are kept (later chunks' messages need them)."""
     chunk = cast(Chunk, exc.record)  # breakup_chunk raises it for chunks only
     counts: dict[str, int] = {}
-    with contextlib.suppress(Exception):
+    try:
         for record in breakup_chunk(chunk, validate_crc=False):
             if isinstance(record, Schema):
                 scan.schemas.setdefault(record.id, record)
@@ -296,6 +299,10 @@ def _linear_bad_chunk(
             wanted = channel is not None and (topics is None or channel.topic in topics)
             if isinstance(record, Message) and channel is not None and wanted:
                 counts[channel.topic] = counts.get(channel.topic, 0) + 1
+    except MemoryError:
+        raise
+    except Exception:  # the records of a damaged chunk end where they stop parsing
+        pass
     return BadChunk(
         pos,
         int(chunk.message_start_time),

@@ -18,6 +18,7 @@ from .formats.mdf import MDF
 from .formats.ros_bags import ROS1_BAG, ROS2_BAG
 from .formats.table import CSV, PARQUET, TABLE_SET, holds_run_file
 from .mapping import ChannelMap
+from .memory import out_of_memory
 from .protocol import Inventory, LoadedLog, LogReader, TableInventory
 
 #: Every format by its ``--format`` name; detection tries them in this order.
@@ -118,19 +119,21 @@ def read_log(
     metadata) is used, else ``fallback_map`` (a sidecar file's), else
     canonical names. A folder holding files that the map's ``file`` entries name
     is one run of several tables. ``salvage``: an MCAP chunk that fails its CRC check is
-    skipped with a warning (its samples undefined) instead of being an error.
+    skipped with a warning (its samples undefined) instead of being an error. Running
+    out of memory is an :class:`~yawq.io.memory.OutOfMemoryError` error naming the log.
     """
-    if fmt is None and data is None and is_table_run(path, channel_map or fallback_map):
-        return TABLE_SET.read(path, channel_map, fallback_map=fallback_map, sort_time=sort_time)
-    fmt = fmt or detect_format(path, data)
-    reader = get_reader(fmt)
-    if data is not None and not reader.reads_bytes:
-        raise UsageError(f"{fmt} logs cannot be read from stdin; give a file")
-    return reader.read(
-        path,
-        channel_map,
-        fallback_map=fallback_map,
-        sort_time=sort_time,
-        data=data,
-        salvage=salvage,
-    )
+    with out_of_memory(path):
+        if fmt is None and data is None and is_table_run(path, channel_map or fallback_map):
+            return TABLE_SET.read(path, channel_map, fallback_map=fallback_map, sort_time=sort_time)
+        fmt = fmt or detect_format(path, data)
+        reader = get_reader(fmt)
+        if data is not None and not reader.reads_bytes:
+            raise UsageError(f"{fmt} logs cannot be read from stdin; give a file")
+        return reader.read(
+            path,
+            channel_map,
+            fallback_map=fallback_map,
+            sort_time=sort_time,
+            data=data,
+            salvage=salvage,
+        )

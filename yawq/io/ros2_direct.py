@@ -42,6 +42,8 @@ def db3_direct(p: Path, by_topic: dict[str, list[FieldRequest]]) -> dict[str, De
         else:
             return None
         return _db3_direct_read(db3, meta_conns, by_topic)
+    except MemoryError:
+        raise
     except Exception as exc:  # anything at all: the AnyReader path judges it
         log.debug("%s: direct sqlite3 read not possible (%s)", p, short(exc))
         return None

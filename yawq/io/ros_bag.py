@@ -140,6 +140,8 @@ class _Bag:
             yield from self.reader.messages(connections=connections)
         except InputError:
             raise
+        except MemoryError:
+            raise
         except Exception as exc:  # damaged storage of every kind
             raise InputError(
                 f"damaged bag: cannot read messages ({short(exc)})", self.path
@@ -151,6 +153,8 @@ class _Bag:
             raise InputError(f"topic {connection.topic}: {self.unknown[typ]}", self.path)
         try:
             return self.reader.deserialize(raw, typ)
+        except MemoryError:
+            raise
         except Exception as exc:  # deserializer errors of every kind
             raise InputError(
                 f"topic {connection.topic}: cannot decode message {index} as {typ}: {short(exc)}",
@@ -169,6 +173,8 @@ def _open(path: str | Path) -> Iterator[_Bag]:
         reader = AnyReader([p], default_typestore=make_typestore(1 if ros1 else 2))
         reader.open()
     except InputError:
+        raise
+    except MemoryError:
         raise
     except Exception as exc:  # rosbags/apsw/yaml errors of every kind
         what = "ROS 1 bag" if ros1 else "ROS 2 bag"
@@ -336,6 +342,8 @@ def _ros1_bulk(
             if not plans:
                 return {}
             done, failed = decode(bag.batches(conns), plans, time_order=True)
+    except MemoryError:
+        raise
     except Exception as exc:
         if isinstance(exc, BulkUnavailableError) and mode == "bulk":
             raise
@@ -383,6 +391,8 @@ def _ros2_bulk(bag: _Bag, by_topic: dict[str, list[FieldRequest]], mode: str) ->
                 if topic in parts:
                     parts[topic].append(dec)
             wanted = [c for t in plans for c in topics[t].connections]
+    except MemoryError:
+        raise
     except Exception as exc:
         if isinstance(exc, BulkUnavailableError) and mode == "bulk":
             raise

@@ -122,6 +122,8 @@ def read_parquet_table(
         raise InputError(
             "not a readable Parquet file (a column name is not UTF-8 text)", name
         ) from None
+    except MemoryError:  # pyarrow's ArrowMemoryError too: not an unreadable file
+        raise
     except (pa.ArrowException, OSError) as exc:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise InputError(f"not a readable Parquet file ({msg})", name) from None

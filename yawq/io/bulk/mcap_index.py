@@ -188,6 +188,8 @@ def read_chunk_header(view: memoryview) -> Chunk:
     stream = _ViewStream(view)
     try:
         chunk: Chunk = Chunk.read(ReadDataStream(stream))  # type: ignore[arg-type]
+    except MemoryError:
+        raise
     except Exception:
         raise BulkUnavailableError("chunk record is inconsistent") from None
     if stream.short:

@@ -331,6 +331,8 @@ def ros1_typestore(bag: Ros1Bag, default: Any) -> Any:
                 raise BulkUnavailableError(f"type {conn.msgtype} md5 mismatch")
     except BulkUnavailableError:
         raise
+    except MemoryError:
+        raise
     except Exception as exc:
         raise BulkUnavailableError(f"cannot build the bag's types ({exc})") from None
     return store

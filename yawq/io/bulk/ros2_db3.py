@@ -72,6 +72,8 @@ def _db3_aggregated(
             f"FROM messages WHERE topic_id IN ({marks})"
         )
         ((n, cid_text, ts_text, len_text, blob),) = list(dbconn.execute(query, ids))
+    except MemoryError:
+        raise
     except Exception as exc:
         log.debug("db3 aggregate query failed (%s); fetching rows", exc)
         return None

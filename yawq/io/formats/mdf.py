@@ -132,6 +132,8 @@ def _damage_is_input_error(path: str) -> Iterator[None]:
         yield
     except YawqError:
         raise
+    except MemoryError:
+        raise
     except Exception as exc:
         raise _damaged(path, "", exc) from None
 
@@ -160,6 +162,8 @@ class _File:
         with _quiet():
             try:
                 self.mdf = asammdf.MDF(path)
+            except MemoryError:
+                raise
             except Exception as exc:  # asammdf raises anything on a damaged file
                 failure = _problem(exc)
             if failure is not None:
@@ -314,6 +318,8 @@ class _File:
             with _quiet():
                 first = self.mdf.get_master(g, record_offset=0, record_count=1)
                 last = self.mdf.get_master(g, record_offset=n - 1, record_count=1)
+        except MemoryError:
+            raise
         except Exception as exc:
             raise _damaged(self.path, f"channel group {self.label(g)}", exc) from None
         if len(first) == 0 or len(last) == 0:
@@ -454,6 +460,8 @@ def read_channels(
         try:
             with _quiet():
                 sigs = f.mdf.select([(loc.name, g, loc.index) for loc in locs])
+        except MemoryError:
+            raise
         except Exception as exc:
             raise _damaged(f.path, f"channel group {f.label(g)}", exc) from None
         for loc, sig in zip(locs, sigs, strict=True):
