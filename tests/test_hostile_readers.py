@@ -23,6 +23,7 @@ from __future__ import annotations
 import hashlib
 import json
 import struct
+import time
 from collections import OrderedDict
 from collections.abc import Callable
 from pathlib import Path
@@ -455,7 +456,7 @@ def _raise_arrow_memory(*args: Any, **kw: Any) -> Any:
 #: failures for damage or fall back to another path
 OOM_CASES = [
     ("table1_over.mcap", "yawq.io.bulk.mcap_index.decompress_records", _raise_memory, "auto"),
-    ("table1_over.mcap", "yawq.io.mcap_log.breakup_chunk", _raise_memory, "library"),
+    ("table1_over.mcap", "yawq.io.mcap_log.chunk_records", _raise_memory, "library"),
     ("table1_over.mcap", "yawq.io.mcap_scan.SeekingReader.get_summary", _raise_memory, "auto"),
     ("table1_over.csv", "pyarrow.csv.read_csv", _raise_memory, "auto"),
     ("table1_over.parquet", "pyarrow.parquet.ParquetFile.read", _raise_arrow_memory, "auto"),
@@ -506,7 +507,77 @@ def test_out_of_memory_in_the_linear_scan_is_one_error_line(
     record at byte ..., read N samples from the complete part"."""
     log = cut_mcap(MCAP_SAMPLE, tmp_path / "cut.mcap")
     assert run("analyse", log, "--no-write", "-q").exit_code == 0  # a recovered truncation
-    monkeypatch.setattr("yawq.io.mcap_scan.breakup_chunk", _raise_memory)
+    monkeypatch.setattr("yawq.io.mcap_scan.get_chunk_data_stream", _raise_memory)
     res = run("analyse", log, "-o", tmp_path / "out")
     one_error(res, log, "out of memory")
     assert "damaged" not in res.stderr and not (tmp_path / "out").exists()
+
+
+# ---------------------------------------------------- zero bytes after a truncation
+
+ZEROS_MB = 50
+
+
+def analysed(log: Path, *args: str) -> tuple[Any, float]:
+    t0 = time.perf_counter()
+    res = run("analyse", log, "--no-write", "--json", *args)
+    return res, time.perf_counter() - t0
+
+
+@pytest.mark.parametrize("decoder", ["auto", "library"])
+def test_truncated_mcap_followed_by_zeros_reads_to_the_truncation(
+    decoder: str, monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    """A recording cut before its summary, then 50 MB of zero bytes (a preallocated
+    file): opcode 0 is reserved, so the scan stops there; the result is the cut file's,
+    with a warning saying where the zeros start, in well under the 24 s it took."""
+    monkeypatch.setenv("YAWQ_DECODER", decoder)
+    cut = cut_mcap(MCAP_SAMPLE, tmp_path / "cut.mcap")
+    zeros = cut_mcap(MCAP_SAMPLE, tmp_path / "zeros.mcap", bytes(ZEROS_MB << 20))
+    plain, _ = analysed(cut)
+    res, took = analysed(zeros)
+    assert plain.exit_code == res.exit_code == 0, res.output
+    a, b = json.loads(plain.stdout), json.loads(res.stdout)
+    assert (a["samples"], a["totals_s"]) == (b["samples"], b["totals_s"])
+    size = cut.stat().st_size
+    assert b["warnings"][0].startswith(
+        f"file is truncated (no footer); zero bytes from byte {size} on, where a record "
+        "should start: read up to there; read "
+    ), b["warnings"]
+    assert took < 10, took  # a hang guard: 0.5 s per MB before
+    t0 = time.perf_counter()
+    inv = run("inspect", zeros, "--json")
+    assert inv.exit_code == 0 and time.perf_counter() - t0 < 10
+    assert f"zero bytes from byte {size} on" in json.loads(inv.stdout)["warnings"][0]
+
+
+def test_a_chunk_of_zero_bytes_after_a_truncation_is_damage_not_a_slow_walk(
+    tmp_path: Path,
+) -> None:
+    """The recording stopped after writing a chunk's header: its 20 MB of records are
+    zero bytes (stored uncompressed, no CRC). The chunk is damaged where its records give
+    way to zeros; what precedes it is read, quickly."""
+    from mcap.data_stream import RecordBuilder
+    from mcap.records import Chunk
+
+    b = RecordBuilder()
+    Chunk(
+        compression="",
+        data=bytes(20 << 20),
+        message_start_time=0,
+        message_end_time=0,
+        uncompressed_crc=0,
+        uncompressed_size=20 << 20,
+    ).write(b)
+    cut = cut_mcap(MCAP_SAMPLE, tmp_path / "cut.mcap")
+    log = cut_mcap(MCAP_SAMPLE, tmp_path / "run.mcap", b.end())
+    plain, _ = analysed(cut)
+    res, took = analysed(log)
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.stdout)["samples"] == json.loads(plain.stdout)["samples"]
+    (warning,) = json.loads(res.stdout)["warnings"]
+    assert warning.startswith(
+        f"damaged record at byte {cut.stat().st_size} (zero bytes from byte 0 of the "
+        "chunk's records on); read "
+    ), warning
+    assert took < 10, took

@@ -43,7 +43,7 @@ from typing import IO, Any
 from mcap.data_stream import ReadDataStream
 from mcap.reader import SeekingReader
 from mcap.records import Channel, Chunk, Message, Schema
-from mcap.stream_reader import CRCValidationError, breakup_chunk
+from mcap.stream_reader import CRCValidationError
 
 from yawq.errors import InputError
 from yawq.io import mcap_scan
@@ -67,6 +67,7 @@ from yawq.io.mcap_scan import (
     MAGIC,
     Scan,
     check_data_crc,
+    chunk_records,
     crc_problem,
     drop_warning,
     linear,
@@ -138,7 +139,7 @@ def _iter_chunks(
         f.seek(ci.chunk_start_offset + 1 + 8)
         chunk = Chunk.read(ReadDataStream(f))
         try:
-            records = breakup_chunk(chunk, validate_crc=mcap_scan.CHECK_CRCS)
+            records = chunk_records(chunk, validate_crc=mcap_scan.CHECK_CRCS)
         except CRCValidationError as exc:
             counts = index_counts(f, ci, owner)
             bad = BadChunk(

@@ -13,10 +13,11 @@ from typing import IO, Any, cast
 
 import numpy as np
 from mcap.data_stream import ReadDataStream
+from mcap.exceptions import McapError
 from mcap.opcode import Opcode
 from mcap.reader import SeekingReader
 from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Metadata, Schema
-from mcap.stream_reader import CRCValidationError, breakup_chunk
+from mcap.stream_reader import CRCValidationError, get_chunk_data_stream
 
 from yawq.errors import InputError
 from yawq.io.bulk.mcap_index import RECORD_PREFIX, BadChunk
@@ -227,6 +228,10 @@ def linear(
                 scan.damage = f"{scan.damage}; it ends inside a record at byte {pos}"
             return
         opcode, length = RECORD_PREFIX.unpack(head)
+        if opcode == 0:  # reserved: zero bytes (a recording that stopped), not a record
+            zeros = f"zero bytes from byte {pos} on, where a record should start: read up to there"
+            scan.damage = f"{scan.damage}; {zeros}" if scan.damage else zeros
+            return
         if pos + RECORD_PREFIX.size + length > size:
             scan.damage = scan.damage or "file is truncated (no footer)"
             scan.damage = f"{scan.damage}; the record at byte {pos} is incomplete"
@@ -287,10 +292,10 @@ def _linear_bad_chunk(
     """The record of a chunk that failed its CRC check during a linear scan; its messages
     per topic are counted from the (damaged) records where they still parse, and the
     schemas and channels it defines are kept (later chunks' messages need them)."""
-    chunk = cast(Chunk, exc.record)  # breakup_chunk raises it for chunks only
+    chunk = cast(Chunk, exc.record)  # get_chunk_data_stream raises it for chunks only
     counts: dict[str, int] = {}
     try:
-        for record in breakup_chunk(chunk, validate_crc=False):
+        for record in chunk_records(chunk, validate_crc=False):
             if isinstance(record, Schema):
                 scan.schemas.setdefault(record.id, record)
             elif isinstance(record, Channel):
@@ -313,10 +318,38 @@ def _linear_bad_chunk(
     )
 
 
+def chunk_records(chunk: Chunk, validate_crc: bool) -> list[Any]:
+    """The Schema, Channel and Message records of a chunk (``mcap``'s ``breakup_chunk``,
+    whose loop this is), refusing a zero opcode: it is reserved, and a chunk whose
+    records give way to zero bytes would be walked 9 bytes at a time.
+
+    Raises:
+        CRCValidationError: the records do not match the chunk's CRC (``validate_crc``).
+        McapError: a zero opcode where a record should start.
+    """
+    stream, stream_length = get_chunk_data_stream(chunk, validate_crc=validate_crc)
+    records: list[Any] = []
+    while stream.count < stream_length:
+        at = stream.count
+        opcode = stream.read1()
+        length = stream.read8()
+        if opcode == Opcode.CHANNEL:
+            records.append(Channel.read(stream))
+        elif opcode == Opcode.MESSAGE:
+            records.append(Message.read(stream, length))
+        elif opcode == Opcode.SCHEMA:
+            records.append(Schema.read(stream))
+        elif opcode == 0:
+            raise McapError(f"zero bytes from byte {at} of the chunk's records on")
+        else:  # another record kind: skipped, as the spec says
+            stream.read(length)
+    return records
+
+
 def _parse_record(opcode: int, body: bytes) -> list[Any]:
     stream = ReadDataStream(io.BytesIO(body))
     if opcode == Opcode.CHUNK:
-        return list(breakup_chunk(Chunk.read(stream), validate_crc=CHECK_CRCS))
+        return chunk_records(Chunk.read(stream), validate_crc=CHECK_CRCS)
     if opcode == Opcode.MESSAGE:
         return [Message.read(stream, len(body))]
     if opcode == Opcode.SCHEMA:

@@ -668,8 +668,10 @@ def _data_definitions(
     while pos + _PREFIX.size <= size:
         f.seek(pos)
         op, length = _PREFIX.unpack(f.read(_PREFIX.size))
-        # the data section ends at DataEnd (or the summary, footer); 0 is a reserved opcode
-        if op in (0, Opcode.DATA_END, Opcode.FOOTER) or op in _SUMMARY_OPCODES:
+        if op == 0:  # reserved: zero bytes, not a record
+            raise _RecordsError(f"zero bytes from byte {pos} on, where a record should start")
+        # the data section ends at DataEnd (or the summary, the footer)
+        if op in (Opcode.DATA_END, Opcode.FOOTER) or op in _SUMMARY_OPCODES:
             break
         if pos + _PREFIX.size + length > size:
             raise _RecordsError(f"the record at byte {pos} runs past the end of the file")
@@ -713,6 +715,8 @@ def _walk(
         if at + _PREFIX.size > end:
             raise _RecordsError("a chunk's records do not fit in it")
         op, length = _PREFIX.unpack_from(raw, at)
+        if op == 0:  # reserved: a chunk of zero bytes is not walked 9 bytes at a time
+            raise _RecordsError("a chunk's records give way to zero bytes")
         body_at = at + _PREFIX.size
         if body_at + length > end:
             raise _RecordsError("a chunk's records do not fit in it")
