@@ -581,3 +581,72 @@ def test_a_chunk_of_zero_bytes_after_a_truncation_is_damage_not_a_slow_walk(
         "chunk's records on); read "
     ), warning
     assert took < 10, took
+
+
+# ------------------------------------------------------- a large file of zero bytes
+
+GIB = 1 << 30
+#: the address-space limit of the child: a third of the zero file's size over what the
+#: program needs (about 330 MB with numpy and pyarrow loaded)
+LIMIT = 600 << 20
+
+
+def _limit_memory() -> None:
+    import resource
+
+    resource.setrlimit(resource.RLIMIT_AS, (LIMIT, LIMIT))
+
+
+def yawq_limited(args: list[str], stdin: Path | None = None) -> Any:
+    """``python -m yawq *args`` under :data:`LIMIT` (stdin from a file, if given)."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+    with (stdin or Path(os.devnull)).open("rb") as fin:
+        return subprocess.run(
+            [sys.executable, "-m", "yawq", *args],
+            stdin=fin,
+            capture_output=True,
+            text=True,
+            timeout=120,
+            env=env,
+            preexec_fn=_limit_memory,
+        )
+
+
+@pytest.mark.parametrize(
+    ("name", "problem"),
+    [
+        pytest.param("zeros.csv", "not a CSV file (binary data)", id="csv"),
+        pytest.param("-", "not a CSV file (binary data)", id="csv-stdin"),
+        pytest.param("zeros.parquet", "not a readable Parquet file", id="parquet"),
+        pytest.param("zeros.mcap", "not an MCAP file", id="mcap"),
+        pytest.param("zeros.mf4", "not an MDF file", id="mdf"),
+        pytest.param("zeros.bag", "not a ROS 1 bag", id="bag"),
+    ],
+)
+def test_a_1_gb_file_of_zeros_is_refused_from_its_first_bytes(
+    name: str, problem: str, tmp_path: Path
+) -> None:
+    """1 GB of zero bytes (a sparse file: no disk used) under a 600 MB address-space
+    limit: one error line, exit 2, from the first bytes (1.1 GB RSS and 4 s before for a
+    CSV, which was read whole first)."""
+    zeros = tmp_path / ("zeros.csv" if name == "-" else name)
+    with zeros.open("wb") as f:
+        f.truncate(GIB)
+    (tmp_path / "car.toml").write_text(vehicle_toml(V))
+    args = ["analyse", name if name == "-" else str(zeros), "-V", str(tmp_path / "car.toml")]
+    args += ["--format", "csv"] if name == "-" else []
+    t0 = time.perf_counter()
+    done = yawq_limited([*args, "-o", str(tmp_path / "out")], zeros if name == "-" else None)
+    assert time.perf_counter() - t0 < 30
+    assert done.returncode == 2, done.stderr
+    lines = done.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(
+        f"yawq: error: {name if name == '-' else zeros}: "
+    )
+    assert problem in lines[0] and "memory" not in lines[0], done.stderr
+    assert done.stdout == "" and not (tmp_path / "out").exists()
+    assert zeros.stat().st_size == GIB

@@ -37,7 +37,9 @@ from .errors import (
     raise_if_interrupted,
 )
 from .io.mapping import ChannelMap, load_channel_map, parse_channel_map
+from .io.memory import out_of_memory
 from .io.readers import LoadedLog, is_table_run, read_log
+from .io.tabular import TEXT_PREFIX, refuse_binary
 from .outputs.atomic import Writer, check_output_file, remove_own_temporaries
 from .outputs.files import output_stem, write_results
 from .outputs.logs import write_log
@@ -310,13 +312,20 @@ def check_readable(path: str) -> None:
         raise InputError("not a regular file (a FIFO, socket or device); use - for a pipe", path)
 
 
-def read_stdin() -> bytes:
-    """All of standard input, for ``-``; closed standard input is an input error."""
+def read_stdin(fmt: str | None = None) -> bytes:
+    """All of standard input, for ``-``; closed standard input is an input error. For
+    ``fmt`` csv, binary data is refused from the first bytes (those buffered), before
+    the rest is read; running out of memory is an error of its own."""
     stream = sys.stdin
     if stream is None:
         raise InputError("standard input is closed", "-")
     try:
-        data = stream.buffer.read() if hasattr(stream, "buffer") else stream.read().encode()
+        buffer = getattr(stream, "buffer", None)
+        peek = getattr(buffer, "peek", None)
+        if fmt == "csv" and peek is not None:
+            refuse_binary(peek(TEXT_PREFIX)[:TEXT_PREFIX], "-")
+        with out_of_memory("-"):
+            data = buffer.read() if buffer is not None else stream.read().encode()
     except (OSError, ValueError) as exc:  # ValueError: a closed file object
         why = getattr(exc, "strerror", None) or "closed"
         raise InputError(f"cannot read standard input ({why})", "-") from None
@@ -525,7 +534,7 @@ def analyse_logs(
         raise UsageError("- (stdin) cannot be combined with other logs")
     if config.fmt not in ("csv", "parquet"):
         raise UsageError("reading a log from stdin (-) needs --format csv or parquet")
-    return 1, iter([process("-", prep, "stdin", read_stdin())])
+    return 1, iter([process("-", prep, "stdin", read_stdin(config.fmt))])
 
 
 def _process_star(args: tuple[str, Prepared, str]) -> LogReport:

@@ -40,11 +40,30 @@ RESERVED_COLUMNS = frozenset(CHANNELS) | frozenset(ANNOTATION_COLUMNS)
 INPUT_PREFIX = "input_"
 
 
+#: the first bytes of a CSV file that decide whether it is text at all (a NUL in them:
+#: binary data), read before the rest, so a large binary file is refused unread
+TEXT_PREFIX = 64 << 10
+
+
+def refuse_binary(head: bytes, name: str) -> None:
+    """An input error when ``head`` (a CSV file's first :data:`TEXT_PREFIX` bytes) holds
+    a NUL byte, which text never does."""
+    if b"\x00" in head:
+        raise InputError("not a CSV file (binary data)", name)
+
+
 def read_csv_table(source: str | Path, data: bytes | None = None) -> pa.Table:
-    """Read a CSV file (or ``data`` bytes, e.g. stdin) into an Arrow table."""
+    """Read a CSV file (or ``data`` bytes, e.g. stdin) into an Arrow table; binary data is
+    refused from the file's first bytes, before the rest is read."""
     name = str(source)
     try:
-        raw = data if data is not None else Path(source).read_bytes()
+        if data is not None:
+            raw = data
+        else:
+            with Path(source).open("rb") as fh:
+                refuse_binary(fh.read(TEXT_PREFIX), name)
+                fh.seek(0)
+                raw = fh.read()
     except FileNotFoundError:
         raise InputError("file not found", name) from None
     except IsADirectoryError:
@@ -53,8 +72,7 @@ def read_csv_table(source: str | Path, data: bytes | None = None) -> pa.Table:
         raise InputError(f"cannot read ({exc.strerror})", name) from None
     if not raw.strip():
         raise InputError("file is empty", name)
-    if b"\x00" in raw[:65536]:
-        raise InputError("not a CSV file (binary data)", name)
+    refuse_binary(raw[:TEXT_PREFIX], name)
     try:
         table = pacsv.read_csv(
             io.BytesIO(raw),
