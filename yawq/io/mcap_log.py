@@ -43,7 +43,7 @@ from typing import IO, Any
 from mcap.data_stream import ReadDataStream
 from mcap.reader import SeekingReader
 from mcap.records import Channel, Chunk, Message, Schema
-from mcap.stream_reader import CRCValidationError, breakup_chunk
+from mcap.stream_reader import CRCValidationError
 
 from yawq.errors import InputError
 from yawq.io import mcap_scan
@@ -67,6 +67,7 @@ from yawq.io.mcap_scan import (
     MAGIC,
     Scan,
     check_data_crc,
+    chunk_records,
     crc_problem,
     drop_warning,
     linear,
@@ -138,7 +139,7 @@ def _iter_chunks(
         f.seek(ci.chunk_start_offset + 1 + 8)
         chunk = Chunk.read(ReadDataStream(f))
         try:
-            records = breakup_chunk(chunk, validate_crc=mcap_scan.CHECK_CRCS)
+            records = chunk_records(chunk, validate_crc=mcap_scan.CHECK_CRCS)
         except CRCValidationError as exc:
             counts = index_counts(f, ci, owner)
             bad = BadChunk(
@@ -241,6 +242,8 @@ def read_mcap(
                     check_data_crc(f, scan, p, found)
                 except (InputError, BulkUnavailableError):
                     raise
+                except MemoryError:
+                    raise
                 except Exception as exc:
                     scan = Scan(damage=f"damaged chunk ({short(exc)})", salvage=salvage)
                     found.clear()
@@ -306,6 +309,8 @@ def _bulk_plan(
             (defs, name), cdr, library = idl_types(schema), True, "rosbags"
         else:
             (defs, name), cdr, library = msg_types(schema, 1), False, "genpy"
+    except MemoryError:
+        raise
     except Exception as exc:
         raise BulkUnavailableError(
             f"cannot parse the schema for bulk decoding ({short(exc)})"
@@ -357,6 +362,8 @@ def _read_bulk(
         done, failed = decode(batches, plans)
     except ChunkCrcError as exc:
         raise InputError(crc_problem(exc.bad), p) from None
+    except MemoryError:
+        raise
     except Exception as exc:  # damaged chunks etc.: the library path judges
         fall_back(
             mode,
@@ -460,6 +467,8 @@ def inventory_mcap(path: str | Path) -> LogInventory:
                         _tally(_iter_indexed(reader, None), stats, firsts)
                     scan.metadata = _read_metadata_indexed(reader)
                     ok = True
+                except MemoryError:
+                    raise
                 except Exception as exc:
                     scan = Scan(damage=f"damaged chunk ({short(exc)})", salvage=True)
                     stats.clear()
@@ -583,6 +592,8 @@ def mcap_metadata(path: str | Path) -> dict[str, dict[str, str]]:
             if reader is not None:
                 try:
                     return _read_metadata_indexed(reader)
+                except MemoryError:
+                    raise
                 except Exception:
                     pass
             scan = Scan(salvage=True)  # read_mcap reports CRC problems

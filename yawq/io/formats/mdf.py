@@ -132,6 +132,8 @@ def _damage_is_input_error(path: str) -> Iterator[None]:
         yield
     except YawqError:
         raise
+    except MemoryError:
+        raise
     except Exception as exc:
         raise _damaged(path, "", exc) from None
 
@@ -160,6 +162,8 @@ class _File:
         with _quiet():
             try:
                 self.mdf = asammdf.MDF(path)
+            except MemoryError:
+                raise
             except Exception as exc:  # asammdf raises anything on a damaged file
                 failure = _problem(exc)
             if failure is not None:
@@ -211,8 +215,46 @@ class _File:
         return int(self.mdf.groups[g].channel_group.cycles_nr)
 
     def unit(self, g: int, i: int) -> str:
+        """The physical unit of channel ``i`` of group ``g``. MDF4: the channel's own
+        unit (cn_md_unit), which overrides its conversion's (cc_md_unit, used when the
+        channel has none; asammdf gives the conversion's precedence); MDF3 stores units
+        in the conversion only."""
+        ch = self.mdf.groups[g].channels[i]
+        own = str(getattr(ch, "unit", "") or "") if hasattr(ch, "byte_offset") else ""
+        if own.strip():
+            return own
         with _quiet():
             return str(self.mdf.get_channel_unit(group=g, index=i) or "")
+
+    def stored_records(self, g: int) -> int | None:
+        """How many records of group ``g`` its data blocks hold (None where that is not
+        known from the blocks: a data group shared by several channel groups)."""
+        grp = self.mdf.groups[g]
+        shared = int(getattr(grp.data_group, "record_id_len", 0) or 0) > 0
+        if shared or not getattr(grp, "sorted", True):
+            return None
+        cg = grp.channel_group
+        size = int(cg.samples_byte_nr)
+        if not getattr(grp, "uses_ld", False):
+            size += int(getattr(cg, "invalidation_bytes_nr", 0) or 0)
+        if size <= 0:
+            return None
+        with _quiet():
+            total = sum(int(b.original_size) for b in grp.get_data_blocks())
+        return total // size
+
+    def check_records(self, g: int) -> int:
+        """The record count group ``g`` declares; an error when its data blocks hold fewer
+        (asammdf would pad the rest with zeros)."""
+        n = self.samples(g)
+        stored = self.stored_records(g)
+        if stored is not None and stored < n:
+            raise InputError(
+                f"not a readable MDF file: channel group {self.label(g)} declares {n} records "
+                f"but its data blocks hold {stored}; damaged or truncated?",
+                self.path,
+            )
+        return n
 
     def comment(self, g: int, i: int) -> str:
         with _quiet():
@@ -267,7 +309,7 @@ class _File:
 
     def span_s(self, g: int) -> tuple[float, float] | None:
         """(first, last) master value of group ``g`` in s, reading two records only."""
-        n = self.samples(g)
+        n = self.check_records(g)
         if n == 0 or self.master(g) is None:
             return None
         factor = self.time_factor(g)
@@ -276,6 +318,8 @@ class _File:
             with _quiet():
                 first = self.mdf.get_master(g, record_offset=0, record_count=1)
                 last = self.mdf.get_master(g, record_offset=n - 1, record_count=1)
+        except MemoryError:
+            raise
         except Exception as exc:
             raise _damaged(self.path, f"channel group {self.label(g)}", exc) from None
         if len(first) == 0 or len(last) == 0:
@@ -397,8 +441,12 @@ def _values(sig: Any, loc: Located, path: str) -> np.ndarray:
     return values
 
 
-def read_channels(f: _File, located: list[Located]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """``{channel: (t_ns, values as logged)}``, reading each group's records once."""
+def read_channels(
+    f: _File, located: list[Located], sort_time: bool = False
+) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """``{channel: (t_ns, values as logged)}``, reading each group's records once. A
+    master that steps back is an error (as backward stamps in a table), unless
+    ``sort_time``: then alignment sorts the group's samples, with a warning."""
     start = f.start_ns()
     out: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     by_group: dict[int, list[Located]] = {}
@@ -408,12 +456,14 @@ def read_channels(f: _File, located: list[Located]) -> dict[str, tuple[np.ndarra
         factor = f.time_factor(g)
         for i in [f.master(g) or 0, *(loc.index for loc in locs)]:
             f.check_layout(g, i)
+        n = f.check_records(g)
         try:
             with _quiet():
                 sigs = f.mdf.select([(loc.name, g, loc.index) for loc in locs])
+        except MemoryError:
+            raise
         except Exception as exc:
             raise _damaged(f.path, f"channel group {f.label(g)}", exc) from None
-        n = f.samples(g)
         for loc, sig in zip(locs, sigs, strict=True):
             ts = np.asarray(sig.timestamps, dtype=np.float64)
             values = _values(sig, loc, f.path)
@@ -432,15 +482,32 @@ def read_channels(f: _File, located: list[Located]) -> dict[str, tuple[np.ndarra
                     f"finite or out of range (first: {ts[bad][0]:.6g} s); damaged?",
                     f.path,
                 )
-            out[loc.channel] = (start + np.round(ns).astype(np.int64), values)
+            t_ns = np.round(ns).astype(np.int64)
+            if not sort_time:
+                _check_forward(f, g, t_ns, factor)
+            out[loc.channel] = (start + t_ns, values)
     return out
+
+
+def _check_forward(f: _File, g: int, t_ns: np.ndarray, factor: float) -> None:
+    """Group ``g``'s master stamps (ns since the file's start) do not step back."""
+    back = np.diff(t_ns) < 0
+    if back.any():
+        k = int(np.argmax(back)) + 1
+        raise InputError(
+            f"channel group {f.label(g)}: time stamps go backward: {int(back.sum())} backward "
+            f"step(s), first at record {k + 1} (t = {t_ns[k] * 1e-9:.9g} s, after "
+            f"{t_ns[k - 1] * 1e-9:.9g} s); rejected (use --sort-time to sort them)",
+            f.path,
+        )
 
 
 # ------------------------------------------------------------------ the reader
 
 
-def read_mdf(path: str, cmap: ChannelMap | None) -> LoadedLog:
-    """Read the channels a map names (else those with canonical names) from an MDF file."""
+def read_mdf(path: str, cmap: ChannelMap | None, sort_time: bool = False) -> LoadedLog:
+    """Read the channels a map names (else those with canonical names) from an MDF file;
+    ``sort_time`` sorts a group whose master steps back instead of refusing the file."""
     cmap = cmap or ChannelMap()
     if cmap.is_message_map or cmap.files:
         which = "topics" if cmap.is_message_map else "files"
@@ -475,7 +542,7 @@ def read_mdf(path: str, cmap: ChannelMap | None) -> LoadedLog:
             factors[loc.channel], units[loc.channel] = factor_of(
                 f, cmap.spec(loc.channel), loc, warn
             )
-        raw = read_channels(f, located)
+        raw = read_channels(f, located, sort_time)
         version = f.version
         columns = [f"{f.label(g)}: {n}" for g in range(f.groups()) for n in f.names(g)]
     series = {k: Series(t, v * factors[k]) for k, (t, v) in raw.items()}
@@ -662,7 +729,7 @@ class MdfReader:
         data: bytes | None = None,
         salvage: bool = False,
     ) -> LoadedLog:
-        return read_mdf(path, channel_map or fallback_map)
+        return read_mdf(path, channel_map or fallback_map, sort_time)
 
     def inventory(self, path: str) -> MdfInventory:
         return inventory_mdf(path)
