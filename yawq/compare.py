@@ -37,6 +37,7 @@ from .events import Event
 from .measures import STATES
 from .report import summary_from_json
 from .summary import Summary
+from .summary_check import check_summary
 
 if TYPE_CHECKING:
     from .batch import RunConfig
@@ -673,7 +674,15 @@ def _summary(obj: Any, path: str, i: int, n: int) -> Summary:
             f"{', '.join(STATES)} (the .summary.json yawq analyse writes)",
             path,
         )
-    return summary_from_json(obj)
+    check_summary(obj, path, where)  # NaN, negative or impossible times, wrong types
+    # a summary's own gate (criteria, checks) plays no part in a comparison
+    own = {k: v for k, v in obj.items() if k not in ("criteria", "checks", "passed")}
+    try:
+        return summary_from_json(own)
+    except (TypeError, ValueError, AttributeError, KeyError) as exc:  # a nested oddity
+        raise InputError(
+            f"not a yawq summary{where}: {type(exc).__name__}: {str(exc).splitlines()[0]}", path
+        ) from None
 
 
 Analyser = Callable[[list[str]], list[tuple[str, Summary | None, str | None]]]

@@ -1,0 +1,174 @@
+"""Hostile input, round 3: gates that passed on bad input, options that made
+nonsense silently, and what shells and file names did to the command line.
+
+Each class has its exact reproduction and one variant:
+
+* ``yawq compare`` of a summary with impossible values (``NaN``, ``Infinity``,
+  negative times, shares above 1) or keys of the wrong JSON type: a one-line
+  error naming the file and the key, exit 2, never a pass or an internal error;
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+from typer.testing import CliRunner
+
+from yawq.cli import app
+from yawq.outputs.logs import write_log
+from yawq.pipeline import analyse
+from yawq.report import summary_json
+from yawq.summary import summarise
+
+from .conftest import sim, vehicle_toml
+
+ROOT = Path(__file__).resolve().parent.parent
+SAMPLES = ROOT / "sample_logs"
+POSIX = pytest.mark.skipif(sys.platform == "win32", reason="POSIX only")
+LINUX = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="Linux only")
+
+runner = CliRunner()
+V_OVER, S_OVER = sim("over", rate=100.0, duration=3.0)
+
+
+def run(*args: str | Path) -> Any:
+    res = runner.invoke(app, [str(a) for a in args])
+    assert res.exception is None or isinstance(res.exception, SystemExit), res.exception
+    assert "Traceback" not in res.output and "internal error" not in res.stderr, res.stderr
+    return res
+
+
+def one_error(res: Any, *needles: str) -> str:
+    """Exit 2, no result on stdout (``--json`` prints the error record), one
+    ``yawq: error: ...`` line holding every needle."""
+    assert res.exit_code == 2, res.output
+    assert all("error" in json.loads(x) for x in res.stdout.splitlines()), res.stdout
+    lines = res.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("yawq: error: "), res.stderr
+    for n in needles:
+        assert n in lines[0], (n, lines[0])
+    return lines[0]
+
+
+def env() -> dict[str, str]:
+    return {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"}
+
+
+def yawq_cmd(*args: str | Path) -> list[str]:
+    return [sys.executable, "-m", "yawq", *map(str, args)]
+
+
+def sine_log(d: Path, kind: str, name: str, **kw: float) -> Path:
+    """A Parquet log of a Table 1 vehicle on a 0.5 Hz sine (its vehicle embedded)."""
+    v, s = sim(kind, steer="sine", rate=200.0, **{"duration": 4.0, **kw})
+    p = d / name
+    write_log(s, p, v.to_dict())
+    return p
+
+
+def over_log(d: Path, name: str = "run.csv") -> tuple[Path, Path]:
+    """The Table 1 over-steer step at 100 Hz (3 s) as CSV, and its vehicle file."""
+    log = d / name
+    write_log(S_OVER, log)
+    car = d / "car.toml"
+    car.write_text(vehicle_toml(V_OVER))
+    return log, car
+
+
+# ------------------------------------------------------------------ compare: bad summaries
+
+
+@pytest.fixture
+def summaries(tmp_path: Path) -> tuple[Path, dict[str, Any]]:
+    """A's summary file (an under-steering sine) and B's summary object (over-steering)."""
+    a, b = (
+        summary_json(summarise(analyse(s, v)))
+        for v, s in (sim(k, steer="sine", rate=200.0, duration=4.0) for k in ("under", "over"))
+    )
+    pa = tmp_path / "A.summary.json"
+    pa.write_text(json.dumps(a))
+    return pa, b
+
+
+def _b_file(d: Path, b: dict[str, Any], name: str = "B.json") -> Path:
+    p = d / name
+    p.write_text(json.dumps(b))  # NaN and Infinity as Python's json writes (and reads) them
+    return p
+
+
+@pytest.mark.parametrize(("value", "shown"), [(math.nan, "NaN"), (math.inf, "Infinity"),
+                                              (-100.0, "-100")])  # fmt: skip
+def test_impossible_over_time_in_a_summary_is_an_input_error(tmp_path, summaries, value, shown):
+    """Exact reproduction: B's totals_s.over NaN / Infinity / -100 passed
+    --max-over-increase 0.1 (NaN read as 0 s)."""
+    a, b = summaries
+    b["totals_s"]["over"] = value
+    pb = _b_file(tmp_path, b)
+    res = run("compare", a, pb, "--max-over-increase", "0.1")
+    one_error(res, f"yawq: error: {pb}: invalid summary: totals_s.over is {shown}")
+
+
+@pytest.mark.parametrize(
+    ("change", "needle"),
+    [
+        (lambda b: b["fractions_of_defined"].update(over=1.5),
+         "fractions_of_defined.over is 1.5: it cannot exceed 1"),
+        (lambda b: b.update(duration_s=-4.0), "duration_s is -4.0: it cannot be below 0 s"),
+        (lambda b: b["totals_s"].update(over=400.0),
+         "totals_s.over is 400.0: it cannot exceed the log's duration_s (4 s)"),
+        (lambda b: b.update(defined_s=math.nan), "defined_s is NaN"),
+        (lambda b: b["longest_s"]["over"].update(duration_s=-1.0), "longest_s.over.duration_s"),
+        (lambda b: b["segments"][0].update(end_s=math.inf), "segments[0].end_s is Infinity"),
+        (lambda b: b.update(samples=-3), "samples must be a whole number >= 0, got -3"),
+    ],
+)  # fmt: skip
+def test_other_impossible_values_name_their_key(tmp_path, summaries, change, needle) -> None:
+    """Variant: a share above 1, a negative or non-finite time elsewhere in the summary."""
+    a, b = summaries
+    change(b)
+    pb = _b_file(tmp_path, b)
+    one_error(
+        run("compare", a, pb, "--max-over-increase", "0.1"), f"{pb}: invalid summary: ", needle
+    )
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "needle"),
+    [
+        ("schema", "x", 'schema must be an integer, got "x"'),
+        ("options", "x", 'options must be an object, got "x"'),
+        ("vehicle", [1, 2], "vehicle must be an object, got [1, 2]"),
+        ("warnings", "careful", 'warnings must be a list, got "careful"'),
+        ("events", [1], "events[0] must be an object, got 1"),
+        ("yawq_version", 1, "yawq_version must be a string, got 1"),
+    ],
+)
+def test_wrong_types_in_a_summary_are_input_errors(tmp_path, summaries, key, value, needle):
+    """Exact reproduction (schema, options as a string gave internal error) and variants."""
+    a, b = summaries
+    b[key] = value
+    pb = _b_file(tmp_path, b)
+    one_error(run("compare", a, pb), f"yawq: error: {pb}: invalid summary: {needle}")
+
+
+def test_a_line_of_a_jsonl_file_is_named(tmp_path, summaries) -> None:
+    a, b = summaries
+    bad = {**b, "totals_s": {**b["totals_s"], "under": math.nan}}
+    pb = tmp_path / "cand.jsonl"
+    pb.write_text(json.dumps(b) + "\n" + json.dumps(bad) + "\n")
+    one_error(
+        run("compare", a, "--vs", pb), f"{pb}: invalid summary (line 2): totals_s.under is NaN"
+    )
+
+
+def test_a_valid_summary_still_compares(tmp_path, summaries) -> None:
+    a, b = summaries
+    res = run("compare", a, _b_file(tmp_path, b), "--max-over-increase", "0.1", "--json")
+    assert res.exit_code == 1, res.output  # B over-steers far more than A
+    assert json.loads(res.stdout)["passed"] is False
