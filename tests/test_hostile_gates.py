@@ -6,6 +6,8 @@ Each class has its exact reproduction and one variant:
 * ``yawq compare`` of a summary with impossible values (``NaN``, ``Infinity``,
   negative times, shares above 1) or keys of the wrong JSON type: a one-line
   error naming the file and the key, exit 2, never a pass or an internal error;
+* runs with no defined time diluting a side's per-run means: left out with a
+  warning naming them; a side with none assessable fails every limit;
 """
 
 from __future__ import annotations
@@ -172,3 +174,46 @@ def test_a_valid_summary_still_compares(tmp_path, summaries) -> None:
     res = run("compare", a, _b_file(tmp_path, b), "--max-over-increase", "0.1", "--json")
     assert res.exit_code == 1, res.output  # B over-steers far more than A
     assert json.loads(res.stdout)["passed"] is False
+
+
+# ------------------------------------------------------------------ compare: dilution
+
+
+def test_runs_without_defined_time_do_not_dilute_the_mean(tmp_path: Path) -> None:
+    """Exact reproduction: compare A --vs B straight0..3 — the four straight runs
+    (no defined time) counted in B's per-run mean (0.583 s against A's 0.54 s)
+    and the gate passed without a word."""
+    a = sine_log(tmp_path, "under", "A.parquet")
+    b = sine_log(tmp_path, "over", "B.parquet")
+    straight = [sine_log(tmp_path, "over", f"straight{i}.parquet", amplitude=0.0) for i in range(4)]
+    res = run("compare", a, "--vs", b, *straight, "--max-over-increase", "0.1", "--json")
+    assert res.exit_code == 1, res.output
+    got = json.loads(res.stdout)
+    assert got["b"]["files"] == [str(b)] and got["b"]["runs"] == 1
+    assert got["b"]["excluded"] == [str(p) for p in straight]
+    assert got["a"]["excluded"] == []
+    assert got["b"]["per_run_s"]["over"] > 2.5  # the one assessed run's, not a fifth of it
+    assert got["b"]["per_run_s"]["over"] - got["a"]["per_run_s"]["over"] > 2.0
+    (w,) = [w for w in got["warnings"] if "no defined time" in w]
+    assert w.startswith("B: 4 run(s) with no defined time left out of the comparison")
+    assert all(str(p) in w for p in straight)
+    assert f"yawq: warning: {w}" in res.stderr
+    md = run("compare", a, "--vs", b, *straight, "-q")
+    assert "(left out, no defined time: " in md.stdout
+
+
+def test_a_side_with_no_assessable_run_fails_every_limit(tmp_path: Path) -> None:
+    """Variant: A has one straight run among its runs (left out, named), B only
+    straight runs: nothing to compare, both limits fail, exit 1."""
+    a = [sine_log(tmp_path, "under", "A.parquet"),
+         sine_log(tmp_path, "under", "A_straight.parquet", amplitude=0.0)]  # fmt: skip
+    b = [sine_log(tmp_path, "over", f"s{i}.parquet", amplitude=0.0) for i in range(2)]
+    res = run("compare", *a, "--vs", *b, "--max-over-increase", "10",
+              "--max-over-share-increase", "1", "--json")  # fmt: skip
+    assert res.exit_code == 1, res.output
+    got = json.loads(res.stdout)
+    assert got["a"]["excluded"] == [str(a[1])] and got["a"]["runs"] == 1
+    assert got["b"]["excluded"] == [] and got["b"]["runs"] == 2  # all kept: none assessable
+    assert got["verdict"].startswith("cannot compare: B has no defined time")
+    assert [c["passed"] for c in got["checks"]] == [False, False]
+    assert any(w.startswith("A: 1 run(s) with no defined time") for w in got["warnings"])

@@ -16,6 +16,12 @@ comparison needs no re-analysis. A side of several runs is pooled:
 * the spread: each run's share, so a difference can be judged against the
   run-to-run scatter.
 
+A run with no defined time (straight running, a log whose every sample is
+undefined) says nothing about the handling: it is left out of its side's
+pooling (the means would be diluted by its zero seconds of over-steer), named
+in ``excluded`` and in a warning. A side none of whose runs has defined time
+cannot be compared: the verdict says so and every limit fails.
+
 Summaries analysed with different options (ε, thresholds, filters: the
 settings that change the states), by different yawq versions, or of logs of
 very different length are compared anyway, with a warning. Every JSON key of
@@ -74,12 +80,14 @@ class Side:
     """One side of a comparison: one log or a set of runs, pooled."""
 
     label: str  # A | B
-    files: tuple[str, ...]
-    duration_s: float  # all runs
-    defined_s: float  # all runs
-    totals_s: dict[str, float]  # every state, all runs
+    files: tuple[str, ...]  # the runs pooled
+    duration_s: float  # all pooled runs
+    defined_s: float  # all pooled runs
+    totals_s: dict[str, float]  # every state, all pooled runs
     run_fractions: dict[str, tuple[float | None, ...]]  # under / neutral / over, per run
-    longest: dict[str, Episode | None]  # every state: the longest over all runs
+    longest: dict[str, Episode | None]  # every state: the longest over all pooled runs
+    #: runs with no defined time, left out because other runs of the side have some
+    excluded: tuple[str, ...] = ()
 
     @property
     def runs(self) -> int:
@@ -101,9 +109,13 @@ class Side:
 
 
 def side(label: str, summaries: Sequence[Summary]) -> Side:
-    """Pool the summaries of one side."""
+    """Pool the summaries of one side: the runs with defined time (all runs when
+    none has any, so that the side shows its undefined time and cannot pass)."""
     if not summaries:
         raise UsageError(f"{label}: no logs to compare")
+    assessed = [s for s in summaries if s.defined_s > 0]
+    excluded = tuple(s.file for s in summaries if s.defined_s <= 0) if assessed else ()
+    summaries = assessed or list(summaries)
     longest: dict[str, Episode | None] = {}
     for state in STATES:
         best = max(
@@ -120,6 +132,7 @@ def side(label: str, summaries: Sequence[Summary]) -> Side:
         totals_s={st: sum(s.totals_s.get(st, 0.0) for s in summaries) for st in STATES},
         run_fractions={st: tuple(s.fraction(st) for s in summaries) for st in CALLED},
         longest=longest,
+        excluded=excluded,
     )
 
 
@@ -431,6 +444,13 @@ def _warnings(a: Sequence[Summary], b: Sequence[Summary], sa: Side, sb: Side) ->
             f"the logs differ in length (A {da:.3f} s, B {db:.3f} s{per_run}): "
             "are they the same manoeuvre?"
         )
+    for s in (sa, sb):
+        if s.excluded:
+            out.append(
+                f"{s.label}: {len(s.excluded)} run(s) with no defined time left out of the "
+                f"comparison (they could not be assessed): "
+                f"{', '.join(display_path(f) for f in s.excluded)}"
+            )
     spread = _spread_note(sa, sb)
     if spread:
         out.append(spread)
@@ -464,6 +484,7 @@ def _side_json(s: Side) -> dict[str, Any]:
     return {
         "files": list(s.files),
         "runs": s.runs,
+        "excluded": list(s.excluded),
         "duration_s": s.duration_s,
         "defined_s": s.defined_s,
         "totals_s": dict(s.totals_s),
@@ -567,7 +588,11 @@ def _event_table(c: Comparison) -> list[str]:
 
 def _files_line(s: Side) -> str:
     names = ", ".join(display_path(f) for f in s.files)
-    return f"- {s.label}: {names}" if s.runs == 1 else f"- {s.label} ({_runs(s)}): {names}"
+    line = f"- {s.label}: {names}" if s.runs == 1 else f"- {s.label} ({_runs(s)}): {names}"
+    if s.excluded:
+        left = ", ".join(display_path(f) for f in s.excluded)
+        line += f" (left out, no defined time: {left})"
+    return line
 
 
 def _episode_md(e: Episode | None, several: bool) -> str:
