@@ -8,6 +8,9 @@ Each class has its exact reproduction and one variant:
   error naming the file and the key, exit 2, never a pass or an internal error;
 * runs with no defined time diluting a side's per-run means: left out with a
   warning naming them; a side with none assessable fails every limit;
+* ``--lowpass-hz`` far too low for the log, ``[align] rate_hz`` giving a handful
+  of samples, far faster than any channel, or not a sane number: a one-line
+  error naming the option, exit 2;
 """
 
 from __future__ import annotations
@@ -15,6 +18,8 @@ from __future__ import annotations
 import json
 import math
 import os
+import resource
+import subprocess
 import sys
 from pathlib import Path
 from typing import Any
@@ -26,6 +31,8 @@ from yawq.cli import app
 from yawq.outputs.logs import write_log
 from yawq.pipeline import analyse
 from yawq.report import summary_json
+from yawq.samples import MESSAGE_MAP, map_toml, message_topics
+from yawq.samples.msgwrite import write_message_log
 from yawq.summary import summarise
 
 from .conftest import sim, vehicle_toml
@@ -217,3 +224,92 @@ def test_a_side_with_no_assessable_run_fails_every_limit(tmp_path: Path) -> None
     assert got["verdict"].startswith("cannot compare: B has no defined time")
     assert [c["passed"] for c in got["checks"]] == [False, False]
     assert any(w.startswith("A: 1 run(s) with no defined time") for w in got["warnings"])
+
+
+# ------------------------------------------------------------------ options that make nonsense
+
+
+def test_lowpass_far_below_the_log_is_an_error(tmp_path: Path) -> None:
+    """Exact reproduction: --lowpass-hz 0.01 on a 3 s log made a 98 % over-steering
+    car 100 % neutral and --max-over-fraction 0.5 passed."""
+    log, car = over_log(tmp_path)
+    res = run("analyse", log, "-V", car, "--lowpass-hz", "0.01", "--max-over-fraction", "0.5",
+              "--json", "--no-write")  # fmt: skip
+    line = one_error(
+        res, f"yawq: error: {log}: --lowpass-hz", "0.01 Hz is too low for this 3.000 s log"
+    )
+    assert "use at least 1.34 Hz, or 0 for no filter" in line
+    ok = run("analyse", log, "-V", car, "--lowpass-hz", "1.34", "--max-over-fraction", "0.5",
+             "--json", "--no-write", "-q")  # fmt: skip
+    assert ok.exit_code == 1  # the bound quoted is accepted, and the car over-steers
+    assert json.loads(ok.stdout)["fractions_of_defined"]["over"] > 0.9
+
+
+def test_lowpass_from_the_vehicle_file_is_checked_too(tmp_path: Path) -> None:
+    """Variant: analysis.lowpass_hz = 0.2 in the vehicle file (5 s to settle, 3 s log)."""
+    log, car = over_log(tmp_path)
+    car.write_text(car.read_text() + "\n[analysis]\nlowpass_hz = 0.2\n")
+    res = run("analyse", log, "-V", car, "--max-over-fraction", "0.5", "--json", "--no-write")
+    one_error(res, f"{log}: ", "analysis.lowpass_hz", "0.2 Hz", "1/f = 5 s to settle")
+
+
+def _message_log(d: Path, rate_hz: float) -> tuple[Path, Path, Path]:
+    """The over-steer step (3 s) as an MCAP message log, its map with ``[align]
+    rate_hz`` and its vehicle file."""
+    _, s = sim("over", rate=1000.0, duration=3.0)
+    log = write_message_log(d / "run.mcap", "mcap-ros2", message_topics(s))
+    m = d / "map.toml"
+    m.write_text(map_toml({**MESSAGE_MAP, "align": {"rate_hz": rate_hz}}))
+    car = d / "car.toml"
+    car.write_text(vehicle_toml(V_OVER))
+    return log, m, car
+
+
+def test_align_rate_giving_two_samples_is_an_error(tmp_path: Path) -> None:
+    """Exact reproduction: [align] rate_hz = 0.5 gave 2 samples, 100 % neutral, and
+    the gate passed; variant: 3 Hz (10 samples)."""
+    for rate, n in ((0.5, 2), (3.0, 10)):
+        log, m, car = _message_log(tmp_path, rate)
+        res = run("analyse", log, "--map", m, "-V", car, "--max-over-fraction", "0.5",
+                  "--json", "--no-write")  # fmt: skip
+        line = one_error(res, f"yawq: error: {log}: align.rate_hz {rate:g} Hz gives {n} sample(s)",
+                         "at least 20 are needed", "(use at least ")  # fmt: skip
+    least = line.split("(use at least ")[1].split(" Hz)")[0]
+    log, m, car = _message_log(tmp_path, float(least))  # the rate the message suggests works
+    ok = run("analyse", log, "--map", m, "-V", car, "--json", "--no-write", "-q")
+    assert ok.exit_code == 0 and json.loads(ok.stdout)["samples"] == 20
+
+
+def _limited(bytes_: int) -> Any:
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (bytes_, bytes_))
+
+    return limit
+
+
+@LINUX
+def test_align_rate_of_1e9_is_refused_before_any_allocation(tmp_path: Path) -> None:
+    """Exact reproduction: rate_hz = 1e9 grew to 24 GB (killed), under a memory
+    limit 'internal error (MemoryError)'. Run under a 1.5 GB limit, so a
+    regression fails here instead of exhausting the machine."""
+    log, m, car = _message_log(tmp_path, 1e9)
+    p = subprocess.run(yawq_cmd("analyse", log, "--map", m, "-V", car, "--no-write"), env=env(),
+                       capture_output=True, text=True, timeout=120,
+                       preexec_fn=_limited(1_500_000_000))  # fmt: skip
+    assert p.returncode == 2, p.stderr
+    assert p.stderr.splitlines() == [
+        f"yawq: error: {log}: align.rate_hz 1e+09 Hz is more than 10 times the fastest "
+        "channel's rate ('fy_front', 200 Hz): resampling faster adds no information "
+        "(use at most 2000 Hz)"
+    ]
+
+
+def test_align_rate_of_1e_300_is_one_line(tmp_path: Path) -> None:
+    """Variant: rate_hz = 1e-300 printed five lines with a numpy RuntimeWarning (a real
+    process, so that warnings reach stderr)."""
+    log, m, car = _message_log(tmp_path, 1e-300)
+    p = subprocess.run(yawq_cmd("analyse", log, "--map", m, "-V", car, "--no-write"), env=env(),
+                       capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert p.returncode == 2
+    (line,) = p.stderr.splitlines()
+    assert line.startswith(f"yawq: error: {log}: align.rate_hz 1e-300 Hz gives 1 sample(s)")

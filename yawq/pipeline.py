@@ -24,7 +24,7 @@ from .lateral import with_lateral_velocity
 from .measures import NEUTRAL, OVER, UNDEFINED, UNDER
 from .noise import median_step
 from .segments import Segment, debounce, find_segments, segment_ids, totals
-from .signals import Signals
+from .signals import Signals, rounded
 from .thresholds import Thresholds
 from .uncertainty import verdict
 from .vehicle import Vehicle
@@ -322,7 +322,36 @@ def analyse(signals: Signals, vehicle: Vehicle, options: Options | None = None) 
         return _analyse(signals, vehicle, opt)
 
 
+#: the low-pass's settling time, about 1 / cut-off (the order-2 Butterworth step
+#: response is within 2 % after 0.96 / f_c), may be at most this share of the log
+MAX_SETTLING_SHARE = 0.25
+
+
+def check_lowpass(signals: Signals, lowpass_hz: float | None) -> None:
+    """Refuse a given low-pass cut-off too low for the log: a filter that has not
+    settled within a quarter of the log smooths the manoeuvre away (``--lowpass-hz
+    0.01`` on a 3 s log made a strongly over-steering car 100 % neutral). The
+    automatic cut-off (None) and 0 (no filter) are not checked here."""
+    if not lowpass_hz:
+        return
+    t = signals.time
+    duration = float(t[-1] - t[0])
+    settle = 1.0 / lowpass_hz
+    if settle > MAX_SETTLING_SHARE * duration:
+        least = (
+            rounded(1.0 / (MAX_SETTLING_SHARE * duration), up=True) if duration > 0 else math.inf
+        )
+        raise InputError(
+            f"--lowpass-hz (analysis.lowpass_hz) {lowpass_hz:g} Hz is too low for this "
+            f"{duration:.3f} s log: the filter needs about 1/f = {settle:.3g} s to settle, more "
+            f"than a quarter of the log, and would smooth the manoeuvre away (use at least "
+            f"{least:g} Hz, or 0 for no filter)",
+            signals.source,
+        )
+
+
 def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
+    check_lowpass(signals, opt.lowpass_hz)
     # V estimated when it is not logged (or --estimate-v), docs/method.md § 15
     derived = derive(signals, vehicle, opt.convention)
     try:

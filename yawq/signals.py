@@ -8,6 +8,8 @@ seconds relative to the log start.
 
 from __future__ import annotations
 
+import math
+import os
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -176,6 +178,79 @@ def _span_loss(clean: dict[str, Series], start: int, end: int) -> list[str]:
     ]
 
 
+#: an ``[align] rate_hz`` grid has at least this many samples over the common span
+#: (fewer when no channel has that many there)
+MIN_ALIGNED_SAMPLES = 20
+#: ... and is at most this many times the fastest channel's rate (median step)
+MAX_RATE_FACTOR = 10.0
+#: peak memory of an analysis per aligned sample [bytes] (about 185 measured at
+#: 10 M samples, README "Speed and memory"), for the grid's memory bound
+BYTES_PER_SAMPLE = 200
+
+
+def rounded(x: float, up: bool, digits: int = 3) -> float:
+    """``x`` rounded up (or down) to ``digits`` significant digits: a bound quoted in
+    an error message that, given back, passes the check."""
+    if not (math.isfinite(x) and x > 0):
+        return x
+    q = 10.0 ** (math.floor(math.log10(x)) - digits + 1)
+    return (math.ceil(x / q) if up else math.floor(x / q)) * q
+
+
+def physical_memory() -> int | None:
+    """This machine's physical memory [bytes] (None where it cannot be told)."""
+    try:
+        return int(os.sysconf("SC_PHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
+    except (AttributeError, ValueError, OSError):
+        return None
+
+
+def check_rate(rate_hz: float, clean: dict[str, Series], start: int, end: int, source: str) -> None:
+    """Refuse an ``[align] rate_hz`` that makes nonsense of this log: a grid of a few
+    samples (0.5 Hz on a 3 s log: 2 samples, all neutral), far faster than any
+    channel (1e9 Hz: 24 GB of interpolated copies), or more samples than the
+    machine's memory can analyse. Decided from the channels' own stamps."""
+    if not (math.isfinite(rate_hz) and rate_hz > 0):
+        raise InputError(f"align.rate_hz must be a positive finite number, got {rate_hz!r}", source)
+    span_s = (end - start) * 1e-9
+    n = math.floor(min(span_s * rate_hz, 2.0**62) + 1e-9) + 1  # the grid's samples
+    densest = max(
+        int(np.count_nonzero((s.t_ns >= start) & (s.t_ns <= end))) for s in clean.values()
+    )
+    need = min(MIN_ALIGNED_SAMPLES, densest)
+    if n < need:
+        raise InputError(
+            f"align.rate_hz {rate_hz:g} Hz gives {n} sample(s) over the {span_s:.3f} s the "
+            f"channels share: at least {need} are needed to assess anything (use at least "
+            f"{rounded((need - 1) / span_s, up=True):g} Hz)",
+            source,
+        )
+    rates = {
+        name: 1e9 / step
+        for name, s in clean.items()
+        if s.t_ns.size > 1 and (step := float(np.median(np.diff(s.t_ns)))) > 0
+    }
+    if rates:
+        fastest = max(rates, key=lambda k: rates[k])
+        if rate_hz > MAX_RATE_FACTOR * rates[fastest]:
+            raise InputError(
+                f"align.rate_hz {rate_hz:g} Hz is more than {MAX_RATE_FACTOR:g} times the "
+                f"fastest channel's rate ('{fastest}', {rates[fastest]:.4g} Hz): resampling "
+                f"faster adds no information (use at most "
+                f"{rounded(MAX_RATE_FACTOR * rates[fastest], up=False):g} Hz)",
+                source,
+            )
+    memory = physical_memory()
+    if memory is not None and n * BYTES_PER_SAMPLE > memory:
+        raise InputError(
+            f"align.rate_hz {rate_hz:g} Hz gives {n:,} samples, which would need about "
+            f"{n * BYTES_PER_SAMPLE / 1e9:.3g} GB to analyse, more than this machine's "
+            f"{memory / 1e9:.3g} GB (use at most "
+            f"{rounded(memory / BYTES_PER_SAMPLE / span_s, up=False):g} Hz)",
+            source,
+        )
+
+
 def align(
     series: dict[str, Series],
     source: str,
@@ -212,6 +287,7 @@ def align(
     if base is not None and base not in clean:
         raise InputError(f"align.base '{base}' is not one of the mapped channels", source)
     if rate_hz is not None:
+        check_rate(rate_hz, clean, start, end, source)
         step = 1e9 / rate_hz
         n = int(np.floor((end - start) / step + 1e-9)) + 1
         grid = start + np.round(np.arange(n) * step).astype(np.int64)
