@@ -11,6 +11,7 @@ Each class has its exact reproduction and one variant:
 * ``--lowpass-hz`` far too low for the log, ``[align] rate_hz`` giving a handful
   of samples, far faster than any channel, or not a sane number: a one-line
   error naming the option, exit 2;
+* a MemoryError anywhere in a run: ``out of memory``, exit 2;
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import json
 import math
 import os
 import resource
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -313,3 +315,47 @@ def test_align_rate_of_1e_300_is_one_line(tmp_path: Path) -> None:
     assert p.returncode == 2
     (line,) = p.stderr.splitlines()
     assert line.startswith(f"yawq: error: {log}: align.rate_hz 1e-300 Hz gives 1 sample(s)")
+
+
+@LINUX
+def test_memory_error_is_out_of_memory_not_a_bug(tmp_path: Path) -> None:
+    """A MemoryError anywhere in a run is 'out of memory', exit 2: here a real one,
+    a simulation too large for a 1.5 GB address-space limit."""
+    car = tmp_path / "car.toml"
+    car.write_text(vehicle_toml(V_OVER))
+    out = tmp_path / "big.parquet"
+    p = subprocess.run(yawq_cmd("simulate", "-V", car, "-o", out, "--duration", "19000",
+                                "--rate", "10000"), env=env(), capture_output=True, text=True,
+                       timeout=120, preexec_fn=_limited(1_500_000_000))  # fmt: skip
+    assert p.returncode == 2
+    assert p.stderr.splitlines() == [
+        f"yawq: error: {out}: out of memory (the machine, or this process's memory limit, "
+        "gave too little)"
+    ]
+    assert list(tmp_path.iterdir()) == [car]  # no output, no temporary file
+
+
+def test_memory_error_in_one_log_of_a_batch(tmp_path: Path, monkeypatch) -> None:
+    """Variant: a MemoryError while one log of two is analysed: that log is 'out of
+    memory', the other is analysed, exit 2."""
+    import yawq.batch
+
+    log, car = over_log(tmp_path)
+    other = tmp_path / "other.csv"
+    shutil.copy(log, other)
+    real = yawq.batch.analyse
+
+    def analyse_or_fail(signals, vehicle, options=None):  # type: ignore[no-untyped-def]
+        if signals.source == str(log):
+            raise MemoryError
+        return real(signals, vehicle, options)
+
+    monkeypatch.setattr(yawq.batch, "analyse", analyse_or_fail)
+    res = run("analyse", log, other, "-V", car, "--no-write", "--json", "-q")
+    assert res.exit_code == 2
+    assert res.stderr.splitlines() == [
+        f"yawq: error: {log}: out of memory (the machine, or this process's memory limit, "
+        "gave too little)"
+    ]
+    lines = [json.loads(x) for x in res.stdout.splitlines()]
+    assert "error" in lines[0] and lines[1]["file"] == str(other)

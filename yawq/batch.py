@@ -27,6 +27,7 @@ import numpy as np
 
 from .criteria import Check, Criteria, LogVerdict, evaluate, load_criteria
 from .errors import (
+    OUT_OF_MEMORY,
     InputError,
     Interrupted,
     UsageError,
@@ -485,6 +486,10 @@ def process(
     except YawqError as exc:
         raise_if_interrupted()  # the error may come from an interrupted import
         msg = str(exc) if exc.path else f"{display_path(path)}: {exc}"
+        return LogReport(path, None, {}, msg, time.perf_counter() - t0)
+    except MemoryError:  # not a bug and not damage: this log needs more than there is
+        raise_if_interrupted()
+        msg = f"{display_path(path)}: {OUT_OF_MEMORY}"
         return LogReport(path, None, {}, msg, time.perf_counter() - t0)
     except Exception as exc:  # a bug: this log is an error, the others still run
         raise_if_interrupted()

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 from . import __version__
-from .errors import YawqError, display_path, display_text, raise_if_interrupted
+from .errors import OUT_OF_MEMORY, YawqError, display_path, display_text, raise_if_interrupted
 
 if TYPE_CHECKING:
     from .batch import LogReport
@@ -118,6 +118,11 @@ def _errors(current: Callable[[], str] | None = None) -> Iterator[None]:
         raise typer.Exit(2) from None
     except (typer.Exit, typer.Abort, KeyboardInterrupt):
         raise
+    except MemoryError:  # not a bug: the input may be fine and the machine too small
+        raise_if_interrupted()
+        where = f"{display_path(current())}: " if current else ""
+        _err(f"yawq: error: {where}{OUT_OF_MEMORY}")
+        raise typer.Exit(2) from None
     except Exception as exc:  # a bug: still one line, and exit 2, unless --debug
         raise_if_interrupted()  # or a signal whose exception a library swallowed
         if _debug:

@@ -41,6 +41,11 @@ def display_path(path: str | Path) -> str:
     return display_text(str(path))
 
 
+#: the problem reported for a MemoryError anywhere in a run (exit 2, never "damage"
+#: nor an internal error: the input may be fine, the machine or its limit too small)
+OUT_OF_MEMORY = "out of memory (the machine, or this process's memory limit, gave too little)"
+
+
 class YawqError(Exception):
     """A problem with the user's input or options (exit code 2)."""
 
