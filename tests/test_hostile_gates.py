@@ -12,6 +12,7 @@ Each class has its exact reproduction and one variant:
   of samples, far faster than any channel, or not a sane number: a one-line
   error naming the option, exit 2;
 * a MemoryError anywhere in a run: ``out of memory``, exit 2;
+* ``| head -1`` (a quiet exit 141) and ``> /dev/full`` (one line, exit 2);
 """
 
 from __future__ import annotations
@@ -359,3 +360,59 @@ def test_memory_error_in_one_log_of_a_batch(tmp_path: Path, monkeypatch) -> None
     ]
     lines = [json.loads(x) for x in res.stdout.splitlines()]
     assert "error" in lines[0] and lines[1]["file"] == str(other)
+
+
+def _shell(command: str, cwd: Path) -> tuple[int, str]:
+    """Run ``command`` (a pipeline) in bash; yawq's exit code (first in the pipe) and
+    its stderr, written to ``err.txt``."""
+    script = f"set -o pipefail; {command} 2> err.txt; echo ${{PIPESTATUS[0]}} > code.txt"
+    subprocess.run(["bash", "-c", script], cwd=cwd, env=env(), timeout=300, check=False)
+    return int((cwd / "code.txt").read_text()), (cwd / "err.txt").read_text()
+
+
+@POSIX
+def test_head_1_is_a_quiet_exit(tmp_path: Path) -> None:
+    """Exact reproduction: yawq analyse sample_logs/ --json | head -1 printed
+    'internal error (BrokenPipeError); please report it'. Now: exit 141 (as
+    `yes | head -1`), nothing on stderr but the warnings of the logs analysed."""
+    py = f"{sys.executable} -m yawq"
+    code, err = _shell(f"{py} analyse {SAMPLES}/ --json --no-write | head -1 > first.txt", tmp_path)
+    assert code == 141, err
+    assert all(line.startswith("yawq: warning: ") for line in err.splitlines()), err
+    assert json.loads((tmp_path / "first.txt").read_text())["schema"] == 1
+
+
+@POSIX
+def test_head_1_with_jobs_and_outputs_leaves_no_temporary_file(tmp_path: Path) -> None:
+    """Variant: --jobs 2, outputs written, -q: nothing at all on stderr, the
+    workers stopped, no temporary file left, every output that is there complete."""
+    py = f"{sys.executable} -m yawq"
+    out = tmp_path / "out"
+    code, err = _shell(f"{py} analyse {SAMPLES}/ --json -q -j 2 -o {out} | head -1 > /dev/null",
+                       tmp_path)  # fmt: skip
+    assert code == 141 and err == ""
+    names = [p.name for p in out.iterdir()]
+    assert names and not [n for n in names if n.endswith(".tmp")]
+    for p in out.glob("*.summary.json"):
+        json.loads(p.read_text())
+
+
+@LINUX
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
+@pytest.mark.parametrize(
+    "args",
+    [
+        ("analyse", SAMPLES / "table1_under.parquet", "--json", "--no-write"),  # exact
+        ("analyse", SAMPLES / "table1_under.parquet", "--no-write", "-q"),  # Markdown
+        ("compare", SAMPLES / "table1_under.parquet", SAMPLES / "table1_over.parquet", "--json"),
+    ],
+)
+def test_a_full_standard_output_is_one_line(tmp_path: Path, args: tuple) -> None:
+    """Exact reproduction: --json > /dev/full printed internal error (OSError ENOSPC);
+    variants: the Markdown summary and yawq compare."""
+    with open("/dev/full", "w") as full:
+        p = subprocess.run(yawq_cmd(*args), env=env(), stdout=full, stderr=subprocess.PIPE,
+                           text=True, timeout=120, cwd=tmp_path)  # fmt: skip
+    assert p.returncode == 2
+    lines = [ln for ln in p.stderr.splitlines() if not ln.startswith("yawq: warning: ")]
+    assert lines == ["yawq: error: cannot write standard output: No space left on device"]

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 from . import __version__
+from .entry import EXIT_BROKEN_PIPE, clean_up, discard_stream
 from .errors import OUT_OF_MEMORY, YawqError, display_path, display_text, raise_if_interrupted
 
 if TYPE_CHECKING:
@@ -103,7 +104,24 @@ setattr(_CLICK_USAGE_ERROR, "show", _usage_error_line)  # noqa: B010 - a class f
 
 
 def _err(text: str) -> None:
-    typer.echo(text, err=True)
+    try:
+        typer.echo(text, err=True)
+    except BrokenPipeError:
+        raise  # the reader of a shared pipe (2>&1 | head) has gone: a quiet exit
+    except OSError:  # standard error itself cannot be written: nowhere left to say so
+        discard_stream(sys.stderr)
+
+
+def _out(text: str, nl: bool = True) -> None:
+    """Print to standard output; a write that fails (a full disk, ``> /dev/full``) is
+    the one-line error ``cannot write standard output: <why>``, exit 2."""
+    try:
+        typer.echo(text, nl=nl)
+    except BrokenPipeError:
+        raise  # handled by _errors: a quiet exit
+    except OSError as exc:
+        discard_stream(sys.stdout)
+        raise YawqError(f"cannot write standard output: {exc.strerror or exc}") from None
 
 
 @contextmanager
@@ -118,6 +136,12 @@ def _errors(current: Callable[[], str] | None = None) -> Iterator[None]:
         raise typer.Exit(2) from None
     except (typer.Exit, typer.Abort, KeyboardInterrupt):
         raise
+    except BrokenPipeError:  # the reader went away (| head -1): stop quietly, as other tools do
+        raise_if_interrupted()
+        clean_up()  # the workers of --jobs, temporary outputs: as after a signal
+        discard_stream(sys.stdout)
+        discard_stream(sys.stderr)
+        raise typer.Exit(EXIT_BROKEN_PIPE) from None
     except MemoryError:  # not a bug: the input may be fine and the machine too small
         raise_if_interrupted()
         where = f"{display_path(current())}: " if current else ""
@@ -466,7 +490,7 @@ def analyse(
         if n > 1 and not json_out:
             from .report import combined_table
 
-            typer.echo(combined_table([(r.path, r.summary) for r in collected]))
+            _out(combined_table([(r.path, r.summary) for r in collected]))
         verdicts = [r.verdict for r in collected]
         if junit:
             write_junit(junit, junit_xml(verdicts), inputs=[r.path for r in collected])
@@ -485,13 +509,13 @@ def _print_report(rep: LogReport, json_out: bool, single: bool, quiet: bool) -> 
     if rep.error is not None:
         _err(f"yawq: error: {rep.error}")
         if json_out:
-            typer.echo(json_text({"file": rep.path, "error": rep.error}))
+            _out(json_text({"file": rep.path, "error": rep.error}))
         return rep
     assert rep.summary is not None
     if json_out:
-        typer.echo(json_text(summary_json(rep.summary)))
+        _out(json_text(summary_json(rep.summary)))
     elif single:
-        typer.echo(markdown(rep.summary))
+        _out(markdown(rep.summary))
     if not quiet:
         for w in rep.warnings:
             _err(f"yawq: warning: {display_path(rep.path)}: {display_text(w)}")
@@ -614,9 +638,9 @@ def compare(
         if json_out:
             import json
 
-            typer.echo(json.dumps(comparison_json(comp), ensure_ascii=False, allow_nan=False))
+            _out(json.dumps(comparison_json(comp), ensure_ascii=False, allow_nan=False))
         else:
-            typer.echo(comparison_markdown(comp), nl=False)
+            _out(comparison_markdown(comp), nl=False)
         for c in comp.checks:
             if not c.passed:
                 _err(f"yawq: FAIL {display_text(c.message)}")
@@ -637,7 +661,7 @@ def inspect(
 
     with _errors(lambda: log):
         info = inspect_log(log)
-        typer.echo(json_text(info) if json_out else render_text(info), nl=json_out)
+        _out(json_text(info) if json_out else render_text(info), nl=json_out)
 
 
 # -- plot --------------------------------------------------------------------------------

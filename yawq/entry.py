@@ -8,6 +8,13 @@ worker processes are stopped, and the program exits 130 (SIGINT) or 143
 (SIGTERM) with one line ``yawq: interrupted``: no traceback, never click's
 "Aborted!" with exit 1, and never a signal swallowed by a library.
 
+When the reader of standard output goes away (``yawq analyse logs/ --json |
+head -1``) the program stops quietly with exit code 141 (128 + SIGPIPE, what a
+shell shows for ``yes | head -1``), its temporary outputs removed and workers
+stopped like after a signal; a standard output that cannot be written (``>
+/dev/full``) is the one-line error ``cannot write standard output: ...``, exit 2
+(:mod:`yawq.cli`), also when it is found only by the last flush before exit.
+
 This module imports only the standard library and :mod:`yawq.errors`.
 """
 
@@ -39,6 +46,46 @@ def _say_interrupted() -> None:
         sys.stderr.flush()
     except (OSError, ValueError):
         pass
+
+
+#: the exit code when the reader of standard output has gone: 128 + SIGPIPE
+EXIT_BROKEN_PIPE = 141
+
+
+def discard_stream(stream: object) -> None:
+    """Point ``stream``'s file descriptor at the null device, so that what is still
+    buffered for it, and the flush at interpreter exit, cannot fail again (no
+    "Exception ignored" lines). Nothing for a stream without one (a test's capture)."""
+    try:
+        fd = stream.fileno()  # type: ignore[attr-defined]
+    except (AttributeError, OSError, ValueError):
+        return
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, fd)
+    finally:
+        os.close(null)
+
+
+def _flushed(code: int | str | None) -> int | str | None:
+    """Flush standard output while a failure can still be reported: the exit code,
+    or 141 (reader gone) / 2 (cannot write) if the last flush fails."""
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:
+        discard_stream(sys.stdout)
+        return EXIT_BROKEN_PIPE
+    except OSError as exc:
+        discard_stream(sys.stdout)
+        try:
+            sys.stderr.write(f"yawq: error: cannot write standard output: {exc.strerror}\n")
+            sys.stderr.flush()
+        except (OSError, ValueError):
+            pass
+        return 2
+    except (AttributeError, ValueError):  # no standard output, or closed
+        pass
+    return code
 
 
 def install_handlers() -> None:
@@ -111,9 +158,14 @@ def entry(argv: list[str] | None = None) -> None:
         clean_up()
         _say_interrupted()
         code = exc.exit_code
+    except BrokenPipeError:  # the reader of standard output has gone, outside yawq.cli
+        clean_up()
+        discard_stream(sys.stdout)
+        discard_stream(sys.stderr)
+        code = EXIT_BROKEN_PIPE
     except SystemExit as exc:
         code = exc.code
         for sig in SIGNALS:
             if signal.getsignal(sig) is _raise:
                 signal.signal(sig, _exit_now)
-    sys.exit(code)
+    sys.exit(_flushed(code))
