@@ -13,6 +13,7 @@ Each class has its exact reproduction and one variant:
   error naming the option, exit 2;
 * a MemoryError anywhere in a run: ``out of memory``, exit 2;
 * ``| head -1`` (a quiet exit 141) and ``> /dev/full`` (one line, exit 2);
+* a Latin-1 byte in a file name: printed escaped, the JSON still UTF-8;
 """
 
 from __future__ import annotations
@@ -360,6 +361,48 @@ def test_memory_error_in_one_log_of_a_batch(tmp_path: Path, monkeypatch) -> None
     ]
     lines = [json.loads(x) for x in res.stdout.splitlines()]
     assert "error" in lines[0] and lines[1]["file"] == str(other)
+
+
+# ------------------------------------------------------------------ shells and names
+
+
+@POSIX
+def test_a_latin_1_byte_in_a_file_name(tmp_path: Path) -> None:
+    """Exact reproduction: b'caf\\xe9.csv' gave internal error (UnicodeEncodeError).
+    Printed escaped (caf\\xe9.csv) like control characters; the summary JSON keeps
+    the real name (its JSON escape), so os.fsencode gives the file's bytes back."""
+    log, car = over_log(tmp_path)
+    name = os.fsdecode(b"caf\xe9.csv")
+    os.rename(log, tmp_path / name)
+    out = tmp_path / "out"
+    res = run("analyse", tmp_path / name, "-V", car, "-o", out, "--plot", "--report", "html")
+    assert res.exit_code == 0, res.output
+    shown = f"{tmp_path}/caf\\xe9"
+    assert f"yawq: wrote {out}/caf\\xe9.summary.json" in res.stderr
+    assert f"# yawq summary: {shown}.csv" in res.stdout
+    stem = os.fsdecode(b"caf\xe9")
+    text = (out / f"{stem}.summary.json").read_bytes().decode("utf-8")  # valid UTF-8
+    assert '\\udce9.csv"' in text
+    assert os.fsencode(json.loads(text)["file"]) == os.fsencode(str(tmp_path / name))
+    assert shown in (out / f"{stem}.summary.md").read_text("utf-8")
+    assert shown in (out / f"{stem}.report.html").read_text("utf-8")
+    assert (out / f"{stem}.yawq.parquet").stat().st_size > 0
+
+
+@POSIX
+def test_a_latin_1_byte_in_a_name_on_stdout_and_in_compare(tmp_path: Path) -> None:
+    """Variant: the JSON lines of --json and of compare --json stay valid UTF-8."""
+    log, car = over_log(tmp_path)
+    latin = tmp_path / os.fsdecode(b"r\xe9f.csv")
+    shutil.copy(log, latin)
+    p = subprocess.run(yawq_cmd("analyse", latin, "-V", car, "--json", "--no-write", "-q"),
+                       env=env(), capture_output=True, timeout=120)  # fmt: skip
+    assert p.returncode == 0 and p.stderr == b""
+    assert os.fsencode(json.loads(p.stdout.decode("utf-8"))["file"]) == os.fsencode(str(latin))
+    p = subprocess.run(yawq_cmd("compare", latin, log, "-V", car, "--json", "-q"), env=env(),
+                       capture_output=True, timeout=120)  # fmt: skip
+    assert p.returncode == 0 and p.stderr == b""
+    assert json.loads(p.stdout.decode("utf-8"))["a"]["files"] == [str(latin)]
 
 
 def _shell(command: str, cwd: Path) -> tuple[int, str]:

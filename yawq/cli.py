@@ -638,7 +638,9 @@ def compare(
         if json_out:
             import json
 
-            _out(json.dumps(comparison_json(comp), ensure_ascii=False, allow_nan=False))
+            from .outputs.files import json_safe
+
+            _out(json_safe(json.dumps(comparison_json(comp), ensure_ascii=False, allow_nan=False)))
         else:
             _out(comparison_markdown(comp), nl=False)
         for c in comp.checks:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 from pathlib import Path
 from typing import Any
 
@@ -21,8 +22,12 @@ from ..report import settings
 
 
 def parquet_meta(obj: dict[str, Any]) -> dict[bytes, bytes]:
+    """Parquet key-value metadata (UTF-8): strings as they are, anything else as JSON;
+    an undecodable byte of a file name (a lone surrogate) written ``\\udce9``, as
+    JSON writes it, since the metadata must be valid UTF-8."""
     return {
-        k.encode(): (v if isinstance(v, str) else json.dumps(v)).encode() for k, v in obj.items()
+        k.encode(): (v if isinstance(v, str) else json.dumps(v)).encode("utf-8", "backslashreplace")
+        for k, v in obj.items()
     }
 
 
@@ -104,8 +109,16 @@ def parquet_options(table: pa.Table) -> dict[str, Any]:
 
 
 def write_parquet(table: pa.Table, path: Path) -> None:
-    """Parquet with :func:`parquet_options`."""
-    pq.write_table(table, path, **parquet_options(table))
+    """Parquet with :func:`parquet_options`; a path holding an undecodable byte of a
+    file name (not UTF-8, which pyarrow wants) is opened by its bytes."""
+    name = str(path)
+    try:
+        name.encode("utf-8")
+    except UnicodeEncodeError:
+        with pa.OSFile(os.fsencode(name), "wb") as f:
+            pq.write_table(table, f, **parquet_options(table))
+        return
+    pq.write_table(table, name, **parquet_options(table))
 
 
 def summary_matches(annotated: str | Path, summary: str | Path) -> bool:

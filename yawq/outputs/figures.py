@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..errors import display_text
 from ..measures import STATES, state_index
 
 if TYPE_CHECKING:
@@ -459,7 +460,7 @@ def figure(data: Any, title: str | None = None, epsilon: float | None = None) ->
     t = cols["time"]
     n = t.size
     eps = epsilon if epsilon is not None else meta.get("epsilon")
-    name = title or meta.get("file") or "yawq"
+    name = display_text(str(title or meta.get("file") or "yawq"))  # one line, drawable
     state = cols["state"]
     defined = state != _CODE["undefined"]
     duration = float(t[-1] - t[0]) if n > 1 else 0.0

@@ -6,6 +6,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
+import re
 from pathlib import Path
 from typing import Any
 
@@ -55,6 +56,23 @@ def _split(obj: dict[str, Any]) -> tuple[dict[str, Any], dict[str, list[Any]]]:
     return {**obj, **{k: _marker(k) for k in lists}}, lists
 
 
+#: a lone surrogate: an undecodable byte of a file name as Python holds it (surrogateescape)
+_SURROGATE = re.compile("[\ud800-\udfff]")
+
+
+def json_safe(text: str) -> str:
+    """JSON text (``ensure_ascii=False``) with every lone surrogate written as its
+    JSON escape (``caf\xe9.csv`` in Latin-1 → ``"caf\\udce9.csv"``), so that the text
+    encodes to UTF-8 and ``json.loads`` gives the very name back (``os.fsencode``
+    of it the file's bytes). Only string content can hold such a character, so
+    the escape is always inside a string."""
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        return _SURROGATE.sub(lambda m: f"\\u{ord(m.group()):04x}", text)
+    return text
+
+
 def summary_json_text(obj: dict[str, Any]) -> str:
     """Indented JSON with one segment and one event per line: readable, and fast
     for logs with many of them (the C encoder does each line; pretty-printing
@@ -65,7 +83,7 @@ def summary_json_text(obj: dict[str, Any]) -> str:
         body = ",\n".join("    " + _item_json(item) for item in items)
         value = "[\n" + body + "\n  ]" if items else "[]"
         text = text.replace(json.dumps(_marker(key)), value, 1)
-    return text + "\n"
+    return json_safe(text) + "\n"
 
 
 def _nan_to_none(obj: Any) -> Any:
@@ -85,7 +103,7 @@ def json_text(obj: dict[str, Any]) -> str:
     for key, items in lists.items():
         value = "[" + ", ".join(_item_json(item) for item in items) + "]"
         text = text.replace(json.dumps(_marker(key)), value, 1)
-    return text
+    return json_safe(text)
 
 
 def write_results(

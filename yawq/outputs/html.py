@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from ..criteria import Check
+from ..errors import display_path
 from ..events import Event
 from ..measures import STATES
 from ..summary import SegmentSummary, Summary
@@ -136,7 +137,7 @@ def html_report(
     s = summary
     if checks is None and s.gate is not None:
         checks = s.gate.checks
-    file = s.file
+    file = display_path(s.file)  # one line, encodable: as in every report
     segments, warnings, st = s.segments, s.warnings, s.settings
     share = f" ({_pct(s.defined_s / s.duration_s)} of the duration)" if s.duration_s > 0 else ""
     facts = [
