@@ -14,6 +14,7 @@ Each class has its exact reproduction and one variant:
 * a MemoryError anywhere in a run: ``out of memory``, exit 2;
 * ``| head -1`` (a quiet exit 141) and ``> /dev/full`` (one line, exit 2);
 * a Latin-1 byte in a file name: printed escaped, the JSON still UTF-8;
+* a 240-character log name: written, its temporary names shortened;
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ import resource
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +34,7 @@ import pytest
 from typer.testing import CliRunner
 
 from yawq.cli import app
+from yawq.outputs import atomic
 from yawq.outputs.logs import write_log
 from yawq.pipeline import analyse
 from yawq.report import summary_json
@@ -459,3 +462,51 @@ def test_a_full_standard_output_is_one_line(tmp_path: Path, args: tuple) -> None
     assert p.returncode == 2
     lines = [ln for ln in p.stderr.splitlines() if not ln.startswith("yawq: warning: ")]
     assert lines == ["yawq: error: cannot write standard output: No space left on device"]
+
+
+def test_a_240_character_log_name_is_written(tmp_path: Path) -> None:
+    """Exact reproduction: a 240-character log name failed with 'File name too long'
+    though its outputs are at most 253 bytes: the hidden temporary name added
+    host and pid. Now its name part is shortened (with a hash) when needed."""
+    log, car = over_log(tmp_path, "a" * 240 + ".csv")
+    out = tmp_path / "out"
+    res = run("analyse", log, "-V", car, "-o", out, "-q", "--no-classic")
+    assert res.exit_code == 0, res.output
+    stem = "a" * 240
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        stem + s for s in (".summary.json", ".summary.md", ".yawq.parquet")
+    )
+    for name in (f"{stem}.yawq.parquet", "é" * 126 + ".csv", os.fsdecode(b"\xe9" * 250)):
+        prefix = atomic._temp_prefix(Path(name)).replace(str(os.getpid()), "9" * 7)
+        assert len(os.fsencode(prefix)) + 8 + len(".tmp") <= atomic.NAME_MAX, name
+    assert atomic._temp_prefix(Path("run.csv")) == f".run.csv.{atomic._HOST}-{os.getpid()}."
+
+
+def _dead_pid() -> int:
+    p = subprocess.Popen([sys.executable, "-c", "pass"])
+    p.wait()
+    return p.pid
+
+
+def test_shortened_temporary_names_are_still_cleaned_up(tmp_path: Path) -> None:
+    """Variant: a dead run's shortened temporary name is swept as stale, a live
+    run's is kept, and this process's own are found by remove_own_temporaries."""
+    out = tmp_path / "out"
+    out.mkdir()
+    target = out / ("b" * 240 + ".summary.json")
+    head = atomic._temp_head(target.name)
+    assert head != f".{target.name}" and "~" in head
+    old = time.time() - 2 * atomic.STALE_AFTER_S
+    dead = out / f"{head}.{atomic._HOST}-{_dead_pid()}.abc_1234.tmp"
+    live = out / f"{head}.{atomic._HOST}-{os.getppid()}.abc_1234.tmp"
+    for f in (dead, live):
+        f.write_bytes(b"partial")
+        os.utime(f, (old, old))
+    with atomic.atomic_outputs([]) as add:
+        add(target, lambda p: p.write_text("{}"))
+    assert target.read_text() == "{}" and not dead.exists() and live.exists()
+    own = out / f"{head}.{atomic._HOST}-{os.getpid()}.xyz_9876.tmp"
+    own.write_bytes(b"")
+    atomic._OWN_FOLDERS.add(out)
+    assert own in atomic.remove_own_temporaries()
+    assert sorted(p.name for p in out.iterdir()) == sorted([target.name, live.name])

@@ -6,6 +6,7 @@ killed run leaves no partial file, and no output may replace an input.
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import os
 import re
 import signal
@@ -153,8 +154,40 @@ _TEMP = re.compile(r"\.(?P<host>[A-Za-z0-9_]+)-(?P<pid>\d+)\.[a-z0-9_]+\.tmp")
 STALE_AFTER_S = 60.0  # never touch a temporary file younger than this
 
 
+#: the longest file name (bytes) most file systems take (ext4, XFS, btrfs, APFS, NTFS)
+NAME_MAX = 255
+#: what mkstemp adds after the prefix: 8 random characters and the ".tmp" suffix
+_RANDOM_AND_SUFFIX = 8 + len(".tmp")
+#: a shortened name part keeps this many hex digits of the SHA-256 of the whole name
+_HASH_DIGITS = 12
+#: room kept for the process id in a temporary name (Linux's pid_max is at most 4194304)
+_PID_DIGITS = 7
+
+
+def _temp_head(name: str) -> str:
+    """The name part of a target's temporary files, ``.<name>``: the whole name, or,
+    when ``.<name>.<host>-<pid>.<random>.tmp`` would be longer than
+    :data:`NAME_MAX` bytes (a 240-character log name), the name cut short and a
+    hash of all of it (``.<first part>~<hash>``), so the temporary name fits while
+    it still identifies the target, the host and the process (for
+    :func:`_sweep_stale` and :func:`remove_own_temporaries`)."""
+    tail = len(f".{_HOST}-{_PID_DIGITS * '9'}.") + _RANDOM_AND_SUFFIX
+    head = f".{name}"
+    if len(os.fsencode(head)) + tail <= NAME_MAX:
+        return head
+    digest = hashlib.sha256(os.fsencode(name)).hexdigest()[:_HASH_DIGITS]
+    budget = NAME_MAX - tail - len(f"~{digest}")
+    kept, size = [], 0
+    for ch in head:  # whole characters (at most 255), never half a UTF-8 sequence
+        size += len(os.fsencode(ch))
+        if size > budget:
+            break
+        kept.append(ch)
+    return f"{''.join(kept)}~{digest}"
+
+
 def _temp_prefix(target: Path) -> str:
-    return f".{target.name}.{_HOST}-{os.getpid()}."
+    return f"{_temp_head(target.name)}.{_HOST}-{os.getpid()}."
 
 
 def _pid_alive(pid: int) -> bool:
@@ -178,7 +211,7 @@ def _sweep_stale(target: Path) -> None:
     """
     if sys.platform == "win32":
         return
-    head = f".{target.name}"
+    head = _temp_head(target.name)
     try:
         entries = [e for e in os.scandir(target.parent) if e.name.startswith(head)]
     except OSError:
