@@ -15,6 +15,7 @@ Each class has its exact reproduction and one variant:
 * ``| head -1`` (a quiet exit 141) and ``> /dev/full`` (one line, exit 2);
 * a Latin-1 byte in a file name: printed escaped, the JSON still UTF-8;
 * a 240-character log name: written, its temporary names shortened;
+* the annotated MCAP's verdict schema says what ``event`` is outside events.
 """
 
 from __future__ import annotations
@@ -510,3 +511,16 @@ def test_shortened_temporary_names_are_still_cleaned_up(tmp_path: Path) -> None:
     atomic._OWN_FOLDERS.add(out)
     assert own in atomic.remove_own_temporaries()
     assert sorted(p.name for p in out.iterdir()) == sorted([target.name, live.name])
+
+
+# ------------------------------------------------------------------ docs
+
+
+def test_the_verdict_schema_says_event_is_minus_1_outside_events() -> None:
+    """The verdict messages carry −1 outside events; the schema once said null."""
+    from yawq.outputs.mcap_out import VERDICT_FIELDS
+
+    (event,) = [f for f in VERDICT_FIELDS if f.key == "event"]
+    assert "-1 outside events" in event.description and "null" not in event.description
+    readme = (ROOT / "README.md").read_text("utf-8")
+    assert "null outside events" not in readme and "−1 outside\n  events" in readme

@@ -116,7 +116,7 @@ VERDICT_FIELDS = (
     VerdictField("q_reliable", "q_reliable", "false where |eps_n| is small or eps_d, eps_n differ in sign"),
     VerdictField("confidence", "confidence", "chance the noise did not flip the call (0.5-1); null where undefined"),
     VerdictField("segment", "segment", "index of the run of equal state the sample belongs to"),
-    VerdictField("event", "event", "the event (corner) the sample belongs to; null outside events"),
+    VerdictField("event", "event", "the event (corner) the sample belongs to; -1 outside events"),
 )  # fmt: skip
 
 
