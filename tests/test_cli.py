@@ -348,19 +348,21 @@ def test_choice_enums_are_the_library_choices() -> None:
 
 
 @pytest.mark.parametrize(
-    ("args", "needle"),
+    ("args", "needles"),
     [
-        (["analyse", "x.csv", "--forces", "bogus"], "'bogus' is not one of 'auto', 'logged'"),
-        (["analyse", "x.csv", "--convention", "ned"], "'ned' is not one of 'iso', 'sae'"),
-        (["analyse", "x.csv", "--report", "pdf"], "'pdf' is not one of 'html'"),
-        (["analyse", "x.csv", "--jobs", "two"], "Invalid value for '--jobs'"),
-        (["analyse", "x.csv", "--no-such-flag"], "No such option: --no-such-flag"),
-        (["simulate", "-V", "car.toml", "-o", "x.parquet", "--steer", "zigzag"], "'zigzag'"),
+        (["analyse", "x.csv", "--forces", "bogus"], ("--forces", "'bogus'", "'auto'", "'logged'")),
+        (["analyse", "x.csv", "--convention", "ned"], ("--convention", "'ned'", "'iso'", "'sae'")),
+        (["analyse", "x.csv", "--report", "pdf"], ("--report", "'pdf'", "'html'")),
+        (["analyse", "x.csv", "--jobs", "two"], ("Invalid value for '--jobs'",)),
+        (["analyse", "x.csv", "--no-such-flag"], ("No such option", "--no-such-flag")),
+        (["simulate", "-V", "car.toml", "-o", "x.parquet", "--steer", "zigzag"], ("'zigzag'",)),
     ],
 )
-def test_command_line_mistakes_are_one_line(args: list[str], needle: str) -> None:
+def test_command_line_mistakes_are_one_line(args: list[str], needles: tuple[str, ...]) -> None:
+    """One line naming the option, the value and the choices (click words them differently
+    from release to release)."""
     res = run(*args)
     assert res.exit_code == 2
     lines = res.stderr.splitlines()
     assert len(lines) == 1 and lines[0].startswith("yawq: error: command line: "), res.stderr
-    assert needle in lines[0]
+    assert all(n in lines[0] for n in needles), lines[0]

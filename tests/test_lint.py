@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -21,6 +22,10 @@ def test_ruff_is_clean(args: list[str]) -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.skipif(
+    int(np.__version__.split(".")[0]) < 2,
+    reason="the annotations are written against numpy 2's type stubs (numpy 1's differ)",
+)
 def test_mypy_is_clean() -> None:
     """The whole package type-checks, the core and the readers with every check that
     ``--strict`` enables (the module list and the flags are in pyproject.toml)."""

@@ -443,10 +443,11 @@ def combined_table(summaries: list[tuple[str, Summary | None]]) -> str:
         "| longest over s | longest under s | result |"
     )
     lines = [head, "|---|---|---|---|---|---|---|---|---|"]
-    for path, s in summaries:
-        if s is None:
+    for path, maybe in summaries:
+        if maybe is None:
             lines.append(f"| {_cell(path)} | | | | | | | | ERROR |")
             continue
+        s: Summary = maybe
 
         def cell(state: str, s: Summary = s) -> str:
             f = s.fraction(state)

@@ -262,8 +262,9 @@ def stamp_getter(msg: Any) -> tuple[Callable[[Any], int], str] | None:
             obj = get_path(msg, path)
         except FieldMissingError:
             continue
-        read = _time_ns(obj)
-        if read is not None:
+        found = _time_ns(obj)
+        if found is not None:
+            read: Callable[[Any], int] = found
 
             def getter(m: Any, p: tuple[str, ...] = path, r: Callable[[Any], int] = read) -> int:
                 return r(get_path(m, p))

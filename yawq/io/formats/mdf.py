@@ -18,6 +18,7 @@ from __future__ import annotations
 import contextlib
 import gc
 import logging
+import struct
 import sys
 import warnings
 from collections.abc import Iterator
@@ -138,6 +139,53 @@ def _damage_is_input_error(path: str) -> Iterator[None]:
         raise _damaged(path, "", exc) from None
 
 
+#: MDF4 block links followed to check the file holds its structure: in a data group (DG)
+#: the next group and its first channel group; in a channel group (CG) the next one and
+#: its first channel; in a channel (CN) the next one, its name and its conversion
+_MDF4_FOLLOW = {b"##DG": (0, 1), b"##CG": (0, 1), b"##CN": (0, 2, 4)}
+
+
+def _mdf4_block_beyond_the_end(p: Path) -> str | None:
+    """The first block of an MDF4 file's group / channel structure that its links point
+    to beyond the end of the file or that is cut short (a truncated file), or None. MDF3
+    files and files whose header is not MDF4's are left to asammdf."""
+    size = p.stat().st_size
+    with p.open("rb") as fh:
+        ident = fh.read(64)
+        if len(ident) < 64 or not ident[8:12].startswith(b"4"):
+            return None
+
+        def block(at: int) -> tuple[bytes, list[int]] | str:
+            if at + 24 > size:
+                return f"a block at byte {at} lies beyond the end of the file ({size} bytes)"
+            fh.seek(at)
+            head = fh.read(24)
+            kind, length, links = head[:4], *struct.unpack("<QQ", head[8:24])
+            if at + length > size:
+                return f"the {kind.decode('latin-1')} block at byte {at} is cut short"
+            if links > (length - 24) // 8:
+                return f"the block at byte {at} is damaged"
+            return kind, list(struct.unpack(f"<{links}Q", fh.read(8 * links)))
+
+        hd = block(64)
+        if isinstance(hd, str):
+            return hd
+        if hd[0] != b"##HD" or not hd[1]:
+            return None  # asammdf judges a file with no proper header block
+        todo, seen = [hd[1][0]], set()
+        while todo:
+            at = todo.pop()
+            if at == 0 or at in seen:
+                continue
+            seen.add(at)
+            got = block(at)
+            if isinstance(got, str):
+                return got
+            kind, links = got
+            todo.extend(links[i] for i in _MDF4_FOLLOW.get(kind, ()) if i < len(links))
+    return None
+
+
 class _File:
     """An open MDF file (asammdf), closed on exit; asammdf's failures are input errors."""
 
@@ -170,6 +218,10 @@ class _File:
                 gc.collect()  # the half-opened file's destructor, while its noise is off
         if failure is not None:
             raise InputError(f"not a readable MDF file ({failure}); damaged or truncated?", path)
+        cut = _mdf4_block_beyond_the_end(p)
+        if cut is not None:  # some asammdf releases (8.0) drop such a group without a word
+            self.__exit__()
+            raise InputError(f"not a readable MDF file ({cut}); damaged or truncated?", path)
 
     def __enter__(self) -> _File:
         return self
