@@ -27,7 +27,7 @@ samples with U ≥ 1 m/s ("while moving") and the agreement of the verdicts
 (the state column of ``yawq analyse``) on the samples both call under or
 over, the over-steer share of defined time and the share of the reference's
 over-steer time called over ("over found"), for the estimate, for V = 0 (what users fake) and for variants
-(the published stiffness, other crossovers). Targets of issue 13: RMS
+(the published stiffness, other crossovers). Targets: RMS
 ≤ 0.3 m/s, agreement ≥ 85 %. Nothing here fails on them; the script
 reports.
 """
@@ -219,7 +219,7 @@ def real_log(log: str, vehicle_path: str | None) -> dict[str, Any]:
         )
         rows[name] = {"rms_error_m_per_s": err, "agreement": agree, "over_share_of_defined": over,
                       "over_found": found, "c_r": c_r, "k": k}  # fmt: skip
-    print("targets (issue 13): RMS error <= 0.3 m/s, agreement >= 85 %")
+    print("targets: RMS error <= 0.3 m/s, agreement >= 85 %")
     return {"samples": len(sig), "moving": int(moving.sum()), "rms_v_ref": _rms(v_ref[moving]),
             "over_share_of_defined_ref": over_ref, "cases": rows}  # fmt: skip
 

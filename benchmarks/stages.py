@@ -36,7 +36,7 @@ STAGES: list[tuple[str, str, int]] = [
     ("yawq.measures", "evaluate", 1),
     ("yawq.pipeline", "time_gaps", 1),
     ("yawq.pipeline", "verdict_sigma", 1),
-    ("yawq.pipeline", "confidence", 1),  # before issue 15's verdict_calls
+    ("yawq.pipeline", "confidence", 1),  # before verdict_calls replaced it
     ("yawq.pipeline", "verdict_calls", 1),
     ("yawq.pipeline", "verdict", 1),  # σ_D and the calls in one pass
     ("yawq.pipeline", "reason_bits", 1),

@@ -1,4 +1,5 @@
-"""The code as it was before issue 15 made it faster, kept as the oracle of
+"""The code as it was before the events, classic metrics and uncertainty were made
+faster (block-wise), kept as the oracle of
 ``tests/test_speed_equivalence.py``: the fast versions must give the same
 numbers, bit for bit (the summaries are compared byte for byte).
 

@@ -30,9 +30,8 @@ from yawq.arrowconv import (
     values,
 )
 
-from .conftest import sim, vehicle_toml
+from .conftest import ROOT, sim, vehicle_toml
 
-ROOT = Path(__file__).resolve().parent.parent
 NUMERIC = ["int8", "int16", "int32", "int64", "uint8", "uint16", "uint32", "uint64",
            "float16", "float32", "float64"]  # fmt: skip
 #: (offset, length) of the slices: around byte boundaries of the bitmaps, empty, whole

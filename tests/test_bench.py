@@ -8,7 +8,9 @@ from pathlib import Path
 
 import pytest
 
-BENCH = Path(__file__).resolve().parent.parent / "benchmarks" / "bench.py"
+from .conftest import ROOT
+
+BENCH = ROOT / "benchmarks" / "bench.py"
 
 
 @pytest.mark.slow

@@ -22,7 +22,7 @@ from yawq.io.raw import FieldRequest, RawSeries
 from yawq.io.ros_bag import read_bag
 from yawq.samples.msgwrite import TopicData, write_message_log
 
-from .test_message_io import TYPES, make_topics
+from .message_topics import TYPES, make_topics
 
 T0 = 1_700_000_000_123_456_789
 DT = 10_000_000
@@ -648,14 +648,14 @@ def test_db3_direct_path_registers_stored_definitions(
 ) -> None:
     import sqlite3
 
-    from .test_message_io import PROBE, PROBE_MSG, _probe_topic
+    from .message_topics import PROBE, PROBE_MSG, probe_topic
 
     ack = next(td for td in _topics(60) if td.msgtype == "ackermann_msgs/msg/AckermannDriveStamped")
     folder = tmp_path / "defs"
     write_message_log(
         folder,
         "ros2bag-sqlite3",
-        [ack, _probe_topic()],
+        [ack, probe_topic()],
         compression="none",
         extra_definitions={PROBE: PROBE_MSG},
     )

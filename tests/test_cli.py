@@ -12,27 +12,18 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
-from typer.testing import CliRunner
 
-from yawq.cli import app
 from yawq.io.readers import read_log
 from yawq.pipeline import analyse
 from yawq.vehicle import load_vehicle
 
-from .conftest import sim, vehicle_toml
-
-SAMPLES = Path(__file__).resolve().parent.parent / "sample_logs"
-runner = CliRunner()
-
-
-def run(*args: str, input: bytes | None = None):
-    return runner.invoke(app, list(args), input=input)
+from .conftest import SAMPLES, invoke, sim, vehicle_toml
 
 
 def test_analyse_writes_outputs_that_agree_with_the_library(under_run, tmp_path: Path) -> None:
     log, car, _ = under_run
     out = tmp_path / "results"
-    res = run("analyse", str(log), "--vehicle", str(car), "--out", str(out))
+    res = invoke("analyse", str(log), "--vehicle", str(car), "--out", str(out))
     assert res.exit_code == 0, res.output
     assert "| under |" in res.stdout
     table = pq.read_table(out / "run.yawq.parquet")
@@ -63,7 +54,7 @@ def test_analyse_writes_outputs_that_agree_with_the_library(under_run, tmp_path:
 
 def test_json_prints_only_the_summary(under_run, tmp_path: Path) -> None:
     log, car, _ = under_run
-    res = run(
+    res = invoke(
         "analyse",
         str(log),
         "--vehicle",
@@ -81,7 +72,7 @@ def test_json_prints_only_the_summary(under_run, tmp_path: Path) -> None:
 
 
 def test_sample_with_embedded_vehicle_needs_no_vehicle_file(tmp_path: Path) -> None:
-    res = run("analyse", str(SAMPLES / "table1_under.parquet"), "--out", str(tmp_path), "--json")
+    res = invoke("analyse", str(SAMPLES / "table1_under.parquet"), "--out", str(tmp_path), "--json")
     assert res.exit_code == 0, res.output
     summ = json.loads(res.stdout)
     assert summ["vehicle"]["cr"] == 60000.0
@@ -93,7 +84,7 @@ def test_out_defaults_to_current_directory(under_run, tmp_path: Path, monkeypatc
     work = tmp_path / "cwd"
     work.mkdir()
     monkeypatch.chdir(work)
-    assert run("analyse", str(log), "--vehicle", str(car)).exit_code == 0
+    assert invoke("analyse", str(log), "--vehicle", str(car)).exit_code == 0
     assert sorted(p.name for p in work.iterdir()) == [
         "run.summary.json",
         "run.summary.md",
@@ -104,10 +95,10 @@ def test_out_defaults_to_current_directory(under_run, tmp_path: Path, monkeypatc
 def test_vehicle_file_analysis_section_and_cli_override(under_run, tmp_path: Path) -> None:
     log, car, _ = under_run
     car.write_text(car.read_text() + "\n[analysis]\nepsilon = 0.2\nmin_speed = 2.0\n")
-    res = run("analyse", str(log), "--vehicle", str(car), "--out", str(tmp_path), "--json")
+    res = invoke("analyse", str(log), "--vehicle", str(car), "--out", str(tmp_path), "--json")
     summ = json.loads(res.stdout)
     assert summ["epsilon"] == 0.2 and summ["options"]["min_speed"] == 2.0
-    res = run(
+    res = invoke(
         "analyse",
         str(log),
         "--vehicle",
@@ -126,11 +117,11 @@ def test_simulate_then_analyse_without_vehicle(tmp_path: Path) -> None:
     car = tmp_path / "car.toml"
     car.write_text(vehicle_toml(v))
     out = tmp_path / "run.parquet"
-    res = run("simulate", "--vehicle", str(car), "--speed", "10", "--steer", "step",
+    res = invoke("simulate", "--vehicle", str(car), "--speed", "10", "--steer", "step",
               "--amplitude", "0.02", "--duration", "3", "--rate", "1000", "--out", str(out))  # fmt: skip
     assert res.exit_code == 0, res.output
     assert pq.read_table(out).num_rows == 3001
-    res = run("analyse", str(out), "--out", str(tmp_path), "--json")
+    res = invoke("analyse", str(out), "--out", str(tmp_path), "--json")
     assert res.exit_code == 0, res.output
     assert json.loads(res.stdout)["totals_s"]["over"] > 2.9
 
@@ -142,7 +133,7 @@ def test_simulate_trace_matches_builtin(tmp_path: Path) -> None:
     trace = tmp_path / "steer.csv"
     trace.write_text("time,steer\n0,0\n0.5,0.02\n3.0,0.02\n")
     out = tmp_path / "t.parquet"
-    res = run("simulate", "--vehicle", str(car), "--steer", "trace", "--trace", str(trace),
+    res = invoke("simulate", "--vehicle", str(car), "--steer", "trace", "--trace", str(trace),
               "--rate", "200", "--out", str(out))  # fmt: skip
     assert res.exit_code == 0, res.output
     got = read_log(str(out)).signals
@@ -187,7 +178,7 @@ def test_bad_vehicle_file(under_run, tmp_path: Path, text: str, msg: str) -> Non
     car.write_text(text)
     out = tmp_path / "out"
     _assert_clean_error(
-        run("analyse", str(log), "--vehicle", str(car), "--out", str(out)), out, str(car), msg
+        invoke("analyse", str(log), "--vehicle", str(car), "--out", str(out)), out, str(car), msg
     )
 
 
@@ -231,7 +222,7 @@ def test_bad_log(under_run, tmp_path: Path, kind: str) -> None:
     before = bad.read_bytes()
     out = tmp_path / "out"
     _assert_clean_error(
-        run("analyse", str(bad), "--vehicle", str(car), "--out", str(out)), out, str(bad), msg
+        invoke("analyse", str(bad), "--vehicle", str(car), "--out", str(out)), out, str(bad), msg
     )
     assert bad.read_bytes() == before  # input untouched
 
@@ -240,18 +231,18 @@ def test_missing_file_and_no_vehicle(tmp_path: Path, under_run) -> None:
     log, _, _ = under_run
     out = tmp_path / "out"
     _assert_clean_error(
-        run("analyse", str(tmp_path / "nope.csv"), "--out", str(out)),
+        invoke("analyse", str(tmp_path / "nope.csv"), "--out", str(out)),
         out,
         "nope.csv",
         "file not found",
     )
-    _assert_clean_error(run("analyse", str(log), "--out", str(out)), out, "no vehicle data")
+    _assert_clean_error(invoke("analyse", str(log), "--out", str(out)), out, "no vehicle data")
 
 
 def test_sort_time_sorts_and_reports(under_run, tmp_path: Path) -> None:
     log, car, _ = under_run
     bad, _ = _csv_case(tmp_path, log, "backwards_time")
-    res = run(
+    res = invoke(
         "analyse", str(bad), "--vehicle", str(car), "--out", str(tmp_path), "--json", "--sort-time"
     )
     assert res.exit_code == 0
@@ -275,7 +266,7 @@ def test_never_overwrites_input(tmp_path: Path) -> None:
     car = tmp_path / "car.toml"
     car.write_text(vehicle_toml(v))
     before = target.read_bytes()
-    res = run("analyse", str(log), "--vehicle", str(car), "--out", str(out))
+    res = invoke("analyse", str(log), "--vehicle", str(car), "--out", str(out))
     assert res.exit_code == 2 and "refusing to overwrite the input" in res.stderr
     assert target.read_bytes() == before
     assert sorted(p.name for p in out.iterdir()) == ["x.summary.json"]
@@ -361,7 +352,7 @@ def test_choice_enums_are_the_library_choices() -> None:
 def test_command_line_mistakes_are_one_line(args: list[str], needles: tuple[str, ...]) -> None:
     """One line naming the option, the value and the choices (click words them differently
     from release to release)."""
-    res = run(*args)
+    res = invoke(*args)
     assert res.exit_code == 2
     lines = res.stderr.splitlines()
     assert len(lines) == 1 and lines[0].startswith("yawq: error: command line: "), res.stderr

@@ -10,9 +10,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from typer.testing import CliRunner
 
-from yawq.cli import app
 from yawq.compare import (
     CompareLimits,
     EventPair,
@@ -29,13 +27,7 @@ from yawq.report import summary_from_json
 from yawq.summary import Summary, summarise
 from yawq.vehicle import Vehicle, load_vehicle
 
-from .conftest import sim, vehicle_toml
-
-runner = CliRunner()
-
-
-def run(*args: str | Path) -> Any:
-    return runner.invoke(app, [str(a) for a in args])
+from .conftest import SAMPLES, invoke, sim, vehicle_toml
 
 
 def log(d: Path, kind: str, name: str, **kw: float) -> Path:
@@ -68,7 +60,7 @@ def logs(tmp_path: Path) -> dict[str, Path]:
 
 def test_an_over_steering_b_against_an_under_steering_a(logs) -> None:
     a, b = summary_of(logs["under"]), summary_of(logs["over"])
-    res = run("compare", logs["under"], logs["over"], "--json")
+    res = invoke("compare", logs["under"], logs["over"], "--json")
     assert res.exit_code == 0, res.output
     got = json.loads(res.stdout)
     for st in ("under", "neutral", "over", "undefined"):
@@ -94,7 +86,7 @@ def test_an_over_steering_b_against_an_under_steering_a(logs) -> None:
         f"defined time: {100 * fa:.1f} % → {100 * fb:.1f} %)"
     )
     assert "checks" not in got  # no limits given
-    md = run("compare", logs["under"], logs["over"], "-q")
+    md = invoke("compare", logs["under"], logs["over"], "-q")
     assert md.exit_code == 0 and md.stderr == ""
     assert f"**{got['verdict']}**" in md.stdout
     row = f"| over | {a.totals_s['over']:.3f} s | {b.totals_s['over']:.3f} s | {d:+.3f} s |"
@@ -102,7 +94,7 @@ def test_an_over_steering_b_against_an_under_steering_a(logs) -> None:
 
 
 def test_a_against_itself_differs_by_nothing_and_passes(logs) -> None:
-    res = run("compare", logs["over"], logs["over"], "--json", "--max-over-increase", "0",
+    res = invoke("compare", logs["over"], logs["over"], "--json", "--max-over-increase", "0",
               "--max-over-share-increase", "0")  # fmt: skip
     assert res.exit_code == 0, res.output
     got = json.loads(res.stdout)
@@ -115,23 +107,23 @@ def test_a_against_itself_differs_by_nothing_and_passes(logs) -> None:
 
 
 def test_b_worse_beyond_a_limit_exits_1(logs) -> None:
-    res = run("compare", logs["under"], logs["over"], "--max-over-increase", "0.5")
+    res = invoke("compare", logs["under"], logs["over"], "--max-over-increase", "0.5")
     assert res.exit_code == 1
     assert "- FAIL over-steer time B − A +" in res.stdout
     fails = [ln for ln in res.stderr.splitlines() if ln.startswith("yawq: FAIL")]
     assert len(fails) == 1 and "> limit +0.500 s" in fails[0]
-    share = run("compare", logs["under"], logs["over"], "--max-over-share-increase", "0.1")
+    share = invoke("compare", logs["under"], logs["over"], "--max-over-share-increase", "0.1")
     assert share.exit_code == 1 and "> limit +10.0 points" in share.stderr
-    loose = run("compare", logs["under"], logs["over"], "--max-over-increase", "100")
+    loose = invoke("compare", logs["under"], logs["over"], "--max-over-increase", "100")
     assert loose.exit_code == 0
-    better = run("compare", logs["over"], logs["under"], "--max-over-increase", "0", "--json")
+    better = invoke("compare", logs["over"], logs["under"], "--max-over-increase", "0", "--json")
     assert better.exit_code == 0
     assert " s less than A (-" in json.loads(better.stdout)["verdict"]
 
 
 def test_a_log_with_no_defined_time_cannot_pass(tmp_path: Path, logs) -> None:
     flat = log(tmp_path, "under", "straight.parquet", amplitude=0.0)  # straight running
-    res = run("compare", logs["under"], flat, "--max-over-increase", "10", "--json")
+    res = invoke("compare", logs["under"], flat, "--max-over-increase", "10", "--json")
     assert res.exit_code == 1
     got = json.loads(res.stdout)
     assert got["verdict"] == "cannot compare: B has no defined time (its log could not be assessed)"
@@ -142,7 +134,7 @@ def test_a_log_with_no_defined_time_cannot_pass(tmp_path: Path, logs) -> None:
 
 
 def test_sets_are_pooled_per_run(logs) -> None:
-    res = run("compare", logs["under"], logs["under2"], "--vs", logs["over"], logs["over2"],
+    res = invoke("compare", logs["under"], logs["under2"], "--vs", logs["over"], logs["over2"],
               "--json")  # fmt: skip
     assert res.exit_code == 0, res.output
     got = json.loads(res.stdout)
@@ -165,7 +157,7 @@ def test_sets_are_pooled_per_run(logs) -> None:
     assert got["b"]["longest_s"]["over"]["duration_s"] == seg.duration_s
     assert got["b"]["longest_s"]["over"]["file"] == file
     assert " per run than A (" in got["verdict"] and "; 2 runs against 2 runs)" in got["verdict"]
-    md = run("compare", logs["under"], logs["under2"], "--vs", logs["over"], logs["over2"], "-q")
+    md = invoke("compare", logs["under"], logs["under2"], "--vs", logs["over"], logs["over2"], "-q")
     assert "| state | A per run | B per run |" in md.stdout
     assert "Over-steer share per run: A " in md.stdout
 
@@ -189,15 +181,17 @@ def test_overlapping_run_spreads_are_noted() -> None:
 def test_summary_files_compare_like_their_logs(tmp_path: Path, logs) -> None:
     out = tmp_path / "results"
     for k in ("under", "over"):
-        assert run("analyse", logs[k], "-o", out, "-q").exit_code == 0
-    from_logs = run("compare", logs["under"], logs["over"], "--json")
-    from_files = run("compare", out / "under.summary.json", out / "over.summary.json", "--json")
+        assert invoke("analyse", logs[k], "-o", out, "-q").exit_code == 0
+    from_logs = invoke("compare", logs["under"], logs["over"], "--json")
+    from_files = invoke("compare", out / "under.summary.json", out / "over.summary.json", "--json")
     assert from_files.exit_code == 0, from_files.output
     assert json.loads(from_files.stdout) == json.loads(from_logs.stdout)
     # the JSON lines of yawq analyse --json, and a log and a summary mixed
     lines = tmp_path / "base.jsonl"
-    lines.write_text(run("analyse", logs["under"], logs["under2"], "--json", "--no-write").stdout)
-    mixed = run("compare", lines, "--vs", logs["over"], out / "over.summary.json", "--json")
+    lines.write_text(
+        invoke("analyse", logs["under"], logs["under2"], "--json", "--no-write").stdout
+    )
+    mixed = invoke("compare", lines, "--vs", logs["over"], out / "over.summary.json", "--json")
     assert mixed.exit_code == 0, mixed.output
     got = json.loads(mixed.stdout)
     assert got["a"]["files"] == [str(logs["under"]), str(logs["under2"])]
@@ -206,8 +200,8 @@ def test_summary_files_compare_like_their_logs(tmp_path: Path, logs) -> None:
 
 def test_different_analysis_options_are_a_warning(tmp_path: Path, logs) -> None:
     out = tmp_path / "results"
-    assert run("analyse", logs["under"], "-o", out, "-q", "--epsilon", "0.1").exit_code == 0
-    res = run("compare", out / "under.summary.json", logs["over"], "--json")
+    assert invoke("analyse", logs["under"], "-o", out, "-q", "--epsilon", "0.1").exit_code == 0
+    res = invoke("compare", out / "under.summary.json", logs["over"], "--json")
     assert res.exit_code == 0
     (w,) = [w for w in json.loads(res.stdout)["warnings"] if "different options" in w]
     assert "epsilon 0.1 (A) vs 0.05 (B)" in w
@@ -215,7 +209,7 @@ def test_different_analysis_options_are_a_warning(tmp_path: Path, logs) -> None:
 
 
 def test_the_analysis_options_apply_to_the_logs(tmp_path: Path, logs) -> None:
-    res = run("compare", logs["under"], logs["over"], "--epsilon", "0.2", "--json")
+    res = invoke("compare", logs["under"], logs["over"], "--epsilon", "0.2", "--json")
     got = json.loads(res.stdout)
     a = summary_of(logs["under"], epsilon=0.2)
     assert got["a"]["totals_s"] == a.totals_s
@@ -228,7 +222,7 @@ def test_the_analysis_options_apply_to_the_logs(tmp_path: Path, logs) -> None:
     (tmp_path / "a.toml").write_text(vehicle_toml(va))
     (tmp_path / "b.toml").write_text(vehicle_toml(vb))
     args = ("compare", tmp_path / "a.csv", tmp_path / "b.csv", "--json", "-q")
-    res = run(*args, "--vehicle", tmp_path / "a.toml", "--vs-vehicle", tmp_path / "b.toml")
+    res = invoke(*args, "--vehicle", tmp_path / "a.toml", "--vs-vehicle", tmp_path / "b.toml")
     assert res.exit_code == 0, res.output
     got = json.loads(res.stdout)
     b_signals = read_log(str(tmp_path / "b.csv")).signals
@@ -282,7 +276,7 @@ BAD = {
 @pytest.mark.parametrize("case", list(BAD))
 def test_bad_input_is_one_line_and_exit_2(tmp_path: Path, logs, case: str) -> None:
     make, needle = BAD[case]
-    res = run("compare", *make(tmp_path, logs))
+    res = invoke("compare", *make(tmp_path, logs))
     assert res.exit_code == 2, res.output
     assert res.stdout == ""  # no comparison on part of the input
     lines = res.stderr.splitlines()
@@ -350,9 +344,7 @@ def test_readme_section_shows_real_output(tmp_path: Path) -> None:
     from .readme_run import matches, shown
     from .readme_run import run as shell
 
-    shutil.copytree(
-        Path(__file__).resolve().parent.parent / "sample_logs", tmp_path / "sample_logs"
-    )
+    shutil.copytree(SAMPLES, tmp_path / "sample_logs")
     for command in (
         "yawq compare sample_logs/table1_under_sine.parquet sample_logs/table1_over_sine.parquet "
         "--max-over-increase 0.5",
@@ -379,7 +371,7 @@ def test_events_of_two_drives_compared_side_by_side(tmp_path: Path) -> None:
         p = tmp_path / f"{kind}.parquet"
         write_log(d.truth, p, v.to_dict())
         paths.append(p)
-    res = run("compare", *paths, "--json")
+    res = invoke("compare", *paths, "--json")
     assert res.exit_code == 0, res.output
     got = json.loads(res.stdout)
     a, b = summary_of(paths[0]), summary_of(paths[1])
@@ -392,5 +384,5 @@ def test_events_of_two_drives_compared_side_by_side(tmp_path: Path) -> None:
         assert r["a"]["over_s"] == ea.totals_s["over"]
         assert r["over_difference_s"] == eb.totals_s["over"] - ea.totals_s["over"]
         assert eb.totals_s["over"] >= ea.totals_s["over"]
-    md = run("compare", *paths)
+    md = invoke("compare", *paths)
     assert "| A event | B event |" in md.stdout

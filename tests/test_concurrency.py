@@ -37,9 +37,8 @@ import pytest
 from yawq.batch import expand_inputs
 from yawq.outputs.annotated import summary_matches
 
-from .conftest import big_sine_log
+from .conftest import ROOT, big_sine_log
 
-ROOT = Path(__file__).resolve().parent.parent
 OUTPUTS = (".yawq.parquet", ".summary.json", ".summary.md")
 TEMP = re.compile(r"^\.(?P<target>.+)\.[A-Za-z0-9_]+-\d+\.[a-z0-9_]+\.tmp$")
 

@@ -11,7 +11,8 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+from .conftest import ROOT
+
 IMPORT = re.compile(r"^\s*(from\s+yawq[\w.]*\s+import\s+[\w, ()]+|import\s+yawq[\w.]*)\s*$", re.M)
 
 

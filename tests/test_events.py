@@ -12,7 +12,6 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from tests.conftest import sim
 from yawq.criteria import Criteria, evaluate
 from yawq.events import MIN_CORNER_S, find_corners, find_events
 from yawq.measures import NEUTRAL, OVER, UNDEFINED, UNDER
@@ -24,6 +23,8 @@ from yawq.sim import random_drive
 from yawq.summary import summarise
 from yawq.thresholds import MIN_AY_CLEAN, MIN_AY_NOISY, moment_per_lateral_acc
 from yawq.vehicle import Vehicle
+
+from .conftest import invoke, sim
 
 RATE = 100.0
 
@@ -184,9 +185,7 @@ def test_per_event_criteria() -> None:
 
 
 def test_per_event_criteria_on_the_command_line(tmp_path: Path) -> None:
-    from typer.testing import CliRunner
 
-    from yawq.cli import app
     from yawq.samples import vehicle_toml
 
     v = table1_vehicle("over")
@@ -197,12 +196,11 @@ def test_per_event_criteria_on_the_command_line(tmp_path: Path) -> None:
     pq.write_table(pa.table({"time": d.truth.time, **d.truth.channels}), log)
     car = tmp_path / "car.toml"
     car.write_text(vehicle_toml(v))
-    runner = CliRunner()
-    out = runner.invoke(app, ["analyse", str(log), "-V", str(car), "--no-write", "-q",
-                              "--max-event-over", "0.05"])  # fmt: skip
+    out = invoke("analyse", str(log), "-V", str(car), "--no-write", "-q",
+                              "--max-event-over", "0.05")  # fmt: skip
     assert out.exit_code == 1, out.output
-    out = runner.invoke(app, ["analyse", str(log), "-V", str(car), "--no-write", "-q",
-                              "--max-event-over", "1000"])  # fmt: skip
+    out = invoke("analyse", str(log), "-V", str(car), "--no-write", "-q",
+                              "--max-event-over", "1000")  # fmt: skip
     assert out.exit_code == 0, out.output
 
 

@@ -13,7 +13,9 @@ import pytest
 from yawq import batch
 from yawq.batch import CHUNK_BYTES, CHUNK_LOGS, CHUNKS_PER_WORKER, RunConfig, prepare, task_chunks
 
-FLEET = Path(__file__).resolve().parent.parent / "benchmarks" / "fleet.py"
+from .conftest import ROOT
+
+FLEET = ROOT / "benchmarks" / "fleet.py"
 
 
 def _work(tmp_path: Path, sizes: list[int]) -> list[batch.Work]:

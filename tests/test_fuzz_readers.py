@@ -24,6 +24,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from .conftest import invoke
 from .fuzz.harness import INTERESTING, SEEDS, TOKENS, Seed, build_seeds, inputs_for, mutate, oracle
 
 EXAMPLES = int(os.environ.get("YAWQ_FUZZ_EXAMPLES", "150"))
@@ -107,18 +108,14 @@ FOUND = {
 
 @pytest.mark.parametrize("name", sorted(FOUND))
 def test_fuzz_finding_is_a_one_line_error(name: str, tmp_path: Path) -> None:
-    from typer.testing import CliRunner
-
-    from yawq.cli import app
 
     log = tmp_path / name
     log.write_bytes((REGRESSIONS / name).read_bytes())
     car = tmp_path / "car.toml"
     car.write_text("[vehicle]\nmass = 1300.0\nyaw_inertia = 2000.0\na = 1.2\nb = 1.4\n")
-    runner = CliRunner()
     for args in (["analyse", str(log), "--vehicle", str(car), "--out", str(tmp_path / "o")],
                  ["inspect", str(log)]):  # fmt: skip
-        res = runner.invoke(app, args)
+        res = invoke(*args)
         assert res.exit_code == 2, res.output
         assert res.stderr == f"yawq: error: {log}: {FOUND[name]}\n"
     assert not (tmp_path / "o").exists()

@@ -13,16 +13,8 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 import xmlschema
-from typer.testing import CliRunner
 
-from yawq.cli import app
-
-SAMPLES = Path(__file__).resolve().parent.parent / "sample_logs"
-runner = CliRunner()
-
-
-def cli(*args: str):
-    return runner.invoke(app, list(args))
+from .conftest import SAMPLES, invoke
 
 
 @pytest.fixture
@@ -35,7 +27,7 @@ def logs(tmp_path: Path) -> Path:
 
 
 def _longest_over(path: Path) -> float:
-    res = cli("analyse", str(path), "--json", "--no-write")
+    res = invoke("analyse", str(path), "--json", "--no-write")
     return json.loads(res.stdout)["longest_s"]["over"]["duration_s"]
 
 
@@ -44,9 +36,9 @@ def test_criterion_at_just_below_and_just_above_the_limit(logs: Path) -> None:
     longest = _longest_over(log)
     assert longest == pytest.approx(2.945)
     for limit, code in ((longest, 0), (longest + 1e-3, 0), (longest - 1e-3, 1)):
-        res = cli("analyse", str(log), "--no-write", "--max-over", repr(limit))
+        res = invoke("analyse", str(log), "--no-write", "--max-over", repr(limit))
         assert res.exit_code == code, (limit, res.output)
-    res = cli("analyse", str(log), "--no-write", "--max-over", "0.3")
+    res = invoke("analyse", str(log), "--no-write", "--max-over", "0.3")
     assert res.stderr.startswith(
         f"yawq: FAIL {log}: longest over-steer segment 2.945 s > limit 0.300 s (at 0.055–3.000 s)"
     )
@@ -54,10 +46,10 @@ def test_criterion_at_just_below_and_just_above_the_limit(logs: Path) -> None:
 
 def test_exit_codes_for_many_logs(logs: Path, tmp_path: Path) -> None:
     out = tmp_path / "out"
-    assert cli("analyse", str(logs), "--out", str(out), "--max-over", "5").exit_code == 0
-    assert cli("analyse", str(logs), "--out", str(out), "--max-over", "0.3").exit_code == 1
+    assert invoke("analyse", str(logs), "--out", str(out), "--max-over", "5").exit_code == 0
+    assert invoke("analyse", str(logs), "--out", str(out), "--max-over", "0.3").exit_code == 1
     (logs / "broken.csv").write_text("time,steer\n0,0.1\n0.1,abc\n")
-    res = cli("analyse", str(logs), "--out", str(out), "--max-over", "0.3")
+    res = invoke("analyse", str(logs), "--out", str(out), "--max-over", "0.3")
     assert res.exit_code == 2  # the worst seen
     # the others were still analysed
     assert (out / "table1_under.summary.json").exists()
@@ -74,7 +66,7 @@ def test_min_defined_fraction_fails_unassessable_log(tmp_path: Path) -> None:
     ]
     log.write_text("\n".join(rows) + "\n")
     car = SAMPLES / "table1_under.toml"
-    res = cli(
+    res = invoke(
         "analyse",
         str(log),
         "--vehicle",
@@ -89,14 +81,14 @@ def test_min_defined_fraction_fails_unassessable_log(tmp_path: Path) -> None:
     assert summ["totals_s"]["undefined"] == pytest.approx(1.99)
     assert summ["passed"] is False and summ["checks"][0]["name"] == "min_defined_fraction"
     assert any("no sample could be assessed" in w for w in summ["warnings"])
-    res = cli("analyse", str(log), "--vehicle", str(car), "--no-write", "--max-over", "1")
+    res = invoke("analyse", str(log), "--vehicle", str(car), "--no-write", "--max-over", "1")
     assert res.exit_code == 1  # an unassessed log does not pass a max-over gate either
 
 
 def test_junit_report_parsed_back(logs: Path, tmp_path: Path) -> None:
     (logs / "broken.mcap").write_bytes(b"not an mcap")
     junit = tmp_path / "report.xml"
-    res = cli("analyse", str(logs), "--out", str(tmp_path / "o"), "--max-over", "0.3",
+    res = invoke("analyse", str(logs), "--out", str(tmp_path / "o"), "--max-over", "0.3",
               "--max-over-fraction", "0.05", "--junit", str(junit))  # fmt: skip
     assert res.exit_code == 2
     schema = xmlschema.XMLSchema(Path(__file__).parent / "schemas" / "junit.xsd")
@@ -126,22 +118,22 @@ def test_criteria_from_file_and_vehicle_file(logs: Path, tmp_path: Path) -> None
     gate = tmp_path / "gate.toml"
     gate.write_text("[criteria]\nmax_over = 0.3\n")
     assert (
-        cli(
+        invoke(
             "analyse", str(logs / "table1_over.parquet"), "--no-write", "--criteria", str(gate)
         ).exit_code
         == 1
     )
     # the command line overrides the file
-    assert cli("analyse", str(logs / "table1_over.parquet"), "--no-write", "--criteria", str(gate),
+    assert invoke("analyse", str(logs / "table1_over.parquet"), "--no-write", "--criteria", str(gate),
                "--max-over", "3").exit_code == 0  # fmt: skip
     car = tmp_path / "car.toml"
     car.write_text(
         (SAMPLES / "table1_over.toml").read_text() + "\n[criteria]\nmax_over_fraction = 0.5\n"
     )
-    res = cli("analyse", str(logs / "table1_over.parquet"), "--no-write", "--vehicle", str(car))
+    res = invoke("analyse", str(logs / "table1_over.parquet"), "--no-write", "--vehicle", str(car))
     assert res.exit_code == 1 and "over-steer 98.2 % of defined time > limit 50.0 %" in res.stderr
     gate.write_text("[criteria]\nmax_over = -1\n")
-    res = cli("analyse", str(logs), "--no-write", "--criteria", str(gate))
+    res = invoke("analyse", str(logs), "--no-write", "--criteria", str(gate))
     assert res.exit_code == 2 and "gate.toml" in res.stderr
 
 
@@ -170,14 +162,14 @@ def test_stdin_and_json_lines_in_a_real_pipeline(logs: Path, tmp_path: Path) -> 
 
 
 def test_stdin_needs_format(tmp_path: Path) -> None:
-    res = runner.invoke(app, ["analyse", "-", "--no-write"], input=b"time,u\n0,1\n")
+    res = invoke("analyse", "-", "--no-write", input=b"time,u\n0,1\n")
     assert res.exit_code == 2 and "needs --format" in res.stderr
 
 
 def test_jobs_give_results_identical_to_serial(logs: Path, tmp_path: Path) -> None:
     serial, parallel = tmp_path / "s", tmp_path / "p"
-    assert cli("analyse", str(logs), "--out", str(serial)).exit_code == 0
-    assert cli("analyse", str(logs), "--out", str(parallel), "--jobs", "2").exit_code == 0
+    assert invoke("analyse", str(logs), "--out", str(serial)).exit_code == 0
+    assert invoke("analyse", str(logs), "--out", str(parallel), "--jobs", "2").exit_code == 0
     names = sorted(p.name for p in serial.iterdir())
     assert names == sorted(p.name for p in parallel.iterdir()) and len(names) == 9
     for name in names:
@@ -191,7 +183,7 @@ def test_jobs_give_results_identical_to_serial(logs: Path, tmp_path: Path) -> No
 
 def test_plot_and_html_report(tmp_path: Path) -> None:
     out = tmp_path / "r"
-    res = cli(
+    res = invoke(
         "analyse",
         str(SAMPLES / "table1_under_sine.parquet"),
         "--out",
@@ -208,7 +200,7 @@ def test_plot_and_html_report(tmp_path: Path) -> None:
     summ = json.loads((out / "table1_under_sine.summary.json").read_text())
     for seg in summ["segments"]:
         assert f"{seg['start_s']:.3f}" in html
-    res = cli(
+    res = invoke(
         "plot", str(out / "table1_under_sine.yawq.parquet"), "-o", str(tmp_path / "again.png")
     )
     assert res.exit_code == 0 and (tmp_path / "again.png").read_bytes().startswith(b"\x89PNG")
@@ -220,11 +212,13 @@ def test_folders_globs_and_name_collisions(tmp_path: Path) -> None:
         shutil.copy(SAMPLES / "table1_under.parquet", tmp_path / sub / "run.parquet")
     shutil.copytree(SAMPLES / "table1_under_ros2", tmp_path / "a" / "bag_ros2")
     out = tmp_path / "out"
-    res = cli("analyse", str(tmp_path / "a"), str(tmp_path / "b" / "*.parquet"), "--out", str(out))
+    res = invoke(
+        "analyse", str(tmp_path / "a"), str(tmp_path / "b" / "*.parquet"), "--out", str(out)
+    )
     assert res.exit_code == 0, res.output
     names = sorted(p.name for p in out.iterdir() if p.name.endswith(".summary.json"))
     assert names == ["a__run.summary.json", "b__run.summary.json", "bag_ros2.summary.json"]
-    res = cli("analyse", str(tmp_path / "nothing*.csv"), "--no-write")
+    res = invoke("analyse", str(tmp_path / "nothing*.csv"), "--no-write")
     assert res.exit_code == 2 and "nothing*.csv" in res.stderr
 
 
@@ -237,14 +231,14 @@ def test_sidecar_vehicle_and_map_beside_the_log(tmp_path: Path) -> None:
         "table1_under_ros1.toml",
     ):
         shutil.copy(SAMPLES / name, tmp_path)
-    res = cli("analyse", str(tmp_path / "table1_under.csv"), "--json", "--no-write")
+    res = invoke("analyse", str(tmp_path / "table1_under.csv"), "--json", "--no-write")
     assert res.exit_code == 0, res.output
     assert json.loads(res.stdout)["vehicle"]["cr"] == 60000.0
-    res = cli("analyse", str(tmp_path / "table1_under_ros1.bag"), "--json", "--no-write")
+    res = invoke("analyse", str(tmp_path / "table1_under_ros1.bag"), "--json", "--no-write")
     assert res.exit_code == 0, res.output
     assert json.loads(res.stdout)["totals_s"]["under"] == pytest.approx(2.94)
     (tmp_path / "table1_under_ros1.toml").unlink()
-    res = cli("analyse", str(tmp_path / "table1_under_ros1.bag"), "--no-write")
+    res = invoke("analyse", str(tmp_path / "table1_under_ros1.bag"), "--no-write")
     assert res.exit_code == 2 and "needs a channel map" in res.stderr
 
 
@@ -252,11 +246,11 @@ def test_sidecar_vehicle_and_map_beside_the_log(tmp_path: Path) -> None:
 def test_dask_cluster_gives_results_identical_to_serial(logs: Path, tmp_path: Path) -> None:
     distributed = pytest.importorskip("distributed")
     serial, remote = tmp_path / "s", tmp_path / "d"
-    assert cli("analyse", str(logs), "--out", str(serial)).exit_code == 0
+    assert invoke("analyse", str(logs), "--out", str(serial)).exit_code == 0
     # one worker process: the results still cross a process boundary (pickled)
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=True,
                                   dashboard_address=None, host="127.0.0.1") as cluster:  # fmt: skip
-        res = cli(
+        res = invoke(
             "analyse",
             str(logs),
             "--out",
@@ -273,5 +267,5 @@ def test_dask_cluster_gives_results_identical_to_serial(logs: Path, tmp_path: Pa
             assert pq.read_table(a).equals(pq.read_table(b))
         else:
             assert a.read_bytes() == b.read_bytes()
-    res = cli("analyse", str(logs), "--no-write", "--scheduler", "tcp://127.0.0.1:9")
+    res = invoke("analyse", str(logs), "--no-write", "--scheduler", "tcp://127.0.0.1:9")
     assert res.exit_code == 2 and "cannot reach the Dask scheduler" in res.stderr

@@ -24,26 +24,16 @@ from pathlib import Path
 
 import pytest
 import xmlschema
-from typer.testing import CliRunner
 
 from yawq.batch import expand_inputs, output_stems
-from yawq.cli import app
 from yawq.errors import InputError, display_path
 
-from .conftest import big_sine_log
+from .conftest import ROOT, SAMPLES, big_sine_log, invoke
 
-ROOT = Path(__file__).resolve().parent.parent
-SAMPLES = ROOT / "sample_logs"
 OUTPUTS = (".yawq.parquet", ".summary.json", ".summary.md")
 JUNIT_XSD = Path(__file__).parent / "schemas" / "junit.xsd"
 BROKEN = "time,steer\n0,0.1\n0.1,abc\n"
 POSIX = pytest.mark.skipif(sys.platform == "win32", reason="POSIX only")
-
-runner = CliRunner()
-
-
-def cli(*args: str | Path):
-    return runner.invoke(app, [str(a) for a in args])
 
 
 def env() -> dict[str, str]:
@@ -96,7 +86,7 @@ def test_same_stem_in_folders_and_a_flattened_name(
         good(Path(p))
     got = []
     for out in ("out1", "out2"):
-        res = cli("analyse", "a", "b", "a__run.csv", "-V", car, "-o", out)
+        res = invoke("analyse", "a", "b", "a__run.csv", "-V", car, "-o", out)
         assert res.exit_code == 0, res.output
         assert_clean_stderr(res.stderr)
         got.append(summaries(Path(out)))
@@ -106,7 +96,7 @@ def test_same_stem_in_folders_and_a_flattened_name(
     root = Path("root")
     for p in ("a/run.csv", "b/run.csv", "a__run.csv"):
         shutil.copytree(p, root / p) if Path(p).is_dir() else good(root / p)
-    res = cli("analyse", root, "-V", car, "-o", "out3")
+    res = invoke("analyse", root, "-V", car, "-o", "out3")
     assert res.exit_code == 0, res.output
     assert summaries(Path("out3")) == {
         "a__run": "root/a__run.csv",
@@ -121,7 +111,7 @@ def test_same_stem_different_suffix_and_subfolder(
     monkeypatch.chdir(tmp_path)
     for p in ("logs/run.csv", "logs/run.parquet", "logs/sub/run.csv", "logs/Run.csv"):
         good(Path(p))
-    res = cli("analyse", "logs", "-V", car, "-o", "out")
+    res = invoke("analyse", "logs", "-V", car, "-o", "out")
     assert res.exit_code == 0, res.output
     assert summaries(Path("out")) == {
         "Run.csv": "logs/Run.csv",  # names are compared ignoring case (macOS, Windows)
@@ -209,7 +199,7 @@ def test_empty_standard_input(tmp_path: Path, car: Path) -> None:
     res = run_yawq("analyse", "-", "--format", "csv", "-V", car, "--no-write", input=b"")
     assert res.returncode == 2
     assert res.stderr.decode() == "yawq: error: -: file is empty\n"
-    res = cli("analyse", "-", "--format", "csv", "-V", car, "--no-write")  # in-process too
+    res = invoke("analyse", "-", "--format", "csv", "-V", car, "--no-write")  # in-process too
     assert res.exit_code == 2 and res.stderr == "yawq: error: -: file is empty\n"
 
 
@@ -217,7 +207,7 @@ def test_junit_at_a_folder_fails_before_analysing(tmp_path: Path, car: Path) -> 
     log = good(tmp_path / "run.csv")
     (tmp_path / "reports").mkdir()
     out = tmp_path / "out"
-    res = cli("analyse", log, "-V", car, "-o", out, "--junit", tmp_path / "reports")
+    res = invoke("analyse", log, "-V", car, "-o", out, "--junit", tmp_path / "reports")
     assert res.exit_code == 2
     assert res.stderr == (
         f"yawq: error: {tmp_path / 'reports'}: cannot write output (it is a folder, not a file)\n"
@@ -231,7 +221,7 @@ def test_junit_that_cannot_be_written(tmp_path: Path, car: Path, where: str) -> 
     log = good(tmp_path / "run.csv")
     (tmp_path / "afile").write_text("x")
     junit = tmp_path / "afile" / "deeper" / "r.xml" if where == "below_a_file" else log
-    res = cli("analyse", log, "-V", car, "-o", tmp_path / "out", "--junit", junit)
+    res = invoke("analyse", log, "-V", car, "-o", tmp_path / "out", "--junit", junit)
     assert res.exit_code == 2
     assert len(res.stderr.splitlines()) == 1 and res.stderr.startswith("yawq: error: ")
     assert ("it is a file, not a folder" if where == "below_a_file" else "refusing") in res.stderr
@@ -382,7 +372,7 @@ def test_control_characters_in_error_and_wrote_lines_and_junit(
     bad, _red = nasty
     junit = tmp_path / "report.xml"
     out = tmp_path / "out"
-    res = cli("analyse", bad.parent, "-V", car, "-o", out, "--junit", junit, "--max-over", "1")
+    res = invoke("analyse", bad.parent, "-V", car, "-o", out, "--junit", junit, "--max-over", "1")
     assert res.exit_code == 2, res.output
     assert "\x1b" not in res.output
     errors = [line for line in res.stderr.splitlines() if line.startswith("yawq: error:")]
@@ -408,7 +398,7 @@ def test_control_characters_in_warnings_and_fail_lines(tmp_path: Path, car: Path
     text[5] = ",".join(cells)
     log = tmp_path / "w\nx\x1b.csv"
     log.write_text("\n".join(text) + "\n")
-    res = cli("analyse", log, "-V", car, "--no-write", "--max-under", "0.1")
+    res = invoke("analyse", log, "-V", car, "--no-write", "--max-under", "0.1")
     assert res.exit_code == 1, res.output
     lines = res.stderr.splitlines()
     shown = display_path(log)
@@ -416,5 +406,5 @@ def test_control_characters_in_warnings_and_fail_lines(tmp_path: Path, car: Path
     assert any(ln.startswith(f"yawq: FAIL {shown}: longest under-steer") for ln in lines), lines
     assert "\x1b" not in res.output
     assert res.stdout.splitlines()[0] == f"# yawq summary: {shown}"
-    res = cli("analyse", log, "-V", car, "--json", "--no-write")
+    res = invoke("analyse", log, "-V", car, "--json", "--no-write")
     assert json.loads(res.stdout)["file"] == str(log)  # JSON keeps the real name, escaped

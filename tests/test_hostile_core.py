@@ -1,4 +1,4 @@
-"""Hostile input, round 2 (issue 10): the silent wrong results of the analysis core.
+"""Hostile input to the analysis core: results that were silently wrong.
 
 Each class has its exact reproduction and one variant:
 
@@ -17,26 +17,23 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from typer.testing import CliRunner
 
 from yawq import measures
-from yawq.cli import app
 from yawq.outputs.logs import write_log
 from yawq.pipeline import Options, analyse
 from yawq.samples import MESSAGE_MAP, map_toml, message_topics
 from yawq.samples.msgwrite import write_message_log
 from yawq.signals import Signals
 
-from .conftest import sim, vehicle_toml
+from .conftest import invoke, sim, vehicle_toml
 
-runner = CliRunner()
 V_OVER, S_OVER = sim("over", rate=100.0, duration=3.0)
 V_UNDER, S1K = sim("under", rate=1000.0, duration=3.0)
 
 
 def cli(*args: str) -> tuple[int, str, dict | None]:
     """Run ``yawq analyse ... --json --no-write``: exit code, stderr, summary (or None)."""
-    res = runner.invoke(app, ["analyse", *args, "--json", "--no-write"])
+    res = invoke("analyse", *args, "--json", "--no-write")
     assert res.exception is None or isinstance(res.exception, SystemExit), res.exception
     assert "Traceback" not in res.output and "internal error" not in res.stderr, res.stderr
     assert all(line.startswith("yawq: ") for line in res.stderr.splitlines()), res.stderr

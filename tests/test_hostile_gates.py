@@ -32,9 +32,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from typer.testing import CliRunner
 
-from yawq.cli import app
 from yawq.outputs import atomic
 from yawq.outputs.logs import write_log
 from yawq.pipeline import analyse
@@ -43,19 +41,16 @@ from yawq.samples import MESSAGE_MAP, map_toml, message_topics
 from yawq.samples.msgwrite import write_message_log
 from yawq.summary import summarise
 
-from .conftest import sim, vehicle_toml
+from .conftest import ROOT, SAMPLES, invoke, sim, vehicle_toml
 
-ROOT = Path(__file__).resolve().parent.parent
-SAMPLES = ROOT / "sample_logs"
 POSIX = pytest.mark.skipif(sys.platform == "win32", reason="POSIX only")
 LINUX = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="Linux only")
 
-runner = CliRunner()
 V_OVER, S_OVER = sim("over", rate=100.0, duration=3.0)
 
 
 def run(*args: str | Path) -> Any:
-    res = runner.invoke(app, [str(a) for a in args])
+    res = invoke(*args)
     assert res.exception is None or isinstance(res.exception, SystemExit), res.exception
     assert "Traceback" not in res.output and "internal error" not in res.stderr, res.stderr
     return res

@@ -33,26 +33,18 @@ import numpy as np
 import pytest
 from mcap.reader import NonSeekingReader, make_reader
 from mcap.writer import Writer
-from typer.testing import CliRunner
 
 from yawq.channels import DEG
-from yawq.cli import app
 from yawq.errors import InputError
 from yawq.io.mapping import parse_channel_map
 from yawq.io.readers import read_log
 from yawq.outputs import mcap_out
 from yawq.samples.mdfwrite import MDF_MAP, MdfGroup, map_toml, mdf_groups, write_mdf
 
-from .conftest import sim, vehicle_toml
+from .conftest import SAMPLES, invoke, sim, vehicle_toml
 
-SAMPLES = Path(__file__).resolve().parent.parent / "sample_logs"
 MCAP_SAMPLE = SAMPLES / "table1_over.mcap"  # carries its vehicle and map as metadata
-runner = CliRunner()
 V, S1K = sim("under", rate=1000.0, duration=3.0)  # the MDF sample logger's groups from it
-
-
-def run(*args: str | Path) -> Any:
-    return runner.invoke(app, [str(a) for a in args])
 
 
 def sha(p: Path) -> str:
@@ -156,7 +148,7 @@ def check_copy(src: Path, tmp_path: Path) -> None:
     holds every input topic (count and schema), the verdicts and the summary only."""
     before = sha(src)
     out = tmp_path / "out"
-    res = run("analyse", src, "-o", out, "--format-out", "mcap", "--mcap-copy-input", "-q")
+    res = invoke("analyse", src, "-o", out, "--format-out", "mcap", "--mcap-copy-input", "-q")
     assert res.exit_code == 0, res.output
     assert sha(src) == before
     samples = json.loads((out / f"{src.stem}.summary.json").read_text())["samples"]
@@ -254,7 +246,7 @@ def test_mdf_master_that_jumps_back_is_one_error_line(tmp_path: Path) -> None:
     log = mdf_log(tmp_path, groups)
     before = sha(log)
     out = tmp_path / "out"
-    res = run("analyse", log, "-o", out)
+    res = invoke("analyse", log, "-o", out)
     one_error(res, log, "channel group 1 (INS): time stamps go backward: 1 backward step(s), ")
     assert "first at record 401 (t = 1 s, after 1.995 s); rejected (use --sort-time" in res.stderr
     assert sha(log) == before and not out.exists()
@@ -266,9 +258,9 @@ def test_mdf_master_one_record_back_and_sort_time(tmp_path: Path) -> None:
     groups = mdf_groups(S1K)
     groups[0] = shifted(groups[0], 1.0, -0.03)
     log = mdf_log(tmp_path, groups)
-    res = run("analyse", log, "--no-write")
+    res = invoke("analyse", log, "--no-write")
     one_error(res, log, "channel group 0 (Chassis): time stamps go backward: 1 backward step(s)")
-    res = run("analyse", log, "--no-write", "--sort-time", "--json")
+    res = invoke("analyse", log, "--no-write", "--sort-time", "--json")
     assert res.exit_code == 0, res.output
     warnings = json.loads(res.stdout)["warnings"]
     assert any("'steer': messages out of time order were sorted" in w for w in warnings)
@@ -314,7 +306,7 @@ def test_mdf_channel_unit_overrides_the_conversion_unit(
     sig = read_log(str(log), channel_map=STEER_MAP).signals
     assert sig.provenance["channels"]["steer"]["unit"] == expect
     assert np.allclose(sig.get("steer"), steer_deg * DEG, rtol=1e-12, atol=0)
-    res = run("inspect", log, "--json")
+    res = invoke("inspect", log, "--json")
     assert res.exit_code == 0, res.output
     (group,) = json.loads(res.stdout)["groups"]
     assert {c["name"]: c["unit"] for c in group["channels"]}["steer"] == expect
@@ -340,8 +332,8 @@ def test_mdf_cycle_count_beyond_the_records_stored_is_one_error_line(
         f"not a readable MDF file: channel group {label} declares {declared} records but "
         f"its data blocks hold {stored}; damaged or truncated?"
     )
-    one_error(run("analyse", log, "-o", tmp_path / "out"), log, problem)
-    one_error(run("inspect", log), log, problem)
+    one_error(invoke("analyse", log, "-o", tmp_path / "out"), log, problem)
+    one_error(invoke("inspect", log), log, problem)
     assert sha(log) == before and not (tmp_path / "out").exists()
 
 
@@ -487,7 +479,7 @@ def test_out_of_memory_in_any_reader_is_one_error_line(
     monkeypatch.setenv("YAWQ_DECODER", decoder)
     monkeypatch.setattr(target, fail)
     out = tmp_path / "out"
-    res = run("analyse", log, "-o", out)
+    res = invoke("analyse", log, "-o", out)
     one_error(res, log, "out of memory")
     assert "damaged" not in res.stderr and not out.exists()
 
@@ -506,9 +498,9 @@ def test_out_of_memory_in_the_linear_scan_is_one_error_line(
     """A truncated MCAP is scanned record by record: out of memory there is not "damaged
     record at byte ..., read N samples from the complete part"."""
     log = cut_mcap(MCAP_SAMPLE, tmp_path / "cut.mcap")
-    assert run("analyse", log, "--no-write", "-q").exit_code == 0  # a recovered truncation
+    assert invoke("analyse", log, "--no-write", "-q").exit_code == 0  # a recovered truncation
     monkeypatch.setattr("yawq.io.mcap_scan.get_chunk_data_stream", _raise_memory)
-    res = run("analyse", log, "-o", tmp_path / "out")
+    res = invoke("analyse", log, "-o", tmp_path / "out")
     one_error(res, log, "out of memory")
     assert "damaged" not in res.stderr and not (tmp_path / "out").exists()
 
@@ -520,7 +512,7 @@ ZEROS_MB = 50
 
 def analysed(log: Path, *args: str) -> tuple[Any, float]:
     t0 = time.perf_counter()
-    res = run("analyse", log, "--no-write", "--json", *args)
+    res = invoke("analyse", log, "--no-write", "--json", *args)
     return res, time.perf_counter() - t0
 
 
@@ -546,7 +538,7 @@ def test_truncated_mcap_followed_by_zeros_reads_to_the_truncation(
     ), b["warnings"]
     assert took < 10, took  # a hang guard: 0.5 s per MB before
     t0 = time.perf_counter()
-    inv = run("inspect", zeros, "--json")
+    inv = invoke("inspect", zeros, "--json")
     assert inv.exit_code == 0 and time.perf_counter() - t0 < 10
     assert f"zero bytes from byte {size} on" in json.loads(inv.stdout)["warnings"][0]
 

@@ -18,27 +18,25 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from yawq.cli import app
 from yawq.io.tabular import ANNOTATION_COLUMNS, RESERVED_COLUMNS, free_name
 from yawq.io.timebase import unit_from_name
 
-from .conftest import sim
-from .test_bad_inputs import (
+from .bad_input_corpus import (
     S100,
     Case,
-    _args,
-    _named,
-    _with_car,
+    args_for,
     car,
+    check_case,
+    check_inspect,
     csv_bytes,
     csv_cols,
+    named,
     parquet,
     parquet_cols,
     put,
-    runner,
+    with_car,
 )
-from .test_bad_inputs import test_bad_input as check_case
-from .test_bad_inputs import test_inspect_bad_input as check_inspect
+from .conftest import invoke, sim
 
 N = len(S100)  # 201 rows at 100 Hz
 _, S200 = sim("under", rate=200.0, duration=2.0)  # 401 rows at 200 Hz
@@ -62,14 +60,14 @@ def pq_with(d: Path, **cols: object) -> Path:
 
 def with_map(d: Path, log: Path, map_text: str) -> list[str]:
     car(d)
-    return [*_args(log), "--map", str(car(d, map_text, "map.toml"))]
+    return [*args_for(log), "--map", str(car(d, map_text, "map.toml"))]
 
 
 def csv200_us(d: Path) -> list[str]:
     cols = {"time": [str(round(x * 1e6)) for x in S200.time]}
     for c in ("steer", "u", "v", "yaw_rate", "fy_front", "fy_rear"):
         cols[c] = [repr(float(x)) for x in S200.get(c)]
-    return _with_car(d, put(d / "run.csv", csv_bytes(cols)))
+    return with_car(d, put(d / "run.csv", csv_bytes(cols)))
 
 
 MS = np.arange(N, dtype=np.int64) * 10  # 100 Hz in ms
@@ -79,29 +77,29 @@ MAP_COL = pa.array([{"k": i} for i in range(N)], type=pa.map_(pa.string(), pa.in
 # fmt: off
 CASES = [
     # ---- 1. integer stamps in ms / us / ns read as seconds ------------------
-    Case("int-ms-time-no-unit", "csv", lambda d, mp: _with_car(d, csv_time(d, MS)),
+    Case("int-ms-time-no-unit", "csv", lambda d, mp: with_car(d, csv_time(d, MS)),
          0, "time: no unit given; integer stamps with median step 10 read as ms (100 Hz, 2 s"),
     Case("int-us-time-200hz", "csv", lambda d, mp: csv200_us(d),
          0, "integer stamps with median step 5000 read as us (200 Hz, 2 s)"),
     Case("int-epoch-ms-time", "parquet",
-         lambda d, mp: _with_car(d, pq_with(d, time=1_700_000_000_000 + MS)),
+         lambda d, mp: with_car(d, pq_with(d, time=1_700_000_000_000 + MS)),
          0, "epoch-like values (1.7e+12) read as ms (100 Hz, 2 s)"),
     Case("time-unit-from-column-name", "csv",
          lambda d, mp: with_map(d, csv_time(d, MS, "Time[ms]"), '[channels.time]\nfield = "Time[ms]"\n'),
          0, "the column name 'Time[ms]' says ms: read as ms (100 Hz, 2 s)"),
     Case("whole-number-float-ms-time", "parquet",
-         lambda d, mp: _with_car(d, pq_with(d, time=MS.astype(np.float64))),
+         lambda d, mp: with_car(d, pq_with(d, time=MS.astype(np.float64))),
          0, "whole-number stamps with median step 10 read as ms (100 Hz"),
     Case("int-time-ambiguous-unit", "csv",
-         lambda d, mp: _with_car(d, csv_time(d, np.arange(N) * 100)),
+         lambda d, mp: with_car(d, csv_time(d, np.arange(N) * 100)),
          2, "column 'time' (time) has integer stamps (median step 100) and no unit: ambiguous, "
             "ms (10 Hz, 20 s) or us (10 kHz, 0.02 s)"),
     Case("int-time-no-plausible-unit", "parquet",
-         lambda d, mp: _with_car(d, pq_with(d, time=np.arange(N, dtype=np.int64) * 10**12)),
+         lambda d, mp: with_car(d, pq_with(d, time=np.arange(N, dtype=np.int64) * 10**12)),
          2, "no unit makes them a plausible vehicle log"),
     # ---- 2. booleans accepted as numbers ------------------------------------
     Case("csv-true-false-speed", "csv",
-         lambda d, mp: _with_car(d, csv_with(d, u=["true", "false"] * (N // 2) + ["true"])),
+         lambda d, mp: with_car(d, csv_with(d, u=["true", "false"] * (N // 2) + ["true"])),
          2, "column 'u' (u) holds true/false, not numbers (type bool)"),
     Case("parquet-bool-channel", "parquet",
          lambda d, mp: with_map(d, pq_with(d, flag=np.arange(N) % 2 == 0),
@@ -109,21 +107,21 @@ CASES = [
          2, "column 'flag' (yaw_rate) holds true/false, not numbers (type bool)"),
     # ---- 3. internal errors -------------------------------------------------
     Case("csv-duplicate-after-strip", "csv",
-         lambda d, mp: _with_car(d, put(d / "run.csv", _dup_csv())),
+         lambda d, mp: with_car(d, put(d / "run.csv", _dup_csv())),
          2, "duplicate column name 'u' (columns 3 and 8: 'u' and ' u ' once spaces are stripped)"),
     Case("parquet-duplicate-column", "parquet",
-         lambda d, mp: _with_car(d, parquet(d, pa.table(parquet_cols()).append_column(
+         lambda d, mp: with_car(d, parquet(d, pa.table(parquet_cols()).append_column(
              "v", pa.array(np.zeros(N))))),
          2, "duplicate column name 'v' (columns 4 and 8); column names must be unique"),
     Case("parquet-map-column-mapped", "parquet",
-         lambda d, mp: _with_car(d, pq_with(d, u=MAP_COL)),
+         lambda d, mp: with_car(d, pq_with(d, u=MAP_COL)),
          2, "column 'u' (u) is not numeric (type map<string, int64"),
     Case("parquet-timestamp-s-year-9999", "parquet",
-         lambda d, mp: _with_car(d, pq_with(d, time=pa.array(YEAR_9999, pa.timestamp("s")))),
+         lambda d, mp: with_car(d, pq_with(d, time=pa.array(YEAR_9999, pa.timestamp("s")))),
          2, "column 'time' (time) has a stamp 2.53371e+14 ms (≈ year 9999) beyond the range of "
             "nanosecond time stamps (years 1678–2262)"),  # Parquet keeps timestamp[s] as ms
     Case("csv-iso-time-year-9999", "csv",
-         lambda d, mp: _with_car(d, csv_with(d, time=[str(x).replace("T", " ") for x in YEAR_9999])),
+         lambda d, mp: with_car(d, csv_with(d, time=[str(x).replace("T", " ") for x in YEAR_9999])),
          2, "column 'time' (time) has a stamp 2.53371e+11 s (≈ year 9999) beyond the range of "
             "nanosecond time stamps"),
     Case("int-seconds-1e12-unit-s", "parquet",
@@ -132,7 +130,7 @@ CASES = [
          2, "has a stamp 1e+12 s (≈ year 33658) beyond the range of nanosecond time stamps"),
     Case("time-scale-1e-320", "parquet",
          lambda d, mp: with_map(d, pq_with(d), '[channels.time]\nfield = "time"\nscale = 1e-320\n'),
-         2, "channels.time.scale 1e-320 is too small", names=_named("map.toml")),
+         2, "channels.time.scale 1e-320 is too small", names=named("map.toml")),
     Case("time-scale-underflows-with-ns", "parquet",
          lambda d, mp: with_map(d, pq_with(d, time=MS * 1_000_000),
                                 '[channels.time]\nfield = "time"\nunit = "ns"\nscale = 1e-300\n'),
@@ -141,14 +139,14 @@ CASES = [
          lambda d, mp: with_map(d, csv_with(d), '[channels.time]\nfield = "time"\nscale = 1e-9\n'),
          2, "steps are 1e-11 s on average after unit and scale, below 1 ns"),
     Case("epoch-ns-csv-no-unit", "csv",
-         lambda d, mp: _with_car(d, csv_time(d, EPOCH_NS + MS * 1_000_000)),
+         lambda d, mp: with_car(d, csv_time(d, EPOCH_NS + MS * 1_000_000)),
          0, "epoch-like values (1.7e+18) read as ns (100 Hz, 2 s)"),
     # ---- 4. input columns named like output columns -------------------------
     Case("parquet-state-and-q-columns", "parquet",
-         lambda d, mp: _with_car(d, pq_with(d, state=np.arange(N), q=np.ones(N))),
+         lambda d, mp: with_car(d, pq_with(d, state=np.arange(N), q=np.ones(N))),
          0, "renamed in the annotated output: 'state' → 'input_state', 'q' → 'input_q'"),
     Case("csv-segment-and-input-segment", "csv",
-         lambda d, mp: _with_car(d, csv_with(d, segment=["7"] * N, input_segment=["8"] * N)),
+         lambda d, mp: with_car(d, csv_with(d, segment=["7"] * N, input_segment=["8"] * N)),
          0, "'segment' → 'input_input_segment'"),
 ]
 # fmt: on
@@ -175,7 +173,7 @@ def test_inspect_hostile_table(case: Case, tmp_path: Path, monkeypatch: pytest.M
 
 
 def analyse(args: list[str], out: Path) -> tuple[dict, pa.Table]:
-    res = runner.invoke(app, ["analyse", *args, "--out", str(out)])
+    res = invoke("analyse", *args, "--out", str(out))
     assert res.exit_code == 0, res.stderr
     stem = Path(args[0]).stem
     summ = json.loads((out / f"{stem}.summary.json").read_text())
@@ -187,7 +185,7 @@ def time_warnings(summ: dict) -> list[str]:
 
 
 def test_int_ms_time_gives_the_real_time_base(tmp_path: Path) -> None:
-    summ, table = analyse(_with_car(tmp_path, csv_time(tmp_path, MS)), tmp_path / "out")
+    summ, table = analyse(with_car(tmp_path, csv_time(tmp_path, MS)), tmp_path / "out")
     assert summ["duration_s"] == pytest.approx(2.0)
     np.testing.assert_allclose(table.column("time").to_numpy(), S100.time, atol=1e-12)
     assert summ["provenance"]["time"] == {"field": "time", "unit": "ms", "unit_from": "inferred"}
@@ -195,7 +193,7 @@ def test_int_ms_time_gives_the_real_time_base(tmp_path: Path) -> None:
 
 def test_inspect_reports_the_same_time_base(tmp_path: Path) -> None:
     """``yawq inspect`` reads the time column as the analysis does (2 s, not 2000 s)."""
-    res = runner.invoke(app, ["inspect", str(csv_time(tmp_path, MS)), "--json"])
+    res = invoke("inspect", str(csv_time(tmp_path, MS)), "--json")
     assert res.exit_code == 0, res.stderr
     info = json.loads(res.stdout)
     assert info["span_s"] == pytest.approx(2.0) and info["rate_hz"] == pytest.approx(100.0)
@@ -205,10 +203,10 @@ def test_inspect_reports_the_same_time_base(tmp_path: Path) -> None:
 
 def test_float_seconds_and_explicit_units_stay_silent(tmp_path: Path) -> None:
     for name, args in {
-        "float_s": _with_car(tmp_path, csv_with(tmp_path, "float_s.csv")),
+        "float_s": with_car(tmp_path, csv_with(tmp_path, "float_s.csv")),
         "int_ms_unit": with_map(tmp_path, csv_time(tmp_path, MS),
                                 '[channels.time]\nfield = "time"\nunit = "ms"\n'),
-        "ts_us": _with_car(tmp_path, pq_with(tmp_path, time=pa.array(
+        "ts_us": with_car(tmp_path, pq_with(tmp_path, time=pa.array(
             MS * 1000, pa.int64()).cast(pa.timestamp("us")))),
     }.items():  # fmt: skip
         summ, table = analyse(args, tmp_path / name)
@@ -232,7 +230,7 @@ def test_epoch_ns_keeps_nanosecond_precision(tmp_path: Path) -> None:
 def test_unmapped_nested_columns_are_carried_through(tmp_path: Path) -> None:
     struct = pa.array([{"a": i, "b": "x"} for i in range(N)])
     lists = pa.array([[i, i + 1] for i in range(N)])
-    args = _with_car(tmp_path, pq_with(tmp_path, tags=MAP_COL, info=struct, pts=lists))
+    args = with_car(tmp_path, pq_with(tmp_path, tags=MAP_COL, info=struct, pts=lists))
     _, table = analyse([*args, "--sort-time"], tmp_path / "out")
     assert table.schema.field("tags").type == MAP_COL.type
     assert table.column("tags").to_pylist() == MAP_COL.to_pylist()
@@ -258,7 +256,7 @@ def test_renamed_columns_keep_input_values_and_say_so(tmp_path: Path) -> None:
 
 
 def test_reserved_names_cover_every_column_yawq_writes(tmp_path: Path) -> None:
-    _, table = analyse(_with_car(tmp_path, csv_with(tmp_path, note=["x"] * N)), tmp_path / "o")
+    _, table = analyse(with_car(tmp_path, csv_with(tmp_path, note=["x"] * N)), tmp_path / "o")
     assert set(table.column_names) - {"note"} <= RESERVED_COLUMNS
     assert set(ANNOTATION_COLUMNS) <= set(table.column_names)
     assert free_name("state", {"input_state", "input_input_state"}) == "input_input_input_state"

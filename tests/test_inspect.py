@@ -12,18 +12,15 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.csv as pacsv
 import pytest
-from typer.testing import CliRunner
 
-from yawq.cli import app
 from yawq.inspect import inspect_log, range_unit
 from yawq.naming import channel_of, split_name, unit_of
 from yawq.samples import table1_vehicle
 from yawq.samples.msgwrite import TopicData, write_message_log
 from yawq.sim import SensorNoise, random_drive
 
-from .conftest import vehicle_toml
+from .conftest import invoke, vehicle_toml
 
-runner = CliRunner()
 UNDER = table1_vehicle("under")
 
 
@@ -110,7 +107,7 @@ def test_a_logger_csv_gets_a_map_that_analyses_without_warnings(
         "gyro_z": np.degrees(ch["yaw_rate"]), "LatAcc": ch["ay"], "delta": ch["steer"],
         "vy_mps": ch["v"], "rpm": np.full(t.size, 2000.0),
     })  # fmt: skip
-    res = runner.invoke(app, ["inspect", str(log), "--json"])
+    res = invoke("inspect", str(log), "--json")
     assert res.exit_code == 0, res.output
     info = json.loads(res.stdout)
     assert info["suggested_map"]["channels"] == {
@@ -124,13 +121,13 @@ def test_a_logger_csv_gets_a_map_that_analyses_without_warnings(
     assert "yaw rate beyond 3 rad/s" in info["unit_notes"]["yaw_rate"]
     assert info["span_s"] == pytest.approx(30.0) and info["rate_hz"] == pytest.approx(100.0)
     assert not [w for w in info["warnings"] if w.startswith("plausibility")], info["warnings"]
-    text = runner.invoke(app, ["inspect", str(log)]).stdout
+    text = invoke("inspect", str(log)).stdout
     m = tmp_path / "map.toml"
     m.write_text(text[text.index("[channels]") :])
     car = tmp_path / "car.toml"
     car.write_text(vehicle_toml(UNDER))
-    res = runner.invoke(app, ["analyse", str(log), "--vehicle", str(car), "--map", str(m),
-                              "--json", "--no-write", "--no-classic"])  # fmt: skip
+    res = invoke("analyse", str(log), "--vehicle", str(car), "--map", str(m),
+                              "--json", "--no-write", "--no-classic")  # fmt: skip
     assert res.exit_code == 0, res.output
     summ = json.loads(res.stdout)
     assert not [w for w in summ["warnings"] if w.startswith("plausibility")]
@@ -175,7 +172,7 @@ def test_alternatives_are_shown_with_their_likely_unit(
     t, ch = drive
     log = _csv(tmp_path / "track.csv", {"t": t, "vx": ch["u"], "yawRate": ch["yaw_rate"],
                                          "yawRateFilt": np.degrees(ch["yaw_rate"])})  # fmt: skip
-    text = runner.invoke(app, ["inspect", str(log)]).stdout
+    text = invoke("inspect", str(log)).stdout
     assert "yawRateFilt" in text and "(not used: the map takes 'yawRate'; in deg/s?)" in text
     assert 'yaw_rate = { field = "yawRate" }' in text
 
@@ -202,7 +199,7 @@ def test_custom_message_type_fields_units_checks_and_advice(tmp_path: Path) -> N
     (in deg/s) by its range; the flipped a_y is warned about; a slow, tight drive gets the
     --exact-kinematics advice."""
     log = _custom_mcap(tmp_path / "car.mcap", 30.0, -1.0, speed_range=(2.0, 8.0), ay_max=2.5)
-    res = runner.invoke(app, ["inspect", str(log)])
+    res = invoke("inspect", str(log))
     assert res.exit_code == 0, res.output
     text = res.stdout
     for line in ("    speed  → u", "    yaw_rate  → yaw_rate", "    steering_angle  → steer",

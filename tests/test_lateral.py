@@ -16,10 +16,8 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
-from typer.testing import CliRunner
 
 from yawq.channels import G
-from yawq.cli import app
 from yawq.errors import InputError
 from yawq.lateral import (
     CROSSOVER_HZ,
@@ -38,10 +36,9 @@ from yawq.signals import Signals
 from yawq.sim import LOGGED, Drive, SensorNoise, random_drive
 from yawq.vehicle import Vehicle
 
-from .conftest import sim, vehicle_toml
+from .conftest import invoke, sim, vehicle_toml
 
 UNDER, OVER = table1_vehicle("under"), table1_vehicle("over")
-runner = CliRunner()
 
 
 def rms(x: np.ndarray) -> float:
@@ -300,7 +297,7 @@ def test_cli_on_a_log_without_v_marks_the_summary_and_the_parquet(tmp_path: Path
     car = tmp_path / "car.toml"
     car.write_text(vehicle_toml(OVER))
     out = tmp_path / "out"
-    res = runner.invoke(app, ["analyse", str(log), "--vehicle", str(car), "--out", str(out)])
+    res = invoke("analyse", str(log), "--vehicle", str(car), "--out", str(out))
     assert res.exit_code == 0, res.output
     warnings = [w for w in res.stderr.splitlines() if "v not logged: estimated" in w]
     assert len(warnings) == 1 and "C_r = 30000 N/rad" in warnings[0]
@@ -320,8 +317,8 @@ def test_cli_on_a_log_without_v_marks_the_summary_and_the_parquet(tmp_path: Path
     assert np.isfinite(v).all() and rms(v - d.truth.get("v")) < 0.05
     # with v logged, the same log is marked logged and says nothing about it
     write_log(d.logged, tmp_path / "with_v.csv")
-    res = runner.invoke(app, ["analyse", str(tmp_path / "with_v.csv"), "--vehicle", str(car),
-                              "--out", str(out)])  # fmt: skip
+    res = invoke("analyse", str(tmp_path / "with_v.csv"), "--vehicle", str(car),
+                              "--out", str(out))  # fmt: skip
     assert res.exit_code == 0 and "v not logged" not in res.output
     assert "lateral velocity v" not in (out / "with_v.summary.md").read_text()
     table = pq.read_table(out / "with_v.yawq.parquet")
@@ -334,7 +331,7 @@ def test_cli_without_v_and_without_ay_is_one_line_exit_2(tmp_path: Path, drives)
     write_log(replace(sig, channels={k: x for k, x in sig.channels.items() if k != "ay"}), log)
     car = tmp_path / "car.toml"
     car.write_text(vehicle_toml(UNDER))
-    res = runner.invoke(app, ["analyse", str(log), "--vehicle", str(car), "--out", str(tmp_path)])
+    res = invoke("analyse", str(log), "--vehicle", str(car), "--out", str(tmp_path))
     assert res.exit_code == 2
     err = res.stderr.strip()
     assert "\n" not in err and "Traceback" not in res.output

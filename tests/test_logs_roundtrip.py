@@ -9,9 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from typer.testing import CliRunner
 
-from yawq.cli import app
 from yawq.io.mapping import parse_channel_map
 from yawq.io.readers import read_log
 from yawq.outputs.logs import write_log
@@ -20,9 +18,8 @@ from yawq.samples import EPOCH_NS, MESSAGE_MAP, message_topics, write_message_sa
 from yawq.samples.msgwrite import write_message_log
 from yawq.signals import Series, align
 
-from .conftest import nan_equal, sim
+from .conftest import invoke, nan_equal, sim
 
-runner = CliRunner()
 MESSAGE_FORMATS = ["mcap-ros2", "mcap-json", "mcap-ros1", "mcap-protobuf", "ros1bag",
                    "ros2bag-sqlite3", "ros2bag-mcap"]  # fmt: skip
 SUFFIX = {"ros1bag": ".bag", "ros2bag-sqlite3": "_ros2", "ros2bag-mcap": "_ros2mcap"}
@@ -171,10 +168,6 @@ def test_units_signs_and_clocks_on_message_logs(tmp_path: Path) -> None:
     )
 
 
-def _cli(*args: str):
-    return runner.invoke(app, list(args))
-
-
 def test_message_log_errors_through_cli(tmp_path: Path) -> None:
     v, s, _ = _reference("under", "step", duration=1.0)
     good = tmp_path / "good.mcap"
@@ -182,7 +175,7 @@ def test_message_log_errors_through_cli(tmp_path: Path) -> None:
     out = tmp_path / "out"
 
     def err(path: Path | str, *extra: str) -> str:
-        res = _cli("analyse", str(path), "--out", str(out), *extra)
+        res = invoke("analyse", str(path), "--out", str(out), *extra)
         assert res.exit_code == 2, res.output
         assert "Traceback" not in res.output and res.stderr.count("\n") == 1
         assert not out.exists() or not any(out.iterdir())
@@ -225,7 +218,7 @@ def test_truncated_mcap_is_analysed_with_a_warning(tmp_path: Path) -> None:
     from yawq.samples import map_toml
 
     m.write_text(map_toml(MESSAGE_MAP))  # the embedded map was in the lost summary section
-    res = _cli(
+    res = invoke(
         "analyse",
         str(cut),
         "--vehicle",
@@ -246,7 +239,7 @@ def test_inspect_suggests_a_working_map(tmp_path: Path) -> None:
     v, s, _ = _reference("over", "step")
     path = tmp_path / "run.mcap"
     write_message_log(path, "mcap-ros2", message_topics(s))
-    res = _cli("inspect", str(path), "--json")
+    res = invoke("inspect", str(path), "--json")
     assert res.exit_code == 0, res.output
     info = json.loads(res.stdout)
     counts = {t["topic"]: t["count"] for t in info["topics"]}
@@ -261,7 +254,7 @@ def test_inspect_suggests_a_working_map(tmp_path: Path) -> None:
         "topic": "/vehicle/twist",
         "field": "twist.angular.z",
     }  # twist outranks imu
-    text = _cli("inspect", str(path)).stdout
+    text = invoke("inspect", str(path)).stdout
     toml = text[text.index("[channels]") :]
     m = tmp_path / "map.toml"
     m.write_text(toml)
@@ -269,7 +262,9 @@ def test_inspect_suggests_a_working_map(tmp_path: Path) -> None:
     car.write_text(
         "[vehicle]\n" + "\n".join(f"{k} = {x!r}" for k, x in v.to_dict().items() if k != "name")
     )
-    res = _cli("analyse", str(path), "--vehicle", str(car), "--map", str(m), "--json", "--no-write")
+    res = invoke(
+        "analyse", str(path), "--vehicle", str(car), "--map", str(m), "--json", "--no-write"
+    )
     assert res.exit_code == 0, res.output
     assert json.loads(res.stdout)["totals_s"]["over"] > 2.9
 
@@ -278,7 +273,7 @@ def test_inspect_table_columns(tmp_path: Path) -> None:
     _, s = sim("under", rate=100.0)
     log = tmp_path / "log.csv"
     write_log(s, log)
-    info = json.loads(_cli("inspect", str(log), "--json").stdout)
+    info = json.loads(invoke("inspect", str(log), "--json").stdout)
     assert info["rows"] == 301 and info["rate_hz"] == pytest.approx(100.0)
     assert info["suggested_map"]["channels"]["yaw_rate"] == {"field": "yaw_rate"}
 
@@ -287,5 +282,5 @@ def test_unmapped_message_log_is_a_clear_error(tmp_path: Path) -> None:
     _v, s, _ = _reference("under", "step", duration=1.0)
     path = tmp_path / "bare.mcap"
     write_message_log(path, "mcap-ros2", message_topics(s))
-    res = _cli("analyse", str(path), "--out", str(tmp_path / "o"))
+    res = invoke("analyse", str(path), "--out", str(tmp_path / "o"))
     assert res.exit_code == 2 and "needs a channel map" in res.stderr

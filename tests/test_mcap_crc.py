@@ -17,9 +17,7 @@ import numpy as np
 import pytest
 import zstandard
 from mcap.reader import make_reader
-from typer.testing import CliRunner
 
-from yawq.cli import app
 from yawq.errors import InputError
 from yawq.io.mcap_log import read_mcap
 from yawq.io.raw import FieldRequest
@@ -27,9 +25,9 @@ from yawq.io.readers import read_log
 from yawq.samples import MESSAGE_MAP, message_topics
 from yawq.samples.msgwrite import write_message_log
 
-from .test_bad_inputs import CAR_MAP, S1K, V
+from .bad_input_corpus import CAR_MAP, S1K, V
+from .conftest import invoke
 
-runner = CliRunner()
 OUTPUTS = (".yawq.parquet", ".summary.json", ".summary.md")
 DECODERS = ("auto", "library")
 REQS = [FieldRequest(s["topic"], s["field"], "header") for s in MESSAGE_MAP["channels"].values()]
@@ -159,9 +157,7 @@ def analyse(
     car.write_text(CAR_MAP)
     out = tmp / "out"
     before = _snapshot(log.parent)
-    res = runner.invoke(
-        app, ["analyse", str(log), "--vehicle", str(car), "--out", str(out), *extra]
-    )
+    res = invoke("analyse", str(log), "--vehicle", str(car), "--out", str(out), *extra)
     assert res.exception is None or isinstance(res.exception, SystemExit), res.exception
     assert "Traceback" not in res.output
     assert _snapshot(log.parent) == before  # input untouched
@@ -332,7 +328,7 @@ def test_inspect_reports_instead_of_failing(tmp_path: Path) -> None:
     log = build(tmp_path)
     damage_chunk(log)
     damage_statistics(log)
-    res = runner.invoke(app, ["inspect", str(log), "--json"])
+    res = invoke("inspect", str(log), "--json")
     assert res.exit_code == 0, res.output
     warns = json.loads(res.stdout)["warnings"]
     assert any("CRC" in w for w in warns), warns

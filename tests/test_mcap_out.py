@@ -22,10 +22,8 @@ import zstandard
 from mcap.data_stream import ReadDataStream
 from mcap.reader import make_reader
 from mcap.records import Chunk, Message, MessageIndex
-from typer.testing import CliRunner
 
 from yawq.batch import expand_inputs
-from yawq.cli import app
 from yawq.io.readers import read_log
 from yawq.outputs import mcap_out
 from yawq.outputs.logs import write_log
@@ -34,15 +32,9 @@ from yawq.samples import MESSAGE_MAP, message_topics
 from yawq.samples.msgwrite import write_message_log
 from yawq.vehicle import load_vehicle
 
-from .conftest import sim, vehicle_toml
+from .conftest import ROOT, SAMPLES, invoke, sim, vehicle_toml
 
-SAMPLES = Path(__file__).resolve().parent.parent / "sample_logs"
-runner = CliRunner()
 CODES = {"under": -1, "neutral": 0, "over": 1, "undefined": 2}
-
-
-def run(*args: str | Path) -> Any:
-    return runner.invoke(app, [str(a) for a in args])
 
 
 def read_back(p: Path) -> dict[str, Any]:
@@ -102,7 +94,7 @@ def csv_run(tmp_path: Path) -> tuple[Path, Path]:
 def test_csv_log_verdict_topic_equals_the_analysis(csv_run, tmp_path: Path) -> None:
     log, car = csv_run
     out = tmp_path / "out"
-    res = run("analyse", log, "--vehicle", car, "--out", out, "--format-out", "mcap")
+    res = invoke("analyse", log, "--vehicle", car, "--out", out, "--format-out", "mcap")
     assert res.exit_code == 0, res.output
     assert sorted(p.name for p in out.iterdir()) == [
         "run.summary.json", "run.summary.md", "run.yawq.mcap"
@@ -150,7 +142,7 @@ def test_csv_log_verdict_topic_equals_the_analysis(csv_run, tmp_path: Path) -> N
 def test_schemas_are_json_schemas_foxglove_and_plotjuggler_decode(csv_run, tmp_path) -> None:
     log, car = csv_run
     out = tmp_path / "out"
-    assert run("analyse", log, "-V", car, "-o", out, "--format-out", "mcap").exit_code == 0
+    assert invoke("analyse", log, "-V", car, "-o", out, "--format-out", "mcap").exit_code == 0
     back = read_back(out / "run.yawq.mcap")
     summary = back["summary"]
     by_topic = {c.topic: c for c in summary.channels.values()}
@@ -185,7 +177,7 @@ def test_parquet_and_mcap_together_agree(csv_run, tmp_path: Path) -> None:
     log, car = csv_run
     out = tmp_path / "out"
     args = ("analyse", log, "-V", car, "-o", out, "--format-out", "parquet", "--format-out", "mcap")
-    res = run(*args)
+    res = invoke(*args)
     assert res.exit_code == 0, res.output
     assert "yawq: wrote" in res.stderr and "run.yawq.mcap" in res.stderr
     table = pq.read_table(out / "run.yawq.parquet")
@@ -203,7 +195,7 @@ def test_chunks_and_message_indexes_point_at_their_messages(
     monkeypatch.setattr(mcap_out, "MESSAGES_PER_CHUNK", 97)
     log, car = csv_run
     out = tmp_path / "out"
-    assert run("analyse", log, "-V", car, "-o", out, "--format-out", "mcap").exit_code == 0
+    assert invoke("analyse", log, "-V", car, "-o", out, "--format-out", "mcap").exit_code == 0
     p = out / "run.yawq.mcap"
     data = p.read_bytes()
     back = read_back(p)
@@ -251,7 +243,7 @@ def test_mcap_input_is_stamped_on_the_clock_its_messages_had(tmp_path: Path) -> 
     meta = {"yawq": {"vehicle": json.dumps(v.to_dict()), "channels": json.dumps(MESSAGE_MAP)}}
     log = write_message_log(tmp_path / "run.mcap", "mcap-ros2", topics, meta)
     out = tmp_path / "out"
-    res = run("analyse", log, "-o", out, "--format-out", "mcap")
+    res = invoke("analyse", log, "-o", out, "--format-out", "mcap")
     assert res.exit_code == 0, res.output
     sig = read_log(str(log)).signals
     start, _ = sig.provenance["align"]["span_ns"]
@@ -268,7 +260,7 @@ def test_mcap_input_is_stamped_on_the_clock_its_messages_had(tmp_path: Path) -> 
 def test_copy_input_holds_the_raw_signals_and_the_verdict(tmp_path: Path) -> None:
     src = SAMPLES / "table1_over.mcap"
     out = tmp_path / "out"
-    res = run("analyse", src, "-o", out, "--format-out", "mcap", "--mcap-copy-input")
+    res = invoke("analyse", src, "-o", out, "--format-out", "mcap", "--mcap-copy-input")
     assert res.exit_code == 0, res.output
     p = out / "table1_over.yawq.mcap"
     back = read_back(p)
@@ -291,8 +283,8 @@ def test_copy_input_holds_the_raw_signals_and_the_verdict(tmp_path: Path) -> Non
     assert s_out.statistics.message_count == s_in.statistics.message_count + n + 1
     assert back["metadata"][mcap_out.METADATA_NAME]["copied_input"] == str(src)
     # one file: yawq reads it back as a log (its own CRC checks pass) to the same verdict
-    again = run("analyse", p, "--json", "--no-write")
-    first = run("analyse", src, "--json", "--no-write")
+    again = invoke("analyse", p, "--json", "--no-write")
+    first = invoke("analyse", src, "--json", "--no-write")
     assert again.exit_code == first.exit_code == 0, again.output
     assert json.loads(again.stdout)["totals_s"] == json.loads(first.stdout)["totals_s"]
 
@@ -300,7 +292,7 @@ def test_copy_input_holds_the_raw_signals_and_the_verdict(tmp_path: Path) -> Non
 def test_copy_input_of_a_table_log_is_a_warning(csv_run, tmp_path: Path) -> None:
     log, car = csv_run
     out = tmp_path / "out"
-    res = run("analyse", log, "-V", car, "-o", out, "--format-out", "mcap", "--mcap-copy-input")
+    res = invoke("analyse", log, "-V", car, "-o", out, "--format-out", "mcap", "--mcap-copy-input")
     assert res.exit_code == 0, res.output
     warnings = json.loads((out / "run.summary.json").read_text())["warnings"]
     assert any("--mcap-copy-input: the log is not an MCAP file (csv)" in w for w in warnings)
@@ -311,9 +303,9 @@ def test_copy_input_of_a_table_log_is_a_warning(csv_run, tmp_path: Path) -> None
 def test_copy_input_of_an_annotated_mcap_is_refused(tmp_path: Path) -> None:
     out = tmp_path / "out"
     args = ("-o", out, "--format-out", "mcap", "--mcap-copy-input")
-    assert run("analyse", SAMPLES / "table1_over.mcap", *args).exit_code == 0
+    assert invoke("analyse", SAMPLES / "table1_over.mcap", *args).exit_code == 0
     again = tmp_path / "again"
-    res = run("analyse", out / "table1_over.yawq.mcap", "-o", again, *args[2:])
+    res = invoke("analyse", out / "table1_over.yawq.mcap", "-o", again, *args[2:])
     assert res.exit_code == 2
     line = res.stderr.strip()
     assert "\n" not in line and "already has yawq topics (/yawq/summary, /yawq/verdict)" in line
@@ -327,8 +319,8 @@ def test_copy_input_of_a_truncated_mcap_is_an_error_and_writes_nothing(tmp_path:
     log = tmp_path / "cut.mcap"
     log.write_bytes(data[:summary_start])  # readable (a warning), but no index to copy
     out = tmp_path / "out"
-    assert run("analyse", log, "-o", out, "--no-write", "-q").exit_code == 0
-    res = run("analyse", log, "-o", out, "--format-out", "mcap", "--mcap-copy-input")
+    assert invoke("analyse", log, "-o", out, "--no-write", "-q").exit_code == 0
+    res = invoke("analyse", log, "-o", out, "--format-out", "mcap", "--mcap-copy-input")
     assert res.exit_code == 2
     assert res.stderr.count("\n") == 1 and "Traceback" not in res.output
     assert "cut.mcap: --mcap-copy-input: cannot read the file's index" in res.stderr
@@ -340,10 +332,10 @@ def test_copy_input_of_a_truncated_mcap_is_an_error_and_writes_nothing(tmp_path:
 
 def test_copy_input_needs_mcap_output(csv_run, tmp_path: Path) -> None:
     log, car = csv_run
-    res = run("analyse", log, "-V", car, "-o", tmp_path / "o", "--mcap-copy-input")
+    res = invoke("analyse", log, "-V", car, "-o", tmp_path / "o", "--mcap-copy-input")
     assert res.exit_code == 2
     assert res.stderr == "yawq: error: --mcap-copy-input needs --format-out mcap\n"
-    res = run("analyse", log, "-V", car, "--format-out", "mdf")
+    res = invoke("analyse", log, "-V", car, "--format-out", "mdf")
     assert res.exit_code == 2 and res.stderr.startswith("yawq: error: command line:")
 
 
@@ -357,7 +349,7 @@ def test_a_failed_mcap_write_leaves_nothing(
     log, car = csv_run
     out = tmp_path / "out"
     args = ("-V", car, "-o", out, "--format-out", "parquet", "--format-out", "mcap")
-    res = run("analyse", log, *args)
+    res = invoke("analyse", log, *args)
     assert res.exit_code == 2
     assert res.stderr.strip().endswith(
         "run.yawq.mcap: cannot write output (No space left on device)"
@@ -367,7 +359,7 @@ def test_a_failed_mcap_write_leaves_nothing(
 
 def test_a_folder_analysis_does_not_read_the_mcap_output_back(csv_run, tmp_path: Path) -> None:
     log, car = csv_run
-    assert run("analyse", log, "-V", car, "-o", tmp_path, "--format-out", "mcap").exit_code == 0
+    assert invoke("analyse", log, "-V", car, "-o", tmp_path, "--format-out", "mcap").exit_code == 0
     assert (tmp_path / "run.yawq.mcap").exists()
     assert expand_inputs([str(tmp_path)]) == [str(log)]
 
@@ -380,7 +372,7 @@ def test_negative_clock_is_stamped_from_the_first_sample(csv_run, tmp_path: Path
     neg = tmp_path / "neg.csv"
     neg.write_text("\n".join([head, *shifted]) + "\n")
     out = tmp_path / "out"
-    assert run("analyse", neg, "-V", car, "-o", out, "--format-out", "mcap").exit_code == 0
+    assert invoke("analyse", neg, "-V", car, "-o", out, "--format-out", "mcap").exit_code == 0
     back = read_back(out / "neg.yawq.mcap")
     assert back["metadata"][mcap_out.METADATA_NAME]["clock"] == "relative"
     assert back["messages"][mcap_out.VERDICT_TOPIC][0].log_time == 0
@@ -460,7 +452,7 @@ def test_benchmark_smoke(tmp_path: Path) -> None:
     """benchmarks/annotated_mcap.py runs (tiny size; correctness only, no timing asserts)."""
     import importlib.util
 
-    path = Path(__file__).resolve().parent.parent / "benchmarks" / "annotated_mcap.py"
+    path = ROOT / "benchmarks" / "annotated_mcap.py"
     spec = importlib.util.spec_from_file_location("annotated_mcap", path)
     assert spec is not None and spec.loader is not None
     bench = importlib.util.module_from_spec(spec)
@@ -520,7 +512,7 @@ def test_copy_input_without_statistics_counts_from_message_indexes(tmp_path: Pat
             w.add_metadata(meta.name, meta.metadata)
         w.finish()
     out = tmp_path / "out"
-    res = run("analyse", src, "-o", out, "--format-out", "mcap", "--mcap-copy-input")
+    res = invoke("analyse", src, "-o", out, "--format-out", "mcap", "--mcap-copy-input")
     assert res.exit_code == 0, res.output
     p = out / "nostats.yawq.mcap"
     back = read_back(p)

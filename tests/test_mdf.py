@@ -1,4 +1,4 @@
-"""ASAM MDF input (issue 14.1): MDF4 / MDF3 files written with asammdf from the exactly
+"""ASAM MDF input: MDF4 / MDF3 files written with asammdf from the exactly
 simulated Table 1 logs are read back and give the verdict of the same log read from
 Parquet — exactly where the rates match, within the interpolation error where the
 channel groups run at different rates. Units come from the file; a unit yawq does not
@@ -14,23 +14,19 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
-from typer.testing import CliRunner
 
 from yawq import Options, analyse
 from yawq.channels import DEG, G
-from yawq.cli import app
 from yawq.errors import InputError
 from yawq.io.formats.mdf import normalized_unit, yawq_unit
 from yawq.io.mapping import ChannelMap, parse_channel_map
 from yawq.io.readers import detect_format, read_log
 from yawq.samples.mdfwrite import MDF_MAP, MdfChannel, MdfGroup, mdf_groups, write_mdf
 
-from .conftest import assert_close, sim
+from .conftest import ROOT, assert_close, invoke, sim
 
 pytest.importorskip("asammdf")
 
-runner = CliRunner()
-ROOT = Path(__file__).resolve().parent.parent
 SAMPLE = ROOT / "sample_logs" / "table1_under_mdf.mf4"
 V, S = sim("under", rate=1000.0, duration=3.0)
 _, SINE = sim("under", steer="sine", rate=1000.0, duration=4.0, frequency=0.5)
@@ -118,7 +114,7 @@ def test_groups_at_different_rates_are_aligned_within_the_interpolation_error(
 
 
 def test_the_sample_log_through_the_cli_reads_its_sidecar(tmp_path: Path) -> None:
-    res = runner.invoke(app, ["analyse", str(SAMPLE), "--json", "--no-write"])
+    res = invoke("analyse", str(SAMPLE), "--json", "--no-write")
     assert res.exit_code == 0, res.stderr
     summ = json.loads(res.stdout)
     assert summ["samples"] == 601 and summ["warnings"] == []
@@ -127,7 +123,7 @@ def test_the_sample_log_through_the_cli_reads_its_sidecar(tmp_path: Path) -> Non
 
 
 def test_inspect_lists_groups_rates_units_and_comments() -> None:
-    res = runner.invoke(app, ["inspect", str(SAMPLE), "--json"])
+    res = invoke("inspect", str(SAMPLE), "--json")
     assert res.exit_code == 0, res.stderr
     info = json.loads(res.stdout)
     assert info["format"] == "mdf" and info["version"] == "4.10"
@@ -142,7 +138,7 @@ def test_inspect_lists_groups_rates_units_and_comments() -> None:
         "name": "YawRate", "unit": "deg/s", "comment": "yaw rate", "suggested": "yaw_rate",
     }  # fmt: skip
     assert info["suggested_map"]["channels"]["steer"] == {"field": "RoadWheelAngle"}
-    text = runner.invoke(app, ["inspect", str(SAMPLE)]).stdout
+    text = invoke("inspect", str(SAMPLE)).stdout
     assert "0 Chassis                         151     50.0    3.000  vehicle CAN bus, 50 Hz" in text
     assert "    YawRate                  [deg/s]   → yaw_rate   yaw rate" in text
 
@@ -333,7 +329,7 @@ def test_message_and_table_keys_are_refused(tmp_path: Path) -> None:
 
 
 def _cli_error(args: list[str]) -> str:
-    res = runner.invoke(app, args)
+    res = invoke(*args)
     assert res.exit_code == 2, res.output
     assert "Traceback" not in res.output and "Exception ignored" not in res.stderr
     assert res.stderr.count("\n") == 1 and res.stdout == ""

@@ -16,85 +16,21 @@ from yawq.errors import InputError, UsageError
 from yawq.io.mcap_log import inventory_mcap, mcap_metadata, read_mcap
 from yawq.io.raw import FieldRequest, RawSeries
 from yawq.io.ros_bag import bag_metadata, inventory_bag, read_bag
-from yawq.samples.msgwrite import FORMATS, TopicData, write_message_log
+from yawq.samples.msgwrite import TopicData, write_message_log
 
-N = 300
-T0 = 1_700_000_000_123_456_789
-DT = 10_000_000  # 100 Hz
-
-MCAP_FORMATS = [f for f in FORMATS if f.startswith("mcap-")]
-BAG_FORMATS = ["ros1bag", "ros2bag-sqlite3", "ros2bag-mcap"]
-
-#: topic -> (msgtype, {field: is_float32}, has a stamp)
-TYPES: dict[str, tuple[str, dict[str, bool], bool]] = {
-    "/twist_stamped": (
-        "geometry_msgs/msg/TwistStamped",
-        {"twist.linear.x": False, "twist.angular.z": False},
-        True,
-    ),
-    "/twist": ("geometry_msgs/msg/Twist", {"linear.x": False, "angular.z": False}, False),
-    "/wrench": (
-        "geometry_msgs/msg/WrenchStamped",
-        {"wrench.force.x": False, "wrench.torque.z": False},
-        True,
-    ),
-    "/vector": ("geometry_msgs/msg/Vector3Stamped", {"vector.y": False}, True),
-    "/odom": (
-        "nav_msgs/msg/Odometry",
-        {"twist.twist.linear.x": False, "pose.pose.position.x": False, "pose.covariance.7": False},
-        True,
-    ),
-    "/imu": (
-        "sensor_msgs/msg/Imu",
-        {
-            "angular_velocity.z": False,
-            "linear_acceleration.y": False,
-            "orientation_covariance.4": False,
-        },
-        True,
-    ),
-    "/f64": ("std_msgs/msg/Float64", {"data": False}, False),
-    "/f32": ("std_msgs/msg/Float32", {"data": True}, False),
-    "/ackermann": (
-        "ackermann_msgs/msg/AckermannDriveStamped",
-        {"drive.speed": True, "drive.steering_angle": True},
-        True,
-    ),
-    "/steering": (
-        "autoware_auto_vehicle_msgs/msg/SteeringReport",
-        {"steering_tire_angle": True},
-        True,
-    ),
-    "/velocity": (
-        "autoware_auto_vehicle_msgs/msg/VelocityReport",
-        {"longitudinal_velocity": True, "heading_rate": True},
-        True,
-    ),
-}
-
-
-def _t_ns(n: int = N) -> np.ndarray:
-    return T0 + np.arange(n, dtype=np.int64) * DT
-
-
-def make_topics(n: int = N) -> list[TopicData]:
-    """Every supported type, distinct values per field, distinct clocks per topic."""
-    rng = np.random.default_rng(7)
-    out: list[TopicData] = []
-    for k, (topic, (msgtype, fields, _stamp)) in enumerate(TYPES.items()):
-        values = {f: rng.normal(0.0, 10.0, n) for f in fields}
-        log_off = rng.integers(1_000, 5_000_000, n).astype(np.int64)
-        pub_off = -rng.integers(1, 900_000, n).astype(np.int64)
-        t = _t_ns(n) + k * 1_000
-        out.append(TopicData(topic, msgtype, t, values, log_off, pub_off))
-    return out
-
-
-def expected(td: TopicData, field: str) -> np.ndarray:
-    vals = np.asarray(td.fields[field], dtype=np.float64)
-    if TYPES[td.topic][1][field]:
-        return vals.astype(np.float32).astype(np.float64)
-    return vals
+from .message_topics import (
+    BAG_FORMATS,
+    FORMATS,
+    MCAP_FORMATS,
+    PROBE,
+    PROBE_MSG,
+    TYPES,
+    N,
+    expected,
+    make_topics,
+    probe_topic,
+    t_ns,
+)
 
 
 def _suffix(fmt: str) -> str:
@@ -225,7 +161,7 @@ def test_folder_with_db3_but_no_metadata(tmp_path: Path, logs: dict[str, Path]) 
 
 
 def test_ros1_type_names_and_duplicate_requests(tmp_path: Path) -> None:
-    t = _t_ns(10)
+    t = t_ns(10)
     td = TopicData("/a", "geometry_msgs/TwistStamped", t, {"twist.linear.x": np.arange(10.0)})
     path = tmp_path / "a.bag"
     write_message_log(path, "ros1bag", [td])
@@ -238,7 +174,7 @@ def test_ros1_type_names_and_duplicate_requests(tmp_path: Path) -> None:
 
 
 def test_zero_header_stamps_fall_back_to_log(tmp_path: Path) -> None:
-    log_off = _t_ns(20)
+    log_off = t_ns(20)
     td = TopicData(
         "/z",
         "geometry_msgs/msg/TwistStamped",
@@ -258,7 +194,7 @@ def test_zero_header_stamps_fall_back_to_log(tmp_path: Path) -> None:
 
 def test_warnings_go_to_warnings_module_when_no_list(tmp_path: Path) -> None:
     td = TopicData(
-        "/z", "geometry_msgs/msg/TwistStamped", np.zeros(3, np.int64), {}, log_offset_ns=_t_ns(3)
+        "/z", "geometry_msgs/msg/TwistStamped", np.zeros(3, np.int64), {}, log_offset_ns=t_ns(3)
     )
     path = tmp_path / "z.mcap"
     write_message_log(path, "mcap-json", [td])
@@ -380,29 +316,12 @@ def test_mcap_metadata_multiple_records(tmp_path: Path) -> None:
 # ------------------------------------------------------------ custom types
 
 
-PROBE = "yawq_test_msgs/msg/Probe"
-PROBE_MSG = "std_msgs/Header header\nfloat64 value\nint32 count\nfloat32[3] triple\n"
-
-
-def _probe_topic(n: int = 40) -> TopicData:
-    return TopicData(
-        "/probe",
-        PROBE,
-        _t_ns(n),
-        {
-            "value": np.linspace(-2.0, 3.0, n),
-            "count": np.arange(n) - 5,
-            "triple.2": np.arange(n) * 0.5,
-        },
-    )
-
-
 @pytest.mark.parametrize(
     "fmt", ["mcap-ros2", "mcap-ros1", "mcap-ros2idl", "mcap-json", "mcap-protobuf", *BAG_FORMATS]
 )
 def test_custom_type_decoded_from_file_definitions(tmp_path: Path, fmt: str) -> None:
     path = tmp_path / f"p{_suffix(fmt)}"
-    td = _probe_topic()
+    td = probe_topic()
     write_message_log(path, fmt, [td], extra_definitions={PROBE: PROBE_MSG})
     reqs = [
         FieldRequest("/probe", "value"),
@@ -448,7 +367,7 @@ def test_db3_without_definition_unknown_type(tmp_path: Path) -> None:
     write_message_log(
         folder,
         "ros2bag-sqlite3",
-        [_probe_topic(), make_topics(10)[0]],
+        [probe_topic(), make_topics(10)[0]],
         extra_definitions={PROBE: PROBE_MSG},
     )
     db3 = next(folder.glob("*.db3"))
@@ -489,11 +408,11 @@ def test_write_is_atomic_and_overwrites(tmp_path: Path) -> None:
 
 
 def test_failed_write_leaves_nothing(tmp_path: Path) -> None:
-    bad = [TopicData("/a", "geometry_msgs/msg/Twist", _t_ns(3), {"linear.q": np.zeros(3)})]
+    bad = [TopicData("/a", "geometry_msgs/msg/Twist", t_ns(3), {"linear.q": np.zeros(3)})]
     for fmt in FORMATS:
         with pytest.raises(ValueError, match=r"no field 'linear\.q'"):
             write_message_log(tmp_path / f"f{_suffix(fmt)}", fmt, bad)
-    unknown = [TopicData("/a", "nope_msgs/msg/Nope", _t_ns(3))]
+    unknown = [TopicData("/a", "nope_msgs/msg/Nope", t_ns(3))]
     with pytest.raises(ValueError, match="unknown message type"):
         write_message_log(tmp_path / "u.mcap", "mcap-ros2", unknown)
     assert list(tmp_path.iterdir()) == []
@@ -504,7 +423,7 @@ def test_writer_rejects_bad_arguments(tmp_path: Path) -> None:
         write_message_log(tmp_path / "x", "csv", [])
     with pytest.raises(ValueError, match="unknown compression"):
         write_message_log(tmp_path / "x.mcap", "mcap-ros2", [], compression="gzip")
-    short = [TopicData("/a", "std_msgs/msg/Float64", _t_ns(3), {"data": np.zeros(2)})]
+    short = [TopicData("/a", "std_msgs/msg/Float64", t_ns(3), {"data": np.zeros(2)})]
     with pytest.raises(ValueError, match="2 values"):
         write_message_log(tmp_path / "x.mcap", "mcap-ros2", short)
 

@@ -1,4 +1,4 @@
-"""Multi-rate tables (issue 13.3): a CSV or Parquet joined from sensors at different
+"""Multi-rate tables: a CSV or Parquet joined from sensors at different
 rates, a table whose map has ``[align]``, and a run of several tables (one per sensor,
 in one folder) are aligned the way message logs are — each channel interpolated from
 its own finite samples, never extrapolated, holes longer than ``max_gap_s`` left NaN
@@ -18,19 +18,16 @@ import pyarrow as pa
 import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 import pytest
-from typer.testing import CliRunner
 
 from yawq import Options, analyse
-from yawq.cli import app
 from yawq.errors import InputError
 from yawq.io.mapping import load_channel_map
 from yawq.io.readers import read_log
 from yawq.io.tabular import multirate_reason
 from yawq.samples import MESSAGE_MAP, map_toml, write_message_sample
 
-from .conftest import SAMPLES, assert_same_csv, sim, vehicle_toml
+from .conftest import SAMPLES, assert_same_csv, invoke, sim, vehicle_toml
 
-runner = CliRunner()
 V, S = sim("under", rate=1000.0, duration=3.0)
 T0 = 1_765_530_000_000_000_123  # epoch ns, odd on purpose: exactness is checked
 T_NS = T0 + np.round(S.time * 1e9).astype(np.int64)
@@ -266,11 +263,8 @@ def test_runs_of_tables_through_the_cli(tmp_path: Path) -> None:
     (tmp_path / "logger.toml").write_text(LOGGER_MAP)
     (tmp_path / "car.toml").write_text(vehicle_toml(V))
     out = tmp_path / "out"
-    res = runner.invoke(
-        app,
-        ["analyse", str(tmp_path / "runs"), "--map", str(tmp_path / "logger.toml"),
-         "--vehicle", str(tmp_path / "car.toml"), "--out", str(out), "--json", "-q"],
-    )  # fmt: skip
+    res = invoke("analyse", str(tmp_path / "runs"), "--map", str(tmp_path / "logger.toml"),
+         "--vehicle", str(tmp_path / "car.toml"), "--out", str(out), "--json", "-q")  # fmt: skip
     assert res.exit_code == 0, res.stderr
     lines = [json.loads(x) for x in res.stdout.splitlines()]
     assert [Path(x["file"]).name for x in lines] == ["run1", "run2"]
@@ -280,7 +274,7 @@ def test_runs_of_tables_through_the_cli(tmp_path: Path) -> None:
     ]  # fmt: skip
     side = tmp_path / "runs" / "run1.toml"
     side.write_text(vehicle_toml(V) + "\n" + LOGGER_MAP)
-    res = runner.invoke(app, ["analyse", str(tmp_path / "runs" / "run1"), "--no-write", "--json"])
+    res = invoke("analyse", str(tmp_path / "runs" / "run1"), "--no-write", "--json")
     assert res.exit_code == 0, res.stderr
     assert json.loads(res.stdout)["totals_s"] == lines[0]["totals_s"]
 
@@ -291,11 +285,8 @@ def _run_error(tmp_path: Path, map_text: str, edit: object = None) -> str:
         edit(run)
     (tmp_path / "m.toml").write_text(map_text)
     (tmp_path / "car.toml").write_text(vehicle_toml(V))
-    res = runner.invoke(
-        app,
-        ["analyse", str(run), "--map", str(tmp_path / "m.toml"),
-         "--vehicle", str(tmp_path / "car.toml"), "--no-write"],
-    )  # fmt: skip
+    res = invoke("analyse", str(run), "--map", str(tmp_path / "m.toml"),
+         "--vehicle", str(tmp_path / "car.toml"), "--no-write")  # fmt: skip
     assert res.exit_code == 2, res.output
     assert res.stderr.count("\n") == 1 and "Traceback" not in res.output
     return res.stderr.strip()

@@ -31,6 +31,8 @@ from yawq.sim import (
 from yawq.vehicle import Vehicle
 from yawq.verdict_score import count_segments, score_results, score_states
 
+from .conftest import ROOT, SAMPLES
+
 UNDER_CAR = table1_vehicle("under")
 FAST = Options(classic=False, plausibility=False)
 
@@ -192,16 +194,15 @@ def test_score_results_matches_the_analysis_segments(drive: Drive) -> None:
 
 def test_report_script_runs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """``benchmarks/noisy_verdicts.py`` on short drives and a bundled sample as the real log."""
-    path = Path(__file__).resolve().parent.parent / "benchmarks" / "noisy_verdicts.py"
+    path = ROOT / "benchmarks" / "noisy_verdicts.py"
     spec = importlib.util.spec_from_file_location("noisy_verdicts", path)
     assert spec is not None and spec.loader is not None
     script = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(script)
-    samples = path.parent.parent / "sample_logs"
     out = tmp_path / "figures.json"
     argv = ["--seeds", "1", "--duration", "10", "--json", str(out),
-            "--real", str(samples / "table1_under_sine.parquet"),
-            "--vehicle", str(samples / "table1_under_sine.toml")]  # fmt: skip
+            "--real", str(SAMPLES / "table1_under_sine.parquet"),
+            "--vehicle", str(SAMPLES / "table1_under_sine.toml")]  # fmt: skip
     assert script.main(argv) == 0
     figures = json.loads(out.read_text("utf-8"))
     assert set(figures["simulated"]) == set(script.CARS)

@@ -20,7 +20,6 @@ import pytest
 
 from yawq import plausibility
 from yawq.arrays import F64
-from yawq.cli import app
 from yawq.outputs.logs import write_log
 from yawq.pipeline import Options, analyse
 from yawq.samples import table1_vehicle
@@ -28,7 +27,7 @@ from yawq.signals import Signals
 from yawq.sim import SensorNoise, random_drive
 from yawq.vehicle import Vehicle
 
-from .conftest import vehicle_toml
+from .conftest import ROOT, invoke, vehicle_toml
 
 UNDER = table1_vehicle("under")
 SMALL = Vehicle(mass=1000.0, yaw_inertia=1300.0, a=1.0, b=1.5, cf=50000.0, cr=55000.0)
@@ -287,23 +286,21 @@ def test_hostile_inputs_do_not_break_the_checks(noisy: Signals) -> None:
 def test_analyse_runs_the_checks_and_no_plausibility_turns_them_off(
     noisy: Signals, tmp_path: Path
 ) -> None:
-    from typer.testing import CliRunner
 
     log = tmp_path / "run.parquet"
     write_log(edited(noisy, v=flip("v")), log)
     car = tmp_path / "car.toml"
     car.write_text(vehicle_toml(UNDER))
-    runner = CliRunner()
     base = ["analyse", str(log), "--vehicle", str(car), "--json", "--no-write", "--no-classic"]
-    res = runner.invoke(app, base)
+    res = invoke(*base)
     assert res.exit_code == 0, res.output
     assert "plausibility: v flipped" in res.stdout and "set sign = -1 in [channels.v]" in res.stdout
-    res = runner.invoke(app, [*base, "--no-plausibility"])
+    res = invoke(*base, "--no-plausibility")
     assert res.exit_code == 0 and "plausibility:" not in res.stdout
 
 
 def test_the_corpus_script_runs(capsys: pytest.CaptureFixture[str]) -> None:
-    path = Path(__file__).resolve().parent.parent / "benchmarks" / "plausibility_corpus.py"
+    path = ROOT / "benchmarks" / "plausibility_corpus.py"
     spec = importlib.util.spec_from_file_location("plausibility_corpus", path)
     assert spec is not None and spec.loader is not None
     mod = importlib.util.module_from_spec(spec)

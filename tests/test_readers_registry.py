@@ -11,7 +11,7 @@ import pytest
 
 from yawq.io.readers import FORMATS, REGISTRY, detect_format, listed_suffixes
 
-ROOT = Path(__file__).resolve().parent.parent
+from .conftest import ROOT
 
 
 def test_registry_entries_are_log_readers() -> None:

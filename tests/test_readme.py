@@ -13,7 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from .readme_run import ROOT, expand, same_lines, shown, yawq
+from .conftest import ROOT
+from .readme_run import expand, same_lines, shown, yawq
 
 
 def _jq_compact_totals(out: str) -> str:  # jq -c .totals_s

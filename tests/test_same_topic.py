@@ -10,16 +10,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 from mcap.writer import CompressionType, Writer
-from typer.testing import CliRunner
 
-from yawq.cli import app
 from yawq.io.messages import make_typestore
 from yawq.io.readers import read_log
 from yawq.samples import MESSAGE_MAP, map_toml
 
-from .test_bad_inputs import CAR, S1K, V, message_log
+from .bad_input_corpus import CAR, message_log
+from .conftest import invoke
 
-runner = CliRunner()
 TWIST = "geometry_msgs/msg/TwistStamped"
 T0 = 1_765_530_000_000_000_000
 
@@ -99,7 +97,7 @@ def analyse(log: Path, map_text: str) -> tuple[int, list[str], Path]:
     car = log.parent / "car.toml"
     car.write_text(CAR + "\n" + map_text)
     out = log.parent / "out"
-    res = runner.invoke(app, ["analyse", str(log), "--vehicle", str(car), "--out", str(out)])
+    res = invoke("analyse", str(log), "--vehicle", str(car), "--out", str(out))
     assert res.exception is None or isinstance(res.exception, SystemExit), res.exception
     return res.exit_code, res.stderr.splitlines(), out
 
@@ -189,4 +187,3 @@ def test_map_keys_are_checked(tmp_path: Path) -> None:
     for bad, words in (({"channel_id": -1}, "channel_id"), ({"type": 3}, "type must be text")):
         code, lines, _ = analyse(log, map_toml(with_pick(MESSAGE_MAP, "/imu", **bad)))
         assert code == 2 and words in lines[-1], lines
-    assert V is not None and len(S1K) > 0

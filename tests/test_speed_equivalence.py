@@ -1,4 +1,4 @@
-"""The faster events, classic metrics and uncertainty (issue 15) give the numbers
+"""The faster (block-wise) events, classic metrics and uncertainty give the numbers
 the code before them gave (``tests/speed_reference.py`` is that code), bit for bit
 — the confidence to 1e-13, its erf being numpy's instead of scipy's —, on random
 logs with noise, NaN and inf, jittered time stamps, short logs and every branch of
