@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import io
 import json
+import os
 from pathlib import Path
 from typing import Any
 
@@ -119,20 +120,33 @@ def _stripped_names(names: list[str], source: str) -> list[str]:
 PARQUET_READ: dict[str, Any] = {"pre_buffer": False, "buffer_size": 1 << 20}
 
 
+def arrow_path(path: str | Path) -> str | bytes:
+    """``path`` as ``pa.OSFile`` opens it: the text, or the file system's bytes
+    (``os.fsencode``) for a name holding a byte that is not UTF-8 (a lone surrogate,
+    which pyarrow cannot encode: ``pq.ParquetFile(str)`` fails on it)."""
+    name = str(path)
+    try:
+        name.encode("utf-8")
+    except UnicodeEncodeError:
+        return os.fsencode(name)
+    return name
+
+
 def read_parquet_table(
     source: str | Path, data: bytes | None = None
 ) -> tuple[pa.Table, dict[str, str]]:
     """Read a Parquet file into an Arrow table and its yawq key-value metadata."""
     name = str(source)
     try:
-        src: Any = pa.BufferReader(data) if data is not None else str(source)
         if data is None and Path(source).is_dir():
             raise InputError("is a directory, not a Parquet file", name)
         if data is None and not Path(source).exists():
             raise InputError("file not found", name)
+        # an open file, not the name: the name may not be UTF-8 (see arrow_path);
         # ParquetFile, not read_table: one file needs no dataset layer, whose
         # import (pyarrow.dataset, which loads pandas) costs ~0.17 s per run
-        table = pq.ParquetFile(src, **PARQUET_READ).read()
+        with pa.BufferReader(data) if data is not None else pa.OSFile(arrow_path(source)) as src:
+            table = pq.ParquetFile(src, **PARQUET_READ).read()
         table.column_names  # noqa: B018 - decoded lazily, may not be UTF-8
     except InputError:
         raise

@@ -15,7 +15,7 @@ import pyarrow.parquet as pq
 
 from ..arrowconv import as_arrow, from_numpy, from_strings
 from ..channels import REGISTRY
-from ..io.tabular import META_RENAMED, META_VEHICLE, RESERVED_COLUMNS, free_name
+from ..io.tabular import META_RENAMED, META_VEHICLE, RESERVED_COLUMNS, arrow_path, free_name
 from ..measures import STATES, state_index
 from ..pipeline import Result
 from ..report import settings
@@ -124,7 +124,8 @@ def write_parquet(table: pa.Table, path: Path) -> None:
 def summary_matches(annotated: str | Path, summary: str | Path) -> bool:
     """Whether an annotated Parquet file and a summary JSON file were written
     by the same run (the SHA-256 recorded in the one is the other's)."""
-    meta = pq.read_schema(annotated).metadata or {}
+    with pa.OSFile(arrow_path(annotated)) as f:
+        meta = pq.read_schema(f).metadata or {}
     want = meta.get(META_SUMMARY_SHA256.encode())
     have = hashlib.sha256(Path(summary).read_bytes()).hexdigest()
     return want is not None and want.decode() == have

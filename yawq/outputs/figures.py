@@ -623,12 +623,14 @@ def load_annotated_figure(
     """The figure of an annotated ``*.yawq.parquet`` file, optionally of the time
     window [start, end] s only (clear errors otherwise)."""
     from ..errors import InputError
-    from ..io.tabular import read_parquet_table
+    from ..io.tabular import arrow_path, read_parquet_table
 
     table, _ = read_parquet_table(str(path))
+    import pyarrow as pa
     import pyarrow.parquet as pq
 
-    meta_table = pq.read_schema(str(path))
+    with pa.OSFile(arrow_path(path)) as f:
+        meta_table = pq.read_schema(f)
     missing = [c for c in ("time", "state") if c not in table.column_names]
     if missing:
         raise InputError(
