@@ -5,8 +5,10 @@ them) and the messages of the requested topics in one query
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any
+from urllib.parse import quote
 
 from yawq.io.bag_types import fill_types, plan_topic, ros2_typestore, short
 from yawq.io.bulk.cdr_layout import Plan, decode
@@ -119,6 +121,13 @@ def _db3_truncated(db3: Path) -> bool:
     return page * pages > db3.stat().st_size
 
 
+def sqlite_uri(db3: Path) -> str:
+    """The read-only SQLite URI of ``db3``: the file system's bytes of its name
+    percent-encoded, so that a byte that is not UTF-8, ``?``, ``#`` or ``%`` in it
+    names the file instead of failing or ending the path."""
+    return f"file:{quote(os.fsencode(db3))}?immutable=1"
+
+
 def _db3_direct_read(
     db3: Path, meta_conns: list[Any] | None, by_topic: dict[str, list[FieldRequest]]
 ) -> dict[str, Decoded] | None:
@@ -127,7 +136,7 @@ def _db3_direct_read(
     if _db3_truncated(db3):
         return None
     dbconn = apsw.Connection(
-        f"file:{db3}?immutable=1", flags=apsw.SQLITE_OPEN_READONLY | apsw.SQLITE_OPEN_URI
+        sqlite_uri(db3), flags=apsw.SQLITE_OPEN_READONLY | apsw.SQLITE_OPEN_URI
     )
     try:
         storage = _storage_connections(dbconn.cursor())

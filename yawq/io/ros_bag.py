@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
+import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -162,6 +164,38 @@ class _Bag:
             ) from None
 
 
+#: what an SQLite URI reads as syntax, not as part of the file name
+_URI_SYNTAX = frozenset("?#%")
+
+
+def _uri_safe(p: Path) -> bool:
+    """Whether ``p`` survives rosbags' ``f"file:{path}?immutable=1"`` SQLite URI: UTF-8
+    text (no byte of a non-UTF-8 name) without ``?``, ``#`` or ``%``."""
+    text = str(p.absolute())
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return not _URI_SYNTAX & set(text)
+
+
+@contextlib.contextmanager
+def _uri_safe_path(p: Path, ros1: bool) -> Iterator[Path]:
+    """``p``, or for a ROS 2 bag whose path rosbags cannot put into an SQLite URI
+    (see :func:`_uri_safe`), a symbolic link to it under a plain name in a private
+    temporary folder, removed on exit. ROS 1 bags are opened as files: always ``p``."""
+    if ros1 or _uri_safe(p):
+        yield p
+        return
+    with tempfile.TemporaryDirectory(prefix="yawq-bag-") as tmp:
+        alias = Path(tmp) / ("bag" + (p.suffix.lower() if p.is_file() else ""))
+        try:
+            os.symlink(p.absolute(), alias, target_is_directory=p.is_dir())
+        except OSError:  # no symbolic links here: rosbags reports what it can
+            alias = p
+        yield alias
+
+
 @contextlib.contextmanager
 def _open(path: str | Path) -> Iterator[_Bag]:
     from rosbags.highlevel import AnyReader
@@ -169,23 +203,23 @@ def _open(path: str | Path) -> Iterator[_Bag]:
     notes: list[str] = []
     p, ros1 = _resolve(path, notes)
     shown = Path(path)
-    try:
-        reader = AnyReader([p], default_typestore=make_typestore(1 if ros1 else 2))
-        reader.open()
-    except InputError:
-        raise
-    except MemoryError:
-        raise
-    except Exception as exc:  # rosbags/apsw/yaml errors of every kind
-        what = "ROS 1 bag" if ros1 else "ROS 2 bag"
-        raise InputError(
-            f"cannot open {what}: damaged or truncated ({short(exc)})", shown
-        ) from None
-    try:
-        yield _Bag(reader, shown, ros1, notes)
-    finally:
-        with contextlib.suppress(Exception):
-            reader.close()
+    with _uri_safe_path(p, ros1) as where:
+        try:
+            reader = AnyReader([where], default_typestore=make_typestore(1 if ros1 else 2))
+            reader.open()
+        except InputError:
+            raise
+        except MemoryError:
+            raise
+        except Exception as exc:  # rosbags/apsw/yaml errors of every kind
+            what = "ROS 1 bag" if ros1 else "ROS 2 bag"
+            why = short(exc).replace(str(where), str(p))  # the name given, not the link's
+            raise InputError(f"cannot open {what}: damaged or truncated ({why})", shown) from None
+        try:
+            yield _Bag(reader, shown, ros1, notes)
+        finally:
+            with contextlib.suppress(Exception):
+                reader.close()
 
 
 def read_bag(
