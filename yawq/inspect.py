@@ -26,7 +26,7 @@ import numpy as np
 
 from .channels import REGISTRY as CHANNELS
 from .channels import UNITS
-from .errors import InputError, YawqError
+from .errors import InputError, YawqError, display_path, display_text
 from .filters import smooth
 from .io.formats.mdf import MdfInventory, inspect_report, render_lines
 from .io.mapping import ChannelSpec, parse_channel_map
@@ -410,7 +410,7 @@ def _advice(sig: Signals) -> list[str]:
 
 def render_text(info: dict[str, Any]) -> str:
     """The human form of an inspect report, ending with a TOML map suggestion."""
-    lines = [f"{info['file']}: {info['format']}"]
+    lines = [f"{display_path(info['file'])}: {info['format']}"]
     if "groups" in info:
         lines = render_lines(info)
     elif "topics" in info:
@@ -439,7 +439,7 @@ def render_text(info: dict[str, Any]) -> str:
             note = f" ({c['note']})" if c.get("note") else ""
             lines.append(f"  {c['column']:28} {c['type']:12}{sug}{note}")
     for w in info.get("warnings", []):
-        lines.append(f"warning: {w}")
+        lines.append(f"warning: {display_text(w)}")
     for s in info.get("suggestions", []):
         lines.append(f"suggestion: {s}")
     chans = info["suggested_map"]["channels"]

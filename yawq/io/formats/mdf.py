@@ -30,7 +30,7 @@ import numpy as np
 
 from yawq.channels import REGISTRY as CHANNELS
 from yawq.channels import UNITS
-from yawq.errors import InputError, YawqError
+from yawq.errors import InputError, YawqError, display_path
 from yawq.io.mapping import ChannelMap, ChannelSpec
 from yawq.io.protocol import LoadedLog
 from yawq.io.raw import LogInventory, TopicInfo
@@ -694,7 +694,7 @@ def inspect_report(inv: MdfInventory, suggest: Any) -> dict[str, Any]:
 
 def render_lines(info: dict[str, Any]) -> list[str]:
     """The group and channel listing of an MDF inspect report (without the map)."""
-    lines = [f"{info['file']}: mdf {info['version']}"]
+    lines = [f"{display_path(info['file'])}: mdf {info['version']}"]
     lines.append(f"{'group':28} {'samples':>8} {'rate Hz':>8} {'span s':>8}  comment")
     for gr in info["groups"]:
         label = f"{gr['group']}" + (f" {gr['name']}" if gr["name"] else "")
