@@ -21,12 +21,18 @@ from ..pipeline import Result
 from ..report import settings
 
 
+def meta_text(text: str) -> str:
+    """``text`` as file metadata (Parquet key-value, MCAP Metadata records) holds it:
+    valid UTF-8, an undecodable byte of a file name (a lone surrogate) written
+    ``\\udce9``, as JSON writes it."""
+    return text.encode("utf-8", "backslashreplace").decode("utf-8")
+
+
 def parquet_meta(obj: dict[str, Any]) -> dict[bytes, bytes]:
-    """Parquet key-value metadata (UTF-8): strings as they are, anything else as JSON;
-    an undecodable byte of a file name (a lone surrogate) written ``\\udce9``, as
-    JSON writes it, since the metadata must be valid UTF-8."""
+    """Parquet key-value metadata (UTF-8): strings as they are, anything else as JSON,
+    through :func:`meta_text`."""
     return {
-        k.encode(): (v if isinstance(v, str) else json.dumps(v)).encode("utf-8", "backslashreplace")
+        k.encode(): meta_text(v if isinstance(v, str) else json.dumps(v)).encode("utf-8")
         for k, v in obj.items()
     }
 

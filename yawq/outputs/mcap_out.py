@@ -69,7 +69,7 @@ from ..io.bulk.core import BulkUnavailableError
 from ..io.bulk.mcap_index import decompress_records, read_chunk_header
 from ..measures import STATES, State
 from ..pipeline import Result
-from .annotated import annotated_table
+from .annotated import annotated_table, meta_text
 from .files import json_text, summary_json_text
 
 VERDICT_TOPIC = "/yawq/verdict"
@@ -458,6 +458,10 @@ class _Assembler:
         )
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
+        """A Metadata record; text that is not UTF-8 (a log name's undecodable byte, as
+        in ``source``) is written escaped (:func:`~yawq.outputs.annotated.meta_text`)."""
+        name = meta_text(name)
+        data = {meta_text(k): meta_text(v) for k, v in data.items()}
         at = self.record(Metadata(name=name, metadata=data))
         self.metadata_indexes.append(MetadataIndex(offset=at, length=self.pos - at, name=name))
 
