@@ -13,7 +13,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from yawq.errors import InputError
+from yawq.errors import InputError, UsageError
 from yawq.io.mapping import ChannelMap, embedded_channel_map
 from yawq.io.protocol import LoadedLog
 from yawq.io.raw import FieldRequest, LogInventory, RawSeries
@@ -80,7 +80,7 @@ class MessageLogReader:
             for name, s in specs.items()
         }
         warnings: list[str] = []
-        raw = reader(path, list(requests.values()), warnings=warnings, **self.read_options(salvage))
+        raw = _read_raw(reader, path, list(requests.values()), warnings, self.read_options(salvage))
         series = {}
         clocks = {}
         for name, req in requests.items():
@@ -94,3 +94,30 @@ class MessageLogReader:
         signals.provenance["map"] = cmap.to_dict()
         signals.provenance["clocks"] = clocks
         return LoadedLog(signals, self.name, vehicle, emb_map, metadata)
+
+
+def _read_raw(
+    reader: RawReader,
+    path: str,
+    requests: list[FieldRequest],
+    warnings: list[str],
+    options: dict[str, Any],
+) -> dict[FieldRequest, RawSeries]:
+    """``reader``'s series, with what the ``YAWQ_DECODER`` choice cannot do as one-line
+    errors: an unknown value, and a log that ``bulk`` (never fall back to the library
+    decoders; for tests and benchmarks) cannot decode, e.g. a truncated MCAP."""
+    from yawq.io.bulk.core import BulkUnavailableError, resolve_decoder
+
+    try:
+        resolve_decoder(None)
+    except ValueError as exc:
+        raise UsageError(f"YAWQ_DECODER: {exc}") from None
+    try:
+        return reader(path, requests, warnings=warnings, **options)
+    except BulkUnavailableError as exc:
+        why = str(exc).removeprefix(f"{Path(path)}: ")
+        raise InputError(
+            f"YAWQ_DECODER=bulk cannot read it ({why}); unset YAWQ_DECODER to use the "
+            "default decoder",
+            path,
+        ) from None
