@@ -15,18 +15,24 @@ import pyarrow.parquet as pq
 
 from ..arrowconv import as_arrow, from_numpy, from_strings
 from ..channels import REGISTRY
-from ..io.tabular import META_RENAMED, META_VEHICLE, RESERVED_COLUMNS, free_name
+from ..io.tabular import META_RENAMED, META_VEHICLE, RESERVED_COLUMNS, arrow_path, free_name
 from ..measures import STATES, state_index
 from ..pipeline import Result
 from ..report import settings
 
 
+def meta_text(text: str) -> str:
+    """``text`` as file metadata (Parquet key-value, MCAP Metadata records) holds it:
+    valid UTF-8, an undecodable byte of a file name (a lone surrogate) written
+    ``\\udce9``, as JSON writes it."""
+    return text.encode("utf-8", "backslashreplace").decode("utf-8")
+
+
 def parquet_meta(obj: dict[str, Any]) -> dict[bytes, bytes]:
-    """Parquet key-value metadata (UTF-8): strings as they are, anything else as JSON;
-    an undecodable byte of a file name (a lone surrogate) written ``\\udce9``, as
-    JSON writes it, since the metadata must be valid UTF-8."""
+    """Parquet key-value metadata (UTF-8): strings as they are, anything else as JSON,
+    through :func:`meta_text`."""
     return {
-        k.encode(): (v if isinstance(v, str) else json.dumps(v)).encode("utf-8", "backslashreplace")
+        k.encode(): meta_text(v if isinstance(v, str) else json.dumps(v)).encode("utf-8")
         for k, v in obj.items()
     }
 
@@ -124,7 +130,8 @@ def write_parquet(table: pa.Table, path: Path) -> None:
 def summary_matches(annotated: str | Path, summary: str | Path) -> bool:
     """Whether an annotated Parquet file and a summary JSON file were written
     by the same run (the SHA-256 recorded in the one is the other's)."""
-    meta = pq.read_schema(annotated).metadata or {}
+    with pa.OSFile(arrow_path(annotated)) as f:
+        meta = pq.read_schema(f).metadata or {}
     want = meta.get(META_SUMMARY_SHA256.encode())
     have = hashlib.sha256(Path(summary).read_bytes()).hexdigest()
     return want is not None and want.decode() == have
