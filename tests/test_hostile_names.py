@@ -30,20 +30,15 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from typer.testing import CliRunner
 
-from yawq.cli import app
 from yawq.outputs.annotated import summary_matches
 from yawq.samples import message_topics, write_message_sample
 from yawq.samples.msgwrite import write_message_log
 
-from .conftest import sim
+from .conftest import SAMPLES, invoke, sim
 
-ROOT = Path(__file__).resolve().parent.parent
-SAMPLES = ROOT / "sample_logs"
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="POSIX file names")
 
-runner = CliRunner()
 V_UNDER, S_UNDER = sim("under")  # 1 kHz, as the message samples are cut from
 
 LATIN = b"caf\xe9"
@@ -68,7 +63,7 @@ FORMATS: dict[str, tuple[Any, str, str]] = {
 
 
 def run(*args: str | Path) -> Any:
-    res = runner.invoke(app, [str(a) for a in args])
+    res = invoke(*args)
     assert res.exception is None or isinstance(res.exception, SystemExit), res.exception
     assert "Traceback" not in res.output and "internal error" not in res.stderr, res.stderr
     return res
