@@ -4,6 +4,8 @@ type (``Probe``) defined only in the file."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from yawq.samples.msgwrite import FORMATS, TopicData
@@ -102,3 +104,21 @@ def probe_topic(n: int = 40) -> TopicData:
             "triple.2": np.arange(n) * 0.5,
         },
     )
+
+
+def copy_messages(reader: Any, writer: Any) -> dict[int, int]:
+    """Every schema, channel and message of an MCAP ``reader`` (its summary's records)
+    into a started ``writer``, in file order; the writer's channel id for each of the
+    reader's."""
+    summary = reader.get_summary()
+    assert summary is not None
+    sids = {
+        s.id: writer.register_schema(s.name, s.encoding, s.data) for s in summary.schemas.values()
+    }
+    cids = {
+        c.id: writer.register_channel(c.topic, c.message_encoding, sids[c.schema_id])
+        for c in summary.channels.values()
+    }
+    for _, ch, m in reader.iter_messages(log_time_order=False):
+        writer.add_message(cids[ch.id], m.log_time, m.data, m.publish_time, m.sequence)
+    return cids

@@ -240,6 +240,7 @@ def _run_without_pandas(args: list[str], cwd: Path) -> subprocess.CompletedProce
     )  # fmt: skip
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "case",
     ["parquet", "csv", "parquet-mcap", "sample-parquet", "sample-csv", "multirate-csv", "sensors"],

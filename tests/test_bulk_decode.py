@@ -119,6 +119,7 @@ def logs(tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[str, str], Path
 # --------------------------------------------------------------- equality
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("fmt", "comp"), CASES)
 def test_bulk_equals_library_every_type(
     fmt: str, comp: str, logs: dict[tuple[str, str], Path]

@@ -82,6 +82,7 @@ def visible_and_hidden(out: Path) -> tuple[list[Path], list[Path]]:
     ]
 
 
+@pytest.mark.slow
 def test_two_runs_into_one_folder_leave_only_complete_files(
     big: tuple[Path, Path], tmp_path: Path
 ) -> None:

@@ -42,6 +42,7 @@ from yawq.outputs import mcap_out
 from yawq.samples.mdfwrite import MDF_MAP, MdfGroup, map_toml, mdf_groups, write_mdf
 
 from .conftest import SAMPLES, invoke, sim, vehicle_toml
+from .message_topics import copy_messages
 
 MCAP_SAMPLE = SAMPLES / "table1_over.mcap"  # carries its vehicle and map as metadata
 V, S1K = sim("under", rate=1000.0, duration=3.0)  # the MDF sample logger's groups from it
@@ -86,21 +87,11 @@ def rewrite_mcap(
     first ones on."""
     with src.open("rb") as f, dst.open("wb") as out:
         r = make_reader(f)
-        summary = r.get_summary()
-        assert summary is not None
         w = Writer(out, chunk_size=4096, **opts)
         w._Writer__channels = _Ids(first_channel)  # type: ignore[attr-defined]
         w._Writer__schemas = _Ids(first_schema)  # type: ignore[attr-defined]
         w.start()
-        sids = {
-            s.id: w.register_schema(s.name, s.encoding, s.data) for s in summary.schemas.values()
-        }
-        cids = {
-            c.id: w.register_channel(c.topic, c.message_encoding, sids[c.schema_id])
-            for c in summary.channels.values()
-        }
-        for _, ch, m in r.iter_messages(log_time_order=False):
-            w.add_message(cids[ch.id], m.log_time, m.data, m.publish_time, m.sequence)
+        copy_messages(r, w)
         for meta in r.iter_metadata():
             w.add_metadata(meta.name, meta.metadata)
         w.finish()
@@ -408,6 +399,7 @@ def blob_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return mcap_with_blob(MCAP_SAMPLE, tmp_path_factory.mktemp("blob") / "run.mcap", 64)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("command", "decoder"),
     [
@@ -608,6 +600,7 @@ def yawq_limited(args: list[str], stdin: Path | None = None) -> Any:
         )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("name", "problem"),
     [

@@ -33,6 +33,7 @@ from yawq.samples.msgwrite import write_message_log
 from yawq.vehicle import load_vehicle
 
 from .conftest import ROOT, SAMPLES, invoke, sim, vehicle_toml
+from .message_topics import copy_messages
 
 CODES = {"under": -1, "neutral": 0, "over": 1, "undefined": 2}
 
@@ -496,17 +497,7 @@ def test_copy_input_without_statistics_counts_from_message_indexes(tmp_path: Pat
         r = make_reader(f)
         w = Writer(out, use_statistics=False, chunk_size=4096)
         w.start()
-        summary = r.get_summary()
-        assert summary is not None
-        sids = {
-            s.id: w.register_schema(s.name, s.encoding, s.data) for s in summary.schemas.values()
-        }
-        cids = {
-            c.id: w.register_channel(c.topic, c.message_encoding, sids[c.schema_id])
-            for c in summary.channels.values()
-        }
-        for _, ch, m in r.iter_messages(log_time_order=False):
-            w.add_message(cids[ch.id], m.log_time, m.data, m.publish_time, m.sequence)
+        copy_messages(r, w)
         w.add_attachment(1, 2, "front.mp4", "video/mp4", b"\x00\x01video" * 1000)
         for meta in r.iter_metadata():
             w.add_metadata(meta.name, meta.metadata)

@@ -66,6 +66,7 @@ def pixels(png: bytes) -> np.ndarray:
 # --- figure --------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_png_from_annotated_table(sine: Result, over_step: Result) -> None:
     fig = figure(annotated_table(sine))
     png = png_bytes(fig)

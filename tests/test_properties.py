@@ -35,6 +35,8 @@ from yawq.samples import table1_vehicle
 from yawq.segments import debounce, find_segments, segment_ids, totals
 from yawq.signals import Signals
 
+pytestmark = pytest.mark.slow  # 300 examples a property: 25 s of CPU in all
+
 VEHICLE = table1_vehicle("under")
 A, B = VEHICLE.a, VEHICLE.b
 SETTINGS = settings(

@@ -40,7 +40,11 @@ def _lateral(rng: np.random.Generator, t: np.ndarray, trial: int) -> np.ndarray:
     return ay
 
 
-@pytest.mark.parametrize("seed", range(4))
+#: the equivalence checks with blocks of one or a few samples: seconds each
+TINY = pytest.mark.slow
+
+
+@pytest.mark.parametrize("seed", [0, pytest.param(1, marks=TINY), 2, 3])
 def test_moving_average_and_events_equal_the_former_code(
     seed: int, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -122,7 +126,7 @@ def _steer_logs(rng: np.random.Generator, trials: int = 120):
         yield _time(rng, d.size, 1.0 / rate, trial % 7 == 3), d
 
 
-@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.parametrize("seed", [0, pytest.param(1, marks=TINY), 2])
 def test_step_detection_equals_the_former_code(seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(step, "_SCAN", [1 << 16, 1, 61][seed])  # scans in blocks of every size
     # the medians and the noise σ by counting (yawq.blocks.median), on these short logs too
@@ -220,7 +224,7 @@ def test_slip_floor_speed_equals_the_former_code(
         assert np.array_equal(sig.get("u"), u, equal_nan=True)  # the input is left alone
 
 
-@pytest.mark.parametrize("block", [1 << 15, 1, 7])
+@pytest.mark.parametrize("block", [1 << 15, pytest.param(1, marks=TINY), 7])
 def test_segment_ids_and_debounce_equal_the_former_code(
     block: int, monkeypatch: pytest.MonkeyPatch
 ) -> None:
