@@ -185,7 +185,6 @@ def test_per_event_criteria() -> None:
 
 
 def test_per_event_criteria_on_the_command_line(tmp_path: Path) -> None:
-
     from yawq.samples import vehicle_toml
 
     v = table1_vehicle("over")

@@ -108,7 +108,6 @@ FOUND = {
 
 @pytest.mark.parametrize("name", sorted(FOUND))
 def test_fuzz_finding_is_a_one_line_error(name: str, tmp_path: Path) -> None:
-
     log = tmp_path / name
     log.write_bytes((REGRESSIONS / name).read_bytes())
     car = tmp_path / "car.toml"

@@ -286,7 +286,6 @@ def test_hostile_inputs_do_not_break_the_checks(noisy: Signals) -> None:
 def test_analyse_runs_the_checks_and_no_plausibility_turns_them_off(
     noisy: Signals, tmp_path: Path
 ) -> None:
-
     log = tmp_path / "run.parquet"
     write_log(edited(noisy, v=flip("v")), log)
     car = tmp_path / "car.toml"
