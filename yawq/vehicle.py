@@ -10,8 +10,8 @@ and ``[align]`` (the channel map) and ``[criteria]`` (pass/fail limits)::
     yaw_inertia = 2000.0  # kg m^2
     a = 1.2               # m, c.g. to front axle
     b = 1.4               # m, c.g. to rear axle
-    cf = 52500.0          # N/rad, optional (eps_k, K_us)
-    cr = 60000.0          # N/rad, optional
+    cf = 52500.0          # N/rad, optional (eps_k, K_us; needs cr)
+    cr = 60000.0          # N/rad, optional (alone: the lateral-velocity estimate)
 """
 
 from __future__ import annotations
@@ -102,8 +102,12 @@ def _parse_vehicle(data: dict[str, Any], source: str | Path) -> Vehicle:
     for k, u in _OPTIONAL.items():
         if k in data:
             values[k] = _number(data, k, u, source)
-    if ("cf" in values) != ("cr" in values):
-        raise InputError("vehicle needs both cf and cr, or neither", source)
+    if "cf" in values and "cr" not in values:  # cr alone is enough for the v estimate
+        raise InputError(
+            "vehicle.cf needs cr as well (nothing uses cf alone): give both cf and cr, "
+            "cr alone, or neither",
+            source,
+        )
     name = data.get("name", "")
     if not isinstance(name, str):
         raise InputError(f"vehicle.name must be text, got {name!r}", source)
