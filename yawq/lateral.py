@@ -30,7 +30,10 @@ pass is below 2 Hz); the kinematic integral is kept at the log's rate.
 C_r and k come from the vehicle file (``cr``; k from the log) or, when it
 has none, from the log itself (:func:`identify_tyre`): in the band
 :data:`ID_BAND_HZ`, where the kinematics hold, the two estimates of V must
-agree, which is linear in 1/C_r and k/C_r.
+agree, which is linear in 1/C_r and k/C_r. A fitted C_r is used only when
+the fit is good (R² ≥ :data:`MIN_FIT_R2`) and the value is a tyre's
+(:data:`CR_PER_LOAD` per static rear axle load); otherwise the log is
+refused, saying why and to give ``cr``.
 """
 
 from __future__ import annotations
@@ -66,6 +69,15 @@ WORK_RATE_HZ = 25.0
 BLOCK_LOG = 100.0
 #: a vehicle-file C_r further than this (relative) from the log's is worth a warning
 CR_MISMATCH = 0.3
+#: -, an identified C_r is used only when its fit explains at least this share of the
+#: band-passed signal: correct simulated drives (10-18 m/s, the test car's noise) give
+#: 0.90-0.99 and the real track log 0.90; at 4-6 m/s with little cornering the fit
+#: falls to 0.08-0.65 and its C_r is off by 7-86 %
+MIN_FIT_R2 = 0.7
+#: 1/rad, the range of C_r per static rear axle load m·g·a/l (the axle's cornering
+#: coefficient, scale-free) an identified C_r must lie in: tyres give about 10-30
+#: (passenger to race), axle compliance lowers it; Table 1's over-steering car has 5.1
+CR_PER_LOAD = (3.0, 50.0)
 #: where V comes from (``provenance.v_source``)
 V_SOURCES = ("logged", "beta", "estimated")
 
@@ -99,6 +111,25 @@ class Identification:
     samples: int  # samples used (U >= ID_MIN_SPEED, finite), at the work rate
     band_hz: tuple[float, float]
     c_r_free: float | None = None  # N/rad, the log's own C_r when C_r was fixed
+    r2_free: float | None = None  # -, the R² of that free fit
+
+    def problem(self, f_zr: float) -> str | None:
+        """Why the log's own C_r (free fit) is not to be trusted, or None: a fit
+        below :data:`MIN_FIT_R2` or a C_r outside :data:`CR_PER_LOAD` × ``f_zr``."""
+        c_r = self.c_r if self.c_r_free is None else self.c_r_free
+        r2 = self.r2 if self.r2_free is None else self.r2_free
+        lo, hi = CR_PER_LOAD
+        if not r2 >= MIN_FIT_R2:
+            return (
+                f"the fit explains R² = {r2:.3f} of the rear-axle response, below {MIN_FIT_R2:g} "
+                f"(C_r = {c_r:.0f} N/rad would be a guess)"
+            )
+        if not lo <= c_r / f_zr <= hi:
+            return (
+                f"C_r = {c_r:.0f} N/rad is {c_r / f_zr:.3g} per rad of the rear axle load "
+                f"m·g·a/l = {f_zr:.0f} N, outside the {lo:g}-{hi:g} of tyres"
+            )
+        return None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON form."""
@@ -111,6 +142,8 @@ class Identification:
         }
         if self.c_r_free is not None:
             out["c_r_of_the_log_n_per_rad"] = round(self.c_r_free, 1)
+        if self.r2_free is not None:
+            out["r2_of_the_log"] = round(self.r2_free, 4)
         return out
 
 
@@ -286,7 +319,10 @@ def identify_tyre(
     k = float(gk * c_r)
     if not (se_k > 0 and cubic_ok(k, float(gk / se_k))):
         k, ss = 0.0, float(target @ target)
-    return Identification(c_r, k, 1.0 - ss / syy, n, (lo, hi), free.c_r if free else None)
+    return Identification(
+        c_r, k, 1.0 - ss / syy, n, (lo, hi), free.c_r if free else None,
+        free.r2 if free else None,
+    )  # fmt: skip
 
 
 # ---------------------------------------------------------------------------
@@ -356,7 +392,8 @@ def estimate_lateral_velocity(
     (:func:`yawq.forces.axle_forces`), a_y from the log or from the axle
     forces. NaN where an input is. Raises :class:`InputError` when the log
     lacks U, r or both a_y and axle forces, or when neither the vehicle file
-    nor the log gives C_r; ``forced``: the messages say --estimate-v, not
+    nor the log gives C_r (an identified C_r whose fit is poor or whose value
+    is not a tyre's, :meth:`Identification.problem`, gives none); ``forced``: the messages say --estimate-v, not
     that v is not logged (``signals`` must not hold v either way: it would
     enter through a_y = V̇ + U·r).
     """
@@ -434,7 +471,8 @@ def estimate_lateral_velocity(
     warnings: list[str] = []
     if vehicle.cr is not None:
         tyre = TyreCurve(vehicle.cr, fit.k if fit else 0.0, f_zr, "from the vehicle file")
-        free = fit.c_r_free if fit else None
+        # the log's own C_r is worth a word only when its fit is good: a poor one suggests nothing
+        free = fit.c_r_free if fit and fit.problem(f_zr) is None else None
         if free is not None and abs(free / vehicle.cr - 1.0) > CR_MISMATCH:
             warnings.append(
                 f"the log's rear-axle response suggests C_r ≈ {free:.0f} N/rad, the vehicle "
@@ -444,6 +482,14 @@ def estimate_lateral_velocity(
         raise InputError(
             f"{why}: the rear cornering stiffness cannot be identified from this log (too "
             "little transient cornering above 5 m/s); give cr in [vehicle] or map v",
+            src,
+        )
+    elif (problem := fit.problem(f_zr)) is not None:
+        raise InputError(
+            f"{why}: the rear cornering stiffness identified from this log is not usable: "
+            f"{problem}; give cr in [vehicle] (N/rad: from a tyre test, or 10-20 per rad of "
+            f"the rear axle load m·g·a/l = {f_zr:.0f} N, i.e. {10 * f_zr:.0f}-{20 * f_zr:.0f}) "
+            "or map v",
             src,
         )
     else:
