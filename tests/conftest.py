@@ -51,6 +51,17 @@ def invoke(*args: str | Path, input: bytes | str | None = None) -> Result:
     return CliRunner().invoke(app, [str(a) for a in args], input=input)
 
 
+def child_env() -> dict[str, str]:
+    """The environment for ``python -m yawq`` in a child process: this checkout's yawq,
+    no display."""
+    return {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"}
+
+
+def yawq_command(*args: str | Path) -> list[str]:
+    """``python -m yawq ARGS`` as an argument list for :mod:`subprocess`."""
+    return [sys.executable, "-m", "yawq", *map(str, args)]
+
+
 def one_error_line(res: Result) -> str:
     """The single ``yawq: error: ...`` line of a run that refused its input (exit 2, no
     traceback, nothing on stdout)."""

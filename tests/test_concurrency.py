@@ -37,7 +37,7 @@ import pytest
 from yawq.batch import expand_inputs
 from yawq.outputs.annotated import summary_matches
 
-from .conftest import ROOT, big_sine_log
+from .conftest import big_sine_log, child_env, yawq_command
 
 OUTPUTS = (".yawq.parquet", ".summary.json", ".summary.md")
 TEMP = re.compile(r"^\.(?P<target>.+)\.[A-Za-z0-9_]+-\d+\.[a-z0-9_]+\.tmp$")
@@ -52,10 +52,8 @@ def big(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
 
 
 def start(log: Path, car: Path, out: Path, *extra: str) -> subprocess.Popen[bytes]:
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"}
-    cmd = [sys.executable, "-m", "yawq", "analyse", str(log), "--vehicle", str(car),
-           "--out", str(out), "--quiet", *extra]  # fmt: skip
-    return subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    cmd = yawq_command("analyse", log, "--vehicle", car, "--out", out, "--quiet", *extra)
+    return subprocess.Popen(cmd, env=child_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
 
 
 def check_complete(path: Path) -> dict:

@@ -28,7 +28,7 @@ import xmlschema
 from yawq.batch import expand_inputs, output_stems
 from yawq.errors import InputError, display_path
 
-from .conftest import ROOT, SAMPLES, big_sine_log, invoke
+from .conftest import SAMPLES, big_sine_log, child_env, invoke, yawq_command
 
 OUTPUTS = (".yawq.parquet", ".summary.json", ".summary.md")
 JUNIT_XSD = Path(__file__).parent / "schemas" / "junit.xsd"
@@ -36,13 +36,9 @@ BROKEN = "time,steer\n0,0.1\n0.1,abc\n"
 POSIX = pytest.mark.skipif(sys.platform == "win32", reason="POSIX only")
 
 
-def env() -> dict[str, str]:
-    return {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"}
-
-
 def run_yawq(*args: str | Path, timeout: float = 60, **kw: object) -> subprocess.CompletedProcess:
-    cmd = [sys.executable, "-m", "yawq", *map(str, args)]
-    return subprocess.run(cmd, env=env(), capture_output=True, timeout=timeout, **kw)
+    cmd = yawq_command(*args)
+    return subprocess.run(cmd, env=child_env(), capture_output=True, timeout=timeout, **kw)
 
 
 @pytest.fixture
@@ -190,7 +186,7 @@ def test_fifo_named_directly_is_an_error_not_a_hang(tmp_path: Path, car: Path) -
 @POSIX
 def test_closed_standard_input(tmp_path: Path, car: Path) -> None:
     cmd = f'exec "{sys.executable}" -m yawq analyse - --format csv -V "{car}" --no-write <&-'
-    res = subprocess.run(["sh", "-c", cmd], env=env(), capture_output=True, timeout=60)
+    res = subprocess.run(["sh", "-c", cmd], env=child_env(), capture_output=True, timeout=60)
     assert res.returncode == 2
     assert res.stderr.decode() == "yawq: error: -: standard input is closed\n"
 
@@ -239,8 +235,8 @@ def big(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
 
 
 def start(*args: str | Path) -> subprocess.Popen[bytes]:
-    cmd = [sys.executable, "-m", "yawq", "analyse", *map(str, args), "--quiet"]
-    return subprocess.Popen(cmd, env=env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    cmd = yawq_command("analyse", *args, "--quiet")
+    return subprocess.Popen(cmd, env=child_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
 
 
 def children(pid: int) -> list[int]:

@@ -41,7 +41,7 @@ from yawq.samples import MESSAGE_MAP, map_toml, message_topics
 from yawq.samples.msgwrite import write_message_log
 from yawq.summary import summarise
 
-from .conftest import ROOT, SAMPLES, invoke, sim, vehicle_toml
+from .conftest import ROOT, SAMPLES, child_env, invoke, sim, vehicle_toml, yawq_command
 
 POSIX = pytest.mark.skipif(sys.platform == "win32", reason="POSIX only")
 LINUX = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="Linux only")
@@ -66,14 +66,6 @@ def one_error(res: Any, *needles: str) -> str:
     for n in needles:
         assert n in lines[0], (n, lines[0])
     return lines[0]
-
-
-def env() -> dict[str, str]:
-    return {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"}
-
-
-def yawq_cmd(*args: str | Path) -> list[str]:
-    return [sys.executable, "-m", "yawq", *map(str, args)]
 
 
 def sine_log(d: Path, kind: str, name: str, **kw: float) -> Path:
@@ -296,7 +288,7 @@ def test_align_rate_of_1e9_is_refused_before_any_allocation(tmp_path: Path) -> N
     limit 'internal error (MemoryError)'. Run under a 1.5 GB limit, so a
     regression fails here instead of exhausting the machine."""
     log, m, car = _message_log(tmp_path, 1e9)
-    p = subprocess.run(yawq_cmd("analyse", log, "--map", m, "-V", car, "--no-write"), env=env(),
+    p = subprocess.run(yawq_command("analyse", log, "--map", m, "-V", car, "--no-write"), env=child_env(),
                        capture_output=True, text=True, timeout=120,
                        preexec_fn=_limited(1_500_000_000))  # fmt: skip
     assert p.returncode == 2, p.stderr
@@ -311,7 +303,7 @@ def test_align_rate_of_1e_300_is_one_line(tmp_path: Path) -> None:
     """Variant: rate_hz = 1e-300 printed five lines with a numpy RuntimeWarning (a real
     process, so that warnings reach stderr)."""
     log, m, car = _message_log(tmp_path, 1e-300)
-    p = subprocess.run(yawq_cmd("analyse", log, "--map", m, "-V", car, "--no-write"), env=env(),
+    p = subprocess.run(yawq_command("analyse", log, "--map", m, "-V", car, "--no-write"), env=child_env(),
                        capture_output=True, text=True, timeout=120)  # fmt: skip
     assert p.returncode == 2
     (line,) = p.stderr.splitlines()
@@ -325,8 +317,8 @@ def test_memory_error_is_out_of_memory_not_a_bug(tmp_path: Path) -> None:
     car = tmp_path / "car.toml"
     car.write_text(vehicle_toml(V_OVER))
     out = tmp_path / "big.parquet"
-    p = subprocess.run(yawq_cmd("simulate", "-V", car, "-o", out, "--duration", "19000",
-                                "--rate", "10000"), env=env(), capture_output=True, text=True,
+    p = subprocess.run(yawq_command("simulate", "-V", car, "-o", out, "--duration", "19000",
+                                "--rate", "10000"), env=child_env(), capture_output=True, text=True,
                        timeout=120, preexec_fn=_limited(1_500_000_000))  # fmt: skip
     assert p.returncode == 2
     assert p.stderr.splitlines() == [
@@ -394,11 +386,11 @@ def test_a_latin_1_byte_in_a_name_on_stdout_and_in_compare(tmp_path: Path) -> No
     log, car = over_log(tmp_path)
     latin = tmp_path / os.fsdecode(b"r\xe9f.csv")
     shutil.copy(log, latin)
-    p = subprocess.run(yawq_cmd("analyse", latin, "-V", car, "--json", "--no-write", "-q"),
-                       env=env(), capture_output=True, timeout=120)  # fmt: skip
+    p = subprocess.run(yawq_command("analyse", latin, "-V", car, "--json", "--no-write", "-q"),
+                       env=child_env(), capture_output=True, timeout=120)  # fmt: skip
     assert p.returncode == 0 and p.stderr == b""
     assert os.fsencode(json.loads(p.stdout.decode("utf-8"))["file"]) == os.fsencode(str(latin))
-    p = subprocess.run(yawq_cmd("compare", latin, log, "-V", car, "--json", "-q"), env=env(),
+    p = subprocess.run(yawq_command("compare", latin, log, "-V", car, "--json", "-q"), env=child_env(),
                        capture_output=True, timeout=120)  # fmt: skip
     assert p.returncode == 0 and p.stderr == b""
     assert json.loads(p.stdout.decode("utf-8"))["a"]["files"] == [str(latin)]
@@ -408,7 +400,7 @@ def _shell(command: str, cwd: Path) -> tuple[int, str]:
     """Run ``command`` (a pipeline) in bash; yawq's exit code (first in the pipe) and
     its stderr, written to ``err.txt``."""
     script = f"set -o pipefail; {command} 2> err.txt; echo ${{PIPESTATUS[0]}} > code.txt"
-    subprocess.run(["bash", "-c", script], cwd=cwd, env=env(), timeout=300, check=False)
+    subprocess.run(["bash", "-c", script], cwd=cwd, env=child_env(), timeout=300, check=False)
     return int((cwd / "code.txt").read_text()), (cwd / "err.txt").read_text()
 
 
@@ -453,7 +445,7 @@ def test_a_full_standard_output_is_one_line(tmp_path: Path, args: tuple) -> None
     """Exact reproduction: --json > /dev/full printed internal error (OSError ENOSPC);
     variants: the Markdown summary and yawq compare."""
     with open("/dev/full", "w") as full:
-        p = subprocess.run(yawq_cmd(*args), env=env(), stdout=full, stderr=subprocess.PIPE,
+        p = subprocess.run(yawq_command(*args), env=child_env(), stdout=full, stderr=subprocess.PIPE,
                            text=True, timeout=120, cwd=tmp_path)  # fmt: skip
     assert p.returncode == 2
     lines = [ln for ln in p.stderr.splitlines() if not ln.startswith("yawq: warning: ")]
