@@ -38,12 +38,6 @@ KINDS = ("under", "neutral", "over")
 LIBRARY_RTOL = 1e-12
 
 
-@pytest.fixture
-def runner() -> CliRunner:
-    """typer's in-process runner (stdout and stderr kept apart)."""
-    return CliRunner()
-
-
 def invoke(*args: str | Path, input: bytes | str | None = None) -> Result:
     """``yawq ARGS`` run in process: ``.exit_code``, ``.stdout``, ``.stderr``."""
     from yawq.cli import app

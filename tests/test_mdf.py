@@ -23,7 +23,7 @@ from yawq.io.mapping import ChannelMap, parse_channel_map
 from yawq.io.readers import detect_format, read_log
 from yawq.samples.mdfwrite import MDF_MAP, MdfChannel, MdfGroup, mdf_groups, write_mdf
 
-from .conftest import ROOT, assert_close, invoke, sim
+from .conftest import ROOT, assert_close, invoke, one_error_line, sim
 
 pytest.importorskip("asammdf")
 
@@ -328,14 +328,6 @@ def test_message_and_table_keys_are_refused(tmp_path: Path) -> None:
 # ------------------------------------------------------------------ damaged files
 
 
-def _cli_error(args: list[str]) -> str:
-    res = invoke(*args)
-    assert res.exit_code == 2, res.output
-    assert "Traceback" not in res.output and "Exception ignored" not in res.stderr
-    assert res.stderr.count("\n") == 1 and res.stdout == ""
-    return res.stderr.strip()
-
-
 @pytest.mark.parametrize("keep", [0.05, 0.3, 0.6, 0.95, 0.999])
 def test_truncated_mdf4_is_one_error_line_naming_the_file(tmp_path: Path, keep: float) -> None:
     data = SAMPLE.read_bytes()
@@ -343,19 +335,19 @@ def test_truncated_mdf4_is_one_error_line_naming_the_file(tmp_path: Path, keep: 
     log.write_bytes(data[: int(len(data) * keep)])
     (tmp_path / "cut.toml").write_text((SAMPLE.with_suffix(".toml")).read_text())
     for cmd in (["analyse", str(log), "--no-write"], ["inspect", str(log)]):
-        err = _cli_error(cmd)
+        err = one_error_line(invoke(*cmd))
         assert err.startswith(f"yawq: error: {log}: not a readable MDF file ("), err
         assert err.endswith("damaged or truncated?"), err
 
 
 def test_not_an_mdf_file_and_empty_file(tmp_path: Path) -> None:
     (tmp_path / "x.mf4").write_bytes(b"PK\x03\x04 not mdf at all")
-    assert _cli_error(["inspect", str(tmp_path / "x.mf4")]) == (
+    assert one_error_line(invoke("inspect", tmp_path / "x.mf4")) == (
         f"yawq: error: {tmp_path / 'x.mf4'}: not an MDF file (it starts with "
         "b'PK\\x03\\x04 not', not 'MDF     ')"
     )
     (tmp_path / "e.mf4").write_bytes(b"")
-    assert _cli_error(["inspect", str(tmp_path / "e.mf4")]).endswith("e.mf4: file is empty")
+    assert one_error_line(invoke("inspect", tmp_path / "e.mf4")).endswith("e.mf4: file is empty")
 
 
 MUTANTS = """
@@ -411,7 +403,7 @@ def test_without_asammdf_the_error_says_how_to_install_it(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     monkeypatch.setitem(sys.modules, "asammdf", None)  # import fails as if not installed
-    err = _cli_error(["analyse", str(SAMPLE), "--no-write"])
+    err = one_error_line(invoke("analyse", SAMPLE, "--no-write"))
     assert err == f"yawq: error: {SAMPLE}: reading .mf4 needs asammdf: pip install 'yawq[mdf]'"
 
 
