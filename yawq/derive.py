@@ -113,11 +113,8 @@ def condition(signals: Signals, lowpass_hz: float | None) -> tuple[Signals, Nois
     out = replace(signals, provenance=prov)
     if cutoff is None:
         return out, est
-    how = (
-        None
-        if lowpass_hz
-        else f"auto: white noise on {', '.join(est.noisy)}; 3 x the steer bandwidth"
-    )
+    basis = "3 x the steer bandwidth" if est.bandwidth_hz is not None else "no steer bandwidth"
+    how = None if lowpass_hz else f"auto: white noise on {', '.join(est.noisy)}; {basis}"
     return lowpass_inputs(out, cutoff, how), est
 
 

@@ -39,6 +39,11 @@ BANDWIDTH_SHARE = 0.99
 #: the auto cut-off is this many times the manoeuvre bandwidth (zero-phase, order 2
 #: forward-backward: at the bandwidth the gain is 1/(1 + 3⁻⁴) = 0.988)
 BANDWIDTH_FACTOR = 3.0
+#: a periodogram bin is signal when its power exceeds this many times the largest one of
+#: the upper half band (white noise only, by assumption): with 2 averaged segments a
+#: noise bin passes 1.5 x the largest of ~1000 others with a chance of ~1e-5, with 16
+#: never; a manoeuvre's steer lies decades above its noise floor
+SIGNAL_OVER_NOISE = 1.5
 MIN_CUTOFF_HZ = 1.0  # Hz, never smooth a handling manoeuvre below this
 SEGMENT_S = 40.0  # s, periodogram segment length (resolution 1/40 Hz)
 MAX_SEGMENTS = 16  # at most this many periodogram segments, evenly spaced
@@ -60,7 +65,7 @@ class NoiseEstimate:
     """Noise per input channel, the manoeuvre bandwidth and the cut-off they give."""
 
     channels: dict[str, ChannelNoise]
-    bandwidth_hz: float | None  # None: no steer, or too short a log
+    bandwidth_hz: float | None  # None: no steer, too short a log, or only noise
     cutoff_hz: float | None  # None: no channel is noisy (no filter)
     rate_hz: float = 0.0  # the sampling rate (1 / median step; 0: not known)
 
@@ -115,7 +120,10 @@ def bandwidth(
 ) -> float | None:
     """The frequency [Hz] below which ``share`` of the variance of ``x`` above its
     white-noise floor lies (Hann-windowed periodogram averaged over segments of
-    :data:`SEGMENT_S`; the floor is the median power of the upper half band)."""
+    :data:`SEGMENT_S`; the floor is the median power of the upper half band), at most
+    the highest frequency whose power stands clear of the noise
+    (:data:`SIGNAL_OVER_NOISE`); None when none does (e.g. a steady circle: the steer
+    is constant plus white noise, whose scatter above the floor spreads to Nyquist)."""
     ok = np.isfinite(x)
     if ok.sum() < 64 or time.size < 2:
         return None
@@ -130,13 +138,18 @@ def bandwidth(
     blocks = blocks - blocks.mean(axis=1, keepdims=True)
     power = (np.abs(np.fft.rfft(blocks * np.hanning(seg), axis=1)) ** 2).mean(axis=0)[1:]
     freqs = np.fft.rfftfreq(seg, dt)[1:]
-    floor = float(np.median(power[power.size // 2 :]))
+    upper = power[power.size // 2 :]
+    floor = float(np.median(upper))
     excess = np.maximum(power - floor, 0.0)
     total = float(excess.sum())
-    if total <= 0.0:
+    signal = np.flatnonzero(power > SIGNAL_OVER_NOISE * float(upper.max()))
+    if total <= 0.0 or signal.size == 0:  # nothing but the white noise
         return None
     cum = np.cumsum(excess) / total
-    return float(freqs[min(int(np.searchsorted(cum, share)), freqs.size - 1)])
+    share_at = freqs[min(int(np.searchsorted(cum, share)), freqs.size - 1)]
+    # the noise's own scatter above the floor is no bandwidth: never beyond the highest
+    # frequency whose power stands clear of every bin of the (noise-only) upper half band
+    return float(min(share_at, freqs[signal[-1]]))
 
 
 def estimate(signals: Signals) -> NoiseEstimate:
