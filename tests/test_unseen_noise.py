@@ -7,6 +7,8 @@ opposite way (about 2 % with test-car noise, 0 on a clean log). Each case must e
 bring it back near that figure or make the samples uncertain with a warning — never
 leave them silently confident.
 
+- noise that starts partway: the whole-log σ missed it (no filter, confidence 1,
+  20 % wrong, 41 % in the noisy half); σ is checked per block and the worst used;
 - a steady circle with noise: the steer "bandwidth" was the noise's (49 Hz, cut-off
   25 Hz, 18 % wrong); the bandwidth counts only what stands clear of the noise.
 """
@@ -17,11 +19,11 @@ import numpy as np
 import pytest
 
 from yawq import noise
-from yawq.measures import UNDEFINED
+from yawq.measures import OVER, UNDEFINED, UNDER
 from yawq.pipeline import Options, analyse
 from yawq.samples import table1_vehicle
 from yawq.signals import Signals
-from yawq.sim import Manoeuvre, SensorNoise, simulate
+from yawq.sim import LOGGED, Manoeuvre, SensorNoise, random_drive, simulate
 from yawq.verdict_score import score_results
 
 CAR = table1_vehicle("under")
@@ -37,6 +39,50 @@ def _test_car_log(truth: Signals, seed: int) -> Signals:
     n = len(truth)
     ch = {k: truth.get(k) + rng.normal(0.0, s, n) for k, s in sigma.items()}
     return Signals(time=truth.time, channels=ch, source="<test-car log>")
+
+
+def _wrong(truth: np.ndarray, logged: np.ndarray, where: np.ndarray) -> float:
+    """The share of ``where``'s samples both call under or over that disagree."""
+    both = where & np.isin(truth, (UNDER, OVER)) & np.isin(logged, (UNDER, OVER))
+    return float(np.mean(truth[both] != logged[both]))
+
+
+@pytest.mark.parametrize(
+    ("start", "quiet"), [(0.5, 0.0), (2 / 3, 0.2)], ids=["as-found-half", "fifth-then-full"]
+)
+def test_noise_that_starts_partway_is_seen(start: float, quiet: float) -> None:
+    """Test-car noise from ``start`` of the log on (before it ``quiet`` times that
+    noise): every channel is filtered with its worst block's σ and says so; the state
+    is wrong on ≤ 3 % of the decisive samples overall and ≤ 4 % of the noisy part
+    (was 20 % and 41 % for the half; the clean-log figure with test-car noise is 2 %)."""
+    noisy = random_drive(CAR, seed=11)
+    clean = random_drive(CAR, seed=11, noise=SensorNoise.none())
+    n = len(noisy.logged)
+    late = np.arange(n) >= round(start * n)
+    ch = {}
+    for k in LOGGED:
+        x, x0 = noisy.logged.get(k), clean.logged.get(k)
+        ch[k] = np.where(late, x, x0 + quiet * (x - x0))
+    logged = Signals(time=noisy.logged.time, channels=ch, source="<noise partway>")
+    res = analyse(logged, CAR, FAST)
+    prov = res.signals.provenance
+    assert set(prov["noise"]["noisy"]) == set(LOGGED) - {"u"}
+    assert prov["noise"]["sigma"]["yaw_rate"] == pytest.approx(0.006, rel=0.2)
+    assert prov["derive"]["lowpass"]["cutoff_hz"] < 2.0
+    assert any("noise on yaw_rate varies along the log" in w for w in res.warnings)
+    truth = analyse(noisy.truth, CAR, FAST)
+    everywhere = np.ones(n, dtype=bool)
+    assert _wrong(truth.state, res.state, everywhere) <= 0.03
+    assert _wrong(truth.state, res.state, late) <= 0.04
+    assert res.undefined_counts["uncertain"] > 0
+
+
+def test_one_noise_throughout_is_not_varying() -> None:
+    """Stationary test-car noise: no channel is said to vary (its blocks scatter by a
+    few per cent, far below the 3x that is a change of noise)."""
+    est = noise.estimate(random_drive(CAR, seed=12).logged)
+    assert all(c.overall is None for c in est.channels.values())
+    assert est.warnings == []
 
 
 @pytest.mark.parametrize(

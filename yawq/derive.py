@@ -110,7 +110,7 @@ def condition(signals: Signals, lowpass_hz: float | None) -> tuple[Signals, Nois
     est = estimate(signals)
     prov = {**signals.provenance, "noise": est.to_dict()}
     cutoff = est.cutoff_hz if lowpass_hz is None else (lowpass_hz or None)
-    out = replace(signals, provenance=prov)
+    out = replace(signals, provenance=prov, warnings=[*signals.warnings, *est.warnings])
     if cutoff is None:
         return out, est
     basis = "3 x the steer bandwidth" if est.bandwidth_hz is not None else "no steer bandwidth"

@@ -48,6 +48,16 @@ MIN_CUTOFF_HZ = 1.0  # Hz, never smooth a handling manoeuvre below this
 SEGMENT_S = 40.0  # s, periodogram segment length (resolution 1/40 Hz)
 MAX_SEGMENTS = 16  # at most this many periodogram segments, evenly spaced
 BLOCK = 4096  # samples per block of a long log's noise estimate
+#: samples per sub-block of the check that the noise is the same along the log (10 s
+#: at 100 Hz; σ from one sub-block to ~5 %)
+SUB_BLOCK = 1024
+#: a sub-block's σ above this many times the whole log's: the noise is not one noise
+#: (the stationary scatter is ~5 %, a real track log's noise varies with speed and
+#: road by up to 2x; 3x is noise that starts, stops or steps partway)
+VARYING_FACTOR = 3.0
+#: ... and above this share of the channel's largest magnitude: not rounding (float32
+#: storage resolves 6e-8 of it; real sensor noise is 1e-4 of the range and more)
+VARYING_FLOOR = 1e-5
 SAMPLE_BLOCKS = 16  # blocks (65 536 samples, σ to ~0.5 %) the estimate of a long log uses
 
 
@@ -58,6 +68,9 @@ class ChannelNoise:
     sigma: float  # estimated white-noise standard deviation, SI units
     ratio: float  # MAD(Δ²x)/MAD(Δx): ≈ 1.73 white noise, ≪ 1 smooth
     noisy: bool  # ratio > NOISY_RATIO
+    #: σ of the whole log when the noise varies along it (``sigma`` is then the worst
+    #: sub-block's); None: one noise throughout
+    overall: float | None = None
 
 
 @dataclass(frozen=True)
@@ -73,6 +86,19 @@ class NoiseEstimate:
     def noisy(self) -> list[str]:
         """The channels where white noise dominates."""
         return [k for k, c in self.channels.items() if c.noisy]
+
+    @property
+    def warnings(self) -> list[str]:
+        """What the estimate found that a reader of the verdict must know."""
+        out = []
+        for k, c in self.channels.items():
+            if c.overall is not None:
+                out.append(
+                    f"noise on {k} varies along the log (σ up to {c.sigma:.3g} in "
+                    f"{SUB_BLOCK}-sample blocks, {c.overall:.3g} overall): the largest is "
+                    "used for the low-pass and the confidence"
+                )
+        return out
 
     def to_dict(self) -> dict[str, object]:
         """JSON form (recorded under ``provenance.noise``)."""
@@ -95,7 +121,8 @@ def _blocks(y: F64) -> list[F64]:
 
 
 def channel_noise(x: F64) -> ChannelNoise:
-    """σ and the white-noise test of one channel (finite samples only)."""
+    """σ and the white-noise test of one channel (finite samples only); noise that
+    grows partway (:func:`_worst_block`) gives the worst block's σ."""
     parts = _blocks(x)
     if sum(b.size for b in parts) < 8:
         return ChannelNoise(0.0, 0.0, False)
@@ -103,7 +130,36 @@ def channel_noise(x: F64) -> ChannelNoise:
     mad1 = float(np.median(np.abs(d1 - np.median(d1))))
     sigma = noise_sigma(*parts)
     ratio = 0.0 if mad1 == 0.0 else sigma * math.sqrt(6.0) / (1.4826 * mad1)
+    worst = _worst_block(parts)
+    if worst is not None and worst[0] > VARYING_FACTOR * sigma:
+        scale = max(float(np.max(np.abs(b))) for b in parts if b.size)
+        if worst[0] > VARYING_FLOOR * scale:
+            return ChannelNoise(worst[0], worst[1], True, sigma)
     return ChannelNoise(sigma, ratio, ratio > NOISY_RATIO)
+
+
+def _mad(x: F64) -> F64:
+    """The median absolute deviation of each row."""
+    out: F64 = np.median(np.abs(x - np.median(x, axis=1, keepdims=True)), axis=1)
+    return out
+
+
+def _worst_block(parts: list[F64]) -> tuple[float, float] | None:
+    """σ and ratio of the noisiest sub-block of :data:`SUB_BLOCK` samples that passes
+    the white-noise test, None if none does (or there are fewer than two)."""
+    rows = [b[: b.size // SUB_BLOCK * SUB_BLOCK].reshape(-1, SUB_BLOCK) for b in parts]
+    blocks = np.concatenate(rows) if rows else np.zeros((0, SUB_BLOCK))
+    if blocks.shape[0] < 2:
+        return None
+    mad1 = _mad(np.diff(blocks, axis=1))
+    sigma = 1.4826 * _mad(np.diff(blocks, 2, axis=1)) / math.sqrt(6.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(mad1 > 0, sigma * math.sqrt(6.0) / (1.4826 * mad1), 0.0)
+    noisy = np.flatnonzero(ratio > NOISY_RATIO)
+    if noisy.size == 0:
+        return None
+    i = noisy[int(np.argmax(sigma[noisy]))]
+    return float(sigma[i]), float(ratio[i])
 
 
 def median_step(time: F64) -> float:
