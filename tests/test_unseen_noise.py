@@ -9,6 +9,9 @@ leave them silently confident.
 
 - noise that starts partway: the whole-log σ missed it (no filter, confidence 1,
   20 % wrong, 41 % in the noisy half); σ is checked per block and the worst used;
+- a yaw rate quantised to 0.1 °/s on an otherwise clean log: no noise seen
+  (confidence 1, 9 % wrong, 6x the segments); the grid step is found and its σ
+  (step/√12) added to the channel's noise;
 - a steady circle with noise: the steer "bandwidth" was the noise's (49 Hz, cut-off
   25 Hz, 18 % wrong); the bandwidth counts only what stands clear of the noise.
 """
@@ -83,6 +86,48 @@ def test_one_noise_throughout_is_not_varying() -> None:
     est = noise.estimate(random_drive(CAR, seed=12).logged)
     assert all(c.overall is None for c in est.channels.values())
     assert est.warnings == []
+
+
+@pytest.mark.parametrize(
+    ("rate", "step_deg", "sigma"),
+    [(100.0, 0.1, 0.0), (200.0, 0.2, 2e-4)],
+    ids=["as-found", "coarser-200Hz-a-little-noise"],
+)
+def test_quantised_yaw_rate_is_noise(rate: float, step_deg: float, sigma: float) -> None:
+    """A yaw rate on a grid of ``step_deg`` °/s (plus white noise of ``sigma`` rad/s,
+    below step/√12): the step is found, its σ used, the log filtered and warned about;
+    wrong ≤ 2 % (was 9 %; 0 on the clean log) and at most 1.5x the truth's segments
+    (was 6x)."""
+    clean = random_drive(CAR, seed=11, rate=rate, noise=SensorNoise.none())
+    q = np.deg2rad(step_deg)
+    rng = np.random.default_rng(13)
+    r = clean.logged.get("yaw_rate") + rng.normal(0.0, sigma, len(clean.logged))
+    ch = {**clean.logged.channels, "yaw_rate": np.round(r / q) * q}
+    logged = Signals(time=clean.logged.time, channels=ch, source="<quantised r>")
+    res = analyse(logged, CAR, FAST)
+    c = noise.estimate(logged).channels["yaw_rate"]
+    assert c.quantum == pytest.approx(q, rel=1e-9) and c.noisy
+    assert c.sigma == pytest.approx(np.hypot(sigma, q / np.sqrt(12.0)), rel=0.2)
+    assert res.signals.provenance["derive"]["lowpass"]["cutoff_hz"] < 2.0
+    assert any(w.startswith("yaw_rate is quantised in steps of") for w in res.warnings)
+    score = score_results(analyse(clean.truth, CAR, FAST), res)
+    assert score.wrong_share <= 0.02, score.wrong_share
+    assert score.segment_ratio <= 1.5, score.segment_ratio
+
+
+def test_fine_grids_and_noisy_encoders_are_left_alone() -> None:
+    """float32 storage (a grid far finer than 16 bit), the test car's steer encoder
+    (0.5 mrad steps well within its 1 mrad noise) and a ramp add nothing and warn of
+    nothing."""
+    d = random_drive(CAR, seed=14)
+    est = noise.estimate(d.logged)
+    assert est.channels["steer"].quantum == 0.0 and est.warnings == []
+    f32 = {k: x.astype(np.float32).astype(np.float64) for k, x in d.truth.channels.items()}
+    clean32 = Signals(time=d.truth.time, channels=f32, source="<float32>")
+    assert all(c.quantum == 0.0 for c in noise.estimate(clean32).channels.values())
+    # a linear ramp's values are an arithmetic grid too, but it neither holds nor steps back
+    t = np.arange(2000) / 200.0
+    assert noise.channel_noise(0.05 * np.clip(t / 6.0, 0.0, 1.0)).quantum == 0.0
 
 
 @pytest.mark.parametrize(

@@ -39,6 +39,15 @@ BANDWIDTH_SHARE = 0.99
 #: the auto cut-off is this many times the manoeuvre bandwidth (zero-phase, order 2
 #: forward-backward: at the bandwidth the gain is 1/(1 + 3⁻⁴) = 0.988)
 BANDWIDTH_FACTOR = 3.0
+#: a grid of at most this many steps over the channel's range is a quantiser's (16 bit);
+#: finer "grids" are the floating-point resolution (float32: 2^24 steps and more)
+QUANT_LEVELS = 1 << 16
+#: the share of the nonzero steps that must be whole multiples of the grid step
+QUANT_SHARE = 0.99
+QUANT_MIN_STEPS = 64  # nonzero steps needed to call the values a grid
+#: the share of the steps that a hold or a step back follows: a quantiser holds a
+#: level or dithers between two, a linear ramp (an arithmetic grid too) does neither
+QUANT_EVIDENCE = 0.1
 #: a periodogram bin is signal when its power exceeds this many times the largest one of
 #: the upper half band (white noise only, by assumption): with 2 averaged segments a
 #: noise bin passes 1.5 x the largest of ~1000 others with a chance of ~1e-5, with 16
@@ -71,6 +80,9 @@ class ChannelNoise:
     #: σ of the whole log when the noise varies along it (``sigma`` is then the worst
     #: sub-block's); None: one noise throughout
     overall: float | None = None
+    #: the quantisation step when it, not white noise, limits the channel (its σ,
+    #: step/√12, is then in ``sigma``); 0: none found, or well within the noise
+    quantum: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -92,6 +104,12 @@ class NoiseEstimate:
         """What the estimate found that a reader of the verdict must know."""
         out = []
         for k, c in self.channels.items():
+            if c.quantum:
+                out.append(
+                    f"{k} is quantised in steps of {c.quantum:.3g} (SI units): its σ "
+                    f"{c.quantum / math.sqrt(12.0):.3g} is added to the noise for the "
+                    "low-pass and the confidence"
+                )
             if c.overall is not None:
                 out.append(
                     f"noise on {k} varies along the log (σ up to {c.sigma:.3g} in "
@@ -121,8 +139,10 @@ def _blocks(y: F64) -> list[F64]:
 
 
 def channel_noise(x: F64) -> ChannelNoise:
-    """σ and the white-noise test of one channel (finite samples only); noise that
-    grows partway (:func:`_worst_block`) gives the worst block's σ."""
+    """σ and the white-noise test of one channel (finite samples only); a
+    quantisation step that limits the channel more than its white noise does
+    (:func:`quantum`) adds its σ; noise that grows partway (:func:`_worst_block`)
+    gives the worst block's σ."""
     parts = _blocks(x)
     if sum(b.size for b in parts) < 8:
         return ChannelNoise(0.0, 0.0, False)
@@ -130,12 +150,38 @@ def channel_noise(x: F64) -> ChannelNoise:
     mad1 = float(np.median(np.abs(d1 - np.median(d1))))
     sigma = noise_sigma(*parts)
     ratio = 0.0 if mad1 == 0.0 else sigma * math.sqrt(6.0) / (1.4826 * mad1)
+    q = quantum(parts)
+    if q / math.sqrt(12.0) > sigma:  # the steps, not the noise, limit the channel
+        return ChannelNoise(math.hypot(sigma, q / math.sqrt(12.0)), ratio, True, quantum=q)
     worst = _worst_block(parts)
     if worst is not None and worst[0] > VARYING_FACTOR * sigma:
         scale = max(float(np.max(np.abs(b))) for b in parts if b.size)
         if worst[0] > VARYING_FLOOR * scale:
             return ChannelNoise(worst[0], worst[1], True, sigma)
     return ChannelNoise(sigma, ratio, ratio > NOISY_RATIO)
+
+
+def quantum(parts: list[F64]) -> float:
+    """The step of the grid the values lie on (a quantiser's: at most
+    :data:`QUANT_LEVELS` steps over the range), 0 if there is none: the smallest
+    nonzero first difference, when :data:`QUANT_SHARE` of them are whole multiples of
+    it and :data:`QUANT_EVIDENCE` of them are followed by a hold or a step back."""
+    diffs = [np.diff(b) for b in parts]
+    moves = sum(int(np.count_nonzero(x[:-1])) for x in diffs)
+    held = sum(int(np.count_nonzero((x[:-1] != 0) & ~(x[:-1] * x[1:] > 0))) for x in diffs)
+    if not held >= QUANT_EVIDENCE * moves:
+        return 0.0
+    d = np.abs(np.concatenate(diffs))
+    d = d[d > 0]
+    if d.size < QUANT_MIN_STEPS:
+        return 0.0
+    q = float(d.min())
+    span = max(float(np.ptp(b)) for b in parts if b.size)
+    if not span / q <= QUANT_LEVELS:
+        return 0.0
+    k = d / q
+    on_grid = float(np.mean(np.abs(k - np.round(k)) < 1e-3))
+    return q if on_grid >= QUANT_SHARE else 0.0
 
 
 def _mad(x: F64) -> F64:
