@@ -9,6 +9,9 @@ leave them silently confident.
 
 - noise that starts partway: the whole-log σ missed it (no filter, confidence 1,
   20 % wrong, 41 % in the noisy half); σ is checked per block and the worst used;
+- a yaw rate forward-filled (sample-and-hold) from 20 Hz in a 200 Hz table: its
+  staircase differentiated (17 % wrong); the runs of repeats are found and the
+  channel interpolated between its own samples, with a warning;
 - a yaw rate quantised to 0.1 °/s on an otherwise clean log: no noise seen
   (confidence 1, 9 % wrong, 6x the segments); the grid step is found and its σ
   (step/√12) added to the channel's noise;
@@ -86,6 +89,42 @@ def test_one_noise_throughout_is_not_varying() -> None:
     est = noise.estimate(random_drive(CAR, seed=12).logged)
     assert all(c.overall is None for c in est.channels.values())
     assert est.warnings == []
+
+
+@pytest.mark.parametrize(
+    ("slow", "noise_on_r"), [(20.0, False), (30.0, True)], ids=["as-found", "30Hz-noisy-r"]
+)
+def test_sample_and_held_yaw_rate_is_interpolated(slow: float, noise_on_r: bool) -> None:
+    """A 200 Hz log whose yaw rate is forward-filled from ``slow`` Hz (30 Hz: runs of 6
+    and 7), on a clean drive or with the yaw-rate sensor's noise: found, interpolated,
+    warned about with its rate; wrong ≤ 2 % (was 17 % clean, 31 % noisy; 0 on the
+    clean log)."""
+    kept = SensorNoise(ay=0.0, u=0.0, v=0.0, steer=0.0, steer_quantum=0.0, ay_bias=0.0)
+    d = random_drive(CAR, seed=11, rate=200.0, noise=kept if noise_on_r else SensorNoise.none())
+    n = len(d.logged)
+    knots = np.unique(np.ceil(np.arange(0.0, n, 200.0 / slow)).astype(int))
+    last = np.searchsorted(knots, np.arange(n), side="right") - 1
+    ch = {**d.logged.channels, "yaw_rate": d.logged.get("yaw_rate")[knots[last]]}
+    logged = Signals(time=d.logged.time, channels=ch, source="<held r>")
+    res = analyse(logged, CAR, FAST)
+    assert res.signals.provenance["noise"]["held_hz"]["yaw_rate"] == pytest.approx(slow, rel=0.02)
+    (w,) = [w for w in res.warnings if "sample-and-held" in w]
+    assert w.startswith(f"yaw_rate is sample-and-held at about {slow:.3g} Hz in a 200 Hz log")
+    if noise_on_r:  # σ at 30 Hz, stated as 200 Hz white noise of the same low-frequency power
+        sigma = res.signals.provenance["noise"]["sigma"]["yaw_rate"]
+        assert sigma == pytest.approx(0.006 * np.sqrt(200.0 / slow), rel=0.15)
+    score = score_results(analyse(d.truth, CAR, FAST), res)
+    assert score.wrong_share <= 0.02, score.wrong_share
+
+
+def test_holds_that_are_no_sample_and_hold_are_left_alone() -> None:
+    """A constant steer, a quantised slow signal (holds of every length) and a clean
+    drive have no sample-and-hold."""
+    t = np.arange(20_000) / 200.0
+    assert noise.hold_knots(np.full(t.size, 0.02)) is None
+    q = np.deg2rad(0.1)
+    assert noise.hold_knots(np.round(0.3 * np.sin(2 * np.pi * 0.2 * t) / q) * q) is None
+    assert noise.estimate(random_drive(CAR, seed=15).logged).held_hz == {}
 
 
 @pytest.mark.parametrize(

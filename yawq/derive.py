@@ -105,9 +105,10 @@ def condition(signals: Signals, lowpass_hz: float | None) -> tuple[Signals, Nois
     at ``lowpass_hz`` when given (0: not at all), else at the cut-off the noise
     calls for, or not at all on a clean log. Both recorded (``provenance.noise``,
     ``provenance.derive.lowpass``)."""
-    from .noise import estimate
+    from .noise import estimate, unhold
 
-    est = estimate(signals)
+    signals, held = unhold(signals)
+    est = estimate(signals, held)
     prov = {**signals.provenance, "noise": est.to_dict()}
     cutoff = est.cutoff_hz if lowpass_hz is None else (lowpass_hz or None)
     out = replace(signals, provenance=prov, warnings=[*signals.warnings, *est.warnings])

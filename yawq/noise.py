@@ -22,9 +22,10 @@ simulation, an already filtered export) is analysed untouched.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .arrays import F64
 from .channels import FILTERED
@@ -48,6 +49,15 @@ QUANT_MIN_STEPS = 64  # nonzero steps needed to call the values a grid
 #: the share of the steps that a hold or a step back follows: a quantiser holds a
 #: level or dithers between two, a linear ramp (an arithmetic grid too) does neither
 QUANT_EVIDENCE = 0.1
+#: a sample-and-hold: the median run of repeated values at least this long ...
+HOLD_MIN_RUN = 2
+#: ... over at least this many runs ...
+HOLD_MIN_RUNS = 64
+#: ... this share of which are within one sample of the median (a forward fill from a
+#: slower rate repeats each value the same number of times, ±1 for a ratio that is
+#: not whole; a quantiser's holds, which last as long as the signal stays within a
+#: step, spread widely)
+HOLD_REGULAR = 0.9
 #: a periodogram bin is signal when its power exceeds this many times the largest one of
 #: the upper half band (white noise only, by assumption): with 2 averaged segments a
 #: noise bin passes 1.5 x the largest of ~1000 others with a chance of ~1e-5, with 16
@@ -93,6 +103,8 @@ class NoiseEstimate:
     bandwidth_hz: float | None  # None: no steer, too short a log, or only noise
     cutoff_hz: float | None  # None: no channel is noisy (no filter)
     rate_hz: float = 0.0  # the sampling rate (1 / median step; 0: not known)
+    #: the channels found sample-and-held (:func:`unhold`): their own rate [Hz]
+    held_hz: dict[str, float] = field(default_factory=dict)
 
     @property
     def noisy(self) -> list[str]:
@@ -102,7 +114,11 @@ class NoiseEstimate:
     @property
     def warnings(self) -> list[str]:
         """What the estimate found that a reader of the verdict must know."""
-        out = []
+        out = [
+            f"{k} is sample-and-held at about {f:.3g} Hz in a {self.rate_hz:.3g} Hz log: "
+            "interpolated between its distinct samples (its noise taken at that rate)"
+            for k, f in self.held_hz.items()
+        ]
         for k, c in self.channels.items():
             if c.quantum:
                 out.append(
@@ -120,12 +136,15 @@ class NoiseEstimate:
 
     def to_dict(self) -> dict[str, object]:
         """JSON form (recorded under ``provenance.noise``)."""
-        return {
+        out: dict[str, object] = {
             "sigma": {k: c.sigma for k, c in self.channels.items()},
             "noisy": self.noisy,
             "bandwidth_hz": self.bandwidth_hz,
             "cutoff_hz": self.cutoff_hz,
         }
+        if self.held_hz:
+            out["held_hz"] = dict(self.held_hz)
+        return out
 
 
 def _blocks(y: F64) -> list[F64]:
@@ -254,13 +273,65 @@ def bandwidth(
     return float(min(share_at, freqs[signal[-1]]))
 
 
-def estimate(signals: Signals) -> NoiseEstimate:
-    """The noise of every filtered input channel of ``signals`` and the auto cut-off."""
-    chans = {n: channel_noise(signals.get(n)) for n in FILTERED if signals.has(n)}
+def hold_knots(x: F64) -> NDArray[np.intp] | None:
+    """Where a sample-and-held channel takes each new value (the first sample of
+    each run of repeats), or None when ``x`` is not one (see :data:`HOLD_MIN_RUN`,
+    :data:`HOLD_MIN_RUNS`, :data:`HOLD_REGULAR`; a channel with a non-finite sample
+    is left as it is)."""
+    if x.size < HOLD_MIN_RUN * HOLD_MIN_RUNS or not np.isfinite(x).all():
+        return None
+    knots = np.flatnonzero(np.concatenate(([True], x[1:] != x[:-1])))
+    runs = np.diff(knots)  # every run but the last, which the log may cut short
+    if runs.size < HOLD_MIN_RUNS:
+        return None
+    m = float(np.median(runs[1:]))  # the first may be cut short too
+    if m < HOLD_MIN_RUN or np.mean(np.abs(runs[1:] - m) <= 1.0) < HOLD_REGULAR:
+        return None
+    return knots
+
+
+def unhold(signals: Signals) -> tuple[Signals, dict[str, NDArray[np.intp]]]:
+    """``signals`` with every sample-and-held filtered input channel linearly
+    interpolated between the samples where it takes a new value (held after the
+    last), and those samples per channel; ``signals`` itself when there is none."""
+    found = {}
+    for name in FILTERED:
+        if signals.has(name):
+            knots = hold_knots(signals.get(name))
+            if knots is not None:
+                found[name] = knots
+    if not found:
+        return signals, found
+    ch = dict(signals.channels)
+    for name, knots in found.items():
+        t = signals.time[knots]
+        ch[name] = np.interp(signals.time, t, ch[name][knots])
+    return replace(signals, channels=ch), found
+
+
+def estimate(signals: Signals, held: dict[str, NDArray[np.intp]] | None = None) -> NoiseEstimate:
+    """The noise of every filtered input channel of ``signals`` and the auto cut-off.
+
+    ``held``: the channels :func:`unhold` interpolated, with their knots: their noise is
+    taken on the knots and stated as the white noise of the log's rate with the same
+    low-frequency power, σ·√(n/k) for k knots in n samples."""
+    held = held or {}
+    chans = {}
+    for n in FILTERED:
+        if not signals.has(n):
+            continue
+        x = signals.get(n)
+        if n in held:
+            c = channel_noise(x[held[n]])
+            chans[n] = replace(c, sigma=c.sigma * math.sqrt(x.size / held[n].size))
+        else:
+            chans[n] = channel_noise(x)
     dt = median_step(signals.time)
     bw = bandwidth(signals.time, signals.get("steer"), dt=dt) if signals.has("steer") else None
     cutoff = None
     if any(c.noisy for c in chans.values()) and dt > 0:
         want = MIN_CUTOFF_HZ if bw is None else BANDWIDTH_FACTOR * bw
         cutoff = float(min(max(want, MIN_CUTOFF_HZ), 0.25 / dt))
-    return NoiseEstimate(chans, bw, cutoff, 1.0 / dt if dt > 0 else 0.0)
+    span = float(signals.time[-1] - signals.time[0]) if len(signals) > 1 else 0.0
+    held_hz = {k: (v.size - 1) / span for k, v in held.items() if span > 0}
+    return NoiseEstimate(chans, bw, cutoff, 1.0 / dt if dt > 0 else 0.0, held_hz)
