@@ -302,7 +302,9 @@ def _steer_fit(g: _Grid, ur: F64, moving: Mask, min_n: int, vehicle: Vehicle | N
     u, r = g.ch["u"], g.ch["yaw_rate"]
     wheelbase = vehicle.wheelbase if vehicle is not None else DEFAULT_WHEELBASE
     ack = wheelbase * r / u
-    moderate = max(MODERATE_AY, float(np.nanmedian(np.abs(ur[moving])))) if moving.any() else 0.0
+    lateral = np.abs(ur[moving])
+    lateral = lateral[np.isfinite(lateral)]  # nanmedian would warn on none (all-NaN a_y)
+    moderate = max(MODERATE_AY, float(np.median(lateral))) if lateral.size else 0.0
     sel = moving & (np.abs(ur) <= moderate) & np.isfinite(ack) & np.isfinite(ur)
     floor = (0.004, 0.015)
     k_us = vehicle.k_us if vehicle is not None else None
