@@ -45,6 +45,15 @@ def invoke(*args: str | Path, input: bytes | str | None = None) -> Result:
     return CliRunner().invoke(app, [str(a) for a in args], input=input)
 
 
+def invoke_clean(*args: str | Path, input: bytes | str | None = None) -> Result:
+    """`invoke`, asserting that yawq did not crash: no exception but its exit, no
+    traceback, no ``internal error``."""
+    res = invoke(*args, input=input)
+    assert res.exception is None or isinstance(res.exception, SystemExit), res.exception
+    assert "Traceback" not in res.output and "internal error" not in res.stderr, res.stderr
+    return res
+
+
 def child_env() -> dict[str, str]:
     """The environment for ``python -m yawq`` in a child process: this checkout's yawq,
     no display."""

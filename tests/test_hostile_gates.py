@@ -41,19 +41,20 @@ from yawq.samples import MESSAGE_MAP, map_toml, message_topics
 from yawq.samples.msgwrite import write_message_log
 from yawq.summary import summarise
 
-from .conftest import ROOT, SAMPLES, child_env, invoke, sim, vehicle_toml, yawq_command
+from .conftest import (
+    ROOT,
+    SAMPLES,
+    child_env,
+    invoke_clean,
+    sim,
+    vehicle_toml,
+    yawq_command,
+)
 
 POSIX = pytest.mark.skipif(sys.platform == "win32", reason="POSIX only")
 LINUX = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="Linux only")
 
 V_OVER, S_OVER = sim("over", rate=100.0, duration=3.0)
-
-
-def run(*args: str | Path) -> Any:
-    res = invoke(*args)
-    assert res.exception is None or isinstance(res.exception, SystemExit), res.exception
-    assert "Traceback" not in res.output and "internal error" not in res.stderr, res.stderr
-    return res
 
 
 def one_error(res: Any, *needles: str) -> str:
@@ -114,7 +115,7 @@ def test_impossible_over_time_in_a_summary_is_an_input_error(tmp_path, summaries
     a, b = summaries
     b["totals_s"]["over"] = value
     pb = _b_file(tmp_path, b)
-    res = run("compare", a, pb, "--max-over-increase", "0.1")
+    res = invoke_clean("compare", a, pb, "--max-over-increase", "0.1")
     one_error(res, f"yawq: error: {pb}: invalid summary: totals_s.over is {shown}")
 
 
@@ -138,7 +139,9 @@ def test_other_impossible_values_name_their_key(tmp_path, summaries, change, nee
     change(b)
     pb = _b_file(tmp_path, b)
     one_error(
-        run("compare", a, pb, "--max-over-increase", "0.1"), f"{pb}: invalid summary: ", needle
+        invoke_clean("compare", a, pb, "--max-over-increase", "0.1"),
+        f"{pb}: invalid summary: ",
+        needle,
     )
 
 
@@ -158,7 +161,7 @@ def test_wrong_types_in_a_summary_are_input_errors(tmp_path, summaries, key, val
     a, b = summaries
     b[key] = value
     pb = _b_file(tmp_path, b)
-    one_error(run("compare", a, pb), f"yawq: error: {pb}: invalid summary: {needle}")
+    one_error(invoke_clean("compare", a, pb), f"yawq: error: {pb}: invalid summary: {needle}")
 
 
 def test_a_line_of_a_jsonl_file_is_named(tmp_path, summaries) -> None:
@@ -167,13 +170,14 @@ def test_a_line_of_a_jsonl_file_is_named(tmp_path, summaries) -> None:
     pb = tmp_path / "cand.jsonl"
     pb.write_text(json.dumps(b) + "\n" + json.dumps(bad) + "\n")
     one_error(
-        run("compare", a, "--vs", pb), f"{pb}: invalid summary (line 2): totals_s.under is NaN"
+        invoke_clean("compare", a, "--vs", pb),
+        f"{pb}: invalid summary (line 2): totals_s.under is NaN",
     )
 
 
 def test_a_valid_summary_still_compares(tmp_path, summaries) -> None:
     a, b = summaries
-    res = run("compare", a, _b_file(tmp_path, b), "--max-over-increase", "0.1", "--json")
+    res = invoke_clean("compare", a, _b_file(tmp_path, b), "--max-over-increase", "0.1", "--json")
     assert res.exit_code == 1, res.output  # B over-steers far more than A
     assert json.loads(res.stdout)["passed"] is False
 
@@ -188,7 +192,7 @@ def test_runs_without_defined_time_do_not_dilute_the_mean(tmp_path: Path) -> Non
     a = sine_log(tmp_path, "under", "A.parquet")
     b = sine_log(tmp_path, "over", "B.parquet")
     straight = [sine_log(tmp_path, "over", f"straight{i}.parquet", amplitude=0.0) for i in range(4)]
-    res = run("compare", a, "--vs", b, *straight, "--max-over-increase", "0.1", "--json")
+    res = invoke_clean("compare", a, "--vs", b, *straight, "--max-over-increase", "0.1", "--json")
     assert res.exit_code == 1, res.output
     got = json.loads(res.stdout)
     assert got["b"]["files"] == [str(b)] and got["b"]["runs"] == 1
@@ -197,10 +201,10 @@ def test_runs_without_defined_time_do_not_dilute_the_mean(tmp_path: Path) -> Non
     assert got["b"]["per_run_s"]["over"] > 2.5  # the one assessed run's, not a fifth of it
     assert got["b"]["per_run_s"]["over"] - got["a"]["per_run_s"]["over"] > 2.0
     (w,) = [w for w in got["warnings"] if "no defined time" in w]
-    assert w.startswith("B: 4 run(s) with no defined time left out of the comparison")
+    assert w.startswith("B: 4 invoke_clean(s) with no defined time left out of the comparison")
     assert all(str(p) in w for p in straight)
     assert f"yawq: warning: {w}" in res.stderr
-    md = run("compare", a, "--vs", b, *straight, "-q")
+    md = invoke_clean("compare", a, "--vs", b, *straight, "-q")
     assert "(left out, no defined time: " in md.stdout
 
 
@@ -210,7 +214,7 @@ def test_a_side_with_no_assessable_run_fails_every_limit(tmp_path: Path) -> None
     a = [sine_log(tmp_path, "under", "A.parquet"),
          sine_log(tmp_path, "under", "A_straight.parquet", amplitude=0.0)]  # fmt: skip
     b = [sine_log(tmp_path, "over", f"s{i}.parquet", amplitude=0.0) for i in range(2)]
-    res = run("compare", *a, "--vs", *b, "--max-over-increase", "10",
+    res = invoke_clean("compare", *a, "--vs", *b, "--max-over-increase", "10",
               "--max-over-share-increase", "1", "--json")  # fmt: skip
     assert res.exit_code == 1, res.output
     got = json.loads(res.stdout)
@@ -218,7 +222,7 @@ def test_a_side_with_no_assessable_run_fails_every_limit(tmp_path: Path) -> None
     assert got["b"]["excluded"] == [] and got["b"]["runs"] == 2  # all kept: none assessable
     assert got["verdict"].startswith("cannot compare: B has no defined time")
     assert [c["passed"] for c in got["checks"]] == [False, False]
-    assert any(w.startswith("A: 1 run(s) with no defined time") for w in got["warnings"])
+    assert any(w.startswith("A: 1 invoke_clean(s) with no defined time") for w in got["warnings"])
 
 
 # ------------------------------------------------------------------ options that make nonsense
@@ -228,13 +232,13 @@ def test_lowpass_far_below_the_log_is_an_error(tmp_path: Path) -> None:
     """Exact reproduction: --lowpass-hz 0.01 on a 3 s log made a 98 % over-steering
     car 100 % neutral and --max-over-fraction 0.5 passed."""
     log, car = over_log(tmp_path)
-    res = run("analyse", log, "-V", car, "--lowpass-hz", "0.01", "--max-over-fraction", "0.5",
+    res = invoke_clean("analyse", log, "-V", car, "--lowpass-hz", "0.01", "--max-over-fraction", "0.5",
               "--json", "--no-write")  # fmt: skip
     line = one_error(
         res, f"yawq: error: {log}: --lowpass-hz", "0.01 Hz is too low for this 3.000 s log"
     )
     assert "use at least 1.34 Hz, or 0 for no filter" in line
-    ok = run("analyse", log, "-V", car, "--lowpass-hz", "1.34", "--max-over-fraction", "0.5",
+    ok = invoke_clean("analyse", log, "-V", car, "--lowpass-hz", "1.34", "--max-over-fraction", "0.5",
              "--json", "--no-write", "-q")  # fmt: skip
     assert ok.exit_code == 1  # the bound quoted is accepted, and the car over-steers
     assert json.loads(ok.stdout)["fractions_of_defined"]["over"] > 0.9
@@ -244,7 +248,9 @@ def test_lowpass_from_the_vehicle_file_is_checked_too(tmp_path: Path) -> None:
     """Variant: analysis.lowpass_hz = 0.2 in the vehicle file (5 s to settle, 3 s log)."""
     log, car = over_log(tmp_path)
     car.write_text(car.read_text() + "\n[analysis]\nlowpass_hz = 0.2\n")
-    res = run("analyse", log, "-V", car, "--max-over-fraction", "0.5", "--json", "--no-write")
+    res = invoke_clean(
+        "analyse", log, "-V", car, "--max-over-fraction", "0.5", "--json", "--no-write"
+    )
     one_error(res, f"{log}: ", "analysis.lowpass_hz", "0.2 Hz", "1/f = 5 s to settle")
 
 
@@ -265,13 +271,13 @@ def test_align_rate_giving_two_samples_is_an_error(tmp_path: Path) -> None:
     the gate passed; variant: 3 Hz (10 samples)."""
     for rate, n in ((0.5, 2), (3.0, 10)):
         log, m, car = _message_log(tmp_path, rate)
-        res = run("analyse", log, "--map", m, "-V", car, "--max-over-fraction", "0.5",
+        res = invoke_clean("analyse", log, "--map", m, "-V", car, "--max-over-fraction", "0.5",
                   "--json", "--no-write")  # fmt: skip
         line = one_error(res, f"yawq: error: {log}: align.rate_hz {rate:g} Hz gives {n} sample(s)",
                          "at least 20 are needed", "(use at least ")  # fmt: skip
     least = line.split("(use at least ")[1].split(" Hz)")[0]
     log, m, car = _message_log(tmp_path, float(least))  # the rate the message suggests works
-    ok = run("analyse", log, "--map", m, "-V", car, "--json", "--no-write", "-q")
+    ok = invoke_clean("analyse", log, "--map", m, "-V", car, "--json", "--no-write", "-q")
     assert ok.exit_code == 0 and json.loads(ok.stdout)["samples"] == 20
 
 
@@ -344,7 +350,7 @@ def test_memory_error_in_one_log_of_a_batch(tmp_path: Path, monkeypatch) -> None
         return real(signals, vehicle, options)
 
     monkeypatch.setattr(yawq.batch, "analyse", analyse_or_fail)
-    res = run("analyse", log, other, "-V", car, "--no-write", "--json", "-q")
+    res = invoke_clean("analyse", log, other, "-V", car, "--no-write", "--json", "-q")
     assert res.exit_code == 2
     assert res.stderr.splitlines() == [
         f"yawq: error: {log}: out of memory (the machine, or this process's memory limit, "
@@ -366,7 +372,9 @@ def test_a_latin_1_byte_in_a_file_name(tmp_path: Path) -> None:
     name = os.fsdecode(b"caf\xe9.csv")
     os.rename(log, tmp_path / name)
     out = tmp_path / "out"
-    res = run("analyse", tmp_path / name, "-V", car, "-o", out, "--plot", "--report", "html")
+    res = invoke_clean(
+        "analyse", tmp_path / name, "-V", car, "-o", out, "--plot", "--report", "html"
+    )
     assert res.exit_code == 0, res.output
     shown = f"{tmp_path}/caf\\xe9"
     assert f"yawq: wrote {out}/caf\\xe9.summary.json" in res.stderr
@@ -458,7 +466,7 @@ def test_a_240_character_log_name_is_written(tmp_path: Path) -> None:
     host and pid. Now its name part is shortened (with a hash) when needed."""
     log, car = over_log(tmp_path, "a" * 240 + ".csv")
     out = tmp_path / "out"
-    res = run("analyse", log, "-V", car, "-o", out, "-q", "--no-classic")
+    res = invoke_clean("analyse", log, "-V", car, "-o", out, "-q", "--no-classic")
     assert res.exit_code == 0, res.output
     stem = "a" * 240
     assert sorted(p.name for p in out.iterdir()) == sorted(

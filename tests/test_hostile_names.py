@@ -35,7 +35,7 @@ from yawq.outputs.annotated import summary_matches
 from yawq.samples import message_topics, write_message_sample
 from yawq.samples.msgwrite import write_message_log
 
-from .conftest import SAMPLES, invoke, sim
+from .conftest import SAMPLES, invoke_clean, sim
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="POSIX file names")
 
@@ -60,13 +60,6 @@ FORMATS: dict[str, tuple[Any, str, str]] = {
             ".db3"),
     "mdf4": (SAMPLES / "table1_under_mdf.mf4", "table1_under_mdf.toml", ".mf4"),
 }  # fmt: skip
-
-
-def run(*args: str | Path) -> Any:
-    res = invoke(*args)
-    assert res.exception is None or isinstance(res.exception, SystemExit), res.exception
-    assert "Traceback" not in res.output and "internal error" not in res.stderr, res.stderr
-    return res
 
 
 def escaped(name: bytes) -> str:
@@ -121,7 +114,7 @@ def test_a_latin_1_byte_in_the_name_of_each_format(tmp_path: Path, fmt: str) -> 
     log, car = make_log(tmp_path, fmt, LATIN)
     before = digest(log)
     out = tmp_path / "out"
-    res = run("analyse", log, "-V", car, "-o", out, "--format-out", "parquet",
+    res = invoke_clean("analyse", log, "-V", car, "-o", out, "--format-out", "parquet",
               "--format-out", "mcap")  # fmt: skip
     assert res.exit_code == 0, res.output
     stem = LATIN + (b"_ros2" if FORMATS[fmt][2] == "_ros2" else b"")
@@ -140,11 +133,11 @@ def test_a_latin_1_byte_in_the_name_of_each_format(tmp_path: Path, fmt: str) -> 
     assert "caf\\udce9" in meta["source"]
     assert digest(log) == before
 
-    res = run("inspect", log)
+    res = invoke_clean("inspect", log)
     assert res.exit_code == 0, res.output
     assert res.stdout.startswith(f"{tmp_path}/{escaped(LATIN)}")
     assert "[channels]" in res.stdout
-    res = run("inspect", log, "--json")
+    res = invoke_clean("inspect", log, "--json")
     assert res.exit_code == 0, res.output
     assert os.fsencode(json.loads(res.stdout)["file"]) == os.fsencode(str(log))
 
@@ -154,12 +147,12 @@ def test_a_newline_byte_too(tmp_path: Path, fmt: str) -> None:
     """Variant: b'caf\\xe9\\nrun': still one escaped line per message, the JSON lines of
     --json valid UTF-8 and carrying the name."""
     log, car = make_log(tmp_path, fmt, NEWLINE)
-    res = run("analyse", log, "-V", car, "--json", "--no-write")
+    res = invoke_clean("analyse", log, "-V", car, "--json", "--no-write")
     assert res.exit_code == 0, res.output
     lines = res.stdout.splitlines()
     assert len(lines) == 1 and "\\udce9\\n" in lines[0]
     assert os.fsencode(json.loads(lines[0])["file"]) == os.fsencode(str(log))
-    res = run("inspect", log)
+    res = invoke_clean("inspect", log)
     assert res.exit_code == 0, res.output
     assert res.stdout.splitlines()[0].startswith(f"{tmp_path}/{escaped(NEWLINE)}")
 
@@ -175,7 +168,7 @@ def test_sqlite_uri_syntax_in_a_ros_2_bag_name(
     log, car = make_log(tmp_path, fmt, stem)
     for decoder in ("auto", "library"):
         monkeypatch.setenv("YAWQ_DECODER", decoder)
-        res = run("analyse", log, "-V", car, "--json", "--no-write")
+        res = invoke_clean("analyse", log, "-V", car, "--json", "--no-write")
         assert res.exit_code == 0, (decoder, res.output)
         assert os.fsencode(json.loads(res.stdout)["file"]) == os.fsencode(str(log))
 
@@ -197,7 +190,7 @@ def test_a_damaged_ros_2_bag_of_such_a_name_is_named_as_given(tmp_path: Path) ->
     log, car = make_log(tmp_path, "ros2bag-sqlite3", LATIN)
     db3 = log / "table1_under_ros2.db3"
     db3.write_bytes(db3.read_bytes()[:5000])
-    res = run("analyse", log, "-V", car, "--no-write")
+    res = invoke_clean("analyse", log, "-V", car, "--no-write")
     assert res.exit_code == 2
     (line,) = res.stderr.splitlines()
     assert line.startswith(f"yawq: error: {tmp_path}/caf\\xe9_ros2: cannot open ROS 2 bag")
@@ -209,9 +202,9 @@ def test_plot_reads_an_annotated_file_of_such_a_name(tmp_path: Path) -> None:
     """Variant: ``yawq plot`` of ``caf\\xe9.yawq.parquet`` (it re-reads the metadata)."""
     log, car = make_log(tmp_path, "parquet", LATIN)
     out = tmp_path / "out"
-    assert run("analyse", log, "-V", car, "-o", out, "-q").exit_code == 0
+    assert invoke_clean("analyse", log, "-V", car, "-o", out, "-q").exit_code == 0
     png = tmp_path / os.fsdecode(LATIN + b".png")
-    res = run("plot", out / os.fsdecode(LATIN + b".yawq.parquet"), "-o", png)
+    res = invoke_clean("plot", out / os.fsdecode(LATIN + b".yawq.parquet"), "-o", png)
     assert res.exit_code == 0, res.output
     assert f"yawq: wrote {tmp_path}/caf\\xe9.png" in res.stderr and png.stat().st_size > 0
 
@@ -221,7 +214,7 @@ def test_copied_input_of_such_a_name_is_escaped(tmp_path: Path) -> None:
     input's own records are copied as they are."""
     log, car = make_log(tmp_path, "mcap", NEWLINE)
     out = tmp_path / "out"
-    res = run("analyse", log, "-V", car, "-o", out, "-q", "--format-out", "mcap",
+    res = invoke_clean("analyse", log, "-V", car, "-o", out, "-q", "--format-out", "mcap",
               "--mcap-copy-input")  # fmt: skip
     assert res.exit_code == 0, res.output
     meta = mcap_metadata(out / os.fsdecode(NEWLINE + b".yawq.mcap"))
@@ -255,14 +248,14 @@ def test_bulk_decoder_on_a_truncated_mcap(tmp_path: Path, monkeypatch: pytest.Mo
     before = digest(log)
     out = tmp_path / "out"
     monkeypatch.setenv("YAWQ_DECODER", "bulk")
-    res = run("analyse", log, "-V", CAR, "-o", out)
+    res = invoke_clean("analyse", log, "-V", CAR, "-o", out)
     assert res.exit_code == 2 and res.stdout == ""
     (line,) = res.stderr.splitlines()
     assert line.startswith(f"yawq: error: {log}: YAWQ_DECODER=bulk cannot read it (")
     assert "truncated" in line and "unset YAWQ_DECODER to use the default decoder" in line
     assert not out.exists() and digest(log) == before
     monkeypatch.delenv("YAWQ_DECODER")
-    res = run("analyse", log, "-V", CAR, "--json", "--no-write")
+    res = invoke_clean("analyse", log, "-V", CAR, "--json", "--no-write")
     assert res.exit_code == 0, res.output
     assert any("file is truncated" in w for w in json.loads(res.stdout)["warnings"])
 
@@ -275,7 +268,7 @@ def test_bulk_decoder_on_a_json_mcap_of_a_latin_1_name(
     log = tmp_path / os.fsdecode(LATIN + b".mcap")
     write_message_sample(S_UNDER, V_UNDER, log, "mcap-json")
     monkeypatch.setenv("YAWQ_DECODER", "bulk")
-    res = run("analyse", log, "--json", "--no-write")
+    res = invoke_clean("analyse", log, "--json", "--no-write")
     assert res.exit_code == 2
     (line,) = res.stderr.splitlines()
     prefix = f"yawq: error: {tmp_path}/caf\\xe9.mcap: YAWQ_DECODER=bulk cannot read it ("
@@ -291,7 +284,7 @@ def test_an_unknown_decoder_is_a_usage_error(
     """Variant: YAWQ_DECODER=fast gave 'internal error (ValueError ...)'."""
     log = _truncated_mcap(tmp_path, b"cut")
     monkeypatch.setenv("YAWQ_DECODER", "fast")
-    res = run("analyse", log, "-V", CAR, "--no-write")
+    res = invoke_clean("analyse", log, "-V", CAR, "--no-write")
     assert res.exit_code == 2
     assert res.stderr.splitlines() == [
         f"yawq: error: {log}: YAWQ_DECODER: unknown decoder 'fast'; expected one of auto, "
