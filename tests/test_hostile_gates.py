@@ -201,7 +201,7 @@ def test_runs_without_defined_time_do_not_dilute_the_mean(tmp_path: Path) -> Non
     assert got["b"]["per_run_s"]["over"] > 2.5  # the one assessed run's, not a fifth of it
     assert got["b"]["per_run_s"]["over"] - got["a"]["per_run_s"]["over"] > 2.0
     (w,) = [w for w in got["warnings"] if "no defined time" in w]
-    assert w.startswith("B: 4 invoke_clean(s) with no defined time left out of the comparison")
+    assert w.startswith("B: 4 run(s) with no defined time left out of the comparison")
     assert all(str(p) in w for p in straight)
     assert f"yawq: warning: {w}" in res.stderr
     md = invoke_clean("compare", a, "--vs", b, *straight, "-q")
@@ -222,7 +222,7 @@ def test_a_side_with_no_assessable_run_fails_every_limit(tmp_path: Path) -> None
     assert got["b"]["excluded"] == [] and got["b"]["runs"] == 2  # all kept: none assessable
     assert got["verdict"].startswith("cannot compare: B has no defined time")
     assert [c["passed"] for c in got["checks"]] == [False, False]
-    assert any(w.startswith("A: 1 invoke_clean(s) with no defined time") for w in got["warnings"])
+    assert any(w.startswith("A: 1 run(s) with no defined time") for w in got["warnings"])
 
 
 # ------------------------------------------------------------------ options that make nonsense
