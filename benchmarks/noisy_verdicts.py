@@ -48,7 +48,7 @@ sys.path.insert(0, str(HERE.parent))
 
 from benchmarks.drives import CARS  # noqa: E402
 from yawq.pipeline import Options, Result, analyse  # noqa: E402
-from yawq.sim import random_drive  # noqa: E402
+from yawq.sim import SensorNoise, random_drive  # noqa: E402
 from yawq.vehicle import Vehicle  # noqa: E402
 from yawq.verdict_score import VerdictScore, score_results  # noqa: E402
 
@@ -63,6 +63,7 @@ OPTION_SETS = {
 FIELDS = [  # (column, width, VerdictScore field, scale, format)
     ("wrong", 6, "wrong_share", 100.0, "{:5.1f}%"),
     ("recall", 7, "decisive_recall", 100.0, "{:5.1f}%"),
+    ("corner", 7, "cornering_recall", 100.0, "{:5.1f}%"),
     ("over T", 7, "over_share_truth", 100.0, "{:5.1f}%"),
     ("over L", 7, "over_share_analysed", 100.0, "{:5.1f}%"),
     ("undef T", 7, "undefined_share_truth", 100.0, "{:5.1f}%"),
@@ -78,11 +79,12 @@ def drive_scores(
 ) -> dict[str, VerdictScore]:
     """One drive: its score under each option set."""
     d = random_drive(vehicle, steer=steer, seed=seed, duration=duration)
-    truth = analyse(d.truth, vehicle, Options())
+    truth = analyse(d.truth, vehicle.exact(), Options())
     assert truth.forces.method == "logged"
     out = {}
+    car = replace(vehicle, tolerances=SensorNoise().tolerances())  # as its team states them
     for name, opt in OPTION_SETS.items():
-        logged = analyse(d.logged, vehicle, opt)
+        logged = analyse(d.logged, car, opt)
         assert logged.forces.method == "accel"
         out[name] = score_results(truth, logged)
     return out

@@ -15,6 +15,7 @@ if "numpy" not in sys.modules:
         os.environ.setdefault(_name, "1")
 
 import io
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +27,7 @@ from yawq.outputs.logs import write_log
 from yawq.samples import table1_vehicle
 from yawq.signals import Signals
 from yawq.sim import Manoeuvre, simulate
-from yawq.vehicle import Vehicle
+from yawq.vehicle import Tolerances, Vehicle
 
 ROOT = Path(__file__).resolve().parent.parent
 SAMPLES = ROOT / "sample_logs"
@@ -115,9 +116,17 @@ def sim(
 
 
 def vehicle_toml(v: Vehicle) -> str:
+    """``[vehicle]`` of ``v`` (its tolerances inline when not the defaults: a simulated
+    log is exact)."""
     body = "\n".join(
         f"{k} = {getattr(v, k)!r}" for k in ("mass", "yaw_inertia", "a", "b", "cf", "cr")
     )
+    if v.tolerances != Tolerances():
+        body += (
+            "\ntolerances = { "
+            + ", ".join(f"{k} = {x!r}" for k, x in asdict(v.tolerances).items())
+            + " }"
+        )
     return f"[vehicle]\n{body}\n"
 
 

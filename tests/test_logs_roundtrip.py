@@ -18,7 +18,7 @@ from yawq.samples import EPOCH_NS, MESSAGE_MAP, message_topics, write_message_sa
 from yawq.samples.msgwrite import write_message_log
 from yawq.signals import Series, align
 
-from .conftest import invoke, nan_equal, sim
+from .conftest import invoke, nan_equal, sim, vehicle_toml
 
 MESSAGE_FORMATS = ["mcap-ros2", "mcap-json", "mcap-ros1", "mcap-protobuf", "ros1bag",
                    "ros2bag-sqlite3", "ros2bag-mcap"]  # fmt: skip
@@ -211,9 +211,7 @@ def test_truncated_mcap_is_analysed_with_a_warning(tmp_path: Path) -> None:
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(data[: int(len(data) * 0.6)])
     car = tmp_path / "car.toml"
-    car.write_text(
-        "[vehicle]\n" + "\n".join(f"{k} = {x!r}" for k, x in v.to_dict().items() if k != "name")
-    )
+    car.write_text(vehicle_toml(v))
     m = tmp_path / "map.toml"
     from yawq.samples import map_toml
 
@@ -259,9 +257,7 @@ def test_inspect_suggests_a_working_map(tmp_path: Path) -> None:
     m = tmp_path / "map.toml"
     m.write_text(toml)
     car = tmp_path / "car.toml"
-    car.write_text(
-        "[vehicle]\n" + "\n".join(f"{k} = {x!r}" for k, x in v.to_dict().items() if k != "name")
-    )
+    car.write_text(vehicle_toml(v))
     res = invoke(
         "analyse", str(path), "--vehicle", str(car), "--map", str(m), "--json", "--no-write"
     )

@@ -12,7 +12,7 @@ import pytest
 from yawq import measures, uncertainty
 from yawq.filters import derivative, lowpass
 from yawq.measures import OVER, UNDEFINED
-from yawq.pipeline import Options, analyse
+from yawq.pipeline import UNDEFINED_REASONS, Options, analyse
 from yawq.signals import Signals
 
 from .conftest import KINDS, sim
@@ -160,7 +160,7 @@ def test_the_verdict_on_a_noisy_log_imports_no_scipy() -> None:
 
     code = """
 import sys, numpy as np
-from yawq.pipeline import Options, analyse
+from yawq.pipeline import UNDEFINED_REASONS, Options, analyse
 from yawq.samples import table1_vehicle
 from yawq.signals import Signals
 rng = np.random.default_rng(1)
@@ -177,3 +177,70 @@ print(sorted(m for m in sys.modules if m.split(".")[0] == "scipy"))
 """
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert proc.stdout.strip() == "[]", proc.stdout + proc.stderr
+
+
+# ---------------------------------------------------------------------------
+# constant errors: the vehicle file's tolerances
+
+
+def test_side_slip_tolerance_matches_monte_carlo() -> None:
+    """σ_V = U·sideslip: the same propagation as V's noise, at U times the angle."""
+    a, b, d, u, v, r = 1.2, 1.4, 0.03, 25.0, -0.15, 0.2
+    slip = 0.0005  # σ_V = 0.0125 m/s: first order holds
+    one = np.ones(1)
+    want = uncertainty.sigma_eps_n(d * one, u * one, v * one, r * one, a, b, 0, 0, 0, slip)[0]
+    en = measures.eps_n(d, u, v + RNG.normal(0, u * slip, N_MC), r, a, b)
+    assert float(np.std(en)) == pytest.approx(want, rel=0.03)
+
+
+def test_yaw_inertia_tolerance_matches_monte_carlo() -> None:
+    """A relative error of I_zz through ε_d = I·ṙ/M, M = (2ab·m·a_y + (b − a)·I·ṙ)/l."""
+    v, _ = sim("under")
+    ay, racc, share = 3.0, 0.4, 0.2
+    one = np.ones(1)
+    want = uncertainty.sigma_eps_d_accel(ay * one, racc * one, v, 0.0, 0.0, share)[0]
+    izz = v.yaw_inertia * (1.0 + RNG.normal(0, share, N_MC))
+    m, l_ = v.mass, v.wheelbase
+    ed = izz * racc / ((2 * v.a * v.b * m * ay + (v.b - v.a) * izz * racc) / l_)
+    assert float(np.std(ed)) == pytest.approx(want, rel=0.05)  # first order in a 20 % error
+
+
+def test_tolerances_make_a_clean_log_uncertain_near_straight_running_only() -> None:
+    """On a noise-free sine steer the tolerances alone decide: around the zero
+    crossings (|a_y| < 10 % of its peak) ε_d and ε_n are ratios of small numbers and
+    many calls are uncertain; at more than half the peak every call stands."""
+    from dataclasses import replace
+
+    from yawq.vehicle import Tolerances
+
+    v, s = sim("over", steer="sine", rate=200.0, duration=4.0, amplitude=0.06, speed=15.0)
+    exact = analyse(s, v)
+    assert exact.undefined_counts["uncertain"] == 0  # the samples' vehicle is exact
+    res = analyse(s, replace(v, tolerances=Tolerances()))
+    unc = (res.reason_bits & (1 << UNDEFINED_REASONS.index("uncertain"))) > 0
+    ay = np.abs(s.get("ay"))
+    peak = float(ay.max())
+    assert peak > 4.0
+    assert unc[ay < 0.1 * peak].mean() > 0.4
+    corner = ay > 0.5 * peak
+    assert not unc[corner].any()
+    assert np.array_equal(res.state[corner], exact.state[corner])
+
+
+def test_tolerances_are_read_and_checked_from_the_vehicle_file(tmp_path) -> None:
+    from yawq.errors import InputError
+    from yawq.vehicle import Tolerances, load_vehicle
+
+    base = "[vehicle]\nmass = 1300.0\nyaw_inertia = 2000.0\na = 1.2\nb = 1.4\n"
+    p = tmp_path / "car.toml"
+    p.write_text(base)
+    assert load_vehicle(p).tolerances == Tolerances()
+    p.write_text(base + "[vehicle.tolerances]\nsteer_offset = 0.001\nyaw_inertia = 0\n")
+    tol = load_vehicle(p).tolerances
+    assert (tol.steer_offset, tol.yaw_inertia, tol.ay_bias) == (0.001, 0.0, Tolerances().ay_bias)
+    for body, message in [("steer_ofset = 0.1", "unknown key in [vehicle.tolerances] 'steer_ofset'"),
+                          ("ay_bias = -0.1", "vehicle.tolerances.ay_bias must be a number >= 0"),
+                          ('ay_bias = "0.1"', "vehicle.tolerances.ay_bias must be a number >= 0")]:  # fmt: skip
+        p.write_text(base + "[vehicle.tolerances]\n" + body + "\n")
+        with pytest.raises(InputError, match=message.replace("[", r"\[").replace("]", r"\]")):
+            load_vehicle(p)

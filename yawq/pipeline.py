@@ -360,7 +360,7 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
             derivative_window_s=opt.derivative_window_s, max_gap_s=opt.max_gap_s,
         )  # fmt: skip
     except InputError as e:  # a mapping mistake (a flipped a_y, a unit) often is why
-        hints = plausibility.check(derived, vehicle) if opt.plausibility else []
+        hints = plausibility.check(derived, vehicle, calibrate=False) if opt.plausibility else []
         if not hints:
             raise
         raise InputError(f"{e.problem}; {hints[0]}", e.path) from e

@@ -23,7 +23,7 @@ from .arrays import F64
 from .channels import G
 from .errors import InputError, UsageError
 from .signals import Signals
-from .vehicle import Vehicle
+from .vehicle import Tolerances, Vehicle
 
 STEER_KINDS = ("step", "ramp", "sine", "trace")
 
@@ -287,6 +287,17 @@ class SensorNoise:
     def to_dict(self) -> dict[str, float]:
         """JSON form."""
         return asdict(self)
+
+    def tolerances(self) -> Tolerances:
+        """What a team would state in the vehicle file for a car with these sensors,
+        calibrated: twice each bias (a_y, yaw rate), the encoder's step as the
+        steer's zero, 0.03° (5e-4 rad) of side-slip for an INS without a bias, and
+        I_zz to 5 % (the simulation knows it)."""
+        return Tolerances(
+            steer_offset=self.steer_quantum, yaw_rate_bias=2.0 * self.yaw_rate_bias,
+            sideslip=5e-4 if self.v else 0.0, ay_bias=2.0 * self.ay_bias,
+            yaw_inertia=0.05 if any(asdict(self).values()) else 0.0,
+        )  # fmt: skip
 
 
 #: the channels a test car without force transducers logs

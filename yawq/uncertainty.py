@@ -7,7 +7,18 @@ is propagated to first order through ε_d and ε_n to a standard deviation
 σ_D; where |D| < k·σ_D the verdict is within the noise and
 the sample is ``undefined`` with reason ``uncertain``
 (``Options.uncertain_k``, default 1; ``docs/method.md`` § 12). ``confidence`` = Φ(|D|/σ_D), the probability
-that the noise did not flip the call (1 on a clean log).
+that the noise did not flip the call.
+
+Beyond the white noise, σ_D counts the constant errors a log carries
+(:class:`yawq.vehicle.Tolerances`: the steer's and the gyro's zero, the
+lateral velocity's (as a side-slip angle), an a_y offset from road bank and IMU mounting) and the
+yaw inertia's tolerance, each propagated through the same first-order
+sensitivities as the noise of its channel (a constant error is added in
+quadrature with the noise, as one more error of that input). Near straight
+running ε_d and ε_n are ratios of small numbers, their sensitivities are
+large, and these errors make the call ``uncertain`` by the same rule that
+decides corners. A clean log with all tolerances 0 has σ_D = 0: every call
+stands.
 
 Filtered white noise (zero-phase Butterworth of order 2, applied forward
 and backward, cut-off f_c, sampling rate f_s) keeps the share
@@ -58,8 +69,9 @@ def noise_gain(rate_hz: float, cutoff_hz: float | None, derivative_window_s: flo
 
 
 def _sigma_eps_n(
-    steer: F64, u: F64, v: F64, r: F64, a: float, b: float, s_d: float, s_v: float, s_r: float
-) -> F64:
+    steer: F64, u: F64, v: F64, r: F64, a: float, b: float, s_d: float, s_v: float, s_r: float,
+    s_slip: float = 0.0,
+) -> F64:  # fmt: skip
     af = steer - (v + a * r) / u
     ar = -(v - b * r) / u
     s, d = af + ar, af - ar
@@ -67,16 +79,21 @@ def _sigma_eps_n(
     g_d = 2.0 * ar / s2
     g_v = 2.0 * d / (u * s2)
     g_r = (-(a + b) * s - (b - a) * d) / (u * s2)
-    out: F64 = np.sqrt((g_d * s_d) ** 2 + (g_v * s_v) ** 2 + (g_r * s_r) ** 2)
+    var = (g_d * s_d) ** 2 + (g_v * s_v) ** 2 + (g_r * s_r) ** 2
+    if s_slip:  # σ_V = U·s_slip
+        var += (g_v * u * s_slip) ** 2
+    out: F64 = np.sqrt(var)
     return out
 
 
 def sigma_eps_n(
-    steer: F64, u: F64, v: F64, r: F64, a: float, b: float, s_d: float, s_v: float, s_r: float
-) -> F64:
-    """σ of ε_n = (α_f − α_r)/(α_f + α_r) from σ of δ, V and r (first order)."""
+    steer: F64, u: F64, v: F64, r: F64, a: float, b: float, s_d: float, s_v: float, s_r: float,
+    s_slip: float = 0.0,
+) -> F64:  # fmt: skip
+    """σ of ε_n = (α_f − α_r)/(α_f + α_r) from σ of δ, V and r (first order), and
+    ``s_slip``, an error of V that grows with U (σ_V = U·s_slip, a side-slip sensor's)."""
     with np.errstate(all="ignore"):
-        out: F64 = blockwise(_sigma_eps_n, steer, u, v, r, a, b, s_d, s_v, s_r)
+        out: F64 = blockwise(_sigma_eps_n, steer, u, v, r, a, b, s_d, s_v, s_r, s_slip)
     return out
 
 
@@ -94,11 +111,15 @@ def sigma_eps_d_forces(ff: F64, fr: F64, a: float, b: float, s_f: float, s_r: fl
 
 
 def _sigma_eps_d_accel(
-    ay: F64, racc: F64, k: float, izz: float, lever: float, wb: float, s_ay: float, s_racc: float
-) -> F64:
+    ay: F64, racc: F64, k: float, izz: float, lever: float, wb: float, s_ay: float, s_racc: float,
+    izz_share: float = 0.0,
+) -> F64:  # fmt: skip
     mom = k * ay + lever * racc / wb
     m2 = mom * mom
-    out: F64 = np.sqrt((izz * k * ay / m2 * s_racc) ** 2 + (izz * racc * k / m2 * s_ay) ** 2)
+    var = (izz * k * ay / m2 * s_racc) ** 2 + (izz * racc * k / m2 * s_ay) ** 2
+    if izz_share:  # ∂ε_d/∂I_zz·I_zz = (I·k·a_y/M²)·ṙ: an error share·|ṙ| of ṙ
+        var += (izz * k * ay / m2 * izz_share * racc) ** 2
+    out: F64 = np.sqrt(var)
     return out
 
 
@@ -108,10 +129,14 @@ def _accel_constants(vehicle: Vehicle) -> tuple[float, float, float, float]:
     return 2 * a * b * m / wb, izz, (b - a) * izz, wb
 
 
-def sigma_eps_d_accel(ay: F64, racc: F64, vehicle: Vehicle, s_ay: float, s_racc: float) -> F64:
-    """σ of ε_d = I·ṙ / M, M = (2ab·m·a_y + (b − a)·I·ṙ)/l, from σ of a_y and ṙ."""
+def sigma_eps_d_accel(
+    ay: F64, racc: F64, vehicle: Vehicle, s_ay: float, s_racc: float, izz_share: float = 0.0
+) -> F64:
+    """σ of ε_d = I·ṙ / M, M = (2ab·m·a_y + (b − a)·I·ṙ)/l, from σ of a_y and ṙ
+    and the relative tolerance ``izz_share`` of I_zz."""
+    consts = _accel_constants(vehicle)
     with np.errstate(all="ignore"):
-        out: F64 = blockwise(_sigma_eps_d_accel, ay, racc, *_accel_constants(vehicle), s_ay, s_racc)
+        out: F64 = blockwise(_sigma_eps_d_accel, ay, racc, *consts, s_ay, s_racc, izz_share)
     return out
 
 
@@ -294,8 +319,8 @@ def verdict_sigma(
     derivative_window_s: float,
     epsilon: float,
 ) -> F64 | None:
-    """σ_D per sample, or None when no input channel is noisy (a clean log:
-    every verdict stands). ``signals`` are the conditioned inputs (their
+    """σ_D per sample, or None when no input channel is noisy and every
+    tolerance of ``vehicle`` is 0 (every verdict stands). ``signals`` are the conditioned inputs (their
     ``provenance.derive.lowpass`` says which low-pass they went through)."""
     found = _sigma_kernel(signals, forces, vehicle, noise, derivative_window_s, epsilon)
     if found is None:
@@ -316,11 +341,15 @@ def _sigma_kernel(
     epsilon: float,
 ) -> tuple[Callable[..., F64], list[F64]] | None:
     """The per-block function of :func:`verdict_sigma` and the arrays it takes
-    (None: a clean log)."""
-    if not noise.noisy or noise.rate_hz <= 0:
+    (None: a clean log with no tolerances)."""
+    tol = vehicle.tolerances
+    noisy = noise.noisy and noise.rate_hz > 0
+    if not noisy and not tol.any:
         return None
-    lp = (signals.provenance.get("derive") or {}).get("lowpass") or {}
-    gain = noise_gain(noise.rate_hz, lp.get("cutoff_hz"), derivative_window_s)
+    gain = NoiseGain(0.0, 0.0)
+    if noisy:
+        lp = (signals.provenance.get("derive") or {}).get("lowpass") or {}
+        gain = noise_gain(noise.rate_hz, lp.get("cutoff_hz"), derivative_window_s)
 
     def sd(name: str, deriv: bool = False) -> float:
         c = noise.channels.get(name)
@@ -329,20 +358,22 @@ def _sigma_kernel(
 
     a, b = vehicle.a, vehicle.b
     u, r = signals.get("u"), signals.get("yaw_rate")
-    s_n = (sd("steer"), sd("v"), sd("yaw_rate"))
+    s_r = math.hypot(sd("yaw_rate"), tol.yaw_rate_bias)
+    s_n = (math.hypot(sd("steer"), tol.steer_offset), sd("v"), s_r, tol.sideslip)
     ed_kernel: Callable[[F64, F64], F64]
     if forces.accelerations is not None:  # forces from a_y and ṙ
         logged = forces.details
         s_racc = sd("yaw_acc") if logged.get("yaw_acc") == "logged" else sd("yaw_rate", True)
         if logged.get("ay") == "logged":
-            s_ay = sd("ay")
-        else:  # a_y = dV/dt + U·r
-            s_ay = math.hypot(sd("v", True), _median_speed(u) * sd("yaw_rate"))
+            s_ay = math.hypot(sd("ay"), tol.ay_bias)
+        else:  # a_y = dV/dt + U·r: kinematic, no bank; the gyro's zero enters through r
+            s_ay = math.hypot(sd("v", True), _median_speed(u) * s_r)
         ed_inputs = forces.accelerations
         consts = _accel_constants(vehicle)
+        izz_share = tol.yaw_inertia
 
         def ed_kernel(ay: F64, racc: F64) -> F64:
-            return _sigma_eps_d_accel(ay, racc, *consts, s_ay, s_racc)
+            return _sigma_eps_d_accel(ay, racc, *consts, s_ay, s_racc, izz_share)
 
     else:
         if forces.method == "logged":

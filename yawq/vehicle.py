@@ -12,6 +12,13 @@ and ``[align]`` (the channel map) and ``[criteria]`` (pass/fail limits)::
     b = 1.4               # m, c.g. to rear axle
     cf = 52500.0          # N/rad, optional (eps_k, K_us; needs cr)
     cr = 60000.0          # N/rad, optional (alone: the lateral-velocity estimate)
+
+    [vehicle.tolerances]  # optional: what the sensors and the data may be off by
+    steer_offset = 0.0035 # rad, the steer's zero (road wheel)
+    yaw_rate_bias = 0.005 # rad/s, the gyro's zero
+    sideslip = 0.0026     # rad, the lateral velocity's zero as a side-slip angle
+    ay_bias = 0.2         # m/s², the accelerometer's zero, road bank and mounting
+    yaw_inertia = 0.2     # share, how well I_zz is known
 """
 
 from __future__ import annotations
@@ -19,12 +26,50 @@ from __future__ import annotations
 import itertools
 import math
 import tomllib
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from .channels import G
 from .errors import InputError, check_keys
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """What the inputs and the vehicle data may be off by, beyond their white noise:
+    constant errors (a sensor's zero, the road's bank) and model data known only
+    so well. They are propagated to the verdict's σ_D with the noise
+    (:mod:`yawq.uncertainty`, ``docs/method.md`` § 12), so a call that a
+    plausible bias could flip is ``uncertain``. All 0 turns this off.
+
+    The defaults are those of a calibrated test car (``docs/method.md`` § 12 says
+    where each comes from)."""
+
+    steer_offset: float = 0.0035  # rad (0.2°), road-wheel steer zero: alignment, toe
+    yaw_rate_bias: float = 0.005  # rad/s (0.29 °/s), a MEMS gyro zeroed at standstill
+    sideslip: float = 0.0026  # rad (0.15°), V's zero as v/U: a GNSS/INS or optical sensor
+    ay_bias: float = 0.2  # m/s², road crossfall (2.5 % on roads) and IMU mounting
+    yaw_inertia: float = 0.2  # -, relative: I_zz is rarely measured
+
+    @classmethod
+    def none(cls) -> Tolerances:
+        """No constant errors: a noise-free simulated log's truth."""
+        return cls(**dict.fromkeys(TOLERANCE_UNITS, 0.0))
+
+    @property
+    def any(self) -> bool:
+        """Whether any tolerance is non-zero."""
+        return any(v > 0 for v in asdict(self).values())
+
+
+#: the unit of each tolerance, for messages and the docs
+TOLERANCE_UNITS = {
+    "steer_offset": "rad",
+    "yaw_rate_bias": "rad/s",
+    "sideslip": "rad",
+    "ay_bias": "m/s^2",
+    "yaw_inertia": "share of I_zz",
+}
 
 
 @dataclass(frozen=True)
@@ -41,6 +86,15 @@ class Vehicle:
     steering_ratio: float | None = None  # -, steering-wheel / road-wheel angle
     #: (steering-wheel deg, road-wheel deg) pairs, increasing; odd-symmetric
     steering_table_deg: tuple[tuple[float, float], ...] | None = None
+    tolerances: Tolerances = field(default_factory=Tolerances)
+
+    def __post_init__(self) -> None:
+        if isinstance(self.tolerances, dict):  # Vehicle(**v.to_dict()) round-trips
+            object.__setattr__(self, "tolerances", Tolerances(**self.tolerances))
+
+    def exact(self) -> Vehicle:
+        """This vehicle with no tolerances (:meth:`Tolerances.none`)."""
+        return replace(self, tolerances=Tolerances.none())
 
     @property
     def wheelbase(self) -> float:
@@ -64,6 +118,8 @@ class Vehicle:
     def to_dict(self) -> dict[str, Any]:
         """Plain dict for metadata and JSON (None values dropped)."""
         d = {k: v for k, v in asdict(self).items() if v is not None and v != ""}
+        if self.tolerances == Tolerances():  # the defaults: said once, in the docs
+            del d["tolerances"]
         if "steering_table_deg" in d:
             d["steering_table_deg"] = [list(r) for r in d["steering_table_deg"]]
         return d
@@ -96,7 +152,7 @@ def _parse_vehicle(data: dict[str, Any], source: str | Path) -> Vehicle:
         raise InputError(
             "vehicle is missing " + ", ".join(f"{k} ({_REQUIRED[k]})" for k in missing), source
         )
-    known = set(_REQUIRED) | set(_OPTIONAL) | {"name", "steering_table_deg"}
+    known = set(_REQUIRED) | set(_OPTIONAL) | {"name", "steering_table_deg", "tolerances"}
     check_keys(data, known, "vehicle key", source)
     values = {k: _number(data, k, u, source) for k, u in _REQUIRED.items()}
     for k, u in _OPTIONAL.items():
@@ -112,7 +168,25 @@ def _parse_vehicle(data: dict[str, Any], source: str | Path) -> Vehicle:
     if not isinstance(name, str):
         raise InputError(f"vehicle.name must be text, got {name!r}", source)
     table = _steering_table(data.get("steering_table_deg"), source)
-    return Vehicle(name=name, steering_table_deg=table, **values)
+    tol = _tolerances(data.get("tolerances", {}), source)
+    return Vehicle(name=name, steering_table_deg=table, tolerances=tol, **values)
+
+
+def _tolerances(data: Any, source: str | Path) -> Tolerances:
+    """Validate ``[vehicle.tolerances]``: each a finite number ≥ 0 in its unit."""
+    if not isinstance(data, dict):
+        raise InputError("vehicle.tolerances must be a table", source)
+    check_keys(data, set(TOLERANCE_UNITS), "key in [vehicle.tolerances]", source)
+    values: dict[str, float] = {}
+    for key, value in data.items():
+        unit = TOLERANCE_UNITS[key]
+        ok = isinstance(value, int | float) and not isinstance(value, bool)
+        if not ok or not math.isfinite(value) or value < 0:
+            raise InputError(
+                f"vehicle.tolerances.{key} must be a number >= 0 ({unit}), got {value!r}", source
+            )
+        values[key] = float(value)
+    return Tolerances(**values)
 
 
 def _steering_table(value: Any, source: str | Path) -> tuple[tuple[float, float], ...] | None:

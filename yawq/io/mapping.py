@@ -15,6 +15,8 @@ sections of the vehicle file::
     channel_id = 3             # ... or by MCAP channel / ROS 1 connection id
     file = "imu.csv"           # a run of several tables (a folder): this channel's file
     group = 1                  # MDF: the channel group of a name found in several
+    offset = 0.0               # SI, added after unit, scale and sign (a sensor's zero)
+    time_offset = 0.0          # s, added to this channel's stamps (runs, message logs, MDF)
 
     [align]
     rate_hz = 100              # or base = "u"
@@ -29,6 +31,10 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+from numpy.typing import NDArray
+
+from ..arrays import F64
 from ..channels import REGISTRY, UNITS
 from ..errors import InputError, check_keys
 from ..vehicle import read_toml
@@ -41,6 +47,7 @@ CHANNELS = REGISTRY
 #: the keys of one ``[channels.<name>]`` entry
 SPEC_KEYS = (
     "field", "topic", "unit", "scale", "sign", "time", "type", "channel_id", "file", "group",
+    "offset", "time_offset",
 )  # fmt: skip
 
 
@@ -59,6 +66,8 @@ class ChannelSpec:
     channel_id: int | None = None  # ... or with this id
     file: str | None = None  # a run of several tables: the file (name or glob) holding it
     group: int | None = None  # MDF: the channel group (index) of a name found in several
+    offset: float = 0.0  # SI, added after unit, scale and sign (a sensor's zero)
+    time_offset: float = 0.0  # s, added to the channel's own stamps (a late clock: < 0)
 
     @property
     def factor(self) -> float:
@@ -66,6 +75,18 @@ class ChannelSpec:
         dim = CHANNELS[self.name].dimension
         unit = 1.0 if self.unit is None else UNITS[dim][self.unit]
         return unit * self.scale * self.sign
+
+    def convert(self, values: F64) -> F64:
+        """The logged numbers ``values`` as canonical SI values (factor, then offset)."""
+        out: F64 = values if self.factor == 1.0 else values * self.factor
+        return out + self.offset if self.offset else out
+
+    def shift_ns(self, t_ns: NDArray[np.int64]) -> NDArray[np.int64]:
+        """The channel's stamps [ns] moved by ``time_offset``."""
+        if not self.time_offset:
+            return t_ns
+        shifted: NDArray[np.int64] = t_ns + np.int64(round(self.time_offset * 1e9))
+        return shifted
 
 
 @dataclass(frozen=True)
@@ -115,6 +136,9 @@ class ChannelMap:
 def _spec_dict(spec: ChannelSpec) -> dict[str, Any]:
     d = asdict(spec)
     d.pop("name")
+    for k in ("offset", "time_offset"):  # recorded only when set
+        if not d[k]:
+            d.pop(k)
     return {k: v for k, v in d.items() if v is not None}
 
 
@@ -182,8 +206,12 @@ def parse_channel_map(
             isinstance(group, bool) or not isinstance(group, int) or group < 0
         ):
             raise InputError(f"channels.{name}.group must be a whole number ≥ 0", src)
+        offset = _num(body.get("offset", 0.0), f"channels.{name}.offset", src)
+        shift = _num(body.get("time_offset", 0.0), f"channels.{name}.time_offset", src)
+        if name == "time" and (offset or shift):
+            raise InputError("channels.time takes no offset or time_offset", src)
         specs[name] = ChannelSpec(
-            name, fld, topic, unit, scale, sign, clock, msgtype, cid, fname, group
+            name, fld, topic, unit, scale, sign, clock, msgtype, cid, fname, group, offset, shift
         )
     return ChannelMap(specs, _parse_align(align or {}, specs, src), src)
 

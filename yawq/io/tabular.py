@@ -269,7 +269,13 @@ def table_to_signals(
                 raise InputError(_missing(spec.field, name, have), source)
             continue
         values = column_f64(table, spec.field, source, name)
-        channels[name] = values if spec.factor == 1.0 else values * spec.factor
+        if spec.time_offset:
+            raise InputError(
+                f"channels.{name}.time_offset needs the channel's own stamps: a run of "
+                "tables (file = ...) or a message log, not one shared table",
+                source,
+            )
+        channels[name] = spec.convert(values)
         used.add(spec.field)
     passthrough, renamed = _passthrough(table, used)
     provenance: dict[str, Any] = {"reader": "table", "map": cmap.to_dict(), "columns": have}
@@ -524,11 +530,11 @@ def tables_to_signals(
                     source,
                 )
             path = holders[0]
-        values = column_f64(tables[path], spec.field, path, name) * spec.factor
+        values = spec.convert(column_f64(tables[path], spec.field, path, name))
         finite = np.isfinite(values)
         if not finite.any():
             raise InputError(f"column '{spec.field}' ({name}) has no finite value", path)
-        series[name] = Series(times[path][0][finite], values[finite])
+        series[name] = Series(spec.shift_ns(times[path][0][finite]), values[finite])
         origin_of[name] = path
     if not series:
         raise InputError("no channel found in the tables", source)

@@ -27,7 +27,7 @@ import pyarrow as pa
 from ..outputs.logs import write_csv, write_log
 from ..signals import Signals
 from ..sim import Manoeuvre, simulate
-from ..vehicle import Vehicle
+from ..vehicle import TOLERANCE_UNITS, Tolerances, Vehicle
 from .mdfwrite import MDF_MAP, mdf_groups, write_mdf
 from .mdfwrite import map_toml as mdf_map_toml
 from .msgwrite import TopicData, write_message_log
@@ -42,6 +42,7 @@ def table1_vehicle(kind: str, yaw_inertia: float = 2000.0) -> Vehicle:
     return Vehicle(
         mass=1300.0, yaw_inertia=yaw_inertia, a=1.2, b=1.4, cf=52500.0, cr=CR[kind],
         name=f"Mavros 2007 Table 1, {kind}-steer, I_zz = {yaw_inertia:g} kg m^2",
+        tolerances=Tolerances.none(),  # a simulation: its inputs have no constant errors
     )  # fmt: skip
 
 
@@ -52,6 +53,10 @@ def vehicle_toml(v: Vehicle) -> str:
              "b": "m, c.g. to rear axle", "cf": "N/rad", "cr": "N/rad"}  # fmt: skip
     for key, unit in units.items():
         lines.append(f"{key} = {getattr(v, key)!r}  # {unit}")
+    if v.tolerances != Tolerances():
+        lines += ["", "[vehicle.tolerances]  # what the inputs may be off by, beyond noise"]
+        for key, unit in TOLERANCE_UNITS.items():
+            lines.append(f"{key} = {getattr(v.tolerances, key)!r}  # {unit}")
     return "\n".join(lines) + "\n"
 
 

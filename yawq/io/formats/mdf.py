@@ -597,7 +597,10 @@ def read_mdf(path: str, cmap: ChannelMap | None, sort_time: bool = False) -> Loa
         raw = read_channels(f, located, sort_time)
         version = f.version
         columns = [f"{f.label(g)}: {n}" for g in range(f.groups()) for n in f.names(g)]
-    series = {k: Series(t, v * factors[k]) for k, (t, v) in raw.items()}
+    series = {
+        k: Series(cmap.spec(k).shift_ns(t), v * factors[k] + cmap.spec(k).offset)
+        for k, (t, v) in raw.items()
+    }
     a = cmap.align
     signals = align(series, path, a.rate_hz, a.base, a.max_gap_s)
     signals.warnings[:0] = warn

@@ -85,7 +85,7 @@ class MessageLogReader:
         clocks = {}
         for name, req in requests.items():
             rs = raw[req]
-            series[name] = Series(rs.t_ns, rs.values * specs[name].factor)
+            series[name] = Series(specs[name].shift_ns(rs.t_ns), specs[name].convert(rs.values))
             clocks[name] = rs.clock_used
         a = cmap.align
         signals = align(series, path, a.rate_hz, a.base, a.max_gap_s)
