@@ -252,10 +252,19 @@ def bandwidth(
     if not dt > 0:
         return None
     y = np.interp(time, time[ok], x[ok]) if not ok.all() else x
-    seg = min(y.size, 1 << max(math.ceil(math.log2(SEGMENT_S / dt)), 6))
-    k = y.size // seg
-    starts = np.linspace(0, y.size - seg, min(k, MAX_SEGMENTS)).astype(np.int64)
-    blocks = y[starts[:, None] + np.arange(seg)]
+    # the periodogram needs a uniform step: a log with samples missing (dropped at random,
+    # a dropout) spans more than its samples at the median step, and is read at the
+    # instants of that uniform grid (interpolated, the segments' samples only), not as
+    # if its samples were evenly spaced (which shifted everything after each hole)
+    span = float(time[-1] - time[0])
+    grid = round(span / dt) + 1 if math.isfinite(span) else y.size
+    uniform = grid <= y.size
+    size = y.size if uniform else grid
+    seg = min(size, 1 << max(math.ceil(math.log2(SEGMENT_S / dt)), 6))
+    k = size // seg
+    starts = np.linspace(0, size - seg, min(k, MAX_SEGMENTS)).astype(np.int64)
+    at = starts[:, None] + np.arange(seg)
+    blocks = y[at] if uniform else np.interp(time[0] + at * dt, time, y)
     blocks = blocks - blocks.mean(axis=1, keepdims=True)
     power = (np.abs(np.fft.rfft(blocks * np.hanning(seg), axis=1)) ** 2).mean(axis=0)[1:]
     freqs = np.fft.rfftfreq(seg, dt)[1:]
