@@ -18,12 +18,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from yawq import measures
+from yawq import measures, thresholds
 from yawq.outputs.logs import write_log
-from yawq.pipeline import Options, analyse
-from yawq.samples import MESSAGE_MAP, map_toml, message_topics
+from yawq.pipeline import UNDEFINED_REASONS, Options, Result, analyse
+from yawq.samples import MESSAGE_MAP, map_toml, message_topics, table1_vehicle
 from yawq.samples.msgwrite import write_message_log
 from yawq.signals import Signals
+from yawq.sim import random_drive
 
 from .conftest import invoke, sim, vehicle_toml
 
@@ -81,7 +82,8 @@ def test_gap_of_100_s_is_undefined_and_fails_the_gate(tmp_path: Path) -> None:
     gaps = [seg for seg in s["segments"] if seg["state"] == "undefined"]
     assert len(gaps) == 1 and gaps[0]["start_s"] == pytest.approx(t[149] - t[0])
     assert gaps[0]["end_s"] == pytest.approx(t[150] - t[0])
-    assert s["gap_threshold_s"] == pytest.approx(0.03, rel=1e-6)  # 3 median steps, recorded
+    # the hole the verdict bridges (its resolution, at most 0.1 s) beats 3 median steps
+    assert s["gap_threshold_s"] == pytest.approx(0.1, rel=1e-6)
     assert any("gap(s) in the time stamps" in w and "'gap'" in w for w in s["warnings"])
     assert "yawq: warning:" in err
 
@@ -98,6 +100,71 @@ def test_clock_jump_variant_and_max_gap_option(tmp_path: Path) -> None:
     _, _, s = cli(str(log), "-V", car, "--max-gap", "1.0")  # the jump is below this limit
     assert s is not None and s["undefined_samples"]["gap"] == 0 and s["gap_threshold_s"] == 1.0
     assert not any("gap" in w for w in s["warnings"])
+
+
+def dropped(sig: Signals, share: float, seed: int, hole: tuple[float, float] | None = None):
+    """``sig`` with ``share`` of its samples dropped at random (never the first or the
+    last), and with ``hole`` the samples strictly inside (t0, t1) too."""
+    keep = np.random.default_rng(seed).random(len(sig)) >= share
+    keep[[0, -1]] = True
+    if hole is not None:
+        keep &= ~((sig.time > hole[0]) & (sig.time < hole[1]))
+    return sig.take(np.flatnonzero(keep))
+
+
+def gap_time(res: Result) -> float:
+    """Seconds credited to no state because of gaps: the steps after the gap samples."""
+    at = np.flatnonzero(res.reason_bits & (1 << UNDEFINED_REASONS.index("gap")))
+    t = res.signals.time
+    return float((t[at + 1] - t[at]).sum())
+
+
+DRIVES = {  # 200 Hz: a clean sine (no minimum segment) and a noisy test-car drive (one)
+    "clean sine": lambda: sim("under", steer="sine", rate=200.0, duration=20.0),
+    "noisy drive": lambda: (
+        table1_vehicle("under"),
+        random_drive(table1_vehicle("under"), duration=60.0, rate=200.0, seed=3).logged,
+    ),
+}
+
+
+@pytest.mark.parametrize("drive", DRIVES)
+def test_samples_dropped_at_random_are_no_gaps_but_a_dropout_is(drive: str) -> None:
+    """A 200 Hz log with 30 % of its samples dropped at random lost 5-9 % of its time to
+    'gap' (holes of 15-30 ms > 3 median steps); a gap is now only a hole longer than the
+    verdict resolves (0.1 s here), and a 0.5 s dropout still is one."""
+    car, full = DRIVES[drive]()
+    sig = dropped(full, 0.3, seed=7)
+    t = sig.time
+    steps = np.diff(t)
+    median = float(np.median(steps))
+    assert median == pytest.approx(0.005)
+    # the old rule, 3 median steps, given explicitly: its gaps are exactly the long steps
+    old = analyse(sig, car, Options(max_gap_s=3.0 * median))
+    want = steps > 3.0 * median
+    assert old.undefined_counts["gap"] == int(want.sum()) > 20
+    assert gap_time(old) == pytest.approx(float(steps[want].sum()), abs=1e-12)
+    assert gap_time(old) > 0.05 * old.duration_s
+    # by default: none of the holes of up to 0.1 s is a gap (the longest here is shorter)
+    res = analyse(sig, car)
+    assert res.thresholds is not None
+    assert res.gap_threshold_s == thresholds.MAX_GAP_BRIDGE_S == 0.1
+    assert res.thresholds.min_segment_s == (0.0 if drive == "clean sine" else pytest.approx(
+        0.25 / res.signals.provenance["derive"]["lowpass"]["cutoff_hz"]))  # fmt: skip
+    assert steps.max() < 0.1 and res.undefined_counts["gap"] == 0 and gap_time(res) == 0.0
+    assert gap_time(res) < 0.005 * res.duration_s
+    assert not any("gap(s)" in w for w in res.warnings)
+    # a genuine dropout of 0.5 s: exactly one gap, its hole undefined time
+    holed = dropped(full, 0.3, seed=7, hole=(10.0, 10.5))
+    th = holed.time
+    res = analyse(holed, car)
+    at = int(np.flatnonzero(np.diff(th) > 0.1)[0])
+    assert res.undefined_counts["gap"] == 1 and res.state[at] == measures.UNDEFINED
+    assert th[at] < 10.0 and th[at + 1] >= 10.5
+    assert gap_time(res) == pytest.approx(th[at + 1] - th[at], abs=1e-12)
+    seg = next(s for s in res.segments if s.first_sample <= at < s.first_sample + s.n_samples)
+    assert seg.state == "undefined" and seg.start_s <= th[at] and seg.end_s >= th[at + 1]
+    assert any("1 gap(s)" in w and "verdict's time resolution" in w for w in res.warnings)
 
 
 def test_uniform_log_has_no_gap() -> None:

@@ -241,7 +241,7 @@ MaxGapOpt = Annotated[
     typer.Option(
         "--max-gap",
         help="Steps between time stamps longer than this are gaps, undefined [s] "
-        "(default 3 median steps).",
+        "(default: 3 median steps or the verdict's resolution, at most 0.1 s, the longer).",
     ),
 ]
 

@@ -61,7 +61,7 @@ class Options:
     plausibility: bool = True  # warn about suspected sign flips and unit mistakes
     classic: bool = True  # ISO 7401 step metrics and the understeer gradient beside Mavros'
     step_time: float | None = None  # s, a declared step-steer time (None: detect)
-    max_gap_s: float | None = None  # s, longer steps between stamps are gaps (None: 3 median steps)
+    max_gap_s: float | None = None  # s, longer steps between stamps are gaps (None: time_gaps)
     uncertain_k: float = 1.0  # -, a verdict within k·σ_D of the margin is not called; 0 = off
     event_ay: float = 1.0  # m/s², the |a_y| a corner must reach to be an event
     estimate_v: bool = False  # estimate V (yawq.lateral) even when it is logged
@@ -255,32 +255,48 @@ def state_codes(q_s: F64) -> NDArray[np.int8]:
     return out
 
 
-def time_gaps(time: F64, max_gap_s: float | None) -> tuple[NDArray[np.bool_], float, list[str]]:
+def time_gaps(
+    time: F64, max_gap_s: float | None, bridge_s: float = 0.0
+) -> tuple[NDArray[np.bool_], float, list[str]]:
     """Samples followed by a hole in the time stamps, the threshold used and a warning.
 
-    A step to the next stamp longer than ``max_gap_s`` (default: 3 median
-    steps) is a gap — a logger pause, a clock jump, a dropped stretch. Since
-    a sample's state lasts until the next sample, the sample before a gap
-    would be credited with the whole hole: it is ``undefined`` (reason
-    ``gap``) instead, so the hole counts as undefined time.
+    A step to the next stamp longer than ``max_gap_s`` is a gap — a logger
+    pause, a clock jump, a dropped stretch. By default the threshold is the
+    larger of :data:`~yawq.thresholds.GAP_MEDIAN_STEPS` median steps and
+    ``bridge_s``, the hole the verdict bridges
+    (:func:`yawq.thresholds.gap_bridge_s`: its time resolution, at most
+    0.1 s), so that samples dropped here and there on an irregular log are no
+    gaps while a real dropout is. Since a sample's state lasts until the next
+    sample, the sample before a gap would be credited with the whole hole: it
+    is ``undefined`` (reason ``gap``) instead, so the hole counts as undefined
+    time.
     """
     n = time.size
     if n < 2:
         return np.zeros(n, dtype=bool), math.inf, []
-    limit = float(max_gap_s) if max_gap_s is not None else 3.0 * median_step(time)
+    if max_gap_s is not None:
+        limit, how = float(max_gap_s), "--max-gap"
+    else:
+        steps = thresholds.GAP_MEDIAN_STEPS * median_step(time)
+        limit = max(steps, float(bridge_s))
+        how = (
+            f"{thresholds.GAP_MEDIAN_STEPS:g} median steps"
+            if steps >= bridge_s
+            else "the verdict's time resolution"
+        )
     gap = np.zeros(n, dtype=bool)  # the last sample is never before a gap
     # time[i + 1] − time[i] > limit, block by block: no full-length array of steps
     blockwise(lambda t1, t0: t1 - t0 > limit, time[1:], time[:-1], out=(gap[:-1],))
     if not gap.any():
         return gap, limit, []
     where = np.flatnonzero(gap)
-    steps = time[where + 1] - time[where]  # the gaps' own steps
-    worst = int(where[np.argmax(steps)])
-    how = "--max-gap" if max_gap_s is not None else "3 median steps"
+    steps_at = time[where + 1] - time[where]  # the gaps' own steps
+    worst = int(where[np.argmax(steps_at)])
     warning = (
         f"{where.size} gap(s) in the time stamps longer than {limit:.4g} s ({how}), "
-        f"{float(steps.sum()):.3f} s in all, the longest {float(time[worst + 1] - time[worst]):.3f} s "
-        f"after {float(time[worst]):.3f} s: counted as undefined (reason 'gap')"
+        f"{float(steps_at.sum()):.3f} s in all, the longest "
+        f"{float(time[worst + 1] - time[worst]):.3f} s after {float(time[worst]):.3f} s: "
+        "counted as undefined (reason 'gap')"
     )
     return gap, limit, [warning]
 
@@ -381,7 +397,8 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
         floor=opt.compare_floor, min_speed=opt.min_speed, min_slip=th.min_slip,
         min_moment=th.min_moment, q_min_eps_n=opt.q_min_eps_n, exact=opt.exact_kinematics,
     )  # fmt: skip
-    gap, gap_s, gap_warning = time_gaps(signals.time, opt.max_gap_s)
+    bridge = thresholds.gap_bridge_s(th.min_segment_s, noise, signals)
+    gap, gap_s, gap_warning = time_gaps(signals.time, opt.max_gap_s, bridge)
     ed, en, q, qs, reliable = core.eps_d, core.eps_n, core.q, core.q_s, core.q_reliable
     if gap.any():  # the sample before a hole would be credited with its length
         for arr in (ed, en, q, qs):

@@ -20,6 +20,10 @@ vehicle and the noise the log carries (``docs/method.md`` § 13).
   :data:`MIN_SEGMENT_PERIODS` / f_c for low-passed inputs, 0 for raw ones.
 - **Firm calls.** A run shorter than the minimum is kept when one of its
   samples is called beyond :data:`FIRM_K` σ of the decision.
+- **Gaps.** A step between stamps is a gap (undefined time) only when it is
+  longer than what the verdict resolves anyway (:func:`gap_bridge_s`): its time
+  resolution, capped at :data:`MAX_GAP_BRIDGE_S`, and never less than
+  :data:`GAP_MEDIAN_STEPS` median steps.
 """
 
 from __future__ import annotations
@@ -32,7 +36,7 @@ import numpy as np
 
 from .arrays import F64
 from .blocks import BLOCK, SAMPLE_BLOCKS, median
-from .noise import NoiseEstimate
+from .noise import BANDWIDTH_FACTOR, MIN_CUTOFF_HZ, NoiseEstimate
 from .signals import Signals
 from .uncertainty import noise_gain
 from .vehicle import Vehicle
@@ -43,6 +47,11 @@ MIN_SLIP = 5e-4  # rad, the slip-sum floor of a clean log
 SLIP_NOISE_K = 2.0  # -, the slip-sum floor in σ of α_f + α_r on a noisy log
 MIN_SEGMENT_PERIODS = 0.25  # -, the auto minimum segment in periods of the low-pass cut-off
 FIRM_K = 2.0  # -, |D| ≥ FIRM_K·σ_D: a call the minimum segment never merges away
+GAP_MEDIAN_STEPS = 3.0  # -, a step between stamps up to this many median steps is no gap
+#: s, the longest hole in the time stamps the verdict's resolution may bridge: under
+#: half the ISO 7401 yaw-rate response time of the Table 1 cars (0.22-0.57 s), so a hole
+#: that long cannot hide a transient the measures are about; a dropout beyond it is a gap
+MAX_GAP_BRIDGE_S = 0.1
 
 
 @dataclass(frozen=True)
@@ -144,3 +153,28 @@ def _sigma_slip(
     lever = abs(vehicle.a - vehicle.b)
     # hypot: no overflow for absurd noise levels (a fuzzed log), inf at worst
     return math.hypot(sd("steer"), 2.0 * sd("v") / speed, lever * sd("yaw_rate") / speed)
+
+
+def gap_bridge_s(min_segment_s: float, noise: NoiseEstimate, signals: Signals) -> float:
+    """The longest step between stamps [s] that the verdict bridges: its time resolution,
+    at most :data:`MAX_GAP_BRIDGE_S` (``docs/method.md`` § 7, item 5).
+
+    A sample's state lasts until the next stamp, so a hole shorter than what the
+    verdict resolves anyway changes nothing a reader can see. That resolution is the
+    minimum segment (a run shorter than it is merged), and without one a quarter period
+    (:data:`MIN_SEGMENT_PERIODS`) of the cut-off the log's dynamics call for: the
+    low-pass's, else the one the noise estimate would choose, :data:`BANDWIDTH_FACTOR`
+    × the steer bandwidth within [:data:`~yawq.noise.MIN_CUTOFF_HZ`, a quarter of the
+    sampling rate] (what the inputs hold above it is not the manoeuvre's).
+    """
+    if min_segment_s > 0:
+        return min(float(min_segment_s), MAX_GAP_BRIDGE_S)
+    lp = (signals.provenance.get("derive") or {}).get("lowpass") or {}
+    cutoff = lp.get("cutoff_hz")
+    if not cutoff:
+        bw = noise.bandwidth_hz
+        cutoff = MIN_CUTOFF_HZ if bw is None else BANDWIDTH_FACTOR * bw
+        cutoff = max(cutoff, MIN_CUTOFF_HZ)
+        if noise.rate_hz > 0:
+            cutoff = min(cutoff, 0.25 * noise.rate_hz)
+    return min(MIN_SEGMENT_PERIODS / float(cutoff), MAX_GAP_BRIDGE_S)
