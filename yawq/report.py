@@ -376,24 +376,26 @@ def _pct(x: float | None) -> str:
 
 
 def _event_lines(events: list[Event]) -> list[str]:
-    """The events table: one row per manoeuvre, its state shares and over-steer episode."""
+    """The events table: one row per manoeuvre, its defined time and the share of it in
+    each state (one base: the event's defined time, as for the log and the criteria),
+    its over-steer episode."""
     if not events:
         return []
     lines = [
         "",
-        "| event | kind | start | duration | peak a_y | under | neutral | over | undefined "
-        "| longest over | where | peak abs(Q−1) |",
+        "| event | kind | start | duration | peak a_y | defined | under, % of defined "
+        "| neutral, % of defined | over, % of defined | longest over | where | peak abs(Q−1) |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for e in events[:MAX_EVENT_ROWS]:
         ep = e.longest_over
         over = "–" if ep is None else f"{ep.duration_s:.2f} s at {ep.start_s:.2f} s"
         dev = "–" if e.peak_q_deviation is None else f"{e.peak_q_deviation:.2f}"
-        und = e.totals_s["undefined"] / e.duration_s if e.duration_s > 0 else None
         lines.append(
             f"| {e.index} | {e.kind} {e.direction} | {e.start_s:.2f} s | {e.duration_s:.2f} s "
-            f"| {e.peak_ay:.1f} m/s² | {_pct(e.fraction('under'))} | {_pct(e.fraction('neutral'))} "
-            f"| {_pct(e.fraction('over'))} | {_pct(und)} | {over} "
+            f"| {e.peak_ay:.1f} m/s² | {max(e.defined_s, 0.0):.2f} s "
+            f"| {_pct(e.fraction('under'))} | {_pct(e.fraction('neutral'))} "
+            f"| {_pct(e.fraction('over'))} | {over} "
             f"| {'–' if ep is None else ep.phase} | {dev} |"
         )
     if len(events) > MAX_EVENT_ROWS:

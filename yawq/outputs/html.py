@@ -234,27 +234,32 @@ def html_report(
 
 
 def _share_bar(e: Event) -> str:
-    """The event's time per state as one stacked bar (undefined included)."""
-    if e.duration_s <= 0:
+    """The event's defined time as one stacked bar of its states (the base of the shares
+    beside it, in a column of its own)."""
+    d = e.defined_s
+    if d <= 0:
         return ""
     parts = "".join(
-        f'<span class="{st}" style="width:{100 * e.totals_s[st] / e.duration_s:.1f}%"></span>'
-        for st in STATES
+        f'<span class="{st}" style="width:{100 * e.totals_s[st] / d:.1f}%"></span>'
+        for st in STATES[:3]
         if e.totals_s[st] > 0
     )
     return f'<div class="bar">{parts}</div>'
 
 
 def _events_html(events: Sequence[Event]) -> list[str]:
-    """The events table: kind, span, peak a_y, a bar of the states, shares, the longest
-    over-steer episode and where it lies."""
+    """The events table: kind, span, peak a_y, the defined time and the share of it in
+    each state (a bar and numbers: one base), the longest over-steer episode and where it
+    lies."""
     if not events:
         return []
     out = [
         f"<h2>Events ({len(events)})</h2>",
         '<table class="events"><thead><tr><th class=num>#</th><th>kind</th>'
         "<th class=num>start</th><th class=num>duration</th><th class=num>peak a_y</th>"
-        "<th>states</th><th class=num>under</th><th class=num>over</th>"
+        "<th class=num>defined</th><th>states, of defined time</th>"
+        "<th class=num>under, % of defined</th><th class=num>neutral, % of defined</th>"
+        "<th class=num>over, % of defined</th>"
         "<th class=num>longest over</th><th>where</th><th class=num>peak |Q − 1|</th>"
         "</tr></thead><tbody>",
     ]
@@ -263,8 +268,10 @@ def _events_html(events: Sequence[Event]) -> list[str]:
         out.append(
             f"<tr><td class=num>{e.index}</td><td>{_e(e.kind)} {_e(e.direction)}</td>"
             f"<td class=num>{_s(e.start_s, 2)}</td><td class=num>{_s(e.duration_s, 2)}</td>"
-            f"<td class=num>{e.peak_ay:.1f} m/s²</td><td>{_share_bar(e)}</td>"
+            f"<td class=num>{e.peak_ay:.1f} m/s²</td>"
+            f"<td class=num>{_s(max(e.defined_s, 0.0), 2)}</td><td>{_share_bar(e)}</td>"
             f"<td class=num>{_pct(e.fraction('under'))}</td>"
+            f"<td class=num>{_pct(e.fraction('neutral'))}</td>"
             f"<td class=num>{_pct(e.fraction('over'))}</td>"
             f"<td class=num>{'–' if ep is None else _s(ep.duration_s, 2)}</td>"
             f"<td>{'–' if ep is None else _e(ep.phase)}</td>"
