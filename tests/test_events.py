@@ -15,7 +15,7 @@ import pytest
 from yawq.criteria import Criteria, evaluate
 from yawq.events import MIN_CORNER_S, find_corners, find_events
 from yawq.measures import NEUTRAL, OVER, UNDEFINED, UNDER
-from yawq.pipeline import Options, analyse
+from yawq.pipeline import UNDEFINED_REASONS, Options, analyse
 from yawq.report import markdown, summary_from_json, summary_json
 from yawq.samples import table1_vehicle
 from yawq.segments import debounce
@@ -232,7 +232,8 @@ def test_a_model_car_is_assessed_like_a_full_size_one() -> None:
     res = analyse(log, small)
     assert res.undefined_counts["no_moment"] < 0.1 * len(log)
     old = analyse(log, small, Options(min_moment=50.0))
-    assert old.undefined_counts["no_moment"] == len(log)
+    no_moment = 1 << UNDEFINED_REASONS.index("no_moment")  # on every sample (some no_slip too)
+    assert old.n_undefined == len(log) and (old.reason_bits & no_moment).all()
 
 
 def test_noisy_logs_get_the_measured_log_floor() -> None:

@@ -120,6 +120,7 @@ def test_csv_log_verdict_topic_equals_the_analysis(csv_run, tmp_path: Path) -> N
     np.testing.assert_array_equal(column(rows, "confidence"), lib.confidence)
     assert [r["segment"] for r in rows] == lib.segment.tolist()
     assert [r["q_reliable"] for r in rows] == lib.q_reliable.tolist()
+    assert [r["bridged"] for r in rows] == lib.bridged.tolist()
     assert [CODES[r["state"]] for r in rows] == lib.state.tolist()
     assert [r["state_code"] for r in rows] == lib.state.tolist()
     undefined = [r for r in rows if r["state"] == "undefined"]
@@ -162,10 +163,11 @@ def test_schemas_are_json_schemas_foxglove_and_plotjuggler_decode(csv_run, tmp_p
     props = verdict_schema["properties"]
     assert list(props) == [
         "time", "state", "state_code", "q_s", "q", "eps_d", "eps_n", "q_reliable",
-        "confidence", "segment", "event",
+        "confidence", "bridged", "segment", "event",
     ]  # fmt: skip
     assert props["state"]["enum"] == ["under", "neutral", "over", "undefined"]
     assert (props["segment"]["type"], props["q_reliable"]["type"]) == ("integer", "boolean")
+    assert props["bridged"]["type"] == "boolean"
     import jsonschema  # in the test extra
 
     jsonschema.Draft202012Validator.check_schema(verdict_schema)

@@ -167,9 +167,12 @@ def test_undefined_never_neutral() -> None:
     assert np.all(r.state[30:35] == UNDEFINED)
     assert np.all(r.state[60:80] == UNDEFINED)
     assert np.isnan(r.q_s[r.state == UNDEFINED]).all()
+    # one primary reason per sample: straight running is no_slip (also no_moment: counted
+    # once, under the first of PRIMARY_REASONS), so the counts add up to the total
     assert r.undefined_counts["low_speed"] == 20
     assert r.undefined_counts["missing"] == 5
-    assert r.undefined_counts["no_slip"] == 20 and r.undefined_counts["no_moment"] == 20
+    assert r.undefined_counts["no_slip"] == 20 and r.undefined_counts["no_moment"] == 0
+    assert sum(r.undefined_counts.values()) == r.n_undefined == 45
     assert r.totals_s["undefined"] == pytest.approx(0.20 + 0.05 + 0.20, abs=1e-9)
 
 

@@ -30,7 +30,7 @@ from yawq import measures
 from yawq.derive import LATERAL
 from yawq.errors import YawqError
 from yawq.measures import STATES, UNDEFINED
-from yawq.pipeline import Options, Result, analyse
+from yawq.pipeline import PRIMARY_REASONS, UNDEFINED_REASONS, Options, Result, analyse
 from yawq.samples import table1_vehicle
 from yawq.segments import debounce, find_segments, segment_ids, totals
 from yawq.signals import Signals
@@ -197,15 +197,26 @@ def test_analyse_never_raises_and_q_s_is_undefined_exactly_where_state_is(
             min_slip=th.min_slip, min_moment=th.min_moment,
             steer_rear=sg.get("steer_rear", 0.0), exact=opt.exact_kinematics,
         )  # fmt: skip
+    bridged = res.bridged
     for name, mask in reasons.items():  # every reason makes a sample undefined, never neutral
         if name in ("no_slip", "no_moment") and th.min_segment_s > 0:
             # ... except a zero crossing shorter than the minimum segment, which the
-            # state around it bridges (and which then is not counted as undefined)
-            assert res.undefined_counts[name] == int((mask & undefined).sum()), name
+            # state around it bridges (flagged, and then not counted as undefined)
+            assert (undefined | bridged)[mask].all(), name
             continue
         assert undefined[mask].all(), name
-        assert res.undefined_counts[name] == int(mask.sum())
-    assert res.n_undefined == int(undefined.sum())
+    # each undefined sample counted once, under its first reason in PRIMARY_REASONS
+    bit = {k: 1 << i for i, k in enumerate(UNDEFINED_REASONS)}
+    masks = {k: (res.reason_bits & bit[k]) != 0 for k in PRIMARY_REASONS}
+    taken = np.zeros(undefined.size, dtype=bool)
+    for name in PRIMARY_REASONS:
+        first = masks[name] & ~taken
+        assert res.undefined_counts[name] == int(first.sum()), name
+        taken |= first
+    assert (taken == undefined).all()  # every undefined sample has a reason, no other does
+    assert sum(res.undefined_counts.values()) == res.n_undefined == int(undefined.sum())
+    assert not (bridged & undefined).any()
+    assert res.n_bridged + res.n_undefined <= len(res.state)
 
 
 # ------------------------------------------------------------------ invariance

@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from . import measures, plausibility, thresholds
 from .arrays import F64
-from .blocks import blockwise
+from .blocks import BLOCK, blockwise
 from .derive import CONVENTIONS, condition, derive
 from .errors import InputError, check_keys
 from .events import Events, find_events
@@ -188,9 +188,16 @@ class Result:
     state: NDArray[np.int8]  # UNDER, NEUTRAL, OVER, UNDEFINED
     segment: NDArray[np.int64]
     segments: list[Segment]
+    #: undefined samples by their primary reason (:data:`PRIMARY_REASONS`): each undefined
+    #: sample is counted once, so the counts add up to :attr:`n_undefined`
     undefined_counts: dict[str, int]
-    #: bit i set where reason :data:`UNDEFINED_REASONS`\ [i] holds (several may)
+    #: bit i set where reason :data:`UNDEFINED_REASONS`\ [i] holds (several may); zero on
+    #: every sample with a state (a bridged sample's reasons are cleared)
     reason_bits: NDArray[np.uint8] = field(default_factory=lambda: np.zeros(0, np.uint8))
+    #: the state comes from the minimum-segment rule: the sample itself was undefined
+    #: (within the noise, or at a zero crossing of the yaw moment or slip sum) and takes
+    #: the state around it; its eps_d, eps_n, q and confidence are its own (often NaN)
+    bridged: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, bool))
     warnings: list[str] = field(default_factory=list)
     classic: ClassicMetrics | None = None  # yawq.metrics.assess_classic
     gap_threshold_s: float = math.inf  # s, steps between stamps beyond it are gaps
@@ -207,6 +214,11 @@ class Result:
     def n_undefined(self) -> int:
         """Number of undefined samples."""
         return int(np.count_nonzero(self.state == UNDEFINED))
+
+    @property
+    def n_bridged(self) -> int:
+        """Number of samples whose state the minimum-segment rule bridged."""
+        return int(np.count_nonzero(self.bridged))
 
     @property
     def totals_s(self) -> dict[str, float]:
@@ -232,6 +244,44 @@ def reason_bits(reasons: dict[str, NDArray[np.bool_]]) -> NDArray[np.uint8]:
         return kernel(*masks)
     out: NDArray[np.uint8] = blockwise(kernel, *masks, dtypes=(np.uint8,))
     return out
+
+
+#: the order in which an undefined sample with several reasons is counted under one: the
+#: hole in the stamps first (the sample's time is the hole's), then its inputs (missing),
+#: the operating point (low_speed: no slip angles), straight running (no_slip: ε_n is
+#: 0/0, before no_moment: ε_d is 0/0), overflow (only where no other holds) and last
+#: uncertain (only where a verdict was made)
+PRIMARY_REASONS = ("gap", "missing", "low_speed", "no_slip", "no_moment", "overflow", "uncertain")
+
+
+def _primary_table() -> NDArray[np.intp]:
+    """Reason byte (:func:`reason_bits`) → index in :data:`PRIMARY_REASONS` of its
+    primary reason; :data:`NO_REASON` for 0."""
+    table = np.full(256, len(PRIMARY_REASONS), dtype=np.intp)
+    for byte in range(1, 256):
+        for i, name in enumerate(PRIMARY_REASONS):
+            if byte >> UNDEFINED_REASONS.index(name) & 1:
+                table[byte] = i
+                break
+    return table
+
+
+_PRIMARY = _primary_table()
+NO_REASON = len(PRIMARY_REASONS)
+
+
+def primary_counts(bits: NDArray[np.uint8], state: NDArray[np.int8]) -> dict[str, int]:
+    """Undefined samples by primary reason (:data:`PRIMARY_REASONS`): each counted once.
+
+    A histogram of the reason bytes of the undefined samples, block by block, folded
+    through :data:`_PRIMARY` (256 entries): no per-sample table of reasons.
+    """
+    hist = np.zeros(256, dtype=np.int64)
+    for lo in range(0, bits.size, BLOCK):
+        hi = min(lo + BLOCK, bits.size)
+        hist += np.bincount(bits[lo:hi][state[lo:hi] == UNDEFINED], minlength=256)
+    per = np.bincount(_PRIMARY, weights=hist, minlength=NO_REASON + 1)
+    return {name: int(per[i]) for i, name in enumerate(PRIMARY_REASONS)}
 
 
 #: reasons that only say a verdict is within the noise or at a zero crossing of the
@@ -424,10 +474,11 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
     reasons["uncertain"] = uncertain
     bits = reason_bits(reasons)
     codes = state_codes(qs)
+    bridged = np.zeros(codes.size, dtype=bool)
     if th.min_segment_s > 0:
         transient = bits & ~np.uint8(TRANSIENT_BITS) == 0  # within noise / a zero crossing
         codes = debounce(signals.time, codes, th.min_segment_s, transient, firm)
-        bridged = np.empty(codes.size, dtype=bool)  # qs is rewritten in place: it is ours
+        # qs is rewritten in place: it is ours
         blockwise(_qs_bridged, codes, bits, out=(qs, bridged))
         if bridged.any():  # a short transient hole taken by the state around it
             np.copyto(bits, np.uint8(0), where=bridged)  # bits and the masks are ours
@@ -435,7 +486,7 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
             for m in reasons.values():
                 m &= kept
     segs = find_segments(signals.time, codes)
-    counts = {k: int(m.sum()) for k, m in reasons.items()}
+    counts = primary_counts(bits, codes)
     warnings = list(signals.warnings) + gap_warning
     half = [c for c in ("fy_front", "fy_rear") if signals.has(c)]
     if len(half) == 1 and forces.method != "logged":
@@ -446,12 +497,12 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
         )
     if opt.plausibility:
         warnings += plausibility.check(signals, vehicle)
-    n_missing = counts["missing"]
+    n_missing, n_overflow = int(reasons["missing"].sum()), int(reasons["overflow"].sum())
     if n_missing:
         warnings.append(f"{n_missing} sample(s) with missing or non-finite inputs are undefined")
-    if counts["overflow"]:
+    if n_overflow:
         warnings.append(
-            f"{counts['overflow']} sample(s) are undefined because ε_d or ε_n overflowed "
+            f"{n_overflow} sample(s) are undefined because ε_d or ε_n overflowed "
             "(finite but absurdly large inputs: check units and scales)"
         )
     if core.undefined.all():
@@ -493,6 +544,7 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
         segments=segs,
         undefined_counts=counts,
         reason_bits=bits,
+        bridged=bridged,
         thresholds=th,
         warnings=warnings,
         gap_threshold_s=gap_s,

@@ -75,6 +75,7 @@ def summary_json(s: Summary) -> dict[str, Any]:
             "longest_s": {k: _segment_json(v) for k, v in s.longest.items()},
             "undefined_samples": s.undefined_samples,
             "undefined_samples_total": s.undefined_samples_total,
+            "bridged_samples": s.bridged_samples,
             "q_unreliable_samples": s.q_unreliable_samples,
             "classic": s.classic_read_back if s.classic is None else classic_json(s.classic),
             "segments": [asdict(seg) for seg in s.segments],
@@ -174,7 +175,8 @@ def _settings_from_json(d: dict[str, Any]) -> Settings | None:
 
 
 _KNOWN = {"schema", "samples", "duration_s", "defined_s", "totals_s", "fractions_of_defined",
-          "longest_s", "undefined_samples", "undefined_samples_total", "q_unreliable_samples",
+          "longest_s", "undefined_samples", "undefined_samples_total", "bridged_samples",
+          "q_unreliable_samples",
           "classic", "segments", "events", "warnings", "criteria", "checks", "passed",
           *Settings.__dataclass_fields__}  # fmt: skip
 
@@ -200,6 +202,7 @@ def summary_from_json(d: dict[str, Any]) -> Summary:
         longest={s: _segment_from_json(best.get(s)) for s in STATES},
         undefined_samples=dict(d.get("undefined_samples") or {}),
         undefined_samples_total=int(d.get("undefined_samples_total") or 0),
+        bridged_samples=int(d.get("bridged_samples") or 0),
         q_unreliable_samples=int(d.get("q_unreliable_samples") or 0),
         classic=None,
         classic_read_back=d.get("classic"),
@@ -354,7 +357,7 @@ def markdown(summ: Summary | dict[str, Any]) -> str:
             lines.append(f"{head} – | – |")
         else:
             lines.append(f"{head} {_fmt_s(seg.duration_s)} | {seg.start_s:.3f}–{seg.end_s:.3f} s |")
-    lines += ["", f"{len(s.segments)} segment(s), {len(s.events)} event(s)."]
+    lines += ["", sample_counts(s), "", f"{len(s.segments)} segment(s), {len(s.events)} event(s)."]
     lines += _event_lines(s.events)
     lines += _classic_lines(s.classic_read_back if s.classic is None else classic_json(s.classic))
     if s.gate is not None and s.gate.checks:
@@ -365,6 +368,23 @@ def markdown(summ: Summary | dict[str, Any]) -> str:
     if s.warnings:
         lines += ["", "Warnings:", *(f"- {display_text(w)}" for w in s.warnings)]
     return "\n".join(lines) + "\n"
+
+
+def reason_counts(s: Summary) -> str:
+    """The undefined samples by primary reason, those that occur (``no_slip 846, ...``)."""
+    return ", ".join(f"{k} {n}" for k, n in s.undefined_samples.items() if n)
+
+
+def sample_counts(s: Summary) -> str:
+    """Where the samples went, adding up: called, bridged, undefined (by primary reason)."""
+    n = s.undefined_samples_total
+    why = reason_counts(s)
+    return (
+        f"{s.samples} samples: {s.called_samples} called, {s.bridged_samples} bridged "
+        f"(state from the minimum segment), {n} undefined"
+        + (f" (by primary reason: {why})" if n and why else "")
+        + "."
+    )
 
 
 #: at most this many events are listed in the Markdown (all are in the JSON)

@@ -90,7 +90,9 @@ class Summary:
     totals_s: dict[str, float]  # every state, seconds
     fractions_of_defined: dict[str, float | None]  # under / neutral / over
     longest: dict[str, SegmentSummary | None]  # every state
-    undefined_samples: dict[str, int]  # by reason
+    #: undefined samples by primary reason (yawq.pipeline.PRIMARY_REASONS): they add up
+    #: to undefined_samples_total
+    undefined_samples: dict[str, int]
     undefined_samples_total: int
     q_unreliable_samples: int
     classic: ClassicMetrics | None
@@ -102,6 +104,13 @@ class Summary:
     gate: Gate | None = None
     classic_read_back: dict[str, Any] | None = None  # the JSON entry of a summary read back
     extra: dict[str, Any] = field(default_factory=dict)  # JSON keys of a newer schema, kept
+    #: samples with a state from the minimum-segment rule, not their own (``bridged``)
+    bridged_samples: int = 0
+
+    @property
+    def called_samples(self) -> int:
+        """Samples with a state of their own: neither bridged nor undefined."""
+        return self.samples - self.bridged_samples - self.undefined_samples_total
 
     def fraction(self, state: str) -> float | None:
         """Time in ``state`` / defined time (None where not defined)."""
@@ -139,6 +148,9 @@ def summarise(result: Result) -> Summary:
     defined = duration - tot["undefined"]
     best = longest(result.segments)
     n = len(result.signals)
+    # Q is flagged on the called samples only: called = reliable + unreliable (q_reliable
+    # is false wherever a sample is bridged or undefined)
+    called = n - result.n_undefined - result.n_bridged
     return Summary(
         settings=settings_of(result),
         file=result.signals.source,
@@ -150,7 +162,8 @@ def summarise(result: Result) -> Summary:
         longest={s: (None if seg is None else SegmentSummary.of(seg)) for s, seg in best.items()},
         undefined_samples=dict(result.undefined_counts),
         undefined_samples_total=result.n_undefined,
-        q_unreliable_samples=n - result.n_undefined - int(np.count_nonzero(result.q_reliable)),
+        bridged_samples=result.n_bridged,
+        q_unreliable_samples=called - int(np.count_nonzero(result.q_reliable)),
         classic=result.classic,
         segments=[SegmentSummary.of(s) for s in result.segments],
         warnings=list(result.warnings),

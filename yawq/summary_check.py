@@ -67,6 +67,7 @@ TOP: dict[str, tuple[_Kind, str]] = {
     "longest_s": (_nullable(_of(dict)), "an object or null"),
     "undefined_samples": (_nullable(_of(dict)), "an object or null"),
     "undefined_samples_total": (_integer, "an integer"),
+    "bridged_samples": (_integer, "an integer"),
     "q_unreliable_samples": (_integer, "an integer"),
     "classic": (_nullable(_of(dict)), "an object or null"),
     "segments": (_of(list), "a list"),
@@ -166,7 +167,7 @@ def check_summary(obj: dict[str, Any], path: str, where: str = "") -> None:
     for k in ("epsilon", "time_origin_s", "gap_threshold_s"):
         if obj.get(k) is not None:
             c.finite(k, obj[k])
-    for k in ("samples", "undefined_samples_total", "q_unreliable_samples"):
+    for k in ("samples", "undefined_samples_total", "bridged_samples", "q_unreliable_samples"):
         if k in obj:
             c.count(k, obj[k])
     for reason, n in (obj.get("undefined_samples") or {}).items():

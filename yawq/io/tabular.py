@@ -33,7 +33,8 @@ META_RENAMED = "yawq.renamed_columns"
 
 #: the columns yawq adds to the annotated output (see ``writers.annotated_table``)
 ANNOTATION_COLUMNS = (
-    "eps_d", "eps_n", "q", "q_s", "q_reliable", "confidence", "state", "segment", "event",
+    "eps_d", "eps_n", "q", "q_s", "q_reliable", "confidence", "state", "bridged", "segment",
+    "event",
 )  # fmt: skip
 #: every name the annotated output may use for a column of its own: input columns
 #: carried through under one of these names are renamed (:func:`free_name`)

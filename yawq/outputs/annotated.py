@@ -43,7 +43,8 @@ META_SUMMARY_SHA256 = "yawq.summary_sha256"
 
 def annotated_table(result: Result, summary_sha256: str | None = None) -> pa.Table:
     """Every input channel plus eps_d, eps_n, q, q_s, q_reliable, confidence, state,
-    segment and event (−1 outside the events).
+    bridged (the state is the minimum segment's, not the sample's own), segment and
+    event (−1 outside the events).
 
     Input columns carried through under a name yawq writes itself (a canonical
     channel or one of :data:`~yawq.io.tabular.ANNOTATION_COLUMNS`) are renamed
@@ -78,6 +79,8 @@ def annotated_table(result: Result, summary_sha256: str | None = None) -> pa.Tab
     cols["q_reliable"] = result.q_reliable
     cols["confidence"] = result.confidence
     cols["state"] = pa.DictionaryArray.from_arrays(from_numpy(state_idx), from_strings(STATES))
+    bridged = result.bridged
+    cols["bridged"] = bridged if bridged.size == state_idx.size else np.zeros(state_idx.size, bool)
     cols["segment"] = result.segment.astype(np.int32)
     if result.events is not None:  # the event number of each sample, −1 outside events
         cols["event"] = result.events.sample_event

@@ -130,9 +130,9 @@ def html_report(
 ) -> str:
     """The HTML page: summary, criteria (``checks``, default the summary's gate),
     warnings, figure, segments."""
-    if not isinstance(summary, Summary):
-        from ..report import summary_from_json
+    from ..report import reason_counts, summary_from_json
 
+    if not isinstance(summary, Summary):
         summary = summary_from_json(summary)
     s = summary
     if checks is None and s.gate is not None:
@@ -145,18 +145,17 @@ def html_report(
         ("vehicle", _vehicle(None if st is None else st.vehicle)),
         ("ε (neutral margin)", "–" if st is None else st.epsilon),
         ("duration", _s(s.duration_s)),
-        ("samples", s.samples),
+        (
+            "samples",
+            f"{s.samples}: {s.called_samples} called, {s.bridged_samples} bridged (state from "
+            f"the minimum segment), {s.undefined_samples_total} undefined",
+        ),
         ("defined time", f"{_s(s.defined_s)}{share}"),
         ("axle forces", "–" if st is None else st.forces.get("method", "–")),
         ("yawq version", "–" if st is None else st.yawq_version),
     ]
     if any(s.undefined_samples.values()):
-        facts.append(
-            (
-                "undefined samples",
-                ", ".join(f"{k}: {v}" for k, v in s.undefined_samples.items() if v),
-            )
-        )
+        facts.append(("undefined samples, by primary reason", reason_counts(s)))
 
     out = [
         "<!DOCTYPE html>",

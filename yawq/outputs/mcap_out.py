@@ -117,6 +117,7 @@ VERDICT_FIELDS = (
     VerdictField("eps_n", "eps_n", "neutral kinematic yaw impulse eps_n (eq. 15); null if not finite"),
     VerdictField("q_reliable", "q_reliable", "false where |eps_n| is small or eps_d, eps_n differ in sign"),
     VerdictField("confidence", "confidence", "chance the noise did not flip the call (0.5-1); null where undefined"),
+    VerdictField("bridged", "bridged", "true where the state comes from the minimum-segment rule: the sample itself was undefined (within the noise, or at a zero crossing of the yaw moment or slip sum) and takes the state around it"),
     VerdictField("segment", "segment", "index of the run of equal state the sample belongs to"),
     VerdictField("event", "event", "the event (corner) the sample belongs to; -1 outside events"),
 )  # fmt: skip
