@@ -270,16 +270,17 @@ _PRIMARY = _primary_table()
 NO_REASON = len(PRIMARY_REASONS)
 
 
-def primary_counts(bits: NDArray[np.uint8], state: NDArray[np.int8]) -> dict[str, int]:
+def primary_counts(bits: NDArray[np.uint8]) -> dict[str, int]:
     """Undefined samples by primary reason (:data:`PRIMARY_REASONS`): each counted once.
 
-    A histogram of the reason bytes of the undefined samples, block by block, folded
-    through :data:`_PRIMARY` (256 entries): no per-sample table of reasons.
+    ``bits`` (:func:`reason_bits`) are zero exactly where a sample has a state (the
+    reasons of a bridged one cleared), so a histogram of the bytes, block by block,
+    folded through :data:`_PRIMARY` (256 entries) counts the undefined samples: no
+    per-sample table of reasons, no mask.
     """
     hist = np.zeros(256, dtype=np.int64)
     for lo in range(0, bits.size, BLOCK):
-        hi = min(lo + BLOCK, bits.size)
-        hist += np.bincount(bits[lo:hi][state[lo:hi] == UNDEFINED], minlength=256)
+        hist += np.bincount(bits[lo : lo + BLOCK], minlength=256)
     per = np.bincount(_PRIMARY, weights=hist, minlength=NO_REASON + 1)
     return {name: int(per[i]) for i, name in enumerate(PRIMARY_REASONS)}
 
@@ -486,7 +487,7 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
             for m in reasons.values():
                 m &= kept
     segs = find_segments(signals.time, codes)
-    counts = primary_counts(bits, codes)
+    counts = primary_counts(bits)
     warnings = list(signals.warnings) + gap_warning
     half = [c for c in ("fy_front", "fy_rear") if signals.has(c)]
     if len(half) == 1 and forces.method != "logged":
