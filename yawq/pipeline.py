@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from . import measures, plausibility, thresholds
 from .arrays import F64
-from .blocks import blockwise
+from .blocks import BLOCK, blockwise
 from .derive import CONVENTIONS, condition, derive
 from .errors import InputError, check_keys
 from .events import Events, find_events
@@ -61,7 +61,7 @@ class Options:
     plausibility: bool = True  # warn about suspected sign flips and unit mistakes
     classic: bool = True  # ISO 7401 step metrics and the understeer gradient beside Mavros'
     step_time: float | None = None  # s, a declared step-steer time (None: detect)
-    max_gap_s: float | None = None  # s, longer steps between stamps are gaps (None: 3 median steps)
+    max_gap_s: float | None = None  # s, longer steps between stamps are gaps (None: time_gaps)
     uncertain_k: float = 1.0  # -, a verdict within k·σ_D of the margin is not called; 0 = off
     event_ay: float = 1.0  # m/s², the |a_y| a corner must reach to be an event
     estimate_v: bool = False  # estimate V (yawq.lateral) even when it is logged
@@ -188,9 +188,16 @@ class Result:
     state: NDArray[np.int8]  # UNDER, NEUTRAL, OVER, UNDEFINED
     segment: NDArray[np.int64]
     segments: list[Segment]
+    #: undefined samples by their primary reason (:data:`PRIMARY_REASONS`): each undefined
+    #: sample is counted once, so the counts add up to :attr:`n_undefined`
     undefined_counts: dict[str, int]
-    #: bit i set where reason :data:`UNDEFINED_REASONS`\ [i] holds (several may)
+    #: bit i set where reason :data:`UNDEFINED_REASONS`\ [i] holds (several may); zero on
+    #: every sample with a state (a bridged sample's reasons are cleared)
     reason_bits: NDArray[np.uint8] = field(default_factory=lambda: np.zeros(0, np.uint8))
+    #: the state comes from the minimum-segment rule: the sample itself was undefined
+    #: (within the noise, or at a zero crossing of the yaw moment or slip sum) and takes
+    #: the state around it; its eps_d, eps_n, q and confidence are its own (often NaN)
+    bridged: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, bool))
     warnings: list[str] = field(default_factory=list)
     classic: ClassicMetrics | None = None  # yawq.metrics.assess_classic
     gap_threshold_s: float = math.inf  # s, steps between stamps beyond it are gaps
@@ -207,6 +214,11 @@ class Result:
     def n_undefined(self) -> int:
         """Number of undefined samples."""
         return int(np.count_nonzero(self.state == UNDEFINED))
+
+    @property
+    def n_bridged(self) -> int:
+        """Number of samples whose state the minimum-segment rule bridged."""
+        return int(np.count_nonzero(self.bridged))
 
     @property
     def totals_s(self) -> dict[str, float]:
@@ -234,6 +246,45 @@ def reason_bits(reasons: dict[str, NDArray[np.bool_]]) -> NDArray[np.uint8]:
     return out
 
 
+#: the order in which an undefined sample with several reasons is counted under one: the
+#: hole in the stamps first (the sample's time is the hole's), then its inputs (missing),
+#: the operating point (low_speed: no slip angles), straight running (no_slip: ε_n is
+#: 0/0, before no_moment: ε_d is 0/0), overflow (only where no other holds) and last
+#: uncertain (only where a verdict was made)
+PRIMARY_REASONS = ("gap", "missing", "low_speed", "no_slip", "no_moment", "overflow", "uncertain")
+
+
+def _primary_table() -> NDArray[np.intp]:
+    """Reason byte (:func:`reason_bits`) → index in :data:`PRIMARY_REASONS` of its
+    primary reason; :data:`NO_REASON` for 0."""
+    table = np.full(256, len(PRIMARY_REASONS), dtype=np.intp)
+    for byte in range(1, 256):
+        for i, name in enumerate(PRIMARY_REASONS):
+            if byte >> UNDEFINED_REASONS.index(name) & 1:
+                table[byte] = i
+                break
+    return table
+
+
+_PRIMARY = _primary_table()
+NO_REASON = len(PRIMARY_REASONS)
+
+
+def primary_counts(bits: NDArray[np.uint8]) -> dict[str, int]:
+    """Undefined samples by primary reason (:data:`PRIMARY_REASONS`): each counted once.
+
+    ``bits`` (:func:`reason_bits`) are zero exactly where a sample has a state (the
+    reasons of a bridged one cleared), so a histogram of the bytes, block by block,
+    folded through :data:`_PRIMARY` (256 entries) counts the undefined samples: no
+    per-sample table of reasons, no mask.
+    """
+    hist = np.zeros(256, dtype=np.int64)
+    for lo in range(0, bits.size, BLOCK):
+        hist += np.bincount(bits[lo : lo + BLOCK], minlength=256)
+    per = np.bincount(_PRIMARY, weights=hist, minlength=NO_REASON + 1)
+    return {name: int(per[i]) for i, name in enumerate(PRIMARY_REASONS)}
+
+
 #: reasons that only say a verdict is within the noise or at a zero crossing of the
 #: yaw moment or the slip sum: a short run of them may be bridged by the state around it
 TRANSIENT_BITS = sum(1 << UNDEFINED_REASONS.index(k) for k in ("no_slip", "no_moment", "uncertain"))
@@ -255,32 +306,48 @@ def state_codes(q_s: F64) -> NDArray[np.int8]:
     return out
 
 
-def time_gaps(time: F64, max_gap_s: float | None) -> tuple[NDArray[np.bool_], float, list[str]]:
+def time_gaps(
+    time: F64, max_gap_s: float | None, bridge_s: float = 0.0
+) -> tuple[NDArray[np.bool_], float, list[str]]:
     """Samples followed by a hole in the time stamps, the threshold used and a warning.
 
-    A step to the next stamp longer than ``max_gap_s`` (default: 3 median
-    steps) is a gap — a logger pause, a clock jump, a dropped stretch. Since
-    a sample's state lasts until the next sample, the sample before a gap
-    would be credited with the whole hole: it is ``undefined`` (reason
-    ``gap``) instead, so the hole counts as undefined time.
+    A step to the next stamp longer than ``max_gap_s`` is a gap — a logger
+    pause, a clock jump, a dropped stretch. By default the threshold is the
+    larger of :data:`~yawq.thresholds.GAP_MEDIAN_STEPS` median steps and
+    ``bridge_s``, the hole the verdict bridges
+    (:func:`yawq.thresholds.gap_bridge_s`: its time resolution, at most
+    0.1 s), so that samples dropped here and there on an irregular log are no
+    gaps while a real dropout is. Since a sample's state lasts until the next
+    sample, the sample before a gap would be credited with the whole hole: it
+    is ``undefined`` (reason ``gap``) instead, so the hole counts as undefined
+    time.
     """
     n = time.size
     if n < 2:
         return np.zeros(n, dtype=bool), math.inf, []
-    limit = float(max_gap_s) if max_gap_s is not None else 3.0 * median_step(time)
+    if max_gap_s is not None:
+        limit, how = float(max_gap_s), "--max-gap"
+    else:
+        steps = thresholds.GAP_MEDIAN_STEPS * median_step(time)
+        limit = max(steps, float(bridge_s))
+        how = (
+            f"{thresholds.GAP_MEDIAN_STEPS:g} median steps"
+            if steps >= bridge_s
+            else "the verdict's time resolution"
+        )
     gap = np.zeros(n, dtype=bool)  # the last sample is never before a gap
     # time[i + 1] − time[i] > limit, block by block: no full-length array of steps
     blockwise(lambda t1, t0: t1 - t0 > limit, time[1:], time[:-1], out=(gap[:-1],))
     if not gap.any():
         return gap, limit, []
     where = np.flatnonzero(gap)
-    steps = time[where + 1] - time[where]  # the gaps' own steps
-    worst = int(where[np.argmax(steps)])
-    how = "--max-gap" if max_gap_s is not None else "3 median steps"
+    steps_at = time[where + 1] - time[where]  # the gaps' own steps
+    worst = int(where[np.argmax(steps_at)])
     warning = (
         f"{where.size} gap(s) in the time stamps longer than {limit:.4g} s ({how}), "
-        f"{float(steps.sum()):.3f} s in all, the longest {float(time[worst + 1] - time[worst]):.3f} s "
-        f"after {float(time[worst]):.3f} s: counted as undefined (reason 'gap')"
+        f"{float(steps_at.sum()):.3f} s in all, the longest "
+        f"{float(time[worst + 1] - time[worst]):.3f} s after {float(time[worst]):.3f} s: "
+        "counted as undefined (reason 'gap')"
     )
     return gap, limit, [warning]
 
@@ -381,7 +448,8 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
         floor=opt.compare_floor, min_speed=opt.min_speed, min_slip=th.min_slip,
         min_moment=th.min_moment, q_min_eps_n=opt.q_min_eps_n, exact=opt.exact_kinematics,
     )  # fmt: skip
-    gap, gap_s, gap_warning = time_gaps(signals.time, opt.max_gap_s)
+    bridge = thresholds.gap_bridge_s(th.min_segment_s, noise, signals)
+    gap, gap_s, gap_warning = time_gaps(signals.time, opt.max_gap_s, bridge)
     ed, en, q, qs, reliable = core.eps_d, core.eps_n, core.q, core.q_s, core.q_reliable
     if gap.any():  # the sample before a hole would be credited with its length
         for arr in (ed, en, q, qs):
@@ -407,10 +475,11 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
     reasons["uncertain"] = uncertain
     bits = reason_bits(reasons)
     codes = state_codes(qs)
+    bridged = np.zeros(codes.size, dtype=bool)
     if th.min_segment_s > 0:
         transient = bits & ~np.uint8(TRANSIENT_BITS) == 0  # within noise / a zero crossing
         codes = debounce(signals.time, codes, th.min_segment_s, transient, firm)
-        bridged = np.empty(codes.size, dtype=bool)  # qs is rewritten in place: it is ours
+        # qs is rewritten in place: it is ours
         blockwise(_qs_bridged, codes, bits, out=(qs, bridged))
         if bridged.any():  # a short transient hole taken by the state around it
             np.copyto(bits, np.uint8(0), where=bridged)  # bits and the masks are ours
@@ -418,7 +487,7 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
             for m in reasons.values():
                 m &= kept
     segs = find_segments(signals.time, codes)
-    counts = {k: int(m.sum()) for k, m in reasons.items()}
+    counts = primary_counts(bits)
     warnings = list(signals.warnings) + gap_warning
     half = [c for c in ("fy_front", "fy_rear") if signals.has(c)]
     if len(half) == 1 and forces.method != "logged":
@@ -429,12 +498,12 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
         )
     if opt.plausibility:
         warnings += plausibility.check(signals, vehicle)
-    n_missing = counts["missing"]
+    n_missing, n_overflow = int(reasons["missing"].sum()), int(reasons["overflow"].sum())
     if n_missing:
         warnings.append(f"{n_missing} sample(s) with missing or non-finite inputs are undefined")
-    if counts["overflow"]:
+    if n_overflow:
         warnings.append(
-            f"{counts['overflow']} sample(s) are undefined because ε_d or ε_n overflowed "
+            f"{n_overflow} sample(s) are undefined because ε_d or ε_n overflowed "
             "(finite but absurdly large inputs: check units and scales)"
         )
     if core.undefined.all():
@@ -476,6 +545,7 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
         segments=segs,
         undefined_counts=counts,
         reason_bits=bits,
+        bridged=bridged,
         thresholds=th,
         warnings=warnings,
         gap_threshold_s=gap_s,
