@@ -616,7 +616,7 @@ STEER_OFFSET_MAX = 0.15 * DEG  # rad, a steer offset beyond it moves the verdict
 YAW_BIAS_MAX = (
     0.006  # rad/s (0.34 °/s): the test car's correct map reads ≤ 0.0021, its 0.01 fault 0.0083
 )
-LAG_MAX_S = 0.1  # s, steer and yaw rate further apart than this (and 3 sample steps)
+LAG_MAX_S = 0.2  # s, beyond the lag of a steer actuator (servo, power steering: 0.05-0.15 s)
 #: m/s², and u·b beyond this: below it an a_y offset (road bank, IMU mounting: the
 #: test car's 0.05) explains the mismatch as well (accelerations need no vehicle scaling)
 AY_OFFSET_MAX = 0.08
