@@ -327,15 +327,18 @@ def test_one_blas_thread_unless_the_environment_chooses() -> None:
 def test_choice_enums_are_the_library_choices() -> None:
     """Every fixed choice of the CLI is exactly the library's list, in its order."""
     from yawq import cli
+    from yawq.cli_options import parameter
     from yawq.derive import CONVENTIONS
     from yawq.forces import METHODS
     from yawq.io.readers import FORMATS
     from yawq.sim import STEER_KINDS
 
-    pairs = [(cli.Forces, METHODS), (cli.Convention, CONVENTIONS), (cli.LogFormat, FORMATS),
-             (cli.SteerInput, STEER_KINDS)]  # fmt: skip
+    pairs = [(cli.LogFormat, FORMATS), (cli.SteerInput, STEER_KINDS)]
     for enum, library in pairs:
         assert tuple(e.value for e in enum) == tuple(library), enum
+    for name, library in (("forces", METHODS), ("convention", CONVENTIONS)):
+        enum = parameter(name).annotation.__origin__.__args__[0]  # Annotated[Enum | None, ...]
+        assert tuple(e.value for e in enum) == tuple(library), name
 
 
 @pytest.mark.parametrize(

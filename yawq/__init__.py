@@ -27,12 +27,13 @@ from .errors import InputError, UsageError, YawqError
 
 if TYPE_CHECKING:
     from .io.readers import read_log
-    from .pipeline import Options, Result, analyse
+    from .options import Options
+    from .pipeline import Result, analyse
     from .summary import Summary, summarise
     from .vehicle import Vehicle, load_vehicle
 
 _LAZY = {
-    "Options": ".pipeline",
+    "Options": ".options",
     "Result": ".pipeline",
     "analyse": ".pipeline",
     "Vehicle": ".vehicle",

@@ -21,7 +21,6 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType
-from typing import Any
 
 import numpy as np
 
@@ -41,10 +40,11 @@ from .io.mapping import ChannelMap, load_channel_map, parse_channel_map
 from .io.memory import out_of_memory
 from .io.readers import LoadedLog, is_table_run, read_log
 from .io.tabular import TEXT_PREFIX, refuse_binary
+from .options import Options, Overrides
 from .outputs.atomic import Writer, check_output_file, remove_own_temporaries
 from .outputs.files import output_stem, write_results
 from .outputs.logs import write_log
-from .pipeline import Options, Result, analyse
+from .pipeline import Result, analyse
 from .signals import Signals
 from .sim import Manoeuvre, simulate
 from .summary import Gate, Summary, summarise
@@ -65,8 +65,8 @@ class RunConfig:
     vehicle_file: str | None = None
     map_file: str | None = None
     criteria_file: str | None = None
-    options: dict[str, Any] = field(default_factory=dict)  # CLI overrides (None = not given)
-    criteria: dict[str, Any] = field(default_factory=dict)  # CLI limits (None = not given)
+    options: Overrides = field(default_factory=Overrides)  # the command line's options
+    criteria: Criteria = field(default_factory=Criteria)  # the command line's limits
     out_dir: str = "."
     fmt: str | None = None
     sort_time: bool = False
@@ -102,7 +102,8 @@ def prepare(config: RunConfig) -> Prepared:
         crit = Criteria.from_dict(vf.criteria, vf.path)
     if config.criteria_file:
         crit = crit.merged(load_criteria(config.criteria_file))
-    crit = crit.merged(Criteria.from_dict(config.criteria, "command line"))
+    # checked here, after the files, as a [criteria] table is
+    crit = crit.merged(Criteria.from_dict(config.criteria.to_dict(), "command line"))
     if config.report not in (None, "html"):
         raise UsageError(f"unknown --report '{config.report}' (use html)")
     bad = [f for f in config.formats_out if f not in FORMATS_OUT]
@@ -145,7 +146,7 @@ def resolve_options(prep: Prepared) -> Options:
     opt = Options()
     if prep.vehicle_file is not None:
         opt = opt.updated(prep.vehicle_file.analysis, prep.vehicle_file.path)
-    return opt.updated(prep.config.options, "command line")
+    return opt.overridden(prep.config.options, "command line")
 
 
 def prefer_jemalloc() -> None:

@@ -17,8 +17,10 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 from . import __version__
+from .cli_options import PanelCommand, with_analysis_options
 from .entry import EXIT_BROKEN_PIPE, clean_up, discard_stream
 from .errors import OUT_OF_MEMORY, YawqError, display_path, display_text, raise_if_interrupted
+from .options import Overrides
 
 if TYPE_CHECKING:
     from .batch import LogReport
@@ -36,24 +38,8 @@ _debug = False
 
 
 # -- fixed choices: typer lists them in --help and rejects anything else -------------------
-# (the library's tuples are the reference: yawq.forces.METHODS, yawq.derive.CONVENTIONS,
-# yawq.io.readers.FORMATS, yawq.sim.STEER_KINDS; tests/test_cli.py checks they agree)
-
-
-class Forces(StrEnum):
-    """Where the axle forces come from."""
-
-    auto = "auto"
-    logged = "logged"
-    wheels = "wheels"
-    accel = "accel"
-
-
-class Convention(StrEnum):
-    """The log's lateral sign convention."""
-
-    iso = "iso"
-    sae = "sae"
+# (the library's tuples are the reference: yawq.io.readers.FORMATS, yawq.sim.STEER_KINDS;
+# tests/test_cli.py checks they agree; the analysis options' choices: yawq.cli_options)
 
 
 class LogFormat(StrEnum):
@@ -87,6 +73,11 @@ class SteerInput(StrEnum):
     ramp = "ramp"
     sine = "sine"
     trace = "trace"
+
+
+#: the help panels of analyse's own options (the analysis options': yawq.options)
+CRITERIA = "Pass/fail criteria"
+OUTPUTS = "Outputs"
 
 
 def _value(choice: StrEnum | None) -> str | None:
@@ -166,115 +157,6 @@ def _version(value: bool) -> None:
         raise typer.Exit(0)
 
 
-# -- the analysis options, shared by analyse and compare ------------------------------
-
-EpsilonOpt = Annotated[
-    float | None, typer.Option(help="Neutral margin ε on |Q − 1| [-] (default 0.05).")
-]
-MinSpeedOpt = Annotated[
-    float | None, typer.Option(help="Minimum forward speed [m/s] (default 1.0).")
-]
-MinSlipOpt = Annotated[
-    float | None,
-    typer.Option(help="Minimum |α_f + α_r| [rad] (default 5e-4, more on a noisy log)."),
-]
-MinMomentOpt = Annotated[
-    float | None,
-    typer.Option(help="Minimum |a·F_yf + b·F_yr| [N m] (default: from --min-lateral-acc)."),
-]
-MinLateralAccOpt = Annotated[
-    float | None,
-    typer.Option(
-        help="Assess where a·F_yf + b·F_yr is at least that of a steady turn at this "
-        "a_y [m/s²] (default 0.03, 0.2 on a noisy log)."
-    ),
-]
-EventAyOpt = Annotated[
-    float | None, typer.Option(help="|a_y| a corner must reach to be an event [m/s²] (1.0).")
-]
-ExactKinematicsOpt = Annotated[
-    bool | None,
-    typer.Option(
-        "--exact-kinematics/--small-angle",
-        help="Slip angles with atan (default: small-angle, as the paper).",
-    ),
-]
-ForcesOpt = Annotated[Forces | None, typer.Option(help="Axle force source.")]
-ConventionOpt = Annotated[
-    Convention | None, typer.Option(help="The log's sign convention (flipped to ISO).")
-]
-LowpassHzOpt = Annotated[
-    float | None,
-    typer.Option(
-        "--lowpass-hz",
-        help="Zero-phase low-pass of the inputs [Hz]; 0 off (default: chosen from the log's noise).",
-    ),
-]
-MinSegmentOpt = Annotated[
-    float | None,
-    typer.Option(
-        "--min-segment",
-        help="Merge shorter state runs into the previous one [s]; 0 off (default: a quarter "
-        "period of the low-pass cut-off on a filtered log, else off).",
-    ),
-]
-HysteresisOpt = Annotated[
-    float | None, typer.Option(help="Hysteresis on the neutral margin [-] (default off).")
-]
-DerivativeWindowOpt = Annotated[
-    float | None,
-    typer.Option(
-        "--derivative-window",
-        help="Savitzky-Golay window for yaw acceleration [s] (default 0.05).",
-    ),
-]
-UncertainKOpt = Annotated[
-    float | None,
-    typer.Option(
-        "--uncertain-k",
-        help="Verdicts within k sigma of the neutral margin are undefined (uncertain) [-]; "
-        "0 calls every one (default 1).",
-    ),
-]
-MaxGapOpt = Annotated[
-    float | None,
-    typer.Option(
-        "--max-gap",
-        help="Steps between time stamps longer than this are gaps, undefined [s] "
-        "(default 3 median steps).",
-    ),
-]
-
-
-def _analysis_options(
-    *,
-    epsilon: float | None,
-    min_speed: float | None,
-    min_slip: float | None,
-    min_moment: float | None,
-    min_lateral_acc: float | None,
-    event_ay: float | None,
-    exact_kinematics: bool | None,
-    forces: Forces | None,
-    convention: Convention | None,
-    lowpass_hz: float | None,
-    min_segment: float | None,
-    hysteresis: float | None,
-    derivative_window: float | None,
-    uncertain_k: float | None,
-    max_gap: float | None,
-) -> dict[str, Any]:
-    """The command-line analysis options as :class:`~yawq.pipeline.Options` fields."""
-    return {
-        "epsilon": epsilon, "min_speed": min_speed, "min_slip": min_slip,
-        "min_moment": min_moment, "min_lateral_acc": min_lateral_acc, "event_ay": event_ay,
-        "exact_kinematics": exact_kinematics, "forces": _value(forces),
-        "convention": _value(convention), "lowpass_hz": lowpass_hz, "min_segment_s": min_segment,
-        "hysteresis": hysteresis, "derivative_window_s": derivative_window,
-        "uncertain_k": uncertain_k, "max_gap_s": max_gap,
-    }  # fmt: skip
-
-
 @app.callback()
 def main(
     version: Annotated[
@@ -290,7 +172,8 @@ def main(
 # -- analyse ----------------------------------------------------------------------------
 
 
-@app.command()
+@app.command(cls=PanelCommand)
+@with_analysis_options("analyse")
 def analyse(
     logs: Annotated[
         list[str],
@@ -315,80 +198,59 @@ def analyse(
         LogFormat | None,
         typer.Option("--format", help="Log format (default: from the name; needed for stdin)."),
     ] = None,
-    epsilon: EpsilonOpt = None,
-    min_speed: MinSpeedOpt = None,
-    min_slip: MinSlipOpt = None,
-    min_moment: MinMomentOpt = None,
-    min_lateral_acc: MinLateralAccOpt = None,
-    event_ay: EventAyOpt = None,
-    exact_kinematics: ExactKinematicsOpt = None,
-    forces: ForcesOpt = None,
-    convention: ConventionOpt = None,
-    lowpass_hz: LowpassHzOpt = None,
-    min_segment: MinSegmentOpt = None,
-    hysteresis: HysteresisOpt = None,
-    derivative_window: DerivativeWindowOpt = None,
-    uncertain_k: UncertainKOpt = None,
-    max_gap: MaxGapOpt = None,
-    plausibility: Annotated[
-        bool | None,
-        typer.Option(
-            "--plausibility/--no-plausibility",
-            help="Warn about suspected flips and unit mistakes (default on).",
-        ),
-    ] = None,
-    step_time: Annotated[
-        float | None,
-        typer.Option(
-            "--step-time",
-            help="Declared step-steer time for the ISO 7401 metrics [s] (default: detect).",
-        ),
-    ] = None,
-    classic: Annotated[
-        bool | None,
-        typer.Option(
-            "--classic/--no-classic",
-            help="ISO 7401 step metrics and understeer gradient (default on).",
-        ),
-    ] = None,
-    estimate_v: Annotated[
-        bool | None,
-        typer.Option(
-            "--estimate-v",
-            help="Estimate the lateral velocity from a_y, u, r even when v is logged "
-            "(the logged v is kept as column v_logged); a log without v always gets it.",
-        ),
-    ] = None,
+    options: Overrides = Overrides(),
     criteria: Annotated[
-        str | None, typer.Option("--criteria", help="TOML with a [criteria] table.")
+        str | None,
+        typer.Option("--criteria", rich_help_panel=CRITERIA, help="TOML with a [criteria] table."),
     ] = None,
     max_over: Annotated[
-        float | None, typer.Option(help="Limit on the longest over-steer segment [s].")
+        float | None,
+        typer.Option(rich_help_panel=CRITERIA, help="Limit on the longest over-steer segment [s]."),
     ] = None,
     max_under: Annotated[
-        float | None, typer.Option(help="Limit on the longest under-steer segment [s].")
+        float | None,
+        typer.Option(
+            rich_help_panel=CRITERIA, help="Limit on the longest under-steer segment [s]."
+        ),
     ] = None,
     max_over_fraction: Annotated[
-        float | None, typer.Option(help="Limit on over-steer time / defined time [0..1].")
+        float | None,
+        typer.Option(
+            rich_help_panel=CRITERIA, help="Limit on over-steer time / defined time [0..1]."
+        ),
     ] = None,
     max_under_fraction: Annotated[
-        float | None, typer.Option(help="Limit on under-steer time / defined time [0..1].")
+        float | None,
+        typer.Option(
+            rich_help_panel=CRITERIA, help="Limit on under-steer time / defined time [0..1]."
+        ),
     ] = None,
     min_defined_fraction: Annotated[
-        float | None, typer.Option(help="Minimum defined time / duration [0..1] (data quality).")
+        float | None,
+        typer.Option(
+            rich_help_panel=CRITERIA, help="Minimum defined time / duration [0..1] (data quality)."
+        ),
     ] = None,
     max_event_over: Annotated[
         float | None,
-        typer.Option(help="Limit on the longest over-steer episode within any event [s]."),
+        typer.Option(
+            rich_help_panel=CRITERIA,
+            help="Limit on the longest over-steer episode within any event [s].",
+        ),
     ] = None,
     max_event_over_fraction: Annotated[
         float | None,
-        typer.Option(help="Limit on the over-steer share of any event's defined time [0..1]."),
+        typer.Option(
+            rich_help_panel=CRITERIA,
+            help="Limit on the over-steer share of any event's defined time [0..1].",
+        ),
     ] = None,
     junit: Annotated[
         str | None,
         typer.Option(
-            "--junit", help="Write a JUnit XML report (one test case per log and criterion)."
+            "--junit",
+            rich_help_panel=OUTPUTS,
+            help="Write a JUnit XML report (one test case per log and criterion).",
         ),
     ] = None,
     jobs: Annotated[
@@ -403,11 +265,18 @@ def analyse(
         ),
     ] = None,
     plot: Annotated[
-        bool, typer.Option("--plot", help="Also write <stem>.png with the paper's panels.")
+        bool,
+        typer.Option(
+            "--plot", rich_help_panel=OUTPUTS, help="Also write <stem>.png with the paper's panels."
+        ),
     ] = False,
     report: Annotated[
         Report | None,
-        typer.Option("--report", help="html: also write a self-contained <stem>.report.html."),
+        typer.Option(
+            "--report",
+            rich_help_panel=OUTPUTS,
+            help="html: also write a self-contained <stem>.report.html.",
+        ),
     ] = None,
     sort_time: Annotated[
         bool,
@@ -428,6 +297,7 @@ def analyse(
         list[FormatOut] | None,
         typer.Option(
             "--format-out",
+            rich_help_panel=OUTPUTS,
             help="Annotated output, repeatable: parquet (<stem>.yawq.parquet, default) and/or "
             "mcap (<stem>.yawq.mcap: the verdict as JSON topics for Foxglove / PlotJuggler).",
         ),
@@ -436,11 +306,14 @@ def analyse(
         bool,
         typer.Option(
             "--mcap-copy-input",
+            rich_help_panel=OUTPUTS,
             help="With --format-out mcap: copy an MCAP input's own channels and messages "
             "into <stem>.yawq.mcap, beside the verdict.",
         ),
     ] = False,
-    no_write: Annotated[bool, typer.Option("--no-write", help="Write no output files.")] = False,
+    no_write: Annotated[
+        bool, typer.Option("--no-write", rich_help_panel=OUTPUTS, help="Write no output files.")
+    ] = False,
     quiet: Annotated[
         bool, typer.Option("--quiet", "-q", help="Nothing on stderr but errors.")
     ] = False,
@@ -451,7 +324,7 @@ def analyse(
     Exit code 0: all passed, 1: a criterion failed, 2: a usage or input error.
     """
     from .batch import RunConfig, analyse_logs
-    from .criteria import exit_code
+    from .criteria import Criteria, exit_code
     from .outputs.junit import junit_xml, write_junit
 
     with _errors():
@@ -459,24 +332,12 @@ def analyse(
             vehicle_file=vehicle,
             map_file=map_file,
             criteria_file=criteria,
-            options={
-                **_analysis_options(
-                    epsilon=epsilon, min_speed=min_speed, min_slip=min_slip,
-                    min_moment=min_moment, min_lateral_acc=min_lateral_acc, event_ay=event_ay,
-                    exact_kinematics=exact_kinematics, forces=forces, convention=convention,
-                    lowpass_hz=lowpass_hz, min_segment=min_segment, hysteresis=hysteresis,
-                    derivative_window=derivative_window, uncertain_k=uncertain_k,
-                    max_gap=max_gap,
-                ),
-                "plausibility": plausibility, "step_time": step_time, "classic": classic,
-                "estimate_v": estimate_v,
-            },
-            criteria={
-                "max_over": max_over, "max_under": max_under,
-                "max_over_fraction": max_over_fraction, "max_under_fraction": max_under_fraction,
-                "min_defined_fraction": min_defined_fraction, "max_event_over": max_event_over,
-                "max_event_over_fraction": max_event_over_fraction,
-            },
+            options=options,
+            criteria=Criteria(
+                max_over=max_over, max_under=max_under, max_over_fraction=max_over_fraction,
+                max_under_fraction=max_under_fraction, min_defined_fraction=min_defined_fraction,
+                max_event_over=max_event_over, max_event_over_fraction=max_event_over_fraction,
+            ),
             out_dir=out, fmt=_value(fmt), sort_time=sort_time, salvage=salvage, write=not no_write,
             plot=plot, report=_value(report), debug=_debug,
             formats_out=tuple(dict.fromkeys(f.value for f in format_out or [FormatOut.parquet])),
@@ -545,7 +406,8 @@ def _progress(reports: Any, total: int, quiet: bool) -> Any:
 # -- compare -----------------------------------------------------------------------------
 
 
-@app.command(context_settings={"ignore_unknown_options": True})
+@app.command(cls=PanelCommand, context_settings={"ignore_unknown_options": True})
+@with_analysis_options("compare")
 def compare(
     inputs: Annotated[
         list[str],
@@ -579,21 +441,7 @@ def compare(
         ),
     ] = None,
     fmt: Annotated[LogFormat | None, typer.Option("--format", help="Log format.")] = None,
-    epsilon: EpsilonOpt = None,
-    min_speed: MinSpeedOpt = None,
-    min_slip: MinSlipOpt = None,
-    min_moment: MinMomentOpt = None,
-    min_lateral_acc: MinLateralAccOpt = None,
-    event_ay: EventAyOpt = None,
-    exact_kinematics: ExactKinematicsOpt = None,
-    forces: ForcesOpt = None,
-    convention: ConventionOpt = None,
-    lowpass_hz: LowpassHzOpt = None,
-    min_segment: MinSegmentOpt = None,
-    hysteresis: HysteresisOpt = None,
-    derivative_window: DerivativeWindowOpt = None,
-    uncertain_k: UncertainKOpt = None,
-    max_gap: MaxGapOpt = None,
+    options: Overrides = Overrides(),
     sort_time: Annotated[bool, typer.Option("--sort-time", help="Sort unordered stamps.")] = False,
     salvage: Annotated[bool, typer.Option("--salvage", help="MCAP: skip damaged chunks.")] = False,
     jobs: Annotated[int, typer.Option("--jobs", "-j", help="Parallel processes for the logs.")] = 1,
@@ -612,17 +460,7 @@ def compare(
     with _errors():
         config = RunConfig(
             vehicle_file=vehicle, map_file=map_file,
-            options={
-                **_analysis_options(
-                    epsilon=epsilon, min_speed=min_speed, min_slip=min_slip,
-                    min_moment=min_moment, min_lateral_acc=min_lateral_acc, event_ay=event_ay,
-                    exact_kinematics=exact_kinematics, forces=forces, convention=convention,
-                    lowpass_hz=lowpass_hz, min_segment=min_segment, hysteresis=hysteresis,
-                    derivative_window=derivative_window, uncertain_k=uncertain_k,
-                    max_gap=max_gap,
-                ),
-                "classic": False,
-            },
+            options=options.with_values({"classic": False}),
             fmt=_value(fmt), sort_time=sort_time, salvage=salvage, write=False, debug=_debug,
         )  # fmt: skip
         limits = CompareLimits(max_over_increase, max_over_share_increase)

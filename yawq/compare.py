@@ -41,6 +41,7 @@ from .criteria import TOLERANCE
 from .errors import InputError, UsageError, YawqError, display_path, display_text
 from .events import Event
 from .measures import STATES
+from .options import neutral_options
 from .report import summary_from_json
 from .summary import Summary
 from .summary_check import check_summary
@@ -51,7 +52,7 @@ if TYPE_CHECKING:
 COMPARE_SCHEMA = 1
 SIDES = ("A", "B")
 #: options that do not change the states (so may differ between compared summaries)
-NEUTRAL_OPTIONS = frozenset({"classic", "step_time", "plausibility"})
+NEUTRAL_OPTIONS = neutral_options()
 #: a side's mean duration this many times the other's is worth a warning
 DURATION_RATIO_WARNING = 1.5
 #: the states whose times and shares are compared (undefined: time only)

@@ -7,8 +7,8 @@ and why, and cuts the log into segments of equal state.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, fields, replace
-from typing import TYPE_CHECKING, Any
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -16,13 +16,14 @@ from numpy.typing import NDArray
 from . import measures, plausibility, thresholds
 from .arrays import F64
 from .blocks import blockwise
-from .derive import CONVENTIONS, condition, derive
-from .errors import InputError, check_keys
+from .derive import condition, derive
+from .errors import InputError
 from .events import Events, find_events
-from .forces import METHODS, AxleForces, axle_forces
+from .forces import AxleForces, axle_forces
 from .lateral import with_lateral_velocity
 from .measures import NEUTRAL, OVER, UNDEFINED, UNDER
 from .noise import median_step
+from .options import Options
 from .segments import Segment, debounce, find_segments, segment_ids, totals
 from .signals import Signals, rounded
 from .thresholds import Thresholds
@@ -31,144 +32,6 @@ from .vehicle import Vehicle
 
 if TYPE_CHECKING:
     from .metrics import ClassicMetrics
-
-
-@dataclass(frozen=True)
-class Options:
-    """Everything that changes a result; all recorded in the outputs.
-
-    Thresholds are physical quantities; a sample failing any of them is
-    ``undefined``, never ``neutral``.
-    """
-
-    epsilon: float = 0.05  # -, neutral margin on |Q − 1| (eqs. 18-19)
-    min_speed: float = 1.0  # m/s, below it slip angles are not defined
-    # rad, |α_f + α_r| below it: ε_n is 0/0 (None: 5e-4, at least 2 σ on a noisy log)
-    min_slip: float | None = None
-    # N·m, |a·F_yf + b·F_yr| below it: ε_d is 0/0 (None: that of a steady turn at min_lateral_acc)
-    min_moment: float | None = None
-    # m/s², the moment floor as a lateral acceleration (None: 0.03, 0.2 on a noisy log)
-    min_lateral_acc: float | None = None
-    q_min_eps_n: float = 0.05  # -, |ε_n| below it Q is kept but flagged unreliable
-    compare_floor: float = 1e-9  # -, |ε_d − ε_n| below it counts as equal (rounding)
-    exact_kinematics: bool = False  # α = δ − atan(...) instead of the small-angle form
-    forces: str = "auto"  # auto | logged | wheels | accel
-    derivative_window_s: float = 0.05  # s, Savitzky-Golay window for ṙ (and V̇) when not logged
-    convention: str = "iso"  # iso | sae: the log's lateral sign convention
-    lowpass_hz: float | None = None  # Hz, zero-phase low-pass of the inputs; 0 off, None auto
-    min_segment_s: float | None = None  # s, shorter runs join their predecessor; 0 off, None auto
-    hysteresis: float = 0.0  # -, Q_s leaves a state only beyond ε ± hysteresis; 0 = off
-    plausibility: bool = True  # warn about suspected sign flips and unit mistakes
-    classic: bool = True  # ISO 7401 step metrics and the understeer gradient beside Mavros'
-    step_time: float | None = None  # s, a declared step-steer time (None: detect)
-    max_gap_s: float | None = None  # s, longer steps between stamps are gaps (None: 3 median steps)
-    uncertain_k: float = 1.0  # -, a verdict within k·σ_D of the margin is not called; 0 = off
-    event_ay: float = 1.0  # m/s², the |a_y| a corner must reach to be an event
-    estimate_v: bool = False  # estimate V (yawq.lateral) even when it is logged
-
-    UNITS = {  # noqa: RUF012 - documentation of the fields' units
-        "epsilon": "-",
-        "min_speed": "m/s",
-        "min_slip": "rad",
-        "min_moment": "N m",
-        "min_lateral_acc": "m/s^2",
-        "q_min_eps_n": "-",
-        "compare_floor": "-",
-        "derivative_window_s": "s",
-        "lowpass_hz": "Hz",
-        "min_segment_s": "s",
-        "hysteresis": "-",
-        "step_time": "s",
-        "max_gap_s": "s",
-        "uncertain_k": "-",
-        "event_ay": "m/s^2",
-    }
-
-    #: valid range of each numeric option: (low, low included, high, high included)
-    RANGES = {  # noqa: RUF012 - a constant table, read only
-        "epsilon": (0.0, False, 1.0, False),
-        "min_speed": (0.0, True, math.inf, False),
-        "min_slip": (0.0, False, 0.5, True),
-        "min_moment": (0.0, False, math.inf, False),
-        "min_lateral_acc": (0.0, False, math.inf, False),
-        "q_min_eps_n": (0.0, True, math.inf, False),
-        "compare_floor": (0.0, True, 0.01, True),
-        "derivative_window_s": (0.0, False, 10.0, True),
-        "lowpass_hz": (0.0, True, math.inf, False),
-        "min_segment_s": (0.0, True, math.inf, False),
-        "hysteresis": (0.0, True, 1.0, False),
-        "step_time": (-math.inf, False, math.inf, False),
-        "max_gap_s": (0.0, False, math.inf, False),
-        "uncertain_k": (0.0, True, 10.0, True),
-        "event_ay": (0.0, False, math.inf, False),
-    }
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON form."""
-        return asdict(self)
-
-    def updated(self, values: dict[str, Any], source: str) -> Options:
-        """A copy with ``values`` (e.g. a vehicle file's ``[analysis]``) validated and applied.
-
-        Every value is checked against its type and :attr:`RANGES`; an unknown
-        name, a wrong type or an out-of-range value is an :class:`InputError`
-        naming ``source``, the option and the valid range.
-        """
-        names = [f.name for f in fields(self)]
-        check_keys({k: v for k, v in values.items() if v is not None}, names, "option", source)
-        clean = {k: _checked(k, v, source) for k, v in values.items() if v is not None}
-        out = replace(self, **clean)
-        if out.hysteresis >= out.epsilon and out.hysteresis > 0:
-            raise InputError(
-                f"hysteresis must be smaller than epsilon ({out.hysteresis:g} >= "
-                f"{out.epsilon:g}): the neutral band ε − h would be empty",
-                source,
-            )
-        return out
-
-
-#: the command-line spelling of options whose flag differs from the field name
-_FLAGS = {"min_segment_s": "--min-segment", "derivative_window_s": "--derivative-window",
-          "max_gap_s": "--max-gap"}  # fmt: skip
-
-
-def _label(key: str, source: str) -> str:
-    """``--min-segment`` for the command line, ``analysis.min_segment_s`` for a file."""
-    if source == "command line":
-        return _FLAGS.get(key, "--" + key.replace("_", "-"))
-    return f"analysis.{key}"
-
-
-def _checked(key: str, value: Any, source: str) -> Any:
-    """One option value, type- and range-checked."""
-    name = _label(key, source)
-    if key in ("exact_kinematics", "plausibility", "classic", "estimate_v"):
-        if not isinstance(value, bool):
-            raise InputError(f"{name} must be true or false, got {value!r}", source)
-        return value
-    if key == "forces":
-        if value not in METHODS:
-            raise InputError(f"{name} must be one of {', '.join(METHODS)}, got {value!r}", source)
-        return value
-    if key == "convention":
-        if value not in CONVENTIONS:
-            raise InputError(f"{name} must be iso or sae, got {value!r}", source)
-        return value
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise InputError(f"{name} must be a number, got {value!r}", source)
-    x = float(value)
-    lo, lo_in, hi, hi_in = Options.RANGES[key]
-    ok = math.isfinite(x) and (x >= lo if lo_in else x > lo) and (x <= hi if hi_in else x < hi)
-    if not ok:
-        if not math.isfinite(lo):
-            rng = "a finite number"
-        elif not math.isfinite(hi):
-            rng = f"{'>=' if lo_in else '>'} {lo:g}"
-        else:
-            rng = f"in {'[' if lo_in else '('}{lo:g}, {hi:g}{']' if hi_in else ')'}"
-        unit = Options.UNITS.get(key, "-")
-        raise InputError(f"{name} must be {rng} ({unit}), got {value!r}", source)
-    return x
 
 
 @dataclass

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from yawq.batch import RunConfig, prepare, run_one
+from yawq.criteria import Criteria
 from yawq.errors import YawqError
 from yawq.inspect import inspect_log
 from yawq.outputs.annotated import annotated_table
@@ -227,7 +228,7 @@ def oracle(path: Path, car: Path | None, map_file: Path | None) -> str:
                     config = RunConfig(
                         vehicle_file=str(car) if car else None,
                         map_file=None if map_file is None else str(map_file),
-                        criteria={"min_defined_fraction": 0.5},
+                        criteria=Criteria(min_defined_fraction=0.5),
                         write=False,
                     )
                     out = run_one(str(path), prepare(config))
