@@ -477,7 +477,8 @@ def _with_data_crc(path: Path) -> Path:
 
 def _crc_cost(path: Path, reqs: list[FieldRequest], repeat: int) -> dict[str, float]:
     """Ingest time with and without the CRC checks, and with a data-section CRC stored."""
-    from yawq.io import mcap_log, mcap_scan
+    from yawq.io.formats.mcap import log as mcap_log
+    from yawq.io.formats.mcap import scan as mcap_scan
 
     data_crc = _with_data_crc(path)
     read = mcap_log.read_mcap
@@ -530,12 +531,12 @@ def case_ingest(kind: str, m: int, repeat: int, work: Path) -> dict[str, Any]:
     path = _make_messages(m, fmt, work)
     reqs = [FieldRequest(TOPIC, f, "header") for f in FIELDS]
     if kind == "mcap":
-        from yawq.io.mcap_log import read_mcap as read
+        from yawq.io.formats.mcap.log import read_mcap as read
 
         t_base, ref = best(lambda: _baseline_mcap(path), 1)
         baseline = "mcap_ros2 iter_decoded_messages"
     else:
-        from yawq.io.ros_bag import read_bag as read
+        from yawq.io.formats.rosbag.bag import read_bag as read
 
         ros = 1 if kind == "ros1bag" else 2
         t_base, ref = best(lambda: _baseline_bag(path, ros), 1)

@@ -17,9 +17,9 @@ from yawq.errors import InputError
 from yawq.io.bulk import core as bulk_core
 from yawq.io.bulk import ros2_db3
 from yawq.io.bulk.core import BulkUnavailableError, resolve_decoder
-from yawq.io.mcap_log import read_mcap
+from yawq.io.formats.mcap.log import read_mcap
+from yawq.io.formats.rosbag.bag import read_bag
 from yawq.io.raw import FieldRequest, RawSeries
-from yawq.io.ros_bag import read_bag
 from yawq.samples.msgwrite import TopicData, write_message_log
 
 from .message_topics import TYPES, make_topics
@@ -610,7 +610,7 @@ CLOCKS3 = ("header", "log", "publish")
 
 def _direct_only(monkeypatch: pytest.MonkeyPatch) -> None:
     """Make the AnyReader path fail, so a read that succeeds took the direct db3 path."""
-    from yawq.io import ros_bag
+    from yawq.io.formats.rosbag import bag as ros_bag
 
     def no_anyreader(path: Any) -> Any:
         raise AssertionError(f"AnyReader path taken for {path}")
@@ -684,7 +684,8 @@ def test_db3_direct_path_leaves_errors_to_anyreader(
     import shutil
     import sqlite3
 
-    from yawq.io import ros2_direct, ros_bag
+    from yawq.io.formats.rosbag import bag as ros_bag
+    from yawq.io.formats.rosbag import ros2_direct
 
     folder = tmp_path / "bag"
     shutil.copytree(logs[("ros2bag-sqlite3", "none")], folder)

@@ -175,8 +175,8 @@ def test_sqlite_uri_syntax_in_a_ros_2_bag_name(
 
 def test_the_ros_2_fast_path_reads_such_names(tmp_path: Path) -> None:
     """yawq's own sqlite3 reader (no rosbags reader) opens them itself, percent-encoded."""
+    from yawq.io.formats.rosbag.ros2_direct import db3_direct
     from yawq.io.raw import FieldRequest
-    from yawq.io.ros2_direct import db3_direct
 
     req = FieldRequest("/vehicle/twist", "twist.linear.x")
     for stem in (LATIN, b"run#?%41"):

@@ -440,16 +440,21 @@ def _raise_arrow_memory(*args: Any, **kw: Any) -> Any:
 #: failures for damage or fall back to another path
 OOM_CASES = [
     ("table1_over.mcap", "yawq.io.bulk.mcap_index.decompress_records", _raise_memory, "auto"),
-    ("table1_over.mcap", "yawq.io.mcap_log.chunk_records", _raise_memory, "library"),
-    ("table1_over.mcap", "yawq.io.mcap_scan.SeekingReader.get_summary", _raise_memory, "auto"),
+    ("table1_over.mcap", "yawq.io.formats.mcap.log.chunk_records", _raise_memory, "library"),
+    (
+        "table1_over.mcap",
+        "yawq.io.formats.mcap.scan.SeekingReader.get_summary",
+        _raise_memory,
+        "auto",
+    ),
     ("table1_over.csv", "pyarrow.csv.read_csv", _raise_memory, "auto"),
     ("table1_over.parquet", "pyarrow.parquet.ParquetFile.read", _raise_arrow_memory, "auto"),
     ("table1_under_mdf.mf4", "asammdf.MDF.select", _raise_memory, "auto"),
     ("table1_under_mdf.mf4", "asammdf.MDF.__init__", _raise_memory, "auto"),
     ("table1_under_ros1.bag", "rosbags.highlevel.AnyReader.open", _raise_memory, "auto"),
-    ("table1_under_ros1.bag", "yawq.io.ros_bag.decode", _raise_memory, "auto"),
+    ("table1_under_ros1.bag", "yawq.io.formats.rosbag.bag.decode", _raise_memory, "auto"),
     ("table1_under_ros2", "rosbags.highlevel.AnyReader.open", _raise_memory, "auto"),
-    ("table1_under_ros2", "yawq.io.ros2_direct.decode", _raise_memory, "auto"),
+    ("table1_under_ros2", "yawq.io.formats.rosbag.ros2_direct.decode", _raise_memory, "auto"),
 ]
 
 
@@ -491,7 +496,7 @@ def test_out_of_memory_in_the_linear_scan_is_one_error_line(
     record at byte ..., read N samples from the complete part"."""
     log = cut_mcap(MCAP_SAMPLE, tmp_path / "cut.mcap")
     assert invoke("analyse", log, "--no-write", "-q").exit_code == 0  # a recovered truncation
-    monkeypatch.setattr("yawq.io.mcap_scan.get_chunk_data_stream", _raise_memory)
+    monkeypatch.setattr("yawq.io.formats.mcap.scan.get_chunk_data_stream", _raise_memory)
     res = invoke("analyse", log, "-o", tmp_path / "out")
     one_error(res, log, "out of memory")
     assert "damaged" not in res.stderr and not (tmp_path / "out").exists()

@@ -19,7 +19,7 @@ import zstandard
 from mcap.reader import make_reader
 
 from yawq.errors import InputError
-from yawq.io.mcap_log import read_mcap
+from yawq.io.formats.mcap.log import read_mcap
 from yawq.io.raw import FieldRequest
 from yawq.io.readers import read_log
 from yawq.samples import MESSAGE_MAP, message_topics

@@ -13,9 +13,9 @@ from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
 from yawq.errors import InputError, UsageError
-from yawq.io.mcap_log import inventory_mcap, mcap_metadata, read_mcap
+from yawq.io.formats.mcap.log import inventory_mcap, mcap_metadata, read_mcap
+from yawq.io.formats.rosbag.bag import bag_metadata, inventory_bag, read_bag
 from yawq.io.raw import FieldRequest, RawSeries
-from yawq.io.ros_bag import bag_metadata, inventory_bag, read_bag
 from yawq.samples.msgwrite import TopicData, write_message_log
 
 from .message_topics import (
@@ -698,7 +698,7 @@ def test_inventory_from_index_equals_full_read(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """The MessageIndex shortcut gives exactly what reading every message gives."""
-    from yawq.io import mcap_log
+    from yawq.io.formats.mcap import log as mcap_log
     from yawq.samples import message_topics, table1_vehicle
     from yawq.sim import Manoeuvre, simulate
 
@@ -718,7 +718,7 @@ def test_bag_inventory_by_bulk_equals_walk(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, fmt: str
 ) -> None:
     """Counts and record-time ranges from one bulk field read equal a message walk."""
-    from yawq.io import ros_bag
+    from yawq.io.formats.rosbag import bag as ros_bag
     from yawq.samples import message_topics, table1_vehicle
     from yawq.sim import Manoeuvre, simulate
 

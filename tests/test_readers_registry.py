@@ -60,10 +60,43 @@ def test_detect_by_suffix_and_folder(tmp_path: Path) -> None:
 
 def test_readers_do_not_import_the_writers() -> None:
     code = (
-        "import sys, yawq.io.readers, yawq.io.mcap_log, yawq.io.ros_bag, yawq.inspect, "
+        "import sys, yawq.io.readers, yawq.io.formats.mcap.log, yawq.io.formats.rosbag.bag, yawq.inspect, "
         "yawq.io.formats.mdf; "
         "bad = [m for m in sys.modules if m.startswith('yawq.samples')]; "
         "assert not bad, bad"
     )
     proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
+
+
+def test_every_format_is_found_in_folders_and_is_a_format_choice(tmp_path: Path) -> None:
+    """The registry is the one list of formats: a file with any format's folder suffix
+    is found by a folder scan, a folder a format claims is one log, and every format is
+    a --format choice of analyse and compare."""
+    from typer.main import get_command
+
+    from yawq.batch import expand_inputs
+    from yawq.cli import app
+    from yawq.io.readers import claimed_folder, folder_suffixes
+
+    made = []
+    for name, reader in REGISTRY.items():
+        assert reader.folder_suffixes, name  # else its files would be skipped silently
+        assert set(reader.folder_suffixes) <= set(reader.suffixes), name
+        for suffix in reader.folder_suffixes:
+            path = tmp_path / "logs" / name / f"run{suffix}"
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_bytes(b"")
+            made.append(str(path))
+    (tmp_path / "logs" / "notes.txt").write_text("not a log")  # CSV's .txt only when named
+    bag = tmp_path / "logs" / "ros2_bag"
+    bag.mkdir()
+    (bag / "metadata.yaml").write_text("")
+    (bag / "bag_0.db3").write_bytes(b"")
+    assert claimed_folder(bag) == "ros2"
+    assert expand_inputs([str(tmp_path / "logs")]) == sorted([*made, str(bag)])
+    assert set(folder_suffixes()) == {s for r in REGISTRY.values() for s in r.folder_suffixes}
+    commands = get_command(app).commands  # type: ignore[attr-defined]
+    for command in ("analyse", "compare"):
+        fmt = next(p for p in commands[command].params if "--format" in p.opts)
+        assert tuple(fmt.type.choices) == tuple(REGISTRY), command

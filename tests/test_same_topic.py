@@ -163,8 +163,8 @@ def test_two_ros1_connections_on_one_topic(
     decoder: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     from yawq.errors import InputError
+    from yawq.io.formats.rosbag.bag import read_bag
     from yawq.io.raw import FieldRequest
-    from yawq.io.ros_bag import read_bag
 
     bag, second = twin_twist_bag(tmp_path)
     req = FieldRequest("/vehicle/twist", "twist.linear.x", "log")

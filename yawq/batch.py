@@ -38,7 +38,7 @@ from .errors import (
 )
 from .io.mapping import ChannelMap, load_channel_map, parse_channel_map
 from .io.memory import out_of_memory
-from .io.readers import LoadedLog, is_table_run, read_log
+from .io.readers import LoadedLog, claimed_folder, folder_suffixes, is_table_run, read_log
 from .io.tabular import TEXT_PREFIX, refuse_binary
 from .options import Options, Overrides
 from .outputs.atomic import Writer, check_output_file, remove_own_temporaries
@@ -50,8 +50,7 @@ from .sim import Manoeuvre, simulate
 from .summary import Gate, Summary, summarise
 from .vehicle import Vehicle, VehicleFile, load_vehicle_file, parse_vehicle_file, read_toml
 
-#: file name endings taken from a folder (yawq's own outputs are skipped)
-LOG_SUFFIXES = (".csv", ".parquet", ".pq", ".mcap", ".bag", ".db3", ".mf4", ".mdf")
+#: yawq's own outputs, skipped in a folder (the logs' endings: io.readers.folder_suffixes)
 OUTPUT_ENDINGS = (".yawq.parquet", ".yawq.mcap", ".summary.json", ".summary.md")
 #: the annotated outputs ``--format-out`` chooses from (parquet: ``<stem>.yawq.parquet``,
 #: mcap: ``<stem>.yawq.mcap``)
@@ -211,10 +210,6 @@ def tune_allocators() -> None:
 # -- inputs -----------------------------------------------------------------------------
 
 
-def _is_ros2_folder(p: Path) -> bool:
-    return (p / "metadata.yaml").exists()
-
-
 Warn = Callable[[str], None]
 
 
@@ -249,9 +244,10 @@ def _folder_logs(
     folder: Path, warn: Warn | None = None, cmap: ChannelMap | None = None
 ) -> list[str]:
     found: list[str] = []
+    suffixes = folder_suffixes()
     for root, dirs, files in os.walk(folder):
         here = Path(root)
-        if here != folder and (_is_ros2_folder(here) or _table_run(here, cmap)):
+        if here != folder and (claimed_folder(here) is not None or _table_run(here, cmap)):
             found.append(str(here))
             dirs[:] = []
             continue
@@ -259,9 +255,7 @@ def _folder_logs(
         for name in sorted(files):
             if name.endswith(OUTPUT_ENDINGS) or name.startswith("."):
                 continue
-            if name.lower().endswith(LOG_SUFFIXES) and not (
-                name.endswith(".db3") and _is_ros2_folder(here)
-            ):
+            if name.lower().endswith(suffixes):  # (a folder a format claims is one log)
                 if _is_regular(here / name):
                     found.append(str(here / name))
                 else:
@@ -289,7 +283,7 @@ def expand_inputs(
         if (
             arg == "-"
             or p.is_file()
-            or (p.is_dir() and (_is_ros2_folder(p) or _table_run(p, cmap)))
+            or (p.is_dir() and (claimed_folder(p) is not None or _table_run(p, cmap)))
         ):
             out.append(arg)
         elif p.is_dir():

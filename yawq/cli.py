@@ -20,6 +20,7 @@ from . import __version__
 from .cli_options import PanelCommand, with_analysis_options
 from .entry import EXIT_BROKEN_PIPE, clean_up, discard_stream
 from .errors import OUT_OF_MEMORY, YawqError, display_path, display_text, raise_if_interrupted
+from .io.readers import FORMATS
 from .options import Overrides
 
 if TYPE_CHECKING:
@@ -38,19 +39,15 @@ _debug = False
 
 
 # -- fixed choices: typer lists them in --help and rejects anything else -------------------
-# (the library's tuples are the reference: yawq.io.readers.FORMATS, yawq.sim.STEER_KINDS;
-# tests/test_cli.py checks they agree; the analysis options' choices: yawq.cli_options)
+# (the library's tuples are the reference: yawq.sim.STEER_KINDS, which tests/test_cli.py
+# checks agrees; the log formats are the registry's, the analysis options': yawq.cli_options)
 
 
-class LogFormat(StrEnum):
-    """A log format (default: from the file name or its first bytes)."""
-
-    csv = "csv"
-    parquet = "parquet"
-    mcap = "mcap"
-    bag = "bag"
-    ros2 = "ros2"
-    mdf = "mdf"
+if TYPE_CHECKING:  # an enum made from the format registry's names
+    LogFormat = StrEnum
+else:
+    #: a log format (default: from the file name or its first bytes): the registry's
+    LogFormat = StrEnum("LogFormat", {name: name for name in FORMATS})
 
 
 class FormatOut(StrEnum):

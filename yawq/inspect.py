@@ -28,11 +28,10 @@ from .channels import REGISTRY as CHANNELS
 from .channels import UNITS
 from .errors import InputError, YawqError, display_path, display_text
 from .filters import smooth
-from .io.formats.mdf import MdfInventory, inspect_report, render_lines
 from .io.mapping import ChannelSpec, parse_channel_map
 from .io.memory import OutOfMemoryError, out_of_memory
 from .io.raw import LogInventory
-from .io.readers import TableInventory, detect_format, get_reader, read_log
+from .io.readers import REGISTRY, TableInventory, detect_format, get_reader, read_log
 from .io.tabular import column_f64
 from .io.timebase import table_time
 from .naming import PREFER_FILTERED, channel_of, split_name, unit_of
@@ -313,15 +312,13 @@ def inspect_table(inv: TableInventory) -> dict[str, Any]:
 def inspect_log(path: str) -> dict[str, Any]:
     """Inspect any supported log: the report, with the suggested map checked on the data."""
     fmt = detect_format(path)
+    reader = get_reader(fmt)
     with out_of_memory(path):
-        inv = get_reader(fmt).inventory(path)
+        inv = reader.inventory(path)
     messages = isinstance(inv, LogInventory)
-    if isinstance(inv, MdfInventory):  # channel groups, listed by the MDF reader
-        info = inspect_report(inv, suggest_name)
-    elif isinstance(inv, LogInventory):
-        info = inspect_messages(inv)
-    else:
-        info = inspect_table(inv)
+    info = reader.report(inv, suggest_name)  # a format's own (MDF: channel groups)
+    if info is None:
+        info = inspect_messages(inv) if isinstance(inv, LogInventory) else inspect_table(inv)
     sig = _read_suggested(path, fmt, info["suggested_map"], messages)
     info["unit_notes"] = {}
     info["suggestions"] = []
@@ -411,8 +408,10 @@ def _advice(sig: Signals) -> list[str]:
 def render_text(info: dict[str, Any]) -> str:
     """The human form of an inspect report, ending with a TOML map suggestion."""
     lines = [f"{display_path(info['file'])}: {info['format']}"]
-    if "groups" in info:
-        lines = render_lines(info)
+    reader = REGISTRY.get(info["format"])
+    own = None if reader is None else reader.render(info)
+    if own is not None:
+        lines = own
     elif "topics" in info:
         lines.append(f"{'topic':32} {'type':44} {'count':>7} {'rate Hz':>8} {'span s':>8}")
         for t in info["topics"]:

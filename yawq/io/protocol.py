@@ -9,6 +9,7 @@ one from a path (folder claims, suffixes, magic bytes) and
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol, TypeAlias
@@ -44,6 +45,8 @@ class TableInventory:
 
 #: What :meth:`LogReader.inventory` gives: topics of a message log, or a table.
 Inventory: TypeAlias = LogInventory | TableInventory
+#: A name (column, field, channel) → the canonical channel it probably is, or None.
+Suggest: TypeAlias = Callable[[str], str | None]
 
 
 class LogReader(Protocol):
@@ -61,6 +64,12 @@ class LogReader(Protocol):
     @property
     def suffixes(self) -> tuple[str, ...]:
         """Lower-case file suffixes of the format; the first is the one named in messages."""
+        ...
+
+    @property
+    def folder_suffixes(self) -> tuple[str, ...]:
+        """The suffixes of the files a folder scan takes as logs of the format (of
+        :attr:`suffixes`: CSV's ``.txt`` is read when named, not taken from a folder)."""
         ...
 
     @property
@@ -92,4 +101,13 @@ class LogReader(Protocol):
 
     def inventory(self, path: str) -> Inventory:
         """What the log holds, for ``yawq inspect`` (topics, or the table's columns)."""
+        ...
+
+    def report(self, inv: Inventory, suggest: Suggest) -> dict[str, Any] | None:
+        """The format's own ``yawq inspect`` report of ``inv`` (``suggest(name)``: the
+        channel a name probably is), or None for the generic one of its topics or columns."""
+        ...
+
+    def render(self, info: dict[str, Any]) -> list[str] | None:
+        """The format's own text lines of its :meth:`report` (without the map), or None."""
         ...

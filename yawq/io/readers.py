@@ -13,9 +13,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..errors import InputError, UsageError
-from .formats.mcap_file import MCAP
+from .formats.mcap import MCAP
 from .formats.mdf import MDF
-from .formats.ros_bags import ROS1_BAG, ROS2_BAG
+from .formats.rosbag import ROS1_BAG, ROS2_BAG
 from .formats.table import CSV, PARQUET, TABLE_SET, holds_run_file
 from .mapping import ChannelMap
 from .memory import out_of_memory
@@ -43,7 +43,9 @@ __all__ = [
     "LoadedLog",
     "LogReader",
     "TableInventory",
+    "claimed_folder",
     "detect_format",
+    "folder_suffixes",
     "get_reader",
     "is_table_run",
     "listed_suffixes",
@@ -64,14 +66,25 @@ def listed_suffixes() -> tuple[str, ...]:
     return tuple(r.suffixes[0] for r in REGISTRY.values() if r.suffixes)
 
 
+def folder_suffixes() -> tuple[str, ...]:
+    """The file endings (lower case) that a folder scan takes as logs: every format's."""
+    return tuple(s for r in REGISTRY.values() for s in r.folder_suffixes)
+
+
+def claimed_folder(path: str | Path) -> str | None:
+    """The format that takes the folder ``path`` as one log (a ROS 2 bag), or None."""
+    p = Path(path)
+    return next((name for name, r in REGISTRY.items() if r.claims_folder(p)), None)
+
+
 def detect_format(path: str, data: bytes | None = None) -> str:
     """A :data:`REGISTRY` name, from the folder, the file name or the first bytes."""
     p = Path(path)
     if data is None:
         if p.is_dir():
-            for name, reader in REGISTRY.items():
-                if reader.claims_folder(p):
-                    return name
+            claimed = claimed_folder(p)
+            if claimed is not None:
+                return claimed
             raise InputError(
                 f"is a folder with no logs in it ({' '.join(listed_suffixes())}), "
                 "and not a ROS 2 bag (no metadata.yaml)",

@@ -1,8 +1,10 @@
 """The log formats, one :class:`~yawq.io.protocol.LogReader` each.
 
 * :mod:`~yawq.io.formats.table`: CSV and Parquet (columns → signals);
-* :mod:`~yawq.io.formats.mcap_file`: MCAP;
-* :mod:`~yawq.io.formats.ros_bags`: ROS 1 ``.bag`` files and ROS 2 bags;
+* :mod:`~yawq.io.formats.mcap`: MCAP (a package: the reader, the file's scan and
+  CRC checks, the message decoders);
+* :mod:`~yawq.io.formats.rosbag`: ROS 1 ``.bag`` files and ROS 2 bags (a package);
+* :mod:`~yawq.io.formats.mdf`: ASAM MDF;
 * :mod:`~yawq.io.formats.message_log`: what the message-log formats share (a
   channel map of topics and fields, alignment on one time base).
 

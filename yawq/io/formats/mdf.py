@@ -33,7 +33,7 @@ from yawq.channels import REGISTRY as CHANNELS
 from yawq.channels import UNITS
 from yawq.errors import InputError, YawqError, display_path
 from yawq.io.mapping import ChannelMap, ChannelSpec
-from yawq.io.protocol import LoadedLog
+from yawq.io.protocol import Inventory, LoadedLog, Suggest
 from yawq.io.raw import LogInventory, TopicInfo
 from yawq.signals import Series, align
 
@@ -768,6 +768,10 @@ class MdfReader:
     magic = MAGIC
     reads_bytes = False
 
+    @property
+    def folder_suffixes(self) -> tuple[str, ...]:
+        return self.suffixes
+
     def claims_folder(self, path: Path) -> bool:
         return False
 
@@ -785,6 +789,13 @@ class MdfReader:
 
     def inventory(self, path: str) -> MdfInventory:
         return inventory_mdf(path)
+
+    def report(self, inv: Inventory, suggest: Suggest) -> dict[str, Any] | None:
+        assert isinstance(inv, MdfInventory)
+        return inspect_report(inv, suggest)  # channel groups, not topics
+
+    def render(self, info: dict[str, Any]) -> list[str] | None:
+        return render_lines(info)
 
 
 MDF = MdfReader()

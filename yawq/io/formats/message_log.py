@@ -15,7 +15,7 @@ from typing import Any
 
 from yawq.errors import InputError, UsageError
 from yawq.io.mapping import ChannelMap, embedded_channel_map
-from yawq.io.protocol import LoadedLog
+from yawq.io.protocol import Inventory, LoadedLog, Suggest
 from yawq.io.raw import FieldRequest, LogInventory, RawSeries
 from yawq.io.tabular import embedded_json
 from yawq.signals import Series, align
@@ -32,8 +32,18 @@ class MessageLogReader:
     magic: tuple[bytes, ...] = ()
     reads_bytes = False
 
+    @property
+    def folder_suffixes(self) -> tuple[str, ...]:
+        return self.suffixes
+
     def claims_folder(self, path: Path) -> bool:
         return False
+
+    def report(self, inv: Inventory, suggest: Suggest) -> dict[str, Any] | None:
+        return None
+
+    def render(self, info: dict[str, Any]) -> list[str] | None:
+        return None
 
     def backend(self) -> tuple[RawReader, MetadataReader]:
         """The functions reading the requested fields and the log's metadata."""

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 from yawq.errors import InputError
 from yawq.io.mapping import ChannelMap, embedded_channel_map
-from yawq.io.protocol import LoadedLog, TableInventory
+from yawq.io.protocol import Inventory, LoadedLog, Suggest, TableInventory
 from yawq.io.tabular import (
     META_MAP,
     META_VEHICLE,
@@ -33,8 +33,18 @@ class TableReader:
     magic: tuple[bytes, ...] = ()
     reads_bytes = True
 
+    @property
+    def folder_suffixes(self) -> tuple[str, ...]:
+        return self.suffixes
+
     def claims_folder(self, path: Path) -> bool:
         return False
+
+    def report(self, inv: Inventory, suggest: Suggest) -> dict[str, Any] | None:
+        return None
+
+    def render(self, info: dict[str, Any]) -> list[str] | None:
+        return None
 
     def table(self, path: str, data: bytes | None = None) -> tuple[pa.Table, dict[str, Any]]:
         """The table and its key-value metadata."""
@@ -66,6 +76,10 @@ class CsvReader(TableReader):
 
     name = "csv"
     suffixes = (".csv", ".txt")
+
+    @property
+    def folder_suffixes(self) -> tuple[str, ...]:
+        return (".csv",)  # a folder's text files are notes more often than logs
 
     def table(self, path: str, data: bytes | None = None) -> tuple[pa.Table, dict[str, Any]]:
         return read_csv_table(path, data), {}
@@ -125,9 +139,16 @@ class TableSetReader:
     suffixes: tuple[str, ...] = ()
     magic: tuple[bytes, ...] = ()
     reads_bytes = False
+    folder_suffixes: tuple[str, ...] = ()
 
     def claims_folder(self, path: Path) -> bool:
         return False  # only with a map naming files (see readers.read_log)
+
+    def report(self, inv: Inventory, suggest: Suggest) -> dict[str, Any] | None:
+        return None
+
+    def render(self, info: dict[str, Any]) -> list[str] | None:
+        return None
 
     def read(
         self,

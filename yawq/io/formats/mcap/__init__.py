@@ -1,4 +1,6 @@
-"""MCAP files (:mod:`yawq.io.mcap_log`, imported when a file is read)."""
+"""The MCAP format: :data:`MCAP`, its :class:`~yawq.io.protocol.LogReader`; the file
+is read by :mod:`.log` (imported when a file is read), its records scanned and CRCs
+checked by :mod:`.scan`, its messages decoded by :mod:`.decoders`."""
 
 from __future__ import annotations
 
@@ -17,15 +19,15 @@ class McapReader(MessageLogReader):
     magic = (b"\x89MCAP",)
 
     def backend(self) -> tuple[RawReader, MetadataReader]:
-        from yawq.io import mcap_log
+        from yawq.io.formats.mcap import log
 
-        return mcap_log.read_mcap, mcap_log.mcap_metadata
+        return log.read_mcap, log.mcap_metadata
 
     def read_options(self, salvage: bool) -> dict[str, Any]:
         return {"salvage": salvage}
 
     def inventory(self, path: str) -> LogInventory:
-        from yawq.io.mcap_log import inventory_mcap
+        from yawq.io.formats.mcap.log import inventory_mcap
 
         return inventory_mcap(path)
 

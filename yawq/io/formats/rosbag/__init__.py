@@ -1,5 +1,8 @@
-"""ROS 1 ``.bag`` files and ROS 2 bags (:mod:`yawq.io.ros_bag`, imported when a bag is
-read). rosbags checks the bags' own integrity, so there is no ``salvage``."""
+"""The ROS bag formats: ROS 1 ``.bag`` files (:data:`ROS1_BAG`) and ROS 2 bags
+(:data:`ROS2_BAG`), read by :mod:`.bag` (imported when a bag is read; ROS 2 sqlite3
+storage directly by :mod:`.ros2_direct` where it can, message types in
+:mod:`.bag_types`). rosbags checks the bags' own integrity, so there is no
+``salvage``."""
 
 from __future__ import annotations
 
@@ -8,17 +11,20 @@ from pathlib import Path
 from yawq.io.formats.message_log import MessageLogReader, MetadataReader, RawReader
 from yawq.io.raw import LogInventory
 
+#: the file that makes a folder one ROS 2 bag
+ROS2_METADATA = "metadata.yaml"
+
 
 class BagReader(MessageLogReader):
     """A ROS bag format."""
 
     def backend(self) -> tuple[RawReader, MetadataReader]:
-        from yawq.io import ros_bag
+        from yawq.io.formats.rosbag import bag
 
-        return ros_bag.read_bag, ros_bag.bag_metadata
+        return bag.read_bag, bag.bag_metadata
 
     def inventory(self, path: str) -> LogInventory:
-        from yawq.io.ros_bag import inventory_bag
+        from yawq.io.formats.rosbag.bag import inventory_bag
 
         return inventory_bag(path)
 
@@ -33,16 +39,15 @@ class Ros1BagReader(BagReader):
 
 class Ros2BagReader(BagReader):
     """ROS 2 bags: a folder with ``metadata.yaml`` (sqlite3 or mcap storage), or a bare
-    ``.db3`` file."""
+    ``.db3`` file (a folder of them without ``metadata.yaml`` is not one bag: its files
+    are logs of their own)."""
 
     name = "ros2"
     suffixes = (".db3",)
     magic = (b"SQLite format 3",)
 
     def claims_folder(self, path: Path) -> bool:
-        return (
-            (path / "metadata.yaml").exists() or any(path.glob("*.db3")) or any(path.glob("*.mcap"))
-        )
+        return (path / ROS2_METADATA).exists()
 
 
 ROS1_BAG = Ros1BagReader()

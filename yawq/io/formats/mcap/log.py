@@ -21,7 +21,7 @@ damaged chunks are skipped (their messages are dropped and a NaN sample is
 put in each series where they were, so the stretch is undefined after
 alignment, whatever its length), a damaged summary is ignored (the file is
 read record by record) and a warning says what was dropped.
-:data:`yawq.io.mcap_scan.CHECK_CRCS` switches the checks off (for benchmarks).
+:data:`yawq.io.formats.mcap.scan.CHECK_CRCS` switches the checks off (for benchmarks).
 
 Truncated or damaged files: when the footer or summary cannot be read, or
 reading through the index fails, the file is scanned record by record from the
@@ -46,7 +46,6 @@ from mcap.records import Channel, Chunk, Message, Schema
 from mcap.stream_reader import CRCValidationError
 
 from yawq.errors import InputError
-from yawq.io import mcap_scan
 from yawq.io.bulk.cdr_layout import Plan, decode, make_plan
 from yawq.io.bulk.core import (
     BulkUnavailableError,
@@ -62,8 +61,9 @@ from yawq.io.bulk.mcap_index import (
     index_stats,
     mcap_batches,
 )
-from yawq.io.mcap_decoders import Decoders, decode_message, idl_types, msg_types, short
-from yawq.io.mcap_scan import (
+from yawq.io.formats.mcap import scan as mcap_scan
+from yawq.io.formats.mcap.decoders import Decoders, decode_message, idl_types, msg_types, short
+from yawq.io.formats.mcap.scan import (
     MAGIC,
     Scan,
     check_data_crc,

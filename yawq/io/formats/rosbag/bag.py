@@ -33,7 +33,6 @@ from pathlib import Path
 from typing import Any
 
 from yawq.errors import InputError
-from yawq.io.bag_types import fill_types, plan_topic, short
 from yawq.io.bulk.cdr_layout import Plan, decode
 from yawq.io.bulk.core import (
     BulkUnavailableError,
@@ -46,6 +45,8 @@ from yawq.io.bulk.core import (
 from yawq.io.bulk.mcap_index import mcap_batches
 from yawq.io.bulk.ros1_index import Ros1Bag, ros1_typestore
 from yawq.io.bulk.ros2_db3 import db3_batch
+from yawq.io.formats.rosbag.bag_types import fill_types, plan_topic, short
+from yawq.io.formats.rosbag.ros2_direct import db3_direct, storage_owner
 from yawq.io.messages import (
     SeriesCollector,
     check_clock,
@@ -56,7 +57,6 @@ from yawq.io.messages import (
     selects,
 )
 from yawq.io.raw import FieldRequest, LogChannel, LogInventory, RawSeries, TopicInfo
-from yawq.io.ros2_direct import db3_direct, storage_owner
 
 _ROS1_MAGIC = b"#ROSBAG V2.0\n"
 _SQLITE_MAGIC = b"SQLite format 3\x00"
@@ -235,9 +235,9 @@ def read_bag(
         path: ``.bag`` file, ROS 2 bag folder, or bare ``.db3`` file.
         requests: Fields wanted; only their topics are read.
         warnings: Receives notes that did not stop reading (see
-            :func:`yawq.io.mcap_log.read_mcap`); None sends them to warnings.warn.
+            :func:`yawq.io.formats.mcap.log.read_mcap`); None sends them to warnings.warn.
         decoder: ``auto``, ``bulk`` or ``library`` (see
-            :func:`yawq.io.mcap_log.read_mcap`).
+            :func:`yawq.io.formats.mcap.log.read_mcap`).
 
     Raises:
         InputError: unusable bag, missing/empty topic, missing field, unknown

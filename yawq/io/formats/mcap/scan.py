@@ -1,6 +1,6 @@
 """Reading MCAP files record by record and checking their CRCs: the summary (index)
 when it is usable, the linear scan of damaged or unindexed files, and what salvaging
-damaged chunks drops (see :mod:`yawq.io.mcap_log`)."""
+damaged chunks drops (see :mod:`yawq.io.formats.mcap.log`)."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ from mcap.stream_reader import CRCValidationError, get_chunk_data_stream
 
 from yawq.errors import InputError
 from yawq.io.bulk.mcap_index import RECORD_PREFIX, BadChunk
-from yawq.io.mcap_decoders import short
+from yawq.io.formats.mcap.decoders import short
 from yawq.io.raw import FieldRequest, RawSeries
 
 MAGIC = b"\x89MCAP0\r\n"
