@@ -21,7 +21,6 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType
-from typing import Any
 
 import numpy as np
 
@@ -39,19 +38,19 @@ from .errors import (
 )
 from .io.mapping import ChannelMap, load_channel_map, parse_channel_map
 from .io.memory import out_of_memory
-from .io.readers import LoadedLog, is_table_run, read_log
+from .io.readers import LoadedLog, claimed_folder, folder_suffixes, is_table_run, read_log
 from .io.tabular import TEXT_PREFIX, refuse_binary
+from .options import Options, Overrides
 from .outputs.atomic import Writer, check_output_file, remove_own_temporaries
 from .outputs.files import output_stem, write_results
 from .outputs.logs import write_log
-from .pipeline import Options, Result, analyse
+from .pipeline import Result, analyse
 from .signals import Signals
 from .sim import Manoeuvre, simulate
 from .summary import Gate, Summary, summarise
 from .vehicle import Vehicle, VehicleFile, load_vehicle_file, parse_vehicle_file, read_toml
 
-#: file name endings taken from a folder (yawq's own outputs are skipped)
-LOG_SUFFIXES = (".csv", ".parquet", ".pq", ".mcap", ".bag", ".db3", ".mf4", ".mdf")
+#: yawq's own outputs, skipped in a folder (the logs' endings: io.readers.folder_suffixes)
 OUTPUT_ENDINGS = (".yawq.parquet", ".yawq.mcap", ".summary.json", ".summary.md")
 #: the annotated outputs ``--format-out`` chooses from (parquet: ``<stem>.yawq.parquet``,
 #: mcap: ``<stem>.yawq.mcap``)
@@ -65,8 +64,8 @@ class RunConfig:
     vehicle_file: str | None = None
     map_file: str | None = None
     criteria_file: str | None = None
-    options: dict[str, Any] = field(default_factory=dict)  # CLI overrides (None = not given)
-    criteria: dict[str, Any] = field(default_factory=dict)  # CLI limits (None = not given)
+    options: Overrides = field(default_factory=Overrides)  # the command line's options
+    criteria: Criteria = field(default_factory=Criteria)  # the command line's limits
     out_dir: str = "."
     fmt: str | None = None
     sort_time: bool = False
@@ -102,7 +101,8 @@ def prepare(config: RunConfig) -> Prepared:
         crit = Criteria.from_dict(vf.criteria, vf.path)
     if config.criteria_file:
         crit = crit.merged(load_criteria(config.criteria_file))
-    crit = crit.merged(Criteria.from_dict(config.criteria, "command line"))
+    # checked here, after the files, as a [criteria] table is
+    crit = crit.merged(Criteria.from_dict(config.criteria.to_dict(), "command line"))
     if config.report not in (None, "html"):
         raise UsageError(f"unknown --report '{config.report}' (use html)")
     bad = [f for f in config.formats_out if f not in FORMATS_OUT]
@@ -145,7 +145,7 @@ def resolve_options(prep: Prepared) -> Options:
     opt = Options()
     if prep.vehicle_file is not None:
         opt = opt.updated(prep.vehicle_file.analysis, prep.vehicle_file.path)
-    return opt.updated(prep.config.options, "command line")
+    return opt.overridden(prep.config.options, "command line")
 
 
 def prefer_jemalloc() -> None:
@@ -210,10 +210,6 @@ def tune_allocators() -> None:
 # -- inputs -----------------------------------------------------------------------------
 
 
-def _is_ros2_folder(p: Path) -> bool:
-    return (p / "metadata.yaml").exists()
-
-
 Warn = Callable[[str], None]
 
 
@@ -248,9 +244,10 @@ def _folder_logs(
     folder: Path, warn: Warn | None = None, cmap: ChannelMap | None = None
 ) -> list[str]:
     found: list[str] = []
+    suffixes = folder_suffixes()
     for root, dirs, files in os.walk(folder):
         here = Path(root)
-        if here != folder and (_is_ros2_folder(here) or _table_run(here, cmap)):
+        if here != folder and (claimed_folder(here) is not None or _table_run(here, cmap)):
             found.append(str(here))
             dirs[:] = []
             continue
@@ -258,9 +255,7 @@ def _folder_logs(
         for name in sorted(files):
             if name.endswith(OUTPUT_ENDINGS) or name.startswith("."):
                 continue
-            if name.lower().endswith(LOG_SUFFIXES) and not (
-                name.endswith(".db3") and _is_ros2_folder(here)
-            ):
+            if name.lower().endswith(suffixes):  # (a folder a format claims is one log)
                 if _is_regular(here / name):
                     found.append(str(here / name))
                 else:
@@ -288,7 +283,7 @@ def expand_inputs(
         if (
             arg == "-"
             or p.is_file()
-            or (p.is_dir() and (_is_ros2_folder(p) or _table_run(p, cmap)))
+            or (p.is_dir() and (claimed_folder(p) is not None or _table_run(p, cmap)))
         ):
             out.append(arg)
         elif p.is_dir():
