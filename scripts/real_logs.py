@@ -158,7 +158,7 @@ def run(log: dict[str, Any], mistake: dict[str, Any] | None = None) -> Run:
     summ, sig = out.summary, out.result.signals
     ay = sig.channels.get("ay")
     exc_s = excitation(sig.time, ay) if ay is not None else dict.fromkeys(AY_LEVELS, math.nan)
-    flags = {k: v for k, v in summ.extra.items() if k in ("assessable", "assessability")}
+    flags = {"assessable": summ.assessment.assessable}
     return Run(
         log["name"],
         name,

@@ -257,7 +257,7 @@ CASES = [
             *MIN_DEF,
         ],
         1,
-        "defined time 25.0 % of the duration < minimum 50.0 %",
+        "defined time could not be assessed: only 0.50 s decided (needs 1 s)",
     ),
     Case(
         "csv-empty-column",

@@ -288,14 +288,13 @@ def test_signal_during_start_up(
         proc = start(log, "-V", car, "-o", out)
         time.sleep(delay * (attempt + 1))
         proc.send_signal(sig)
-        if sig == signal.SIGTERM:
-            _, err = proc.communicate(timeout=60)
-            if proc.returncode == -sig and not err:
-                continue  # killed before yawq started: nothing to check yet
-            assert proc.returncode == 128 + sig, err.decode()
-            assert err.decode() == "yawq: interrupted\n"
-        else:
-            assert_interrupted(proc, 128 + sig, out)
+        _, err = proc.communicate(timeout=60)
+        # killed by the default action (SIGTERM) or Python's own KeyboardInterrupt (SIGINT)
+        # before yawq's handlers were installed: nothing of yawq to check yet
+        if proc.returncode == -sig and (not err or err.rstrip().endswith(b"KeyboardInterrupt")):
+            continue
+        assert proc.returncode == 128 + sig, err.decode()
+        assert err.decode() == "yawq: interrupted\n"  # one line, no traceback, no "Aborted!"
         break
     else:
         pytest.fail("the interpreter never reached yawq before the signal")

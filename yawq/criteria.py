@@ -14,9 +14,11 @@ line options give optional limits::
 
 A limit is met when the measured value is <= the limit (>= for
 ``min_defined_fraction``); exactly at the limit passes (within 1e-9, the
-round-off of differences of time stamps). A log with no defined time could
-not be assessed, so *every* criterion fails on it: yawq never passes data it
-could not assess — and a per-event criterion fails on a log without events.
+round-off of differences of time stamps). A log that cannot support a verdict
+(:mod:`yawq.assessment`: no defined time, too little of it decided) is not
+assessable, so *every* criterion fails on it: yawq never passes data it could
+not assess. The per-event criteria judge the assessable events only, and fail
+on a log without one.
 
 :func:`evaluate` works only from the summary (or its JSON, read back), so
 logs analysed in other processes can be judged too.
@@ -29,6 +31,7 @@ from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from .assessment import EVENT_MIN_DECIDED_SHARE, event_assessable
 from .errors import InputError, check_keys, display_path
 
 if TYPE_CHECKING:
@@ -183,21 +186,31 @@ def _pair(measured: float, limit: float, decimals: int, scale: float = 1.0) -> t
         d += 1
 
 
-def _unassessed(name: str, limit: float, file: str, what: str) -> Check:
+def _unassessed(name: str, limit: float, file: str, what: str, why: str) -> Check:
     return Check(
         name,
         False,
         None,
         limit,
         Criteria.UNITS[name],
-        f"{file}: {what} could not be assessed: no defined time (every sample is undefined)",
+        f"{file}: {what} could not be assessed: {why}",
     )
+
+
+#: what each criterion measures, for the message of one that cannot be assessed
+_WHAT = {
+    "max_over": "longest over-steer segment",
+    "max_under": "longest under-steer segment",
+    "max_over_fraction": "over-steer share of defined time",
+    "max_under_fraction": "under-steer share of defined time",
+    "min_defined_fraction": "defined time",
+    "max_event_over": "longest over-steer episode in an event",
+    "max_event_over_fraction": "over-steer share of an event",
+}
 
 
 def _longest(name: str, state: str, limit: float, s: Summary) -> Check:
     label = _LABEL[state]
-    if s.defined_s <= 0:
-        return _unassessed(name, limit, display_path(s.file), f"longest {label} segment")
     seg = s.longest.get(state)
     measured = 0.0 if seg is None else seg.duration_s
     passed = measured <= limit + TOLERANCE
@@ -216,8 +229,9 @@ def _longest(name: str, state: str, limit: float, s: Summary) -> Check:
 def _fraction(name: str, state: str, limit: float, s: Summary) -> Check:
     label = _LABEL[state]
     measured = s.fraction(state)
-    if measured is None or s.defined_s <= 0:
-        return _unassessed(name, limit, display_path(s.file), f"{label} share of defined time")
+    if measured is None:  # a summary read back without it
+        why = "the summary gives no share of defined time"
+        return _unassessed(name, limit, display_path(s.file), _WHAT[name], why)
     passed = measured <= limit + TOLERANCE
     m, lim = _pair(measured, limit, 1, 100.0)
     op = "<=" if passed else ">"
@@ -259,18 +273,22 @@ def _event_over(name: str, limit: float, s: Summary) -> Check:
     """The worst event: its longest over-steer episode, or its over-steer share."""
     file = display_path(s.file)
     share = name.endswith("_fraction")
-    what = "over-steer share of an event" if share else "longest over-steer episode in an event"
-    if s.defined_s <= 0:
-        return _unassessed(name, limit, file, what)
+    what = _WHAT[name]
     if not s.events:
-        msg = f"{file}: {what} could not be assessed: no event (no corner) found in the log"
-        return Check(name, False, None, limit, Criteria.UNITS[name], msg)
+        return _unassessed(name, limit, file, what, "no event (no corner) found in the log")
+    events = [e for e in s.events if event_assessable(e)]
+    if not events:
+        why = (
+            f"none of the {len(s.events)} event(s) is assessable (each needs "
+            f"{100 * EVENT_MIN_DECIDED_SHARE:.0f} % of its time decided)"
+        )
+        return _unassessed(name, limit, file, what, why)
     if share:
-        values = [e.fraction("over") or 0.0 for e in s.events]
+        values = [e.fraction("over") or 0.0 for e in events]
     else:
-        values = [0.0 if e.longest_over is None else e.longest_over.duration_s for e in s.events]
+        values = [0.0 if e.longest_over is None else e.longest_over.duration_s for e in events]
     k = max(range(len(values)), key=values.__getitem__)
-    e, measured = s.events[k], values[k]
+    e, measured = events[k], values[k]
     passed = measured <= limit + TOLERANCE
     op = "<=" if passed else ">"
     where = f"event {e.index} ({e.kind} {e.direction}, {e.start_s:.3f}–{e.end_s:.3f} s)"
@@ -293,12 +311,18 @@ def evaluate(criteria: Criteria, summary: Summary) -> list[Check]:
     file, or a partial one: :func:`yawq.report.summary_from_json`).
     """
     checks: list[Check] = []
+    a = summary.assessment
     for f in fields(criteria):
         limit = getattr(criteria, f.name)
         if limit is None:
             continue
         state = f.name.split("_")[1]
-        if f.name.startswith("max_event_"):
+        if f.name == "min_defined_fraction" and summary.defined_s <= 0:
+            checks.append(_defined(limit, summary))  # its own message: 0 % defined
+        elif not a.assessable:
+            file = display_path(summary.file)
+            checks.append(_unassessed(f.name, limit, file, _WHAT[f.name], a.why))
+        elif f.name.startswith("max_event_"):
             checks.append(_event_over(f.name, limit, summary))
         elif f.name == "min_defined_fraction":
             checks.append(_defined(limit, summary))

@@ -7,6 +7,7 @@ import math
 from dataclasses import MISSING, asdict
 from typing import Any
 
+from .assessment import Assessment, event_assessable
 from .channels import G
 from .criteria import Check, Criteria
 from .errors import display_path, display_text
@@ -77,6 +78,7 @@ def summary_json(s: Summary) -> dict[str, Any]:
             "undefined_samples_total": s.undefined_samples_total,
             "bridged_samples": s.bridged_samples,
             "q_unreliable_samples": s.q_unreliable_samples,
+            "assessment": s.assessment.to_dict(),
             "classic": s.classic_read_back if s.classic is None else classic_json(s.classic),
             "segments": [asdict(seg) for seg in s.segments],
             "events": [event_json(e) for e in s.events],
@@ -115,6 +117,7 @@ def event_json(e: Event) -> dict[str, Any]:
             "phase": ep.phase,
         },
         "peak_q_deviation": e.peak_q_deviation,
+        "assessable": event_assessable(e),
     }  # fmt: skip
 
 
@@ -176,7 +179,7 @@ def _settings_from_json(d: dict[str, Any]) -> Settings | None:
 
 _KNOWN = {"schema", "samples", "duration_s", "defined_s", "totals_s", "fractions_of_defined",
           "longest_s", "undefined_samples", "undefined_samples_total", "bridged_samples",
-          "q_unreliable_samples",
+          "q_unreliable_samples", "assessment",
           "classic", "segments", "events", "warnings", "criteria", "checks", "passed",
           *Settings.__dataclass_fields__}  # fmt: skip
 
@@ -332,6 +335,9 @@ def markdown(summ: Summary | dict[str, Any]) -> str:
     criteria results and warnings."""
     s = summ if isinstance(summ, Summary) else summary_from_json(summ)
     lines = [f"# yawq summary: {display_path(s.file)}", ""]
+    a = s.assessment
+    if not a.assessable:
+        lines += [f"**Not assessable**: {a.why}. Every criterion fails on this log.", ""]
     if s.settings is not None:
         v, st = s.settings.vehicle, s.settings
         lines += [
@@ -357,7 +363,8 @@ def markdown(summ: Summary | dict[str, Any]) -> str:
             lines.append(f"{head} – | – |")
         else:
             lines.append(f"{head} {_fmt_s(seg.duration_s)} | {seg.start_s:.3f}–{seg.end_s:.3f} s |")
-    lines += ["", sample_counts(s), "", f"{len(s.segments)} segment(s), {len(s.events)} event(s)."]
+    lines += ["", sample_counts(s), "", assessment_line(a)]
+    lines += ["", f"{len(s.segments)} segment(s), {len(s.events)} event(s)."]
     lines += _event_lines(s.events)
     lines += _classic_lines(s.classic_read_back if s.classic is None else classic_json(s.classic))
     if s.gate is not None and s.gate.checks:
@@ -368,6 +375,16 @@ def markdown(summ: Summary | dict[str, Any]) -> str:
     if s.warnings:
         lines += ["", "Warnings:", *(f"- {display_text(w)}" for w in s.warnings)]
     return "\n".join(lines) + "\n"
+
+
+def assessment_line(a: Assessment) -> str:
+    """What the verdict rests on: decided time, assessable events, time outside events."""
+    out = ", ".join(f"{k} {v:.2f} s" for k, v in a.outside_events_s.items())
+    return (
+        f"Assessed: {a.decided_s:.2f} s decided ({100 * a.decided_share:.0f} % of the log), "
+        f"{a.decided_in_events_s:.2f} s of it in events; {a.events_assessable} of {a.events} "
+        f"event(s) assessable; outside every event: {out}."
+    )
 
 
 def reason_counts(s: Summary) -> str:
@@ -412,7 +429,8 @@ def _event_lines(events: list[Event]) -> list[str]:
         over = "–" if ep is None else f"{ep.duration_s:.2f} s at {ep.start_s:.2f} s"
         dev = "–" if e.peak_q_deviation is None else f"{e.peak_q_deviation:.2f}"
         lines.append(
-            f"| {e.index} | {e.kind} {e.direction} | {e.start_s:.2f} s | {e.duration_s:.2f} s "
+            f"| {e.index} | {e.kind} {e.direction}{'' if event_assessable(e) else ', not assessable'} "
+            f"| {e.start_s:.2f} s | {e.duration_s:.2f} s "
             f"| {e.peak_ay:.1f} m/s² | {max(e.defined_s, 0.0):.2f} s "
             f"| {_pct(e.fraction('under'))} | {_pct(e.fraction('neutral'))} "
             f"| {_pct(e.fraction('over'))} | {over} "

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from . import __version__
+from .assessment import Assessment, assess
 from .events import Event
 from .measures import STATES
 from .segments import Segment, longest
@@ -117,6 +118,11 @@ class Summary:
         return self.fractions_of_defined.get(state)
 
     @property
+    def assessment(self) -> Assessment:
+        """Whether the log can support a verdict (:func:`yawq.assessment.assess`)."""
+        return assess(self)
+
+    @property
     def passed(self) -> bool | None:
         """The gate's verdict, None when no criteria were given."""
         return None if self.gate is None else self.gate.passed
@@ -151,7 +157,7 @@ def summarise(result: Result) -> Summary:
     # Q is flagged on the called samples only: called = reliable + unreliable (q_reliable
     # is false wherever a sample is bridged or undefined)
     called = n - result.n_undefined - result.n_bridged
-    return Summary(
+    summ = Summary(
         settings=settings_of(result),
         file=result.signals.source,
         samples=n,
@@ -169,3 +175,7 @@ def summarise(result: Result) -> Summary:
         warnings=list(result.warnings),
         events=[] if result.events is None else list(result.events.events),
     )
+    a = summ.assessment
+    if not a.assessable:  # first, where every output lists the warnings
+        summ.warnings.insert(0, f"not assessable: {a.why}; every criterion fails on this log")
+    return summ

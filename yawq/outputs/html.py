@@ -18,6 +18,7 @@ from ..criteria import Check
 from ..errors import display_path
 from ..events import Event
 from ..measures import STATES
+from ..report import assessment_line
 from ..summary import SegmentSummary, Summary
 
 #: At most this many segment rows are written (the JSON summary has them all).
@@ -122,6 +123,19 @@ def _checks_html(checks: Sequence[Check]) -> list[str]:
     return out
 
 
+def _assessment_html(s: Summary) -> list[str]:
+    """First on the page: whether the log can support a verdict, and what it rests on."""
+    a = s.assessment
+    line = f"<p>{_e(assessment_line(a))}</p>"
+    if a.assessable:
+        return [line]
+    return [
+        f'<p class="warn"><strong>Not assessable</strong>: {_e(a.why)}. '
+        "Every criterion fails on this log.</p>",
+        line,
+    ]
+
+
 def html_report(
     summary: Summary | dict[str, Any],
     png: bytes | None = None,
@@ -164,6 +178,7 @@ def html_report(
         f"<title>yawq: {_e(file)}</title>",
         f"<style>{_CSS}</style></head><body>",
         f"<h1>yawq report: {_e(file)}</h1>",
+        *_assessment_html(s),
         "<dl>",
         *(f"<dt>{_e(k)}</dt><dd>{_e(v)}</dd>" for k, v in facts),
         "</dl>",
