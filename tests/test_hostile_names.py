@@ -173,6 +173,27 @@ def test_sqlite_uri_syntax_in_a_ros_2_bag_name(
         assert os.fsencode(json.loads(res.stdout)["file"]) == os.fsencode(str(log))
 
 
+@pytest.mark.parametrize("inner", ["part#1.db3", "part?%41.db3"])
+def test_sqlite_uri_syntax_in_the_storage_file_of_a_ros_2_bag(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, inner: str
+) -> None:
+    """The folder's name is plain, its storage file's is not (the exact case: '#';
+    variant: '?' and '%'): read like the bag it was renamed from, the input untouched."""
+    log, car = make_log(tmp_path, "ros2bag-sqlite3", b"run")
+    (log / "table1_under_ros2.db3").rename(log / inner)
+    meta = log / "metadata.yaml"
+    meta.write_text(meta.read_text().replace("table1_under_ros2.db3", json.dumps(inner)))
+    before = digest(log)
+    want = invoke_clean("analyse", SAMPLES / "table1_under_ros2", "-V", car, "--json",
+                        "--no-write")  # fmt: skip
+    for decoder in ("auto", "library"):
+        monkeypatch.setenv("YAWQ_DECODER", decoder)
+        res = invoke_clean("analyse", log, "-V", car, "--json", "--no-write")
+        assert res.exit_code == 0, (decoder, res.output)
+        assert json.loads(res.stdout)["totals_s"] == json.loads(want.stdout)["totals_s"]
+    assert digest(log) == before
+
+
 def test_the_ros_2_fast_path_reads_such_names(tmp_path: Path) -> None:
     """yawq's own sqlite3 reader (no rosbags reader) opens them itself, percent-encoded."""
     from yawq.io.formats.rosbag.ros2_direct import db3_direct

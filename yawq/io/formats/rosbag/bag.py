@@ -183,17 +183,59 @@ def _uri_safe(p: Path) -> bool:
 def _uri_safe_path(p: Path, ros1: bool) -> Iterator[Path]:
     """``p``, or for a ROS 2 bag whose path rosbags cannot put into an SQLite URI
     (see :func:`_uri_safe`), a symbolic link to it under a plain name in a private
-    temporary folder, removed on exit. ROS 1 bags are opened as files: always ``p``."""
-    if ros1 or _uri_safe(p):
+    temporary folder, removed on exit; when the storage files' own names cannot
+    be in a URI, a folder of links under plain names with the metadata to match.
+    ROS 1 bags are opened as files: always ``p``."""
+    inner = _unsafe_storage_names(p) if not ros1 and p.is_dir() else []
+    if ros1 or (_uri_safe(p) and not inner):
         yield p
         return
     with tempfile.TemporaryDirectory(prefix="yawq-bag-") as tmp:
         alias = Path(tmp) / ("bag" + (p.suffix.lower() if p.is_file() else ""))
         try:
-            os.symlink(p.absolute(), alias, target_is_directory=p.is_dir())
+            if inner:  # the storage files' own names: a folder of links, renamed
+                _renamed_bag_folder(p, alias, inner)
+            else:
+                os.symlink(p.absolute(), alias, target_is_directory=p.is_dir())
         except OSError:  # no symbolic links here: rosbags reports what it can
             alias = p
         yield alias
+
+
+def _unsafe_storage_names(folder: Path) -> list[str]:
+    """The storage files a ROS 2 bag folder's metadata names that an SQLite URI cannot
+    carry (``#``, ``?``, ``%``: rosbags opens ``folder/name`` as a URI)."""
+    from ruamel.yaml import YAML
+
+    try:
+        info = YAML(typ="safe").load((folder / "metadata.yaml").read_bytes())
+        names = info["rosbag2_bagfile_information"]["relative_file_paths"]
+    except Exception:  # no or broken metadata: rosbags says what is wrong
+        return []
+    if not isinstance(names, list):
+        return []
+    return [n for n in names if isinstance(n, str) and _URI_SYNTAX & set(n)]
+
+
+def _renamed_bag_folder(folder: Path, alias: Path, unsafe: list[str]) -> None:
+    """``alias``: a folder with the bag's metadata, its unsafe storage names replaced by
+    plain ones, and a symbolic link per storage file (the data is not copied)."""
+    from ruamel.yaml import YAML
+
+    yaml = YAML(typ="safe")
+    info = yaml.load((folder / "metadata.yaml").read_bytes())
+    bag = info["rosbag2_bagfile_information"]
+    plain = {n: f"storage{i}{Path(n).suffix}" for i, n in enumerate(unsafe)}
+    bag["relative_file_paths"] = [plain.get(n, n) for n in bag["relative_file_paths"]]
+    for entry in bag.get("files") or []:
+        if isinstance(entry, dict) and entry.get("path") in plain:
+            entry["path"] = plain[entry["path"]]
+    alias.mkdir()
+    with (alias / "metadata.yaml").open("w", encoding="utf-8") as f:
+        yaml.dump(info, f)
+    for name in bag["relative_file_paths"]:
+        original = next((n for n, q in plain.items() if q == name), name)
+        os.symlink((folder / original).absolute(), alias / name)
 
 
 @contextlib.contextmanager
