@@ -177,3 +177,20 @@ def test_a_sensor_file_stamped_late_is_warned_and_time_offset_fixes_it(
                    imu_extra=extra if channel == "yaw_rate" else ""),
     )  # fmt: skip
     assert [x for x in plausibility(fixed) if "stamps are" in x] == []
+
+
+def test_the_stated_tolerances_keep_a_yaw_rate_bias_from_flipping_most_calls(
+    drive: Drive,
+) -> None:
+    """A gyro zero 0.01 rad/s off, beyond the 0.004 its team states: the warning names
+    it, and σ_D with the tolerances leaves the calls it could flip uncertain, so
+    far fewer are wrong than without them (measured 6 % against 13 %)."""
+    from yawq.sim import SensorNoise
+
+    log = with_channels(drive.logged, yaw_rate=drive.logged.get("yaw_rate") + 0.01)
+    bare = wrong(drive.truth, analyse(log, UNDER, OPT))
+    stated = replace(UNDER, tolerances=SensorNoise().tolerances())
+    res = analyse(log, stated, OPT)
+    assert bare > 0.1
+    assert wrong(drive.truth, res) < 0.6 * bare
+    assert [w for w in plausibility(res) if "yaw_rate: bias" in w]
