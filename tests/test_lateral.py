@@ -131,6 +131,22 @@ def test_clean_drive_estimate_is_exact_up_to_the_integration_rule(drives, kind: 
     assert rms(free.v - truth_v) < 1e-4
 
 
+def test_a_small_scale_car_identifies_its_tyre_at_its_own_speeds() -> None:
+    """A 1:10 car (l = 0.33 m, Table 1 scaled by Froude: C/(m·g) and I_zz/(m·a·b) kept)
+    driven at 1.9-3.3 m/s: the identification speed scales as √(l / 2.6 m), so C_r is
+    fitted (it was refused: 'too little transient cornering above 5 m/s')."""
+    from yawq.lateral import ID_MIN_SPEED, id_min_speed
+
+    car = Vehicle(mass=3.5, yaw_inertia=0.0866, a=0.15, b=0.18, cf=141.0, cr=161.0)
+    assert id_min_speed(car.wheelbase) == pytest.approx(ID_MIN_SPEED * (0.33 / 2.6) ** 0.5)
+    d = random_drive(car, speed_range=(1.5, 3.3), duration=60.0, seed=5)
+    assert d.truth.get("u").max() < ID_MIN_SPEED
+    est = estimate_lateral_velocity(without_v(clean_log(d.truth)), replace(car, cf=None, cr=None))
+    assert est.tyre.source == "identified from the log"
+    assert est.tyre.c_r == pytest.approx(car.cr, rel=1e-3)
+    assert rms(est.v - d.truth.get("v")) < 1e-3 * rms(d.truth.get("v"))
+
+
 def predicted_rms(car: Vehicle, u: np.ndarray, noise: SensorNoise, dt: float) -> float:
     """The estimate's RMS error that the sensor noise alone explains (fixed C_r).
 

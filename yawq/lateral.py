@@ -56,8 +56,18 @@ from .vehicle import Vehicle
 CROSSOVER_HZ = 0.3
 #: Hz, the band in which C_r and k are identified (the kinematics hold there)
 ID_BAND_HZ = (0.1, 2.0)
-#: m/s, only samples at least this fast identify the tyre curve
+#: m/s, only samples at least this fast identify the tyre curve, for a car of
+#: :data:`REFERENCE_WHEELBASE`; other sizes scale it by √(l / l_ref) (equal Froude
+#: number U²/(g·l): a 1:10 car with l = 0.33 m from 1.8 m/s)
 ID_MIN_SPEED = 5.0
+REFERENCE_WHEELBASE = 2.6  # m
+
+
+def id_min_speed(wheelbase: float) -> float:
+    """:data:`ID_MIN_SPEED` scaled to a car of ``wheelbase`` [m]."""
+    return ID_MIN_SPEED * math.sqrt(max(wheelbase, 0.0) / REFERENCE_WHEELBASE)
+
+
 #: the non-linear term is kept only when its coefficient is this many standard errors from 0
 K_MIN_T = 3.0
 #: -, the largest k accepted (k = 5: six times the linear slip at F_yr = F_zr, a tyre
@@ -108,7 +118,7 @@ class Identification:
     c_r: float  # N/rad (the given one when C_r was fixed)
     k: float  # -, 0 when the non-linear term was not significant
     r2: float  # -, share of the band-passed signal the fit explains
-    samples: int  # samples used (U >= ID_MIN_SPEED, finite), at the work rate
+    samples: int  # samples used (U >= id_min_speed(l), finite), at the work rate
     band_hz: tuple[float, float]
     c_r_free: float | None = None  # N/rad, the log's own C_r when C_r was fixed
     r2_free: float | None = None  # -, the R² of that free fit
@@ -256,6 +266,7 @@ def identify_tyre(
     dt: float,
     f_zr: float,
     c_r: float | None = None,
+    min_speed: float = ID_MIN_SPEED,
 ) -> Identification | None:
     """The rear tyre curve from the log (``docs/method.md`` § 15).
 
@@ -268,7 +279,7 @@ def identify_tyre(
         B(V_0 − V_kin) = B(U·F_yr)/C_r + (k/C_r)·B(U·F_yr³/F_zr²)
 
     (B the band-pass of :class:`_Band`). Least squares over the samples with
-    U ≥ :data:`ID_MIN_SPEED` and weight > 0; with ``c_r`` given, only k (and
+    U ≥ ``min_speed`` (:func:`id_min_speed`) and weight > 0; with ``c_r`` given, only k (and
     the free fit's C_r is reported beside it). The cubic term is kept when k
     is positive (tyres soften), at most :data:`K_MAX` and at least
     :data:`K_MIN_T` standard errors from 0; the residuals of a band-limited
@@ -281,7 +292,7 @@ def identify_tyre(
         return None
     bp = _Band(weight, (lo, hi), dt)
     y, x1, x2 = bp(v_zero - v_kin), bp(u * f_yr), bp(u * f_yr**3 / f_zr**2)
-    rows = (u >= ID_MIN_SPEED) & (weight > 0) & np.isfinite(y) & np.isfinite(x1) & np.isfinite(x2)
+    rows = (u >= min_speed) & (weight > 0) & np.isfinite(y) & np.isfinite(x1) & np.isfinite(x2)
     n = int(np.count_nonzero(rows))
     n_eff = 2.0 * (hi - lo) * n * dt  # independent values in the band
     if n_eff < 20:
@@ -464,7 +475,7 @@ def estimate_lateral_velocity(
     try:
         fit = identify_tyre(
             work(u), work(v_zero), work(integral(v_zero)), work(f_yr), w_work, dt_work, f_zr,
-            vehicle.cr,
+            vehicle.cr, id_min_speed(vehicle.wheelbase),
         )  # fmt: skip
     except np.linalg.LinAlgError:  # finite inputs whose products overflow inside the fit
         fit = None
@@ -481,7 +492,8 @@ def estimate_lateral_velocity(
     elif fit is None:
         raise InputError(
             f"{why}: the rear cornering stiffness cannot be identified from this log (too "
-            "little transient cornering above 5 m/s); give cr in [vehicle] or map v",
+            f"little transient cornering above {id_min_speed(vehicle.wheelbase):.2g} m/s); "
+            "give cr in [vehicle] or map v",
             src,
         )
     elif (problem := fit.problem(f_zr)) is not None:
