@@ -47,7 +47,7 @@ CHANNELS = REGISTRY
 #: the keys of one ``[channels.<name>]`` entry
 SPEC_KEYS = (
     "field", "topic", "unit", "scale", "sign", "time", "type", "channel_id", "file", "group",
-    "offset", "time_offset",
+    "offset", "time_offset", "sec", "nanosec",
 )  # fmt: skip
 
 
@@ -68,6 +68,8 @@ class ChannelSpec:
     group: int | None = None  # MDF: the channel group (index) of a name found in several
     offset: float = 0.0  # SI, added after unit, scale and sign (a sensor's zero)
     time_offset: float = 0.0  # s, added to the channel's own stamps (a late clock: < 0)
+    #: time only: the column of nanoseconds beside ``field``'s whole seconds
+    nanosec: str | None = None
 
     @property
     def factor(self) -> float:
@@ -161,7 +163,8 @@ def parse_channel_map(
         if not isinstance(body, dict):
             raise InputError(f"[channels.{name}] must be a table or a column name", src)
         check_keys(body, SPEC_KEYS, f"key in [channels.{name}]", src)
-        fld = body.get("field", name)
+        nanosec = _split_clock(name, body, src)
+        fld = body.get("sec", body.get("field", name))
         if not isinstance(fld, str) or not fld:
             raise InputError(f"channels.{name}.field must be text", src)
         topic = body.get("topic")
@@ -211,9 +214,29 @@ def parse_channel_map(
         if name == "time" and (offset or shift):
             raise InputError("channels.time takes no offset or time_offset", src)
         specs[name] = ChannelSpec(
-            name, fld, topic, unit, scale, sign, clock, msgtype, cid, fname, group, offset, shift
-        )
+            name, fld, topic, unit, scale, sign, clock, msgtype, cid, fname, group, offset, shift,
+            nanosec,
+        )  # fmt: skip
     return ChannelMap(specs, _parse_align(align or {}, specs, src), src)
+
+
+def _split_clock(name: str, body: dict[str, Any], src: str) -> str | None:
+    """``time = { sec = "s", nanosec = "ns" }``: the nanoseconds column (None without)."""
+    if "sec" not in body and "nanosec" not in body:
+        return None
+    if name != "time":
+        raise InputError(f"channels.{name} takes no sec/nanosec: only channels.time does", src)
+    if "field" in body:
+        raise InputError("channels.time takes field, or sec and nanosec, not both", src)
+    for key in ("sec", "nanosec"):
+        if not isinstance(body.get(key), str) or not body[key]:
+            raise InputError(
+                f"channels.time.{key} must be text (a column name): give sec and nanosec", src
+            )
+    if "unit" in body or "scale" in body:
+        raise InputError("channels.time with sec and nanosec takes no unit or scale", src)
+    nanosec: str = body["nanosec"]
+    return nanosec
 
 
 def _parse_align(align: dict[str, Any], specs: dict[str, ChannelSpec], src: str) -> AlignSpec:

@@ -21,6 +21,7 @@ import pyarrow.parquet as pq
 from ..arrowconv import from_strings, null_mask, take, to_bool, to_f64
 from ..errors import InputError
 from ..signals import Series, Signals, align, check_time
+from .clock_columns import split_seconds_hint, table_clock
 from .mapping import CHANNELS, ChannelMap
 from .timebase import TableTime, median_step, origin_ns, table_time
 
@@ -255,9 +256,10 @@ def table_to_signals(
     have = table.column_names
     if table.num_rows == 0:
         raise InputError(f"no data rows (columns: {', '.join(have) or 'none'})", source)
-    tspec = cmap.spec("time")
-    if tspec.field not in have:
+    table, tspec = table_clock(table, cmap, source)
+    if tspec.field not in table.column_names:
         raise InputError(_missing(tspec.field, "time", have), source)
+    have = table.column_names
     tt = table_time(table, tspec, source, column_f64)
     used = {tspec.field}
     channels: dict[str, np.ndarray] = {}
@@ -306,7 +308,17 @@ def table_to_signals(
         warnings=warnings,
         provenance=provenance,
     )
-    index, time_warnings = check_time(tt.t, source, sort_time)
+    try:
+        index, time_warnings = check_time(tt.t, source, sort_time)
+    except InputError as e:  # whole seconds beside their nanoseconds: join, don't sort
+        hint = split_seconds_hint(tspec.field, have)
+        if hint is None or "repeated" not in e.problem:
+            raise
+        raise InputError(
+            f"{e.problem.split('; rejected')[0]}: '{tspec.field}' holds whole seconds; "
+            f"join it with its nanoseconds by mapping {hint} in [channels]",
+            e.path,
+        ) from None
     if index is not None:
         sig = sig.take(index)
     sig.warnings.extend(time_warnings)
@@ -469,15 +481,17 @@ def tables_to_signals(
     """
     if cmap.is_message_map:
         raise InputError("a run of tables takes no topics in its map; give file and field", source)
-    tspec = cmap.spec("time")
+    tables = dict(tables)  # a table may gain its joined sec + nanosec clock column
     times: dict[str, tuple[np.ndarray, int]] = {}
     warnings: list[str] = []
     prov_time: dict[str, Any] = {}
-    for path, table in tables.items():
+    for path, table in list(tables.items()):
         have = table.column_names
         if table.num_rows == 0:
             raise InputError(f"no data rows (columns: {', '.join(have) or 'none'})", path)
-        if tspec.field not in have:
+        table, tspec = table_clock(table, cmap, path)
+        tables[path] = table
+        if tspec.field not in table.column_names:
             raise InputError(_missing(tspec.field, "time", have), path)
         tt = table_time(table, tspec, path, column_f64)
         if not _all_finite(tt.t):
