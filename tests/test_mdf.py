@@ -18,7 +18,7 @@ import pytest
 from yawq import Options, analyse
 from yawq.channels import DEG, G
 from yawq.errors import InputError
-from yawq.io.formats.mdf import normalized_unit, yawq_unit
+from yawq.io.file_units import normalized_unit, yawq_unit
 from yawq.io.mapping import ChannelMap, parse_channel_map
 from yawq.io.readers import detect_format, read_log
 from yawq.samples.mdfwrite import MDF_MAP, MdfChannel, MdfGroup, mdf_groups, write_mdf

@@ -22,6 +22,7 @@ from ..arrowconv import from_strings, null_mask, take, to_bool, to_f64
 from ..errors import InputError
 from ..signals import Series, Signals, align, check_time
 from .clock_columns import split_seconds_hint, table_clock
+from .logger_csv import find_export, logger_metadata, read_export, with_file_unit
 from .mapping import CHANNELS, ChannelMap
 from .timebase import TableTime, median_step, origin_ns, table_time
 
@@ -76,6 +77,9 @@ def read_csv_table(source: str | Path, data: bytes | None = None) -> pa.Table:
     if not raw.strip():
         raise InputError("file is empty", name)
     refuse_binary(raw[:TEXT_PREFIX], name)
+    layout = find_export(raw)
+    if layout is not None:  # a logger's export: metadata block, names and units rows
+        return read_export(raw, layout, name)
     try:
         table = pacsv.read_csv(
             io.BytesIO(raw),
@@ -260,13 +264,15 @@ def table_to_signals(
     if tspec.field not in table.column_names:
         raise InputError(_missing(tspec.field, "time", have), source)
     have = table.column_names
+    unit_notes: list[str] = []
+    tspec = with_file_unit(tspec, table, unit_notes, source)
     tt = table_time(table, tspec, source, column_f64)
     used = {tspec.field}
     channels: dict[str, np.ndarray] = {}
     for name in CHANNELS:
         if name == "time":
             continue
-        spec = cmap.spec(name)
+        spec = with_file_unit(cmap.spec(name), table, unit_notes, source)
         if spec.field not in have:
             if name in cmap.channels:
                 raise InputError(_missing(spec.field, name, have), source)
@@ -283,7 +289,9 @@ def table_to_signals(
     passthrough, renamed = _passthrough(table, used)
     provenance: dict[str, Any] = {"reader": "table", "map": cmap.to_dict(), "columns": have}
     provenance["time"] = {"field": tspec.field, **tt.provenance()}
-    warnings = list(tt.warnings)
+    if (logger := logger_metadata(table)) is not None:
+        provenance["logger"] = logger
+    warnings = list(tt.warnings) + unit_notes
     if renamed:
         provenance["renamed_columns"] = renamed
         pairs = ", ".join(f"'{old}' → '{new}'" for new, old in renamed.items())
@@ -490,6 +498,7 @@ def tables_to_signals(
         if table.num_rows == 0:
             raise InputError(f"no data rows (columns: {', '.join(have) or 'none'})", path)
         table, tspec = table_clock(table, cmap, path)
+        tspec = with_file_unit(tspec, table, warnings, path)
         tables[path] = table
         if tspec.field not in table.column_names:
             raise InputError(_missing(tspec.field, "time", have), path)
@@ -545,6 +554,7 @@ def tables_to_signals(
                     source,
                 )
             path = holders[0]
+        spec = with_file_unit(spec, tables[path], warnings, path)
         values = spec.convert(column_f64(tables[path], spec.field, path, name))
         finite = np.isfinite(values)
         if not finite.any():
