@@ -124,3 +124,9 @@ def raise_if_interrupted() -> None:
     """
     if _pending:
         raise Interrupted(_pending[0])
+
+
+def short(exc: BaseException, limit: int = 200) -> str:
+    """A library's exception as one line of at most ``limit`` characters."""
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= limit else text[: limit - 3] + "..."

@@ -47,7 +47,7 @@ CHANNELS = REGISTRY
 #: the keys of one ``[channels.<name>]`` entry
 SPEC_KEYS = (
     "field", "topic", "unit", "scale", "sign", "time", "type", "channel_id", "file", "group",
-    "offset", "time_offset", "sec", "nanosec",
+    "offset", "time_offset", "sec", "nanosec", "message", "signal",
 )  # fmt: skip
 
 
@@ -112,6 +112,7 @@ class ChannelMap:
     channels: dict[str, ChannelSpec] = field(default_factory=dict)
     align: AlignSpec = field(default_factory=AlignSpec)
     source: str = ""
+    dbc: str | None = None  # raw CAN logs: the CAN database (path)
 
     def spec(self, name: str) -> ChannelSpec:
         """The spec for ``name``, defaulting to a column of the same name in SI."""
@@ -119,10 +120,13 @@ class ChannelMap:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able form for metadata."""
-        return {
+        out: dict[str, Any] = {
             "channels": {k: _spec_dict(v) for k, v in self.channels.items()},
             "align": {k: v for k, v in asdict(self.align).items() if v is not None},
         }
+        if self.dbc is not None:
+            out["dbc"] = self.dbc
+        return out
 
     @property
     def is_message_map(self) -> bool:
@@ -151,18 +155,26 @@ def _num(value: Any, what: str, source: str) -> float:
 
 
 def parse_channel_map(
-    channels: dict[str, Any], align: dict[str, Any] | None, source: str | Path
+    channels: dict[str, Any],
+    align: dict[str, Any] | None,
+    source: str | Path,
+    dbc: str | None = None,
 ) -> ChannelMap:
-    """Validate the ``[channels]`` and ``[align]`` tables of a map."""
+    """Validate the ``[channels]`` and ``[align]`` tables of a map (``[channels]`` may
+    name a raw CAN log's database: ``dbc = "car.dbc"``, relative to the map's folder)."""
     src = str(source)
     specs: dict[str, ChannelSpec] = {}
+    dbc = _database(channels.get("dbc", dbc), src)
     for name, body in channels.items():
+        if name == "dbc":
+            continue
         check_keys({name: body}, set(CHANNELS), "channel", src)
         if isinstance(body, str):  # shorthand: u = "Speed"
             body = {"field": body}
         if not isinstance(body, dict):
             raise InputError(f"[channels.{name}] must be a table or a column name", src)
         check_keys(body, SPEC_KEYS, f"key in [channels.{name}]", src)
+        body = _can_names(name, body, src)
         nanosec = _split_clock(name, body, src)
         fld = body.get("sec", body.get("field", name))
         if not isinstance(fld, str) or not fld:
@@ -217,7 +229,29 @@ def parse_channel_map(
             name, fld, topic, unit, scale, sign, clock, msgtype, cid, fname, group, offset, shift,
             nanosec,
         )  # fmt: skip
-    return ChannelMap(specs, _parse_align(align or {}, specs, src), src)
+    return ChannelMap(specs, _parse_align(align or {}, specs, src), src, dbc)
+
+
+def _database(value: Any, src: str) -> str | None:
+    """``dbc``: a path, relative to the folder of the map file that names it."""
+    if value is None:
+        return None
+    if not isinstance(value, str) or not value.strip():
+        raise InputError("dbc must be text (the CAN database's path)", src)
+    p = Path(value)
+    base = Path(src).parent if src and Path(src).suffix.lower() == ".toml" else None
+    return str(base / p if base is not None and not p.is_absolute() else p)
+
+
+def _can_names(name: str, body: dict[str, Any], src: str) -> dict[str, Any]:
+    """``message`` / ``signal`` (raw CAN) are ``topic`` / ``field``."""
+    out = dict(body)
+    for alias, key in (("message", "topic"), ("signal", "field")):
+        if alias in out:
+            if key in out:
+                raise InputError(f"channels.{name} takes {alias} or {key}, not both", src)
+            out[key] = out.pop(alias)
+    return out
 
 
 def _split_clock(name: str, body: dict[str, Any], src: str) -> str | None:
@@ -262,12 +296,12 @@ def _parse_align(align: dict[str, Any], specs: dict[str, ChannelSpec], src: str)
 def load_channel_map(path: str | Path) -> ChannelMap:
     """Read a map file (``[channels]`` and optional ``[align]``)."""
     data = read_toml(path, "channel map")
-    check_keys(data, ("channels", "align"), "section", path)
+    check_keys(data, ("channels", "align", "dbc"), "section", path)
     if not isinstance(data.get("channels", {}), dict) or not isinstance(
         data.get("align", {}), dict
     ):
         raise InputError("[channels] and [align] must be tables", path)
-    return parse_channel_map(data.get("channels", {}), data.get("align"), path)
+    return parse_channel_map(data.get("channels", {}), data.get("align"), path, data.get("dbc"))
 
 
 def embedded_channel_map(d: dict[str, Any] | None, source: str) -> ChannelMap | None:

@@ -13,6 +13,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..errors import InputError, UsageError
+from .formats.can import CAN
 from .formats.mcap import MCAP
 from .formats.mdf import MDF
 from .formats.rosbag import ROS1_BAG, ROS2_BAG
@@ -29,6 +30,7 @@ REGISTRY: dict[str, LogReader] = {
     "bag": ROS1_BAG,
     "ros2": ROS2_BAG,
     "mdf": MDF,
+    "can": CAN,
 }
 FORMATS = tuple(REGISTRY)
 #: The format of bytes that match no magic: text, when read from stdin or ASCII at the start.

@@ -28,6 +28,7 @@ from ..outputs.logs import write_csv, write_log
 from ..signals import Signals
 from ..sim import Manoeuvre, simulate
 from ..vehicle import TOLERANCE_UNITS, Tolerances, Vehicle
+from .canwrite import CAN_MAP, write_can_sample
 from .mdfwrite import MDF_MAP, mdf_groups, write_mdf
 from .mdfwrite import map_toml as mdf_map_toml
 from .msgwrite import TopicData, write_message_log
@@ -208,6 +209,11 @@ def make_samples(out: Path) -> list[Path]:
         written.append(write_mdf(out / "table1_under_mdf.mf4", mdf_groups(sig)))
         side = out / "table1_under_mdf.toml"  # the vehicle and the logger's map beside it
         side.write_text(vehicle_toml(v) + "\n" + mdf_map_toml(MDF_MAP), "utf-8")
+        written.append(side)
+    if importlib.util.find_spec("cantools") and importlib.util.find_spec("can"):  # yawq[can]
+        written += write_can_sample(sig, out)
+        side = out / "table1_under_can.toml"  # for the .blf and the .asc; the .dbc beside them
+        side.write_text(vehicle_toml(v) + "\n" + map_toml(CAN_MAP), "utf-8")
         written.append(side)
     mp = out / "message_map.toml"
     mp.write_text(map_toml(MESSAGE_MAP), "utf-8")

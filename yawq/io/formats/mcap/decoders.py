@@ -13,6 +13,7 @@ from typing import Any
 
 from mcap.records import Channel, Schema
 
+from yawq import errors
 from yawq.errors import InputError
 from yawq.io.messages import normalize_msgtype
 
@@ -166,8 +167,8 @@ class Decoders:
 
 
 def short(exc: BaseException) -> str:
-    text = " ".join(str(exc).split()) or type(exc).__name__
-    return text if len(text) <= 160 else text[:157] + "..."
+    """:func:`yawq.errors.short` at 160 characters (MCAP errors name record and offset)."""
+    return errors.short(exc, 160)
 
 
 def decode_message(dec: Decoder, data: bytes, channel: Channel, index: int, path: Path) -> Any:

@@ -32,7 +32,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from yawq.errors import InputError
+from yawq.errors import InputError, short
 from yawq.io.bulk.cdr_layout import Plan, decode
 from yawq.io.bulk.core import (
     BulkUnavailableError,
@@ -45,7 +45,7 @@ from yawq.io.bulk.core import (
 from yawq.io.bulk.mcap_index import mcap_batches
 from yawq.io.bulk.ros1_index import Ros1Bag, ros1_typestore
 from yawq.io.bulk.ros2_db3 import db3_batch
-from yawq.io.formats.rosbag.bag_types import fill_types, plan_topic, short
+from yawq.io.formats.rosbag.bag_types import fill_types, plan_topic
 from yawq.io.formats.rosbag.ros2_direct import db3_direct, storage_owner
 from yawq.io.messages import (
     SeriesCollector,

@@ -5,15 +5,11 @@ from __future__ import annotations
 
 from typing import Any
 
+from yawq.errors import short
 from yawq.io.bulk.cdr_layout import Plan, make_plan
 from yawq.io.bulk.core import BulkUnavailableError, log
 from yawq.io.messages import make_typestore
 from yawq.io.raw import FieldRequest
-
-
-def short(exc: BaseException) -> str:
-    text = " ".join(str(exc).split()) or type(exc).__name__
-    return text if len(text) <= 200 else text[:197] + "..."
 
 
 def _closure(fielddefs: dict[str, Any], name: str) -> dict[str, Any]:

@@ -10,10 +10,11 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import quote
 
+from yawq.errors import short
 from yawq.io.bulk.cdr_layout import Plan, decode
 from yawq.io.bulk.core import BulkUnavailableError, Decoded, log
 from yawq.io.bulk.ros2_db3 import db3_batch
-from yawq.io.formats.rosbag.bag_types import fill_types, plan_topic, ros2_typestore, short
+from yawq.io.formats.rosbag.bag_types import fill_types, plan_topic, ros2_typestore
 from yawq.io.messages import selects
 from yawq.io.raw import FieldRequest
 
