@@ -328,15 +328,14 @@ def test_choice_enums_are_the_library_choices() -> None:
     """Every fixed choice of the CLI is exactly the library's list, in its order."""
     from yawq import cli
     from yawq.cli_options import parameter
-    from yawq.derive import CONVENTIONS
-    from yawq.forces import METHODS
     from yawq.io.readers import FORMATS
+    from yawq.options import CONVENTIONS, FORCE_METHODS
     from yawq.sim import STEER_KINDS
 
     pairs = [(cli.LogFormat, FORMATS), (cli.SteerInput, STEER_KINDS)]
     for enum, library in pairs:
         assert tuple(e.value for e in enum) == tuple(library), enum
-    for name, library in (("forces", METHODS), ("convention", CONVENTIONS)):
+    for name, library in (("forces", FORCE_METHODS), ("convention", CONVENTIONS)):
         enum = parameter(name).annotation.__origin__.__args__[0]  # Annotated[Enum | None, ...]
         assert tuple(e.value for e in enum) == tuple(library), name
 
@@ -360,3 +359,15 @@ def test_command_line_mistakes_are_one_line(args: list[str], needles: tuple[str,
     lines = res.stderr.splitlines()
     assert len(lines) == 1 and lines[0].startswith("yawq: error: command line: "), res.stderr
     assert all(n in lines[0] for n in needles), lines[0]
+
+
+def test_start_up_loads_neither_numpy_nor_pyarrow() -> None:
+    """``yawq --version`` and ``--help`` stay fast: the CLI's module, its options and the
+    --format choices import no numerical library (the readers are loaded when used)."""
+    code = (
+        "import sys, yawq.cli; "
+        "bad = [m for m in ('numpy', 'pyarrow', 'pandas', 'yawq.io.readers') if m in sys.modules]; "
+        "assert not bad, bad"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr

@@ -12,10 +12,17 @@ import pytest
 import typer
 
 from tests.conftest import invoke, one_error_line
-from yawq.derive import CONVENTIONS
 from yawq.errors import InputError
-from yawq.forces import METHODS
-from yawq.options import OPTION_FIELDS, Options, Overrides, flag, kind, neutral_options
+from yawq.options import (
+    CONVENTIONS,
+    FORCE_METHODS,
+    OPTION_FIELDS,
+    Options,
+    Overrides,
+    flag,
+    kind,
+    neutral_options,
+)
 
 
 def _command(name: str) -> Any:
@@ -81,7 +88,7 @@ def test_every_option_is_declared_completely() -> None:
         assert (meta.range is not None) == (t is float), name
         assert bool(meta.choices) == (t is str), name
         assert meta.help and not meta.help.endswith("."), name
-    assert OPTION_FIELDS["forces"].choices == METHODS
+    assert OPTION_FIELDS["forces"].choices == FORCE_METHODS
     assert OPTION_FIELDS["convention"].choices == CONVENTIONS
     assert {k: m.unit for k, m in OPTION_FIELDS.items() if m.range} == Options.UNITS
 

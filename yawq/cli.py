@@ -20,7 +20,7 @@ from . import __version__
 from .cli_options import PanelCommand, with_analysis_options
 from .entry import EXIT_BROKEN_PIPE, clean_up, discard_stream
 from .errors import OUT_OF_MEMORY, YawqError, display_path, display_text, raise_if_interrupted
-from .io.readers import FORMATS
+from .io.catalog import FORMATS
 from .options import Overrides
 
 if TYPE_CHECKING:

@@ -29,13 +29,12 @@ from .arrays import F64
 from .channels import FILTERED, LATERAL
 from .errors import InputError
 from .filters import FFT_MIN_TAPS, derivative, lowpass, sg_coeffs, sg_filter, uniform_step
+from .options import CONVENTIONS
 from .signals import Signals
 
 if TYPE_CHECKING:
     from .noise import NoiseEstimate
 from .vehicle import Vehicle
-
-CONVENTIONS = ("iso", "sae")
 
 __all__ = [
     "CONVENTIONS",

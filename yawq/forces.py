@@ -26,7 +26,6 @@ from .filters import derivative
 from .signals import Signals
 from .vehicle import Vehicle
 
-METHODS = ("auto", "logged", "wheels", "accel")
 CORNERS = {"front": ("fl", "fr"), "rear": ("rl", "rr")}
 
 

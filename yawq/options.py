@@ -17,9 +17,12 @@ from collections.abc import Mapping
 from dataclasses import Field, asdict, dataclass, field, fields, replace
 from typing import Any, ClassVar, get_type_hints
 
-from .derive import CONVENTIONS
 from .errors import InputError, check_keys
-from .forces import METHODS
+
+#: the lateral sign conventions a log may use (``--convention``; yawq.derive flips to ISO)
+CONVENTIONS = ("iso", "sae")
+#: where the axle forces come from (``--forces``; yawq.forces computes them)
+FORCE_METHODS = ("auto", "logged", "wheels", "accel")
 
 #: the help panels of ``yawq analyse --help``, in the order shown
 PANEL_THRESHOLDS = "Analysis: thresholds"
@@ -156,7 +159,7 @@ class Options:
         ),
     )
     forces: str = _option(
-        "auto", OptionMeta("Axle force source", choices=METHODS, panel=PANEL_SIGNALS)
+        "auto", OptionMeta("Axle force source", choices=FORCE_METHODS, panel=PANEL_SIGNALS)
     )
     derivative_window_s: float = _option(
         0.05,

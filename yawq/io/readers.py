@@ -5,32 +5,34 @@ the file suffix), else the file's first bytes. Each format is a
 :class:`~yawq.io.protocol.LogReader` in :data:`REGISTRY`: tabular logs (CSV,
 Parquet) map columns; message logs (MCAP, ROS 1 / ROS 2 bags) map topic fields
 and are aligned on one time base. Adding a format is one module in
-:mod:`yawq.io.formats` and one entry here.
+:mod:`yawq.io.formats` and one entry in :data:`yawq.io.catalog.READERS` (the
+names alone, cheap to import, for the command line).
 """
 
 from __future__ import annotations
 
+import importlib
 from pathlib import Path
 
 from ..errors import InputError, UsageError
-from .formats.mcap import MCAP
-from .formats.mdf import MDF
-from .formats.rosbag import ROS1_BAG, ROS2_BAG
-from .formats.table import CSV, PARQUET, TABLE_SET, holds_run_file
+from .catalog import FORMATS, READERS
+from .formats.table import TABLE_SET, holds_run_file
 from .mapping import ChannelMap
 from .memory import out_of_memory
 from .protocol import Inventory, LoadedLog, LogReader, TableInventory
 
+
+def _reader(name: str) -> LogReader:
+    """The reader that :data:`~yawq.io.catalog.READERS` names for format ``name``."""
+    module, _, attr = READERS[name].partition(":")
+    reader: LogReader = getattr(importlib.import_module(module), attr)
+    if reader.name != name:
+        raise TypeError(f"{READERS[name]} is format {reader.name!r}, listed as {name!r}")
+    return reader
+
+
 #: Every format by its ``--format`` name; detection tries them in this order.
-REGISTRY: dict[str, LogReader] = {
-    "csv": CSV,
-    "parquet": PARQUET,
-    "mcap": MCAP,
-    "bag": ROS1_BAG,
-    "ros2": ROS2_BAG,
-    "mdf": MDF,
-}
-FORMATS = tuple(REGISTRY)
+REGISTRY: dict[str, LogReader] = {name: _reader(name) for name in FORMATS}
 #: The format of bytes that match no magic: text, when read from stdin or ASCII at the start.
 TEXT_FORMAT = "csv"
 #: Bytes read from the start of a file to match the formats' magic.

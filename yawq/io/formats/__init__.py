@@ -10,5 +10,5 @@
 
 Adding a format is one module here with an object satisfying
 :class:`~yawq.io.protocol.LogReader` and one entry in
-:data:`yawq.io.readers.REGISTRY`.
+:data:`yawq.io.catalog.READERS` (which :data:`yawq.io.readers.REGISTRY` imports).
 """
