@@ -258,11 +258,15 @@ try:  # as yawq analyse does, before numpy is imported
 except ImportError:  # an older checkout (--before) that did not
     pass
 from yawq import analyse, read_log, summarise
-from yawq.batch import resolve_vehicle, Prepared, RunConfig
 try:
-    from yawq.batch import tune_allocators
+    from yawq.app.settings import resolve_vehicle, Prepared, RunConfig
+    from yawq.app.parallel import tune_allocators
 except ImportError:  # an older checkout (--before)
-    from yawq.batch import prefer_jemalloc as tune_allocators
+    from yawq.batch import resolve_vehicle, Prepared, RunConfig
+    try:
+        from yawq.batch import tune_allocators
+    except ImportError:
+        from yawq.batch import prefer_jemalloc as tune_allocators
 from yawq.criteria import Criteria
 from yawq.outputs.files import write_results
 tune_allocators()  # as yawq analyse does

@@ -78,7 +78,7 @@ def install(times: dict[str, float]) -> None:
 def run_once(log: str, out: Path, vehicle_file: str | None) -> float:
     """One read → analyse → summarise → write, as ``yawq analyse`` does it."""
     from yawq import analyse, read_log, summarise
-    from yawq.batch import Prepared, RunConfig, resolve_vehicle
+    from yawq.app.settings import Prepared, RunConfig, resolve_vehicle
     from yawq.criteria import Criteria
     from yawq.outputs.files import write_results
 
@@ -103,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     from yawq.entry import single_threaded_blas
 
     single_threaded_blas()  # as yawq analyse does (numpy is not imported yet)
-    from yawq.batch import tune_allocators
+    from yawq.app.parallel import tune_allocators
 
     tune_allocators()  # as yawq analyse does
     log = args.log

@@ -4,7 +4,7 @@ correct channel map, and with each of the deliberate map mistakes of
 
 ``python scripts/real_logs.py`` prints the Markdown tables that
 ``tests/real_logs/RESULTS.md`` holds. The functions are imported by
-``tests/test_real_logs.py``; everything runs in process (``yawq.batch.run_one``,
+``tests/test_real_logs.py``; everything runs in process (``yawq.app.run.run_one``,
 as ``yawq analyse --vehicle FILE --no-write`` does), nothing is written but a
 temporary vehicle file per mistake.
 
@@ -140,7 +140,8 @@ def excitation(time: np.ndarray, ay: np.ndarray) -> dict[float, float]:
 
 def run(log: dict[str, Any], mistake: dict[str, Any] | None = None) -> Run:
     """``yawq analyse LOG --vehicle <the map, with the mistake> --no-write``, in process."""
-    from yawq.batch import RunConfig, prepare, run_one
+    from yawq.app.run import run_one
+    from yawq.app.settings import RunConfig, prepare
     from yawq.errors import YawqError
 
     name = mistake["id"] if mistake else None

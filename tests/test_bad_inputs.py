@@ -951,16 +951,16 @@ def test_corpus_covers_every_format() -> None:
 def test_a_bug_on_one_log_is_one_error_line_naming_it_and_the_others_still_run(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import yawq.batch as batch
+    import yawq.app.run as run
 
-    real = batch.analyse
+    real = run.analyse
 
     def flaky(signals, vehicle, options=None):  # type: ignore[no-untyped-def]
         if signals.source.endswith("bad.csv"):
             raise ZeroDivisionError("float division by zero")
         return real(signals, vehicle, options)
 
-    monkeypatch.setattr(batch, "analyse", flaky)
+    monkeypatch.setattr(run, "analyse", flaky)
     good, bad = write_csv(tmp_path, "good.csv"), write_csv(tmp_path, "bad.csv")
     out = tmp_path / "out"
     res = invoke("analyse", str(bad), str(good), "--vehicle", str(car(tmp_path)),

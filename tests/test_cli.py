@@ -275,7 +275,7 @@ def test_never_overwrites_input(tmp_path: Path) -> None:
 def test_prefer_jemalloc_unless_the_environment_chooses(monkeypatch: pytest.MonkeyPatch) -> None:
     import pyarrow as pa
 
-    from yawq.batch import prefer_jemalloc
+    from yawq.app.parallel import prefer_jemalloc
 
     before = pa.default_memory_pool()
     try:
@@ -300,7 +300,7 @@ def test_keep_freed_memory_unless_the_environment_chooses() -> None:
     environment stands. In fresh processes: the setting is process-wide."""
     import platform
 
-    code = "from yawq.batch import keep_freed_memory; print(keep_freed_memory())"
+    code = "from yawq.app.parallel import keep_freed_memory; print(keep_freed_memory())"
     env = {k: v for k, v in os.environ.items() if not k.startswith(("MALLOC_", "GLIBC_TUNABLES"))}
     took = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     glibc = sys.platform.startswith("linux") and platform.libc_ver()[0] == "glibc"
@@ -326,13 +326,13 @@ def test_one_blas_thread_unless_the_environment_chooses() -> None:
 
 def test_choice_enums_are_the_library_choices() -> None:
     """Every fixed choice of the CLI is exactly the library's list, in its order."""
-    from yawq import cli
+    from yawq import cli_args
     from yawq.cli_options import parameter
     from yawq.io.readers import FORMATS
     from yawq.options import CONVENTIONS, FORCE_METHODS
     from yawq.sim import STEER_KINDS
 
-    pairs = [(cli.LogFormat, FORMATS), (cli.SteerInput, STEER_KINDS)]
+    pairs = [(cli_args.LogFormat, FORMATS), (cli_args.SteerInput, STEER_KINDS)]
     for enum, library in pairs:
         assert tuple(e.value for e in enum) == tuple(library), enum
     for name, library in (("forces", FORCE_METHODS), ("convention", CONVENTIONS)):

@@ -11,14 +11,9 @@ from typing import Any
 
 import pytest
 
-from yawq.compare import (
-    CompareLimits,
-    EventPair,
-    compare,
-    comparison_json,
-    match_events,
-    split_sides,
-)
+from yawq.cli_args import split_sides
+from yawq.compare import CompareLimits, EventPair, compare, match_events
+from yawq.compare_report import comparison_json
 from yawq.errors import UsageError
 from yawq.io.readers import read_log
 from yawq.outputs.logs import write_log

@@ -34,7 +34,7 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
-from yawq.batch import expand_inputs
+from yawq.app.inputs import expand_inputs
 from yawq.outputs.annotated import summary_matches
 
 from .conftest import big_sine_log, child_env, yawq_command

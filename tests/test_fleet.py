@@ -10,15 +10,16 @@ from pathlib import Path
 
 import pytest
 
-from yawq import batch
-from yawq.batch import CHUNK_BYTES, CHUNK_LOGS, CHUNKS_PER_WORKER, RunConfig, prepare, task_chunks
+from yawq.app import parallel
+from yawq.app.parallel import CHUNK_BYTES, CHUNK_LOGS, CHUNKS_PER_WORKER, task_chunks
+from yawq.app.settings import RunConfig, prepare
 
 from .conftest import ROOT
 
 FLEET = ROOT / "benchmarks" / "fleet.py"
 
 
-def _work(tmp_path: Path, sizes: list[int]) -> list[batch.Work]:
+def _work(tmp_path: Path, sizes: list[int]) -> list[parallel.Work]:
     prep = prepare(RunConfig())
     items = []
     for i, size in enumerate(sizes):
@@ -65,8 +66,8 @@ def test_grouped_runs_give_the_serial_reports(tmp_path: Path, jobs: int) -> None
     (tmp_path / "bad.csv").write_text("time,steer\n0,1\n")  # an error among them
     logs = sorted(str(p) for p in tmp_path.iterdir())
     prep = prepare(RunConfig(write=False))
-    serial = list(batch.run_many(logs, prep, 1))
-    grouped = list(batch.run_many(logs, prep, jobs))
+    serial = list(parallel.run_many(logs, prep, 1))
+    grouped = list(parallel.run_many(logs, prep, jobs))
     assert [r.path for r in grouped] == logs
     assert [r.error for r in grouped] == [r.error for r in serial]
     assert [r.summary and r.summary.totals_s for r in grouped] == [

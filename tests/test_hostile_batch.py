@@ -25,7 +25,7 @@ from pathlib import Path
 import pytest
 import xmlschema
 
-from yawq.batch import expand_inputs, output_stems
+from yawq.app.inputs import expand_inputs, output_stems
 from yawq.errors import InputError, display_path
 
 from .conftest import SAMPLES, big_sine_log, child_env, invoke, yawq_command

@@ -337,19 +337,19 @@ def test_memory_error_is_out_of_memory_not_a_bug(tmp_path: Path) -> None:
 def test_memory_error_in_one_log_of_a_batch(tmp_path: Path, monkeypatch) -> None:
     """Variant: a MemoryError while one log of two is analysed: that log is 'out of
     memory', the other is analysed, exit 2."""
-    import yawq.batch
+    import yawq.app.run
 
     log, car = over_log(tmp_path)
     other = tmp_path / "other.csv"
     shutil.copy(log, other)
-    real = yawq.batch.analyse
+    real = yawq.app.run.analyse
 
     def analyse_or_fail(signals, vehicle, options=None):  # type: ignore[no-untyped-def]
         if signals.source == str(log):
             raise MemoryError
         return real(signals, vehicle, options)
 
-    monkeypatch.setattr(yawq.batch, "analyse", analyse_or_fail)
+    monkeypatch.setattr(yawq.app.run, "analyse", analyse_or_fail)
     res = invoke_clean("analyse", log, other, "-V", car, "--no-write", "--json", "-q")
     assert res.exit_code == 2
     assert res.stderr.splitlines() == [

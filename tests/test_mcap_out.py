@@ -23,7 +23,7 @@ from mcap.data_stream import ReadDataStream
 from mcap.reader import make_reader
 from mcap.records import Chunk, Message, MessageIndex
 
-from yawq.batch import expand_inputs
+from yawq.app.inputs import expand_inputs
 from yawq.io.readers import read_log
 from yawq.outputs import mcap_out
 from yawq.outputs.logs import write_log
@@ -445,10 +445,10 @@ def test_summary_schema_describes_the_summary() -> None:
 
 
 def test_format_out_choices_are_the_library_choices() -> None:
-    from yawq import cli
-    from yawq.batch import FORMATS_OUT
+    from yawq import cli_args
+    from yawq.app.settings import FORMATS_OUT
 
-    assert tuple(e.value for e in cli.FormatOut) == FORMATS_OUT
+    assert tuple(e.value for e in cli_args.FormatOut) == FORMATS_OUT
 
 
 def test_benchmark_smoke(tmp_path: Path) -> None:

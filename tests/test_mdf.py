@@ -144,7 +144,7 @@ def test_inspect_lists_groups_rates_units_and_comments() -> None:
 
 
 def test_a_folder_of_logs_includes_mdf_files(tmp_path: Path) -> None:
-    from yawq.batch import expand_inputs
+    from yawq.app.inputs import expand_inputs
 
     for name in ("a.mf4", "b.MDF", "c.csv"):
         (tmp_path / name).write_bytes(b"")

@@ -75,7 +75,7 @@ def test_every_format_is_found_in_folders_and_is_a_format_choice(tmp_path: Path)
     a --format choice of analyse and compare."""
     from typer.main import get_command
 
-    from yawq.batch import expand_inputs
+    from yawq.app.inputs import expand_inputs
     from yawq.cli import app
     from yawq.io.readers import claimed_folder, folder_suffixes
 

@@ -10,21 +10,38 @@ import sys
 import traceback
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
 from . import __version__
-from .cli_options import PanelCommand, with_analysis_options
+from .cli_args import (
+    CRITERIA,
+    LIMITS,
+    OUTPUT_OPTIONS,
+    LogFormat,
+    OutputRequest,
+    SteerInput,
+    criteria_of,
+    outputs_of,
+    split_sides,
+    value_of,
+)
+from .cli_options import PanelCommand, with_analysis_options, with_group
+from .criteria import Criteria
 from .entry import EXIT_BROKEN_PIPE, clean_up, discard_stream
-from .errors import OUT_OF_MEMORY, YawqError, display_path, display_text, raise_if_interrupted
-from .io.catalog import FORMATS
+from .errors import (
+    OUT_OF_MEMORY,
+    YawqError,
+    display_path,
+    display_text,
+    raise_if_interrupted,
+)
 from .options import Overrides
 
 if TYPE_CHECKING:
-    from .batch import LogReport
+    from .app.run import LogReport
 
 app = typer.Typer(
     add_completion=False,
@@ -36,49 +53,6 @@ app = typer.Typer(
 )
 
 _debug = False
-
-
-# -- fixed choices: typer lists them in --help and rejects anything else -------------------
-# (the library's tuples are the reference: yawq.sim.STEER_KINDS, which tests/test_cli.py
-# checks agrees; the log formats are the registry's, the analysis options': yawq.cli_options)
-
-
-if TYPE_CHECKING:  # an enum made from the format registry's names
-    LogFormat = StrEnum
-else:
-    #: a log format (default: from the file name or its first bytes): the registry's
-    LogFormat = StrEnum("LogFormat", {name: name for name in FORMATS})
-
-
-class FormatOut(StrEnum):
-    """An annotated output format (yawq.batch.FORMATS_OUT)."""
-
-    parquet = "parquet"
-    mcap = "mcap"
-
-
-class Report(StrEnum):
-    """Extra per-log report pages."""
-
-    html = "html"
-
-
-class SteerInput(StrEnum):
-    """The simulated steer input."""
-
-    step = "step"
-    ramp = "ramp"
-    sine = "sine"
-    trace = "trace"
-
-
-#: the help panels of analyse's own options (the analysis options': yawq.options)
-CRITERIA = "Pass/fail criteria"
-OUTPUTS = "Outputs"
-
-
-def _value(choice: StrEnum | None) -> str | None:
-    return None if choice is None else choice.value
 
 
 def _usage_error_line(self: Any, file: Any = None) -> None:
@@ -171,6 +145,8 @@ def main(
 
 @app.command(cls=PanelCommand)
 @with_analysis_options("analyse")
+@with_group("limits", LIMITS, criteria_of)
+@with_group("outputs", OUTPUT_OPTIONS, outputs_of)
 def analyse(
     logs: Annotated[
         list[str],
@@ -200,56 +176,8 @@ def analyse(
         str | None,
         typer.Option("--criteria", rich_help_panel=CRITERIA, help="TOML with a [criteria] table."),
     ] = None,
-    max_over: Annotated[
-        float | None,
-        typer.Option(rich_help_panel=CRITERIA, help="Limit on the longest over-steer segment [s]."),
-    ] = None,
-    max_under: Annotated[
-        float | None,
-        typer.Option(
-            rich_help_panel=CRITERIA, help="Limit on the longest under-steer segment [s]."
-        ),
-    ] = None,
-    max_over_fraction: Annotated[
-        float | None,
-        typer.Option(
-            rich_help_panel=CRITERIA, help="Limit on over-steer time / defined time [0..1]."
-        ),
-    ] = None,
-    max_under_fraction: Annotated[
-        float | None,
-        typer.Option(
-            rich_help_panel=CRITERIA, help="Limit on under-steer time / defined time [0..1]."
-        ),
-    ] = None,
-    min_defined_fraction: Annotated[
-        float | None,
-        typer.Option(
-            rich_help_panel=CRITERIA, help="Minimum defined time / duration [0..1] (data quality)."
-        ),
-    ] = None,
-    max_event_over: Annotated[
-        float | None,
-        typer.Option(
-            rich_help_panel=CRITERIA,
-            help="Limit on the longest over-steer episode within any event [s].",
-        ),
-    ] = None,
-    max_event_over_fraction: Annotated[
-        float | None,
-        typer.Option(
-            rich_help_panel=CRITERIA,
-            help="Limit on the over-steer share of any event's defined time [0..1].",
-        ),
-    ] = None,
-    junit: Annotated[
-        str | None,
-        typer.Option(
-            "--junit",
-            rich_help_panel=OUTPUTS,
-            help="Write a JUnit XML report (one test case per log and criterion).",
-        ),
-    ] = None,
+    limits: Criteria = Criteria(),
+    outputs: OutputRequest = OutputRequest(),
     jobs: Annotated[
         int, typer.Option("--jobs", "-j", help="Parallel processes for many logs.")
     ] = 1,
@@ -259,20 +187,6 @@ def analyse(
             "--scheduler",
             help="Dask scheduler address (tcp://host:8786): run the logs on a cluster "
             "(needs yawq[dask]).",
-        ),
-    ] = None,
-    plot: Annotated[
-        bool,
-        typer.Option(
-            "--plot", rich_help_panel=OUTPUTS, help="Also write <stem>.png with the paper's panels."
-        ),
-    ] = False,
-    report: Annotated[
-        Report | None,
-        typer.Option(
-            "--report",
-            rich_help_panel=OUTPUTS,
-            help="html: also write a self-contained <stem>.report.html.",
         ),
     ] = None,
     sort_time: Annotated[
@@ -290,27 +204,6 @@ def analyse(
             "and ignore a damaged summary, with a warning, instead of rejecting the log.",
         ),
     ] = False,
-    format_out: Annotated[
-        list[FormatOut] | None,
-        typer.Option(
-            "--format-out",
-            rich_help_panel=OUTPUTS,
-            help="Annotated output, repeatable: parquet (<stem>.yawq.parquet, default) and/or "
-            "mcap (<stem>.yawq.mcap: the verdict as JSON topics for Foxglove / PlotJuggler).",
-        ),
-    ] = None,
-    mcap_copy_input: Annotated[
-        bool,
-        typer.Option(
-            "--mcap-copy-input",
-            rich_help_panel=OUTPUTS,
-            help="With --format-out mcap: copy an MCAP input's own channels and messages "
-            "into <stem>.yawq.mcap, beside the verdict.",
-        ),
-    ] = False,
-    no_write: Annotated[
-        bool, typer.Option("--no-write", rich_help_panel=OUTPUTS, help="Write no output files.")
-    ] = False,
     quiet: Annotated[
         bool, typer.Option("--quiet", "-q", help="Nothing on stderr but errors.")
     ] = False,
@@ -320,42 +213,43 @@ def analyse(
     Writes <stem>.yawq.parquet, <stem>.summary.json and <stem>.summary.md into --out.
     Exit code 0: all passed, 1: a criterion failed, 2: a usage or input error.
     """
-    from .batch import RunConfig, analyse_logs
-    from .criteria import Criteria, exit_code
-    from .outputs.junit import junit_xml, write_junit
+    from .app.analyse import analyse_logs
+    from .app.parallel import Runner
+    from .app.settings import RunConfig
 
     with _errors():
+        runner = Runner(jobs, scheduler)  # --jobs checked first
         config = RunConfig(
-            vehicle_file=vehicle,
-            map_file=map_file,
-            criteria_file=criteria,
-            options=options,
-            criteria=Criteria(
-                max_over=max_over, max_under=max_under, max_over_fraction=max_over_fraction,
-                max_under_fraction=max_under_fraction, min_defined_fraction=min_defined_fraction,
-                max_event_over=max_event_over, max_event_over_fraction=max_event_over_fraction,
-            ),
-            out_dir=out, fmt=_value(fmt), sort_time=sort_time, salvage=salvage, write=not no_write,
-            plot=plot, report=_value(report), debug=_debug,
-            formats_out=tuple(dict.fromkeys(f.value for f in format_out or [FormatOut.parquet])),
-            mcap_copy_input=mcap_copy_input,
+            vehicle_file=vehicle, map_file=map_file, criteria_file=criteria, options=options,
+            criteria=limits, out_dir=out, fmt=value_of(fmt), sort_time=sort_time,
+            salvage=salvage, write=outputs.write, plot=outputs.plot, report=outputs.report,
+            debug=_debug, formats_out=outputs.formats_out, mcap_copy_input=outputs.mcap_copy_input,
         )  # fmt: skip
         warn = None if quiet else lambda w: _err(f"yawq: warning: {w}")
-        n, reports = analyse_logs(config, logs, jobs, scheduler, junit, warn)
-        collected = [
-            _print_report(r, json_out, n == 1, quiet) for r in _progress(reports, n, quiet)
-        ]
-        if n > 1 and not json_out:
-            from .report import combined_table
-
-            _out(combined_table([(r.path, r.summary) for r in collected]))
-        verdicts = [r.verdict for r in collected]
-        if junit:
-            write_junit(junit, junit_xml(verdicts), inputs=[r.path for r in collected])
-            if not quiet:
-                _err(f"yawq: wrote {display_path(junit)}")
-        code = exit_code(verdicts)
+        n, reports = analyse_logs(config, logs, runner, outputs.junit, warn)
+        code = _print_reports(reports, n, json_out, quiet, outputs.junit)
     raise typer.Exit(code)
+
+
+def _print_reports(
+    reports: Iterator[LogReport], n: int, json_out: bool, quiet: bool, junit: str | None
+) -> int:
+    """Every log's lines as its report comes (a progress bar on a terminal), the table
+    of many logs, the JUnit file; the exit code."""
+    from .criteria import exit_code
+    from .outputs.junit import junit_xml, write_junit
+
+    collected = [_print_report(r, json_out, n == 1, quiet) for r in _progress(reports, n, quiet)]
+    if n > 1 and not json_out:
+        from .report import combined_table
+
+        _out(combined_table([(r.path, r.summary) for r in collected]))
+    verdicts = [r.verdict for r in collected]
+    if junit:
+        write_junit(junit, junit_xml(verdicts), inputs=[r.path for r in collected])
+        if not quiet:
+            _err(f"yawq: wrote {display_path(junit)}")
+    return exit_code(verdicts)
 
 
 def _print_report(rep: LogReport, json_out: bool, single: bool, quiet: bool) -> LogReport:
@@ -451,18 +345,25 @@ def compare(
     yawq analyse --json lines) are used as they are. Exit code 0: B within the limits,
     1: B worse than A beyond a limit, 2: a usage or input error.
     """
-    from .batch import RunConfig
-    from .compare import CompareLimits, compare_inputs, comparison_json, comparison_markdown
+    from .app.compare import compare_inputs
+    from .app.parallel import Runner
+    from .app.settings import RunConfig
+    from .compare import CompareLimits
+    from .compare_report import comparison_json, comparison_markdown
 
     with _errors():
         config = RunConfig(
             vehicle_file=vehicle, map_file=map_file,
             options=options.with_values({"classic": False}),
-            fmt=_value(fmt), sort_time=sort_time, salvage=salvage, write=False, debug=_debug,
+            fmt=value_of(fmt), sort_time=sort_time, salvage=salvage, write=False, debug=_debug,
         )  # fmt: skip
         limits = CompareLimits(max_over_increase, max_over_share_increase)
         warn = None if quiet else lambda w: _err(f"yawq: warning: {w}")
-        comp, errors = compare_inputs(inputs, config, limits, vs_vehicle, vs_map, jobs, warn)
+        runner = Runner(jobs)  # --jobs checked before the inputs
+        a_args, b_args = split_sides(inputs)
+        comp, errors = compare_inputs(
+            a_args, b_args, config, limits, runner, vs_vehicle, vs_map, warn
+        )
         for e in errors:
             _err(f"yawq: error: {e}")
         if comp is None:
@@ -544,7 +445,7 @@ def simulate(
     ] = None,
 ) -> None:
     """Simulate the linear bicycle model (eqs. 2-5) and write a canonical log."""
-    from .batch import simulate_to_file
+    from .app.simulate import simulate_to_file
     from .sim import Manoeuvre
 
     with _errors(lambda: out):

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import functools
 import inspect
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import MISSING, fields
 from enum import Enum
 from typing import Annotated, Any, TypeVar
@@ -83,10 +83,7 @@ def parameter(name: str) -> inspect.Parameter:
     decls = meta.flag if meta.flag and t is bool else flag(name)
     ptype: Any = _choice_type(name) if t is str else t
     opt = typer.Option(decls, help=help_text(name), rich_help_panel=meta.panel)
-    annotation = Annotated[ptype | None, opt]
-    return inspect.Parameter(
-        name, inspect.Parameter.POSITIONAL_OR_KEYWORD, default=None, annotation=annotation
-    )
+    return option(name, Annotated[ptype | None, opt])
 
 
 def _plain(value: Any) -> Any:
@@ -99,25 +96,46 @@ def command_options(command: str) -> list[str]:
     return [k for k, m in OPTION_FIELDS.items() if command == "analyse" or m.states]
 
 
+def option(name: str, annotation: Any, default: Any = None) -> inspect.Parameter:
+    """A command-line parameter ``name`` (``Annotated[type, typer.Option(...)]``)."""
+    return inspect.Parameter(
+        name, inspect.Parameter.POSITIONAL_OR_KEYWORD, default=default, annotation=annotation
+    )
+
+
+def with_group(
+    name: str, params: Sequence[inspect.Parameter], build: Callable[..., Any]
+) -> Callable[[F], F]:
+    """Give a typer command function the parameters ``params``, in place of its
+    parameter ``name``, which receives ``build(**their values)``: a group of options
+    declared once, beside the type that holds them."""
+    names = [p.name for p in params]
+
+    def decorate(func: F) -> F:
+        sig = inspect.signature(func, eval_str=True)
+        every = list(sig.parameters.values())
+        at = [p.name for p in every].index(name)
+        every[at : at + 1] = params
+
+        @functools.wraps(func)
+        def run(**kwargs: Any) -> Any:
+            given = {k: kwargs.pop(k) for k in names}
+            return func(**kwargs, **{name: build(**given)})
+
+        run.__signature__ = sig.replace(parameters=every)  # type: ignore[attr-defined]
+        run.__annotations__ = {p.name: p.annotation for p in every}
+        run.__annotations__["return"] = sig.return_annotation
+        return run  # type: ignore[return-value]
+
+    return decorate
+
+
 def with_analysis_options(command: str) -> Callable[[F], F]:
     """Give a typer command function the analysis options of ``command``, in place
     of its parameter ``options: Overrides``, which receives the ones given."""
     names = command_options(command)
 
-    def decorate(func: F) -> F:
-        sig = inspect.signature(func, eval_str=True)
-        params = list(sig.parameters.values())
-        at = [p.name for p in params].index("options")
-        params[at : at + 1] = [parameter(k) for k in names]
+    def build(**given: Any) -> Overrides:
+        return Overrides.of({k: _plain(v) for k, v in given.items()})
 
-        @functools.wraps(func)
-        def run(**kwargs: Any) -> Any:
-            given = {k: _plain(kwargs.pop(k)) for k in names}
-            return func(**kwargs, options=Overrides.of(given))
-
-        run.__signature__ = sig.replace(parameters=params)  # type: ignore[attr-defined]
-        run.__annotations__ = {p.name: p.annotation for p in params}
-        run.__annotations__["return"] = sig.return_annotation
-        return run  # type: ignore[return-value]
-
-    return decorate
+    return with_group("options", [parameter(k) for k in names], build)

@@ -32,22 +32,16 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, fields, replace
-from pathlib import Path
-from typing import TYPE_CHECKING, Any, Protocol
+from collections.abc import Sequence
+from dataclasses import dataclass, field, fields
+from typing import Any, Protocol
 
 from .criteria import TOLERANCE
-from .errors import InputError, UsageError, YawqError, display_path, display_text
+from .errors import UsageError, display_path
 from .events import Event
 from .measures import STATES
 from .options import neutral_options
-from .report import summary_from_json
 from .summary import Summary
-from .summary_check import check_summary
-
-if TYPE_CHECKING:
-    from .batch import RunConfig
 
 COMPARE_SCHEMA = 1
 SIDES = ("A", "B")
@@ -307,15 +301,15 @@ def _event_pairs(a: Sequence[Summary], b: Sequence[Summary]) -> list[EventPair]:
     return match_events(ea, eb)
 
 
-def _pct(x: float | None) -> str:
+def pct_text(x: float | None) -> str:
     return "–" if x is None else f"{100 * x:.1f} %"
 
 
-def _points(x: float | None) -> str:
+def points_text(x: float | None) -> str:
     return "–" if x is None else f"{100 * x:+.1f} points"
 
 
-def _runs(s: Side) -> str:
+def runs_text(s: Side) -> str:
     return f"{s.runs} run{'s' if s.runs != 1 else ''}"
 
 
@@ -331,14 +325,16 @@ def _verdict(c: Comparison) -> str:
     share = c.difference_share("over")
     fa, fb = c.a.fraction("over"), c.b.fraction("over")
     per_run = "" if c.a.runs == c.b.runs == 1 else " per run"
-    sets = "" if c.a.runs == c.b.runs == 1 else f"; {_runs(c.b)} against {_runs(c.a)}"
-    shares = f"{_pct(fa)} → {_pct(fb)}"
+    sets = "" if c.a.runs == c.b.runs == 1 else f"; {runs_text(c.b)} against {runs_text(c.a)}"
+    shares = f"{pct_text(fa)} → {pct_text(fb)}"
     if abs(d) <= TOLERANCE and (share is None or abs(share) <= TOLERANCE):
-        return f"B over-steers as long as A{per_run} (0.000 s; {_pct(fb)} of defined time{sets})"
+        return (
+            f"B over-steers as long as A{per_run} (0.000 s; {pct_text(fb)} of defined time{sets})"
+        )
     more = "more" if d > 0 else "less"
     return (
         f"B over-steers {abs(d):.3f} s {more}{per_run} than A "
-        f"({_points(share).replace('points', 'percentage points')} of defined time: {shares}{sets})"
+        f"({points_text(share).replace('points', 'percentage points')} of defined time: {shares}{sets})"
     )
 
 
@@ -380,9 +376,9 @@ def _checks(c: Comparison, limits: CompareLimits) -> list[LimitCheck]:
                     share,
                     lim,
                     "-",
-                    f"over-steer share B − A {_points(share)} of defined time "
-                    f"{'<=' if ok else '>'} limit {_points(lim)} "
-                    f"(A {_pct(c.a.fraction('over'))}, B {_pct(c.b.fraction('over'))})",
+                    f"over-steer share B − A {points_text(share)} of defined time "
+                    f"{'<=' if ok else '>'} limit {points_text(lim)} "
+                    f"(A {pct_text(c.a.fraction('over'))}, B {pct_text(c.b.fraction('over'))})",
                 )
             )
     return out
@@ -467,348 +463,6 @@ def _spread_note(sa: Side, sb: Side) -> str | None:
     if not ra or not rb or max(ra) < min(rb) or max(rb) < min(ra):
         return None
     return (
-        f"the runs' over-steer shares overlap (A {_pct(min(ra))}–{_pct(max(ra))}, "
-        f"B {_pct(min(rb))}–{_pct(max(rb))}): the difference is within the run-to-run spread"
+        f"the runs' over-steer shares overlap (A {pct_text(min(ra))}–{pct_text(max(ra))}, "
+        f"B {pct_text(min(rb))}–{pct_text(max(rb))}): the difference is within the run-to-run spread"
     )
-
-
-# -- JSON and Markdown ---------------------------------------------------------------------
-
-
-def _episode_json(e: Episode | None) -> dict[str, Any] | None:
-    if e is None:
-        return None
-    return {"file": e.file, "start_s": e.start_s, "end_s": e.end_s, "duration_s": e.duration_s}
-
-
-def _side_json(s: Side) -> dict[str, Any]:
-    return {
-        "files": list(s.files),
-        "runs": s.runs,
-        "excluded": list(s.excluded),
-        "duration_s": s.duration_s,
-        "defined_s": s.defined_s,
-        "totals_s": dict(s.totals_s),
-        "per_run_s": {st: s.per_run_s(st) for st in STATES},
-        "fractions_of_defined": {st: s.fraction(st) for st in CALLED},
-        "run_fractions_of_defined": {st: list(v) for st, v in s.run_fractions.items()},
-        "longest_s": {st: _episode_json(s.longest[st]) for st in ("over", "under")},
-    }
-
-
-def comparison_json(c: Comparison) -> dict[str, Any]:
-    """The comparison as JSON: every key of ``yawq compare --json`` is spelled here."""
-    la, lb = c.a.longest["over"], c.b.longest["over"]
-    out: dict[str, Any] = {
-        "schema": COMPARE_SCHEMA,
-        "a": _side_json(c.a),
-        "b": _side_json(c.b),
-        "difference": {
-            "per_run_s": {st: c.difference_s(st) for st in STATES},
-            "fractions_of_defined": {st: c.difference_share(st) for st in CALLED},
-            "longest_over_s": (0.0 if lb is None else lb.duration_s)
-            - (0.0 if la is None else la.duration_s),
-        },
-        "verdict": c.verdict,
-        "warnings": list(c.warnings),
-    }
-    if c.events:
-        out["events"] = [
-            {"a": _event_brief(ea), "b": _event_brief(eb), "matched_by": p.matched_by or None,
-             "over_difference_s": _over_s(eb) - _over_s(ea)}
-            for p, ea, eb in c.event_rows()
-        ]  # fmt: skip
-    if not c.limits.is_empty:
-        out["limits"] = {
-            f.name: getattr(c.limits, f.name)
-            for f in fields(c.limits)
-            if getattr(c.limits, f.name) is not None
-        }
-        out["checks"] = [
-            {"name": k.name, "passed": k.passed, "measured": k.measured, "limit": k.limit,
-             "unit": k.unit, "message": k.message}
-            for k in c.checks
-        ]  # fmt: skip
-        out["passed"] = c.passed
-    return out
-
-
-def _over_s(e: Event | None) -> float:
-    return 0.0 if e is None else e.totals_s["over"]
-
-
-def _longest_over_s(e: Event | None) -> float | None:
-    if e is None:
-        return None
-    return 0.0 if e.longest_over is None else e.longest_over.duration_s
-
-
-def _event_brief(e: Event | None) -> dict[str, Any] | None:
-    """One side of an event pair in the comparison JSON."""
-    if e is None:
-        return None
-    ep = e.longest_over
-    return {
-        "index": e.index, "kind": e.kind, "direction": e.direction, "start_s": e.start_s,
-        "duration_s": e.duration_s, "over_s": e.totals_s["over"], "over_share": e.fraction("over"),
-        "longest_over_s": _longest_over_s(e), "longest_over_phase": None if ep is None else ep.phase,
-    }  # fmt: skip
-
-
-#: at most this many event pairs are listed in the Markdown (all are in the JSON)
-MAX_EVENT_ROWS = 60
-
-
-def _event_md(e: Event | None) -> str:
-    return "–" if e is None else f"{e.index} {e.kind} {e.direction} at {e.start_s:.2f} s"
-
-
-def _event_table(c: Comparison) -> list[str]:
-    """Matched events side by side: over-steer time and longest episode in each."""
-    rows = c.event_rows()
-    lines = [
-        "",
-        f"Events ({len(rows)} pair(s), matched by {rows[0][0].matched_by or 'order'}):",
-        "",
-        "| A event | B event | A over | B over | B − A | A longest over | B longest over |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for _, ea, eb in rows[:MAX_EVENT_ROWS]:
-        la, lb = _longest_over_s(ea), _longest_over_s(eb)
-        lines.append(
-            f"| {_event_md(ea)} | {_event_md(eb)} | "
-            f"{'–' if ea is None else f'{_over_s(ea):.2f} s'} | "
-            f"{'–' if eb is None else f'{_over_s(eb):.2f} s'} | "
-            f"{_over_s(eb) - _over_s(ea):+.2f} s | "
-            f"{'–' if la is None else f'{la:.2f} s'} | {'–' if lb is None else f'{lb:.2f} s'} |"
-        )
-    if len(rows) > MAX_EVENT_ROWS:
-        lines.append(f"\n… and {len(rows) - MAX_EVENT_ROWS} more pair(s) in --json.")
-    return lines
-
-
-def _files_line(s: Side) -> str:
-    names = ", ".join(display_path(f) for f in s.files)
-    line = f"- {s.label}: {names}" if s.runs == 1 else f"- {s.label} ({_runs(s)}): {names}"
-    if s.excluded:
-        left = ", ".join(display_path(f) for f in s.excluded)
-        line += f" (left out, no defined time: {left})"
-    return line
-
-
-def _episode_md(e: Episode | None, several: bool) -> str:
-    if e is None:
-        return "none"
-    where = f"{display_path(e.file)}, " if several else ""
-    return f"{e.duration_s:.3f} s ({where}{e.start_s:.3f}–{e.end_s:.3f} s)"
-
-
-def comparison_markdown(c: Comparison) -> str:
-    """The comparison for a reader: a table per state, the longest over-steer
-    episodes, the verdict, limits and warnings."""
-    per_run = " per run" if c.a.runs > 1 or c.b.runs > 1 else ""
-    lines = ["# yawq compare", "", _files_line(c.a), _files_line(c.b), ""]
-    lines += [
-        f"| state | A{per_run} | B{per_run} | B − A | A share | B share | B − A share |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for st in STATES:
-        cells = [st, f"{c.a.per_run_s(st):.3f} s", f"{c.b.per_run_s(st):.3f} s",
-                 f"{c.difference_s(st):+.3f} s"]  # fmt: skip
-        if st in CALLED:
-            cells += [_pct(c.a.fraction(st)), _pct(c.b.fraction(st))]
-            cells.append(_points(c.difference_share(st)))
-        else:
-            cells += ["", "", ""]
-        lines.append("| " + " | ".join(cells) + " |")
-    several = c.a.runs > 1 or c.b.runs > 1
-    lines += [
-        "",
-        f"Longest over-steer episode: A {_episode_md(c.a.longest['over'], several)}, "
-        f"B {_episode_md(c.b.longest['over'], several)}.",
-    ]
-    if several:
-        lines.append(
-            "Over-steer share per run: "
-            + "; ".join(
-                f"{s.label} " + ", ".join(_pct(x) for x in s.run_fractions["over"])
-                for s in (c.a, c.b)
-            )
-            + "."
-        )
-    lines += ["", f"**{c.verdict}**"]
-    if c.events:
-        lines += _event_table(c)
-    if c.checks:
-        lines += ["", "Limits:"]
-        lines += [f"- {'PASS' if k.passed else 'FAIL'} {k.message}" for k in c.checks]
-    if c.warnings:
-        lines += ["", "Warnings:", *(f"- {display_text(w)}" for w in c.warnings)]
-    return "\n".join(lines) + "\n"
-
-
-# -- reading the inputs --------------------------------------------------------------------
-
-#: a file of summaries: one summary JSON, or JSON Lines (``yawq analyse --json``)
-SUMMARY_SUFFIXES = (".json", ".jsonl")
-
-
-def is_summary_file(path: str) -> bool:
-    """A summary file (by its name), not a log."""
-    return path.lower().endswith(SUMMARY_SUFFIXES)
-
-
-def load_summaries(path: str) -> list[Summary]:
-    """The summaries in a ``.summary.json`` file (or JSON Lines of them)."""
-    try:
-        text = Path(path).read_text("utf-8")
-    except FileNotFoundError:
-        raise InputError("file not found", path) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read the summary ({exc})", path) from None
-    try:
-        objs = [json.loads(text)]
-    except json.JSONDecodeError as first:
-        lines = [ln for ln in text.splitlines() if ln.strip()]
-        try:
-            objs = [json.loads(ln) for ln in lines] if len(lines) > 1 else []
-        except json.JSONDecodeError:
-            objs = []
-        if not objs:
-            raise InputError(
-                f"not a yawq summary: invalid JSON ({first.msg} at line {first.lineno})", path
-            ) from None
-    return [_summary(o, path, i, len(objs)) for i, o in enumerate(objs)]
-
-
-def _summary(obj: Any, path: str, i: int, n: int) -> Summary:
-    where = f" (line {i + 1})" if n > 1 else ""
-    if not isinstance(obj, dict):
-        raise InputError(f"not a yawq summary{where}: a JSON {type(obj).__name__}", path)
-    if "error" in obj and "totals_s" not in obj:
-        raise InputError(
-            f"the summary{where} records a log that could not be read: {obj['error']}", path
-        )
-    totals = obj.get("totals_s")
-    ok = isinstance(totals, dict) and all(
-        isinstance(totals.get(s), int | float) and not isinstance(totals.get(s), bool)
-        for s in STATES
-    )
-    if not ok or not isinstance(obj.get("duration_s"), int | float):
-        raise InputError(
-            f"not a yawq summary{where}: needs duration_s and totals_s with "
-            f"{', '.join(STATES)} (the .summary.json yawq analyse writes)",
-            path,
-        )
-    check_summary(obj, path, where)  # NaN, negative or impossible times, wrong types
-    # a summary's own gate (criteria, checks) plays no part in a comparison
-    own = {k: v for k, v in obj.items() if k not in ("criteria", "checks", "passed")}
-    try:
-        return summary_from_json(own)
-    except (TypeError, ValueError, AttributeError, KeyError) as exc:  # a nested oddity
-        raise InputError(
-            f"not a yawq summary{where}: {type(exc).__name__}: {str(exc).splitlines()[0]}", path
-        ) from None
-
-
-Analyser = Callable[[list[str]], list[tuple[str, Summary | None, str | None]]]
-
-
-def load_side(args: Sequence[str], analyse_logs: Analyser) -> tuple[list[Summary], list[str]]:
-    """The summaries of one side, in input order, and the errors (one line each):
-    summary files are read, every other input is a log for ``analyse_logs``
-    (paths → (path, summary or None, error or None) in order)."""
-    logs = [a for a in args if not is_summary_file(a)]
-    analysed = iter(analyse_logs(logs) if logs else [])
-    summaries: list[Summary] = []
-    errors: list[str] = []
-    for arg in args:
-        if is_summary_file(arg):
-            try:
-                summaries += load_summaries(arg)
-            except YawqError as exc:
-                errors.append(str(exc))
-            continue
-        _, summ, err = next(analysed)
-        if err is not None:
-            errors.append(err)
-        elif summ is not None:
-            summaries.append(summ)
-    return summaries, errors
-
-
-def split_sides(tokens: Sequence[str]) -> tuple[list[str], list[str]]:
-    """``A B`` or ``A... --vs B...`` (``--vs=B`` too) → (A's inputs, B's inputs)."""
-    a: list[str] = []
-    b: list[str] = []
-    target = a
-    seen_vs = False
-    for tok in tokens:
-        if tok == "--vs" or tok.startswith("--vs="):
-            if seen_vs:
-                raise UsageError("--vs may be given once (B's logs follow it)")
-            seen_vs, target = True, b
-            if tok.startswith("--vs="):
-                b.append(tok[5:])
-            continue
-        if tok.startswith("--"):
-            raise UsageError(f"unknown option {tok} (yawq compare --help lists them)")
-        if tok == "-":
-            raise UsageError("yawq compare reads files, not standard input (-)")
-        target.append(tok)
-    if not seen_vs:
-        if len(a) != 2:
-            raise UsageError(
-                f"give two logs (A B) or two sets (A... --vs B...), got {len(a)} input(s)"
-            )
-        a, b = a[:1], a[1:]
-    if not a or not b:
-        raise UsageError(f"{'A' if not a else 'B'}: no logs given")
-    return a, b
-
-
-def compare_inputs(
-    tokens: Sequence[str],
-    config: RunConfig,
-    limits: CompareLimits,
-    vs_vehicle: str | None = None,
-    vs_map: str | None = None,
-    jobs: int = 1,
-    warn: Callable[[str], None] | None = None,
-) -> tuple[Comparison | None, list[str]]:
-    """Everything ``yawq compare`` does before printing: split the command line into
-    A and B, expand folders and globs, read the summary files, analyse the logs
-    (``config``: the options of ``yawq analyse``; B's vehicle and map may differ),
-    and compare. Returns the comparison, or None and the errors (one line each):
-    a comparison is never made on part of a side."""
-    from .batch import expand_inputs, prepare, run_many, tune_allocators
-
-    if jobs < 1:
-        raise UsageError("--jobs must be at least 1")
-    a_args, b_args = split_sides(tokens)
-    config = replace(config, write=False)
-    b_config = replace(
-        config,
-        vehicle_file=vs_vehicle or config.vehicle_file,
-        map_file=vs_map or config.map_file,
-    )
-    preps = {"A": prepare(config), "B": prepare(b_config)}  # fail fast, before any log
-    tune_allocators()
-    sides: dict[str, list[Summary]] = {}
-    errors: list[str] = []
-    for label, args in (("A", a_args), ("B", b_args)):
-        paths = expand_inputs(list(args), warn)
-        prep = preps[label]
-
-        def analysed(
-            logs: list[str], prep: Any = prep
-        ) -> list[tuple[str, Summary | None, str | None]]:
-            return [(r.path, r.summary, r.error) for r in run_many(logs, prep, jobs)]
-
-        sides[label], errs = load_side(paths, analysed)
-        errors += errs
-        if not errs and not sides[label]:
-            errors.append(f"{label}: no logs to compare")
-    if errors:
-        return None, errors
-    return compare(sides["A"], sides["B"], limits), []

@@ -24,7 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from yawq.batch import RunConfig, prepare, run_one
+from yawq.app.run import run_one
+from yawq.app.settings import RunConfig, prepare
 from yawq.criteria import Criteria
 from yawq.errors import YawqError
 from yawq.inspect import inspect_log

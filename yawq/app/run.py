@@ -1,0 +1,152 @@
+"""One log: read, analyse, judge and write it (:func:`run_one`), or the same with every
+error caught into a :class:`LogReport` (:func:`process`), which crosses processes.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..criteria import Check, LogVerdict, evaluate
+from ..errors import OUT_OF_MEMORY, YawqError, display_path, display_text, raise_if_interrupted
+from ..io.mapping import parse_channel_map
+from ..io.readers import LoadedLog, read_log
+from ..outputs.atomic import Writer
+from ..outputs.files import write_results
+from ..pipeline import Result, analyse
+from ..summary import Gate, Summary, summarise
+from .inputs import check_readable
+from .settings import Prepared, RunConfig, resolve_options, resolve_vehicle, sidecar
+
+
+@dataclass
+class Outcome:
+    """The result of one log (in the process that analysed it)."""
+
+    path: str
+    result: Result
+    summary: Summary
+    outputs: dict[str, Path]
+    log: LoadedLog
+
+
+def _extras(result: Result, summ: Summary, cfg: RunConfig) -> dict[str, bytes | str]:
+    if not (cfg.plot or cfg.report):
+        return {}
+    from ..outputs.figures import figure, png_bytes
+
+    png = png_bytes(figure(result, title=summ.file, epsilon=result.options.epsilon))
+    extra: dict[str, bytes | str] = {}
+    if cfg.plot:
+        extra[".png"] = png
+    if cfg.report == "html":
+        from ..outputs.html import html_report
+
+        extra[".report.html"] = html_report(summ, png)
+    return extra
+
+
+def _mcap_output(
+    result: Result, summ: Summary, cfg: RunConfig, log: LoadedLog, path: str
+) -> Writer:
+    """The ``<stem>.yawq.mcap`` writer; ``--mcap-copy-input`` of a log that is not an
+    MCAP file is a summary warning (its annotated MCAP holds the verdict only)."""
+    from ..outputs.mcap_out import result_mcap_writer
+    from ..report import summary_json
+
+    copy = cfg.mcap_copy_input and log.format == "mcap"
+    if cfg.mcap_copy_input and not copy:
+        summ.warnings.append(
+            f"--mcap-copy-input: the log is not an MCAP file ({log.format}); "
+            "its annotated MCAP holds the verdict only"
+        )
+    return result_mcap_writer(result, summary_json(summ), path if copy else None)
+
+
+def run_one(
+    path: str, prep: Prepared, data: bytes | None = None, stem: str | None = None
+) -> Outcome:
+    """Read, analyse, judge and (unless ``config.write`` is false) write one log."""
+    cfg = prep.config
+    check_readable(path)
+    side = None if prep.vehicle_file is not None and prep.channel_map is not None else sidecar(path)
+    side_map = None
+    if side is not None and (side.channels or side.align):
+        side_map = parse_channel_map(side.channels, side.align, side.path)
+    log = read_log(
+        path, cfg.fmt, prep.channel_map, cfg.sort_time, data, side_map, salvage=cfg.salvage
+    )
+    vehicle = resolve_vehicle(prep, log, path, side)
+    result = analyse(log.signals, vehicle, resolve_options(prep))
+    summ = summarise(result)
+    if not prep.criteria.is_empty:
+        summ.gate = Gate(prep.criteria, evaluate(prep.criteria, summ))
+    outputs: dict[str, Path] = {}
+    if cfg.write:
+        extra: dict[str, bytes | str | Writer] = {}
+        if "mcap" in cfg.formats_out:  # first: it may add a warning to the summary
+            extra[".yawq.mcap"] = _mcap_output(result, summ, cfg, log, path)
+        extra.update(_extras(result, summ, cfg))
+        parquet = "parquet" in cfg.formats_out
+        outputs = write_results(result, summ, Path(cfg.out_dir), [path], stem, extra, parquet)
+    return Outcome(path, result, summ, outputs, log)
+
+
+@dataclass
+class LogReport:
+    """What the caller gets back for one log: plain data, so it crosses processes."""
+
+    path: str
+    summary: Summary | None
+    outputs: dict[str, str]
+    error: str | None
+    elapsed_s: float
+
+    @property
+    def checks(self) -> list[Check]:
+        """The criteria's outcomes (none without criteria or without a summary)."""
+        gate = None if self.summary is None else self.summary.gate
+        return [] if gate is None else gate.checks
+
+    @property
+    def warnings(self) -> list[str]:
+        """What the analysis assumed or found wrong with usable data."""
+        return [] if self.summary is None else self.summary.warnings
+
+    @property
+    def verdict(self) -> LogVerdict:
+        """For JUnit and the exit code."""
+        return LogVerdict(
+            self.path, self.checks if self.summary else None, self.error, self.elapsed_s
+        )
+
+
+def process(
+    path: str, prep: Prepared, stem: str | None = None, data: bytes | None = None
+) -> LogReport:
+    """:func:`run_one` with every :class:`YawqError` caught into the report."""
+    raise_if_interrupted()
+    t0 = time.perf_counter()
+    try:
+        out = run_one(path, prep, data, stem)
+    except YawqError as exc:
+        raise_if_interrupted()  # the error may come from an interrupted import
+        msg = str(exc) if exc.path else f"{display_path(path)}: {exc}"
+        return LogReport(path, None, {}, msg, time.perf_counter() - t0)
+    except MemoryError:  # not a bug and not damage: this log needs more than there is
+        raise_if_interrupted()
+        msg = f"{display_path(path)}: {OUT_OF_MEMORY}"
+        return LogReport(path, None, {}, msg, time.perf_counter() - t0)
+    except Exception as exc:  # a bug: this log is an error, the others still run
+        raise_if_interrupted()
+        if prep.config.debug:
+            raise
+        first = display_text(str(exc).splitlines()[0]) if str(exc) else ""
+        msg = (
+            f"{display_path(path)}: internal error ({type(exc).__name__}: {first}); "
+            "please report it, --debug shows the traceback"
+        )
+        return LogReport(path, None, {}, msg, time.perf_counter() - t0)
+    outputs = {k: str(v) for k, v in out.outputs.items()}
+    return LogReport(path, out.summary, outputs, None, time.perf_counter() - t0)

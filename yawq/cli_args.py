@@ -1,0 +1,184 @@
+"""The command line's own parameters beside the analysis options (those are
+:mod:`yawq.cli_options`'s): the fixed choices, ``yawq analyse``'s pass/fail limits and
+output options (each group declared once here, given to the command by
+:func:`~yawq.cli_options.with_group`), and ``yawq compare``'s A/B inputs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from enum import StrEnum
+from inspect import Parameter
+from typing import TYPE_CHECKING, Annotated, Any
+
+import typer
+
+from .cli_options import option
+from .criteria import Criteria
+from .errors import UsageError
+from .io.catalog import FORMATS
+
+# -- fixed choices: typer lists them in --help and rejects anything else -------------------
+# (the library's tuples are the reference: yawq.sim.STEER_KINDS, which tests/test_cli.py
+# checks agrees; the log formats are the registry's, the analysis options': yawq.cli_options)
+
+
+if TYPE_CHECKING:  # an enum made from the format registry's names
+    LogFormat = StrEnum
+else:
+    #: a log format (default: from the file name or its first bytes): the registry's
+    LogFormat = StrEnum("LogFormat", {name: name for name in FORMATS})
+
+
+class FormatOut(StrEnum):
+    """An annotated output format (yawq.app.settings.FORMATS_OUT)."""
+
+    parquet = "parquet"
+    mcap = "mcap"
+
+
+class Report(StrEnum):
+    """Extra per-log report pages."""
+
+    html = "html"
+
+
+class SteerInput(StrEnum):
+    """The simulated steer input."""
+
+    step = "step"
+    ramp = "ramp"
+    sine = "sine"
+    trace = "trace"
+
+
+#: the help panels of analyse's own options (the analysis options': yawq.options)
+CRITERIA = "Pass/fail criteria"
+OUTPUTS = "Outputs"
+
+
+def value_of(choice: StrEnum | None) -> str | None:
+    return None if choice is None else choice.value
+
+
+def _limit(name: str, help: str) -> Parameter:
+    """A pass/fail limit: ``--max-over`` etc., the field of :class:`Criteria` of its name."""
+    return option(name, Annotated[float | None, typer.Option(rich_help_panel=CRITERIA, help=help)])
+
+
+#: analyse's pass/fail limits, in the order --help lists them
+LIMITS = [
+    _limit("max_over", "Limit on the longest over-steer segment [s]."),
+    _limit("max_under", "Limit on the longest under-steer segment [s]."),
+    _limit("max_over_fraction", "Limit on over-steer time / defined time [0..1]."),
+    _limit("max_under_fraction", "Limit on under-steer time / defined time [0..1]."),
+    _limit("min_defined_fraction", "Minimum defined time / duration [0..1] (data quality)."),
+    _limit("max_event_over", "Limit on the longest over-steer episode within any event [s]."),
+    _limit(
+        "max_event_over_fraction",
+        "Limit on the over-steer share of any event's defined time [0..1].",
+    ),
+]
+
+
+def criteria_of(**limits: float | None) -> Criteria:
+    return Criteria(**limits)
+
+
+@dataclass(frozen=True)
+class OutputRequest:
+    """analyse's output options: what to write besides the summary."""
+
+    junit: str | None = None
+    plot: bool = False
+    report: str | None = None
+    formats_out: tuple[str, ...] = ("parquet",)
+    mcap_copy_input: bool = False
+    write: bool = True
+
+
+def outputs_of(
+    junit: str | None,
+    plot: bool,
+    report: Report | None,
+    format_out: list[FormatOut] | None,
+    mcap_copy_input: bool,
+    no_write: bool,
+) -> OutputRequest:
+    formats = tuple(dict.fromkeys(f.value for f in format_out or [FormatOut.parquet]))
+    return OutputRequest(junit, plot, value_of(report), formats, mcap_copy_input, not no_write)
+
+
+def _output(name: str, annotation: Any, flag: str, help: str, default: Any = False) -> Parameter:
+    opt = typer.Option(flag, rich_help_panel=OUTPUTS, help=help)
+    return option(name, Annotated[annotation, opt], default)
+
+
+#: analyse's output options, in the order --help lists them
+OUTPUT_OPTIONS = [
+    _output(
+        "junit",
+        str | None,
+        "--junit",
+        "Write a JUnit XML report (one test case per log and criterion).",
+        None,
+    ),
+    _output("plot", bool, "--plot", "Also write <stem>.png with the paper's panels."),
+    _output(
+        "report",
+        Report | None,
+        "--report",
+        "html: also write a self-contained <stem>.report.html.",
+        None,
+    ),
+    _output(
+        "format_out",
+        list[FormatOut] | None,
+        "--format-out",
+        "Annotated output, repeatable: parquet (<stem>.yawq.parquet, default) and/or "
+        "mcap (<stem>.yawq.mcap: the verdict as JSON topics for Foxglove / PlotJuggler).",
+        None,
+    ),
+    _output(
+        "mcap_copy_input",
+        bool,
+        "--mcap-copy-input",
+        "With --format-out mcap: copy an MCAP input's own channels and messages "
+        "into <stem>.yawq.mcap, beside the verdict.",
+    ),
+    _output("no_write", bool, "--no-write", "Write no output files."),
+]
+
+
+# -- compare's inputs --------------------------------------------------------------------
+
+
+def split_sides(tokens: Sequence[str]) -> tuple[list[str], list[str]]:
+    """``A B`` or ``A... --vs B...`` (``--vs=B`` too) → (A's inputs, B's inputs)."""
+    a: list[str] = []
+    b: list[str] = []
+    target = a
+    seen_vs = False
+    for tok in tokens:
+        if tok == "--vs" or tok.startswith("--vs="):
+            if seen_vs:
+                raise UsageError("--vs may be given once (B's logs follow it)")
+            seen_vs, target = True, b
+            if tok.startswith("--vs="):
+                b.append(tok[5:])
+            continue
+        if tok.startswith("--"):
+            raise UsageError(f"unknown option {tok} (yawq compare --help lists them)")
+        if tok == "-":
+            raise UsageError("yawq compare reads files, not standard input (-)")
+        target.append(tok)
+    if not seen_vs:
+        if len(a) != 2:
+            raise UsageError(
+                f"give two logs (A B) or two sets (A... --vs B...), got {len(a)} input(s)"
+            )
+        a, b = a[:1], a[1:]
+    if not a or not b:
+        raise UsageError(f"{'A' if not a else 'B'}: no logs given")
+    return a, b
