@@ -192,7 +192,7 @@ def case_parquet(n: int, repeat: int, work: Path) -> dict[str, Any]:
 
 # -- floor: the noisy log against pyarrow's read + write of the same width ------------------
 
-#: white noise added to the 1 kHz sine-steer log (yawq.sim.SensorNoise's test-car levels)
+#: white noise added to the 1 kHz sine-steer log (yawq.testing.SensorNoise's test-car levels)
 NOISE = {"steer": 0.001, "u": 0.02, "v": 0.02, "yaw_rate": 0.006, "ay": 0.5}
 STEER_QUANTUM = 0.0005  # rad, the steer encoder's step
 

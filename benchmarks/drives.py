@@ -1,5 +1,5 @@
 """The simulated test cars the noisy-drive benchmarks share: label → (vehicle, the
-steer input of :func:`yawq.sim.random_drive`)."""
+steer input of :func:`yawq.testing.random_drive`)."""
 
 from __future__ import annotations
 

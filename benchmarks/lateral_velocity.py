@@ -4,9 +4,9 @@
     python benchmarks/lateral_velocity.py --real stanford_track_20140222.parquet
     python benchmarks/lateral_velocity.py --real LOG --vehicle CAR.toml --seeds 5 --json f.json
 
-**Simulated drives** (:func:`yawq.sim.random_drive`, 120 s, 100 Hz, the cars
+**Simulated drives** (:func:`yawq.testing.random_drive`, 120 s, 100 Hz, the cars
 of ``benchmarks/noisy_verdicts.py``), logged with the test car's sensor
-noise (:class:`yawq.sim.SensorNoise`) and without: V is withheld and
+noise (:class:`yawq.testing.SensorNoise`) and without: V is withheld and
 estimated, with C_r from the vehicle file ("file") and identified from the
 log ("log"). Per car, the mean over the seeds of
 
@@ -17,7 +17,7 @@ log ("log"). Per car, the mean over the seeds of
   and the one with the estimate both call under or over, the share they
   call alike; ``wrong L/E``: the share of the truth's decisive samples
   (true forces, no noise) that the analysis with the logged V / with the
-  estimate calls the other way (``yawq.verdict_score``).
+  estimate calls the other way (``yawq.testing``).
 
 **A real log** (``--real``): the vehicle file (``--vehicle``) must map the
 logged V (the reference, e.g. an INS); without ``--vehicle`` the Stanford
@@ -53,9 +53,8 @@ from yawq.lateral import estimate_lateral_velocity  # noqa: E402
 from yawq.measures import OVER  # noqa: E402
 from yawq.pipeline import Options, Result, analyse  # noqa: E402
 from yawq.signals import Signals  # noqa: E402
-from yawq.sim import LOGGED, random_drive  # noqa: E402
+from yawq.testing import LOGGED, random_drive, score_results, score_states  # noqa: E402
 from yawq.vehicle import Vehicle, parse_vehicle_file  # noqa: E402
-from yawq.verdict_score import score_results, score_states  # noqa: E402
 
 #: the Stanford track log's vehicle and map (README, "Worked example: a real track log")
 STANFORD = {

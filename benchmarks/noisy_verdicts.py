@@ -4,17 +4,17 @@
     python benchmarks/noisy_verdicts.py --seeds 10 --json figures.json
     python benchmarks/noisy_verdicts.py --real LOG.parquet --vehicle CAR.toml
 
-Each drive is :func:`yawq.sim.random_drive`: 120 s of random cornering
+Each drive is :func:`yawq.testing.random_drive`: 120 s of random cornering
 (|a_y| ≤ 4 m/s²) at a speed varying between 10 and 18 m/s, logged at 100 Hz
 as a test car logs it (IMU a_y and yaw rate, INS u and v, a steer encoder,
-no force transducers) with :class:`yawq.sim.SensorNoise` (σ(a_y) 0.5 m/s²,
+no force transducers) with :class:`yawq.testing.SensorNoise` (σ(a_y) 0.5 m/s²,
 σ(r) 0.006 rad/s, σ(u), σ(v) 0.02 m/s, σ(δ) 0.001 rad + 0.0005 rad
 quantisation, biases a_y 0.05 m/s², r 0.002 rad/s).
 
 The truth is ``analyse`` of the noise-free drive with its true axle forces
 logged, with default options. The logged drive is analysed with default
 options (forces from a_y and a differentiated r) and with hand-tuned noise
-options. :mod:`yawq.verdict_score` compares them sample by sample; the table
+options. :mod:`yawq.testing` compares them sample by sample; the table
 shows the mean over the drives (seeds 0 … N−1) of each figure:
 
 - ``wrong``: of the samples both call under or over, the share they disagree on;
@@ -48,9 +48,8 @@ sys.path.insert(0, str(HERE.parent))
 
 from benchmarks.drives import CARS  # noqa: E402
 from yawq.pipeline import Options, Result, analyse  # noqa: E402
-from yawq.sim import SensorNoise, random_drive  # noqa: E402
+from yawq.testing import SensorNoise, VerdictScore, random_drive, score_results  # noqa: E402
 from yawq.vehicle import Vehicle  # noqa: E402
-from yawq.verdict_score import VerdictScore, score_results  # noqa: E402
 
 OPTION_SETS = {
     "default": Options(),

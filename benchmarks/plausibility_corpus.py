@@ -3,8 +3,8 @@
     python benchmarks/plausibility_corpus.py                       # simulated drives only
     python benchmarks/plausibility_corpus.py --real stanford_track_20140222.parquet
 
-Logs: simulated noisy test-car drives (:func:`yawq.sim.random_drive` with
-:class:`yawq.sim.SensorNoise`, plus a yaw acceleration, axle forces and a
+Logs: simulated noisy test-car drives (:func:`yawq.testing.random_drive` with
+:class:`yawq.testing.SensorNoise`, plus a yaw acceleration, axle forces and a
 longitudinal acceleration a test car might also log) and, with ``--real``,
 the Stanford track log of the README's worked example (its correct map, and
 axle forces from the accelerations so that their signs can be mistaken too).
@@ -40,7 +40,7 @@ from yawq.arrays import F64  # noqa: E402
 from yawq.pipeline import Options, analyse  # noqa: E402
 from yawq.samples import table1_vehicle  # noqa: E402
 from yawq.signals import Signals  # noqa: E402
-from yawq.sim import SensorNoise, random_drive  # noqa: E402
+from yawq.testing import SensorNoise, random_drive  # noqa: E402
 from yawq.vehicle import Vehicle  # noqa: E402
 
 DEG = np.pi / 180.0

@@ -30,7 +30,7 @@ from yawq.events import (
 from yawq.filters import noise_sigma
 from yawq.forces import AxleForces
 from yawq.measures import OVER, STATE_NAMES, STATES
-from yawq.metrics.step import StepInfo, StepOptions, _crossing
+from yawq.metrics.step import StepInfo, StepOptions, crossing
 from yawq.metrics.understeer import GradientOptions, _held, _rate
 from yawq.noise import NoiseEstimate
 from yawq.signals import Signals
@@ -203,9 +203,9 @@ def _checked_step(
             f"{opts.min_hold_s:g} s"
         )
     seg = slice(ia, ib + 1)
-    t10, _ = _crossing(t[seg], s[seg], 0.1)
-    t50, n50 = _crossing(t[seg], s[seg], 0.5)
-    t90, _ = _crossing(t[seg], s[seg], 0.9)
+    t10, _ = crossing(t[seg], s[seg], 0.1)
+    t50, n50 = crossing(t[seg], s[seg], 0.5)
+    t90, _ = crossing(t[seg], s[seg], 0.9)
     if t10 is None or t50 is None or t90 is None:
         return "no step: the steer rise has no 10/50/90 % crossings"
     rise = t90 - t10

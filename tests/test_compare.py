@@ -357,7 +357,7 @@ def test_events_of_two_drives_compared_side_by_side(tmp_path: Path) -> None:
     """The same random corners driven by an under- and an over-steering car: every
     corner is matched by time and B over-steers more in each matched pair."""
     from yawq.samples import table1_vehicle
-    from yawq.sim import random_drive
+    from yawq.testing import random_drive
 
     paths = []
     for kind in ("under", "over"):

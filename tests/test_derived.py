@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.signal import savgol_coeffs
 
-from yawq.derive import LATERAL
+from yawq.channels import LATERAL
 from yawq.errors import InputError
 from yawq.forces import axle_forces
 from yawq.measures import UNDEFINED
@@ -232,7 +232,7 @@ SG_WINDOWS = [5, 51, 149, 151, 251, 1001]
 
 
 def test_savgol_windows_cover_both_convolutions() -> None:
-    from yawq.derive import FFT_MIN_TAPS
+    from yawq.filters import FFT_MIN_TAPS
 
     assert min(SG_WINDOWS) < FFT_MIN_TAPS <= max(SG_WINDOWS)
 
@@ -247,7 +247,7 @@ def test_numpy_savgol_is_exact_on_polynomials_and_equals_scipy(
     savgol_filter(mode="interp") to rounding of the terms it sums."""
     from scipy.signal import savgol_filter
 
-    from yawq.derive import sg_coeffs, sg_filter
+    from yawq.filters import sg_coeffs, sg_filter
 
     dt = 1e-3
     t = np.arange(20_000) * dt
@@ -272,7 +272,7 @@ def test_numpy_savgol_is_exact_on_polynomials_and_equals_scipy(
 
 
 def test_numpy_savgol_rejects_bad_windows() -> None:
-    from yawq.derive import sg_filter
+    from yawq.filters import sg_filter
 
     x = np.zeros(10)
     for window, order in ((4, 2), (3, 3), (11, 2)):
@@ -281,7 +281,7 @@ def test_numpy_savgol_rejects_bad_windows() -> None:
 
 
 def test_numpy_savgol_keeps_a_nan_local() -> None:
-    from yawq.derive import FFT_MIN_TAPS, sg_filter
+    from yawq.filters import FFT_MIN_TAPS, sg_filter
 
     w = FFT_MIN_TAPS + 100 | 1
     x = np.linspace(0.0, 1.0, 20 * w)

@@ -19,8 +19,8 @@ from yawq.pipeline import UNDEFINED_REASONS, Options, analyse
 from yawq.report import markdown, summary_from_json, summary_json
 from yawq.samples import table1_vehicle
 from yawq.segments import debounce
-from yawq.sim import random_drive
 from yawq.summary import summarise
+from yawq.testing import random_drive
 from yawq.thresholds import MIN_AY_CLEAN, MIN_AY_NOISY, moment_per_lateral_acc
 from yawq.vehicle import Vehicle
 
@@ -238,7 +238,7 @@ def test_a_model_car_is_assessed_like_a_full_size_one() -> None:
 
 def test_noisy_logs_get_the_measured_log_floor() -> None:
     v = table1_vehicle("under")
-    from yawq.sim import SensorNoise
+    from yawq.testing import SensorNoise
 
     d = random_drive(v, seed=4, duration=30.0, noise=SensorNoise())
     th = analyse(d.logged, v).thresholds

@@ -7,28 +7,24 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from yawq import derive, filters
+from yawq import filters
 from yawq.errors import InputError
 from yawq.metrics import (
     ClassicOptions,
     GradientOptions,
     StepOptions,
-    detect_step,
+    assess_classic,
     find_step,
     fit_understeer_gradient,
-    understeer_gradient,
 )
-from yawq.report import classic_metrics
 
 from .conftest import sim
 
 
-def test_find_step_returns_the_reason_detect_step_appends() -> None:
+def test_find_step_returns_the_reason() -> None:
     _, s = sim("under", "sine", duration=4.0, rate=200.0)
     found = find_step(s.time, s.channels["steer"], StepOptions())
-    why: list[str] = []
-    assert detect_step(s.time, s.channels["steer"], why=why) is None
-    assert found.step is None and found.reason is not None and why == [found.reason]
+    assert found.step is None and found.reason is not None and found.reason.startswith("no step")
     declared = find_step(s.time, s.channels["steer"], StepOptions(initial_steer=0.0), t0=1.0)
     assert declared.reason is None and declared.step is not None
     assert declared.step.steer_initial == 0.0
@@ -39,24 +35,18 @@ def test_fit_understeer_gradient_returns_the_reason() -> None:
     c = s.channels
     args = (c["steer"], c["yaw_rate"], c["u"], c["ay"], v.wheelbase)
     fit = fit_understeer_gradient(*args, GradientOptions(min_ay=1.0), time=s.time)
-    why: list[str] = []
-    assert understeer_gradient(*args, time=s.time, min_ay=1.0, why=why) is None
-    assert fit.gradient is None and why == [fit.reason]
+    assert fit.gradient is None and fit.reason is not None and "quasi-steady" in fit.reason
 
 
 def test_classic_options_equal_the_named_options() -> None:
     v, s = sim("under", "ramp", ramp_time=20.0, duration=20.0, amplitude=0.06, rate=200.0)
     typed = ClassicOptions(StepOptions(min_step=0.001), GradientOptions(min_ay=1.0))
-    assert classic_metrics(s, v, options=typed) == classic_metrics(s, v, min_step=0.001, min_ay=1.0)
-    out = classic_metrics(s, v, options=typed, min_ay=0.7)  # names go on top
-    assert out["understeer_gradient"]["thresholds"]["min_ay_m_per_s2"] == 0.7
+    assert assess_classic(s, v, options=typed) == assess_classic(s, v, min_step=0.001, min_ay=1.0)
+    out = assess_classic(s, v, options=typed, min_ay=0.7)  # names go on top
+    assert out.understeer_gradient is not None
+    assert out.understeer_gradient.options.min_ay == 0.7
     with pytest.raises(TypeError, match="unknown option"):
         ClassicOptions().with_names(bogus=1)
-
-
-def test_derive_reexports_the_filters() -> None:
-    for name in ("derivative", "lowpass", "sg_filter", "sg_coeffs", "uniform_step"):
-        assert getattr(derive, name) is getattr(filters, name)
 
 
 def test_odd_window_rules() -> None:

@@ -22,7 +22,7 @@ from yawq.lateral import CR_PER_LOAD, MIN_FIT_R2, estimate_lateral_velocity
 from yawq.outputs.logs import write_log
 from yawq.samples import table1_vehicle
 from yawq.signals import Signals
-from yawq.sim import Drive, random_drive
+from yawq.testing import Drive, random_drive
 from yawq.vehicle import Vehicle, load_vehicle
 
 from .conftest import invoke, one_error_line, vehicle_toml

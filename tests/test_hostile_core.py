@@ -24,7 +24,7 @@ from yawq.pipeline import UNDEFINED_REASONS, Options, Result, analyse
 from yawq.samples import MESSAGE_MAP, map_toml, message_topics, table1_vehicle
 from yawq.samples.msgwrite import write_message_log
 from yawq.signals import Signals
-from yawq.sim import random_drive
+from yawq.testing import random_drive
 
 from .conftest import invoke, sim, vehicle_toml
 

@@ -17,7 +17,7 @@ from yawq.inspect import inspect_log, range_unit
 from yawq.naming import channel_of, split_name, unit_of
 from yawq.samples import table1_vehicle
 from yawq.samples.msgwrite import TopicData, write_message_log
-from yawq.sim import SensorNoise, random_drive
+from yawq.testing import SensorNoise, random_drive
 
 from .conftest import invoke, vehicle_toml
 

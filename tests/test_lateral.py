@@ -33,7 +33,7 @@ from yawq.outputs.logs import write_log
 from yawq.pipeline import Options, analyse
 from yawq.samples import table1_vehicle
 from yawq.signals import Signals
-from yawq.sim import LOGGED, Drive, SensorNoise, random_drive
+from yawq.testing import LOGGED, Drive, SensorNoise, random_drive
 from yawq.vehicle import Vehicle
 
 from .conftest import invoke, sim, vehicle_toml
@@ -347,7 +347,7 @@ def test_an_estimate_that_fails_names_the_mapping_mistake_behind_it(monkeypatch)
     from yawq.errors import InputError
     from yawq.samples import table1_vehicle
     from yawq.signals import Signals
-    from yawq.sim import SensorNoise, random_drive
+    from yawq.testing import SensorNoise, random_drive
 
     car = table1_vehicle("under")
     d = random_drive(car, seed=3, duration=60.0, noise=SensorNoise())

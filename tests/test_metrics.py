@@ -20,11 +20,14 @@ from scipy.signal import savgol_coeffs
 
 from yawq.metrics import (
     AUTO_SMOOTH_S,
-    detect_step,
-    step_response,
-    understeer_gradient,
+    GradientOptions,
+    StepOptions,
+    assess_classic,
+    find_step,
+    fit_understeer_gradient,
+    measure_step_response,
 )
-from yawq.report import classic_metrics
+from yawq.report import classic_json
 from yawq.samples import table1_vehicle
 from yawq.signals import Signals
 from yawq.sim import Manoeuvre, simulate, state_matrices
@@ -109,11 +112,16 @@ def step_log(kind: str, speed: float = 10.0, rise: float = 0.05, t_on: float = 1
     return v, simulate(v, man, steer=d)
 
 
-def metrics_of(s: Signals, **kw: float):  # type: ignore[no-untyped-def]
+def metrics_of(s: Signals, t0: float | None = None):  # type: ignore[no-untyped-def]
     c = s.channels
-    info = detect_step(s.time, c["steer"], **kw)
+    info = find_step(s.time, c["steer"], StepOptions(), t0=t0).step
     assert info is not None
-    return info, step_response(s.time, c["steer"], c["yaw_rate"], c["u"], info)
+    return info, measure_step_response(s.time, c["steer"], c["yaw_rate"], c["u"], info)
+
+
+def classic_metrics(s: Signals, v: Vehicle, declared_step_t0: float | None = None):  # type: ignore[no-untyped-def]
+    """The summary's ``classic`` entry of the log ``s``."""
+    return classic_json(assess_classic(s, v, declared_step_t0))
 
 
 def declared(s: Signals):  # type: ignore[no-untyped-def]
@@ -150,9 +158,10 @@ def test_steady_state_yaw_rate_gain(kind: str, speed: float) -> None:
 def test_gain_with_a_configured_window_and_the_over_vehicle_above_neutral() -> None:
     v, s = sim("over", duration=8.0)
     c = s.channels
-    info = detect_step(s.time, c["steer"], t0=0.0)
+    opts = StepOptions(steady_window_s=2.0)
+    info = find_step(s.time, c["steer"], opts, t0=0.0).step
     assert info is not None
-    m = step_response(s.time, c["steer"], c["yaw_rate"], c["u"], info, steady_window_s=2.0)
+    m = measure_step_response(s.time, c["steer"], c["yaw_rate"], c["u"], info, opts)
     assert m.steady_window == (6.0, 8.0)
     assert m.yaw_rate_gain == pytest.approx(gain_oracle(v, 10.0), rel=1e-6)
     # over-steer: more yaw-rate gain than the neutral u/l
@@ -265,7 +274,7 @@ def test_step_detected_at_the_50_percent_steer(rate: float, rise: float) -> None
     # the sampled trace is piecewise linear with corners on samples, so the
     # interpolated 10/50/90 % crossings are exact
     _, s = step_log("under", rise=rise, rate=rate)
-    info = detect_step(s.time, s.channels["steer"])
+    info = find_step(s.time, s.channels["steer"], StepOptions()).step
     assert info is not None and not info.declared
     assert info.t0 == pytest.approx(1.0 + rise / 2, abs=1e-9)
     assert info.rise_time == pytest.approx(0.8 * rise, abs=1e-9)
@@ -277,11 +286,12 @@ def test_step_detected_at_the_50_percent_steer(rate: float, rise: float) -> None
 def test_one_sample_step_and_a_negative_step() -> None:
     # a jump at the sample t = 1 s is (first-order hold) a ramp over the interval before it
     _, s = step_log("under", rise=0.0, amp=-0.03)
-    info = detect_step(s.time, s.channels["steer"])
+    info = find_step(s.time, s.channels["steer"], StepOptions()).step
     assert info is not None
     assert info.t0 == pytest.approx(1.0 - 0.5 / 200.0, abs=1e-12)
     assert info.steer_step == pytest.approx(-0.03)
-    m = step_response(s.time, s.channels["steer"], s.channels["yaw_rate"], s.channels["u"], info)
+    c = s.channels
+    m = measure_step_response(s.time, c["steer"], c["yaw_rate"], c["u"], info)
     assert m.yaw_rate_gain > 0  # a ratio: the sign of the step does not matter
 
 
@@ -303,9 +313,9 @@ def test_detected_step_metrics_against_the_analytic_ramp_step(kind: str, speed: 
 
 def test_sine_is_not_a_step() -> None:
     v, s = sim("under", "sine", duration=4.0, rate=200.0)
-    why: list[str] = []
-    assert detect_step(s.time, s.channels["steer"], why=why) is None
-    assert why and why[0].startswith("no step")
+    found = find_step(s.time, s.channels["steer"], StepOptions())
+    assert found.step is None and found.reason is not None
+    assert found.reason.startswith("no step")
     out = classic_metrics(s, v)
     assert out["step"] is None
     assert any(n.startswith("no step") for n in out["notes"])
@@ -323,21 +333,20 @@ def test_sine_is_not_a_step() -> None:
 )
 def test_not_a_step(steer) -> None:  # type: ignore[no-untyped-def]
     t = np.arange(0, 6.0, 0.005)
-    why: list[str] = []
-    assert detect_step(t, steer(t), why=why) is None
-    assert len(why) == 1
+    found = find_step(t, steer(t), StepOptions())
+    assert found.step is None and found.reason
 
 
 def test_declared_step_at_the_log_start() -> None:
     _, s = sim("under")
-    info = detect_step(s.time, s.channels["steer"], t0=0.0)
+    info = find_step(s.time, s.channels["steer"], StepOptions(), t0=0.0).step
     assert info is not None and info.declared
     assert (info.t0, info.steer_initial, info.rise_time) == (0.0, 0.0, None)
     assert info.steer_final == pytest.approx(AMP)
     assert any("starts at the declared step" in n for n in info.notes)
     # a declared step inside a log takes the steer before t0 as initial
     _, s2 = step_log("under", rise=0.0)
-    info2 = detect_step(s2.time, s2.channels["steer"], t0=1.0)
+    info2 = find_step(s2.time, s2.channels["steer"], StepOptions(), t0=1.0).step
     assert info2 is not None and info2.steer_initial == 0.0
 
 
@@ -395,7 +404,8 @@ def test_understeer_gradient_from_a_slow_ramp(kind: str) -> None:
     # start-up transient at the first selected samples: measured ≤ 2.1e-7 deg/g.
     v, s = sim(kind, "ramp", ramp_time=20.0, duration=20.0, amplitude=0.06, rate=200.0)
     c = s.channels
-    ug = understeer_gradient(c["steer"], c["yaw_rate"], c["u"], c["ay"], v.wheelbase, time=s.time)
+    args = (c["steer"], c["yaw_rate"], c["u"], c["ay"], v.wheelbase)
+    ug = fit_understeer_gradient(*args, GradientOptions(), time=s.time).gradient
     assert ug is not None
     assert ug.k_deg_per_g == pytest.approx(k_ref_deg(v), abs=1e-6)
     assert ug.k_rad_per_g == pytest.approx(v.k_us, abs=1e-8)
@@ -422,13 +432,14 @@ def test_understeer_gradient_ramp_and_hold_lag_bias(kind: str) -> None:
     c = s.channels
     args = (c["steer"], c["yaw_rate"], c["u"], c["ay"], v.wheelbase)
     ref = k_ref_deg(v)
-    classic = understeer_gradient(*args, time=s.time)
+    classic = fit_understeer_gradient(*args, GradientOptions(), time=s.time).gradient
     assert classic is not None
     assert -0.12 <= classic.k_deg_per_g - ref <= -0.05
-    corrected = understeer_gradient(*args, time=s.time, yaw_acc_term=True)
+    with_term = GradientOptions(yaw_acc_term=True)
+    corrected = fit_understeer_gradient(*args, with_term, time=s.time).gradient
     assert corrected is not None
     assert corrected.k_deg_per_g == pytest.approx(ref, abs=1e-3)
-    exact = understeer_gradient(*args, time=s.time, yaw_acc=c["yaw_acc"], yaw_acc_term=True)
+    exact = fit_understeer_gradient(*args, with_term, time=s.time, yaw_acc=c["yaw_acc"]).gradient
     assert exact is not None
     assert exact.k_deg_per_g == pytest.approx(ref, abs=1e-9)
 
@@ -448,12 +459,11 @@ def test_understeer_gradient_without_ay_uses_u_r() -> None:
 def test_understeer_gradient_none_without_quasi_steady_samples() -> None:
     v, s = sim("under", "sine", duration=4.0, rate=200.0)  # a_y ≤ 0.7 m/s², never steady
     c = s.channels
-    why: list[str] = []
-    ug = understeer_gradient(c["steer"], c["yaw_rate"], c["u"], c["ay"], v.wheelbase,
-                             time=s.time, min_ay=1.0, why=why)  # fmt: skip
-    assert ug is None and "quasi-steady" in why[0]
+    args = (c["steer"], c["yaw_rate"], c["u"], c["ay"], v.wheelbase)
+    fit = fit_understeer_gradient(*args, GradientOptions(min_ay=1.0), time=s.time)
+    assert fit.gradient is None and fit.reason is not None and "quasi-steady" in fit.reason
     with pytest.raises(ValueError, match="time or yaw_acc"):
-        understeer_gradient(c["steer"], c["yaw_rate"], c["u"], c["ay"], v.wheelbase)
+        fit_understeer_gradient(*args, GradientOptions())
 
 
 # ---------------------------------------------------------------------------
@@ -495,7 +505,7 @@ def test_classic_metrics_detects_the_step_and_skips_missing_samples() -> None:
     assert out["step"]["yaw_rate_gain_per_s"] == pytest.approx(gain_oracle(v, 10.0), rel=1e-6)
     assert any("missing value" in n for n in out["notes"])
     with pytest.raises(TypeError, match="unknown option"):
-        classic_metrics(s, v, bogus=1)
+        assess_classic(s, v, bogus=1)
 
 
 def test_sine_peaks_are_not_steady_cornering() -> None:
@@ -503,10 +513,9 @@ def test_sine_peaks_are_not_steady_cornering() -> None:
     # the car is not in steady state (yaw lags steer): a fit there is biased.
     v, s = sim("under", "sine", duration=20.0, rate=200.0)
     args = (s.get("steer"), s.get("yaw_rate"), s.get("u"), s.get("ay"), v.wheelbase)
-    why: list[str] = []
-    assert understeer_gradient(*args, time=s.time, why=why) is None
-    assert "held ≥ 0.5 s" in why[0]
-    biased = understeer_gradient(*args, time=s.time, min_steady_s=0.0)
+    fit = fit_understeer_gradient(*args, GradientOptions(), time=s.time)
+    assert fit.gradient is None and fit.reason is not None and "held ≥ 0.5 s" in fit.reason
+    biased = fit_understeer_gradient(*args, GradientOptions(min_steady_s=0.0), time=s.time).gradient
     assert biased is not None
     k_true = v.k_us * 180 / np.pi  # deg per g
     assert abs(biased.k_deg_per_g - k_true) > 0.2  # what the hold protects against

@@ -1,5 +1,5 @@
-"""Random test-car drives (``yawq.sim.random_drive``) and the verdict score
-(``yawq.verdict_score``): the measuring groundwork for verdicts on noisy logs.
+"""Random test-car drives (``yawq.testing.random_drive``) and the verdict score
+(``yawq.testing``): the measuring groundwork for verdicts on noisy logs.
 
 The targets of noisy verdicts with default options are asserted on drives of
 our own seeds (not the report script's), cars and steer inputs; the report
@@ -19,17 +19,17 @@ import pytest
 from yawq.measures import NEUTRAL, OVER, UNDEFINED, UNDER
 from yawq.pipeline import Options, analyse
 from yawq.samples import table1_vehicle
-from yawq.sim import (
+from yawq.sim import Manoeuvre, simulate, simulate_varying_speed
+from yawq.testing import (
     LOGGED,
     Drive,
-    Manoeuvre,
     SensorNoise,
+    count_segments,
     random_drive,
-    simulate,
-    simulate_varying_speed,
+    score_results,
+    score_states,
 )
 from yawq.vehicle import Vehicle
-from yawq.verdict_score import count_segments, score_results, score_states
 
 from .conftest import ROOT, SAMPLES
 

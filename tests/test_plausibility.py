@@ -2,7 +2,7 @@
 warning naming the channel and the fix; a correct map stays quiet, clean or noisy, fast
 or slow; the checks never change the data and survive any input.
 
-The logs are simulated here: 60 s random drives (``yawq.sim.random_drive``) with the
+The logs are simulated here: 60 s random drives (``yawq.testing.random_drive``) with the
 test car's sensor noise (``SensorNoise``), plus a yaw acceleration, axle forces and a
 longitudinal acceleration made from the drive's truth."""
 
@@ -24,7 +24,7 @@ from yawq.outputs.logs import write_log
 from yawq.pipeline import Options, analyse
 from yawq.samples import table1_vehicle
 from yawq.signals import Signals
-from yawq.sim import SensorNoise, random_drive
+from yawq.testing import SensorNoise, random_drive
 from yawq.vehicle import Vehicle
 
 from .conftest import ROOT, invoke, vehicle_toml

@@ -27,7 +27,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from yawq import measures
-from yawq.derive import LATERAL
+from yawq.channels import LATERAL
 from yawq.errors import YawqError
 from yawq.measures import STATES, UNDEFINED
 from yawq.pipeline import PRIMARY_REASONS, UNDEFINED_REASONS, Options, Result, analyse

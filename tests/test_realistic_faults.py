@@ -3,9 +3,9 @@ calibration faults on a consistent map (a wrong steering ratio, a steer offset, 
 yaw-rate bias, one sensor file of a run folder stamped late).
 
 Each fault is rebuilt on a simulated under-steering car with the test car's sensor
-noise (``yawq.sim.random_drive``), as reported, plus one variant; "wrong" is the share
+noise (``yawq.testing.random_drive``), as reported, plus one variant; "wrong" is the share
 of the samples both call under or over that the log calls opposite to the noise-free
-truth (``yawq.verdict_score``). Each fault must now give one summary warning naming
+truth (``yawq.testing``). Each fault must now give one summary warning naming
 the channel and the fix, and the fix, followed, must bring the verdict back; the
 correct map must stay quiet.
 """
@@ -25,9 +25,8 @@ from yawq.io.readers import read_log
 from yawq.pipeline import Options, Result, analyse
 from yawq.samples import table1_vehicle
 from yawq.signals import Signals
-from yawq.sim import Drive, random_drive
+from yawq.testing import Drive, random_drive, score_results
 from yawq.vehicle import Vehicle
-from yawq.verdict_score import score_results
 
 UNDER = table1_vehicle("under")
 OVER = table1_vehicle("over")

@@ -1,6 +1,6 @@
 """Noise the automatic estimate (yawq.noise) did not see, each of which moved the
 verdict on a simulated under-steering car without a word: the case as found plus one
-variant, each against the noise-free truth (``yawq.verdict_score``).
+variant, each against the noise-free truth (``yawq.testing``).
 
 "wrong" is the share of the samples both call under or over that the log calls the
 opposite way (about 2 % with test-car noise, 0 on a clean log). Each case must either
@@ -29,16 +29,16 @@ from yawq.measures import OVER, UNDEFINED, UNDER
 from yawq.pipeline import Options, analyse
 from yawq.samples import table1_vehicle
 from yawq.signals import Signals
-from yawq.sim import LOGGED, Manoeuvre, SensorNoise, random_drive, simulate
-from yawq.verdict_score import score_results
+from yawq.sim import Manoeuvre, simulate
+from yawq.testing import LOGGED, SensorNoise, random_drive, score_results
 
 CAR = table1_vehicle("under")
 FAST = Options(classic=False, plausibility=False)
 
 
 def _test_car_log(truth: Signals, seed: int) -> Signals:
-    """``truth`` logged as the test car of ``yawq.sim.random_drive`` logs it: white
-    noise of :class:`~yawq.sim.SensorNoise` on steer, u, v, yaw rate and a_y, no forces."""
+    """``truth`` logged as the test car of ``yawq.testing.random_drive`` logs it: white
+    noise of :class:`~yawq.testing.SensorNoise` on steer, u, v, yaw rate and a_y, no forces."""
     rng = np.random.default_rng(seed)
     sn = SensorNoise()
     sigma = {"steer": sn.steer, "u": sn.u, "v": sn.v, "yaw_rate": sn.yaw_rate, "ay": sn.ay}

@@ -12,9 +12,7 @@ recorded in ``signals.provenance["derive"]``:
    ``filtfilt``: no delay, so state changes do not move).
 
 The filters and derivatives live in :mod:`yawq.filters` (shared with
-``yawq.forces``, ``yawq.plausibility`` and ``yawq.metrics``); the names this
-module used to define there (``derivative``, ``lowpass``, ``sg_filter``,
-``sg_coeffs``, ``uniform_step``, ``FFT_MIN_TAPS``) are re-exported here.
+``yawq.forces``, ``yawq.plausibility`` and ``yawq.metrics``).
 """
 
 from __future__ import annotations
@@ -28,7 +26,7 @@ import numpy as np
 from .arrays import F64
 from .channels import FILTERED, LATERAL
 from .errors import InputError
-from .filters import FFT_MIN_TAPS, derivative, lowpass, sg_coeffs, sg_filter, uniform_step
+from .filters import lowpass, uniform_step
 from .options import CONVENTIONS
 from .signals import Signals
 
@@ -36,18 +34,7 @@ if TYPE_CHECKING:
     from .noise import NoiseEstimate
 from .vehicle import Vehicle
 
-__all__ = [
-    "CONVENTIONS",
-    "FFT_MIN_TAPS",
-    "LATERAL",
-    "derivative",
-    "derive",
-    "lowpass",
-    "sg_coeffs",
-    "sg_filter",
-    "steer_from_wheel",
-    "uniform_step",
-]
+__all__ = ["condition", "derive", "lowpass_inputs", "steer_from_wheel"]
 
 
 def steer_from_wheel(sw: F64, vehicle: Vehicle) -> tuple[F64, str]:

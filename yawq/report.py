@@ -13,11 +13,10 @@ from .errors import display_path, display_text
 from .events import Episode, Event
 from .measures import STATES
 from .metrics._common import DEG_PER_RAD, json_number
-from .metrics.classic import ClassicMetrics, ClassicOptions, GradientReport, assess_classic
+from .metrics.classic import ClassicMetrics, GradientReport
 from .metrics.step import StepInfo, StepMetrics
 from .metrics.understeer import GradientOptions
 from .pipeline import Result
-from .signals import Signals
 from .summary import (
     SCHEMA_VERSION,
     Gate,
@@ -27,12 +26,10 @@ from .summary import (
     settings_of,
     summarise,
 )
-from .vehicle import Vehicle
 
 __all__ = [
     "SCHEMA_VERSION",
     "classic_json",
-    "classic_metrics",
     "combined_table",
     "event_json",
     "markdown",
@@ -227,20 +224,6 @@ _STANDARDS = {
     "of the steady-state yaw-rate change)",
     "understeer_gradient": "SAE J266 / ISO 4138: slope of δ − l·r/u against a_y",
 }
-
-
-def classic_metrics(
-    signals: Signals,
-    vehicle: Vehicle,
-    declared_step_t0: float | None = None,
-    *,
-    options: ClassicOptions | None = None,
-    **names: Any,
-) -> dict[str, Any]:
-    """:func:`yawq.metrics.assess_classic` as the summary's ``classic`` JSON entry."""
-    return classic_json(
-        assess_classic(signals, vehicle, declared_step_t0, options=options, **names)
-    )
 
 
 def classic_json(c: ClassicMetrics) -> dict[str, Any]:

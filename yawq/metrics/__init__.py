@@ -33,8 +33,7 @@ sentence says why (``reason`` of :class:`StepDetection` and
 :class:`GradientFit`, ``notes`` of the results); nothing is silently guessed.
 The settings are typed dataclasses (:class:`StepOptions`,
 :class:`GradientOptions`, :class:`ClassicOptions`) whose field defaults are
-the defaults; :func:`detect_step`, :func:`step_response` and
-:func:`understeer_gradient` take the same settings as keyword arguments.
+the defaults.
 """
 
 from ._common import DEG_PER_RAD
@@ -52,18 +51,15 @@ from .step import (
     StepInfo,
     StepMetrics,
     StepOptions,
-    detect_step,
     find_step,
-    measure_step_response,
-    step_response,
 )
+from .step_response import measure_step_response
 from .understeer import (
     MIN_AY_SPAN,
     GradientFit,
     GradientOptions,
     UndersteerGradient,
     fit_understeer_gradient,
-    understeer_gradient,
 )
 
 __all__ = [
@@ -83,10 +79,7 @@ __all__ = [
     "StepReport",
     "UndersteerGradient",
     "assess_classic",
-    "detect_step",
     "find_step",
     "fit_understeer_gradient",
     "measure_step_response",
-    "step_response",
-    "understeer_gradient",
 ]

@@ -17,7 +17,8 @@ from ..blocks import all_finite
 from ..signals import Signals
 from ..vehicle import Vehicle
 from ._common import DEG_PER_RAD, json_number
-from .step import StepInfo, StepMetrics, StepOptions, find_step, measure_step_response
+from .step import StepInfo, StepMetrics, StepOptions, find_step
+from .step_response import measure_step_response
 from .understeer import GradientOptions, UndersteerGradient, fit_understeer_gradient
 
 _STEP_NAMES = frozenset(f.name for f in fields(StepOptions))

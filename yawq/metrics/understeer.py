@@ -238,9 +238,8 @@ def fit_understeer_gradient(
     Returns
     -------
     GradientFit
-        ``gradient`` None, with the ``reason``, when fewer than
-        ``min_samples`` samples qualify. ``k`` is in rad per (m/s²);
-        ``k_rad_per_g`` and ``k_deg_per_g`` convert.
+        ``gradient`` None, with the ``reason``, when fewer than ``min_samples`` samples
+        qualify. ``k`` is in rad per (m/s²); ``k_rad_per_g`` and ``k_deg_per_g`` convert.
     """
     opts = options or GradientOptions()
     d, r, u = as_f64(steer), as_f64(yaw_rate), as_f64(speed)
@@ -378,53 +377,3 @@ def _least_squares(
         ay_source=source,
         notes=notes,
     )
-
-
-def understeer_gradient(
-    steer: ArrayLike,
-    yaw_rate: ArrayLike,
-    speed: ArrayLike,
-    ay: ArrayLike | None,
-    wheelbase: float,
-    *,
-    time: ArrayLike | None = None,
-    yaw_acc: ArrayLike | None = None,
-    min_speed: float = GradientOptions.min_speed,
-    min_ay: float = GradientOptions.min_ay,
-    max_ay: float = GradientOptions.max_ay,
-    max_yaw_acc: float = GradientOptions.max_yaw_acc,
-    max_ay_rate: float = GradientOptions.max_ay_rate,
-    max_steer_rate: float = GradientOptions.max_steer_rate,
-    deriv_window_s: float = GradientOptions.deriv_window_s,
-    min_samples: int = GradientOptions.min_samples,
-    min_steady_s: float = GradientOptions.min_steady_s,
-    intercept: bool | None = None,
-    yaw_acc_term: bool = False,
-    why: list[str] | None = None,
-) -> UndersteerGradient | None:
-    """:func:`fit_understeer_gradient` with the settings as keyword arguments
-    (the fields of :class:`GradientOptions` of the same names).
-
-    ``why`` (kept for existing callers; :func:`fit_understeer_gradient`
-    returns the reason): when given, the reason for a None result is
-    appended to it.
-    """
-    opts = GradientOptions(
-        min_speed=min_speed,
-        min_ay=min_ay,
-        max_ay=max_ay,
-        max_yaw_acc=max_yaw_acc,
-        max_ay_rate=max_ay_rate,
-        max_steer_rate=max_steer_rate,
-        deriv_window_s=deriv_window_s,
-        min_samples=min_samples,
-        min_steady_s=min_steady_s,
-        intercept=intercept,
-        yaw_acc_term=yaw_acc_term,
-    )
-    fit = fit_understeer_gradient(
-        steer, yaw_rate, speed, ay, wheelbase, opts, time=time, yaw_acc=yaw_acc
-    )
-    if fit.reason is not None and why is not None:
-        why.append(fit.reason)
-    return fit.gradient
