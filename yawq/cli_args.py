@@ -83,6 +83,7 @@ LIMITS = [
 
 
 def criteria_of(**limits: float | None) -> Criteria:
+    """The limits given on the command line (checked by :func:`yawq.app.settings.prepare`)."""
     return Criteria(**limits)
 
 
@@ -106,6 +107,7 @@ def outputs_of(
     mcap_copy_input: bool,
     no_write: bool,
 ) -> OutputRequest:
+    """The output options given (``--format-out`` once per format, parquet by default)."""
     formats = tuple(dict.fromkeys(f.value for f in format_out or [FormatOut.parquet]))
     return OutputRequest(junit, plot, value_of(report), formats, mcap_copy_input, not no_write)
 
