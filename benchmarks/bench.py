@@ -192,7 +192,7 @@ def case_parquet(n: int, repeat: int, work: Path) -> dict[str, Any]:
 
 # -- floor: the noisy log against pyarrow's read + write of the same width ------------------
 
-#: white noise added to the 1 kHz sine-steer log (yawq.sim.SensorNoise's test-car levels)
+#: white noise added to the 1 kHz sine-steer log (yawq.testing.SensorNoise's test-car levels)
 NOISE = {"steer": 0.001, "u": 0.02, "v": 0.02, "yaw_rate": 0.006, "ay": 0.5}
 STEER_QUANTUM = 0.0005  # rad, the steer encoder's step
 
@@ -258,11 +258,15 @@ try:  # as yawq analyse does, before numpy is imported
 except ImportError:  # an older checkout (--before) that did not
     pass
 from yawq import analyse, read_log, summarise
-from yawq.batch import resolve_vehicle, Prepared, RunConfig
 try:
-    from yawq.batch import tune_allocators
+    from yawq.app.settings import resolve_vehicle, Prepared, RunConfig
+    from yawq.app.parallel import tune_allocators
 except ImportError:  # an older checkout (--before)
-    from yawq.batch import prefer_jemalloc as tune_allocators
+    from yawq.batch import resolve_vehicle, Prepared, RunConfig
+    try:
+        from yawq.batch import tune_allocators
+    except ImportError:
+        from yawq.batch import prefer_jemalloc as tune_allocators
 from yawq.criteria import Criteria
 from yawq.outputs.files import write_results
 tune_allocators()  # as yawq analyse does
