@@ -139,3 +139,11 @@ def test_a_real_corner_is_assessable_and_gated() -> None:
     outside = sum(a["outside_events_s"].values())
     assert outside == pytest.approx(a["decided_s"] - a["decided_in_events_s"], abs=1e-9)
     assert summ["passed"] is True
+
+
+def test_the_decided_states_are_the_measures_own() -> None:
+    """Spelt in yawq.assessment so that the CLI's start-up loads no numpy."""
+    from yawq.assessment import DECIDED
+    from yawq.measures import STATES
+
+    assert DECIDED == tuple(STATES[:3])

@@ -25,8 +25,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from .measures import STATES
-
 if TYPE_CHECKING:
     from .events import Event
     from .summary import Summary
@@ -36,7 +34,9 @@ MIN_DECIDED_SHARE = 0.25  # of the duration
 MIN_DECIDED_IN_EVENTS_S = 10.0  # s
 EVENT_MIN_DECIDED_SHARE = 0.3  # of the event's duration
 
-DECIDED = STATES[:3]  # under, neutral, over
+#: the decided states (yawq.measures.STATES[:3], spelt here: criteria import this module
+#: at the command line's start-up, which loads no numpy)
+DECIDED = ("under", "neutral", "over")
 
 
 def event_assessable(e: Event) -> bool:
