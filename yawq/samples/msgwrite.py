@@ -599,7 +599,7 @@ def _write_mcap(
     extra: dict[str, str] | None,
     chunk_size: int,
 ) -> None:
-    from mcap.writer import CompressionType, Writer
+    from mcap.writer import CompressionType, IndexType, Writer
 
     ros_version = 1 if fmt == "mcap-ros1" else 2
     store = make_typestore(ros_version, extra)
@@ -610,7 +610,15 @@ def _write_mcap(
             raise ValueError(f"unknown message type {mt!r}")
     classes = _proto_classes(store, sorted(set(msgtypes))) if fmt == "mcap-protobuf" else {}
     with tmp.open("wb") as out:
-        writer = Writer(out, chunk_size=chunk_size, compression=kinds[compression])
+        # no index group for what the file has none of: the library writes a summary
+        # offset for every group it indexes, and one of length 0 (no attachments) is
+        # an offset to a missing group (pymcap-cli doctor: SUMMARY_OFFSET_WITHOUT_GROUP)
+        indexes = IndexType.CHUNK | IndexType.MESSAGE
+        if metadata:
+            indexes |= IndexType.METADATA
+        writer = Writer(
+            out, chunk_size=chunk_size, compression=kinds[compression], index_types=indexes
+        )
         writer.start(
             profile="" if fmt in ("mcap-json", "mcap-protobuf") else fmt[5:9], library="yawq"
         )
