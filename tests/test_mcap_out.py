@@ -56,7 +56,8 @@ def verdicts(back: dict[str, Any]) -> list[dict[str, Any]]:
 
 
 def column(rows: list[dict[str, Any]], key: str) -> np.ndarray:
-    return np.array([np.nan if r[key] is None else r[key] for r in rows], dtype=np.float64)
+    """The values of ``key``, NaN where the message leaves it out (undefined)."""
+    return np.array([r.get(key, np.nan) for r in rows], dtype=np.float64)
 
 
 def foxglove_accepts(schema: dict[str, Any], path: str = "") -> None:
@@ -77,6 +78,17 @@ def foxglove_accepts(schema: dict[str, Any], path: str = "") -> None:
             assert item in ("boolean", "string", "number", "integer", "object"), where
             if item == "object":
                 foxglove_accepts(prop["items"], where + "[]")
+
+
+def without_nulls(value: Any) -> Any:
+    """The summary JSON as the ``/yawq/summary`` message carries it: null members (and
+    arrays holding a null) left out."""
+    if isinstance(value, dict):
+        return {k: without_nulls(v) for k, v in value.items() if v is not None
+                and not (isinstance(v, list) and None in v)}  # fmt: skip
+    if isinstance(value, list):
+        return [without_nulls(v) for v in value]
+    return value
 
 
 @pytest.fixture
@@ -111,7 +123,7 @@ def test_csv_log_verdict_topic_equals_the_analysis(csv_run, tmp_path: Path) -> N
     np.testing.assert_array_equal(stamps, np.rint(lib.signals.time * 1e9).astype(np.int64))
     assert all(m.publish_time == m.log_time for m in msgs)
     assert [m.sequence for m in msgs] == list(range(n))
-    # values: exactly the analysis's (shortest round-trip text), null where undefined
+    # values: exactly the analysis's (shortest round-trip text), absent where undefined
     assert [r["time"] for r in rows] == lib.signals.time.tolist()
     np.testing.assert_array_equal(column(rows, "eps_d"), lib.eps_d)
     np.testing.assert_array_equal(column(rows, "eps_n"), lib.eps_n)
@@ -124,14 +136,15 @@ def test_csv_log_verdict_topic_equals_the_analysis(csv_run, tmp_path: Path) -> N
     assert [CODES[r["state"]] for r in rows] == lib.state.tolist()
     assert [r["state_code"] for r in rows] == lib.state.tolist()
     undefined = [r for r in rows if r["state"] == "undefined"]
-    assert undefined and all(r["q_s"] is None and r["q"] is None for r in undefined)
+    assert undefined and all("q_s" not in r and "q" not in r for r in undefined)
+    assert all(v is not None for r in rows for v in r.values())
     states = {r["state"] for r in rows}
     assert {"under", "over"} <= states
-    # the summary: once, at the first sample, equal to the summary JSON file
+    # the summary: once, at the first sample, the summary JSON file without its nulls
     (summ,) = back["messages"][mcap_out.SUMMARY_TOPIC]
     assert summ.log_time == summ.publish_time == int(stamps[0])
     file_json = (out / "run.summary.json").read_bytes()
-    assert json.loads(summ.data) == json.loads(file_json)
+    assert json.loads(summ.data) == without_nulls(json.loads(file_json))
     meta = back["metadata"][mcap_out.METADATA_NAME]
     assert meta["summary_sha256"] == hashlib.sha256(file_json).hexdigest()
     assert meta["clock"] == "log" and meta["time_origin_ns"] == "0"
@@ -172,8 +185,11 @@ def test_schemas_are_json_schemas_foxglove_and_plotjuggler_decode(csv_run, tmp_p
 
     jsonschema.Draft202012Validator.check_schema(verdict_schema)
     validator = jsonschema.Draft202012Validator(verdict_schema)
-    for row in verdicts(back)[::50]:  # nulls are described, not typed (Foxglove rejects "null")
-        validator.validate({k: v for k, v in row.items() if v is not None})
+    for row in verdicts(back):  # undefined values are left out, not null (Foxglove types one type)
+        validator.validate(row)
+    assert verdict_schema["required"] == [
+        "time", "state", "state_code", "q_reliable", "bridged", "segment", "event"
+    ]  # fmt: skip
 
 
 def test_parquet_and_mcap_together_agree(csv_run, tmp_path: Path) -> None:
@@ -422,26 +438,38 @@ def test_an_event_column_is_carried_by_its_type() -> None:
     rows = [json.loads(s) for s in mcap_out.verdict_payloads(table, fields).to_pylist()]
     assert rows == [
         {"time": 0.0, "state": "under", "state_code": -1, "q_s": -1, "event": 0},
-        {"time": 0.01, "state": "undefined", "state_code": 2, "q_s": None, "event": None},
+        {"time": 0.01, "state": "undefined", "state_code": 2},  # nulls left out
         {"time": 0.02, "state": "over", "state_code": 1, "q_s": 1, "event": 1},
     ]
     schema = mcap_out.verdict_schema(table, fields)
     assert schema["properties"]["event"]["type"] == "integer"
+    assert schema["required"] == ["time", "state", "state_code"]  # event has a null here
     foxglove_accepts(schema)
 
 
 def test_summary_schema_describes_the_summary() -> None:
+    import jsonschema
+
     value = {
         "a": 1, "b": 0.5, "c": None, "d": "x", "e": True, "f": [],
-        "g": [{"k": 1}, {"k": 2, "m": "y"}], "h": {"i": {"j": [1.0, 2.0]}},
+        "g": [{"k": 1}, {"k": 2.5, "m": "y", "n": None}], "h": {"i": {"j": [1.0, 2]}},
+        "nulls": [1.0, None], "nested": [[1]], "mixed": [1, "a"], "nan": math.nan,
+        "deep": [{"s": [0.1, 0.2], "o": {"p": None, "q": 1}}, {"s": [], "o": {"q": 2}}],
     }  # fmt: skip
-    schema = mcap_out.schema_of(value)
+    form, schema = mcap_out.foxglove_form(value)
+    assert schema == mcap_out.schema_of(value)
     foxglove_accepts(schema)
+    jsonschema.Draft202012Validator(schema).validate(form)
     props = schema["properties"]
-    assert [props[k]["type"] for k in "abcdefgh"] == [
-        "integer", "number", "number", "string", "boolean", "array", "array", "object"
+    # what one Foxglove type cannot hold is left out: nulls, arrays of arrays, of mixed types
+    assert list(form) == list(props) == ["a", "b", "d", "e", "f", "g", "h", "deep"]
+    assert [props[k]["type"] for k in "abdefgh"] == [
+        "integer", "number", "string", "boolean", "array", "array", "object"
     ]  # fmt: skip
-    assert set(props["g"]["items"]["properties"]) == {"k", "m"}
+    assert props["g"]["items"]["properties"] == {"k": {"type": "number"}, "m": {"type": "string"}}
+    assert form["g"] == [{"k": 1}, {"k": 2.5, "m": "y"}]
+    assert props["h"]["properties"]["i"]["properties"]["j"]["items"] == {"type": "number"}
+    assert form["deep"][0]["o"] == {"q": 1}
 
 
 def test_format_out_choices_are_the_library_choices() -> None:
@@ -521,3 +549,136 @@ def test_copy_input_without_statistics_counts_from_message_indexes(tmp_path: Pat
         b"\x00\x01video" * 1000,
     )
     assert (att.log_time, att.create_time) == (2, 1)
+
+
+# ------------------------------------------------------------------ every reader
+
+
+def summary_groups(data: bytes) -> dict[int, list[int]]:
+    """The summary section's records by opcode (their offsets), after checking what
+    ``pymcap-cli doctor`` checks of its summary offsets: each points at a group that
+    is there (non-empty, in the summary section, all of its records of its opcode),
+    and each group of the summary has one."""
+    footer = len(data) - 8 - 29  # the Footer record (9 + 20 bytes) before the magic
+    assert data[footer] == 0x02 and data[-8:] == mcap_out.MAGIC
+    summary_start, offsets_start = struct.unpack_from("<QQ", data, footer + 9)
+    assert 0 < summary_start <= offsets_start <= footer
+    groups: dict[int, list[int]] = {}
+    at = summary_start
+    while at < offsets_start:
+        op, length = struct.unpack_from("<BQ", data, at)
+        groups.setdefault(op, []).append(at)
+        at += 9 + length
+    assert at == offsets_start
+    pointed: set[int] = set()
+    while at < footer:
+        op, length = struct.unpack_from("<BQ", data, at)
+        assert op == 0x0E  # SummaryOffset
+        group_op, start, group_length = struct.unpack_from("<BQQ", data, at + 9)
+        assert group_length > 0, f"summary offset of an empty group (opcode {group_op:#x})"
+        assert summary_start <= start and start + group_length <= offsets_start
+        assert [r for r in groups[group_op] if start <= r < start + group_length] == groups[
+            group_op
+        ]  # the whole group, and nothing else
+        pointed.add(group_op)
+        at += 9 + length
+    assert pointed == set(groups)
+    return groups
+
+
+def validate_messages(p: Path) -> int:
+    """Every JSON message of ``p`` against its channel's JSON schema (and each schema
+    against the metaschema, and against Foxglove's parser's rules); the count."""
+    jsonschema = pytest.importorskip(
+        "jsonschema", reason="jsonschema (in the test extra) validates the messages"
+    )
+    n = 0
+    with p.open("rb") as f:
+        validators: dict[int, Any] = {}
+        for schema, channel, message in make_reader(f).iter_messages(log_time_order=False):
+            if channel.message_encoding != "json":
+                continue
+            if channel.id not in validators:
+                assert schema is not None and schema.encoding == "jsonschema"
+                doc = json.loads(schema.data)
+                jsonschema.Draft202012Validator.check_schema(doc)
+                foxglove_accepts(doc)
+                validators[channel.id] = jsonschema.Draft202012Validator(doc)
+            errors = list(validators[channel.id].iter_errors(json.loads(message.data)))
+            assert not errors, f"{channel.topic} at {message.log_time}: {errors[0].message}"
+            n += 1
+    return n
+
+
+@pytest.mark.parametrize(
+    "sample", ["table1_over_sine.parquet", "table1_under_sine.csv", "table1_over.mcap"]
+)
+def test_every_message_of_an_annotated_sample_validates_against_its_schema(
+    tmp_path: Path, sample: str
+) -> None:
+    """The sine runs have undefined samples (no Q, Q_s, confidence) and summaries with
+    nulls (options left to the default, no step): those values are left out of their
+    messages, so every message validates, and the file's summary offsets point only
+    at groups it has."""
+    out = tmp_path / "out"
+    args = ["analyse", SAMPLES / sample, "-o", out, "--format-out", "mcap"]
+    if sample.endswith(".mcap"):
+        args.append("--mcap-copy-input")
+    else:
+        args += [
+            "--vehicle",
+            SAMPLES / sample.replace(".parquet", ".toml").replace(".csv", ".toml"),
+        ]
+    res = invoke(*args)
+    assert res.exit_code == 0, res.output
+    (p,) = out.glob("*.yawq.mcap")
+    summary = json.loads(next(out.glob("*.summary.json")).read_text())
+    rows = verdicts(read_back(p))
+    assert validate_messages(p) == len(rows) + 1 == summary["samples"] + 1
+    if "sine" in sample:
+        assert any("q_s" not in r for r in rows) and summary["options"]["min_slip"] is None
+    groups = summary_groups(p.read_bytes())
+    assert 0x0A not in groups  # no attachments, no AttachmentIndex group or offset to one
+
+
+def test_copy_keeps_the_input_profile_and_its_groups(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    src = SAMPLES / "table1_over.mcap"
+    res = invoke("analyse", src, "-o", out, "--format-out", "mcap", "--mcap-copy-input")
+    assert res.exit_code == 0, res.output
+    p = out / "table1_over.yawq.mcap"
+    with src.open("rb") as f, p.open("rb") as g:
+        assert make_reader(f).get_header().profile == "ros2"
+        header = make_reader(g).get_header()
+    assert (header.profile, header.library) == ("ros2", f"yawq {mcap_out.__version__}")
+    summary_groups(p.read_bytes())
+    csv = invoke("analyse", SAMPLES / "table1_over.csv", "-o", out, "--format-out", "mcap",
+                 "-V", SAMPLES / "table1_over.toml")  # fmt: skip
+    assert csv.exit_code == 0
+    with (out / "table1_over.yawq.mcap").open("rb") as f:
+        assert make_reader(f).get_header().profile == ""  # JSON topics only: no profile
+
+
+@pytest.mark.parametrize("name", ["table1_under.mcap", "table1_neutral.mcap", "table1_over.mcap"])
+def test_bundled_sample_mcaps_have_summary_offsets_only_for_their_groups(name: str) -> None:
+    groups = summary_groups((SAMPLES / name).read_bytes())
+    assert {0x03, 0x04, 0x0B, 0x08, 0x0D} <= set(groups)  # schemas ... metadata indexes
+    assert 0x0A not in groups  # the samples have no attachments
+
+
+def test_inspect_of_an_annotated_mcap_maps_no_channel_to_yawq_topics(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    src = SAMPLES / "table1_over.mcap"
+    assert (
+        invoke("analyse", src, "-o", out, "--format-out", "mcap", "--mcap-copy-input").exit_code
+        == 0
+    )
+    res = invoke("inspect", out / "table1_over.yawq.mcap", "--json")
+    assert res.exit_code == 0, res.output
+    info = json.loads(res.stdout)
+    specs = info["suggested_map"]["channels"].values()
+    assert specs and not any(s["topic"].startswith("/yawq/") for s in specs)
+    plain = json.loads(invoke("inspect", src, "--json").stdout)
+    assert info["suggested_map"] == plain["suggested_map"]
+    yawq = [t for t in info["topics"] if t["topic"].startswith("/yawq/")]
+    assert len(yawq) == 2 and all(t["yawq_output"] and not t["suggested"] for t in yawq)

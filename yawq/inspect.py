@@ -170,7 +170,7 @@ def inspect_messages(inv: LogInventory) -> dict[str, Any]:
         span = None if t.start_ns is None or t.end_ns is None else (t.end_ns - t.start_ns) * 1e-9
         rate = (t.count - 1) / span if span and t.count > 1 else None
         found = {}
-        for f in t.numeric_fields:
+        for f in [] if t.yawq_output else t.numeric_fields:
             hit = suggest_topic_field(t.topic, t.msgtype, f)
             if hit:
                 found[f] = hit[1]
@@ -181,7 +181,7 @@ def inspect_messages(inv: LogInventory) -> dict[str, Any]:
             "topic": t.topic, "type": t.msgtype, "encoding": t.encoding, "count": t.count,
             "rate_hz": rate, "start_s": None if t.start_ns is None else t.start_ns * 1e-9,
             "span_s": span, "numeric_fields": t.numeric_fields, "suggested": found,
-            "custom_type": custom,
+            "custom_type": custom, "yawq_output": t.yawq_output,
         })  # fmt: skip
     return {
         "file": inv.path,
@@ -419,7 +419,7 @@ def render_text(info: dict[str, Any]) -> str:
             span = "" if t["span_s"] is None else f"{t['span_s']:.3f}"
             lines.append(f"{t['topic']:32} {t['type']:44} {t['count']:>7} {rate:>8} {span:>8}")
             listed = list(t["suggested"])
-            if t.get("custom_type"):  # all its fields but the header's
+            if t.get("custom_type") and not t.get("yawq_output"):  # its fields but the header's
                 listed = [f for f in t["numeric_fields"] if not f.startswith("header.")]
             for f in listed[:MAX_FIELDS_LISTED]:
                 ch = t["suggested"].get(f)

@@ -58,6 +58,10 @@ class LogChannel:
     count: int | None  # messages, when the log says
 
 
+#: the topics of yawq's own outputs (the annotated MCAP) begin so
+YAWQ_TOPIC_PREFIX = "/yawq/"
+
+
 @dataclass
 class TopicInfo:
     """One topic of a message log, as ``yawq inspect`` shows it."""
@@ -70,6 +74,12 @@ class TopicInfo:
     end_ns: int | None
     #: numeric leaf fields found in the first message, dotted paths
     numeric_fields: list[str] = field(default_factory=list)
+
+    @property
+    def yawq_output(self) -> bool:
+        """A topic yawq itself wrote (``/yawq/verdict``, ``/yawq/summary`` of an
+        annotated MCAP): listed, but no input channel is suggested from it."""
+        return self.topic.startswith(YAWQ_TOPIC_PREFIX)
 
 
 @dataclass

@@ -7,8 +7,10 @@ attachments copied beside them.
 Messages are JSON (``message_encoding = "json"``) with a ``jsonschema`` schema
 that Foxglove's JSON-schema parser accepts (one type per property, objects
 with properties, arrays with typed items; it rejects ``"null"`` and type
-lists, so a field that can be null says so in its description). NaN and
-infinity are written as ``null``.
+lists), and every message validates against its channel's schema: a value that
+is undefined (NaN, infinity, null) is left out of the message, its key not
+``required``. The summary message is the summary JSON in that form
+(:func:`foxglove_form`).
 
 The file is assembled here from :mod:`mcap`'s records and opcodes rather than
 through ``mcap.writer.Writer``, whose ``add_message`` is a Python call per
@@ -23,9 +25,11 @@ their message indexes; only the file offsets in their chunk indexes change.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import io
 import json
+import math
 import os
 import struct
 import zlib
@@ -70,7 +74,7 @@ from ..io.bulk.mcap_index import decompress_records, read_chunk_header
 from ..measures import STATES, State
 from ..pipeline import Result
 from .annotated import annotated_table, meta_text
-from .files import json_text, summary_json_text
+from .files import json_safe, summary_json_text
 
 VERDICT_TOPIC = "/yawq/verdict"
 SUMMARY_TOPIC = "/yawq/summary"
@@ -78,10 +82,14 @@ VERDICT_SCHEMA_NAME = "yawq.Verdict"
 SUMMARY_SCHEMA_NAME = "yawq.Summary"
 #: the MCAP metadata record describing how the file was made
 METADATA_NAME = "yawq.output"
-#: verdict messages per chunk (about 0.8 MB of JSON before compression)
-MESSAGES_PER_CHUNK = 4096
+#: verdict messages per chunk (about 3.4 MB of JSON before compression, 0.4 MB after:
+#: fewer, larger chunks cost less per message to format and join)
+MESSAGES_PER_CHUNK = 16384
 #: threads that build chunks (format, join, compress) while the file is written
 THREADS = min(4, os.cpu_count() or 1)
+#: zstd level of the verdict chunks: level 1 compresses the JSON text within a few %
+#: of level 3 (the library's default) in half the time
+ZSTD_LEVEL = 1
 
 MAGIC = b"\x89MCAP0\r\n"
 #: a Message record's fixed part: opcode, record length, channel id, sequence,
@@ -111,12 +119,12 @@ VERDICT_FIELDS = (
                  "publish_time are the same instant in ns on the log's own clock"),
     VerdictField("state", "state", "under | neutral | over | undefined"),
     VerdictField("state", "state_code", "-1 under, 0 neutral, 1 over, 2 undefined"),
-    VerdictField("q_s", "q_s", "Q_s: -1 under, 0 neutral, +1 over; null where undefined"),
-    VerdictField("q", "q", "Q = eps_d / eps_n; null where undefined"),
-    VerdictField("eps_d", "eps_d", "dynamic normalised yaw impulse eps_d (eq. 1); null if not finite"),
-    VerdictField("eps_n", "eps_n", "neutral kinematic yaw impulse eps_n (eq. 15); null if not finite"),
+    VerdictField("q_s", "q_s", "Q_s: -1 under, 0 neutral, +1 over; absent where the sample is undefined"),
+    VerdictField("q", "q", "Q = eps_d / eps_n; absent where undefined (NaN)"),
+    VerdictField("eps_d", "eps_d", "dynamic normalised yaw impulse eps_d (eq. 1); absent where not finite"),
+    VerdictField("eps_n", "eps_n", "neutral kinematic yaw impulse eps_n (eq. 15); absent where not finite"),
     VerdictField("q_reliable", "q_reliable", "false where |eps_n| is small or eps_d, eps_n differ in sign"),
-    VerdictField("confidence", "confidence", "chance the noise did not flip the call (0.5-1); null where undefined"),
+    VerdictField("confidence", "confidence", "chance the noise did not flip the call (0.5-1); absent where undefined (NaN)"),
     VerdictField("bridged", "bridged", "true where the state comes from the minimum-segment rule: the sample itself was undefined (within the noise, or at a zero crossing of the yaw moment or slip sum) and takes the state around it"),
     VerdictField("segment", "segment", "index of the run of equal state the sample belongs to"),
     VerdictField("event", "event", "the event (corner) the sample belongs to; -1 outside events"),
@@ -141,6 +149,93 @@ def _json_type(typ: pa.DataType) -> str:
     raise TypeError(f"no JSON form for a column of type {typ}")
 
 
+def _words(values: list[Any], prefix: str = "") -> pa.Array:
+    """``prefix`` + the JSON text of each (distinct) value, null for None (binary)."""
+    return from_strings(
+        [
+            None if v is None else (prefix + json.dumps(v, ensure_ascii=False)).encode()
+            for v in values
+        ],
+        pa.binary(),
+    )
+
+
+def _float_text(col: pa.Array) -> pa.Array:
+    """Shortest round-trip text of each float (``float(text)`` gives the very value),
+    null for nulls, NaN and ±inf (binary)."""
+    if col.null_count == 0 and np.isfinite(values(col)).all():
+        return pc.cast(pc.cast(col, pa.string()), pa.binary())
+    finite = pc.is_finite(col)
+    return pc.cast(pc.cast(pc.if_else(finite, col, null(col.type)), pa.string()), pa.binary())
+
+
+def _value_text(col: pa.Array, prefix: str = "", few: bool = True) -> pa.Array | None:
+    """``prefix`` + the JSON text of every value of ``col`` (null where the value is
+    null, NaN or infinite) when the column has few distinct values (text, or, with
+    ``few``, floats), formatted once each and taken by Arrow; None when it has many
+    (format them with :func:`_text`)."""
+    typ = col.type
+    if pa.types.is_string(typ) or pa.types.is_large_string(typ):
+        col = pc.dictionary_encode(col)
+        typ = col.type
+    if pa.types.is_dictionary(typ):
+        _json_type(typ.value_type)  # a supported value type
+        dictionary = col.dictionary
+        indices = col.indices
+    elif pa.types.is_boolean(typ):
+        dictionary, indices = _BOOLS, pc.cast(col, pa.int8())
+    elif (few or pa.types.is_integer(typ)) and len(col) >= 64:
+        enc = pc.dictionary_encode(col)  # integers: segment and event numbers, few per chunk
+        if len(enc.dictionary) * 8 > len(col):
+            return None  # many distinct values: each formatted in place
+        dictionary, indices = enc.dictionary, enc.indices
+    else:
+        return None
+    if pa.types.is_floating(dictionary.type):
+        texts = _float_text(dictionary).to_pylist()
+        words = from_strings([None if t is None else prefix.encode() + t for t in texts])
+    else:
+        words = _words(dictionary.to_pylist(), prefix)
+    return pc.take(words, indices)
+
+
+_BOOLS = pa.array([False, True])
+
+
+def _text(col: pa.Array) -> pa.Array:
+    """The JSON text of every value of a column without a dictionary (binary; null for
+    nulls, NaN and ±inf)."""
+    if pa.types.is_floating(col.type):
+        return _float_text(col)
+    _json_type(col.type)
+    return pc.cast(pc.cast(col, pa.string()), pa.binary())
+
+
+#: verdict fields whose floats take few distinct values (Q_s: -1, 0, 1; confidence: 1
+#: on a clean log), formatted once per distinct value
+_FEW_VALUES = frozenset({"q_s", "confidence"})
+
+
+def _pieces(col: pa.Array, prefix: str, few: bool) -> list[Any]:
+    """What joins into ``prefix`` + value for each row — nothing where the value is
+    null, NaN or infinite (the key is left out): binary arrays and scalars for
+    ``binary_join_element_wise(..., null_handling="skip")``."""
+    words = _value_text(col, prefix, few)
+    if words is not None:
+        return [words]
+    text = _text(col)
+    key = _scalar(prefix)
+    if text.null_count == 0:
+        return [key, text]
+    return [pc.binary_join_element_wise(key, text, _scalar(""))]
+
+
+@functools.lru_cache(maxsize=256)
+def _scalar(text: str) -> pa.Scalar:
+    """A binary scalar (made once: chunks are built from the same few)."""
+    return as_text(text.encode())
+
+
 def json_values(col: pa.Array | pa.ChunkedArray) -> pa.Array:
     """The JSON text of every value of a column (``null`` for nulls, NaN and ±inf),
     as a string array, computed by Arrow on the whole column.
@@ -150,38 +245,22 @@ def json_values(col: pa.Array | pa.ChunkedArray) -> pa.Array:
     """
     if isinstance(col, pa.ChunkedArray):
         col = col.combine_chunks()
-    typ = col.type
-    if pa.types.is_string(typ) or pa.types.is_large_string(typ):
-        col = pc.dictionary_encode(col)
-        typ = col.type
-    if pa.types.is_dictionary(typ):
-        _json_type(typ.value_type)  # a supported value type
-        words = from_strings(
-            [
-                None if v is None else json.dumps(v, ensure_ascii=False)
-                for v in col.dictionary.to_pylist()
-            ]
-        )  # one per distinct value
-        text = pc.take(words, col.indices)
-    elif pa.types.is_floating(typ):
-        finite = pc.is_finite(col)
-        text = pc.cast(pc.if_else(finite, col, null(typ)), pa.string())
-    else:
-        _json_type(typ)
-        text = pc.cast(col, pa.string())
-    return pc.fill_null(text, as_text("null"))
+    few = _value_text(col)
+    text = _text(col) if few is None else few
+    return pc.fill_null(text.cast(pa.string()), as_text("null"))
 
 
-def _state_codes(state: pa.Array) -> pa.Array:
-    """The ``state_code`` text (:class:`~yawq.measures.State` values) of the annotated
-    table's ``state`` column (dictionary indices in :data:`~yawq.measures.STATES` order)."""
-    codes = {s.label: str(int(s)) for s in State}
+def _state_codes(state: pa.Array, prefix: str) -> pa.Array:
+    """``prefix`` + the ``state_code`` (:class:`~yawq.measures.State` value) of each
+    row of the annotated table's ``state`` column (dictionary indices in
+    :data:`~yawq.measures.STATES` order; a null state is undefined)."""
+    codes = {s.label: int(s) for s in State}
     if not pa.types.is_dictionary(state.type):
         state = pc.dictionary_encode(state)
-    words = from_strings(
-        [codes.get(v, str(int(State.UNDEFINED))) for v in state.dictionary.to_pylist()]
-    )
-    return pc.fill_null(pc.take(words, state.indices), as_text(str(int(State.UNDEFINED))))
+    undefined = int(State.UNDEFINED)
+    words = _words([codes.get(v, undefined) for v in state.dictionary.to_pylist()], prefix)
+    taken = pc.take(words, state.indices)
+    return pc.fill_null(taken, as_text(f"{prefix}{undefined}".encode()))
 
 
 def verdict_fields(table: pa.Table) -> list[VerdictField]:
@@ -190,19 +269,46 @@ def verdict_fields(table: pa.Table) -> list[VerdictField]:
     return [f for f in VERDICT_FIELDS if f.column in names]
 
 
-def verdict_payloads(table: pa.Table, fields: Sequence[VerdictField]) -> pa.Array:
-    """One JSON object per row of ``table`` (a string array)."""
-    pieces: list[Any] = []
+def _payload_pieces(table: pa.Table, fields: Sequence[VerdictField]) -> list[Any]:
+    """The pieces whose join (nulls skipped) is one JSON object per row. The first
+    field (``time``) is never left out, so every other key follows a comma."""
+    pieces: list[Any] = [_scalar("{")]
     for i, f in enumerate(fields):
         col = table.column(f.column).combine_chunks()
-        pieces.append(as_text(("{" if i == 0 else ",") + json.dumps(f.key) + ":"))
-        pieces.append(_state_codes(col) if f.key == "state_code" else json_values(col))
-    pieces.append(as_text("}"))
-    return pc.binary_join_element_wise(*pieces, as_text(""))
+        prefix = ("" if i == 0 else ",") + json.dumps(f.key) + ":"
+        if f.key == "state_code":
+            pieces.append(_state_codes(col, prefix))
+            continue
+        got = _pieces(col, prefix, f.key in _FEW_VALUES)
+        if i == 0 and any(isinstance(p, pa.Array) and p.null_count for p in got):
+            raise ValueError(f"the first verdict field {f.key!r} must be finite in every row")
+        pieces.extend(got)
+    pieces.append(_scalar("}"))
+    return pieces
+
+
+def verdict_payloads(table: pa.Table, fields: Sequence[VerdictField]) -> pa.Array:
+    """One JSON object per row of ``table`` (a string array); a key whose value is
+    null, NaN or infinite is left out of that row's object."""
+    joined = pc.binary_join_element_wise(
+        *_payload_pieces(table, fields), as_text(b""), null_handling="skip"
+    )
+    return joined.cast(pa.string())
+
+
+def _nullable(table: pa.Table, f: VerdictField) -> bool:
+    """Whether the field can be left out of a message: a float column (NaN, ±inf) or
+    one with nulls; never the first field, ``time``."""
+    if f.key in ("time", "state", "state_code"):
+        return False
+    col = table.column(f.column)
+    return pa.types.is_floating(col.type) or col.null_count > 0
 
 
 def verdict_schema(table: pa.Table, fields: Sequence[VerdictField]) -> dict[str, Any]:
-    """The JSON schema of the ``/yawq/verdict`` messages written from ``table``."""
+    """The JSON schema of the ``/yawq/verdict`` messages written from ``table``: every
+    field typed (one type each, as Foxglove's parser needs), those that are never
+    left out ``required``."""
     props: dict[str, Any] = {}
     for f in fields:
         typ = "integer" if f.key == "state_code" else _json_type(table.schema.field(f.column).type)
@@ -211,44 +317,130 @@ def verdict_schema(table: pa.Table, fields: Sequence[VerdictField]) -> dict[str,
             props[f.key]["enum"] = list(STATES)
     return {
         "title": VERDICT_SCHEMA_NAME,
-        "description": "yawq: Mavros' transient under/over-steer verdict of one sample",
+        "description": "yawq: Mavros' transient under/over-steer verdict of one sample; a "
+        "field that is undefined for the sample (NaN) is absent from its message",
         "type": "object",
         "properties": props,
+        "required": [f.key for f in fields if not _nullable(table, f)],
     }
 
 
-def schema_of(value: Any, sample: int = 100) -> dict[str, Any]:
-    """A JSON schema describing ``value`` (the summary) in the form Foxglove's parser
-    accepts: nested objects with properties, arrays with typed items (the union of the
-    first ``sample`` elements), and ``number`` for nulls (noted in the description)."""
+def foxglove_form(value: Any) -> tuple[Any, dict[str, Any]]:
+    """``value`` (the summary JSON) as Foxglove's JSON-schema parser can type it, and
+    its schema: objects keep the members that can be typed (a null member is left
+    out, as the verdict's undefined fields are), arrays their typed items (the union
+    of all elements; integers among numbers are numbers). An array holding a null, an
+    array or values of different types is left out: Foxglove types a field with one
+    type, never ``null`` or a type list, and no arrays of arrays. The value returned
+    validates against the schema returned."""
+    form = _form(value)
+    if form is None or form[1].get("type") != "object":
+        return {}, {"type": "object", "properties": {}}
+    return form
+
+
+def _form(value: Any) -> tuple[Any, dict[str, Any]] | None:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return None
     if isinstance(value, bool):
-        return {"type": "boolean"}
+        return value, {"type": "boolean"}
     if isinstance(value, int):
-        return {"type": "integer"}
+        return value, {"type": "integer"}
     if isinstance(value, float):
-        return {"type": "number"}
+        return value, {"type": "number"}
     if isinstance(value, str):
-        return {"type": "string"}
+        return value, {"type": "string"}
     if isinstance(value, dict):
-        return {"type": "object", "properties": {str(k): schema_of(v) for k, v in value.items()}}
+        out: dict[str, Any] = {}
+        props: dict[str, Any] = {}
+        for k, v in value.items():
+            got = _form(v)
+            if got is not None:
+                out[str(k)], props[str(k)] = got
+        return out, {"type": "object", "properties": props}
     if isinstance(value, list | tuple):
-        items: dict[str, Any] = {"type": "string"}
-        for v in value[:sample]:
-            items = _merge(items, schema_of(v)) if v is not value[0] else schema_of(v)
-        return {"type": "array", "items": items}
-    return {"type": "number", "description": "null in this file"}
+        flat = _flat_records(value)
+        if flat is not None:
+            return flat
+        forms = [_form(v) for v in value]
+        items = [f for f in forms if f is not None]
+        if len(items) < len(forms):
+            return None
+        item: dict[str, Any] | None = items[0][1] if items else _NO_ITEMS
+        for _, s in items[1:]:
+            item = None if item is None else _union(item, s)
+        if item is None or item["type"] == "array":
+            return None
+        return [v for v, _ in items], {"type": "array", "items": item}
+    return None
 
 
-def _merge(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
-    """Two element schemas as one (objects: the union of their properties)."""
-    if a.get("type") == b.get("type") == "object":
+#: the items of an empty array (some type is needed; it unites with any other)
+_NO_ITEMS: dict[str, Any] = {"type": "string"}
+
+_SCALAR_TYPES = {bool: "boolean", int: "integer", float: "number", str: "string"}
+
+
+def _flat_records(value: list[Any] | tuple[Any, ...]) -> tuple[Any, dict[str, Any]] | None:
+    """:func:`_form` of a list of objects whose members are all scalars (the segments,
+    the events' flat parts), in one pass over the members; None for any other list
+    (or one holding a non-finite float), which :func:`_form` walks element by element."""
+    if not value or not all(type(v) is dict for v in value):
+        return None
+    seen: dict[str, set[str]] = {}
+    dropped = False
+    for d in value:
+        for k, v in d.items():
+            t = _SCALAR_TYPES.get(type(v))
+            if t is None:
+                if v is not None:
+                    return None  # a nested value: element by element
+                dropped = True
+                continue
+            if t == "number" and not math.isfinite(v):
+                return None
+            seen.setdefault(k, set()).add(t)
+    props: dict[str, Any] = {}
+    for k, types in seen.items():
+        if len(types) == 1:
+            props[str(k)] = {"type": next(iter(types))}
+        elif types == {"integer", "number"}:
+            props[str(k)] = {"type": "number"}
+        else:
+            return None
+    rows = [{k: v for k, v in d.items() if v is not None} for d in value] if dropped else value
+    return list(rows), {"type": "array", "items": {"type": "object", "properties": props}}
+
+
+def _union(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any] | None:
+    """One schema for elements of schemas ``a`` and ``b`` (None: none)."""
+    ta, tb = a["type"], b["type"]
+    if ta == tb == "object":
         props = dict(a["properties"])
         for k, v in b["properties"].items():
-            props[k] = _merge(props[k], v) if k in props else v
+            if k in props:
+                u = _union(props[k], v)
+                if u is None:
+                    return None
+                props[k] = u
+            else:
+                props[k] = v
         return {"type": "object", "properties": props}
-    if a.get("description") == "null in this file":
-        return b
-    return a
+    if ta == tb == "array":
+        if a["items"] is _NO_ITEMS or b["items"] is _NO_ITEMS:  # an empty array: any items
+            return b if a["items"] is _NO_ITEMS else a
+        u = _union(a["items"], b["items"])
+        return None if u is None else {"type": "array", "items": u}
+    if ta == tb:
+        return a
+    if {ta, tb} == {"integer", "number"}:
+        return {"type": "number"}
+    return None
+
+
+def schema_of(value: Any) -> dict[str, Any]:
+    """The schema of :func:`foxglove_form` of ``value``."""
+    return foxglove_form(value)[1]
 
 
 # -- stamps -------------------------------------------------------------------------------
@@ -297,25 +489,32 @@ class BuiltChunk:
 
 
 def build_chunk(
-    channel: int, stamps: NDArray[np.uint64], payloads: pa.Array, seq0: int
+    channel: int, stamps: NDArray[np.uint64], payloads: pa.Array | Sequence[Any], seq0: int
 ) -> BuiltChunk:
     """One chunk holding one message per payload (stamps: log time = publish time,
-    sequence numbers from ``seq0``), zstd-compressed, with its message index. Pure:
+    sequence numbers from ``seq0``), zstd-compressed, with its message index. The
+    payloads are a string or binary array, or the pieces that join into them (binary
+    arrays and scalars, nulls skipped, as :func:`_payload_pieces` makes them): the
+    31-byte record headers are joined in front of them in the same pass. Pure:
     chunks are built in parallel threads (Arrow, numpy, zlib and zstd release the GIL)."""
-    n = len(payloads)
-    data = payloads.cast(pa.binary())
+    if isinstance(payloads, pa.Array):
+        pieces: list[Any] = [payloads.cast(pa.binary())]
+    else:
+        pieces = list(payloads)
+    n = len(stamps)
     head = np.zeros(n, _MESSAGE_HEAD)
     head["op"] = Opcode.MESSAGE
-    head["length"] = _MESSAGE_FIXED + values(pc.binary_length(data))
+    head["length"] = _MESSAGE_FIXED + _joined_sizes(pieces, n)
     head["channel"] = channel
     head["sequence"] = (np.arange(n, dtype=np.int64) + seq0) % (1 << 32)
     head["log_time"] = stamps
     head["publish_time"] = stamps
-    heads = pa.FixedSizeBinaryArray.from_buffers(
-        pa.binary(_MESSAGE_HEAD.itemsize), n, [None, pa.py_buffer(head)]
-    )
-    records = pc.binary_join_element_wise(heads.cast(pa.binary()), data, as_text(b""))
-    offsets = np.frombuffer(records.buffers()[1], np.int32, n + 1, records.offset * 4)
+    records, offsets = _records(head, pieces)
+    sizes = np.diff(offsets) - _MESSAGE_HEAD.itemsize
+    if not np.array_equal(head["length"], _MESSAGE_FIXED + sizes):
+        # a null piece held bytes after all: the headers again, from the joined sizes
+        head["length"] = _MESSAGE_FIXED + sizes
+        records, offsets = _records(head, pieces)
     raw = memoryview(records.buffers()[2])[offsets[0] : offsets[-1]]
     index = np.empty(n, _INDEX_ENTRY)
     index["log_time"] = stamps
@@ -323,7 +522,7 @@ def build_chunk(
     entries = index.tobytes()
     chunk = Chunk(
         compression="zstd",
-        data=zstandard.ZstdCompressor(level=3).compress(raw),
+        data=zstandard.ZstdCompressor(level=ZSTD_LEVEL).compress(raw),
         message_start_time=int(stamps.min()),
         message_end_time=int(stamps.max()),
         uncompressed_crc=zlib.crc32(raw),
@@ -333,6 +532,33 @@ def build_chunk(
         "<BQHI", Opcode.MESSAGE_INDEX, 2 + 4 + len(entries), channel, len(entries)
     )
     return BuiltChunk(channel, n, chunk, head_mi + entries)
+
+
+def _joined_sizes(pieces: Sequence[Any], n: int) -> NDArray[np.int64]:
+    """The byte length of each row of the pieces' join with nulls skipped, from their
+    offsets (a null slot holds no bytes in the arrays Arrow's kernels make; the join
+    checks it)."""
+    size = np.zeros(n, np.int64)
+    for p in pieces:
+        if isinstance(p, pa.Scalar):
+            size += len(p.as_py())
+        else:
+            at = np.frombuffer(p.buffers()[1], np.int32, n + 1, p.offset * 4)
+            size += np.diff(at)
+    return size
+
+
+def _records(head: NDArray[Any], pieces: Sequence[Any]) -> tuple[pa.Array, NDArray[np.int32]]:
+    """Each message record, the header ``head`` joined to its payload's pieces (one
+    binary array), and its offsets."""
+    n = len(head)
+    heads = pa.FixedSizeBinaryArray.from_buffers(
+        pa.binary(_MESSAGE_HEAD.itemsize), n, [None, pa.py_buffer(head)]
+    )
+    records = pc.binary_join_element_wise(
+        heads.cast(pa.binary()), *pieces, _scalar(""), null_handling="skip"
+    )
+    return records, np.frombuffer(records.buffers()[1], np.int32, n + 1, records.offset * 4)
 
 
 class _Assembler:
@@ -367,9 +593,10 @@ class _Assembler:
         self.write(b.end())
         return at
 
-    def start(self) -> None:
+    def start(self, profile: str = "") -> None:
+        """The magic and the Header record (``profile``: the input's, when copied)."""
         self.write(MAGIC)
-        self.record(Header(profile="", library=f"yawq {__version__}"))
+        self.record(Header(profile=profile, library=f"yawq {__version__}"))
 
     def add_schema(self, s: Schema) -> None:
         self.schemas[s.id] = s
@@ -585,6 +812,9 @@ class McapInput:
     channels: dict[int, Channel]
     yawq_schema_ids: tuple[int, int]
     yawq_channel_ids: tuple[int, int]
+    #: the input's Header profile (``ros1``, ``ros2``, or "" when it has none), kept by
+    #: the copy: its channels and schemas are still that profile's
+    profile: str = ""
 
 
 def open_input(path: str) -> McapInput:
@@ -595,7 +825,9 @@ def open_input(path: str) -> McapInput:
     channels: dict[int, Channel] = {}
     try:
         with open(path, "rb") as f:
-            summary = SeekingReader(f, validate_crcs=False).get_summary()
+            reader = SeekingReader(f, validate_crcs=False)
+            profile = reader.get_header().profile
+            summary = reader.get_summary()
             if summary is not None:
                 schemas, channels = _data_definitions(f, summary)
     except (OSError, McapError, ValueError, struct.error, KeyError) as exc:
@@ -628,7 +860,7 @@ def open_input(path: str) -> McapInput:
     used_schemas = set(schemas) | {c.schema_id for c in channels.values()}
     sid = free_ids(used_schemas, 2, 1, "schema", path)
     cid = free_ids(used_channels, 2, 0, "channel", path)
-    return McapInput(path, summary, schemas, channels, (sid[0], sid[1]), (cid[0], cid[1]))
+    return McapInput(path, summary, schemas, channels, (sid[0], sid[1]), (cid[0], cid[1]), profile)
 
 
 def free_ids(used: set[int], n: int, lowest: int, what: str, path: str | None = None) -> list[int]:
@@ -794,7 +1026,7 @@ def write_annotated_mcap(
     stamps = clock.stamps(time)
     with open(path, "wb") as f:
         out = _Assembler(f)
-        out.start()
+        out.start("" if copy is None else copy.profile)
         extra_counts: dict[int, int] = {}
         src: IO[bytes] | None = None
         try:
@@ -809,17 +1041,19 @@ def write_annotated_mcap(
                 sid, sid2, cid, cid2 = 1, 2, 1, 2
             vschema = json.dumps(verdict_schema(table, fields), ensure_ascii=False)
             out.add_schema(_json_schema(sid, VERDICT_SCHEMA_NAME, vschema))
-            sschema = json.dumps(schema_of(summary_json), ensure_ascii=False)
+            summary_value, summary_schema = foxglove_form(summary_json)
+            sschema = json.dumps(summary_schema, ensure_ascii=False)
             out.add_schema(_json_schema(sid2, SUMMARY_SCHEMA_NAME, sschema))
             out.add_channel(_json_channel(cid, VERDICT_TOPIC, sid))
             out.add_channel(_json_channel(cid2, SUMMARY_TOPIC, sid2))
             first = stamps[:1] if len(stamps) else np.zeros(1, np.uint64)
-            out.add_chunk(build_chunk(cid2, first, from_strings([json_text(summary_json)]), 0))
+            text = json_safe(json.dumps(summary_value, ensure_ascii=False, allow_nan=False))
+            out.add_chunk(build_chunk(cid2, first, from_strings([text]), 0))
 
             def verdict_chunk(lo: int) -> BuiltChunk:
                 part = table.slice(lo, MESSAGES_PER_CHUNK)
-                payloads = verdict_payloads(part, fields)
-                return build_chunk(cid, stamps[lo : lo + part.num_rows], payloads, lo)
+                pieces = _payload_pieces(part, fields)
+                return build_chunk(cid, stamps[lo : lo + part.num_rows], pieces, lo)
 
             for built in _in_order(verdict_chunk, range(0, table.num_rows, MESSAGES_PER_CHUNK)):
                 out.add_chunk(built)
