@@ -504,3 +504,78 @@ def test_write_junit_atomic(tmp_path: Path) -> None:
     with pytest.raises(UsageError, match="refusing to overwrite"):
         write_junit(log, text, inputs=[str(log)])
     assert log.read_text() == "time\n0\n"
+
+
+def junit_measurements(root: ET.Element) -> dict[tuple[str, str], dict[str, str]]:
+    """The suite's per-case properties read back: (classname, criterion) →
+    {measured, limit, unit, passed}."""
+    out: dict[tuple[str, str], dict[str, str]] = {}
+    cases = {(c.get("classname"), c.get("name")) for c in root.iter("testcase")}
+    for prop in root.find("testsuite/properties"):
+        name = prop.get("name")
+        if name == "yawq.version":
+            continue
+        head, what = name.rsplit(".", 1)
+        cls, criterion = head.rsplit(".", 1)
+        assert (cls, criterion) in cases, name
+        out.setdefault((cls, criterion), {})[what] = prop.get("value")
+    return out
+
+
+def test_junit_names_logs_by_their_output_names_and_reports_what_was_measured(
+    tmp_path: Path,
+) -> None:
+    """Two logs ``run.parquet`` in different folders: two classes, named as their
+    output files are (``a__run``, ``b__run``), and each case's measured value, limit,
+    unit and outcome in the suite's properties — the passing ones too."""
+    from tests.conftest import SAMPLES, invoke
+
+    for folder, sample in (("a", "table1_under"), ("b", "table1_over")):
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / "run.parquet").write_bytes(
+            (SAMPLES / f"{sample}.parquet").read_bytes()
+        )
+    report = tmp_path / "report.xml"
+    out = tmp_path / "out"
+    res = invoke(
+        "analyse", tmp_path / "a" / "run.parquet", tmp_path / "b" / "run.parquet",
+        "--max-over", "0.3", "--max-over-fraction", "0.05", "--junit", report, "-o", out, "-q",
+    )  # fmt: skip
+    assert res.exit_code == 1, res.output
+    root = _parse(report.read_text("utf-8"))
+    names = [(c.get("classname"), c.get("name")) for c in root.iter("testcase")]
+    assert names == [
+        ("yawq.a__run", "max_over"), ("yawq.a__run", "max_over_fraction"),
+        ("yawq.b__run", "max_over"), ("yawq.b__run", "max_over_fraction"),
+    ]  # fmt: skip
+    assert len(set(names)) == len(names)
+    assert sorted(p.name for p in out.glob("*.summary.json")) == [
+        "a__run.summary.json", "b__run.summary.json"
+    ]  # fmt: skip
+    got = junit_measurements(root)
+    assert set(got) == set(names)
+    for stem in ("a__run", "b__run"):
+        checks = json.loads((out / f"{stem}.summary.json").read_text())["checks"]
+        for c in checks:
+            m = got[(f"yawq.{stem}", c["name"])]
+            assert float(m["measured"]) == c["measured"] and float(m["limit"]) == c["limit"]
+            assert m["unit"] == c["unit"] and m["passed"] == ("true" if c["passed"] else "false")
+    assert got[("yawq.a__run", "max_over")] == {
+        "measured": "0.0", "limit": "0.3", "unit": "s", "passed": "true"
+    }  # fmt: skip
+    assert got[("yawq.b__run", "max_over")]["measured"] == "2.945"
+    lines = (root.find("testsuite/system-out").text or "").splitlines()
+    assert [ln.split(":", 1)[0] for ln in lines] == [
+        "yawq.a__run max_over", "yawq.a__run max_over_fraction"
+    ]  # fmt: skip
+
+
+def test_junit_names_stay_distinct_where_dots_would_merge_them() -> None:
+    checks = [_check("max_over", True)]
+    verdicts = [LogVerdict("x/a.b.csv", checks), LogVerdict("y/a_b.csv", checks)]
+    root = _parse(junit_xml(verdicts))
+    names = [c.get("classname") for c in root.iter("testcase")]
+    assert names == ["yawq.a_b", "yawq.a_b~2"]
+    unassessed = Check("max_over", False, None, 0.3, "s", "no defined time")
+    root = _parse(junit_xml([LogVerdict("r.csv", [unassessed])]))
+    assert junit_measurements(root)[("yawq.r", "max_over")]["measured"] == "none"

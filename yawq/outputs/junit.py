@@ -1,10 +1,19 @@
 """JUnit XML for CI (Jenkins, GitLab, GitHub test reporters).
 
 One ``<testsuite name="yawq">`` inside ``<testsuites>``; per log one
-``<testcase classname="yawq.<log stem>" name="<criterion>">`` per criterion
+``<testcase classname="yawq.<output stem>" name="<criterion>">`` per criterion
 (a ``<failure type="criterion">`` when it failed), or a single passing
 testcase ``analysed`` when no criteria were given, or a testcase ``read``
 with an ``<error type="input">`` when the log could not be read.
+
+The class name is the log's output name (:func:`yawq.batch.output_stems`, the rule
+that names its ``<stem>.summary.json``), so logs sharing a stem in different
+folders (``a/run.csv``, ``b/run.csv``) are distinct cases (``yawq.a__run``,
+``yawq.b__run``), dots written ``_``. What each criterion measured, passed or
+failed, is in the suite's ``<properties>``: ``<classname>.<criterion>.measured``
+(the value in the unit of the limit; ``none`` where it could not be assessed),
+``.limit``, ``.unit`` (``s`` or ``-``, a fraction 0..1) and ``.passed``
+(``true``/``false``) — the schemas allow a test case no properties of its own.
 
 The document is valid against both schemas CI servers check JUnit reports
 against, the Apache Ant JUnit format (aggregated form) and the Jenkins xUnit
@@ -12,7 +21,8 @@ plugin's JUnit schema: ``<testsuites>`` without attributes, the counts, time,
 ``timestamp`` (no time zone), ``hostname``, ``package`` and ``id`` on the
 suite, ``properties``, ``system-out`` and ``system-err`` always present, and
 testcases holding at most one failure or error. The messages of passed checks
-go to the suite's ``system-out``. ``tests/schemas/junit.xsd`` states these
+go to the suite's ``system-out``, each line after its case (``yawq.a__run
+max_over: ...``). ``tests/schemas/junit.xsd`` states these
 rules and the tests validate every document shape against it.
 
 Paths (in class names and error messages) are shown with
@@ -46,10 +56,39 @@ def _clean(text: str) -> str:
     return _BAD_XML.sub("\ufffd", text)
 
 
-def _classname(path: str) -> str:
-    """``yawq.<stem>``; dots in the stem become ``_`` so CI shows one level."""
-    stem = display_text(output_stem(path)) or "log"
+def _classname(path: str, stem: str | None = None) -> str:
+    """``yawq.<stem>`` (``stem``: the log's output name, by default its file stem);
+    dots in the stem become ``_`` so CI shows one level."""
+    stem = display_text(output_stem(path) if stem is None else stem) or "log"
     return f"{SUITE}." + re.sub(r"[.\s]+", "_", stem)
+
+
+def _classnames(paths: Sequence[str]) -> list[str]:
+    """The class name of each log: its output name among all the logs of the call, so
+    two logs never share one (``~2`` where even the output names would)."""
+    from ..batch import output_stems  # the rule that names the output files
+
+    stems = output_stems(list(dict.fromkeys(paths)))
+    names: list[str] = []
+    taken: dict[str, int] = {}
+    seen: dict[str, str] = {}
+    for p in paths:
+        if p in seen:  # the same log twice: the same case name
+            names.append(seen[p])
+            continue
+        name = _classname(p, stems[p])
+        n = taken.get(name.casefold(), 0) + 1
+        taken[name.casefold()] = n
+        seen[p] = name if n == 1 else f"{name}~{n}"  # "a.b" and "a_b" both give "a_b"
+        names.append(seen[p])
+    return names
+
+
+def _number(x: float | None) -> str:
+    """A measured value or limit as text: the shortest that reads back as the value."""
+    if x is None:
+        return "none"
+    return repr(float(x))
 
 
 def _seconds(x: float) -> str:
@@ -67,10 +106,10 @@ def junit_xml(
     host = hostname or socket.gethostname() or "localhost"
     cases: list[ET.Element] = []
     passed: list[str] = []  # pass messages go to the suite's system-out
+    measured: list[tuple[str, str]] = []  # (name, value) properties of every check
     n_fail = n_err = 0
     total_time = 0.0
-    for v in verdicts:
-        cls = _classname(v.path)
+    for v, cls in zip(verdicts, _classnames([v.path for v in verdicts]), strict=True):
         if v.error is not None:
             names: list[str] = ["read"]
         elif v.checks:
@@ -95,13 +134,20 @@ def junit_xml(
             continue
         for c in v.checks:
             case = ET.Element("testcase", classname=cls, name=c.name, time=_seconds(share))
+            key = f"{cls}.{c.name}"
+            measured += [
+                (f"{key}.measured", _number(c.measured)),
+                (f"{key}.limit", _number(c.limit)),
+                (f"{key}.unit", c.unit),
+                (f"{key}.passed", "true" if c.passed else "false"),
+            ]
             if not c.passed:
                 msg = _clean(c.message)
                 fail = ET.SubElement(case, "failure", message=msg, type="criterion")
                 fail.text = msg
                 n_fail += 1
             else:
-                passed.append(c.message)
+                passed.append(f"{cls} {c.name}: {c.message}")
             cases.append(case)
 
     counts = {
@@ -125,6 +171,8 @@ def junit_xml(
     )
     props = ET.SubElement(suite, "properties")
     ET.SubElement(props, "property", name="yawq.version", value=__version__)
+    for name, value in measured:
+        ET.SubElement(props, "property", name=_clean(name), value=_clean(value))
     suite.extend(cases)
     out = ET.SubElement(suite, "system-out")
     if passed:
