@@ -682,3 +682,41 @@ def test_inspect_of_an_annotated_mcap_maps_no_channel_to_yawq_topics(tmp_path: P
     assert info["suggested_map"] == plain["suggested_map"]
     yawq = [t for t in info["topics"] if t["topic"].startswith("/yawq/")]
     assert len(yawq) == 2 and all(t["yawq_output"] and not t["suggested"] for t in yawq)
+
+
+@pytest.mark.parametrize("start", [0, 3, 70])
+def test_undefined_values_leave_their_key_out_in_every_chunk_shape(start: int) -> None:
+    """NaN and ±inf in a float column (whole chunks, sliced ones, a column without any)
+    leave their key out; the record headers' lengths are the records' (read back by
+    the mcap library's record parser)."""
+    rng = np.random.default_rng(start)
+    n = 400
+    x = rng.standard_normal(n)
+    x[::7], x[5], x[11] = np.nan, np.inf, -np.inf
+    table = pa.table(
+        {
+            "time": np.arange(n) / 100.0,
+            "state": pa.DictionaryArray.from_arrays(
+                pa.array(rng.integers(0, 4, n).astype(np.int8)),
+                pa.array(["under", "neutral", "over", "undefined"]),
+            ),
+            "eps_d": x,
+            "eps_n": rng.standard_normal(n),
+            "segment": pa.array(np.arange(n) // 10, pa.int32()),
+        }
+    ).slice(start, 300)
+    fields = mcap_out.verdict_fields(table)
+    rows = [json.loads(s) for s in mcap_out.verdict_payloads(table, fields).to_pylist()]
+    want = x[start : start + 300]
+    np.testing.assert_array_equal(column(rows, "eps_d"), np.where(np.isfinite(want), want, np.nan))
+    assert all(set(r) >= {"time", "state", "state_code", "eps_n", "segment"} for r in rows)
+    stamps = np.arange(300, dtype=np.uint64) * 10
+    built = mcap_out.build_chunk(1, stamps, mcap_out._payload_pieces(table, fields), 0)
+    records = zstandard.decompress(built.chunk.data, max_output_size=built.chunk.uncompressed_size)
+    at, got = 0, []
+    while at < len(records):
+        (length,) = struct.unpack_from("<Q", records, at + 1)
+        msg = Message.read(ReadDataStream(io.BytesIO(records[at + 9 : at + 9 + length])), length)
+        got.append(json.loads(msg.data))
+        at += 9 + length
+    assert got == rows

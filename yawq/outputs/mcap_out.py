@@ -223,11 +223,38 @@ def _pieces(col: pa.Array, prefix: str, few: bool) -> list[Any]:
     words = _value_text(col, prefix, few)
     if words is not None:
         return [words]
+    if pa.types.is_floating(col.type) and col.null_count == 0:
+        finite = pc.is_finite(col)
+        text = pc.cast(pc.cast(col, pa.string()), pa.binary())
+        if finite.false_count == 0:
+            return [_scalar(prefix), text]
+        # NaN and ±inf: the text and the key both null there (the same validity
+        # bitmap on the same buffers), so the join skips the pair
+        valid = finite.buffers()[1]
+        n, nulls = len(col), finite.false_count
+        keys = _repeated(prefix, n, finite.offset)
+        return [
+            pa.Array.from_buffers(
+                pa.binary(), n, [valid, *keys.buffers()[1:]], nulls, finite.offset
+            ),
+            pa.Array.from_buffers(pa.binary(), n, [valid, *text.buffers()[1:]], nulls, text.offset),
+        ]
     text = _text(col)
     key = _scalar(prefix)
     if text.null_count == 0:
         return [key, text]
     return [pc.binary_join_element_wise(key, text, _scalar(""))]
+
+
+@functools.lru_cache(maxsize=64)
+def _repeated(text: str, n: int, offset: int) -> pa.Array:
+    """``text`` ``n`` times (binary), its slots starting at ``offset`` (made once per
+    chunk size: the verdict chunks share them)."""
+    b = text.encode()
+    offsets = np.arange(offset + n + 1, dtype=np.int32) * len(b)
+    return pa.Array.from_buffers(
+        pa.binary(), offset + n, [None, pa.py_buffer(offsets), pa.py_buffer(b * (offset + n))]
+    ).slice(offset)
 
 
 @functools.lru_cache(maxsize=256)
@@ -542,10 +569,19 @@ def _joined_sizes(pieces: Sequence[Any], n: int) -> NDArray[np.int64]:
     for p in pieces:
         if isinstance(p, pa.Scalar):
             size += len(p.as_py())
+            continue
+        at = np.frombuffer(p.buffers()[1], np.int32, n + 1, p.offset * 4)
+        if p.null_count:  # a null slot may hold bytes (NaN's text): they are skipped
+            size += np.where(_valid(p), np.diff(at), 0)
         else:
-            at = np.frombuffer(p.buffers()[1], np.int32, n + 1, p.offset * 4)
             size += np.diff(at)
     return size
+
+
+def _valid(arr: pa.Array) -> NDArray[np.bool_]:
+    """True where ``arr`` is not null (from its validity bitmap)."""
+    bits = np.frombuffer(arr.buffers()[0], np.uint8)
+    return np.unpackbits(bits, bitorder="little")[arr.offset : arr.offset + len(arr)].astype(bool)
 
 
 def _records(head: NDArray[Any], pieces: Sequence[Any]) -> tuple[pa.Array, NDArray[np.int32]]:
