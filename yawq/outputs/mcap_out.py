@@ -127,7 +127,7 @@ VERDICT_FIELDS = (
     VerdictField("confidence", "confidence", "chance the noise did not flip the call (0.5-1); absent where undefined (NaN)"),
     VerdictField("bridged", "bridged", "true where the state comes from the minimum-segment rule: the sample itself was undefined (within the noise, or at a zero crossing of the yaw moment or slip sum) and takes the state around it"),
     VerdictField("segment", "segment", "index of the run of equal state the sample belongs to"),
-    VerdictField("event", "event", "the event (corner) the sample belongs to; -1 outside events"),
+    VerdictField("event", "event", "the event (manoeuvre: corner, reversal or step) the sample belongs to; -1 outside events"),
 )  # fmt: skip
 
 
