@@ -146,4 +146,4 @@ def test_the_decided_states_are_the_measures_own() -> None:
     from yawq.assessment import DECIDED
     from yawq.measures import STATES
 
-    assert DECIDED == tuple(STATES[:3])
+    assert tuple(STATES[:3]) == DECIDED

@@ -149,7 +149,7 @@ def test_a_value_no_analysis_writes_is_refused() -> None:
     bad["segments"][0]["colour"] = "red"
     with pytest.raises(AssertionError):
         validate("summary", bad)
-    summ["assessment"] = {"new": "key"}  # a key a newer yawq adds at the top: allowed
+    summ["future_key"] = {"new": "key"}  # a key a newer yawq adds at the top: allowed
     validate("summary", summ)
 
 

@@ -6,7 +6,7 @@ One ``<testsuite name="yawq">`` inside ``<testsuites>``; per log one
 testcase ``analysed`` when no criteria were given, or a testcase ``read``
 with an ``<error type="input">`` when the log could not be read.
 
-The class name is the log's output name (:func:`yawq.batch.output_stems`, the rule
+The class name is the log's output name (:func:`yawq.app.inputs.output_stems`, the rule
 that names its ``<stem>.summary.json``), so logs sharing a stem in different
 folders (``a/run.csv``, ``b/run.csv``) are distinct cases (``yawq.a__run``,
 ``yawq.b__run``), dots written ``_``. What each criterion measured, passed or
@@ -66,7 +66,7 @@ def _classname(path: str, stem: str | None = None) -> str:
 def _classnames(paths: Sequence[str]) -> list[str]:
     """The class name of each log: its output name among all the logs of the call, so
     two logs never share one (``~2`` where even the output names would)."""
-    from ..batch import output_stems  # the rule that names the output files
+    from ..app.inputs import output_stems  # the rule that names the output files
 
     stems = output_stems(list(dict.fromkeys(paths)))
     names: list[str] = []
