@@ -362,7 +362,9 @@ def test_an_estimate_that_fails_names_the_mapping_mistake_behind_it(monkeypatch)
     with pytest.raises(InputError) as err:
         pipeline.analyse(sig, car)
     text = str(err.value)
-    assert text.startswith("flip.csv: cannot identify C_r from this log; plausibility: ay flipped")
+    # the likeliest cause first: the flip, which is why the estimator failed
+    assert text.startswith("flip.csv: plausibility: ay flipped"), text
+    assert text.endswith("; so cannot identify C_r from this log")
     assert "sign = -1" in text and "\n" not in text
     ch["ay"] = -ch["ay"]  # a correct map: the estimator's own error, unchanged
     with pytest.raises(InputError, match=r"^flip.csv: cannot identify C_r from this log$"):

@@ -210,12 +210,20 @@ def test_low_speed_log_is_quiet_and_still_catches_a_flip() -> None:
 
 
 def test_creeping_and_straight_logs_say_nothing() -> None:
-    """Below walking pace, or on a straight with noise only: nothing to judge."""
+    """Below walking pace nothing is judged, and a note says so; on a straight with
+    |a_y| ≤ 0.1 m/s² the correct map is quiet, and the low-excitation fit still tells a
+    flipped steer (from an IMU upside down, which v or ṙ would tell apart with more
+    cornering)."""
     creep = drive(SMALL, noise=SensorNoise(), speed_range=(0.5, 1.5), ay_max=0.3, seed=1)
     assert check(creep, SMALL) == []
+    (note,) = plausibility.review(creep, SMALL).notes
+    assert note.startswith("plausibility: not checked: above 2 m/s for 0.0 s of 45.0 s")
     straight = drive(UNDER, noise=SensorNoise(), speed_range=(25.0, 30.0), ay_max=0.1, seed=2)
     assert check(straight) == []
-    assert check(edited(straight, steer=flip("steer"))) == []  # no evidence either way
+    (w,) = check(edited(straight, steer=flip("steer")))
+    assert w.startswith("plausibility: steer flipped (opposite sign to the yaw rate) or ay and "
+                        "yaw_rate and yaw_acc flipped together"), w  # fmt: skip
+    assert "set sign = -1 in [channels.steer]; or set sign = -1 in [channels.ay]" in w
 
 
 def test_an_sae_log_is_consistent(noisy: Signals) -> None:
@@ -228,8 +236,10 @@ def test_yaw_rate_or_ay_when_nothing_tells_which(noisy: Signals) -> None:
     """Only u, r and a_y logged: a flip of either explains a_y = −U·r."""
     sig = replace(noisy, channels={c: noisy.channels[c] for c in ("u", "yaw_rate", "ay")})
     (w,) = check(edited(sig, ay=flip("ay")))
-    assert w.startswith("plausibility: yaw_rate or ay is wrong (a_y ≈ −0.9"), w
-    assert "set sign = -1 in [channels.ay]" in w and "[channels.yaw_rate]" in w
+    assert w.startswith("plausibility: yaw_rate flipped or ay flipped (opposite sign to u·r)? "
+                        "(a_y ≈ −0.9"), w  # fmt: skip
+    assert "nothing else logged tells which (a steer or a lateral velocity would)" in w
+    assert w.endswith("set sign = -1 in [channels.yaw_rate]; or set sign = -1 in [channels.ay]")
 
 
 def test_two_mistakes_are_reported_relation_by_relation(noisy: Signals) -> None:

@@ -62,6 +62,7 @@ class Result:
     #: the state around it; its eps_d, eps_n, q and confidence are its own (often NaN)
     bridged: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, bool))
     warnings: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)  # checks that could not run, and why
     classic: ClassicMetrics | None = None  # yawq.metrics.assess_classic
     gap_threshold_s: float = math.inf  # s, steps between stamps beyond it are gaps
     thresholds: Thresholds | None = None  # the floors and minimum segment used
@@ -293,7 +294,7 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
         hints = plausibility.check(derived, vehicle, calibrate=False) if opt.plausibility else []
         if not hints:
             raise
-        raise InputError(f"{e.problem}; {hints[0]}", e.path) from e
+        raise InputError(f"{hints[0]}; so {e.problem}", e.path) from e
     signals, noise = condition(signals, opt.lowpass_hz)
     signals.require(("steer", "u", "v", "yaw_rate"))
     forces = axle_forces(signals, vehicle, opt.forces, opt.derivative_window_s)
@@ -359,8 +360,8 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
             f"only {half[0]} is logged (no {other}): it is ignored and the axle forces come "
             f"from '{forces.method}'"
         )
-    if opt.plausibility:
-        warnings += plausibility.check(signals, vehicle)
+    review = plausibility.review(signals, vehicle) if opt.plausibility else None
+    warnings += review.warnings if review is not None else []
     n_missing, n_overflow = int(reasons["missing"].sum()), int(reasons["overflow"].sum())
     if n_missing:
         warnings.append(f"{n_missing} sample(s) with missing or non-finite inputs are undefined")
@@ -411,5 +412,6 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
         bridged=bridged,
         thresholds=th,
         warnings=warnings,
+        notes=review.notes if review is not None else [],
         gap_threshold_s=gap_s,
     )

@@ -48,6 +48,7 @@ import numpy as np
 
 from .arrays import F64, Mask
 from .filters import smooth, uniform_step
+from .io.mapping import ChannelSpec, spec_in_force
 from .signals import Signals
 from .vehicle import Vehicle
 
@@ -64,6 +65,20 @@ MAX_ROAD_WHEEL = 0.8  # rad, no road-wheel angle goes beyond (99th percentile of
 HIGHPASS_HZ = 0.05  # Hz, the integrated lateral-velocity fit is high-passed here
 COLLINEAR = 0.97  # |correlation| of l·r/U and U·r beyond which K·a_y is not fitted
 ACCEL_AXIS_CORR = 0.6  # |correlation| with U̇ from which a_y is called the longitudinal axis
+
+# Little excitation (a highway, a straight): the fits above need |U·r| or l·r/U beyond a
+# floor; below it a relation is still judged when it stands out of the noise, counted
+# with the independent samples the low-pass leaves (2·f_c per second): its slope's
+# t-value beyond WEAK_T, its band widened by exp(WEAK_WIDEN / |t|) either way
+WEAK_T = 3.0
+WEAK_WIDEN = 2.5
+WEAK_MIN_CORR = 0.3  # |partial correlation| a low-excitation fit needs besides its t-value
+WEAK_MIN_N = 10.0  # independent samples a low-excitation fit needs (3.3 s at 1.5 Hz)
+#: a_y that follows U̇ beyond the u·r it should follow: a_y ≈ c·U̇ with |c| in this range,
+#: a partial correlation from ACCEL_AXIS_CORR and a t-value from this
+UDOT_SLOPE = (0.05, 2.0)
+UDOT_T = 6.0
+CORNERING_AY = 1.0  # m/s², the notes count the seconds with |a_y| beyond this
 
 DEG = math.pi / 180.0
 G = 9.80665
@@ -86,6 +101,18 @@ class Fit:
     regressor: str = ""  # what y should follow, e.g. "u·r"
     #: channels whose scale the slope does not follow as a power (U in l·r/U + K·U·r)
     blind: tuple[str, ...] = ()
+    #: judged at low excitation (its t-value, the independent samples it rests on)
+    weak: tuple[float, float] | None = None
+
+
+@dataclass
+class Review:
+    """What the checks found: ``warnings`` of a suspected mistake (each naming the
+    channel and the fix), and ``notes``, one line per check that could not run and why
+    (little cornering, a short log): not a mistake, but nothing was checked there."""
+
+    warnings: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
 
 
 @dataclass(frozen=True)
@@ -260,6 +287,66 @@ def _fit(
     return found
 
 
+@dataclass(frozen=True)
+class _Weak:
+    """A least-squares fit with an intercept whose standard errors count the independent
+    samples (``n_eff``), not every sample: per regressor the slope, t-value and partial
+    correlation."""
+
+    coef: F64
+    t: F64
+    corr: F64
+    n_eff: float
+
+
+def _weak(y: F64, xs: list[F64], sel: Mask, per: float) -> _Weak | None:
+    """y ≈ Σ c_j·x_j + c₀ over ``sel`` (one pass drops residuals beyond 4 robust σ);
+    ``per`` independent samples per sample. None when there is too little to fit."""
+    keep = sel & np.isfinite(y)
+    for x in xs:
+        keep &= np.isfinite(x)
+    k = len(xs)
+    if int(keep.sum()) < k + 8:
+        return None
+    X = np.stack([x[keep] for x in xs], axis=1)
+    yy = y[keep]
+    for _ in range(2):
+        Xc, yc = X - X.mean(axis=0), yy - yy.mean()
+        gram = Xc.T @ Xc
+        if not np.all(np.isfinite(gram)) or np.linalg.cond(gram) > 1e10:
+            return None
+        ginv = np.linalg.inv(gram)
+        coef = ginv @ (Xc.T @ yc)
+        res = yc - Xc @ coef
+        mad = float(np.median(np.abs(res - np.median(res))))
+        out = np.abs(res) > 4.0 * 1.4826 * mad
+        if mad == 0.0 or not out.any() or int((~out).sum()) < k + 8:
+            break
+        X, yy = X[~out], yy[~out]
+    n = yy.size
+    n_eff = max(n * per, k + 2.0)
+    sigma2 = float(res @ res) / max(n - k - 1, 1)
+    se = np.sqrt(sigma2 * np.diag(ginv) * n / n_eff)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(se > 0, coef / se, np.copysign(np.inf, coef))
+        corr = np.where(np.isfinite(t), t / np.sqrt(t**2 + max(n_eff - k - 1, 1.0)), np.sign(t))
+    return _Weak(coef, t, corr, n_eff)
+
+
+def _weak_state(
+    w: _Weak | None, j: int, band: tuple[float, float]
+) -> tuple[State, float, float, tuple[float, float], tuple[float, float] | None]:
+    """(state, slope, correlation, widened band, (t, n_eff)) of regressor ``j`` of a
+    low-excitation fit: a value when it stands out of the noise, else skipped."""
+    if w is None or w.n_eff < WEAK_MIN_N:
+        return "skip", math.nan, math.nan, band, None
+    c, t, r = float(w.coef[j]), float(w.t[j]), float(w.corr[j])
+    if not (abs(t) >= WEAK_T and abs(r) >= WEAK_MIN_CORR and math.isfinite(c) and c != 0):
+        return "skip", c, r, band, (t, w.n_eff)
+    f = math.exp(WEAK_WIDEN / abs(t))
+    return "value", c, r, (band[0] / f, band[1] * f), (t, w.n_eff)
+
+
 def _times(value: float, what: str) -> str:
     """``1.02·u·r``, ``u·r/57``, ``−u·r/57``, ``15·l·r/u``: a slope as the evidence reads."""
     if not math.isfinite(value):
@@ -322,10 +409,15 @@ def _steer_fit(g: _Grid, ur: F64, moving: Mask, min_n: int, vehicle: Vehicle | N
             found = _fit(g.ch["steer"], [ack], sel, [floor], min_n)[0]
         what = "l·r/u"
     s1, c1, k1 = found
-    text = f"steer ≈ {_times(c1, what)}"
     blind = ("u",) if k_us is not None else ()
     powers = {"steer": 1, "u": 1, "yaw_rate": -1}
-    return Fit("steer_r", s1, c1, k1, powers, (0.1, 4.5), text, what, blind)
+    band, weak = (0.1, 4.5), None
+    if s1 == "skip":  # little cornering: judged if it stands out of the noise
+        pred = ack + (k_us / G) * ur if k_us is not None else ack
+        w = _weak(g.ch["steer"], [pred], sel, 2.0 * g.cutoff_hz * g.dt)
+        s1, c1, k1, band, weak = _weak_state(w, 0, band)
+    text = f"steer ≈ {_times(c1, what)}"
+    return Fit("steer_r", s1, c1, k1, powers, band, text, what, blind, weak)
 
 
 def fits(sig: Signals, vehicle: Vehicle | None = None) -> tuple[list[Fit], dict[str, float]]:
@@ -347,22 +439,48 @@ def fits(sig: Signals, vehicle: Vehicle | None = None) -> tuple[list[Fit], dict[
     out: list[Fit] = []
     ur_powers = {"u": -1, "yaw_rate": -1}
 
+    per = 2.0 * g.cutoff_hz * g.dt  # independent samples per grid sample
+    facts["moving_s"] = float(moving.sum()) * g.dt
     if "ay" in have:
         ay = g.ch["ay"]
+        facts["cornering_s"] = float((moving & (np.abs(ay) > CORNERING_AY)).sum()) * g.dt
         xs, floors = [ur], [(0.3, 0.5)]
         if "v" in have:  # a_y = U·r + V̇: V̇ in the fit sharpens the U·r slope
             xs, floors = [ur, g.d("v")], [(0.3, 0.5), (0.01, math.inf)]
         s1, c1, k1 = _fit(ay, xs, moving, floors, min_n)[0]
+        band: tuple[float, float] = (0.75, 1.35)
+        weak: tuple[float, float] | None = None
+        ud = g.d("u")
+        # a_y against U·r and U̇ together: the longitudinal axis follows U̇ (braking into
+        # a corner correlates the two in time; the partial slopes tell them apart)
+        joint = _weak(ay, [ur, ud], moving, per)
+        sx, cx, kx, _, wx = _weak_state(joint, 1, UDOT_SLOPE)
+        follows_udot = (
+            sx == "value"
+            and UDOT_SLOPE[0] <= abs(cx) <= UDOT_SLOPE[1]
+            and abs(kx) >= ACCEL_AXIS_CORR
+            and wx is not None
+            and abs(wx[0]) >= UDOT_T
+        )
+        if follows_udot and joint is not None and abs(float(joint.corr[0])) < UNCORRELATED:
+            s1, c1, k1 = "uncorrelated", float(joint.coef[0]), float(joint.corr[0])
+        elif s1 == "skip":  # little cornering: judged if it stands out of the noise
+            s1, c1, k1, band, weak = _weak_state(_weak(ay, [ur], moving, per), 0, band)
         text = f"a_y ≈ {_times(c1, 'u·r')}"
-        out.append(Fit("ay_ur", s1, c1, k1, {"ay": 1, **ur_powers}, (0.75, 1.35), text, "u·r"))
+        out.append(Fit("ay_ur", s1, c1, k1, {"ay": 1, **ur_powers}, band, text, "u·r", (), weak))
         if "v" in have:
             out.append(_v_fit(g, ay, ur, c1 if s1 == "value" else 1.0, moving, min_n))
-        ud = g.d("u")
+        if follows_udot:
+            text = f"a_y ≈ {_times(cx, 'u̇')} beside u·r (partial correlation {kx:.2f})"
+            out.append(Fit("ay_udot", "value", cx, kx, {"ay": 1, "u": -1}, UDOT_SLOPE, text,
+                           "u̇"))  # fmt: skip
         both = moving & np.isfinite(ay) & np.isfinite(ud)
         if int(both.sum()) > min_n:
             a0, b0 = ay[both] - ay[both].mean(), ud[both] - ud[both].mean()
             den = math.sqrt(float(a0 @ a0) * float(b0 @ b0))
             facts["ay_udot_corr"] = float(a0 @ b0) / den if den > 0 else 0.0
+            if follows_udot:
+                facts["ay_udot_corr"] = kx
     if "steer" in have:
         raw = np.abs(g.raw["steer"])
         raw = raw[np.isfinite(raw)]
@@ -382,7 +500,7 @@ def fits(sig: Signals, vehicle: Vehicle | None = None) -> tuple[list[Fit], dict[
         if axle not in have:
             continue
         ((s1, c1, k1),) = _fit(g.ch[axle], [ref], moving, [(0.3, 1.0)], min_n)
-        band: tuple[float, float] = (1e-12, math.inf)  # without a vehicle: the sign only
+        band = (1e-12, math.inf)  # without a vehicle: the sign only
         text = f"{axle} ≈ {c1:.3g}·{ref_text}"
         if vehicle is not None:
             expect = vehicle.mass * (vehicle.b if arm == "b" else vehicle.a) / vehicle.wheelbase
@@ -410,6 +528,8 @@ def _scaled(band: tuple[float, float], lo: float, hi: float, power: int) -> tupl
 def _consistent(fit: Fit, m: Mistake | None) -> bool:
     if fit.state == "skip" or (m is not None and set(m.channels) & set(fit.blind)):
         return True
+    if fit.key == "ay_udot":  # a_y follows U̇: only the longitudinal axis taken for it
+        return m is not None and m.channel == "ay" and m.kind == "axis"
     p = 0 if m is None else m.power(fit)
     if m is not None and m.kind == "axis" and p:
         return fit.state == "uncorrelated"  # a channel of the wrong axis fits nothing
@@ -443,12 +563,18 @@ def explain(fitted: list[Fit], facts: dict[str, float], have: set[str]) -> list[
         if not all(_consistent(f, m) for f in fitted):
             continue
         if m.kind == "axis" and not any(
-            f.state == "uncorrelated" and f.powers.get(m.channel) for f in fitted
+            (f.state == "uncorrelated" or f.key == "ay_udot") and f.powers.get(m.channel)
+            for f in fitted
         ):
             continue
         found.append(m)
-    if any(not m.also for m in found):  # one channel wrong is likelier than several
-        found = [m for m in found if not m.also]
+    if any(not m.also for m in found):  # one channel wrong is likelier than several,
+        # unless only the channels flipped together keep a_y ≈ u·r (a steer flipped or an
+        # IMU upside down: without v nothing tells them apart, and both are named)
+        found = [m for m in found if not m.also or m.channel == "ay"]
+    imu = [m for m in found if m.also and m.channel == "ay"]
+    if len(imu) > 1:  # an IMU upside down flips every channel of it that is logged
+        found = [m for m in found if m not in imu or len(m.also) == max(len(x.also) for x in imu)]
     if any(m.kind != "axis" for m in found):  # a wrong axis is the explanation of last resort
         found = [m for m in found if m.kind != "axis"]
     return found or None
@@ -487,34 +613,82 @@ def _evidence(fitted: list[Fit], channels: tuple[str, ...] | None = None) -> str
     return "; ".join(texts)
 
 
-def _steer_message(sig: Signals, fitted: list[Fit], facts: dict[str, float]) -> str:
+def _spec(sig: Signals, channel: str) -> ChannelSpec | None:
+    return spec_in_force(sig.provenance, channel)
+
+
+def _steer_message(
+    sig: Signals, fitted: list[Fit], facts: dict[str, float], vehicle: Vehicle | None = None
+) -> str:
+    """The steer is k× the Ackermann angle: what that says, with a fix that fits the
+    map in force (a unit already set is not suggested again)."""
+    head, diag = _steer_parts(sig, fitted, facts, vehicle)
+    return f"{head}: {diag}"
+
+
+def _steer_parts(
+    sig: Signals, fitted: list[Fit], facts: dict[str, float], vehicle: Vehicle | None
+) -> tuple[str, str]:
+    """The steer warning's finding and its diagnosis with the fix."""
     label, where = _label(sig, "steer")
     fit = next((f for f in fitted if f.key == "steer_r" and f.state == "value"), None)
     p99 = facts.get("steer_p99", math.nan)
+    wheel = "steering_wheel" in where
+    spec = _spec(sig, "steering_wheel" if wheel else "steer")
+    unit = spec.unit if spec is not None else None
+    ratio = vehicle.steering_ratio if vehicle is not None else None
     if fit is None:  # the magnitude alone
+        if unit == "deg" or wheel:
+            diag = (
+                "a steering-wheel angle? (map it as steering_wheel with steering_ratio in "
+                "[vehicle])"
+                if not wheel
+                else f"a wrong steering ratio? (check steering_ratio in [vehicle], now {ratio})"
+            )
+        else:
+            diag = (
+                "degrees read as radians, or a steering-wheel angle? "
+                f'(set unit = "deg", or scale = 1/steering ratio, in {where})'
+            )
         return (
             f"plausibility: {label} reaches {p99:.2f} rad (99th percentile), beyond any "
-            "road-wheel angle: degrees read as radians, or a steering-wheel angle? "
-            f'(set unit = "deg", or scale = 1/steering ratio, in {where})'
+            "road-wheel angle",
+            diag,
         )
     k = fit.value
     ev = f"{fit.text}, expected ≈ 1-2; 99th percentile {p99:.2f} rad"
-    if "steering_wheel" in where:  # the road-wheel angle came through the ratio
+    as_wheel = (
+        f"map it as steering_wheel in [channels] (the field as it is; steering_ratio = "
+        f"{ratio:g} in [vehicle] then applies)"
+        if ratio
+        else f"map it as steering_wheel with steering_ratio = {k:.0f} in [vehicle]"
+    )
+    deg_set = unit == "deg"
+    if wheel:  # the road-wheel angle came through the ratio
+        if 24 <= k <= 300 and not deg_set:
+            now = f', now "{unit}"' if unit else ""
+            diag = (
+                f'the steering-wheel angle is in degrees but read as radians? (set unit = "deg" '
+                f"in {where}{now})"
+            )
+        else:
+            diag = (
+                f"the steering ratio is ≈ {k * (ratio or 1):.3g}, not {ratio:g}? (set "
+                f"steering_ratio = {k * (ratio or 1):.3g} in [vehicle], or check the unit in "
+                f"{where})"
+                if ratio
+                else f"the steering ratio or the unit in {where} is wrong?"
+            )
+    elif k < 24 or deg_set:
+        scale = "" if ratio else f", or set scale = {1 / k:.3g} in {where}"
         diag = (
-            "the steering ratio or the steering-wheel unit is wrong? (check steering_ratio "
-            f'in [vehicle], and unit = "deg" in {where})'
-        )
-    elif k < 24:
-        diag = (
-            f"a steering-wheel angle, not the road-wheel angle? (steering ratio ≈ {k:.0f}: map "
-            f"it as steering_wheel with steering_ratio = {k:.0f} in [vehicle], or set "
-            f"scale = {1 / k:.3g} in {where})"
+            f"a steering-wheel angle, not the road-wheel angle? (steering ratio ≈ {k:.0f}: "
+            f"{as_wheel}{scale})"
         )
     elif k <= 40:
         diag = (
             f'degrees read as radians (set unit = "deg" in {where}) or a steering-wheel angle '
-            f"(steering ratio ≈ {k:.0f}: steering_wheel with steering_ratio = {k:.0f} in "
-            "[vehicle])?"
+            f"(steering ratio ≈ {k:.0f}: {as_wheel})?"
         )
     elif k <= 300:
         diag = f'degrees read as radians? (set unit = "deg" in {where})'
@@ -524,61 +698,345 @@ def _steer_message(sig: Signals, fitted: list[Fit], facts: dict[str, float]) -> 
             f'{k / 57.3:.0f}: map it as steering_wheel with unit = "deg" and steering_ratio = '
             f"{k / 57.3:.0f} in [vehicle])"
         )
-    return f"plausibility: {label} is {k:.0f}× the Ackermann angle ({ev}): {diag}"
+    return f"plausibility: {label} is {k:.0f}× the Ackermann angle ({ev})", diag
 
 
-def _message(sig: Signals, m: Mistake, fitted: list[Fit], facts: dict[str, float]) -> str:
+def _what(sig: Signals, m: Mistake, facts: dict[str, float]) -> str:
+    """The mistake as the warning names it: ``yaw_rate flipped``."""
+    label = " and ".join(_label(sig, c)[0] for c in m.channels)
     if m.channel == "steer" and m.kind == "ratio":
-        return _steer_message(sig, fitted, facts)
-    labels = [_label(sig, c) for c in m.channels]
-    label, where = " and ".join(x[0] for x in labels), " and ".join(x[1] for x in labels)
-    what, fix = m.what, m.fix
+        return f"{label} not the road-wheel angle in radians"
     if m.channel == "ay" and m.kind == "axis":
         corr = facts.get("ay_udot_corr", 0.0)
-        what = (
-            f"is the longitudinal acceleration, not the lateral one (it follows u̇, correlation {corr:.2f})"
+        return (
+            f"{label} is the longitudinal acceleration, not the lateral one (it follows u̇, "
+            f"correlation {corr:.2f})"
             if abs(corr) >= ACCEL_AXIS_CORR
-            else "is not the lateral acceleration (the wrong axis or channel)"
+            else f"{label} is not the lateral acceleration (the wrong axis or channel)"
         )
-        fix = "map the accelerometer's lateral (y) axis as ay in {where}"
-    return f"plausibility: {label} {what}? ({_evidence(fitted, m.channels)}): {fix.format(where=where)}"
+    return f"{label} {m.what}"
+
+
+def _fix(
+    sig: Signals, m: Mistake, fitted: list[Fit], facts: dict[str, float], vehicle: Vehicle | None
+) -> str:
+    """The fix of a mistake, for the sections of the map in force."""
+    where = " and ".join(_label(sig, c)[1] for c in m.channels)
+    if m.channel == "steer" and m.kind == "ratio":
+        return _steer_parts(sig, fitted, facts, vehicle)[1]
+    if m.channel == "ay" and m.kind == "axis":
+        return f"map the accelerometer's lateral (y) axis as ay in {where}"
+    return m.fix.format(where=where)
+
+
+def _message(
+    sig: Signals, m: Mistake, fitted: list[Fit], facts: dict[str, float],
+    vehicle: Vehicle | None = None,
+) -> str:  # fmt: skip
+    if m.channel == "steer" and m.kind == "ratio":
+        return _steer_message(sig, fitted, facts, vehicle)
+    what = _what(sig, m, facts)
+    fix = _fix(sig, m, fitted, facts, vehicle)
+    return f"plausibility: {what}? ({_evidence(fitted, m.channels)}): {fix}"
 
 
 def check(sig: Signals, vehicle: Vehicle | None = None, calibrate: bool = True) -> list[str]:
-    """Warnings about suspected sign flips, unit and axis mistakes (empty if none);
-    on a consistent map (and ``calibrate``), about a steer scale or offset, a
-    yaw-rate bias or a lag between steer and yaw rate (:func:`calibration`).
+    """Warnings about suspected sign flips, unit and axis mistakes, dead or set-point
+    channels (empty if none); on a consistent map (and ``calibrate``), about a steer
+    scale or offset, a yaw-rate bias or a lag between steer and yaw rate
+    (:func:`calibration`). The warnings of :func:`review`, without its notes.
 
     ``vehicle`` gives the wheelbase and the expected axle-force scale (without
     it: 2.7 m, and only the signs of the forces are checked).
     """
+    return review(sig, vehicle, calibrate).warnings
+
+
+def review(sig: Signals, vehicle: Vehicle | None = None, calibrate: bool = True) -> Review:
+    """:func:`check`'s warnings, and a note for each check that could not run (too
+    little cornering, too short a log, a channel not logged) saying which and why."""
+    out = Review()
     with np.errstate(all="ignore"):
+        faults = channel_faults(sig)
+        out.warnings += [w for _, w in faults]
+        dead = {c for c, _ in faults if c != "u"}  # a set-point u still tells the signs
+        if dead:  # a dead channel is checked no further
+            sig = Signals(
+                time=sig.time,
+                channels={k: x for k, x in sig.channels.items() if k not in dead},
+                source=sig.source,
+                provenance=sig.provenance,
+            )
         fitted, facts = fits(sig, vehicle)
-    found = explain(fitted, facts, set(sig.channels))
-    if found == []:
-        return calibration(sig, vehicle) if calibrate else []
+        out.notes += _skip_notes(sig, fitted, facts)
+        found = explain(fitted, facts, set(sig.channels))
+        if found == []:
+            if calibrate:
+                notes: list[str] = []
+                out.warnings += calibration(sig, vehicle, notes)
+                if not any(n.startswith("plausibility: not checked") for n in out.notes):
+                    out.notes += notes
+            return out
+        out.warnings += _mistake_messages(sig, vehicle, found, fitted, facts)
+    return out
+
+
+def _mistake_messages(
+    sig: Signals, vehicle: Vehicle | None, found: list[Mistake] | None, fitted: list[Fit],
+    facts: dict[str, float],
+) -> list[str]:  # fmt: skip
+    """The warnings of the mistakes that explain the fits (None: relation by relation)."""
     if found is not None:
         groups = list(dict.fromkeys(m.channels for m in found))
         if len(groups) == 1:
-            return [_message(sig, found[0], fitted, facts)]
-        names = " or ".join(" and ".join(_label(sig, c)[0] for c in grp) for grp in groups)
-        fixes = " or ".join(
-            m.fix.format(where=" and ".join(_label(sig, c)[1] for c in m.channels)) for m in found
+            return [_message(sig, found[0], fitted, facts, vehicle)]
+        # several explain the fits alike: all of them, one channel wrong first (likelier
+        # than several flipped together), each with its fix
+        found = sorted(found, key=lambda m: len(m.also))
+        alts = " or ".join(dict.fromkeys(_what(sig, m, facts) for m in found))
+        fixes = "; or ".join(dict.fromkeys(_fix(sig, m, fitted, facts, vehicle) for m in found))
+        steer_only = {"u", "yaw_rate", "ay"} >= set(sig.channels) - {"time"}
+        why = (
+            "nothing else logged tells which (a steer or a lateral velocity would)"
+            if steer_only
+            else "the channels logged fit either alike"
         )
-        return [
-            f"plausibility: {names} is wrong ({_evidence(fitted)}), and nothing else logged "
-            f"tells which: {fixes}"
-        ]
+        return [f"plausibility: {alts}? ({_evidence(fitted)}; {why}): {fixes}"]
     out = []  # no single mistake explains it: relation by relation
     if _steer_big(facts, fitted):
-        out.append(_steer_message(sig, fitted, facts))
+        out.append(_steer_message(sig, fitted, facts, vehicle))
     for f in fitted:
         if not _consistent(f, None):
             out.append(
-                f"plausibility: {_evidence([f])} (expected {f.band[0]:g}-{f.band[1]:g}): "
+                f"plausibility: {_evidence([f])} (expected {f.band[0]:.3g}-{f.band[1]:.3g}): "
                 f"check the sign, unit and axis of {', '.join(f.powers)}"
             )
     return out
+
+
+# ---------------------------------------------------------------------------
+# notes: the checks that could not run
+
+
+#: fit → (what it checks, the channels it needs beside u and yaw_rate)
+_CHECKS = {
+    "steer_r": "the steer's sign and scale against the Ackermann angle l·r/u",
+    "ay_ur": "the signs and units of ay, yaw_rate and u against a_y ≈ u·r",
+    "ay_vdot": "v against a_y − u·r",
+    "yaw_acc_rdot": "yaw_acc against ṙ",
+    "fy_front_ay": "fy_front against a_y",
+    "fy_rear_ay": "fy_rear against a_y",
+}
+
+
+def _skip_notes(sig: Signals, fitted: list[Fit], facts: dict[str, float]) -> list[str]:
+    """One line per check that could not run, and why."""
+    span = float(sig.time[-1] - sig.time[0]) if len(sig) > 1 else 0.0
+    if not (sig.has("u") and sig.has("yaw_rate")):
+        return ["plausibility: not checked: the checks need u and yaw_rate"]
+    if "moving_s" not in facts:
+        return [
+            f"plausibility: not checked: the log is too short or its time stamps too irregular "
+            f"({len(sig)} samples over {span:.3g} s)"
+        ]
+    moving = facts["moving_s"]
+    if moving < MIN_SECONDS:
+        return [
+            f"plausibility: not checked: above {MIN_SPEED:g} m/s for {moving:.1f} s of "
+            f"{span:.1f} s (the checks need {MIN_SECONDS:g} s)"
+        ]
+    corner = facts.get("cornering_s")
+    how = (
+        f"|a_y| > {CORNERING_AY:g} m/s² for {corner:.1f} s of {moving:.1f} s above "
+        f"{MIN_SPEED:g} m/s"
+        if corner is not None
+        else f"{moving:.1f} s above {MIN_SPEED:g} m/s"
+    )
+    out = []
+    for f in fitted:
+        if f.state != "skip" or f.key not in _CHECKS:
+            continue
+        why = how if f.key in ("steer_r", "ay_ur") else f"{moving:.1f} s above {MIN_SPEED:g} m/s"
+        if not math.isfinite(f.value):  # the regressor hardly varies
+            little = {
+                "ay_vdot": "V varies too little (beyond a slow drift)",
+                "yaw_acc_rdot": "the yaw rate changes too little",
+            }.get(f.key, "too little cornering")
+            out.append(f"plausibility: {little} to check {_CHECKS[f.key]} ({why})")
+            continue
+        if f.weak is not None and math.isfinite(f.weak[0]):
+            n_eff = f.weak[1]
+            need = max(WEAK_T / math.sqrt(WEAK_T**2 + max(n_eff - 2.0, 1.0)), WEAK_MIN_CORR)
+            loose = f"correlation {f.corr:+.2f} over about {n_eff:.0f} independent samples"
+        else:
+            need, loose = VALUE_CORR, f"partial correlation {f.corr:+.2f}"
+        lhs = f.text.split(" ≈")[0]
+        out.append(
+            f"plausibility: could not check {_CHECKS[f.key]}: {lhs} follows {f.regressor} too "
+            f"loosely to tell ({loose}; needs ±{need:.2f}; {why})"
+        )
+    return out
+
+
+# ---------------------------------------------------------------------------
+# dead and set-point channels
+#
+# A channel that never changes (all zero: a filter's state that is never set, an
+# unplugged sensor) or that holds its value in steps (a commanded speed) passes the
+# fits above or makes them skip; it is told by what it looks like, against what the
+# other channels say the car does.
+
+HOLD_SHARE = 0.1  # share of samples equal to the one before from which u holds in steps
+STILL_V = 0.1  # a v whose variation is below this share of what a_y − u·r says is still
+STILL_V_MIN = 0.05  # m/s rms of ∫(a_y − u·r), high-passed, from which V must vary
+STILL_V_ABS = 0.02  # m/s rms (high-passed): a v that varies less is "near zero"
+MODE_SHARE = 0.05  # share of the samples on one exact value from which u sits on a set point
+HARD_AY = 2.0  # m/s², "cornering hard"
+HARD_S = 3.0  # s of |a_y| beyond HARD_AY (above walking pace) from which a still v is warned
+
+
+def channel_faults(sig: Signals) -> list[tuple[str, str]]:
+    """(channel, warning) per channel that is constant or all zero while the others say
+    the car moves, per lateral velocity that stays (near) zero while the car corners
+    hard, and per forward speed that holds its value in steps as a set point does."""
+    if not (sig.has("u") and len(sig) >= 8):
+        return []
+    u = sig.get("u")
+    moving = np.isfinite(u) & (u > MIN_SPEED)
+    span = float(sig.time[-1] - sig.time[0])
+    dt = span / max(len(sig) - 1, 1)
+    if not (span > 0 and float(moving.sum()) * dt >= MIN_SECONDS):
+        return []
+    r = sig.get("yaw_rate") if sig.has("yaw_rate") else None
+    ay = sig.get("ay") if sig.has("ay") else None
+    hard = 0.0 if ay is None else float((moving & (np.abs(ay) > HARD_AY)).sum()) * dt
+    turning = r is not None and bool(
+        np.any(r[moving] > 0.05) and np.any(r[moving] < -0.05)  # both ways: not a step
+    )
+    out: list[tuple[str, str]] = []
+    for name in ("steer", "v", "yaw_rate", "ay", "yaw_acc", "fy_front", "fy_rear"):
+        if not sig.has(name) or name in _derived_from(sig):
+            continue
+        x = sig.get(name)[moving]
+        x = x[np.isfinite(x)]
+        if x.size < 8 or float(np.ptp(x)) != 0.0:
+            continue
+        if name == "steer" and not turning:
+            continue  # a step steer holds it
+        if name == "v" and hard < HARD_S:
+            continue  # a steady turn holds it
+        if name in ("yaw_rate", "ay", "yaw_acc", "fy_front", "fy_rear") and not (
+            (ay is not None and name != "ay" and float(np.nanstd(ay[moving])) > 0.5)
+            or (name == "ay" and turning)
+        ):
+            continue
+        label, where = _label(sig, name)
+        value = "0" if x[0] == 0 else f"{x[0]:.4g}"
+        evidence = (
+            f"|a_y| > {HARD_AY:g} m/s² for {hard:.1f} s" if name == "v" or hard >= HARD_S
+            else "the yaw rate turns both ways" if turning else "a_y varies"
+        )  # fmt: skip
+        fix = (
+            "remove v from [channels] (yawq then estimates it from a_y, u and r), or map the "
+            "measured lateral velocity"
+            if name == "v"
+            else f"map the field that holds the measured {name} in {where}"
+        )
+        out.append((
+            name,
+            f"plausibility: {label} is {value} throughout ({x.size} samples above "
+            f"{MIN_SPEED:g} m/s) while {evidence}: a dead or unused channel (a sensor not "
+            f"connected, a filter state never set), not a measurement: {fix}",
+        ))  # fmt: skip
+    if sig.has("v") and "v" not in {c for c, _ in out} and hard >= HARD_S:
+        still = _still_v(sig, moving, hard)
+        if still:
+            out.append(("v", still))
+    step = _set_point(sig, u, moving, dt)
+    if step:
+        out.append(("u", step))
+    return out
+
+
+def _derived_from(sig: Signals) -> set[str]:
+    notes = sig.provenance.get("derive", {})
+    return {k for k in ("steer", "v") if isinstance(notes, dict) and k in notes}
+
+
+def _still_v(sig: Signals, moving: Mask, hard: float) -> str | None:
+    """A warning when v stays (near) zero while a_y − u·r says V varies."""
+    if sig.provenance.get("v_source") == "estimated" or not (sig.has("ay") and sig.has("yaw_rate")):
+        return None
+    g = _grid(sig, ["u", "v", "yaw_rate", "ay"])
+    if g is None:
+        return None
+    u, r, ay, v = (g.ch[c] for c in ("u", "yaw_rate", "ay", "v"))
+    kin = np.where(np.isfinite(ay) & np.isfinite(u * r), ay - u * r, 0.0)
+    integral: F64 = np.cumsum(kin) * g.dt
+    vv: F64 = np.where(np.isfinite(v), v, 0.0)
+    hp = max(HIGHPASS_HZ, 2.0 / max(v.size * g.dt, g.dt))
+    low_i, low_v = smooth(integral, g.dt, hp), smooth(vv, g.dt, hp)
+    if low_i is None or low_v is None:
+        return None
+    sel = np.isfinite(g.ch["u"]) & (g.ch["u"] > MIN_SPEED) & np.isfinite(v)
+    edge = int(0.16 / (hp * g.dt))
+    sel[:edge] = False
+    sel[v.size - edge :] = False
+    if int(sel.sum()) < int(MIN_SECONDS / g.dt):
+        return None
+    rms_kin = math.sqrt(float(np.mean((integral - low_i)[sel] ** 2)))
+    rms_v = math.sqrt(float(np.mean((vv - low_v)[sel] ** 2)))
+    if not (rms_kin >= STILL_V_MIN and rms_v < min(STILL_V * rms_kin, STILL_V_ABS)):
+        return None
+    p99 = float(np.percentile(np.abs(g.raw["v"][np.isfinite(g.raw["v"])]), 99))
+    label, _ = _label(sig, "v")
+    return (
+        f"plausibility: {label} stays within ±{p99:.2g} m/s (99th percentile) while the car "
+        f"corners hard (|a_y| > {HARD_AY:g} m/s² for {hard:.1f} s) and a_y − u·r says V varies "
+        f"by {rms_kin:.2f} m/s rms (v: {rms_v:.3f}): not a measured lateral velocity (a "
+        "filter that assumes none?): remove v from [channels] (yawq then estimates it from "
+        "a_y, u and r), or map the measured lateral velocity"
+    )
+
+
+def _set_point(sig: Signals, u: F64, moving: Mask, dt: float) -> str | None:
+    """A warning when u holds its value in steps, also while it changes fast: a
+    commanded speed, not a measured one (a quantised sensor holds only while the speed
+    changes by less than a step in a sample)."""
+    from .noise import hold_knots
+
+    x = u[moving]
+    x = x[np.isfinite(x)]
+    if x.size < 16 or hold_knots(u) is not None:  # a slower sensor held regularly: fine
+        return None
+    dx = np.diff(x)
+    held = dx == 0
+    share = float(held.mean())
+    if share < HOLD_SHARE or held.all():
+        return None
+    step = float(np.percentile(np.abs(dx[~held]), 5))  # the smallest step it makes
+    lp = smooth(x, dt, min(LOWPASS_HZ, 0.25 / dt)) if dt > 0 else None
+    if lp is None:
+        return None
+    rate = np.abs(np.gradient(lp, dt))[:-1]
+    fast = rate * dt > 2.0 * step  # changing by two steps a sample: a sensor would not hold
+    held_fast = float(held[fast].mean()) if float(fast.sum()) * dt >= MIN_SECONDS else 0.0
+    values, counts = np.unique(x, return_counts=True)
+    mode = float(counts.max()) / x.size  # a measured speed does not sit on one exact value
+    if held_fast < HOLD_SHARE and mode < MODE_SHARE:
+        return None
+    how = (
+        f"{100 * held_fast:.0f} % even while it changes by {np.percentile(rate[fast], 50):.2g} m/s²"
+        if held_fast >= HOLD_SHARE
+        else f"{100 * mode:.0f} % of them exactly {values[np.argmax(counts)]:.4g} m/s"
+    )
+    label, where = _label(sig, "u")
+    return (
+        f"plausibility: {label} holds its value in steps ({100 * share:.0f} % of its samples "
+        f"above {MIN_SPEED:g} m/s repeat the one before, {how}; {values.size} distinct values "
+        f"in {x.size}), without a measurement's noise: a commanded or set-point speed, not the "
+        f"measured one? map the measured speed (wheel speeds, GNSS, odometry) in {where}"
+    )
 
 
 # ---------------------------------------------------------------------------
@@ -691,10 +1149,14 @@ def _deg(x: float) -> str:
     return f"{x / DEG:+.2f}°"
 
 
-def calibration(sig: Signals, vehicle: Vehicle | None = None) -> list[str]:
+def calibration(
+    sig: Signals, vehicle: Vehicle | None = None, notes: list[str] | None = None
+) -> list[str]:
     """Warnings about a yaw-rate bias, a steer scale or offset and a time lag
     between the steer and the yaw rate on a map whose signs and units are
-    consistent (see the section comment above); empty if none."""
+    consistent (see the section comment above); empty if none. ``notes`` gets a line
+    per calibration check that could not run."""
+    notes = [] if notes is None else notes
     have = [c for c in ("steer", "u", "v", "yaw_rate", "ay") if sig.has(c)]
     if sig.provenance.get("v_source") == "estimated" and "v" in have:
         have.remove("v")
@@ -704,10 +1166,12 @@ def calibration(sig: Signals, vehicle: Vehicle | None = None) -> list[str]:
         g = _grid(sig, have)
         if g is None:
             return []
-        return _calibration(sig, g, vehicle, set(have))
+        return _calibration(sig, g, vehicle, set(have), notes)
 
 
-def _calibration(sig: Signals, g: _Grid, vehicle: Vehicle | None, have: set[str]) -> list[str]:
+def _calibration(
+    sig: Signals, g: _Grid, vehicle: Vehicle | None, have: set[str], notes: list[str]
+) -> list[str]:
     u, r = g.ch["u"], g.ch["yaw_rate"]
     moving = np.isfinite(u) & (u > MIN_SPEED) & np.isfinite(r)
     per = 2.0 * g.cutoff_hz * g.dt  # independent samples per grid sample
@@ -736,7 +1200,7 @@ def _calibration(sig: Signals, g: _Grid, vehicle: Vehicle | None, have: set[str]
             bias = (b, se_b, text)
     steer: list[str] = []
     if "steer" in have:
-        steer = _steer_calibration(sig, g, vehicle, moving, bias, min_n)
+        steer = _steer_calibration(sig, g, vehicle, moving, bias, min_n, notes)
     out: list[str] = []
     if (
         bias is not None
@@ -755,7 +1219,7 @@ def _calibration(sig: Signals, g: _Grid, vehicle: Vehicle | None, have: set[str]
 
 def _steer_calibration(
     sig: Signals, g: _Grid, vehicle: Vehicle | None, moving: Mask,
-    bias: tuple[float, float, str] | None, min_n: int,
+    bias: tuple[float, float, str] | None, min_n: int, notes: list[str],
 ) -> list[str]:  # fmt: skip
     """The steer's scale, offset and lag (warnings): δ = s·(l·r/u + K·u·r) + δ₀ with
     r corrected by the yaw-rate bias the accelerometer tells."""
@@ -771,6 +1235,11 @@ def _steer_calibration(
     sel = moving & np.isfinite(steer) & np.isfinite(ack) & (np.abs(ur) <= CAL_AY)
     n = int(sel.sum())
     if n < min_n or float(np.std(ack[sel])) < 0.004:  # too little cornering to tell
+        notes.append(
+            f"plausibility: too little cornering to calibrate the steer's scale, offset and "
+            f"lag (l·r/u varies by {float(np.std(ack[sel])) if n else 0.0:.4f} rad rms at "
+            f"|a_y| ≤ {CAL_AY:g} m/s²; needs 0.004)"
+        )
         return []
     one = np.ones(n)
     if k_us is not None:
@@ -787,8 +1256,14 @@ def _steer_calibration(
         return []
     coef, se = fit
     scale, offset = float(coef[0]), float(coef[-1])
-    if k_us is None and abs(float(np.corrcoef(ack[sel], ur[sel])[0, 1])) > STEER_SEPARABLE:
+    col = abs(float(np.corrcoef(ack[sel], ur[sel])[0, 1])) if k_us is None else 0.0
+    if col > STEER_SEPARABLE:
         scale = 1.0  # the speed hardly varies: s trades off against the fitted K
+        notes.append(
+            f"plausibility: the steer's scale is not calibrated: the speed varies too little "
+            f"to tell l·r/u from the under-steer term K·u·r (correlation {col:.2f}, above "
+            f"{STEER_SEPARABLE:g}); give cf and cr in [vehicle] to check it"
+        )
     label, where = _label(sig, "steer")
     out: list[str] = []
     lo, hi = STEER_SCALE_BAND

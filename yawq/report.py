@@ -367,6 +367,8 @@ def markdown(summ: Summary | dict[str, Any]) -> str:
         ]
     if s.warnings:
         lines += ["", "Warnings:", *(f"- {display_text(w)}" for w in s.warnings)]
+    if s.extra.get("notes"):  # checks that could not run (yawq.plausibility)
+        lines += ["", "Notes:", *(f"- {display_text(n)}" for n in s.extra["notes"])]
     return "\n".join(lines) + "\n"
 
 

@@ -168,4 +168,5 @@ def summarise(result: Result) -> Summary:
         segments=[SegmentSummary.of(s) for s in result.segments],
         warnings=list(result.warnings),
         events=[] if result.events is None else list(result.events.events),
+        extra={"notes": list(result.notes)},  # checks that could not run (yawq.plausibility)
     )

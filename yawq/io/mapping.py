@@ -252,3 +252,18 @@ def embedded_channel_map(d: dict[str, Any] | None, source: str) -> ChannelMap | 
     if not d:
         return None
     return parse_channel_map(d.get("channels", {}), d.get("align"), f"{source} (embedded map)")
+
+
+def spec_in_force(provenance: dict[str, Any], name: str) -> ChannelSpec | None:
+    """The map entry a log was read with for channel ``name`` (from the ``map`` its
+    reader recorded in the provenance), or None when the log records none for it (a
+    canonical column read as SI, or a map that does not parse)."""
+    doc = provenance.get("map")
+    chans = doc.get("channels") if isinstance(doc, dict) else None
+    body = chans.get(name) if isinstance(chans, dict) else None
+    if not isinstance(body, dict):
+        return None
+    try:
+        return parse_channel_map({name: body}, None, "the map in force").channels[name]
+    except InputError:
+        return None
