@@ -35,7 +35,7 @@ from .io.readers import REGISTRY, TableInventory, detect_format, get_reader, rea
 from .io.tabular import column_f64
 from .io.timebase import table_time
 from .naming import PREFER_FILTERED, channel_of, split_name, unit_of
-from .plausibility import check
+from .plausibility import review
 from .signals import Signals
 
 #: (message-type pattern, field path) → channel
@@ -251,8 +251,23 @@ def inspect_table(inv: TableInventory) -> dict[str, Any]:
         if hit is not None:
             pairs.append(_Pick(hit[0], hit[1], _with_name_unit(hit[1], name, {"field": name})))
     info: dict[str, Any] = {"file": path, "format": fmt, "rows": table.num_rows, "columns": cols}
+    info["warnings"], info["notes"] = [], []
+    flat = _constant_columns(table, path, cols)
+    for c in cols:  # a constant column is no channel: noted, and not proposed for one
+        what = flat.get(c["column"])
+        if what is None:
+            continue
+        ch = c["suggested"]
+        dead = what in _DEAD
+        c["note"] = f"{what}: not proposed" if dead and ch not in (None, "time") else what
+        if dead and ch not in (None, "time"):
+            info["notes"].append(
+                f"{ch}: '{c['column']}' is {what} throughout: not proposed (map a column "
+                "that varies)"
+            )
+    dead = {k for k, what in flat.items() if what in _DEAD}
+    pairs = [p for p in pairs if p.spec["field"] not in dead or p.channel == "time"]
     suggested = _best(pairs)
-    info["warnings"] = []
     for ch in PREFER_FILTERED:  # a filtered copy only if it does not lag its raw sibling
         chosen = suggested.get(ch, {}).get("field")
         raw = [p for p in pairs if p.channel == ch and not split_name(p.spec["field"]).filtered]
@@ -299,6 +314,8 @@ def inspect_table(inv: TableInventory) -> dict[str, Any]:
         ch = c["suggested"]
         if ch in (None, "time") or (ch in suggested and suggested[ch].get("field") == c["column"]):
             continue
+        if c["column"] in flat:
+            continue
         try:
             hint = range_unit(ch, column_f64(table, c["column"], path, c["column"]))
         except YawqError:
@@ -307,6 +324,57 @@ def inspect_table(inv: TableInventory) -> dict[str, Any]:
         c["note"] = f"not used: the map takes '{used}'" + (f"; in {hint[0]}?" if hint else "")
     info["suggested_map"] = {"channels": suggested}
     return info
+
+
+def _constant_columns(table: Any, path: str, cols: list[dict[str, Any]]) -> dict[str, str]:
+    """The numeric columns whose finite values are all one (column → what it looks like:
+    ``all zero``, ``constant 5``, ``no finite value``)."""
+    out: dict[str, str] = {}
+    if table.num_rows < 2:
+        return out
+    for c in cols:
+        try:
+            x = column_f64(table, c["column"], path, c["column"])
+        except YawqError:
+            continue
+        x = x[np.isfinite(x)]
+        if x.size == 0:
+            out[c["column"]] = "no finite value"
+        elif float(np.ptp(x)) == 0.0:
+            out[c["column"]] = "all zero" if x[0] == 0 else f"constant {x[0]:.6g}"
+    return out
+
+
+#: what a constant column looks like when it holds nothing (not proposed for a channel);
+#: another constant (a step steer, a constant-speed test) is proposed with a note
+_DEAD = ("all zero", "no finite value")
+
+
+def _drop_constant(sig: Signals, info: dict[str, Any]) -> Signals:
+    """``sig`` without the channels of the suggested map that are all zero (read as the
+    map reads them: message fields, MDF channels), taken out of the map with a note; a
+    channel of another constant value is kept, with a note."""
+    chans = info["suggested_map"]["channels"]
+    flat = []
+    for ch, x in sig.channels.items():
+        x = x[np.isfinite(x)]
+        if ch not in chans or x.size < 2 or float(np.ptp(x)) != 0.0:
+            continue
+        field = chans[ch].get("field", ch)
+        if x[0] != 0:
+            info["notes"].append(
+                f"{ch}: '{field}' is constant {x[0]:.6g} throughout (proposed: check that it "
+                "is the measured channel)"
+            )
+            continue
+        flat.append(ch)
+        info["notes"].append(
+            f"{ch}: '{field}' is all zero throughout: not proposed (map a channel that varies)"
+        )
+        del chans[ch]
+    if not flat:
+        return sig
+    return replace(sig, channels={k: x for k, x in sig.channels.items() if k not in flat})
 
 
 def inspect_log(path: str) -> dict[str, Any]:
@@ -322,9 +390,13 @@ def inspect_log(path: str) -> dict[str, Any]:
     sig = _read_suggested(path, fmt, info["suggested_map"], messages)
     info["unit_notes"] = {}
     info["suggestions"] = []
+    info.setdefault("notes", [])
     if sig is not None:
+        sig = _drop_constant(sig, info)
         sig = _range_units(sig, info)
-        info["warnings"] += check(_derived(sig))
+        found = review(_derived(sig))
+        info["warnings"] += found.warnings
+        info["notes"] += found.notes
         info["suggestions"] += _advice(sig)
     return info
 
@@ -439,6 +511,8 @@ def render_text(info: dict[str, Any]) -> str:
             lines.append(f"  {c['column']:28} {c['type']:12}{sug}{note}")
     for w in info.get("warnings", []):
         lines.append(f"warning: {display_text(w)}")
+    for n in info.get("notes", []):
+        lines.append(f"note: {display_text(n)}")
     for s in info.get("suggestions", []):
         lines.append(f"suggestion: {s}")
     chans = info["suggested_map"]["channels"]
