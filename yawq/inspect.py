@@ -265,8 +265,8 @@ def inspect_table(inv: TableInventory) -> dict[str, Any]:
                 f"{ch}: '{c['column']}' is {what} throughout: not proposed (map a column "
                 "that varies)"
             )
-    dead = {k for k, what in flat.items() if what in _DEAD}
-    pairs = [p for p in pairs if p.spec["field"] not in dead or p.channel == "time"]
+    empty = {k for k, what in flat.items() if what in _DEAD}
+    pairs = [p for p in pairs if p.spec["field"] not in empty or p.channel == "time"]
     suggested = _best(pairs)
     for ch in PREFER_FILTERED:  # a filtered copy only if it does not lag its raw sibling
         chosen = suggested.get(ch, {}).get("field")
