@@ -405,8 +405,9 @@ def _steer_fit(g: _Grid, ur: F64, moving: Mask, min_n: int, vehicle: Vehicle | N
         found = ("skip", math.nan, math.nan)
         if col < COLLINEAR:
             found = _fit(g.ch["steer"], [ack, ur], sel, [floor, (0.05, math.inf)], min_n)[0]
-        if found[0] == "skip":
-            found = _fit(g.ch["steer"], [ack], sel, [floor], min_n)[0]
+        if found[0] != "value":  # K·u·r takes what l·r/u explains (a wrong wheelbase)
+            alone = _fit(g.ch["steer"], [ack], sel, [floor], min_n)[0]
+            found = alone if found[0] == "skip" or alone[0] == "value" else found
         what = "l·r/u"
     s1, c1, k1 = found
     blind = ("u",) if k_us is not None else ()
@@ -801,6 +802,8 @@ def _mistake_messages(
             if steer_only
             else "the channels logged fit either alike"
         )
+        if {m.channel for m in found} == {"steer", "ay"}:  # mirror images of each other
+            why += "; either fix gives the same verdict, the measures being symmetric"
         return [f"plausibility: {alts}? ({_evidence(fitted)}; {why}): {fixes}"]
     out = []  # no single mistake explains it: relation by relation
     if _steer_big(facts, fitted):
