@@ -920,9 +920,12 @@ def channel_faults(sig: Signals) -> list[tuple[str, str]]:
     for name in ("steer", "v", "yaw_rate", "ay", "yaw_acc", "fy_front", "fy_rear"):
         if not sig.has(name) or name in _derived_from(sig):
             continue
-        x = sig.get(name)[moving]
+        whole = sig.get(name)
+        if float(np.fmin.reduce(whole)) != float(np.fmax.reduce(whole)):  # varies, or NaN
+            continue
+        x = whole[moving]
         x = x[np.isfinite(x)]
-        if x.size < 8 or float(np.ptp(x)) != 0.0:
+        if x.size < 8:
             continue
         if name == "steer" and not turning:
             continue  # a step steer holds it
@@ -1010,13 +1013,13 @@ def _set_point(sig: Signals, u: F64, moving: Mask, dt: float) -> str | None:
 
     x = u[moving]
     x = x[np.isfinite(x)]
-    if x.size < 16 or hold_knots(u) is not None:  # a slower sensor held regularly: fine
+    if x.size < 16:
         return None
     dx = np.diff(x)
     held = dx == 0
     share = float(held.mean())
-    if share < HOLD_SHARE or held.all():
-        return None
+    if share < HOLD_SHARE or held.all() or hold_knots(u) is not None:
+        return None  # a measured speed, or a slower sensor held regularly
     step = float(np.percentile(np.abs(dx[~held]), 5))  # the smallest step it makes
     lp = smooth(x, dt, min(LOWPASS_HZ, 0.25 / dt)) if dt > 0 else None
     if lp is None:
