@@ -328,3 +328,50 @@ def test_messages_are_complete() -> None:
             for w in corpus(log, m["id"]):
                 assert not w.rstrip().endswith((" or", " or:", ":", ";", ",")), w
                 assert w.count("(") == w.count(")"), w
+
+
+def test_inspect_notes_constant_columns_and_does_not_propose_an_all_zero_one(
+    tmp_path: Path,
+) -> None:
+    """An all-zero lateral velocity (a filter state never set) is not proposed as v; a
+    constant steer (a step) is proposed, with a note; a constant unmapped column is noted."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    from yawq.inspect import inspect_log, render_text
+
+    d = random_drive(UNDER, seed=5, duration=30.0, noise=SensorNoise(), steer="corners")
+    n = len(d.logged)
+    cols = {"t": d.logged.time, "vx": d.logged.get("u"), "vy": np.zeros(n),
+            "yawRate": d.logged.get("yaw_rate"), "ayCG": d.logged.get("ay"),
+            "delta": np.full(n, 0.02), "gear": np.full(n, 3.0)}  # fmt: skip
+    path = tmp_path / "run.csv"
+    pacsv.write_csv(pa.table(cols), path)
+    info = inspect_log(str(path))
+    chans = info["suggested_map"]["channels"]
+    assert "v" not in chans and chans["steer"] == {"field": "delta"}
+    notes = {c["column"]: c.get("note") for c in info["columns"]}
+    assert notes["vy"] == "all zero: not proposed" and notes["gear"] == "constant 3"
+    assert (
+        "v: 'vy' is all zero throughout: not proposed (map a column that varies)" in info["notes"]
+    )
+    assert any(x.startswith("steer: 'delta' is constant 0.02 throughout (proposed") for x in
+               info["notes"])  # fmt: skip
+    text = render_text(info)
+    assert "note: v: 'vy' is all zero throughout" in text
+    assert 'v = { field = "vy" }' not in text
+
+
+def test_a_message_naming_several_wrong_axes_is_complete() -> None:
+    """Only u, r and a_y logged and a_y unrelated to u·r: the gyro's or the
+    accelerometer's axis, both fixes written out (one was once left empty)."""
+    d = random_drive(UNDER, seed=5, duration=45.0, noise=SensorNoise(), steer="corners")
+    rng = np.random.default_rng(2)
+    noise = np.convolve(rng.standard_normal(len(d.logged)), np.ones(200) / 20, "same")
+    sig = Signals(time=d.logged.time, source="axes", channels={
+        "u": d.logged.get("u"), "yaw_rate": d.logged.get("yaw_rate"), "ay": noise})  # fmt: skip
+    (w,) = plausibility.check(sig, UNDER)
+    assert w.startswith("plausibility: yaw_rate not the yaw axis (another gyro axis?) or ay is "
+                        "not the lateral acceleration"), w  # fmt: skip
+    assert "map the gyro's z axis in [channels.yaw_rate]; or map the accelerometer's" in w
+    assert w.endswith("map the accelerometer's lateral (y) axis as ay in [channels.ay]"), w

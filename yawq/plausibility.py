@@ -36,12 +36,23 @@ wrong is preferred to channels flipped together (an IMU upside down), and a
 wrong axis is the explanation of last resort. Findings that no single mistake
 explains are reported relation by relation. The checks warn; they never
 change the data.
+
+Little cornering (a highway, a straight) leaves the regressors below their
+floors; the steer and a_y fits are then judged when their slope stands out of
+the noise, counted with the independent samples the low-pass leaves
+(:data:`WEAK_T`, bands widened by exp(:data:`WEAK_WIDEN`/t)); a_y is fitted
+against U·r and U̇ together, so that the longitudinal axis shows whatever the
+braking into a corner does. Mistakes that are no scale or sign are told by what
+the channel looks like (:func:`channel_faults`): constant while the car moves, a
+V that stays near zero while it corners hard, a U that holds its value in steps
+as a set point does. :func:`review` also returns a note per check that could not
+run, and why; :func:`check` only the warnings.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
@@ -762,12 +773,7 @@ def review(sig: Signals, vehicle: Vehicle | None = None, calibrate: bool = True)
         out.warnings += [w for _, w in faults]
         dead = {c for c, _ in faults if c != "u"}  # a set-point u still tells the signs
         if dead:  # a dead channel is checked no further
-            sig = Signals(
-                time=sig.time,
-                channels={k: x for k, x in sig.channels.items() if k not in dead},
-                source=sig.source,
-                provenance=sig.provenance,
-            )
+            sig = replace(sig, channels={k: x for k, x in sig.channels.items() if k not in dead})
         fitted, facts = fits(sig, vehicle)
         out.notes += _skip_notes(sig, fitted, facts)
         found = explain(fitted, facts, set(sig.channels))
@@ -821,7 +827,7 @@ def _mistake_messages(
 # notes: the checks that could not run
 
 
-#: fit → (what it checks, the channels it needs beside u and yaw_rate)
+#: fit → what it checks, as a note names it
 _CHECKS = {
     "steer_r": "the steer's sign and scale against the Ackermann angle l·r/u",
     "ay_ur": "the signs and units of ay, yaw_rate and u against a_y ≈ u·r",
