@@ -333,9 +333,11 @@ def _constant_columns(table: Any, path: str, cols: list[dict[str, Any]]) -> dict
     if table.num_rows < 2:
         return out
     for c in cols:
+        if c["suggested"] == "time":
+            continue
         try:
             x = column_f64(table, c["column"], path, c["column"])
-        except YawqError:
+        except (YawqError, ValueError):  # not numbers (pyarrow: integers beyond 2**53)
             continue
         x = x[np.isfinite(x)]
         if x.size == 0:

@@ -898,7 +898,8 @@ def _skip_notes(sig: Signals, fitted: list[Fit], facts: dict[str, float]) -> lis
 HOLD_SHARE = 0.1  # share of samples equal to the one before from which u holds in steps
 STILL_V = 0.1  # a v whose variation is below this share of what a_y − u·r says is still
 STILL_V_MIN = 0.05  # m/s rms of ∫(a_y − u·r), high-passed, from which V must vary
-STILL_V_ABS = 0.02  # m/s rms (high-passed): a v that varies less is "near zero"
+STILL_V_ABS = 0.02  # m/s rms (high-passed): a v that varies less is "near zero",
+STILL_V_P99 = 0.05  # m/s, ... and whose 99th percentile of |v| is within this
 MODE_SHARE = 0.05  # share of the samples on one exact value from which u sits on a set point
 HARD_AY = 2.0  # m/s², "cornering hard"
 HARD_S = 3.0  # s of |a_y| beyond HARD_AY (above walking pace) from which a still v is warned
@@ -1001,6 +1002,8 @@ def _still_v(sig: Signals, moving: Mask, hard: float) -> str | None:
     if not (rms_kin >= STILL_V_MIN and rms_v < min(STILL_V * rms_kin, STILL_V_ABS)):
         return None
     p99 = float(np.percentile(np.abs(g.raw["v"][np.isfinite(g.raw["v"])]), 99))
+    if p99 > STILL_V_P99:  # a V that changes slowly (a ramp steer): not still
+        return None
     label, _ = _label(sig, "v")
     return (
         f"plausibility: {label} stays within ±{p99:.2g} m/s (99th percentile) while the car "
