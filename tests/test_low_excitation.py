@@ -375,3 +375,23 @@ def test_a_message_naming_several_wrong_axes_is_complete() -> None:
                         "not the lateral acceleration"), w  # fmt: skip
     assert "map the gyro's z axis in [channels.yaw_rate]; or map the accelerometer's" in w
     assert w.endswith("map the accelerometer's lateral (y) axis as ay in [channels.ay]"), w
+
+
+def test_simulated_highway_yaw_rate_and_imu_flips(highway: Signals) -> None:
+    """The other highway mistakes of the report: a yaw rate flipped alone, and the IMU
+    frame left unflipped (a_y and r flipped together)."""
+    r, ay = highway.get("yaw_rate"), highway.get("ay")
+    (w,) = plaus(with_channels(highway, yaw_rate=-r))
+    assert w.startswith("plausibility: yaw_rate flipped?"), w
+    assert w.endswith("set sign = -1 in [channels.yaw_rate]")
+    (w,) = plaus(with_channels(highway, yaw_rate=-r, ay=-ay))
+    assert "ay and yaw_rate flipped together" in w, w
+    assert w.endswith("or set sign = -1 in [channels.ay] and [channels.yaw_rate]")
+
+
+def test_corpus_highway_yaw_rate_flipped() -> None:
+    r = H.run(LOGS["comma2k19_rav4_highway"], {"id": "yaw_rate_flipped", "warn_channels": [
+        "yaw_rate"], "channels": {"yaw_rate": {"field": "gyro_down"}}})  # fmt: skip
+    (w,) = [x for x in r.warnings if x.startswith("plausibility:")]
+    assert w.startswith("plausibility: yaw_rate flipped? (a_y ≈ −0.87·u·r; steer ≈ −1.14·l·r/u)")
+    assert w.endswith("set sign = -1 in [channels.yaw_rate]")
