@@ -174,6 +174,7 @@ def summarise(result: Result) -> Summary:
         segments=[SegmentSummary.of(s) for s in result.segments],
         warnings=list(result.warnings),
         events=[] if result.events is None else list(result.events.events),
+        extra={"notes": list(result.notes)},  # checks that could not run (yawq.plausibility)
     )
     a = summ.assessment
     if not a.assessable:  # first, where every output lists the warnings
