@@ -2,7 +2,7 @@
 channels, and the notes of the checks that cannot run (``yawq.plausibility.review``).
 
 Each check is held to its real-log case (``tests/real_logs/``: the corpus's mistaken map,
-through ``yawq analyse`` in process) and to a simulated variant (``yawq.sim.random_drive``
+through ``yawq analyse`` in process) and to a simulated variant (``yawq.testing.random_drive``
 with the test car's sensor noise): the warning names the channel and the fix, and the fix
 followed is quiet.
 """
@@ -25,7 +25,7 @@ from yawq import plausibility
 from yawq.pipeline import Options, analyse
 from yawq.samples import table1_vehicle
 from yawq.signals import Signals
-from yawq.sim import SensorNoise, random_drive
+from yawq.testing import SensorNoise, random_drive
 
 ROOT = Path(__file__).resolve().parent.parent
 UNDER = table1_vehicle("under")

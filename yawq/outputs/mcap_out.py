@@ -66,7 +66,7 @@ from mcap.summary import Summary as McapSummary
 from numpy.typing import NDArray
 
 from .. import __version__
-from ..arrowconv import from_strings, null, to_f64, values
+from ..arrowconv import from_numpy, from_strings, null, to_f64, values
 from ..arrowconv import text as as_text
 from ..errors import InputError
 from ..io.bulk.core import BulkUnavailableError
@@ -199,7 +199,7 @@ def _value_text(col: pa.Array, prefix: str = "", few: bool = True) -> pa.Array |
     return pc.take(words, indices)
 
 
-_BOOLS = pa.array([False, True])
+_BOOLS = from_numpy(np.array([False, True]))  # not pa.array: that imports pandas
 
 
 def _text(col: pa.Array) -> pa.Array:
