@@ -250,3 +250,33 @@ def test_noisy_drives_meet_the_verdict_targets_with_default_options(
     assert wrong <= 0.03, wrong
     assert recall >= 0.85, recall
     assert ratio <= 2.0, ratio
+
+
+@pytest.mark.slow
+def test_with_the_stated_tolerances_cornering_keeps_its_calls() -> None:
+    """The test car's team states its sensors' calibration (SensorNoise.tolerances):
+    straight running becomes uncertain, but where the truth's |a_y| >= 0.5 m/s², over
+    the four cars and steers of the test above (two 120 s drives each, the truth
+    exact), at least 95 % of the truth's under/over time is still called the same, no
+    case below 94 % (the nearly neutral Table 1 under-steerer: 94.6 % on these seeds,
+    its margin is smallest), and <= 3 % of the samples both call are opposite."""
+    from dataclasses import replace
+
+    from yawq.testing import SensorNoise
+
+    cases = [(table1_vehicle("under"), "bandlimited", (21, 22)),
+             (table1_vehicle("over"), "bandlimited", (23, 24)),
+             (OTHER_GEOMETRY, "bandlimited", (25, 26)),
+             (table1_vehicle("under"), "corners", (27, 28))]  # fmt: skip
+    corners, wrongs = [], []
+    for car, steer, seeds in cases:
+        stated = replace(car, tolerances=SensorNoise().tolerances())
+        scores = []
+        for seed in seeds:
+            d = random_drive(car, steer=steer, seed=seed)
+            truth = analyse(d.truth, car.exact(), FAST)
+            scores.append(score_results(truth, analyse(d.logged, stated, FAST)))
+        wrongs.append(float(np.mean([s.wrong_share for s in scores])))
+        corners.append(float(np.mean([s.cornering_recall for s in scores])))
+    assert max(wrongs) <= 0.03, wrongs
+    assert float(np.mean(corners)) >= 0.95 and min(corners) >= 0.94, corners
