@@ -118,7 +118,9 @@ def simulated(n_seeds: int, duration: float = 120.0) -> dict[str, dict[str, dict
             m = mean_scores([s[opt] for s in per_seed])
             table[car][opt] = m
             print(row(car, opt, m))
-    print("targets (default options, the stated tolerances): wrong <= 3 %, corner >= 95 %, ratio <= 2")
+    print(
+        "targets (default options, the stated tolerances): wrong <= 3 %, corner >= 95 %, ratio <= 2"
+    )
     return table
 
 
