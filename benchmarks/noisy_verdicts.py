@@ -47,8 +47,15 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
 from benchmarks.drives import CARS  # noqa: E402
+from yawq.measures import OVER  # noqa: E402
 from yawq.pipeline import Options, Result, analyse  # noqa: E402
-from yawq.testing import SensorNoise, VerdictScore, random_drive, score_results  # noqa: E402
+from yawq.testing import (  # noqa: E402
+    CORNERING_AY,
+    SensorNoise,
+    VerdictScore,
+    random_drive,
+    score_results,
+)
 from yawq.vehicle import Vehicle  # noqa: E402
 
 OPTION_SETS = {
@@ -137,7 +144,8 @@ def real_log(log: str, vehicle_path: str) -> dict[str, dict[str, Any]]:
     base = Options().updated(vf.analysis, vf.path) if vf.analysis else Options()
     print(f"\nreal log {log} ({len(sig)} samples) with {vehicle_path}")
     print(f"{'options':<8} {'segs':>6} {'segs/s':>7} {'under':>7} {'neutral':>7} "
-          f"{'over':>7} {'undef':>7} {'over/def':>8} {'under/def':>9} {'events':>6}")  # fmt: skip
+          f"{'over':>7} {'undef':>7} {'over/def':>8} {'under/def':>9} {'events':>6} "
+          f"{'over@|ay|<0.5':>13}")  # fmt: skip
     out: dict[str, dict[str, Any]] = {}
     for name, opt in OPTION_SETS.items():
         tuned = {k: v for k, v in opt.to_dict().items() if v != getattr(Options(), k)}
@@ -149,12 +157,19 @@ def real_log(log: str, vehicle_path: str) -> dict[str, dict[str, Any]]:
         under_def = tot["under"] / defined if defined > 0 else float("nan")
         n = len(res.segments)
         n_ev = 0 if res.events is None else len(res.events.events)
+        # the share of the over-steer time at |a_y| < 0.5 m/s²: straight running called over
+        dt = np.diff(res.signals.time, append=res.signals.time[-1])
+        over = res.state == OVER
+        low = over & (np.abs(res.signals.get("ay")) < CORNERING_AY)
+        over_low = float(dt[low].sum() / dt[over].sum()) if over.any() else float("nan")
         print(f"{name:<8} {n:>6} {n / dur:>7.2f} " + " ".join(
             f"{100 * shares[k]:>6.1f}%" for k in ("under", "neutral", "over", "undefined")
-        ) + f" {100 * over_def:>7.1f}% {100 * under_def:>8.1f}% {n_ev:>6}")  # fmt: skip
+        ) + f" {100 * over_def:>7.1f}% {100 * under_def:>8.1f}% {n_ev:>6}"
+          f" {100 * over_low:>12.1f}%")  # fmt: skip
         out[name] = {"segments": n, "segments_per_s": n / dur, "duration_s": dur,
                      "shares": shares, "over_share_of_defined": over_def,
-                     "under_share_of_defined": under_def, "events": n_ev}  # fmt: skip
+                     "under_share_of_defined": under_def, "events": n_ev,
+                     "over_share_at_low_ay": over_low}  # fmt: skip
     return out
 
 
