@@ -9,13 +9,10 @@ followed is quiet.
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
 from dataclasses import replace
 from functools import cache
 from pathlib import Path
-from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -27,22 +24,14 @@ from yawq.samples import table1_vehicle
 from yawq.signals import Signals
 from yawq.testing import SensorNoise, random_drive
 
-ROOT = Path(__file__).resolve().parent.parent
+from .real_log_support import harness
+
 UNDER = table1_vehicle("under")
 OPT = Options(classic=False)
 DEG = math.pi / 180.0
 
 
-def _harness() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("real_logs", ROOT / "scripts" / "real_logs.py")
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("real_logs", mod)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-H = _harness()
+H = harness()
 LOGS = {x["name"]: x for x in H.load_manifest()}
 
 

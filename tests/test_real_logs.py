@@ -8,32 +8,22 @@ itself is scripts/real_logs.py (its Markdown is tests/real_logs/RESULTS.md).
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 import tomllib
 from functools import cache
 from pathlib import Path
-from types import ModuleType
 from typing import Any
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+from .conftest import ROOT
+from .real_log_support import harness
+
 CORPUS = ROOT / "tests" / "real_logs"
 #: an excerpt is small: the whole module runs in seconds
 MAX_LOG_BYTES = 300_000
 
 
-def _harness() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("real_logs", ROOT / "scripts" / "real_logs.py")
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("real_logs", mod)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-H = _harness()
+H = harness()
 LOGS: list[dict[str, Any]] = H.load_manifest()
 
 
