@@ -269,3 +269,25 @@ def test_dask_cluster_gives_results_identical_to_serial(logs: Path, tmp_path: Pa
             assert a.read_bytes() == b.read_bytes()
     res = invoke("analyse", str(logs), "--no-write", "--scheduler", "tcp://127.0.0.1:9")
     assert res.exit_code == 2 and "cannot reach the Dask scheduler" in res.stderr
+
+
+def test_strict_fails_a_log_with_any_warning(tmp_path: Path) -> None:
+    """--strict (= --max-warnings 0): a multi-rate table gets a warning and fails (exit 1),
+    in the JUnit report too; a clean sample passes; a criteria file may allow some."""
+    import xml.etree.ElementTree as ET
+
+    warned, clean = SAMPLES / "table1_under_joined.csv", SAMPLES / "table1_under.parquet"
+    junit = tmp_path / "j.xml"
+    res = invoke("analyse", str(warned), str(clean), "--no-write", "--strict", "--json",
+                 "--junit", str(junit))  # fmt: skip
+    assert res.exit_code == 1, res.output
+    checks = [json.loads(line)["checks"][0] for line in res.stdout.splitlines()]
+    assert [(c["name"], c["passed"], c["measured"]) for c in checks] == [
+        ("max_warnings", False, 1.0), ("max_warnings", True, 0.0)]  # fmt: skip
+    assert "1 warning(s) > limit 0 (first: multi-rate table" in checks[0]["message"]
+    failures = ET.parse(junit).getroot().findall(".//failure")
+    assert len(failures) == 1
+    crit = tmp_path / "crit.toml"
+    crit.write_text("[criteria]\nmax_warnings = 1\n")
+    ok = invoke("analyse", str(warned), "--no-write", "--criteria", str(crit), "-q")
+    assert ok.exit_code == 0, ok.output

@@ -79,11 +79,27 @@ LIMITS = [
         "max_event_over_fraction",
         "Limit on the over-steer share of any event's defined time [0..1].",
     ),
+    _limit("max_warnings", "Limit on the number of warnings a log may get."),
+    option(
+        "strict",
+        Annotated[
+            bool,
+            typer.Option(
+                "--strict",
+                rich_help_panel=CRITERIA,
+                help="Any warning fails the log (exit 1): --max-warnings 0, for CI.",
+            ),
+        ],
+        False,
+    ),
 ]
 
 
-def criteria_of(**limits: float | None) -> Criteria:
-    """The limits given on the command line (checked by :func:`yawq.app.settings.prepare`)."""
+def criteria_of(strict: bool = False, **limits: float | None) -> Criteria:
+    """The limits given on the command line (checked by :func:`yawq.app.settings.prepare`);
+    ``--strict`` is ``--max-warnings 0``."""
+    if strict and limits.get("max_warnings") is None:
+        limits["max_warnings"] = 0.0
     return Criteria(**limits)
 
 

@@ -11,6 +11,7 @@ line options give optional limits::
     min_defined_fraction = 0.90  # -, defined time / duration (data quality)
     max_event_over = 0.3         # s, longest over-steer episode within any event (corner)
     max_event_over_fraction = 0.2  # -, largest over-steer share of an event's defined time
+    max_warnings = 0             # -, warnings the log may get (--strict: none)
 
 A limit is met when the measured value is <= the limit (>= for
 ``min_defined_fraction``); exactly at the limit passes (within 1e-9, the
@@ -54,6 +55,7 @@ class Criteria:
     min_defined_fraction: float | None = None  # -, defined time / duration
     max_event_over: float | None = None  # s, longest over-steer episode within any event
     max_event_over_fraction: float | None = None  # -, largest over share of an event
+    max_warnings: float | None = None  # -, how many warnings a log may get (0: --strict)
 
     UNITS = {  # noqa: RUF012 - documentation of the fields' units
         "max_over": "s",
@@ -63,6 +65,7 @@ class Criteria:
         "min_defined_fraction": "-",
         "max_event_over": "s",
         "max_event_over_fraction": "-",
+        "max_warnings": "-",
     }
 
     @classmethod
@@ -206,6 +209,7 @@ _WHAT = {
     "min_defined_fraction": "defined time",
     "max_event_over": "longest over-steer episode in an event",
     "max_event_over_fraction": "over-steer share of an event",
+    "max_warnings": "warnings",
 }
 
 
@@ -304,6 +308,19 @@ def _event_over(name: str, limit: float, s: Summary) -> Check:
     return Check(name, passed, measured, limit, "s", msg, span)
 
 
+def _warnings(limit: float, s: Summary) -> Check:
+    """How many warnings the log got (``--strict``: none allowed)."""
+    n = len(s.warnings)
+    passed = n <= limit + TOLERANCE
+    file = display_path(s.file)
+    if n == 0:
+        msg = f"{file}: no warning <= limit {limit:g}"
+    else:
+        op = "<=" if passed else ">"
+        msg = f"{file}: {n} warning(s) {op} limit {limit:g} (first: {s.warnings[0]})"
+    return Check("max_warnings", passed, float(n), limit, "-", msg)
+
+
 def evaluate(criteria: Criteria, summary: Summary) -> list[Check]:
     """One :class:`Check` per given limit, in the order of the Criteria fields.
 
@@ -317,7 +334,9 @@ def evaluate(criteria: Criteria, summary: Summary) -> list[Check]:
         if limit is None:
             continue
         state = f.name.split("_")[1]
-        if f.name == "min_defined_fraction" and summary.defined_s <= 0:
+        if f.name == "max_warnings":  # judged on any log: a warning is about the data
+            checks.append(_warnings(limit, summary))
+        elif f.name == "min_defined_fraction" and summary.defined_s <= 0:
             checks.append(_defined(limit, summary))  # its own message: 0 % defined
         elif not a.assessable:
             file = display_path(summary.file)
