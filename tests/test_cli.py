@@ -371,3 +371,11 @@ def test_start_up_loads_neither_numpy_nor_pyarrow() -> None:
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
+
+
+def test_a_log_without_a_map_is_pointed_to_inspect(tmp_path: Path) -> None:
+    log = tmp_path / "run.csv"
+    log.write_text("t,steer,u\n0,0,1\n0.1,0,1\n")
+    res = invoke("analyse", str(log), "--no-write")
+    assert res.exit_code == 2
+    assert res.stderr.strip().endswith(f"; `yawq inspect {log}` proposes a channel map")
