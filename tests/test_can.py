@@ -182,3 +182,24 @@ def test_the_dbc_key_of_a_map_file_is_relative_to_it(tmp_path: Path) -> None:
                  "--map", str(tmp_path / "map.toml"), "--no-write", "--json")  # fmt: skip
     assert res.exit_code == 0, res.output
     assert json.loads(res.stdout)["provenance"]["can_database"].endswith("chassis.dbc")
+
+
+def test_the_dbc_option_of_analyse_and_inspect(tmp_path: Path) -> None:
+    """--dbc names a database that is not beside the log; other formats ignore it in
+    analyse (a folder may mix them) and inspect refuses it."""
+    (tmp_path / "db").mkdir()
+    shutil.copy(SAMPLES / "table1_under_can.dbc", tmp_path / "db" / "chassis.dbc")
+    shutil.copy(BLF, tmp_path / "drive.blf")
+    text = (SAMPLES / "table1_under_can.toml").read_text()
+    (tmp_path / "drive.toml").write_text(text)  # the sidecar: vehicle and map, no dbc
+    dbc = str(tmp_path / "db" / "chassis.dbc")
+    res = invoke("analyse", str(tmp_path / "drive.blf"), "--dbc", dbc, "--no-write", "--json")
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.stdout)["provenance"]["can_database"] == dbc
+    listing = invoke("inspect", str(tmp_path / "drive.blf"), "--dbc", dbc)
+    assert listing.exit_code == 0 and "VEHICLE_DYN" in listing.stdout
+    assert "SteerAngle  → steer" in listing.stdout
+    other = invoke("analyse", str(SAMPLES / "table1_under.parquet"), "--dbc", dbc, "--no-write")
+    assert other.exit_code == 0, other.output
+    res = invoke("inspect", str(SAMPLES / "table1_under.parquet"), "--dbc", dbc)
+    assert res.exit_code == 2 and "--dbc is for raw CAN logs" in one_error_line(res)

@@ -43,6 +43,9 @@ from .options import Overrides
 if TYPE_CHECKING:
     from .app.run import LogReport
 
+#: --dbc's help (analyse and inspect)
+DBC_HELP = "Raw CAN logs: the CAN database (DBC, KCD, ARXML); else <log>.dbc beside the log."
+
 app = typer.Typer(
     add_completion=False,
     no_args_is_help=True,
@@ -159,6 +162,7 @@ def analyse(
         typer.Option("--vehicle", "-V", help="Vehicle TOML (else the log's embedded vehicle)."),
     ] = None,
     map_file: Annotated[str | None, typer.Option("--map", help="Channel map TOML.")] = None,
+    dbc: Annotated[str | None, typer.Option("--dbc", help=DBC_HELP)] = None,
     out: Annotated[str, typer.Option("--out", "-o", help="Output folder.")] = ".",
     json_out: Annotated[
         bool,
@@ -220,7 +224,7 @@ def analyse(
     with _errors():
         runner = Runner(jobs, scheduler)  # --jobs checked first
         config = RunConfig(
-            vehicle_file=vehicle, map_file=map_file, criteria_file=criteria, options=options,
+            vehicle_file=vehicle, map_file=map_file, dbc=dbc, criteria_file=criteria, options=options,
             criteria=limits, out_dir=out, fmt=value_of(fmt), sort_time=sort_time,
             salvage=salvage, write=outputs.write, plot=outputs.plot, report=outputs.report,
             debug=_debug, formats_out=outputs.formats_out, mcap_copy_input=outputs.mcap_copy_input,
@@ -392,13 +396,14 @@ def compare(
 def inspect(
     log: Annotated[str, typer.Argument(help="A log file or ROS 2 bag folder.")],
     json_out: Annotated[bool, typer.Option("--json", help="JSON on stdout, for scripts.")] = False,
+    dbc: Annotated[str | None, typer.Option("--dbc", help=DBC_HELP)] = None,
 ) -> None:
     """Show topics / columns, types, counts, rates and spans, and suggest a channel map."""
     from .inspect import inspect_log, render_text
     from .outputs.files import json_text
 
     with _errors(lambda: log):
-        info = inspect_log(log)
+        info = inspect_log(log, dbc)
         _out(json_text(info) if json_out else render_text(info), nl=json_out)
 
 

@@ -26,8 +26,9 @@ import numpy as np
 
 from .channels import REGISTRY as CHANNELS
 from .channels import UNITS
-from .errors import InputError, YawqError, display_path, display_text
+from .errors import InputError, UsageError, YawqError, display_path, display_text
 from .filters import smooth
+from .io.formats.can import CanLogReader
 from .io.mapping import ChannelSpec, parse_channel_map
 from .io.memory import OutOfMemoryError, out_of_memory
 from .io.raw import LogInventory
@@ -379,17 +380,24 @@ def _drop_constant(sig: Signals, info: dict[str, Any]) -> Signals:
     return replace(sig, channels={k: x for k, x in sig.channels.items() if k not in flat})
 
 
-def inspect_log(path: str) -> dict[str, Any]:
-    """Inspect any supported log: the report, with the suggested map checked on the data."""
+def inspect_log(path: str, dbc: str | None = None) -> dict[str, Any]:
+    """Inspect any supported log: the report, with the suggested map checked on the data
+    (``dbc``: a raw CAN log's database, when it is not beside the log)."""
     fmt = detect_format(path)
     reader = get_reader(fmt)
+    if dbc is not None and fmt != "can":
+        raise UsageError(f"--dbc is for raw CAN logs; this is a {fmt} log")
     with out_of_memory(path):
-        inv = reader.inventory(path)
+        inv = (
+            reader.inventory(path, dbc)
+            if isinstance(reader, CanLogReader)
+            else reader.inventory(path)
+        )
     messages = isinstance(inv, LogInventory)
     info = reader.report(inv, suggest_name)  # a format's own (MDF: channel groups)
     if info is None:
         info = inspect_messages(inv) if isinstance(inv, LogInventory) else inspect_table(inv)
-    sig = _read_suggested(path, fmt, info["suggested_map"], messages)
+    sig = _read_suggested(path, fmt, info["suggested_map"], messages, dbc)
     info["unit_notes"] = {}
     info["suggestions"] = []
     info.setdefault("notes", [])
@@ -404,11 +412,11 @@ def inspect_log(path: str) -> dict[str, Any]:
 
 
 def _read_suggested(
-    path: str, fmt: str, suggested: dict[str, Any], messages: bool
+    path: str, fmt: str, suggested: dict[str, Any], messages: bool, dbc: str | None = None
 ) -> Signals | None:
     """The log read with the suggested map (None if it cannot be)."""
     try:
-        cmap = parse_channel_map(suggested["channels"], None, "suggested map")
+        cmap = parse_channel_map(suggested["channels"], None, "suggested map", dbc)
         if messages and not cmap.channels:
             return None
         return read_log(path, fmt, cmap).signals

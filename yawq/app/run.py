@@ -4,14 +4,15 @@ error caught into a :class:`LogReport` (:func:`process`), which crosses processe
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 from ..criteria import Check, LogVerdict, evaluate
 from ..errors import OUT_OF_MEMORY, YawqError, display_path, display_text, raise_if_interrupted
-from ..io.mapping import parse_channel_map
-from ..io.readers import LoadedLog, read_log
+from ..io.mapping import ChannelMap, parse_channel_map
+from ..io.readers import LoadedLog, detect_format, read_log
 from ..outputs.atomic import Writer
 from ..outputs.files import write_results
 from ..pipeline import Result, analyse
@@ -64,6 +65,16 @@ def _mcap_output(
     return result_mcap_writer(result, summary_json(summ), path if copy else None)
 
 
+def with_database(
+    cmap: ChannelMap | None, dbc: str, path: str, fmt: str | None
+) -> ChannelMap | None:
+    """The map a log is read with, carrying ``--dbc`` for a raw CAN log (other formats
+    are read with ``cmap`` as it is: an empty map would hide their sidecar map)."""
+    if (fmt or detect_format(path)) != "can":
+        return cmap
+    return dataclasses.replace(cmap, dbc=dbc) if cmap is not None else ChannelMap(dbc=dbc)
+
+
 def run_one(
     path: str, prep: Prepared, data: bytes | None = None, stem: str | None = None
 ) -> Outcome:
@@ -74,9 +85,10 @@ def run_one(
     side_map = None
     if side is not None and (side.channels or side.align):
         side_map = parse_channel_map(side.channels, side.align, side.path)
-    log = read_log(
-        path, cfg.fmt, prep.channel_map, cfg.sort_time, data, side_map, salvage=cfg.salvage
-    )
+    cmap = prep.channel_map
+    if cfg.dbc is not None:  # a raw CAN log's database: carried by the map it is read with
+        cmap = with_database(cmap, cfg.dbc, path, cfg.fmt)
+    log = read_log(path, cfg.fmt, cmap, cfg.sort_time, data, side_map, salvage=cfg.salvage)
     vehicle = resolve_vehicle(prep, log, path, side)
     result = analyse(log.signals, vehicle, resolve_options(prep))
     summ = summarise(result)

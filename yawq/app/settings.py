@@ -27,6 +27,7 @@ class RunConfig:
 
     vehicle_file: str | None = None
     map_file: str | None = None
+    dbc: str | None = None  # raw CAN logs: the CAN database (--dbc)
     criteria_file: str | None = None
     options: Overrides = field(default_factory=Overrides)  # the command line's options
     criteria: Criteria = field(default_factory=Criteria)  # the command line's limits

@@ -262,8 +262,8 @@ def table_to_signals(
         raise InputError(f"no data rows (columns: {', '.join(have) or 'none'})", source)
     table, tspec = table_clock(table, cmap, source)
     if tspec.field not in table.column_names:
-        hint = "" if cmap.channels else f"; `yawq inspect {source}` proposes a channel map"
-        raise InputError(_missing(tspec.field, "time", have) + hint, source)
+        inspect = "" if cmap.channels else f"; `yawq inspect {source}` proposes a channel map"
+        raise InputError(_missing(tspec.field, "time", have) + inspect, source)
     have = table.column_names
     unit_notes: list[str] = []
     tspec = with_file_unit(tspec, table, unit_notes, source)

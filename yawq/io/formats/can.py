@@ -291,8 +291,12 @@ class CanLogReader(MessageLogReader):
         data: bytes | None = None,
         salvage: bool = False,
     ) -> LoadedLog:
-        cmap = channel_map or fallback_map
-        db_path = find_database(path, cmap)
+        # the channels from the first map that names some; the database from the first
+        # that names one (--dbc comes as a map with only that), else beside the log
+        maps = [m for m in (channel_map, fallback_map) if m is not None]
+        cmap = next((m for m in maps if m.channels), None)
+        named = next((m for m in maps if m.dbc), None)
+        db_path = find_database(path, named)
         db = load_database(db_path)
         if cmap is None:
             raise InputError(
@@ -307,8 +311,8 @@ class CanLogReader(MessageLogReader):
         loaded.signals.provenance["can_database"] = str(db_path)
         return loaded
 
-    def inventory(self, path: str) -> LogInventory:
-        db = load_database(find_database(path, None))
+    def inventory(self, path: str, dbc: str | None = None) -> LogInventory:
+        db = load_database(find_database(path, ChannelMap(dbc=dbc)))
         known = {m.frame_id: m for m in db.messages}
         frames = read_frames(path, set(known), set(known))
         topics = []
