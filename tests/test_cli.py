@@ -17,7 +17,7 @@ from yawq.io.readers import read_log
 from yawq.pipeline import analyse
 from yawq.vehicle import load_vehicle
 
-from .conftest import SAMPLES, invoke, sim, vehicle_toml
+from .conftest import SAMPLES, child_env, invoke, sim, vehicle_toml, yawq_command
 
 
 def test_analyse_writes_outputs_that_agree_with_the_library(under_run, tmp_path: Path) -> None:
@@ -379,3 +379,20 @@ def test_a_log_without_a_map_is_pointed_to_inspect(tmp_path: Path) -> None:
     res = invoke("analyse", str(log), "--no-write")
     assert res.exit_code == 2
     assert res.stderr.strip().endswith(f"; `yawq inspect {log}` proposes a channel map")
+
+
+def test_debug_is_taken_anywhere_before_a_double_dash(tmp_path: Path) -> None:
+    """--debug after the subcommand (click refused it there) is moved before it."""
+    import subprocess
+
+    from yawq.entry import debug_first
+
+    assert debug_first(["analyse", "x.csv", "--debug"]) == ["--debug", "analyse", "x.csv"]
+    assert debug_first(["analyse", "--", "--debug"]) == ["analyse", "--", "--debug"]
+    assert debug_first(["inspect", "x"]) == ["inspect", "x"]
+    log = tmp_path / "run.csv"
+    log.write_text("time,u\n0,1\n")
+    proc = subprocess.run(yawq_command("analyse", log, "--no-write", "--debug"),
+                          capture_output=True, text=True, env=child_env(), timeout=120)  # fmt: skip
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.startswith(f"yawq: error: {log}: no vehicle data"), proc.stderr

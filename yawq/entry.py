@@ -138,6 +138,16 @@ def single_threaded_blas() -> None:
             os.environ.setdefault(name, value)
 
 
+def debug_first(args: list[str]) -> list[str]:
+    """``--debug`` anywhere before ``--``: it is the command line's own option (before the
+    subcommand), and after it click would refuse it."""
+    end = args.index("--") if "--" in args else len(args)
+    if "--debug" not in args[:end]:
+        return args
+    rest = [a for i, a in enumerate(args) if not (a == "--debug" and i < end)]
+    return ["--debug", *rest]
+
+
 def entry(argv: list[str] | None = None) -> None:
     """Run the ``yawq`` command line; exit codes 0, 1, 2, and 130 / 143 on a signal."""
     install_handlers()
@@ -148,7 +158,7 @@ def entry(argv: list[str] | None = None) -> None:
             from .cli import app
 
             try:
-                app(args=argv, prog_name="yawq")
+                app(args=debug_first(sys.argv[1:] if argv is None else argv), prog_name="yawq")
             finally:
                 raise_if_interrupted()  # a signal whose exception some library swallowed
         except KeyboardInterrupt:  # raised by something else than our handler
