@@ -8,8 +8,8 @@ them), measured in one run.
 The log is the sample database's drive (``yawq.samples.canwrite``) repeated: the
 chassis message at 100 Hz, the steering at 200 Hz, the rig's forces at 100 Hz, and
 the rest of a 1 kHz bus as frames the database does not know. Each timing is the
-best of ``--repeat`` runs; the result is the ratio ``yawq / python-can`` (target of
-the raw-CAN issue: at most 3).
+best of ``--repeat`` runs; the result is the ratio ``yawq / python-can`` (the target:
+at most 3, so that decoding and analysis never dominate the reading).
 """
 
 from __future__ import annotations

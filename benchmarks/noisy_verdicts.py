@@ -23,9 +23,9 @@ shows the mean over the drives (seeds 0 … N−1) of each figure:
 - ``undef T/L``: undefined share of the duration, truth / log;
 - ``segs T/L``, ``ratio``: segment counts and log / truth.
 
-Targets of the issue "Verdicts you can trust on noisy real logs" (for the
-defaults): wrong ≤ 3 %, recall ≥ 85 %, ratio ≤ 2; on a real log at most one
-segment per second. Nothing here fails on them; the script reports (the
+Targets (for the defaults, with the test car's stated tolerances): wrong ≤ 3 %,
+``corner`` ≥ 95 % (the truth's calls kept where |a_y| ≥ 0.5 m/s²), ratio ≤ 2; on a
+real log at most one segment per second. Nothing here fails on them; the script reports (the
 tests in ``tests/test_noisy_drives.py`` hold the defaults to them). The
 ``previous`` option set is the defaults before the noise-scaled floors and
 the minimum segment (before / after in one run).

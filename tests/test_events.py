@@ -221,7 +221,7 @@ def test_the_moment_floor_is_a_lateral_acceleration() -> None:
 
 
 def test_a_model_car_is_assessed_like_a_full_size_one() -> None:
-    """The 3 kg car of the issue was 100 % 'no_moment' with the absolute 50 N·m."""
+    """A 3 kg model car was 100 % 'no_moment' with the absolute 50 N·m."""
     big = table1_vehicle("under")
     k = 0.1  # a 1:10 model: lengths × 0.1, mass × 0.001
     small = Vehicle(mass=big.mass * k**3, yaw_inertia=big.yaw_inertia * k**5, a=big.a * k,
