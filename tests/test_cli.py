@@ -396,3 +396,8 @@ def test_debug_is_taken_anywhere_before_a_double_dash(tmp_path: Path) -> None:
                           capture_output=True, text=True, env=child_env(), timeout=120)  # fmt: skip
     assert proc.returncode == 2, proc.stderr
     assert proc.stderr.startswith(f"yawq: error: {log}: no vehicle data"), proc.stderr
+
+
+def test_shell_completion_is_offered() -> None:
+    res = invoke("--help")
+    assert "--install-completion" in res.stdout and "--show-completion" in res.stdout

@@ -47,7 +47,7 @@ if TYPE_CHECKING:
 DBC_HELP = "Raw CAN logs: the CAN database (DBC, KCD, ARXML); else <log>.dbc beside the log."
 
 app = typer.Typer(
-    add_completion=False,
+    add_completion=True,  # --install-completion, --show-completion (bash, zsh, fish, PowerShell)
     no_args_is_help=True,
     pretty_exceptions_enable=False,
     rich_markup_mode=None,
