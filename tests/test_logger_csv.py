@@ -119,3 +119,15 @@ def test_a_second_row_of_text_that_is_not_units_is_data(tmp_path: Path) -> None:
 
     table = read_csv_table(log)
     assert table.num_rows == 2 and table.column("label").to_pylist() == ["start", "go"]
+
+
+def test_inspect_shows_the_exports_metadata_and_units(tmp_path: Path) -> None:
+    names, rows = excerpt()
+    export = tmp_path / "aim.csv"
+    export.write_text(AIM_HEAD + names + "\n" + UNITS + "\n\n" + "\n".join(rows) + "\n")
+    text = invoke("inspect", str(export)).stdout
+    assert "  Session: Fuji GP Sh" in text and "  Beacon Markers: 145.982, 266.988" in text
+    assert "[km/h]  → u" in text.split("GPS Speed", 1)[1].splitlines()[0]
+    info = json.loads(invoke("inspect", str(export), "--json").stdout)
+    assert info["logger"]["Vehicle"] == "SFJ"
+    assert {c["column"]: c.get("unit") for c in info["columns"]}["YawRate"] == "deg/s"

@@ -29,6 +29,7 @@ from .channels import UNITS
 from .errors import InputError, UsageError, YawqError, display_path, display_text
 from .filters import smooth
 from .io.formats.can import CanLogReader
+from .io.logger_csv import column_unit, logger_metadata
 from .io.mapping import ChannelSpec, parse_channel_map
 from .io.memory import OutOfMemoryError, out_of_memory
 from .io.raw import LogInventory
@@ -253,6 +254,13 @@ def inspect_table(inv: TableInventory) -> dict[str, Any]:
             pairs.append(_Pick(hit[0], hit[1], _with_name_unit(hit[1], name, {"field": name})))
     info: dict[str, Any] = {"file": path, "format": fmt, "rows": table.num_rows, "columns": cols}
     info["warnings"], info["notes"] = [], []
+    logger = logger_metadata(table)  # a data logger's export: its metadata block and units
+    if logger is not None:
+        info["logger"] = logger
+    for c in cols:
+        unit = column_unit(table, c["column"])
+        if unit is not None:
+            c["unit"] = unit
     flat = _constant_columns(table, path, cols)
     for c in cols:  # a constant column is no channel: noted, and not proposed for one
         what = flat.get(c["column"])
@@ -515,10 +523,14 @@ def render_text(info: dict[str, Any]) -> str:
             + (f", {info['span_s']:.3f} s" if info.get("span_s") is not None else "")
             + (f", {hz:.1f} Hz" if hz else "")
         )
+        for key, value in (info.get("logger") or {}).items():
+            shown = ", ".join(map(str, value)) if isinstance(value, list) else value
+            lines.append(f"  {key}: {shown}")
         for c in info["columns"]:
             sug = f"  → {c['suggested']}" if c["suggested"] else ""
             note = f" ({c['note']})" if c.get("note") else ""
-            lines.append(f"  {c['column']:28} {c['type']:12}{sug}{note}")
+            unit = f" [{c['unit']}]" if c.get("unit") else ""
+            lines.append(f"  {c['column']:28} {c['type']:12}{unit}{sug}{note}")
     for w in info.get("warnings", []):
         lines.append(f"warning: {display_text(w)}")
     for n in info.get("notes", []):
