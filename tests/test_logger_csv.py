@@ -131,3 +131,30 @@ def test_inspect_shows_the_exports_metadata_and_units(tmp_path: Path) -> None:
     info = json.loads(invoke("inspect", str(export), "--json").stdout)
     assert info["logger"]["Vehicle"] == "SFJ"
     assert {c["column"]: c.get("unit") for c in info["columns"]}["YawRate"] == "deg/s"
+
+
+def test_beacon_markers_give_laps_with_their_time_per_state(tmp_path: Path) -> None:
+    """Markers at 160 s and 165 s of the session (the excerpt starts at 156 s): lap 1 is
+    the log's first 4 s, lap 2 the next 5 s, what follows the last marker is no lap; each
+    lap's seconds per state add up to its duration (20 Hz: every sample 0.05 s)."""
+    names, rows = excerpt()
+    head = AIM_HEAD.replace(
+        '"Beacon Markers","145.982","266.988","393.867","514.821","635.866","754.547","872.023","992.456","1135"',
+        '"Beacon Markers","160.000","165.000"',
+    )
+    export = tmp_path / "aim.csv"
+    export.write_text(head + names + "\n" + UNITS + "\n\n" + "\n".join(rows) + "\n")
+    summ = summary(str(export), "--vehicle", str(map_without_units(tmp_path)))
+    laps = summ["laps"]
+    assert [(lap["index"], lap["start_s"], lap["end_s"]) for lap in laps] == [
+        (1, 0.0, pytest.approx(4.0)), (2, pytest.approx(4.0), pytest.approx(9.0))]  # fmt: skip
+    for lap in laps:
+        assert sum(lap["totals_s"].values()) == pytest.approx(lap["duration_s"], abs=1e-9)
+    jsonschema = pytest.importorskip("jsonschema", reason="the schema check needs jsonschema")
+    from yawq.schemas import schema
+
+    jsonschema.validate(summ, schema("summary"))  # laps and provenance.logger documented
+    md = invoke("analyse", str(export), "--vehicle", str(map_without_units(tmp_path)),
+                "--no-write").stdout  # fmt: skip
+    assert "| lap | start | duration | defined | under | neutral | over |" in md
+    assert "| 2 | 4.00 s | 5.00 s |" in md

@@ -12,6 +12,7 @@ from .channels import G
 from .criteria import Check, Criteria
 from .errors import display_path, display_text
 from .events import Episode, Event
+from .laps import Lap
 from .measures import STATES
 from .metrics._common import DEG_PER_RAD, json_number
 from .metrics.classic import ClassicMetrics, GradientReport
@@ -82,6 +83,8 @@ def summary_json(s: Summary) -> dict[str, Any]:
             "warnings": s.warnings,
         }
     )
+    if s.laps:
+        out["laps"] = [lap.to_dict() for lap in s.laps]
     out.update(s.extra)
     if s.gate is not None:
         out["criteria"] = s.gate.criteria.to_dict()
@@ -349,6 +352,7 @@ def markdown(summ: Summary | dict[str, Any]) -> str:
     lines += ["", sample_counts(s), "", assessment_line(a)]
     lines += ["", f"{len(s.segments)} segment(s), {len(s.events)} event(s)."]
     lines += _event_lines(s.events)
+    lines += _lap_lines(s)
     lines += _classic_lines(s.classic_read_back if s.classic is None else classic_json(s.classic))
     if s.gate is not None and s.gate.checks:
         lines += ["", "Criteria:"]
@@ -391,6 +395,35 @@ def sample_counts(s: Summary) -> str:
 
 #: at most this many events are listed in the Markdown (all are in the JSON)
 MAX_EVENT_ROWS = 100
+
+
+def _lap_lines(s: Summary) -> list[str]:
+    """The laps (a logger's beacon markers): time per state, shares of the lap's defined time."""
+    laps = s.laps or [summary_lap(d) for d in s.extra.get("laps") or [] if isinstance(d, dict)]
+    if not laps:
+        return []
+    lines = [
+        "",
+        "| lap | start | duration | defined | under | neutral | over |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for lap in laps:
+        defined = lap.duration_s - lap.totals_s.get("undefined", 0.0)
+        share = {
+            k: (lap.totals_s.get(k, 0.0) / defined if defined > 0 else None) for k in STATES[:3]
+        }
+        lines.append(
+            f"| {lap.index} | {lap.start_s:.2f} s | {lap.duration_s:.2f} s | {max(defined, 0.0):.2f} s "
+            f"| {_pct(share['under'])} | {_pct(share['neutral'])} | {_pct(share['over'])} |"
+        )
+    return lines
+
+
+def summary_lap(d: dict[str, Any]) -> Lap:
+    """A lap read back from the summary JSON."""
+    totals = d.get("totals_s") or {}
+    return Lap(int(d.get("index") or 0), _num(d.get("start_s")) or 0.0, _num(d.get("end_s")) or 0.0,
+               {k: _num(totals.get(k)) or 0.0 for k in STATES})  # fmt: skip
 
 
 def _pct(x: float | None) -> str:

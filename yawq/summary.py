@@ -17,6 +17,7 @@ import numpy as np
 from . import __version__
 from .assessment import Assessment, assess
 from .events import Event
+from .laps import Lap, laps_of
 from .measures import STATES
 from .segments import Segment, longest
 
@@ -107,6 +108,7 @@ class Summary:
     extra: dict[str, Any] = field(default_factory=dict)  # JSON keys of a newer schema, kept
     #: samples with a state from the minimum-segment rule, not their own (``bridged``)
     bridged_samples: int = 0
+    laps: list[Lap] = field(default_factory=list)  # from a logger's beacon markers
 
     @property
     def called_samples(self) -> int:
@@ -175,6 +177,7 @@ def summarise(result: Result) -> Summary:
         warnings=list(result.warnings),
         events=[] if result.events is None else list(result.events.events),
         extra={"notes": list(result.notes)},  # checks that could not run (yawq.plausibility)
+        laps=laps_of(result),
     )
     a = summ.assessment
     if not a.assessable:  # first, where every output lists the warnings
