@@ -158,3 +158,14 @@ def test_beacon_markers_give_laps_with_their_time_per_state(tmp_path: Path) -> N
                 "--no-write").stdout  # fmt: skip
     assert "| lap | start | duration | defined | under | neutral | over |" in md
     assert "| 2 | 4.00 s | 5.00 s |" in md
+
+
+def test_a_column_named_format_is_not_an_export(tmp_path: Path) -> None:
+    """Only "Format","... CSV File" opens a metadata block: a plain table whose first
+    column is called Format stays a plain table."""
+    from yawq.io.tabular import read_csv_table
+
+    log = tmp_path / "run.csv"
+    log.write_text("Format,u,time\n" + "".join(f"1,2,{i / 10}\n" for i in range(300)))
+    table = read_csv_table(log)
+    assert table.column_names == ["Format", "u", "time"] and table.num_rows == 300

@@ -87,9 +87,9 @@ def find_export(raw: bytes) -> LoggerExport | None:
     lines = text.splitlines(keepends=True)
     if not lines:
         return None
-    first = _rows(lines[0])
-    if first and first[0] and first[0][0].strip() == FORMAT_KEY:
-        return _block_export(lines)
+    first = next(iter(_rows(lines[0])), [])
+    if len(first) > 1 and first[0].strip() == FORMAT_KEY and "CSV File" in first[1]:
+        return _block_export(lines)  # "AiM CSV File", "MoTeC CSV File": not a column "Format"
     return _units_row(lines)
 
 
