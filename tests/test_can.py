@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +23,7 @@ cantools = pytest.importorskip("cantools", reason="raw CAN needs the extra yawq[
 from yawq.io.formats.can import bit_positions, decode_signal  # noqa: E402
 from yawq.samples.canwrite import DBC  # noqa: E402
 
-from .conftest import SAMPLES, invoke, one_error_line  # noqa: E402
+from .conftest import SAMPLES, child_env, invoke, one_error_line, yawq_command  # noqa: E402
 
 BLF = SAMPLES / "table1_under_can.blf"
 ASC = SAMPLES / "table1_under_can.asc"
@@ -203,3 +204,48 @@ def test_the_dbc_option_of_analyse_and_inspect(tmp_path: Path) -> None:
     assert other.exit_code == 0, other.output
     res = invoke("inspect", str(SAMPLES / "table1_under.parquet"), "--dbc", dbc)
     assert res.exit_code == 2 and "--dbc is for raw CAN logs" in one_error_line(res)
+
+
+@pytest.mark.parametrize("suffix", [".blf", ".asc"])
+def test_mutated_can_logs_give_a_result_or_a_one_line_error(tmp_path: Path, suffix: str) -> None:
+    """The fuzz harness's mutations (bit flips, cut and repeated spans, tokens, odd
+    integers) on the sample BLF and ASC: every one analyses or is a yawq error (the
+    harness's oracle raises on anything else: a crash, a hang, an internal error)."""
+    import random
+
+    from .fuzz.harness import mutate, oracle, random_ops
+
+    rng = random.Random(11)  # the harness draws with the standard library's generator
+    data = (SAMPLES / f"table1_under_can{suffix}").read_bytes()
+    seen = set()
+    for k in range(30):
+        d = tmp_path / str(k)
+        d.mkdir()
+        for side in (".dbc", ".toml"):
+            shutil.copy(SAMPLES / f"table1_under_can{side}", d / f"run{side}")
+        log = d / f"run{suffix}"
+        log.write_bytes(mutate(data, random_ops(rng)))
+        seen.add(oracle(log, None, None))
+    assert seen <= {"result", "error"} and seen
+
+
+def test_what_python_can_logs_while_reading_is_no_stray_stderr_line(tmp_path: Path) -> None:
+    """A BLF mutated so that python-can logs 'Unknown object header version (47862)'
+    before it gives up: the only line on stderr is yawq's error (the logged line went
+    to stderr as it was, outside the one-line rule)."""
+    import random
+
+    from .fuzz.harness import mutate, random_ops
+
+    rng = random.Random(5)
+    data = (SAMPLES / "table1_under_can.blf").read_bytes()
+    for _ in range(108):  # the 108th mutation of this draw is such a file
+        mutated = mutate(data, random_ops(rng))
+    log = copy_sample(tmp_path)
+    log.write_bytes(mutated)
+    # a child process: in this one pytest's log capture would take python-can's record
+    proc = subprocess.run(yawq_command("analyse", log, "--no-write"), capture_output=True,
+                          text=True, env=child_env(), timeout=120)  # fmt: skip
+    assert proc.returncode == 2
+    (line,) = proc.stderr.splitlines()
+    assert line.startswith(f"yawq: error: {log}: damaged or truncated CAN log"), proc.stderr

@@ -23,7 +23,10 @@ a mapped signal that never appears is an error naming it.
 
 from __future__ import annotations
 
+import collections
+import contextlib
 import dataclasses
+import logging
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -96,20 +99,53 @@ class Frames:
     total: int
 
 
+class _Said(logging.Handler):
+    """What python-can logs while reading (it logs what it skips, e.g. BLF objects of an
+    unknown header version): collected for one warning instead of stray stderr lines."""
+
+    def __init__(self) -> None:
+        super().__init__(logging.WARNING)
+        self.said: collections.Counter[str] = collections.Counter()
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.said[record.getMessage()] += 1
+
+
+@contextlib.contextmanager
+def _collected(notes: list[str]) -> Iterator[None]:
+    logger = logging.getLogger("can")
+    handler, propagate = _Said(), logger.propagate
+    logger.addHandler(handler)
+    logger.propagate = False
+    try:
+        yield
+    finally:
+        logger.removeHandler(handler)
+        logger.propagate = propagate
+        if handler.said:
+            (text, n), *_ = handler.said.most_common(1)
+            total = sum(handler.said.values())
+            notes.append(
+                f"python-can skipped what it could not read ({total} time(s); e.g. {text!r}"
+                f"{f', {n} times' if n > 1 else ''})"
+            )
+
+
 def _iter_frames(path: str, notes: list[str]) -> Iterator[Any]:
     can, _ = _libs()
-    try:
-        reader = can.LogReader(path)
-    except Exception as exc:
-        raise InputError(f"cannot open CAN log ({short(exc)})", path) from None
-    try:
-        yield from reader
-    except Exception as exc:  # python-can's parse errors of every kind
-        raise InputError(f"damaged or truncated CAN log ({short(exc)})", path) from None
-    finally:
-        stop = getattr(reader, "stop", None)
-        if stop is not None:
-            stop()
+    with _collected(notes):
+        try:
+            reader = can.LogReader(path)
+        except Exception as exc:
+            raise InputError(f"cannot open CAN log ({short(exc)})", path) from None
+        try:
+            yield from reader
+        except Exception as exc:  # python-can's parse errors of every kind
+            raise InputError(f"damaged or truncated CAN log ({short(exc)})", path) from None
+        finally:
+            stop = getattr(reader, "stop", None)
+            if stop is not None:
+                stop()
     expected = getattr(reader, "file_size", None)  # a BLF header says how long the file is
     present = Path(path).stat().st_size
     if isinstance(expected, int) and expected > present:
