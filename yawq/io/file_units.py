@@ -3,7 +3,9 @@ export): their spellings → yawq's unit names (:data:`yawq.channels.UNITS`)."""
 
 from __future__ import annotations
 
+from yawq.channels import REGISTRY as CHANNELS
 from yawq.channels import UNITS
+from yawq.errors import InputError
 
 #: units as files write them (lower case, no spaces, ``°`` → ``deg``, ``²`` → ``^2``)
 #: → yawq's unit names (:data:`yawq.channels.UNITS`)
@@ -34,3 +36,30 @@ def yawq_unit(text: str, dimension: str) -> str | None:
         return next(iter(UNITS[dimension]))
     unit = UNIT_ALIASES.get(normalized_unit(text))
     return unit if unit in UNITS[dimension] else None
+
+
+def unit_in_force(
+    channel: str, map_unit: str | None, written: str, source: str, notes: list[str], *,
+    what: str, where: str, whose: str,
+) -> str:  # fmt: skip
+    """The unit ``channel`` is read in: the map's, else the one the file wrote (``written``,
+    "" for none: SI). A map's unit that differs from a written one wins, with a note in
+    ``notes``; a written unit yawq does not know, with no map unit, is an error.
+
+    For the messages: ``what`` names the values (``column 'Speed'``), ``where`` the place
+    their unit is written (``the file's units row``), ``whose`` its owner (``file``)."""
+    dim = CHANNELS[channel].dimension
+    known = yawq_unit(written, dim)
+    if map_unit is not None:
+        if written.strip() and known is not None and UNITS[dim][known] != UNITS[dim][map_unit]:
+            notes.append(
+                f"{what} ({channel}): the map's unit {map_unit} overrides the {whose}'s {written}"
+            )
+        return map_unit
+    if known is None:
+        raise InputError(
+            f"{what} ({channel}) has unit '{written}' in {where}, not a unit of {dim} yawq "
+            f"knows ({' | '.join(UNITS[dim])}); give unit (and scale) in [channels.{channel}]",
+            source,
+        )
+    return known

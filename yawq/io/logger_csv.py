@@ -36,10 +36,8 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.csv as pacsv
 
-from ..channels import REGISTRY as CHANNELS
-from ..channels import UNITS
 from ..errors import InputError
-from .file_units import UNIT_ALIASES, normalized_unit, yawq_unit
+from .file_units import UNIT_ALIASES, normalized_unit, unit_in_force
 from .mapping import ChannelSpec
 
 #: the first cell of a MoTeC / AiM export and the formats it names
@@ -194,20 +192,8 @@ def with_file_unit(
     written = column_unit(table, spec.field)
     if written is None:
         return spec
-    dim = CHANNELS[spec.name].dimension
-    known = yawq_unit(written, dim)
-    if spec.unit is not None:
-        if known is not None and UNITS[dim][known] != UNITS[dim][spec.unit]:
-            warnings.append(
-                f"column '{spec.field}' ({spec.name}): the map's unit {spec.unit} overrides "
-                f"the file's {written}"
-            )
-        return spec
-    if known is None:
-        raise InputError(
-            f"column '{spec.field}' ({spec.name}) has unit '{written}' in the file's units row, "
-            f"not a unit of {dim} yawq knows ({' | '.join(UNITS[dim])}); give unit (and scale) "
-            f"in [channels.{spec.name}]",
-            source,
-        )
-    return dataclasses.replace(spec, unit=known)
+    unit = unit_in_force(
+        spec.name, spec.unit, written, source, warnings,
+        what=f"column '{spec.field}'", where="the file's units row", whose="file",
+    )  # fmt: skip
+    return spec if unit == spec.unit else dataclasses.replace(spec, unit=unit)

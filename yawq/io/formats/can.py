@@ -33,10 +33,8 @@ from typing import Any
 
 import numpy as np
 
-from yawq.channels import REGISTRY as CHANNELS
-from yawq.channels import UNITS
 from yawq.errors import InputError, short
-from yawq.io.file_units import yawq_unit
+from yawq.io.file_units import unit_in_force
 from yawq.io.formats.message_log import MessageLogReader, MetadataReader, RawReader
 from yawq.io.mapping import ChannelMap
 from yawq.io.protocol import LoadedLog
@@ -370,24 +368,11 @@ def _with_database_units(cmap: ChannelMap, db: Any, path: str, notes: list[str])
         if name == "time" or not spec.topic:
             continue
         sig = _signal(_message(db, spec.topic, path), spec.field, path)
-        written = sig.unit or ""
-        dim = CHANNELS[name].dimension
-        known = yawq_unit(written, dim)
-        if spec.unit is not None:
-            if written.strip() and known is not None and UNITS[dim][known] != UNITS[dim][spec.unit]:
-                notes.append(
-                    f"signal '{sig.name}' ({name}): the map's unit {spec.unit} overrides the "
-                    f"database's {written}"
-                )
-            continue
-        if known is None:
-            raise InputError(
-                f"signal '{sig.name}' ({name}) has unit '{written}' in the CAN database, not a "
-                f"unit of {dim} yawq knows ({' | '.join(UNITS[dim])}); give unit (and scale) "
-                f"in [channels.{name}]",
-                path,
-            )
-        specs[name] = dataclasses.replace(spec, unit=known)
+        unit = unit_in_force(
+            name, spec.unit, sig.unit or "", path, notes,
+            what=f"signal '{sig.name}'", where="the CAN database", whose="database",
+        )  # fmt: skip
+        specs[name] = dataclasses.replace(spec, unit=unit)
     return dataclasses.replace(cmap, channels=specs)
 
 

@@ -32,7 +32,7 @@ import numpy as np
 from yawq.channels import REGISTRY as CHANNELS
 from yawq.channels import UNITS
 from yawq.errors import InputError, YawqError, display_path
-from yawq.io.file_units import yawq_unit
+from yawq.io.file_units import unit_in_force, yawq_unit
 from yawq.io.mapping import ChannelMap, ChannelSpec
 from yawq.io.protocol import Inventory, LoadedLog, Suggest
 from yawq.io.raw import LogInventory, TopicInfo
@@ -421,22 +421,12 @@ def factor_of(f: _File, spec: ChannelSpec, loc: Located, warn: list[str]) -> tup
     else the file's (an unknown unit is an error naming channel and unit)."""
     dim = CHANNELS[spec.name].dimension
     file_unit = f.unit(loc.group, loc.index)
+    unit = unit_in_force(
+        spec.name, spec.unit, file_unit, f.path, warn,
+        what=f"channel '{loc.name}'", where="the file", whose="file",
+    )  # fmt: skip
     if spec.unit is not None:
-        known = yawq_unit(file_unit, dim) if file_unit.strip() else spec.unit
-        if known is not None and UNITS[dim][known] != UNITS[dim][spec.unit]:
-            warn.append(
-                f"channel '{loc.name}' ({spec.name}): the map's unit {spec.unit} overrides "
-                f"the file's {file_unit}"
-            )
         return spec.factor, spec.unit
-    unit = yawq_unit(file_unit, dim)
-    if unit is None:
-        raise InputError(
-            f"channel '{loc.name}' ({spec.name}) has unit '{file_unit}' in the file, "
-            f"not a unit of {dim} yawq knows ({' | '.join(UNITS[dim])}); give unit (and "
-            f"scale) in [channels.{spec.name}]",
-            f.path,
-        )
     if not file_unit.strip():
         warn.append(
             f"channel '{loc.name}' ({spec.name}) has no unit in the file: read as {unit} "
