@@ -1,5 +1,5 @@
-"""Running a README shell example of yawq the way a shell would (for the README
-sections whose examples are checked by their own test files): globs, ``> file``
+"""Running a shell example of yawq shown in the README or a page of ``docs/`` the way
+a shell would (for the sections whose examples are checked by their own test files): globs, ``> file``
 and ``> /dev/null``, and a final ``| jq -r .KEY``; then the output the README
 shows for it (``...`` elides lines: what precedes it is a prefix, what follows
 it appears later in order)."""
@@ -16,16 +16,19 @@ from pathlib import Path
 
 from .conftest import ROOT
 
-README = (ROOT / "README.md").read_text("utf-8")
+#: the pages a user reads: the README, then every page of docs/
+USER_DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+#: their text, one page after the other (a shown command is looked up in all of them)
+DOCS = "\n".join(p.read_text("utf-8") for p in USER_DOCS)
 
 
 def shown(command: str) -> tuple[list[str], int | None]:
-    """The lines the README shows after ``$ command`` (up to the next ``$`` line or the
+    """The lines the docs show after ``$ command`` (up to the next ``$`` line or the
     end of the block, dedented like the command), and the exit code of a following
     ``$ echo $?``."""
     marker = f"$ {command}\n"
-    assert marker in README, f"the README no longer shows: {command}"
-    before, after = README.split(marker, 1)
+    assert marker in DOCS, f"neither the README nor docs/ shows: {command}"
+    before, after = DOCS.split(marker, 1)
     indent = len(before) - len(before.rstrip(" "))
     lines = [ln[indent:] for ln in after.split("```", 1)[0].splitlines()]
     out: list[str] = []

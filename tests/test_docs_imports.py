@@ -1,4 +1,4 @@
-"""Every import shown to users works: in the README's Python blocks and in the
+"""Every import shown to users works: in the Python blocks of the README and docs/ and in the
 docstrings of yawq's modules (a reader copying an example must not meet an
 ImportError). Also: no module or test points at a file outside the repository."""
 
@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from .conftest import ROOT
+from .readme_run import USER_DOCS
 
 IMPORT = re.compile(r"^\s*(from\s+yawq[\w.]*\s+import\s+[\w, ()]+|import\s+yawq[\w.]*)\s*$", re.M)
 
@@ -28,9 +29,12 @@ def _docstring_imports() -> list[tuple[str, str]]:
 
 
 def _readme_imports() -> list[tuple[str, str]]:
-    text = (ROOT / "README.md").read_text("utf-8")
-    blocks = re.findall(r"```python\n(.*?)```", text, re.S)
-    return [("README.md", m.strip()) for b in blocks for m in IMPORT.findall(b)]
+    found = []
+    for path in USER_DOCS:
+        blocks = re.findall(r"```python\n(.*?)```", path.read_text("utf-8"), re.S)
+        name = str(path.relative_to(ROOT))
+        found += [(name, m.strip()) for b in blocks for m in IMPORT.findall(b)]
+    return found
 
 
 CASES = _docstring_imports() + _readme_imports()
@@ -56,7 +60,7 @@ def test_shown_import_works(where: str, statement: str) -> None:
 
 def test_nothing_points_outside_the_repository() -> None:
     bad = []
-    for path in [*ROOT.glob("yawq/**/*.py"), *ROOT.glob("tests/**/*.py"), ROOT / "README.md"]:
+    for path in [*ROOT.glob("yawq/**/*.py"), *ROOT.glob("tests/**/*.py"), *USER_DOCS]:
         if path == Path(__file__):
             continue
         text = path.read_text("utf-8")

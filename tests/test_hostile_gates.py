@@ -517,5 +517,6 @@ def test_the_verdict_schema_says_event_is_minus_1_outside_events() -> None:
 
     (event,) = [f for f in VERDICT_FIELDS if f.key == "event"]
     assert "-1 outside events" in event.description and "null" not in event.description
-    readme = (ROOT / "README.md").read_text("utf-8")
+    from .readme_run import DOCS as readme
+
     assert "null outside events" not in readme and "−1 outside\n  events" in readme

@@ -512,7 +512,8 @@ def test_readme_section_shows_real_output(tmp_path: Path) -> None:
     with (tmp_path / "results" / "table1_over.yawq.mcap").open("rb") as f:
         msgs = [m for _, _, m in make_reader(f).iter_messages(topics=[mcap_out.VERDICT_TOPIC])]
     m = msgs[150]
-    readme = (SAMPLES.parent / "README.md").read_text("utf-8")
+    from .readme_run import DOCS as readme
+
     assert f"`{m.data.decode()}`" in readme and f"(above: {m.log_time})" in readme
 
 
