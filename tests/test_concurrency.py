@@ -201,14 +201,14 @@ def test_interrupted_renames_leave_a_detectable_mixed_set(tmp_path: Path) -> Non
     from tests.conftest import sim
     from yawq.outputs import files as writers
     from yawq.pipeline import Options, analyse
-    from yawq.report import summary
+    from yawq.summary import summarise
 
     v, s = sim("under", "sine", duration=2.0)
     out = tmp_path / "out"
 
     def run(eps: float) -> dict[str, Path]:
         res = analyse(s, v, Options(epsilon=eps))
-        return writers.write_results(res, summary(res), out, [], stem="run")
+        return writers.write_results(res, summarise(res), out, [], stem="run")
 
     first = run(0.05)
     assert summary_matches(first["parquet"], first["json"])

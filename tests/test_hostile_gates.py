@@ -42,7 +42,6 @@ from yawq.samples.msgwrite import write_message_log
 from yawq.summary import summarise
 
 from .conftest import (
-    ROOT,
     SAMPLES,
     child_env,
     invoke_clean,
@@ -517,6 +516,6 @@ def test_the_verdict_schema_says_event_is_minus_1_outside_events() -> None:
 
     (event,) = [f for f in VERDICT_FIELDS if f.key == "event"]
     assert "-1 outside events" in event.description and "null" not in event.description
-    from .readme_run import DOCS as readme
+    from .readme_run import DOCS
 
-    assert "null outside events" not in readme and "−1 outside\n  events" in readme
+    assert "null outside events" not in DOCS and "−1 outside\n  events" in DOCS

@@ -512,9 +512,9 @@ def test_readme_section_shows_real_output(tmp_path: Path) -> None:
     with (tmp_path / "results" / "table1_over.yawq.mcap").open("rb") as f:
         msgs = [m for _, _, m in make_reader(f).iter_messages(topics=[mcap_out.VERDICT_TOPIC])]
     m = msgs[150]
-    from .readme_run import DOCS as readme
+    from .readme_run import DOCS
 
-    assert f"`{m.data.decode()}`" in readme and f"(above: {m.log_time})" in readme
+    assert f"`{m.data.decode()}`" in DOCS and f"(above: {m.log_time})" in DOCS
 
 
 def test_copy_input_without_statistics_counts_from_message_indexes(tmp_path: Path) -> None:

@@ -247,7 +247,11 @@ def _print_reports(
     if n > 1 and not json_out:
         from .report import combined_table
 
-        _out(combined_table([(r.path, r.summary) for r in collected]))
+        _out(
+            combined_table(
+                [(r.path, r.summary, None if r.gate is None else r.gate.passed) for r in collected]
+            )
+        )
     verdicts = [r.verdict for r in collected]
     if junit:
         write_junit(junit, junit_xml(verdicts), inputs=[r.path for r in collected])
@@ -269,9 +273,9 @@ def _print_report(rep: LogReport, json_out: bool, single: bool, quiet: bool) -> 
         return rep
     assert rep.summary is not None
     if json_out:
-        _out(json_text(summary_json(rep.summary)))
+        _out(json_text(summary_json(rep.summary, rep.gate)))
     elif single:
-        _out(markdown(rep.summary))
+        _out(markdown(rep.summary, rep.gate))
     if not quiet:
         for w in rep.warnings:
             _err(f"yawq: warning: {display_path(rep.path)}: {display_text(w)}")

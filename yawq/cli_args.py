@@ -15,9 +15,11 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 from .cli_options import option
+from .criteria import CRITERIA as ALL_CRITERIA
 from .criteria import Criteria
 from .errors import UsageError
 from .io.catalog import FORMATS
+from .outputs.catalog import ANNOTATED, REPORTS
 
 # -- fixed choices: typer lists them in --help and rejects anything else -------------------
 # (the library's tuples are the reference: yawq.sim.STEER_KINDS, which tests/test_cli.py
@@ -31,17 +33,14 @@ else:
     LogFormat = StrEnum("LogFormat", {name: name for name in FORMATS})
 
 
-class FormatOut(StrEnum):
-    """An annotated output format (yawq.app.settings.FORMATS_OUT)."""
-
-    parquet = "parquet"
-    mcap = "mcap"
-
-
-class Report(StrEnum):
-    """Extra per-log report pages."""
-
-    html = "html"
+if TYPE_CHECKING:  # enums made from the output catalog's names
+    FormatOut = StrEnum
+    Report = StrEnum
+else:
+    #: an annotated output format (``--format-out``)
+    FormatOut = StrEnum("FormatOut", {name: name for name in ANNOTATED})
+    #: a report page (``--report``)
+    Report = StrEnum("Report", {name: name for name in REPORTS})
 
 
 class SteerInput(StrEnum):
@@ -69,17 +68,7 @@ def _limit(name: str, help: str) -> Parameter:
 
 #: analyse's pass/fail limits, in the order --help lists them
 LIMITS = [
-    _limit("max_over", "Limit on the longest over-steer segment [s]."),
-    _limit("max_under", "Limit on the longest under-steer segment [s]."),
-    _limit("max_over_fraction", "Limit on over-steer time / defined time [0..1]."),
-    _limit("max_under_fraction", "Limit on under-steer time / defined time [0..1]."),
-    _limit("min_defined_fraction", "Minimum defined time / duration [0..1] (data quality)."),
-    _limit("max_event_over", "Limit on the longest over-steer episode within any event [s]."),
-    _limit(
-        "max_event_over_fraction",
-        "Limit on the over-steer share of any event's defined time [0..1].",
-    ),
-    _limit("max_warnings", "Limit on the number of warnings a log may get."),
+    *(_limit(c.name, c.help) for c in ALL_CRITERIA.values()),
     option(
         "strict",
         Annotated[
@@ -124,7 +113,7 @@ def outputs_of(
     no_write: bool,
 ) -> OutputRequest:
     """The output options given (``--format-out`` once per format, parquet by default)."""
-    formats = tuple(dict.fromkeys(f.value for f in format_out or [FormatOut.parquet]))
+    formats = tuple(dict.fromkeys(f.value for f in format_out or [])) or ("parquet",)
     return OutputRequest(junit, plot, value_of(report), formats, mcap_copy_input, not no_write)
 
 

@@ -27,7 +27,9 @@ logs analysed in other processes can be judged too.
 
 from __future__ import annotations
 
+import functools
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -57,17 +59,6 @@ class Criteria:
     max_event_over_fraction: float | None = None  # -, largest over share of an event
     max_warnings: float | None = None  # -, how many warnings a log may get (0: --strict)
 
-    UNITS = {  # noqa: RUF012 - documentation of the fields' units
-        "max_over": "s",
-        "max_under": "s",
-        "max_over_fraction": "-",
-        "max_under_fraction": "-",
-        "min_defined_fraction": "-",
-        "max_event_over": "s",
-        "max_event_over_fraction": "-",
-        "max_warnings": "-",
-    }
-
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str | Path) -> Criteria:
         """Validate a ``[criteria]`` table (``None`` values are skipped).
@@ -89,7 +80,7 @@ class Criteria:
                 raise InputError(f"criteria.{key} must be a finite number, got {value!r}", source)
             if x < 0:
                 raise InputError(
-                    f"criteria.{key} must be >= 0 ({cls.UNITS[key]}), got {x:g}", source
+                    f"criteria.{key} must be >= 0 ({CRITERIA[key].unit}), got {x:g}", source
                 )
             if key.endswith("_fraction") and x > 1:
                 raise InputError(
@@ -111,6 +102,11 @@ class Criteria:
     def to_dict(self) -> dict[str, float]:
         """The given limits (JSON form)."""
         return {k: v for k, v in asdict(self).items() if v is not None}
+
+    def given(self) -> list[tuple[Criterion, float]]:
+        """Each given limit with its :class:`Criterion`, in the order of the fields."""
+        limits = ((CRITERIA[f.name], getattr(self, f.name)) for f in fields(self))
+        return [(c, limit) for c, limit in limits if limit is not None]
 
 
 def load_criteria(path: str | Path) -> Criteria:
@@ -141,6 +137,20 @@ class Check:
         d = asdict(self)
         d["span"] = None if self.span is None else list(self.span)
         return d
+
+
+@dataclass
+class Gate:
+    """The criteria applied to one log and their outcomes (beside its
+    :class:`~yawq.summary.Summary`, which they were judged on)."""
+
+    criteria: Criteria
+    checks: list[Check]
+
+    @property
+    def passed(self) -> bool:
+        """Every criterion met."""
+        return all(c.passed for c in self.checks)
 
 
 @dataclass
@@ -189,32 +199,13 @@ def _pair(measured: float, limit: float, decimals: int, scale: float = 1.0) -> t
         d += 1
 
 
-def _unassessed(name: str, limit: float, file: str, what: str, why: str) -> Check:
-    return Check(
-        name,
-        False,
-        None,
-        limit,
-        Criteria.UNITS[name],
-        f"{file}: {what} could not be assessed: {why}",
-    )
+def _unassessed(c: Criterion, limit: float, s: Summary, why: str) -> Check:
+    msg = f"{display_path(s.file)}: {c.what} could not be assessed: {why}"
+    return Check(c.name, False, None, limit, c.unit, msg)
 
 
-#: what each criterion measures, for the message of one that cannot be assessed
-_WHAT = {
-    "max_over": "longest over-steer segment",
-    "max_under": "longest under-steer segment",
-    "max_over_fraction": "over-steer share of defined time",
-    "max_under_fraction": "under-steer share of defined time",
-    "min_defined_fraction": "defined time",
-    "max_event_over": "longest over-steer episode in an event",
-    "max_event_over_fraction": "over-steer share of an event",
-    "max_warnings": "warnings",
-}
-
-
-def _longest(name: str, state: str, limit: float, s: Summary) -> Check:
-    label = _LABEL[state]
+def _longest(state: str, c: Criterion, limit: float, s: Summary) -> Check:
+    name, label = c.name, _LABEL[state]
     seg = s.longest.get(state)
     measured = 0.0 if seg is None else seg.duration_s
     passed = measured <= limit + TOLERANCE
@@ -230,12 +221,11 @@ def _longest(name: str, state: str, limit: float, s: Summary) -> Check:
     return Check(name, passed, measured, limit, "s", msg, None if seg is None else seg.span)
 
 
-def _fraction(name: str, state: str, limit: float, s: Summary) -> Check:
-    label = _LABEL[state]
+def _fraction(state: str, c: Criterion, limit: float, s: Summary) -> Check:
+    name, label = c.name, _LABEL[state]
     measured = s.fraction(state)
     if measured is None:  # a summary read back without it
-        why = "the summary gives no share of defined time"
-        return _unassessed(name, limit, display_path(s.file), _WHAT[name], why)
+        return _unassessed(c, limit, s, "the summary gives no share of defined time")
     passed = measured <= limit + TOLERANCE
     m, lim = _pair(measured, limit, 1, 100.0)
     op = "<=" if passed else ">"
@@ -248,8 +238,8 @@ def _fraction(name: str, state: str, limit: float, s: Summary) -> Check:
     return Check(name, passed, measured, limit, "-", msg, None if seg is None else seg.span)
 
 
-def _defined(limit: float, s: Summary) -> Check:
-    name = "min_defined_fraction"
+def _defined(c: Criterion, limit: float, s: Summary) -> Check:
+    name = c.name
     seg = s.longest.get("undefined")
     span = None if seg is None else seg.span
     where = (
@@ -273,20 +263,19 @@ def _defined(limit: float, s: Summary) -> Check:
     return Check(name, passed, measured, limit, "-", msg, span)
 
 
-def _event_over(name: str, limit: float, s: Summary) -> Check:
-    """The worst event: its longest over-steer episode, or its over-steer share."""
-    file = display_path(s.file)
-    share = name.endswith("_fraction")
-    what = _WHAT[name]
+def _event_over(share: bool, c: Criterion, limit: float, s: Summary) -> Check:
+    """The worst event: its longest over-steer episode, or (``share``) its over-steer
+    share."""
+    name, file = c.name, display_path(s.file)
     if not s.events:
-        return _unassessed(name, limit, file, what, "no event (no corner) found in the log")
+        return _unassessed(c, limit, s, "no event (no corner) found in the log")
     events = [e for e in s.events if event_assessable(e)]
     if not events:
         why = (
             f"none of the {len(s.events)} event(s) is assessable (each needs "
             f"{100 * EVENT_MIN_DECIDED_SHARE:.0f} % of its time decided)"
         )
-        return _unassessed(name, limit, file, what, why)
+        return _unassessed(c, limit, s, why)
     if share:
         values = [e.fraction("over") or 0.0 for e in events]
     else:
@@ -308,7 +297,7 @@ def _event_over(name: str, limit: float, s: Summary) -> Check:
     return Check(name, passed, measured, limit, "s", msg, span)
 
 
-def _warnings(limit: float, s: Summary) -> Check:
+def _warnings(c: Criterion, limit: float, s: Summary) -> Check:
     """How many warnings the log got (``--strict``: none allowed)."""
     n = len(s.warnings)
     passed = n <= limit + TOLERANCE
@@ -321,32 +310,89 @@ def _warnings(limit: float, s: Summary) -> Check:
     return Check("max_warnings", passed, float(n), limit, "-", msg)
 
 
+Judge = Callable[["Criterion", float, "Summary"], Check]
+
+
+def _never(s: Summary) -> bool:
+    return False
+
+
+def _undefined(s: Summary) -> bool:
+    return s.defined_s <= 0
+
+
+@dataclass(frozen=True)
+class Criterion:
+    """One pass/fail criterion: the :class:`Criteria` field of its ``name``, its
+    unit, what it measures (messages), its ``--help`` text and how it is judged.
+
+    ``on_any_log``: judged even on a log that cannot support a verdict (else such a
+    log fails it as not assessable, :mod:`yawq.assessment`)."""
+
+    name: str
+    unit: str  # "s", or "-" (a fraction 0..1, or a count)
+    what: str
+    help: str
+    judge: Judge
+    on_any_log: Callable[[Summary], bool] = _never
+
+    def check(self, limit: float, summary: Summary) -> Check:
+        """The outcome of this criterion at ``limit`` on one log."""
+        a = summary.assessment
+        if not a.assessable and not self.on_any_log(summary):
+            return _unassessed(self, limit, summary, a.why)
+        return self.judge(self, limit, summary)
+
+
+def _criteria(*items: Criterion) -> dict[str, Criterion]:
+    return {c.name: c for c in items}
+
+
+#: every criterion, in the order of the :class:`Criteria` fields (and of ``--help``)
+CRITERIA = _criteria(
+    Criterion(
+        "max_over", "s", "longest over-steer segment",
+        "Limit on the longest over-steer segment [s].", functools.partial(_longest, "over"),
+    ),
+    Criterion(
+        "max_under", "s", "longest under-steer segment",
+        "Limit on the longest under-steer segment [s].", functools.partial(_longest, "under"),
+    ),
+    Criterion(
+        "max_over_fraction", "-", "over-steer share of defined time",
+        "Limit on over-steer time / defined time [0..1].", functools.partial(_fraction, "over"),
+    ),
+    Criterion(
+        "max_under_fraction", "-", "under-steer share of defined time",
+        "Limit on under-steer time / defined time [0..1].",
+        functools.partial(_fraction, "under"),
+    ),
+    Criterion(
+        "min_defined_fraction", "-", "defined time",
+        "Minimum defined time / duration [0..1] (data quality).", _defined,
+        on_any_log=_undefined,  # no defined time at all: its own message
+    ),
+    Criterion(
+        "max_event_over", "s", "longest over-steer episode in an event",
+        "Limit on the longest over-steer episode within any event [s].",
+        functools.partial(_event_over, False),
+    ),
+    Criterion(
+        "max_event_over_fraction", "-", "over-steer share of an event",
+        "Limit on the over-steer share of any event's defined time [0..1].",
+        functools.partial(_event_over, True),
+    ),
+    Criterion(
+        "max_warnings", "-", "warnings", "Limit on the number of warnings a log may get.",
+        _warnings, on_any_log=lambda s: True,  # a warning is about the data: any log
+    ),
+)  # fmt: skip
+
+
 def evaluate(criteria: Criteria, summary: Summary) -> list[Check]:
     """One :class:`Check` per given limit, in the order of the Criteria fields.
 
     ``summary``: a :class:`~yawq.summary.Summary` (one read back from its JSON
     file, or a partial one: :func:`yawq.report.summary_from_json`).
     """
-    checks: list[Check] = []
-    a = summary.assessment
-    for f in fields(criteria):
-        limit = getattr(criteria, f.name)
-        if limit is None:
-            continue
-        state = f.name.split("_")[1]
-        if f.name == "max_warnings":  # judged on any log: a warning is about the data
-            checks.append(_warnings(limit, summary))
-        elif f.name == "min_defined_fraction" and summary.defined_s <= 0:
-            checks.append(_defined(limit, summary))  # its own message: 0 % defined
-        elif not a.assessable:
-            file = display_path(summary.file)
-            checks.append(_unassessed(f.name, limit, file, _WHAT[f.name], a.why))
-        elif f.name.startswith("max_event_"):
-            checks.append(_event_over(f.name, limit, summary))
-        elif f.name == "min_defined_fraction":
-            checks.append(_defined(limit, summary))
-        elif f.name.endswith("_fraction"):
-            checks.append(_fraction(f.name, state, limit, summary))
-        else:
-            checks.append(_longest(f.name, state, limit, summary))
-    return checks
+    return [c.check(limit, summary) for c, limit in criteria.given()]

@@ -9,7 +9,7 @@ from typing import Any
 
 from .assessment import Assessment, event_assessable
 from .channels import G
-from .criteria import Check, Criteria
+from .criteria import Check, Criteria, Gate
 from .errors import display_path, display_text
 from .events import Episode, Event
 from .laps import Lap
@@ -21,7 +21,6 @@ from .metrics.understeer import GradientOptions
 from .pipeline import Result
 from .summary import (
     SCHEMA_VERSION,
-    Gate,
     SegmentSummary,
     Settings,
     Summary,
@@ -34,6 +33,7 @@ __all__ = [
     "classic_json",
     "combined_table",
     "event_json",
+    "gate_from_json",
     "markdown",
     "settings",
     "settings_json",
@@ -60,8 +60,9 @@ def _segment_json(seg: SegmentSummary | None) -> dict[str, Any] | None:
     return None if seg is None else asdict(seg)
 
 
-def summary_json(s: Summary) -> dict[str, Any]:
-    """The summary JSON object (times in s)."""
+def summary_json(s: Summary, gate: Gate | None = None) -> dict[str, Any]:
+    """The summary JSON object (times in s); with ``gate``, the criteria judged on
+    the log and their outcomes (``criteria``, ``checks``, ``passed``)."""
     out: dict[str, Any] = {"schema": s.schema}
     out.update(settings_json(s.settings) if s.settings is not None else {"file": s.file})
     out.update(
@@ -86,10 +87,10 @@ def summary_json(s: Summary) -> dict[str, Any]:
     if s.laps:
         out["laps"] = [lap.to_dict() for lap in s.laps]
     out.update(s.extra)
-    if s.gate is not None:
-        out["criteria"] = s.gate.criteria.to_dict()
-        out["checks"] = [c.to_dict() for c in s.gate.checks]
-        out["passed"] = s.gate.passed
+    if gate is not None:
+        out["criteria"] = gate.criteria.to_dict()
+        out["checks"] = [c.to_dict() for c in gate.checks]
+        out["passed"] = gate.passed
     return out
 
 
@@ -193,7 +194,7 @@ def summary_from_json(d: dict[str, Any]) -> Summary:
     defined = _num(d.get("defined_s"))
     fractions = d.get("fractions_of_defined") or {}
     best = d.get("longest_s") or {}
-    summ = Summary(
+    return Summary(
         settings=_settings_from_json(d),
         file=str(d.get("file", "<log>")),
         schema=int(d.get("schema", SCHEMA_VERSION)),
@@ -214,13 +215,18 @@ def summary_from_json(d: dict[str, Any]) -> Summary:
         warnings=list(d.get("warnings") or []),
         extra={k: v for k, v in d.items() if k not in _KNOWN},
     )
-    if isinstance(d.get("criteria"), dict) and isinstance(d.get("checks"), list):
-        checks = [
-            Check(**{**c, "span": None if c.get("span") is None else tuple(c["span"])})
-            for c in d["checks"]
-        ]
-        summ.gate = Gate(Criteria.from_dict(d["criteria"], summ.file), checks)
-    return summ
+
+
+def gate_from_json(d: dict[str, Any]) -> Gate | None:
+    """The criteria and their outcomes recorded in a summary JSON object (None when
+    it was judged on none)."""
+    if not (isinstance(d.get("criteria"), dict) and isinstance(d.get("checks"), list)):
+        return None
+    checks = [
+        Check(**{**c, "span": None if c.get("span") is None else tuple(c["span"])})
+        for c in d["checks"]
+    ]
+    return Gate(Criteria.from_dict(d["criteria"], str(d.get("file", "<log>"))), checks)
 
 
 # -- the classic metrics' JSON ---------------------------------------------------------------
@@ -316,10 +322,13 @@ def _fmt_s(x: float) -> str:
     return f"{x:.3f} s"
 
 
-def markdown(summ: Summary | dict[str, Any]) -> str:
+def markdown(summ: Summary | dict[str, Any], gate: Gate | None = None) -> str:
     """A short human summary: totals per state, the longest segment of each,
-    criteria results and warnings."""
-    s = summ if isinstance(summ, Summary) else summary_from_json(summ)
+    criteria results (``gate``; of a JSON object, those it records) and warnings."""
+    if isinstance(summ, Summary):
+        s = summ
+    else:
+        s, gate = summary_from_json(summ), gate_from_json(summ)
     lines = [f"# yawq summary: {display_path(s.file)}", ""]
     a = s.assessment
     if not a.assessable:
@@ -354,10 +363,10 @@ def markdown(summ: Summary | dict[str, Any]) -> str:
     lines += _event_lines(s.events)
     lines += _lap_lines(s)
     lines += _classic_lines(s.classic_read_back if s.classic is None else classic_json(s.classic))
-    if s.gate is not None and s.gate.checks:
+    if gate is not None and gate.checks:
         lines += ["", "Criteria:"]
         lines += [
-            f"- {'PASS' if c.passed else 'FAIL'} {display_text(c.message)}" for c in s.gate.checks
+            f"- {'PASS' if c.passed else 'FAIL'} {display_text(c.message)}" for c in gate.checks
         ]
     if s.warnings:
         lines += ["", "Warnings:", *(f"- {display_text(w)}" for w in s.warnings)]
@@ -492,16 +501,16 @@ def _v_line(provenance: dict[str, Any]) -> list[str]:
     ]
 
 
-def combined_table(summaries: list[tuple[str, Summary | None]]) -> str:
-    """One Markdown row per log (its path and summary, None if it could not be
-    read): duration, time and share per state, longest over / under segment,
-    and the verdict."""
+def combined_table(summaries: list[tuple[str, Summary | None, bool | None]]) -> str:
+    """One Markdown row per log (its path, its summary — None if it could not be
+    read — and whether it met its criteria — None without criteria): duration,
+    time and share per state, longest over / under segment, and the verdict."""
     head = (
         "| log | duration s | under s (%) | neutral s (%) | over s (%) | undefined s "
         "| longest over s | longest under s | result |"
     )
     lines = [head, "|---|---|---|---|---|---|---|---|---|"]
-    for path, maybe in summaries:
+    for path, maybe, passed in summaries:
         if maybe is None:
             lines.append(f"| {_cell(path)} | | | | | | | | ERROR |")
             continue
@@ -515,7 +524,7 @@ def combined_table(summaries: list[tuple[str, Summary | None]]) -> str:
             seg = s.longest[state]
             return "–" if seg is None else f"{seg.duration_s:.3f}"
 
-        result = "–" if s.passed is None else ("PASS" if s.passed else "FAIL")
+        result = "–" if passed is None else ("PASS" if passed else "FAIL")
         lines.append(
             f"| {_cell(s.file)} | {s.duration_s:.3f} | {cell('under')} | {cell('neutral')} "
             f"| {cell('over')} | {s.totals_s['undefined']:.3f} | {long('over')} "

@@ -22,7 +22,6 @@ from .measures import STATES
 from .segments import Segment, longest
 
 if TYPE_CHECKING:
-    from .criteria import Check, Criteria
     from .metrics.classic import ClassicMetrics
     from .pipeline import Result
 
@@ -69,19 +68,6 @@ class Settings:
 
 
 @dataclass
-class Gate:
-    """The criteria applied to a log and their outcomes."""
-
-    criteria: Criteria
-    checks: list[Check]
-
-    @property
-    def passed(self) -> bool:
-        """Every criterion met."""
-        return all(c.passed for c in self.checks)
-
-
-@dataclass
 class Summary:
     """One analysed log: totals, shares, longest runs, segments, reasons, warnings."""
 
@@ -103,7 +89,6 @@ class Summary:
     events: list[Event] = field(default_factory=list)
     file: str = "<log>"
     schema: int = SCHEMA_VERSION
-    gate: Gate | None = None
     classic_read_back: dict[str, Any] | None = None  # the JSON entry of a summary read back
     extra: dict[str, Any] = field(default_factory=dict)  # JSON keys of a newer schema, kept
     #: samples with a state from the minimum-segment rule, not their own (``bridged``)
@@ -123,11 +108,6 @@ class Summary:
     def assessment(self) -> Assessment:
         """Whether the log can support a verdict (:func:`yawq.assessment.assess`)."""
         return assess(self)
-
-    @property
-    def passed(self) -> bool | None:
-        """The gate's verdict, None when no criteria were given."""
-        return None if self.gate is None else self.gate.passed
 
 
 def settings_of(result: Result) -> Settings:

@@ -9,16 +9,15 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..criteria import Check, LogVerdict, evaluate
+from ..criteria import Check, Gate, LogVerdict, evaluate
 from ..errors import OUT_OF_MEMORY, YawqError, display_path, display_text, raise_if_interrupted
 from ..io.mapping import ChannelMap, parse_channel_map
 from ..io.readers import LoadedLog, detect_format, read_log
-from ..outputs.atomic import Writer
-from ..outputs.files import write_results
+from ..outputs.files import Product, output_stem, output_warnings, write_outputs
 from ..pipeline import Result, analyse
-from ..summary import Gate, Summary, summarise
+from ..summary import Summary, summarise
 from .inputs import check_readable
-from .settings import Prepared, RunConfig, resolve_options, resolve_vehicle, sidecar
+from .settings import Prepared, resolve_options, resolve_vehicle, sidecar
 
 
 @dataclass
@@ -28,41 +27,9 @@ class Outcome:
     path: str
     result: Result
     summary: Summary
+    gate: Gate | None  # None without criteria
     outputs: dict[str, Path]
     log: LoadedLog
-
-
-def _extras(result: Result, summ: Summary, cfg: RunConfig) -> dict[str, bytes | str]:
-    if not (cfg.plot or cfg.report):
-        return {}
-    from ..outputs.figures import figure, png_bytes
-
-    png = png_bytes(figure(result, title=summ.file, epsilon=result.options.epsilon))
-    extra: dict[str, bytes | str] = {}
-    if cfg.plot:
-        extra[".png"] = png
-    if cfg.report == "html":
-        from ..outputs.html import html_report
-
-        extra[".report.html"] = html_report(summ, png)
-    return extra
-
-
-def _mcap_output(
-    result: Result, summ: Summary, cfg: RunConfig, log: LoadedLog, path: str
-) -> Writer:
-    """The ``<stem>.yawq.mcap`` writer; ``--mcap-copy-input`` of a log that is not an
-    MCAP file is a summary warning (its annotated MCAP holds the verdict only)."""
-    from ..outputs.mcap_out import result_mcap_writer
-    from ..report import summary_json
-
-    copy = cfg.mcap_copy_input and log.format == "mcap"
-    if cfg.mcap_copy_input and not copy:
-        summ.warnings.append(
-            f"--mcap-copy-input: the log is not an MCAP file ({log.format}); "
-            "its annotated MCAP holds the verdict only"
-        )
-    return result_mcap_writer(result, summary_json(summ), path if copy else None)
 
 
 def with_database(
@@ -92,17 +59,17 @@ def run_one(
     vehicle = resolve_vehicle(prep, log, path, side)
     result = analyse(log.signals, vehicle, resolve_options(prep))
     summ = summarise(result)
+    product = Product(result, summ, None, log, path)
+    choice = cfg.output_choice
+    if cfg.write:  # what the outputs will say is part of the summary the criteria judge
+        summ.warnings += output_warnings(product, choice)
     if not prep.criteria.is_empty:
-        summ.gate = Gate(prep.criteria, evaluate(prep.criteria, summ))
+        product.gate = Gate(prep.criteria, evaluate(prep.criteria, summ))
     outputs: dict[str, Path] = {}
     if cfg.write:
-        extra: dict[str, bytes | str | Writer] = {}
-        if "mcap" in cfg.formats_out:  # first: it may add a warning to the summary
-            extra[".yawq.mcap"] = _mcap_output(result, summ, cfg, log, path)
-        extra.update(_extras(result, summ, cfg))
-        parquet = "parquet" in cfg.formats_out
-        outputs = write_results(result, summ, Path(cfg.out_dir), [path], stem, extra, parquet)
-    return Outcome(path, result, summ, outputs, log)
+        stem = stem or output_stem(result.signals.source)
+        outputs = write_outputs(product, choice, Path(cfg.out_dir), [path], stem)
+    return Outcome(path, result, summ, product.gate, outputs, log)
 
 
 @dataclass
@@ -114,12 +81,12 @@ class LogReport:
     outputs: dict[str, str]
     error: str | None
     elapsed_s: float
+    gate: Gate | None = None  # the criteria judged on it (None without criteria)
 
     @property
     def checks(self) -> list[Check]:
         """The criteria's outcomes (none without criteria or without a summary)."""
-        gate = None if self.summary is None else self.summary.gate
-        return [] if gate is None else gate.checks
+        return [] if self.gate is None else self.gate.checks
 
     @property
     def warnings(self) -> list[str]:
@@ -161,4 +128,4 @@ def process(
         )
         return LogReport(path, None, {}, msg, time.perf_counter() - t0)
     outputs = {k: str(v) for k, v in out.outputs.items()}
-    return LogReport(path, out.summary, outputs, None, time.perf_counter() - t0)
+    return LogReport(path, out.summary, outputs, None, time.perf_counter() - t0, out.gate)

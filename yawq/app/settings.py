@@ -14,11 +14,11 @@ from ..errors import InputError, UsageError
 from ..io.mapping import ChannelMap, load_channel_map, parse_channel_map
 from ..io.protocol import LoadedLog
 from ..options import Options, Overrides
+from ..outputs.catalog import ANNOTATED, REPORTS, OutputChoice
 from ..vehicle import Vehicle, VehicleFile, load_vehicle_file, parse_vehicle_file, read_toml
 
-#: the annotated outputs ``--format-out`` chooses from (parquet: ``<stem>.yawq.parquet``,
-#: mcap: ``<stem>.yawq.mcap``)
-FORMATS_OUT = ("parquet", "mcap")
+#: the annotated outputs ``--format-out`` chooses from
+FORMATS_OUT = tuple(ANNOTATED)
 
 
 @dataclass
@@ -41,6 +41,11 @@ class RunConfig:
     report: str | None = None  # "html": <stem>.report.html
     formats_out: tuple[str, ...] = ("parquet",)  # annotated outputs, of FORMATS_OUT
     mcap_copy_input: bool = False  # an MCAP input's own records into <stem>.yawq.mcap
+
+    @property
+    def output_choice(self) -> OutputChoice:
+        """The outputs each log gets."""
+        return OutputChoice(self.formats_out, self.plot, self.report, self.mcap_copy_input)
 
 
 @dataclass
@@ -68,8 +73,8 @@ def prepare(config: RunConfig) -> Prepared:
         crit = crit.merged(load_criteria(config.criteria_file))
     # checked here, after the files, as a [criteria] table is
     crit = crit.merged(Criteria.from_dict(config.criteria.to_dict(), "command line"))
-    if config.report not in (None, "html"):
-        raise UsageError(f"unknown --report '{config.report}' (use html)")
+    if config.report is not None and config.report not in REPORTS:
+        raise UsageError(f"unknown --report '{config.report}' (use {', '.join(REPORTS)})")
     bad = [f for f in config.formats_out if f not in FORMATS_OUT]
     if bad or not config.formats_out:
         raise UsageError(f"--format-out must be one of {', '.join(FORMATS_OUT)}, got {bad}")

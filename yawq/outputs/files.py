@@ -7,16 +7,21 @@ import functools
 import hashlib
 import json
 import re
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ..criteria import Gate
+from ..io.protocol import LoadedLog
 from ..pipeline import Result
 from ..report import markdown, summary_json
 from ..summary import Summary
 from .annotated import annotated_table, write_parquet
 from .atomic import Writer, atomic_outputs, write_any
+from .catalog import ANNOTATED, REPORTS, OutputChoice
 
 
 def output_stem(source: str) -> str:
@@ -106,50 +111,151 @@ def json_text(obj: dict[str, Any]) -> str:
     return json_safe(text)
 
 
+@dataclass
+class Product:
+    """What one log's outputs are made of: the analysis, its summary, the criteria
+    judged on it, the log as read and its path (None for a library caller's own
+    Signals)."""
+
+    result: Result
+    summary: Summary
+    gate: Gate | None = None
+    log: LoadedLog | None = None
+    path: str | None = None
+
+    @functools.cached_property
+    def summary_obj(self) -> dict[str, Any]:
+        """The summary JSON object."""
+        return summary_json(self.summary, self.gate)
+
+    @functools.cached_property
+    def summary_bytes(self) -> bytes:
+        """The summary JSON file's bytes."""
+        return summary_json_text(self.summary_obj).encode("utf-8")
+
+    @property
+    def summary_sha256(self) -> str:
+        """Recorded in the annotated files, linking them to the summary beside them."""
+        return hashlib.sha256(self.summary_bytes).hexdigest()
+
+    @functools.cached_property
+    def png(self) -> bytes:
+        """The figure (shared by ``--plot`` and the HTML page)."""
+        from .figures import figure, png_bytes
+
+        r = self.result
+        return png_bytes(figure(r, title=self.summary.file, epsilon=r.options.epsilon))
+
+
+Content = bytes | str | Writer
+
+
+def _copies_input(p: Product, c: OutputChoice) -> bool:
+    return c.mcap_copy_input and p.log is not None and p.log.format == "mcap"
+
+
+def _mcap_warnings(p: Product, c: OutputChoice) -> list[str]:
+    if not c.mcap_copy_input or _copies_input(p, c):
+        return []
+    fmt = "a library caller's signals" if p.log is None else p.log.format
+    return [
+        f"--mcap-copy-input: the log is not an MCAP file ({fmt}); "
+        "its annotated MCAP holds the verdict only"
+    ]
+
+
+def _parquet(p: Product, c: OutputChoice) -> Content:
+    table = annotated_table(p.result, p.summary_sha256)
+    return lambda path: write_parquet(table, path)
+
+
+def _mcap(p: Product, c: OutputChoice) -> Content:
+    from .mcap_out import result_mcap_writer
+
+    source = p.path if _copies_input(p, c) else None
+    return result_mcap_writer(p.result, p.summary_obj, source)
+
+
+def _html(p: Product, c: OutputChoice) -> Content:
+    from .html import html_report
+
+    return html_report(p.summary, p.png, [] if p.gate is None else p.gate.checks)
+
+
+def _json(p: Product, c: OutputChoice) -> Content:
+    data = p.summary_bytes
+    return lambda path: write_json(data, path)
+
+
+def _none(p: Product, c: OutputChoice) -> list[str]:
+    return []
+
+
+@dataclass(frozen=True)
+class Output:
+    """One output file of a log: its key (in the paths :func:`write_outputs` returns),
+    suffix, whether the choice asks for it, its content, and the warnings it adds to
+    the summary (decided before the log is judged and anything is rendered)."""
+
+    key: str
+    suffix: str
+    wanted: Callable[[OutputChoice], bool]
+    render: Callable[[Product, OutputChoice], Content]
+    warnings: Callable[[Product, OutputChoice], list[str]] = _none
+
+
+#: every output, in the order they are staged; the summary JSON last, so it is
+#: renamed into place last (see :func:`write_outputs`)
+OUTPUTS: tuple[Output, ...] = (
+    Output("parquet", ANNOTATED["parquet"], lambda c: "parquet" in c.formats_out, _parquet),
+    Output("markdown", ".summary.md", lambda c: True, lambda p, c: markdown(p.summary, p.gate)),
+    Output(
+        "yawq.mcap", ANNOTATED["mcap"], lambda c: "mcap" in c.formats_out, _mcap, _mcap_warnings
+    ),
+    Output("png", ".png", lambda c: c.plot, lambda p, c: p.png),
+    Output("report.html", REPORTS["html"], lambda c: c.report == "html", _html),
+    Output("json", ".summary.json", lambda c: True, _json),
+)
+
+
+def output_warnings(product: Product, choice: OutputChoice) -> list[str]:
+    """What the chosen outputs will say about this log (before it is judged)."""
+    return [w for o in OUTPUTS if o.wanted(choice) for w in o.warnings(product, choice)]
+
+
+def write_outputs(
+    product: Product, choice: OutputChoice, out_dir: Path, inputs: list[str], stem: str
+) -> dict[str, Path]:
+    """Every output ``choice`` asks for in ``out_dir``, all or none (:mod:`.atomic`).
+
+    The summary JSON is renamed into place last, and the annotated files record its
+    SHA-256 (``yawq.summary_sha256``): if a run is killed between the renames, the
+    files it did replace no longer match the summary beside them, and
+    :func:`yawq.outputs.annotated.summary_matches` says so."""
+    chosen = [(o, out_dir / f"{stem}{o.suffix}") for o in OUTPUTS if o.wanted(choice)]
+    contents = [o.render(product, choice) for o, _ in chosen]  # errors before any file
+    with atomic_outputs(inputs) as add:
+        for (_, path), content in zip(chosen, contents, strict=True):
+            add(path, functools.partial(_write_to, content=content))
+    return {o.key: path for o, path in chosen}
+
+
 def write_results(
     result: Result,
-    summ: Summary | dict[str, Any],
+    summ: Summary,
     out_dir: Path,
     inputs: list[str],
     stem: str | None = None,
-    extra: dict[str, bytes | str | Writer] | None = None,
-    parquet: bool = True,
+    gate: Gate | None = None,
+    choice: OutputChoice = OutputChoice(),
 ) -> dict[str, Path]:
-    """``<stem>.yawq.parquet``, ``<stem>.summary.json``, ``<stem>.summary.md`` and any
-    ``extra`` outputs (suffix → content, e.g. ``{".png": b"..."}``, or a writer
-    called with the temporary path) in ``out_dir``, all or none; ``parquet=False``:
-    no annotated Parquet.
-
-    The summary JSON is renamed into place last, and the annotated Parquet
-    records its SHA-256 (``yawq.summary_sha256``): if a run is killed between
-    the renames, the files it did replace no longer match the summary beside
-    them, and :func:`yawq.outputs.annotated.summary_matches` says so.
-    """
+    """:func:`write_outputs` of one analysis (the library's way in): by default
+    ``<stem>.yawq.parquet``, ``<stem>.summary.json`` and ``<stem>.summary.md``."""
     stem = stem or output_stem(result.signals.source)
-    paths = {
-        "parquet": out_dir / f"{stem}.yawq.parquet",
-        "json": out_dir / f"{stem}.summary.json",
-        "markdown": out_dir / f"{stem}.summary.md",
-    }
-    if not parquet:
-        del paths["parquet"]
-    obj = summary_json(summ) if isinstance(summ, Summary) else summ
-    data = summary_json_text(obj).encode("utf-8")
-    table = annotated_table(result, hashlib.sha256(data).hexdigest()) if parquet else None
-    text = markdown(summ)
-    with atomic_outputs(inputs) as add:
-        if table is not None:
-            add(paths["parquet"], lambda p: write_parquet(table, p))
-        add(paths["markdown"], lambda p: p.write_text(text, "utf-8"))
-        for suffix, content in (extra or {}).items():
-            target = out_dir / f"{stem}{suffix}"
-            paths[suffix.lstrip(".")] = target
-            add(target, functools.partial(_write_to, content=content))
-        add(paths["json"], lambda p: write_json(data, p))  # staged last: renamed last
-    return paths
+    return write_outputs(Product(result, summ, gate), choice, out_dir, inputs, stem)
 
 
-def _write_to(path: Path, content: bytes | str | Writer) -> None:
+def _write_to(path: Path, content: Content) -> None:
     if callable(content):
         content(path)
     else:

@@ -142,15 +142,16 @@ def html_report(
     checks: Sequence[Check] | None = None,
     max_segments: int = MAX_SEGMENT_ROWS,
 ) -> str:
-    """The HTML page: summary, criteria (``checks``, default the summary's gate),
-    warnings, figure, segments."""
-    from ..report import reason_counts, summary_from_json
+    """The HTML page: summary, criteria (``checks``; of a summary JSON object, by
+    default those it records), warnings, figure, segments."""
+    from ..report import gate_from_json, reason_counts, summary_from_json
 
     if not isinstance(summary, Summary):
+        gate = gate_from_json(summary)
+        if checks is None and gate is not None:
+            checks = gate.checks
         summary = summary_from_json(summary)
     s = summary
-    if checks is None and s.gate is not None:
-        checks = s.gate.checks
     file = display_path(s.file)  # one line, encodable: as in every report
     segments, warnings, st = s.segments, s.warnings, s.settings
     share = f" ({_pct(s.defined_s / s.duration_s)} of the duration)" if s.duration_s > 0 else ""
