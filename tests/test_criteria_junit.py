@@ -579,3 +579,19 @@ def test_junit_names_stay_distinct_where_dots_would_merge_them() -> None:
     unassessed = Check("max_over", False, None, 0.3, "s", "no defined time")
     root = _parse(junit_xml([LogVerdict("r.csv", [unassessed])]))
     assert junit_measurements(root)[("yawq.r", "max_over")]["measured"] == "none"
+
+
+def test_every_criterion_is_one_registry_entry() -> None:
+    """The Criteria fields, the criteria registry and analyse's limit options agree, in
+    one order; each criterion's unit is what its checks report."""
+    from dataclasses import fields
+
+    from yawq.cli_args import LIMITS
+    from yawq.criteria import CRITERIA, Criteria
+
+    names = [f.name for f in fields(Criteria)]
+    assert names == list(CRITERIA)
+    assert [p.name for p in LIMITS][: len(names)] == names
+    for name, c in CRITERIA.items():
+        assert c.unit == ("s" if name in {"max_over", "max_under", "max_event_over"} else "-")
+        assert c.help and c.what

@@ -319,6 +319,19 @@ def test_copy_input_of_a_table_log_is_a_warning(csv_run, tmp_path: Path) -> None
     assert topics == {mcap_out.VERDICT_TOPIC, mcap_out.SUMMARY_TOPIC}
 
 
+def test_an_output_warning_is_judged_by_strict(csv_run, tmp_path: Path) -> None:
+    """The outputs' own warning is part of the summary the criteria judge: --strict
+    fails on it, and the summary JSON records the failed check."""
+    log, car = csv_run
+    out = tmp_path / "out"
+    args = ("-o", out, "--format-out", "mcap", "--mcap-copy-input", "--strict")
+    res = invoke("analyse", log, "-V", car, *args)
+    assert res.exit_code == 1, res.output
+    assert "FAIL" in res.stderr and "--mcap-copy-input" in res.stderr
+    (check,) = json.loads((out / "run.summary.json").read_text())["checks"]
+    assert check["name"] == "max_warnings" and not check["passed"]
+
+
 def test_copy_input_of_an_annotated_mcap_is_refused(tmp_path: Path) -> None:
     out = tmp_path / "out"
     args = ("-o", out, "--format-out", "mcap", "--mcap-copy-input")
