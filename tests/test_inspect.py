@@ -235,3 +235,57 @@ def test_a_filtered_acceleration_is_used_only_if_it_does_not_lag(
     assert info["suggested_map"]["channels"]["ay"] == {"field": "ayCG"}
     assert any("'ayCGFilt' looks like a filtered 'ayCG' but it lags by 0.2 s" in w
                for w in info["warnings"])  # fmt: skip
+
+
+DEBUG_STATE = "my_car_msgs/msg/DebugState"
+DEBUG_STATE_MSG = (
+    "uint8 MODE_MANUAL=0\nuint8 MODE_AUTO=1\nstd_msgs/Header header\nuint8 mode\n"
+    "std_msgs/ColorRGBA color\nfloat64 u\nfloat64 r\n"
+)
+
+
+@pytest.mark.parametrize("fmt", ["ros1bag", "mcap-ros2"])
+def test_message_constants_and_colours_are_no_channels(tmp_path: Path, fmt: str) -> None:
+    """A custom type with constants (``uint8 MODE_AUTO=1``) and a colour beside a yaw
+    rate named ``r``, as real debug and marker topics carry: the constants are not listed
+    as fields (they are no data), ``color.r`` is not proposed for the yaw rate and ``r``
+    is; a visualization_msgs Marker's colour is not proposed either."""
+    t, ch = _drive(20.0, speed_range=(8.0, 14.0))
+    t_ns = 1_700_000_000_000_000_000 + np.round(t * 1e9).astype(np.int64)
+    grey = np.full(t.size, 0.5)
+    state = TopicData("/debug/state", DEBUG_STATE, t_ns, {
+        "mode": np.ones(t.size, dtype=np.uint8), "color.r": 0.2 + 0.1 * np.sign(ch["yaw_rate"]),
+        "color.g": grey, "u": ch["u"], "r": ch["yaw_rate"]})  # fmt: skip
+    marker = TopicData("/car_marker", "visualization_msgs/msg/Marker", t_ns[::5],
+                       {"color.r": np.linspace(0.0, 1.0, t_ns[::5].size)})  # fmt: skip
+    suffix = ".bag" if fmt == "ros1bag" else ".mcap"
+    log = write_message_log(tmp_path / f"debug{suffix}", fmt, [state, marker],
+                            extra_definitions={DEBUG_STATE: DEBUG_STATE_MSG})  # fmt: skip
+    info = inspect_log(str(log))
+    fields = {t["topic"]: t["numeric_fields"] for t in info["topics"]}
+    assert "mode" in fields["/debug/state"] and "color.r" in fields["/debug/state"]
+    listed = fields["/debug/state"] + fields["/car_marker"]
+    assert not [f for f in listed if f.split(".")[-1].isupper()], listed
+    assert info["suggested_map"]["channels"]["yaw_rate"] == {"topic": "/debug/state", "field": "r"}
+    proposed = [t["suggested"] for t in info["topics"]]
+    assert not [s for s in proposed if "color.r" in s], proposed
+
+
+def test_a_motor_speed_in_erpm_is_not_proposed_as_the_speed(tmp_path: Path) -> None:
+    """A VESC's motor speed (std_msgs/Float64 on /commands/motor/speed, in ERPM up to
+    1.2e4) reads as neither m/s nor km/h: not proposed for u, with a note saying why; the
+    same drive's speed in km/h (100-130) is still proposed with its unit."""
+    t, ch = _drive(20.0, speed_range=(28.0, 36.0))
+    t_ns = 1_700_000_000_000_000_000 + np.round(t * 1e9).astype(np.int64)
+    erpm = TopicData(
+        "/commands/motor/speed", "std_msgs/msg/Float64", t_ns, {"data": 340.0 * ch["u"]}
+    )
+    log = write_message_log(tmp_path / "vesc.mcap", "mcap-ros2", [erpm])
+    info = inspect_log(str(log))
+    assert "u" not in info["suggested_map"]["channels"], info["suggested_map"]
+    assert any(n.startswith("u: 'data' reaches 1.") and "no speed in m/s or km/h" in n
+               for n in info["notes"]), info["notes"]  # fmt: skip
+    kmh = TopicData("/vehicle/speed", "std_msgs/msg/Float64", t_ns, {"data": 3.6 * ch["u"]})
+    info = inspect_log(str(write_message_log(tmp_path / "kmh.mcap", "mcap-ros2", [kmh])))
+    assert info["suggested_map"]["channels"]["u"] == {
+        "topic": "/vehicle/speed", "field": "data", "unit": "km/h"}  # fmt: skip

@@ -61,8 +61,11 @@ TYPE_FIELDS: list[tuple[str, str, str]] = [
 ]
 #: message types whose fields are known: only the suggested ones are listed
 STANDARD_TYPES = re.compile(
-    r"^(geometry_msgs|sensor_msgs|nav_msgs|std_msgs|ackermann_msgs|autoware_\w+|builtin_interfaces)/"
+    r"^(geometry_msgs|sensor_msgs|nav_msgs|std_msgs|ackermann_msgs|autoware_\w+|builtin_interfaces"
+    r"|visualization_msgs|diagnostic_msgs|rosgraph_msgs|rcl_interfaces|tf2_msgs)/"
 )
+#: a colour's components (std_msgs/ColorRGBA inside a custom type): ``color.r`` is no yaw rate
+_COLOUR = re.compile(r"^(colou?rs?|rgba?)$", re.IGNORECASE)
 _FORCE_FIELDS = ("wrench.force.y", "force.y", "data")
 MAX_FIELDS_LISTED = 40  # numeric fields of a custom type shown per topic
 
@@ -74,6 +77,7 @@ RANGE_UNITS: dict[str, tuple[float, str, str]] = {
     "angacc": (15.0, "deg/s^2", "a yaw acceleration beyond 15 rad/s² is deg/s²"),
     "speed": (90.0, "km/h", "a speed beyond 90 m/s is km/h"),
 }  # fmt: skip
+NO_SPEED_KMH = 500.0  # a "speed" beyond this is neither m/s nor km/h (a motor's rpm, ERPM)
 STEERING_WHEEL_DEG = 45.0  # |steer| beyond this many "degrees" is a steering-wheel angle
 STEERING_WHEEL_RAD_LIMIT = 12.0  # a steering-wheel angle beyond 12 "rad" is degrees
 TYPICAL_STEERING_RATIO = 15.0  # for the checks of a steering-wheel angle without a vehicle file
@@ -107,6 +111,9 @@ def suggest_topic_field(topic: str, msgtype: str, field: str) -> tuple[int, str]
     if STANDARD_TYPES.match(msgtype):
         return None  # a standard type's other fields are what their names say
     parts = field.split(".")  # a custom type: the field's own name, then with its parent
+    named = [q for q in parts if not q.isdigit()]  # colors.0.r: the parent is colors
+    if len(named) > 1 and named[-1] in ("r", "g", "b", "a") and _COLOUR.match(named[-2]):
+        return None
     names = [parts[-1], "_".join(parts[-2:]), f"{last}_{parts[-1]}"]
     hits = [h for h in (channel_of(n) for n in names) if h is not None and h[1] != "time"]
     if not hits:
@@ -442,6 +449,15 @@ def _range_units(sig: Signals, info: dict[str, Any]) -> Signals:
         return sig
     for ch, spec in list(chans.items()):
         if ch == "time" or "unit" in spec or ch not in out:
+            continue
+        top = _p999(out[ch]) or 0.0
+        if CHANNELS[ch].dimension == "speed" and top > NO_SPEED_KMH:
+            info["notes"].append(
+                f"{ch}: '{spec.get('field', ch)}' reaches {top:.3g} (99.9th percentile): no "
+                "speed in m/s or km/h (a motor speed in rpm or ERPM?): not proposed (map the "
+                "vehicle's speed)"
+            )
+            del chans[ch], out[ch]
             continue
         hint = range_unit(ch, out[ch])
         if hint is None:

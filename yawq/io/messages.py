@@ -25,7 +25,7 @@ import dataclasses
 import re
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -177,7 +177,7 @@ def _children(obj: Any) -> list[tuple[str, Any]] | None:
         return [
             (f.name, getattr(obj, f.name))
             for f in dataclasses.fields(obj)
-            if not f.name.startswith("_")
+            if not f.name.startswith("_") and not _is_constant(f)
         ]
     slots: list[str] = []
     for cls in type(obj).__mro__:
@@ -187,6 +187,15 @@ def _children(obj: Any) -> list[tuple[str, Any]] | None:
     if slots:
         return [(s, getattr(obj, s, None)) for s in slots]
     return None
+
+
+def _is_constant(f: dataclasses.Field[Any]) -> bool:
+    """True for a message constant (``uint8 ARROW=0``): rosbags declares it
+    ``ClassVar[...]`` in a string annotation, which dataclasses lists as a field."""
+    typ = f.type if isinstance(f.type, str) else getattr(f.type, "__origin__", f.type)
+    if isinstance(typ, str):
+        return typ.replace("typing.", "").startswith("ClassVar")
+    return typ is ClassVar
 
 
 def _is_sequence(obj: object) -> bool:
