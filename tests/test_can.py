@@ -9,6 +9,7 @@ unsigned, multiplexed, extended-ID and IEEE-float signals.
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import shutil
 import subprocess
@@ -27,6 +28,8 @@ from .conftest import SAMPLES, child_env, invoke, one_error_line, yawq_command  
 
 BLF = SAMPLES / "table1_under_can.blf"
 ASC = SAMPLES / "table1_under_can.asc"
+CANDUMP = SAMPLES / "table1_under_can.log"
+MF4 = SAMPLES / "table1_under_can.mf4"
 #: signals the sample does not have: IEEE floats, a 64-bit one, Motorola unsigned
 EXTRA_DBC = """VERSION ""
 BS_:
@@ -82,7 +85,15 @@ def test_motorola_bit_order() -> None:
     assert bit_positions(4, 4, False).tolist() == [7, 6, 5, 4]
 
 
-@pytest.mark.parametrize("log", [BLF, ASC], ids=["blf", "asc"])
+NEEDS_ASAMMDF = pytest.mark.skipif(
+    importlib.util.find_spec("asammdf") is None, reason="MDF4 needs the extra yawq[mdf]"
+)
+
+
+@pytest.mark.parametrize(
+    "log", [BLF, ASC, CANDUMP, pytest.param(MF4, marks=NEEDS_ASAMMDF)],
+    ids=["blf", "asc", "candump", "mf4"],
+)  # fmt: skip
 def test_the_sample_gives_the_verdict_of_the_same_drive_as_mcap(log: Path) -> None:
     """The database's resolution (0.01 km/h, 0.0001 deg ...) moves the state totals by
     less than 1 % of the duration."""
@@ -147,7 +158,7 @@ def test_without_a_database_and_with_a_damaged_log(tmp_path: Path) -> None:
     (tmp_path / "run.dbc").unlink()
     res = invoke("analyse", str(log), "--no-write")
     assert res.exit_code == 2
-    assert "needs its CAN database: set dbc = " in one_error_line(res)
+    assert "needs its CAN database: pass --dbc car.dbc, set dbc = " in one_error_line(res)
     log = copy_sample(tmp_path)
     (tmp_path / "run.dbc").write_text("this is not a database\n")
     res = invoke("analyse", str(log), "--no-write")

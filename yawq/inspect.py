@@ -28,7 +28,6 @@ from .channels import REGISTRY as CHANNELS
 from .channels import UNITS
 from .errors import InputError, UsageError, YawqError, display_path, display_text
 from .filters import smooth
-from .io.formats.can import CanLogReader
 from .io.logger_csv import column_unit, logger_metadata
 from .io.mapping import ChannelSpec, parse_channel_map
 from .io.memory import OutOfMemoryError, out_of_memory
@@ -393,14 +392,11 @@ def inspect_log(path: str, dbc: str | None = None) -> dict[str, Any]:
     (``dbc``: a raw CAN log's database, when it is not beside the log)."""
     fmt = detect_format(path)
     reader = get_reader(fmt)
-    if dbc is not None and fmt != "can":
-        raise UsageError(f"--dbc is for raw CAN logs; this is a {fmt} log")
+    takes_database = getattr(reader, "takes_database", False)
+    if dbc is not None and not takes_database:
+        raise UsageError(f"--dbc is for raw CAN logs (and MF4 bus logging); this is a {fmt} log")
     with out_of_memory(path):
-        inv = (
-            reader.inventory(path, dbc)
-            if isinstance(reader, CanLogReader)
-            else reader.inventory(path)
-        )
+        inv = reader.inventory(path, dbc) if takes_database else reader.inventory(path)  # type: ignore[call-arg]
     messages = isinstance(inv, LogInventory)
     info = reader.report(inv, suggest_name)  # a format's own (MDF: channel groups)
     if info is None:

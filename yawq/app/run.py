@@ -12,7 +12,7 @@ from pathlib import Path
 from ..criteria import Check, LogVerdict, evaluate
 from ..errors import OUT_OF_MEMORY, YawqError, display_path, display_text, raise_if_interrupted
 from ..io.mapping import ChannelMap, parse_channel_map
-from ..io.readers import LoadedLog, detect_format, read_log
+from ..io.readers import LoadedLog, detect_format, get_reader, read_log
 from ..outputs.atomic import Writer
 from ..outputs.files import write_results
 from ..pipeline import Result, analyse
@@ -70,7 +70,7 @@ def with_database(
 ) -> ChannelMap | None:
     """The map a log is read with, carrying ``--dbc`` for a raw CAN log (other formats
     are read with ``cmap`` as it is: an empty map would hide their sidecar map)."""
-    if (fmt or detect_format(path)) != "can":
+    if not getattr(get_reader(fmt or detect_format(path)), "takes_database", False):
         return cmap
     return dataclasses.replace(cmap, dbc=dbc) if cmap is not None else ChannelMap(dbc=dbc)
 

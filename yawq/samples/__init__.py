@@ -212,7 +212,7 @@ def make_samples(out: Path) -> list[Path]:
         written.append(side)
     if importlib.util.find_spec("cantools") and importlib.util.find_spec("can"):  # yawq[can]
         written += write_can_sample(sig, out)
-        side = out / "table1_under_can.toml"  # for the .blf and the .asc; the .dbc beside them
+        side = out / "table1_under_can.toml"  # for every CAN sample; the .dbc beside them
         side.write_text(vehicle_toml(v) + "\n" + map_toml(CAN_MAP), "utf-8")
         written.append(side)
     mp = out / "message_map.toml"

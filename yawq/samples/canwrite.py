@@ -1,5 +1,6 @@
 """The raw-CAN sample: a CAN database (DBC) and the frames of a simulated drive as a
-Vector BLF and an ASC log (python-can's writers; cantools encodes).
+Vector BLF, an ASC and a candump log (python-can's writers; cantools encodes) and an
+MDF4 bus-logging file (asammdf).
 
 The database is what a vehicle's chassis bus might carry: the speed and the IMU
 in one message (Intel signals), the steer in a multiplexed message (Motorola,
@@ -10,6 +11,7 @@ and the unknown-frame count are exercised.
 
 from __future__ import annotations
 
+import importlib.util
 from pathlib import Path
 from typing import Any
 
@@ -96,7 +98,9 @@ def _frames(sig: Signals, db: Any) -> list[Any]:
 
 
 def write_can_sample(sig: Signals, out: Path) -> list[Path]:
-    """``table1_under_can.dbc``, ``.blf`` and ``.asc`` in ``out``; returns the paths."""
+    """``table1_under_can.dbc``, ``.blf``, ``.asc``, ``.log`` (candump -L) and, with
+    asammdf, ``.mf4`` (MDF4 bus logging) in ``out``: the same frames each; returns the
+    paths."""
     import can
     import cantools
 
@@ -104,14 +108,23 @@ def write_can_sample(sig: Signals, out: Path) -> list[Path]:
     dbc.write_text(DBC, "utf-8")
     frames = _frames(sig, cantools.database.load_string(DBC, strict=False))
     paths = [dbc]
-    for suffix, writer in ((".blf", can.BLFWriter), (".asc", can.ASCWriter)):
+    writers: tuple[tuple[str, Any, dict[str, str]], ...] = (
+        (".blf", can.BLFWriter, {}), (".asc", can.ASCWriter, {}),
+        (".log", can.CanutilsLogWriter, {"channel": "can0"}),
+    )  # fmt: skip
+    for suffix, writer, kw in writers:
         path = out / f"table1_under_can{suffix}"
-        w = writer(str(path))
+        w = writer(str(path), **kw)
         for msg in frames:
             w.on_message_received(msg)
         w.stop()
         paths.append(path)
-    _fixed_date(paths[-1])
+    _fixed_date(out / "table1_under_can.asc")
+    if importlib.util.find_spec("asammdf") is not None:  # the extra yawq[mdf]
+        from .mdfwrite import write_bus_mdf
+
+        mf4 = out / "table1_under_can.mf4"
+        paths.append(write_bus_mdf(mf4, frames, round(EPOCH_S * 1e9)))
     return paths
 
 

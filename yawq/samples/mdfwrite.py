@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -41,17 +42,15 @@ class MdfGroup:
     channels: list[MdfChannel] = field(default_factory=list)
 
 
-def write_mdf(
-    path: Path, groups: list[MdfGroup], version: str = "4.10", start_ns: int = EPOCH_NS
-) -> Path:
-    """Write ``groups`` to ``path`` (version ``4.10``, ``3.30``, ...); returns ``path``."""
-    from asammdf import MDF, Signal
+def _new_mdf(version: str, start_ns: int) -> Any:
+    """An empty asammdf MDF starting at ``start_ns`` (ns since the epoch), its MDF4 file
+    history fixed (asammdf would stamp the time of writing)."""
+    from asammdf import MDF
 
     mdf = MDF(version=version)
     start = datetime(1970, 1, 1, tzinfo=UTC) + timedelta(microseconds=start_ns // 1000)
     mdf.header.start_time = start
-    fixed_history = version.startswith("4")
-    if fixed_history:
+    if version.startswith("4"):
         from asammdf.blocks.v4_blocks import FileHistory
 
         fh = FileHistory()
@@ -61,6 +60,17 @@ def write_mdf(
             "<tool_version>samples</tool_version></FHcomment>"
         )
         mdf.file_history.append(fh)
+    return mdf
+
+
+def write_mdf(
+    path: Path, groups: list[MdfGroup], version: str = "4.10", start_ns: int = EPOCH_NS
+) -> Path:
+    """Write ``groups`` to ``path`` (version ``4.10``, ``3.30``, ...); returns ``path``."""
+    from asammdf import Signal
+
+    mdf = _new_mdf(version, start_ns)
+    fixed_history = version.startswith("4")
     for g in groups:
         t = np.asarray(g.time_s, dtype=np.float64)
         sigs = [
@@ -72,6 +82,49 @@ def write_mdf(
         else:
             mdf.append(sigs, comment=g.comment)
     mdf.save(path, overwrite=True, add_history_block=not fixed_history)
+    mdf.close()
+    return path
+
+
+#: the members of a CAN data frame in an MDF4 bus-logging file (ASAM's names)
+CAN_FRAME_DTYPE = np.dtype([
+    ("CAN_DataFrame.BusChannel", "<u1"), ("CAN_DataFrame.ID", "<u4"),
+    ("CAN_DataFrame.IDE", "<u1"), ("CAN_DataFrame.DLC", "<u1"),
+    ("CAN_DataFrame.DataLength", "<u1"), ("CAN_DataFrame.DataBytes", "u1", (8,)),
+])  # fmt: skip
+
+
+def write_bus_mdf(
+    path: Path, frames: list[Any], start_ns: int, bus: int = 1, groups: list[MdfGroup] | None = None
+) -> Path:
+    """Classic CAN frames (python-can ``Message`` objects, stamped in s since the epoch)
+    as an MDF4 bus-logging file: one CAN_DataFrame channel group, bus channel ``bus``,
+    as a logger writes it (asammdf: a structure signal with a CAN bus source); ``groups``:
+    named channels besides (master time in s from ``start_ns``)."""
+    from asammdf import Signal
+    from asammdf.blocks.source_utils import Source
+
+    rec = np.zeros(len(frames), CAN_FRAME_DTYPE)
+    ext = np.array([m.is_extended_id for m in frames], bool)
+    ids = np.array([m.arbitration_id for m in frames], np.uint32)
+    rec["CAN_DataFrame.BusChannel"] = bus
+    rec["CAN_DataFrame.ID"] = ids | np.where(ext, np.uint32(0x80000000), np.uint32(0))
+    rec["CAN_DataFrame.IDE"] = ext
+    rec["CAN_DataFrame.DLC"] = [m.dlc for m in frames]
+    rec["CAN_DataFrame.DataLength"] = [len(m.data) for m in frames]
+    payload = b"".join(bytes(m.data).ljust(8, b"\0") for m in frames)
+    rec["CAN_DataFrame.DataBytes"] = np.frombuffer(payload, np.uint8).reshape(len(frames), 8)
+    t = np.array([m.timestamp for m in frames], np.float64) - start_ns * 1e-9
+    source = Source(name=f"CAN{bus}", path=f"CAN{bus}", comment="", source_type=Source.SOURCE_BUS,
+                    bus_type=Source.BUS_TYPE_CAN)  # fmt: skip
+    mdf = _new_mdf("4.10", start_ns)
+    mdf.append(Signal(rec, t, name="CAN_DataFrame", source=source))  # asammdf names it CAN
+    for g in groups or []:
+        t_g = np.asarray(g.time_s, dtype=np.float64)
+        sigs = [Signal(np.asarray(c.values), t_g, name=c.name, unit=c.unit, comment=c.comment)
+                for c in g.channels]  # fmt: skip
+        mdf.append(sigs, comment=g.comment, acq_name=g.name)
+    mdf.save(path, overwrite=True, add_history_block=False)
     mdf.close()
     return path
 

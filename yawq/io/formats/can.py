@@ -1,6 +1,7 @@
 """Raw CAN logs (Vector BLF and ASC, candump ``.log``) decoded with a CAN database.
 
-The frames are read by python-can (``can.LogReader``: the format from the suffix)
+The frames are read by python-can (``can.LogReader``: the format from the suffix;
+an MDF4 bus-logging file's CAN_DataFrame arrays by :mod:`yawq.io.formats.mdf_bus`)
 and the database (DBC, KCD, ARXML, SYM) by cantools; yawq decodes the signals
 itself, vectorised per message: the frames of one ID become a matrix of payload
 bits, and each signal is a weighted sum over its bit positions (Intel or
@@ -27,7 +28,8 @@ import collections
 import contextlib
 import dataclasses
 import logging
-from collections.abc import Iterator
+import re
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -41,10 +43,16 @@ from yawq.io.protocol import LoadedLog
 from yawq.io.raw import FieldRequest, LogInventory, RawSeries, TopicInfo
 
 INSTALL = "pip install 'yawq[can]'"
-#: the suffixes python-can reads that yawq takes as CAN logs
-CAN_SUFFIXES = (".blf", ".asc")
+#: the suffixes python-can reads that yawq takes as CAN logs (``.log``: candump -L)
+CAN_SUFFIXES = (".blf", ".asc", ".log")
+#: the suffixes a folder scan takes as CAN logs: a folder's ``.log`` files are more often
+#: a program's text logs than candump's
+CAN_FOLDER_SUFFIXES = (".blf", ".asc")
 #: BLF files start with this
 BLF_MAGIC = b"LOGG"
+#: a candump -L line: ``(1609459200.000000) can0 123#DEADBEEF`` (``##`` for CAN FD,
+#: ``#R`` for a remote frame)
+CANDUMP_LINE = re.compile(rb"^\(\d+(\.\d+)?\) \S+ [0-9A-Fa-f]{1,8}#")
 
 
 def _libs() -> tuple[Any, Any]:
@@ -56,9 +64,9 @@ def _libs() -> tuple[Any, Any]:
     return can, cantools
 
 
-def find_database(path: str, cmap: ChannelMap | None) -> Path:
-    """The CAN database: the map's ``dbc``, else ``<log>.dbc``, else the only ``.dbc``
-    beside the log."""
+def find_database(path: str, cmap: ChannelMap | None, what: str = "a raw CAN log") -> Path:
+    """The CAN database: the map's ``dbc`` (or ``--dbc``), else ``<log>.dbc``, else the
+    only ``.dbc`` beside the log."""
     if cmap is not None and cmap.dbc:
         return Path(cmap.dbc)
     p = Path(path)
@@ -69,8 +77,8 @@ def find_database(path: str, cmap: ChannelMap | None) -> Path:
     if len(found) == 1:
         return found[0]
     raise InputError(
-        'a raw CAN log needs its CAN database: set dbc = "car.dbc" in the channel map, or '
-        f"put {own.name} beside the log"
+        f'{what} needs its CAN database: pass --dbc car.dbc, set dbc = "car.dbc" in the '
+        f"channel map, or put {own.name} beside the log"
         + (f" (found several: {', '.join(f.name for f in found)})" if found else ""),
         path,
     )
@@ -129,8 +137,27 @@ def _collected(notes: list[str]) -> Iterator[None]:
             )
 
 
+def _check_candump(path: str) -> None:
+    """A ``.log`` file is candump's -L format (python-can reads it as such): its first
+    line must look so, else the error says what the file is not."""
+    try:
+        with Path(path).open("rb") as fh:
+            first = fh.readline(256).strip()
+    except OSError as exc:
+        raise InputError(f"cannot read ({exc.strerror})", path) from None
+    if not CANDUMP_LINE.match(first):
+        shown = first[:40].decode("utf-8", "replace")
+        raise InputError(
+            "not a candump log (-L format, lines like '(1609459200.000000) can0 123#DEADBEEF'); "
+            f"its first line is {shown!r}",
+            path,
+        )
+
+
 def _iter_frames(path: str, notes: list[str]) -> Iterator[Any]:
     can, _ = _libs()
+    if Path(path).suffix.lower() == ".log":
+        _check_candump(path)
     with _collected(notes):
         try:
             reader = can.LogReader(path)
@@ -184,6 +211,10 @@ def read_frames(
         )  # fmt: skip
         t_ns[fid] = np.round(np.asarray(stamps[fid], np.float64) * 1e9).astype(np.int64)
     return Frames(t_ns, data, unknown, len(unknown_ids), total)
+
+
+#: reads the frames of a log: (path, wanted IDs, known IDs, notes) → :class:`Frames`
+FrameReader = Callable[[str, set[int], set[int], list[str] | None], Frames]
 
 
 def bit_positions(start: int, length: int, big_endian: bool) -> np.ndarray:
@@ -248,16 +279,22 @@ def _signal(msg: Any, name: str, source: str) -> Any:
 
 
 def read_can(
-    path: str, requests: list[FieldRequest], warnings: list[str] | None = None, *, db: Any
+    path: str,
+    requests: list[FieldRequest],
+    warnings: list[str] | None = None,
+    *,
+    db: Any,
+    frames_of: FrameReader = read_frames,
 ) -> dict[FieldRequest, RawSeries]:
-    """The requested signals (``topic`` = message, ``field`` = signal) of a CAN log."""
+    """The requested signals (``topic`` = message, ``field`` = signal) of a CAN log whose
+    frames ``frames_of`` reads (python-can's, or an MDF file's bus logging)."""
     notes = warnings if warnings is not None else []
     plan = {}
     for req in requests:
         msg = _message(db, req.topic, path)
         plan[req] = (msg, _signal(msg, req.field, path))
     known = {m.frame_id for m in db.messages}
-    frames = read_frames(path, {m.frame_id for m, _ in plan.values()}, known, notes)
+    frames = frames_of(path, {m.frame_id for m, _ in plan.values()}, known, notes)
     if frames.unknown:
         notes.append(
             f"{frames.unknown} of {frames.total} frame(s), {frames.unknown_ids} ID(s), are not "
@@ -296,24 +333,38 @@ class _WithDatabase(MessageLogReader):
 
     name = "can"
 
-    def __init__(self, db: Any) -> None:
+    def __init__(self, db: Any, frames_of: FrameReader) -> None:
         self.db = db
+        self.frames_of = frames_of
 
     def backend(self) -> tuple[RawReader, MetadataReader]:
         def read(
             path: str, requests: list[FieldRequest], **kw: Any
         ) -> dict[FieldRequest, RawSeries]:
-            return read_can(path, requests, kw.get("warnings"), db=self.db)
+            return read_can(path, requests, kw.get("warnings"), db=self.db,
+                            frames_of=self.frames_of)  # fmt: skip
 
         return read, lambda _path: {}
 
 
 class CanLogReader(MessageLogReader):
-    """Vector BLF / ASC and candump logs of raw CAN frames, with a CAN database."""
+    """Vector BLF / ASC and candump logs of raw CAN frames, with a CAN database;
+    ``frames_of`` reads the frames (python-can's iteration; for an MDF4 bus-logging
+    file its CAN_DataFrame arrays), ``what`` names such a log in messages."""
 
     name = "can"
     suffixes = CAN_SUFFIXES
     magic = (BLF_MAGIC,)
+    #: ``--dbc`` is for this format
+    takes_database = True
+
+    def __init__(self, frames_of: FrameReader = read_frames, what: str = "a raw CAN log") -> None:
+        self.frames_of = frames_of
+        self.what = what
+
+    @property
+    def folder_suffixes(self) -> tuple[str, ...]:
+        return CAN_FOLDER_SUFFIXES
 
     def read(
         self,
@@ -330,7 +381,7 @@ class CanLogReader(MessageLogReader):
         maps = [m for m in (channel_map, fallback_map) if m is not None]
         cmap = next((m for m in maps if m.channels), None)
         named = next((m for m in maps if m.dbc), None)
-        db_path = find_database(path, named)
+        db_path = find_database(path, named, self.what)
         db = load_database(db_path)
         if cmap is None:
             raise InputError(
@@ -340,15 +391,17 @@ class CanLogReader(MessageLogReader):
             )
         notes: list[str] = []
         cmap = _with_database_units(cmap, db, path, notes)
-        loaded = _WithDatabase(db).read(path, cmap, sort_time=sort_time, salvage=salvage)
+        loaded = _WithDatabase(db, self.frames_of).read(
+            path, cmap, sort_time=sort_time, salvage=salvage
+        )
         loaded.signals.warnings[:0] = notes
         loaded.signals.provenance["can_database"] = str(db_path)
         return loaded
 
     def inventory(self, path: str, dbc: str | None = None) -> LogInventory:
-        db = load_database(find_database(path, ChannelMap(dbc=dbc)))
+        db = load_database(find_database(path, ChannelMap(dbc=dbc), self.what))
         known = {m.frame_id: m for m in db.messages}
-        frames = read_frames(path, set(known), set(known))
+        frames = self.frames_of(path, set(known), set(known), None)
         topics = []
         for fid, msg in sorted(known.items(), key=lambda kv: kv[1].name):
             t = frames.t_ns[fid]

@@ -485,19 +485,27 @@ def read_channels(
                     f"but {min(ts.size, values.size)} could be read; damaged or truncated?",
                     f.path,
                 )
-            with np.errstate(over="ignore", invalid="ignore"):
-                ns = ts * (factor * 1e9)
-                bad = ~(np.abs(ns) <= MAX_NS - abs(start))  # NaN, inf, or beyond int64 ns
-            if bad.any():
-                raise InputError(
-                    f"channel group {f.label(g)}: {int(bad.sum())} time stamp(s) are not "
-                    f"finite or out of range (first: {ts[bad][0]:.6g} s); damaged?",
-                    f.path,
-                )
-            t_ns = np.round(ns).astype(np.int64)
+            t_ns = stamps_ns(f, g, ts, factor, start)
             if not sort_time:
                 _check_forward(f, g, t_ns, factor)
             out[loc.channel] = (start + t_ns, values)
+    return out
+
+
+def stamps_ns(f: _File, g: int, ts: np.ndarray, factor: float, start: int) -> np.ndarray:
+    """Group ``g``'s master values ``ts`` (``factor`` s each) as int64 ns since the file's
+    start (``start``: ns since the epoch, so that the sum fits); NaN, inf or out of range
+    is an error."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        ns = ts * (factor * 1e9)
+        bad = ~(np.abs(ns) <= MAX_NS - abs(start))  # NaN, inf, or beyond int64 ns
+    if bad.any():
+        raise InputError(
+            f"channel group {f.label(g)}: {int(bad.sum())} time stamp(s) are not "
+            f"finite or out of range (first: {ts[bad][0]:.6g} s); damaged?",
+            f.path,
+        )
+    out: np.ndarray = np.round(ns).astype(np.int64)
     return out
 
 
@@ -730,6 +738,8 @@ class MdfReader:
     suffixes = (".mf4", ".mdf")
     magic = MAGIC
     reads_bytes = False
+    #: ``--dbc`` is for this format too: an MF4 of raw CAN frames (bus logging)
+    takes_database = True
 
     @property
     def folder_suffixes(self) -> tuple[str, ...]:
@@ -748,17 +758,60 @@ class MdfReader:
         data: bytes | None = None,
         salvage: bool = False,
     ) -> LoadedLog:
-        return read_mdf(path, channel_map or fallback_map, sort_time)
+        maps = [m for m in (channel_map, fallback_map) if m is not None]
+        cmap = next((m for m in maps if m.channels), None)  # --dbc comes as a map of only that
+        if _reads_frames(path, cmap, any(m.dbc for m in maps)):
+            from .mdf_bus import MDF_CAN
 
-    def inventory(self, path: str) -> MdfInventory:
-        return inventory_mdf(path)
+            return MDF_CAN.read(path, channel_map, fallback_map=fallback_map, sort_time=sort_time)
+        return read_mdf(path, cmap or channel_map or fallback_map, sort_time)
+
+    def inventory(self, path: str, dbc: str | None = None) -> LogInventory:
+        """The channel groups; a bus-logging file's messages and signals instead when
+        its database is given or beside it (without one: an error saying so, or for a
+        file with named channels too, its groups with a warning)."""
+        from .can import find_database
+        from .mdf_bus import MDF_CAN, WHAT, bus_groups, named_channels
+
+        with _damage_is_input_error(path), _File(path) as f:
+            bus, named = bool(bus_groups(f)), named_channels(f)
+        if not bus:
+            return inventory_mdf(path)
+        try:
+            find_database(path, ChannelMap(dbc=dbc), WHAT)
+        except InputError:
+            if not named:
+                raise
+            inv = inventory_mdf(path)
+            inv.warnings.append(
+                "the file holds CAN frames (CAN_DataFrame) too: give their database with "
+                "--dbc car.dbc to list their messages and signals"
+            )
+            return inv
+        return MDF_CAN.inventory(path, dbc)
 
     def report(self, inv: Inventory, suggest: Suggest) -> dict[str, Any] | None:
-        assert isinstance(inv, MdfInventory)
+        if not isinstance(inv, MdfInventory):
+            return None  # bus logging: messages and signals, as a BLF's
         return inspect_report(inv, suggest)  # channel groups, not topics
 
     def render(self, info: dict[str, Any]) -> list[str] | None:
-        return render_lines(info)
+        return render_lines(info) if "groups" in info else None
+
+
+def _reads_frames(path: str, cmap: ChannelMap | None, database: bool) -> bool:
+    """Whether the file is read as CAN frames with a database: it holds CAN_DataFrame
+    groups and the map names messages and signals, or no map names channels and the
+    file holds frames only (or a database is given)."""
+    from .mdf_bus import bus_groups, named_channels
+
+    with _damage_is_input_error(path), _File(path) as f:
+        if not bus_groups(f):
+            return False
+        named = named_channels(f)
+    if cmap is not None:
+        return cmap.is_message_map
+    return database or not named
 
 
 MDF = MdfReader()
