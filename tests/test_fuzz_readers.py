@@ -1,6 +1,6 @@
 """Fuzzing the readers: mutated bytes of small valid logs of every format (CSV,
 Parquet, MCAP with ROS 2 / JSON / ROS 1 messages, ROS 1 bag, ROS 2 .db3 and its
-metadata.yaml) go through ``yawq analyse``'s path (read_log → analyse → summary,
+metadata.yaml, Racelogic VBO) go through ``yawq analyse``'s path (read_log → analyse → summary,
 criteria, Markdown, annotated table) and ``inspect_log``. The only acceptable
 outcomes are a result or a :class:`yawq.errors.YawqError` (see
 ``tests/fuzz/harness.py``).

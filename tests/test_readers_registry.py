@@ -15,7 +15,7 @@ from .conftest import ROOT
 
 
 def test_registry_entries_are_log_readers() -> None:
-    assert FORMATS == ("csv", "parquet", "mcap", "bag", "ros2", "mdf", "can")
+    assert FORMATS == ("csv", "parquet", "mcap", "bag", "ros2", "mdf", "can", "vbo")
     suffixes: list[str] = []
     for name, reader in REGISTRY.items():
         assert reader.name == name
@@ -24,7 +24,9 @@ def test_registry_entries_are_log_readers() -> None:
         assert all(s.startswith(".") and s == s.lower() for s in reader.suffixes)
         suffixes += reader.suffixes
     assert len(suffixes) == len(set(suffixes))
-    assert listed_suffixes() == (".csv", ".parquet", ".mcap", ".bag", ".db3", ".mf4", ".blf")
+    assert listed_suffixes() == (
+        ".csv", ".parquet", ".mcap", ".bag", ".db3", ".mf4", ".blf", ".vbo"
+    )  # fmt: skip
 
 
 @pytest.mark.parametrize(
@@ -37,6 +39,8 @@ def test_registry_entries_are_log_readers() -> None:
         (b"MDF     4.10    ", "mdf"),
         (b"UnFinMF 4.10    ", "mdf"),
         (b"LOGG\x90\x00\x00\x00\x04\x05\x06\x07", "can"),
+        (b"File created on 22/10/2025 @ 11:35:31\r\n", "vbo"),
+        (b"[header]\r\nsatellites\r\n", "vbo"),
         (b"t,u,v\n0,1,2\n", "csv"),
     ],
 )

@@ -34,6 +34,7 @@ from yawq.outputs.logs import write_log
 from yawq.report import markdown, summary_json
 from yawq.samples import MESSAGE_MAP, map_toml, message_topics, table1_vehicle, vehicle_toml
 from yawq.samples.msgwrite import write_message_log
+from yawq.samples.vbowrite import write_vbo
 from yawq.sim import Manoeuvre, simulate
 
 #: one execution taking longer than this is a finding (a hang or a blow-up)
@@ -56,6 +57,7 @@ SEEDS = {
     "ros1bag": ("ros1bag", "run.bag"),
     "ros2-db3": ("ros2bag-sqlite3", "run_ros2"),
     "ros2-metadata": ("ros2bag-sqlite3", "run_ros2"),
+    "vbo": ("vbo", "run.vbo"),
 }
 
 #: text that number parsers, YAML and JSON treat specially
@@ -108,7 +110,9 @@ def build_seeds(base: Path, duration: float = 0.25) -> dict[str, Seed]:
     for name, (fmt, filename) in SEEDS.items():
         src = base / "seeds" / name / filename
         src.parent.mkdir(parents=True, exist_ok=True)
-        if fmt in ("csv", "parquet"):
+        if fmt == "vbo":
+            write_vbo(signals, src)
+        elif fmt in ("csv", "parquet"):
             table = signals.take(np.arange(0, len(signals), 10))  # 100 Hz rows
             write_log(table, src, VEHICLE.to_dict() if fmt == "parquet" else None)
         else:
@@ -250,8 +254,8 @@ def inputs_for(
 ) -> tuple[Path | None, Path | None]:
     """(vehicle file, map file) for a run: the log's embedded vehicle and map if
     ``embedded`` and it has them (CSV and ROS 1 bags carry none), else files."""
-    table = seed in ("csv", "parquet")
+    table = seed in ("csv", "parquet", "vbo")
     car = None
-    if seed in ("csv", "ros1bag") or not embedded:
+    if seed in ("csv", "ros1bag", "vbo") or not embedded:
         car = base / ("car_plain.toml" if table else "car.toml")
     return car, (base / "map.toml" if explicit_map and not table else None)

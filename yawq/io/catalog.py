@@ -17,6 +17,7 @@ READERS: dict[str, str] = {
     "ros2": "yawq.io.formats.rosbag:ROS2_BAG",
     "mdf": "yawq.io.formats.mdf:MDF",
     "can": "yawq.io.formats.can:CAN",
+    "vbo": "yawq.io.formats.vbo:VBO",
 }
 #: the ``--format`` names, in detection order
 FORMATS = tuple(READERS)

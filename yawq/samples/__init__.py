@@ -8,7 +8,9 @@ Tables 2 / 3: the under / over vehicle with I_zz = 1280, 1600, 2000 kg m².
 ``table1_under_mdf.mf4``: the under-steer step as an MDF4 logger writes it
 (:mod:`yawq.samples.mdfwrite`; needs the extra ``yawq[mdf]``);
 ``table1_under_joined.csv``: its sensors outer-joined in one table, and
-``table1_under_sensors/``: one table per sensor (multi-rate tables).
+``table1_under_sensors/``: one table per sensor (multi-rate tables);
+``table1_under.vbo``: the under-steer step as a Racelogic VBOX writes it
+(:mod:`yawq.samples.vbowrite`).
 
 :mod:`yawq.samples.msgwrite` writes the message logs (MCAP, ROS bags) of the samples
 and of the test fixtures; the readers never import it.
@@ -32,6 +34,7 @@ from .canwrite import CAN_MAP, write_can_sample
 from .mdfwrite import MDF_MAP, mdf_groups, write_mdf
 from .mdfwrite import map_toml as mdf_map_toml
 from .msgwrite import TopicData, write_message_log
+from .vbowrite import write_vbo
 
 CR = {"under": 60000.0, "neutral": 45000.0, "over": 30000.0}
 IZZ = (1280.0, 1600.0, 2000.0)
@@ -197,6 +200,7 @@ def make_samples(out: Path) -> list[Path]:
     side.write_text(vehicle_toml(v) + "\n" + map_toml(MESSAGE_MAP), "utf-8")
     written.append(side)
     written.append(write_message_sample(sig, v, out / "table1_under_ros2", "ros2bag-sqlite3"))
+    written.append(write_vbo(sig, out / "table1_under.vbo"))  # its car: table1_under.toml
     joined = out / "table1_under_joined.csv"  # a multi-rate table: aligned, with a warning
     write_csv(joined_table(sig), joined)
     (out / "table1_under_joined.toml").write_text(vehicle_toml(v), "utf-8")
