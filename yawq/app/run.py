@@ -12,7 +12,7 @@ from pathlib import Path
 from ..criteria import Check, Gate, LogVerdict, evaluate
 from ..errors import OUT_OF_MEMORY, YawqError, display_path, display_text, raise_if_interrupted
 from ..io.mapping import ChannelMap, parse_channel_map
-from ..io.readers import LoadedLog, detect_format, read_log
+from ..io.readers import LoadedLog, detect_format, get_reader, read_log
 from ..outputs.files import Product, output_stem, output_warnings, write_outputs
 from ..pipeline import Result, analyse
 from ..summary import Summary, summarise
@@ -37,7 +37,7 @@ def with_database(
 ) -> ChannelMap | None:
     """The map a log is read with, carrying ``--dbc`` for a raw CAN log (other formats
     are read with ``cmap`` as it is: an empty map would hide their sidecar map)."""
-    if (fmt or detect_format(path)) != "can":
+    if not getattr(get_reader(fmt or detect_format(path)), "takes_database", False):
         return cmap
     return dataclasses.replace(cmap, dbc=dbc) if cmap is not None else ChannelMap(dbc=dbc)
 
