@@ -341,7 +341,7 @@ def sigma_eps_d_accel(ay: F64, racc: F64, vehicle: Vehicle, s_ay: float, s_racc:
     m, izz, a, b, wb = vehicle.mass, vehicle.yaw_inertia, vehicle.a, vehicle.b, vehicle.wheelbase
     k = 2 * a * b * m / wb
     with np.errstate(all="ignore"):
-        mom = k * ay + (b - a) * izz * racc / wb
+        mom = k * ay + (a - b) * izz * racc / wb
         m2 = mom * mom
         out: F64 = np.sqrt((izz * k * ay / m2 * s_racc) ** 2 + (izz * racc * k / m2 * s_ay) ** 2)
     return out

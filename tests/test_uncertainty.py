@@ -4,6 +4,7 @@ pipeline does with it (``uncertain`` reason, ``confidence``)."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -11,9 +12,11 @@ import pytest
 
 from yawq import measures, uncertainty
 from yawq.filters import derivative, lowpass
+from yawq.forces import accel_to_axle as forces_from_accelerations
 from yawq.measures import OVER, UNDEFINED
 from yawq.pipeline import UNDEFINED_REASONS, Options, analyse
 from yawq.signals import Signals
+from yawq.vehicle import Vehicle
 
 from .conftest import KINDS, sim
 
@@ -37,12 +40,15 @@ def test_sigma_eps_d_matches_monte_carlo_for_forces_and_accelerations() -> None:
     want = uncertainty.sigma_eps_d_forces(ff * one, fr * one, a, b, s_f, s_r)[0]
     ed = measures.eps_d(ff + RNG.normal(0, s_f, N_MC), fr + RNG.normal(0, s_r, N_MC), a, b)
     assert float(np.std(ed)) == pytest.approx(want, rel=0.03)
-    v, _ = sim("under")
-    ay, racc, s_ay, s_racc = 3.0, 0.4, 0.05, 0.02
+    # a c.g. well off the middle and a large yaw acceleration: the (a − b)·I·ṙ part of
+    # the yaw moment is a fifth of it, so a sign slip there shows
+    v = dataclasses.replace(sim("under")[0], a=1.0, b=1.6)
+    ay, racc, s_ay, s_racc = 1.5, 1.0, 0.05, 0.02
     want = uncertainty.sigma_eps_d_accel(ay * one, racc * one, v, s_ay, s_racc)[0]
     ays, raccs = ay + RNG.normal(0, s_ay, N_MC), racc + RNG.normal(0, s_racc, N_MC)
-    m, izz, l_ = v.mass, v.yaw_inertia, v.wheelbase
-    ed = izz * raccs / ((2 * v.a * v.b * m * ays + (v.b - v.a) * izz * raccs) / l_)
+    # the library's own chain: axle forces from a_y and ṙ, then eq. (1)
+    front, rear = forces_from_accelerations(ays, raccs, v)
+    ed = measures.eps_d(front, rear, v.a, v.b)
     assert float(np.std(ed)) == pytest.approx(want, rel=0.03)
 
 
@@ -194,15 +200,46 @@ def test_side_slip_tolerance_matches_monte_carlo() -> None:
 
 
 def test_yaw_inertia_tolerance_matches_monte_carlo() -> None:
-    """A relative error of I_zz through ε_d = I·ṙ/M, M = (2ab·m·a_y + (b − a)·I·ṙ)/l."""
-    v, _ = sim("under")
-    ay, racc, share = 3.0, 0.4, 0.2
+    """A relative error of I_zz through the library's chain: the axle forces from a_y
+    and I·ṙ (linear in I: a vehicle of I = 1 takes I·ṙ as its ṙ), then eq. (1)."""
+    v = dataclasses.replace(sim("under")[0], a=1.0, b=1.6)
+    ay, racc, share = 1.5, 1.0, 0.05
     one = np.ones(1)
     want = uncertainty.sigma_eps_d_accel(ay * one, racc * one, v, 0.0, 0.0, share)[0]
     izz = v.yaw_inertia * (1.0 + RNG.normal(0, share, N_MC))
-    m, l_ = v.mass, v.wheelbase
-    ed = izz * racc / ((2 * v.a * v.b * m * ay + (v.b - v.a) * izz * racc) / l_)
-    assert float(np.std(ed)) == pytest.approx(want, rel=0.05)  # first order in a 20 % error
+    unit = dataclasses.replace(v, yaw_inertia=1.0)
+    front, rear = forces_from_accelerations(np.full(N_MC, ay), izz * racc, unit)
+    ed = measures.eps_d(front, rear, v.a, v.b)
+    assert float(np.std(ed)) == pytest.approx(want, rel=0.05)
+
+
+def _cg_sample(v: Vehicle, s_a: float, n: int) -> list[Vehicle]:
+    """``n`` vehicles whose c.g. is off by a normal error of σ ``s_a`` [m] (b = l − a)."""
+    return [dataclasses.replace(v, a=v.a + e, b=v.b - e) for e in RNG.normal(0, s_a, n)]
+
+
+def test_cg_position_tolerance_matches_monte_carlo_with_forces_from_accelerations() -> None:
+    """An error of the c.g. position (a, with b = l − a fixed wheelbase) through the
+    axle forces from a_y and ṙ and eq. (1), each with the perturbed vehicle."""
+    v = dataclasses.replace(sim("under")[0], a=1.0, b=1.6)
+    ay, racc, s_a = 1.5, 1.0, 0.01
+    one = np.ones(1)
+    want = uncertainty.sigma_eps_d_accel(ay * one, racc * one, v, 0.0, 0.0, 0.0, s_a)[0]
+    eds = []
+    for w in _cg_sample(v, s_a, 4000):
+        front, rear = forces_from_accelerations(ay * one, racc * one, w)
+        eds.append(measures.eps_d(front, rear, w.a, w.b)[0])
+    assert float(np.std(eds)) == pytest.approx(want, rel=0.05)
+
+
+def test_cg_position_tolerance_matches_monte_carlo_with_logged_forces() -> None:
+    """Logged axle forces: only eq. (1)'s lever arms move with the c.g."""
+    a, b, ff, fr, s_a = 1.0, 1.6, 3000.0, 1200.0, 0.01
+    one = np.ones(1)
+    want = uncertainty.sigma_eps_d_forces(ff * one, fr * one, a, b, 0.0, 0.0, s_a)[0]
+    e = RNG.normal(0, s_a, N_MC)
+    ed = measures.eps_d(np.full(N_MC, ff), np.full(N_MC, fr), a + e, b - e)
+    assert float(np.std(ed)) == pytest.approx(want, rel=0.03)
 
 
 def test_tolerances_make_a_clean_log_uncertain_near_straight_running_only() -> None:

@@ -87,12 +87,14 @@ class SensorNoise:
     def tolerances(self) -> Tolerances:
         """What a team would state in the vehicle file for a car with these sensors,
         calibrated: twice each bias (a_y, yaw rate), the encoder's step as the
-        steer's zero, 0.03° (5e-4 rad) of side-slip for an INS without a bias, and
-        I_zz to 5 % (the simulation knows it)."""
+        steer's zero, 0.03° (5e-4 rad) of side-slip for an INS without a bias,
+        I_zz to 5 % and the c.g. to 0.5 % of the wheelbase (the simulation knows
+        them)."""
         return Tolerances(
             steer_offset=self.steer_quantum, yaw_rate_bias=2.0 * self.yaw_rate_bias,
             sideslip=5e-4 if self.v else 0.0, ay_bias=2.0 * self.ay_bias,
             yaw_inertia=0.05 if any(asdict(self).values()) else 0.0,
+            cg_position=0.005 if any(asdict(self).values()) else 0.0,
         )  # fmt: skip
 
 

@@ -97,46 +97,61 @@ def sigma_eps_n(
     return out
 
 
-def _sigma_eps_d_forces(ff: F64, fr: F64, a: float, b: float, s_f: float, s_r: float) -> F64:
+def _sigma_eps_d_forces(
+    ff: F64, fr: F64, a: float, b: float, s_f: float, s_r: float, s_a: float = 0.0
+) -> F64:
     m2 = (a * ff + b * fr) ** 2
-    out: F64 = np.sqrt((2 * a * b * fr / m2 * s_f) ** 2 + (2 * a * b * ff / m2 * s_r) ** 2)
+    var = (2 * a * b * fr / m2 * s_f) ** 2 + (2 * a * b * ff / m2 * s_r) ** 2
+    if s_a:  # ∂ε_d/∂a = 2·l·F_f·F_r/M² with b = l − a
+        var += (2 * (a + b) * ff * fr / m2 * s_a) ** 2
+    out: F64 = np.sqrt(var)
     return out
 
 
-def sigma_eps_d_forces(ff: F64, fr: F64, a: float, b: float, s_f: float, s_r: float) -> F64:
-    """σ of ε_d = (a·F_f − b·F_r)/(a·F_f + b·F_r) from σ of the axle forces."""
+def sigma_eps_d_forces(
+    ff: F64, fr: F64, a: float, b: float, s_f: float, s_r: float, s_a: float = 0.0
+) -> F64:
+    """σ of ε_d = (a·F_f − b·F_r)/(a·F_f + b·F_r) from σ of the axle forces and
+    ``s_a``, the error of the c.g. position (a, with b = l − a) [m]."""
     with np.errstate(all="ignore"):
-        out: F64 = blockwise(_sigma_eps_d_forces, ff, fr, a, b, s_f, s_r)
+        out: F64 = blockwise(_sigma_eps_d_forces, ff, fr, a, b, s_f, s_r, s_a)
     return out
 
 
 def _sigma_eps_d_accel(
     ay: F64, racc: F64, k: float, izz: float, lever: float, wb: float, s_ay: float, s_racc: float,
-    izz_share: float = 0.0,
+    izz_share: float = 0.0, s_a: float = 0.0, k_a: float = 0.0,
 ) -> F64:  # fmt: skip
     mom = k * ay + lever * racc / wb
     m2 = mom * mom
     var = (izz * k * ay / m2 * s_racc) ** 2 + (izz * racc * k / m2 * s_ay) ** 2
     if izz_share:  # ∂ε_d/∂I_zz·I_zz = (I·k·a_y/M²)·ṙ: an error share·|ṙ| of ṙ
         var += (izz * k * ay / m2 * izz_share * racc) ** 2
+    if s_a:  # ∂ε_d/∂a = −I·ṙ·∂M/∂a / M², ∂M/∂a = (k_a·a_y + 2·I·ṙ)/l with b = l − a
+        var += (izz * racc * (k_a * ay + 2.0 * izz * racc) / wb / m2 * s_a) ** 2
     out: F64 = np.sqrt(var)
     return out
 
 
 def _accel_constants(vehicle: Vehicle) -> tuple[float, float, float, float]:
-    """k = 2ab·m/l, I_zz, (b − a)·I_zz and l: the constants of :func:`sigma_eps_d_accel`."""
+    """k = 2ab·m/l, I_zz, (a − b)·I_zz and l: the constants of :func:`sigma_eps_d_accel`."""
     m, izz, a, b, wb = vehicle.mass, vehicle.yaw_inertia, vehicle.a, vehicle.b, vehicle.wheelbase
-    return 2 * a * b * m / wb, izz, (b - a) * izz, wb
+    return 2 * a * b * m / wb, izz, (a - b) * izz, wb
 
 
 def sigma_eps_d_accel(
-    ay: F64, racc: F64, vehicle: Vehicle, s_ay: float, s_racc: float, izz_share: float = 0.0
-) -> F64:
-    """σ of ε_d = I·ṙ / M, M = (2ab·m·a_y + (b − a)·I·ṙ)/l, from σ of a_y and ṙ
-    and the relative tolerance ``izz_share`` of I_zz."""
+    ay: F64, racc: F64, vehicle: Vehicle, s_ay: float, s_racc: float, izz_share: float = 0.0,
+    s_a: float = 0.0,
+) -> F64:  # fmt: skip
+    """σ of ε_d = I·ṙ / M, M = a·F_f + b·F_r = (2ab·m·a_y + (a − b)·I·ṙ)/l, from σ of
+    a_y and ṙ, the relative tolerance ``izz_share`` of I_zz and ``s_a``, the error of
+    the c.g. position (a, with b = l − a) [m]."""
     consts = _accel_constants(vehicle)
+    k_a = 2.0 * (vehicle.b - vehicle.a) * vehicle.mass  # ∂(2ab·m)/∂a
     with np.errstate(all="ignore"):
-        out: F64 = blockwise(_sigma_eps_d_accel, ay, racc, *consts, s_ay, s_racc, izz_share)
+        out: F64 = blockwise(
+            _sigma_eps_d_accel, ay, racc, *consts, s_ay, s_racc, izz_share, s_a, k_a
+        )
     return out
 
 
@@ -357,6 +372,7 @@ def _sigma_kernel(
         return raw * (gain.derivative if deriv else gain.value)
 
     a, b = vehicle.a, vehicle.b
+    s_a = tol.cg_position * vehicle.wheelbase  # the c.g.'s error [m]
     u, r = signals.get("u"), signals.get("yaw_rate")
     s_r = math.hypot(sd("yaw_rate"), tol.yaw_rate_bias)
     s_n = (math.hypot(sd("steer"), tol.steer_offset), sd("v"), s_r, tol.sideslip)
@@ -371,9 +387,10 @@ def _sigma_kernel(
         ed_inputs = forces.accelerations
         consts = _accel_constants(vehicle)
         izz_share = tol.yaw_inertia
+        k_a = 2.0 * (b - a) * vehicle.mass
 
         def ed_kernel(ay: F64, racc: F64) -> F64:
-            return _sigma_eps_d_accel(ay, racc, *consts, s_ay, s_racc, izz_share)
+            return _sigma_eps_d_accel(ay, racc, *consts, s_ay, s_racc, izz_share, s_a, k_a)
 
     else:
         if forces.method == "logged":
@@ -383,7 +400,7 @@ def _sigma_kernel(
         ed_inputs = (forces.front, forces.rear)
 
         def ed_kernel(ff: F64, fr: F64) -> F64:
-            return _sigma_eps_d_forces(ff, fr, a, b, s_f, s_r)
+            return _sigma_eps_d_forces(ff, fr, a, b, s_f, s_r, s_a)
 
     def kernel(steer: F64, u: F64, v: F64, r: F64, x1: F64, x2: F64) -> F64:
         s_en = _sigma_eps_n(steer, u, v, r, a, b, *s_n)

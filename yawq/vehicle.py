@@ -50,6 +50,7 @@ class Tolerances:
     sideslip: float = 0.0026  # rad (0.15°), V's zero as v/U: a GNSS/INS or optical sensor
     ay_bias: float = 0.2  # m/s², road crossfall (2.5 % on roads) and IMU mounting
     yaw_inertia: float = 0.2  # -, relative: I_zz is rarely measured
+    cg_position: float = 0.02  # -, share of the wheelbase: a (and b = l − a) from axle loads
 
     @classmethod
     def none(cls) -> Tolerances:
@@ -69,6 +70,7 @@ TOLERANCE_UNITS = {
     "sideslip": "rad",
     "ay_bias": "m/s^2",
     "yaw_inertia": "share of I_zz",
+    "cg_position": "share of the wheelbase",
 }
 
 
