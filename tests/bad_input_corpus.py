@@ -300,7 +300,7 @@ def check_complete_outputs(out: Path, stem: str) -> dict:
     names = sorted(p.name for p in out.iterdir())
     assert names == sorted(stem + e for e in OUTPUTS), names  # nothing else, nothing hidden
     table = pq.read_table(out / f"{stem}.yawq.parquet")
-    assert {"eps_d", "eps_n", "q_s", "state"} <= set(table.column_names)
+    assert {"yawq_eps_d", "yawq_eps_n", "yawq_q_s", "yawq_state"} <= set(table.column_names)
     summ = json.loads((out / f"{stem}.summary.json").read_text())
     assert (out / f"{stem}.summary.md").read_text().startswith("# yawq summary")
     assert table.num_rows == summ["samples"]

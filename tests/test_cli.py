@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 import pytest
 
@@ -30,15 +31,19 @@ def test_analyse_writes_outputs_that_agree_with_the_library(under_run, tmp_path:
     summ = json.loads((out / "run.summary.json").read_text())
     md = (out / "run.summary.md").read_text()
     lib = analyse(read_log(str(log)).signals, load_vehicle(car))
-    np.testing.assert_array_equal(table.column("eps_d").to_numpy(), lib.eps_d)
-    np.testing.assert_array_equal(table.column("eps_n").to_numpy(), lib.eps_n)
-    qs = table.column("q_s").to_numpy(zero_copy_only=False)
-    np.testing.assert_array_equal(np.nan_to_num(qs, nan=9), np.nan_to_num(lib.q_s, nan=9))
-    states = table.column("state").to_pylist()
+    np.testing.assert_array_equal(table.column("yawq_eps_d").to_numpy(), lib.eps_d)
+    np.testing.assert_array_equal(table.column("yawq_eps_n").to_numpy(), lib.eps_n)
+    qs = table.column("yawq_q_s")
+    assert qs.null_count == int(np.isnan(lib.q_s).sum())  # undefined: null, not NaN
+    np.testing.assert_array_equal(qs.to_numpy(zero_copy_only=False), lib.q_s)
+    states = table.column("yawq_state").to_pylist()
     assert states[0] == "neutral" and states[-1] == "under"
-    assert table.column("segment").to_pylist()[-1] == len(lib.segments) - 1
-    for col in ("time", "steer", "u", "v", "yaw_rate", "fy_front", "fy_rear", "ay", "yaw_acc"):
-        assert col in table.column_names
+    assert table.column("yawq_segment").to_pylist()[-1] == len(lib.segments) - 1
+    canonical = ("time", "steer", "u", "v", "yaw_rate", "fy_front", "fy_rear", "ay", "yaw_acc")
+    logged = pacsv.read_csv(log)
+    for col in canonical:  # a canonical log: its columns as logged, and as yawq used them
+        assert table.column(col).equals(logged.column(col)), col
+        assert f"yawq_{col}" in table.column_names
     meta = table.schema.metadata
     settings = json.loads(meta[b"yawq.settings"])
     assert settings["epsilon"] == 0.05 and settings["vehicle"]["mass"] == 1300.0

@@ -61,7 +61,7 @@ def check_complete(path: Path) -> dict:
     name = path.name
     if name.endswith(".yawq.parquet"):
         table = pq.read_table(path)  # reads every page: a partial file fails here
-        assert table.num_rows == 400_000 and "state" in table.column_names
+        assert table.num_rows == 400_000 and "yawq_state" in table.column_names
         return {"epsilon": float(table.schema.metadata[b"yawq.epsilon"])}
     if name.endswith(".summary.json"):
         summ = json.loads(path.read_text())

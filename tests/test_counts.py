@@ -99,8 +99,8 @@ def test_bridged_samples_are_flagged_and_counted_apart() -> None:
     assert summ.q_unreliable_samples == summ.called_samples - int(res.q_reliable.sum())
     assert not (res.q_reliable & res.bridged).any()
     table = annotated_table(res)
-    assert table.schema.field("bridged").type == pa.bool_()
-    assert table.column("bridged").to_pylist() == want.tolist()
+    assert table.schema.field("yawq_bridged").type == pa.bool_()
+    assert table.column("yawq_bridged").to_pylist() == want.tolist()
     assert "195 called, 3 bridged" in markdown(summ)
 
 

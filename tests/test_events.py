@@ -152,11 +152,14 @@ def test_events_in_summary_json_markdown_and_parquet(tmp_path: Path) -> None:
     md = markdown(summ)
     assert f"{len(summ.events)} event(s)" in md and "| event | kind |" in md
     table = annotated_table(res)
-    ev = table.column("event").to_numpy()
-    np.testing.assert_array_equal(ev, res.events.sample_event)
+    ev = table.column("yawq_event")  # the event number, null outside events
+    outside = res.events.sample_event < 0
+    assert outside.any() and ev.null_count == int(outside.sum())
+    ints = ev.fill_null(-1).to_numpy()
+    np.testing.assert_array_equal(ints, res.events.sample_event)
     path = tmp_path / "a.parquet"
     pq.write_table(table, path)
-    assert pq.read_table(path).column("event").type == "int32"
+    assert pq.read_table(path).column("yawq_event").type == "int32"
 
 
 def test_per_event_criteria() -> None:

@@ -15,10 +15,11 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
+import pyarrow.csv
 import pyarrow.parquet as pq
 import pytest
 
-from yawq.io.tabular import ANNOTATION_COLUMNS, RESERVED_COLUMNS, free_name
+from yawq.io.tabular import free_name
 from yawq.io.timebase import unit_from_name
 
 from .bad_input_corpus import (
@@ -142,12 +143,8 @@ CASES = [
          lambda d, mp: with_car(d, csv_time(d, EPOCH_NS + MS * 1_000_000)),
          0, "epoch-like values (1.7e+18) read as ns (100 Hz, 2 s)"),
     # ---- 4. input columns named like output columns -------------------------
-    Case("parquet-state-and-q-columns", "parquet",
-         lambda d, mp: with_car(d, pq_with(d, state=np.arange(N), q=np.ones(N))),
-         0, "renamed in the annotated output: 'state' → 'input_state', 'q' → 'input_q'"),
-    Case("csv-segment-and-input-segment", "csv",
-         lambda d, mp: with_car(d, csv_with(d, segment=["7"] * N, input_segment=["8"] * N)),
-         0, "'segment' → 'input_input_segment'"),
+    # input columns named like yawq's keep their names: see
+    # test_input_columns_named_like_yawq_columns_keep_their_names
 ]
 # fmt: on
 
@@ -187,7 +184,9 @@ def time_warnings(summ: dict) -> list[str]:
 def test_int_ms_time_gives_the_real_time_base(tmp_path: Path) -> None:
     summ, table = analyse(with_car(tmp_path, csv_time(tmp_path, MS)), tmp_path / "out")
     assert summ["duration_s"] == pytest.approx(2.0)
-    np.testing.assert_allclose(table.column("time").to_numpy(), S100.time, atol=1e-12)
+    np.testing.assert_allclose(table.column("yawq_time").to_numpy(), S100.time, atol=1e-12)
+    assert table.column("time").to_pylist() == MS.tolist()  # the logged clock, as logged
+    assert table.schema.field("time").metadata[b"unit"] == b"ms"
     assert summ["provenance"]["time"] == {"field": "time", "unit": "ms", "unit_from": "inferred"}
 
 
@@ -212,7 +211,7 @@ def test_float_seconds_and_explicit_units_stay_silent(tmp_path: Path) -> None:
         summ, table = analyse(args, tmp_path / name)
         assert time_warnings(summ) == [], name
         assert summ["duration_s"] == pytest.approx(2.0), name
-        np.testing.assert_allclose(table.column("time").to_numpy(), S100.time, atol=1e-9)
+        np.testing.assert_allclose(table.column("yawq_time").to_numpy(), S100.time, atol=1e-9)
 
 
 def test_epoch_ns_keeps_nanosecond_precision(tmp_path: Path) -> None:
@@ -222,7 +221,8 @@ def test_epoch_ns_keeps_nanosecond_precision(tmp_path: Path) -> None:
                     '[channels.time]\nfield = "time"\nunit = "ns"\n')  # fmt: skip
     summ, table = analyse(args, tmp_path / "out")
     want = (stamps - stamps[0]).astype(np.float64) * 1e-9
-    assert np.array_equal(table.column("time").to_numpy(), want)
+    assert np.array_equal(table.column("yawq_time").to_numpy(), want)
+    assert np.array_equal(table.column("time").to_numpy(), stamps)  # epoch ns, as logged
     assert summ["time_origin_s"] == pytest.approx(EPOCH_NS * 1e-9, abs=1e-6)
     assert time_warnings(summ) == []
 
@@ -238,28 +238,38 @@ def test_unmapped_nested_columns_are_carried_through(tmp_path: Path) -> None:
     assert table.column("pts").to_pylist() == lists.to_pylist()
 
 
-def test_renamed_columns_keep_input_values_and_say_so(tmp_path: Path) -> None:
+def test_input_columns_named_like_yawq_columns_keep_their_names(tmp_path: Path) -> None:
     state = np.arange(N)
     speed = S100.get("u") * 3.6
-    log = pq_with(tmp_path, state=state, q=np.ones(N), Speed=speed, eps_d=np.full(N, 9.0))
+    log = pq_with(tmp_path, state=state, q=np.ones(N), Speed=speed, eps_d=np.full(N, 9.0),
+                  yawq_q=np.full(N, 7.0))  # fmt: skip
     args = with_map(tmp_path, log, '[channels.u]\nfield = "Speed"\nunit = "km/h"\n')
     summ, table = analyse(args, tmp_path / "out")
-    renamed = json.loads(table.schema.metadata[b"yawq.renamed_columns"])
-    assert renamed == {"input_u": "u", "input_state": "state", "input_q": "q",
-                       "input_eps_d": "eps_d"}  # fmt: skip
-    assert summ["provenance"]["renamed_columns"] == renamed
-    assert np.array_equal(table.column("input_state").to_numpy(), state)
-    assert np.array_equal(table.column("input_u").to_numpy(), S100.get("u"))  # the logged 'u'
-    assert pa.types.is_dictionary(table.schema.field("state").type)  # yawq's own
-    assert not np.all(table.column("eps_d").to_numpy() == 9.0)
+    assert b"yawq.renamed_columns" not in table.schema.metadata
+    assert "renamed_columns" not in summ["provenance"]
+    assert np.array_equal(table.column("state").to_numpy(), state)
+    assert np.array_equal(table.column("u").to_numpy(), S100.get("u"))  # the logged 'u'
+    assert np.array_equal(table.column("Speed").to_numpy(), speed)  # km/h, as logged
+    assert table.schema.field("Speed").metadata[b"unit"] == b"km/h"
+    np.testing.assert_allclose(table.column("yawq_u").to_numpy(), S100.get("u"), rtol=1e-12)
+    assert np.all(table.column("eps_d").to_numpy() == 9.0)
+    assert np.all(table.column("yawq_q").to_numpy() == 7.0)  # the input's, not yawq's Q
+    own = json.loads(table.schema.metadata[b"yawq.columns"])
+    assert own["q"] == "yawq_yawq_q" and own["state"] == "yawq_state"
+    assert pa.types.is_dictionary(table.schema.field("yawq_state").type)  # yawq's own
+    assert not np.all(table.column("yawq_eps_d").to_numpy() == 9.0)
     assert len(set(table.column_names)) == len(table.column_names)
 
 
-def test_reserved_names_cover_every_column_yawq_writes(tmp_path: Path) -> None:
-    _, table = analyse(with_car(tmp_path, csv_with(tmp_path, note=["x"] * N)), tmp_path / "o")
-    assert set(table.column_names) - {"note"} <= RESERVED_COLUMNS
-    assert set(ANNOTATION_COLUMNS) <= set(table.column_names)
-    assert free_name("state", {"input_state", "input_input_state"}) == "input_input_input_state"
+def test_yawq_columns_are_the_prefixed_ones_and_listed(tmp_path: Path) -> None:
+    log = csv_with(tmp_path, note=["x"] * N)
+    _, table = analyse(with_car(tmp_path, log), tmp_path / "o")
+    own = json.loads(table.schema.metadata[b"yawq.columns"])
+    inputs = pa.csv.read_csv(log).column_names
+    assert table.column_names == inputs + list(own.values())
+    assert all(c.startswith("yawq_") for c in own.values())
+    assert {"eps_d", "eps_n", "q", "q_s", "state", "event", "time"} <= set(own)
+    assert free_name("state", {"yawq_state", "yawq_yawq_state"}) == "yawq_yawq_yawq_state"
 
 
 @pytest.mark.parametrize(

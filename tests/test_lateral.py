@@ -329,7 +329,8 @@ def test_cli_on_a_log_without_v_marks_the_summary_and_the_parquet(tmp_path: Path
     meta = table.schema.metadata
     assert meta[b"yawq.v_source"] == b"estimated"
     assert json.loads(meta[b"yawq.settings"])["provenance"]["v_source"] == "estimated"
-    v = table.column("v").to_numpy()
+    assert "v" not in table.column_names  # not logged: only the estimate yawq used
+    v = table.column("yawq_v").to_numpy()
     assert np.isfinite(v).all() and rms(v - d.truth.get("v")) < 0.05
     # with v logged, the same log is marked logged and says nothing about it
     write_log(d.logged, tmp_path / "with_v.csv")

@@ -201,11 +201,13 @@ def test_parquet_and_mcap_together_agree(csv_run, tmp_path: Path) -> None:
     assert "yawq: wrote" in res.stderr and "run.yawq.mcap" in res.stderr
     table = pq.read_table(out / "run.yawq.parquet")
     rows = verdicts(read_back(out / "run.yawq.mcap"))
-    assert [r["state"] for r in rows] == table.column("state").to_pylist()
-    np.testing.assert_array_equal(column(rows, "eps_d"), table.column("eps_d").to_numpy())
+    assert [r["state"] for r in rows] == table.column("yawq_state").to_pylist()
+    np.testing.assert_array_equal(column(rows, "eps_d"), table.column("yawq_eps_d").to_numpy())
     np.testing.assert_array_equal(
-        column(rows, "q_s"), table.column("q_s").to_numpy(zero_copy_only=False)
+        column(rows, "q_s"), table.column("yawq_q_s").to_numpy(zero_copy_only=False)
     )
+    events = table.column("yawq_event")  # null outside events; -1 in the messages
+    assert [r["event"] for r in rows] == events.fill_null(-1).to_pylist()
 
 
 def test_chunks_and_message_indexes_point_at_their_messages(
@@ -421,7 +423,8 @@ def test_json_values_are_exact_and_escaped() -> None:
 
 def test_an_event_column_is_carried_by_its_type() -> None:
     """A column of the annotated table named in VERDICT_FIELDS (``event``) joins the
-    messages with its own JSON type; columns not named there do not."""
+    messages with its own JSON type; columns not named there do not. A null event
+    (outside events) is -1 in the messages, as their schema says."""
     table = pa.table(
         {
             "time": [0.0, 0.01, 0.02],
@@ -438,12 +441,12 @@ def test_an_event_column_is_carried_by_its_type() -> None:
     rows = [json.loads(s) for s in mcap_out.verdict_payloads(table, fields).to_pylist()]
     assert rows == [
         {"time": 0.0, "state": "under", "state_code": -1, "q_s": -1, "event": 0},
-        {"time": 0.01, "state": "undefined", "state_code": 2},  # nulls left out
+        {"time": 0.01, "state": "undefined", "state_code": 2, "event": -1},  # q_s left out
         {"time": 0.02, "state": "over", "state_code": 1, "q_s": 1, "event": 1},
     ]
     schema = mcap_out.verdict_schema(table, fields)
     assert schema["properties"]["event"]["type"] == "integer"
-    assert schema["required"] == ["time", "state", "state_code"]  # event has a null here
+    assert schema["required"] == ["time", "state", "state_code", "event"]
     foxglove_accepts(schema)
 
 

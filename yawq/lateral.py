@@ -586,6 +586,7 @@ def with_lateral_velocity(
     )
     channels = dict(signals.channels)
     passthrough = dict(signals.passthrough)
+    units = dict(signals.units)
     if logged:
         old = channels["v"]
         both = np.isfinite(old) & np.isfinite(est.v)
@@ -593,6 +594,7 @@ def with_lateral_velocity(
         head = f"v estimated (--estimate-v) {how}; RMS difference to the logged v {diff:.3f} m/s"
         if "v_logged" not in passthrough:
             passthrough["v_logged"] = old
+            units["v_logged"] = "m/s"
             head += " (kept as column v_logged)"
         est.details["rms_difference_to_logged_m_per_s"] = round(diff, 4)
     else:
@@ -604,6 +606,7 @@ def with_lateral_velocity(
         signals,
         channels=channels,
         passthrough=passthrough,
+        units=units,
         warnings=[*signals.warnings, head, *est.warnings],
         provenance=prov,
     )

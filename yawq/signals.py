@@ -20,6 +20,51 @@ from .arrays import F64
 from .errors import InputError
 
 
+@dataclass(frozen=True)
+class Logged:
+    """One input column as the log holds it, on the analysis grid, for the annotated
+    output: the values before unit conversion, sign flips and the low-pass.
+
+    ``values`` is the table's own column (an Arrow array, the very values read) where
+    the grid is the log's rows; on a grid yawq resampled it is the channel interpolated
+    onto the grid in SI (float64), and :meth:`column` turns it back into the log's
+    unit and sign (``(values - offset) / factor``: the numbers the log would hold at
+    those instants, to within rounding), so no second copy is held while analysing."""
+
+    values: Any
+    unit: str  # as the map or the file gives it; "" where neither says
+    channel: str  # the canonical channel it is mapped to (``time`` for the clock)
+    factor: float = 1.0  # logged number x factor + offset = the SI value in ``values``
+    offset: float = 0.0
+
+    def column(self) -> Any:
+        """The values in the log's own unit and sign (Arrow, or float64 NumPy)."""
+        if self.factor == 1.0 and self.offset == 0.0:
+            return self.values
+        x = np.asarray(self.values, dtype=np.float64)
+        return (x - self.offset) / self.factor if self.offset else x / self.factor
+
+    def take(self, index: NDArray[np.intp]) -> Logged:
+        """The rows ``index`` of it."""
+        from .arrowconv import take
+
+        return Logged(take(self.values, index), self.unit, self.channel, self.factor, self.offset)
+
+
+def logged_on_grid(
+    channels: dict[str, F64], sources: dict[str, tuple[str, str, float, float]]
+) -> dict[str, Logged]:
+    """The :class:`Logged` columns of channels aligned onto a grid: ``sources`` gives, per
+    channel, ``(input name, unit, factor, offset)`` (logged number x factor + offset =
+    SI). A name mapped to several channels is one column (the first); a channel whose
+    factor is 0 cannot be turned back and is left out."""
+    out: dict[str, Logged] = {}
+    for channel, (name, unit, factor, offset) in sources.items():
+        if channel in channels and name not in out and factor != 0.0:
+            out[name] = Logged(channels[channel], unit, channel, factor, offset)
+    return out
+
+
 @dataclass
 class Signals:
     """Canonical channels of one log, all of the same length as ``time``."""
@@ -31,6 +76,11 @@ class Signals:
     #: other columns of a tabular log (Arrow or NumPy arrays, any type), carried
     #: through to the annotated output
     passthrough: dict[str, Any] = field(default_factory=dict)
+    #: the input columns yawq mapped to channels (the clock too), as logged, by their
+    #: input names (:class:`Logged`), for the annotated output
+    logged: dict[str, Logged] = field(default_factory=dict)
+    #: the unit of each passthrough column where the file says (a logger export's units row)
+    units: dict[str, str] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     #: how the signals were produced (reader, mapping, alignment), for metadata
     provenance: dict[str, Any] = field(default_factory=dict)
@@ -79,6 +129,8 @@ class Signals:
             source=self.source,
             time_origin=self.time_origin + t0,
             passthrough=passthrough,
+            logged={k: v.take(index) for k, v in self.logged.items()},
+            units=dict(self.units),
             warnings=list(self.warnings),
             provenance=dict(self.provenance),
         )

@@ -78,6 +78,12 @@ class ChannelSpec:
         unit = 1.0 if self.unit is None else UNITS[dim][self.unit]
         return unit * self.scale * self.sign
 
+    @property
+    def logged_unit(self) -> str:
+        """The unit of the logged numbers: the map's (or the file's, once read), else the
+        channel's SI unit (a map without a unit says the log is in SI)."""
+        return self.unit or next(iter(UNITS[CHANNELS[self.name].dimension]))
+
     def convert(self, values: F64) -> F64:
         """The logged numbers ``values`` as canonical SI values (factor, then offset)."""
         out: F64 = values if self.factor == 1.0 else values * self.factor

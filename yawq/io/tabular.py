@@ -20,28 +20,21 @@ import pyarrow.parquet as pq
 
 from ..arrowconv import from_strings, null_mask, take, to_bool, to_f64
 from ..errors import InputError
-from ..signals import Series, Signals, align, check_time
+from ..signals import Logged, Series, Signals, align, check_time, logged_on_grid
 from .clock_columns import split_seconds_hint, table_clock
-from .logger_csv import find_export, logger_metadata, read_export, with_file_unit
-from .mapping import CHANNELS, ChannelMap
+from .logger_csv import column_unit, find_export, logger_metadata, read_export, with_file_unit
+from .mapping import CHANNELS, ChannelMap, ChannelSpec
 from .timebase import TableTime, median_step, origin_ns, table_time
 
 #: Parquet key-value metadata keys yawq reads and writes
 META_VEHICLE = "yawq.vehicle"
 META_MAP = "yawq.channels"
 META_PREFIX = "yawq."
-#: annotated-output metadata: output column name → the input column it holds
-META_RENAMED = "yawq.renamed_columns"
-
-#: the columns yawq adds to the annotated output (see ``writers.annotated_table``)
-ANNOTATION_COLUMNS = (
-    "eps_d", "eps_n", "q", "q_s", "q_reliable", "confidence", "state", "bridged", "segment",
-    "event",
-)  # fmt: skip
-#: every name the annotated output may use for a column of its own: input columns
-#: carried through under one of these names are renamed (:func:`free_name`)
-RESERVED_COLUMNS = frozenset(CHANNELS) | frozenset(ANNOTATION_COLUMNS)
-INPUT_PREFIX = "input_"
+#: annotated-output metadata: what each of yawq's own columns holds → its name
+#: (:mod:`yawq.outputs.annotated`); a Parquet file read back leaves those columns out
+META_COLUMNS = "yawq.columns"
+#: the prefix of yawq's own columns in the annotated output (:func:`free_name`)
+YAWQ_PREFIX = "yawq_"
 
 
 #: the first bytes of a CSV file that decide whether it is text at all (a NUL in them:
@@ -260,6 +253,7 @@ def table_to_signals(
     have = table.column_names
     if table.num_rows == 0:
         raise InputError(f"no data rows (columns: {', '.join(have) or 'none'})", source)
+    read = set(have)  # a clock joined from whole seconds and nanoseconds is not among them
     table, tspec = table_clock(table, cmap, source)
     if tspec.field not in table.column_names:
         inspect = "" if cmap.channels else f"; `yawq inspect {source}` proposes a channel map"
@@ -270,6 +264,9 @@ def table_to_signals(
     tt = table_time(table, tspec, source, column_f64)
     used = {tspec.field}
     channels: dict[str, np.ndarray] = {}
+    logged: dict[str, Logged] = {}
+    if tspec.field in read:  # its own column, not one joined from seconds and nanoseconds
+        logged[tspec.field] = Logged(table.column(tspec.field), tt.unit, "time")
     for name in CHANNELS:
         if name == "time":
             continue
@@ -287,22 +284,30 @@ def table_to_signals(
             )
         channels[name] = spec.convert(values)
         used.add(spec.field)
-    passthrough, renamed = _passthrough(table, used)
+        if spec.field not in logged:
+            logged[spec.field] = Logged(table.column(spec.field), spec.logged_unit, name)
+    logged = {c: logged[c] for c in have if c in logged}  # in the table's order
+    passthrough = {c: table.column(c) for c in table.column_names if c not in used}
+    units = {c: u for c in passthrough if (u := column_unit(table, c)) is not None}
     provenance: dict[str, Any] = {"reader": "table", "map": cmap.to_dict(), "columns": have}
     provenance["time"] = {"field": tspec.field, **tt.provenance()}
     if (logger := logger_metadata(table)) is not None:
         provenance["logger"] = logger
     warnings = list(tt.warnings) + unit_notes
-    if renamed:
-        provenance["renamed_columns"] = renamed
-        pairs = ", ".join(f"'{old}' → '{new}'" for new, old in renamed.items())
-        warnings.append(
-            f"input column(s) named like yawq's own output columns are renamed in the annotated "
-            f"output: {pairs} (listed in its metadata '{META_RENAMED}')"
-        )
     multirate = "map [align]" if cmap.align.given else multirate_reason(tt.t, channels)
     if multirate is not None:
-        sig = _aligned_table(tt, channels, passthrough, source, cmap, sort_time)
+        sig, rows = _aligned_table(tt, channels, passthrough, source, cmap, sort_time)
+        sig.units = {c: u for c, u in units.items() if c in sig.passthrough}
+        specs = {n: with_file_unit(cmap.spec(n), table, [], source) for n in channels}
+        sig.logged = {
+            **_aligned_clock(
+                table, tspec.field if tspec.field in read else "", tt.unit, rows, len(sig)
+            ),
+            **logged_on_grid(
+                sig.channels,
+                {n: (s.field, s.logged_unit, s.factor, s.offset) for n, s in specs.items()},
+            ),
+        }
         sig.warnings[:0] = warnings
         if not cmap.align.given:
             sig.warnings.append(_multirate_warning(multirate, sig))
@@ -314,6 +319,8 @@ def table_to_signals(
         source=source,
         time_origin=tt.origin,
         passthrough=passthrough,
+        logged=logged,
+        units=units,
         warnings=warnings,
         provenance=provenance,
     )
@@ -401,10 +408,11 @@ def _aligned_table(
     source: str,
     cmap: ChannelMap,
     sort_time: bool,
-) -> Signals:
+) -> tuple[Signals, np.ndarray | None]:
     """A multi-rate table aligned like a message log: each channel's finite samples are a
     series of its own, put on one time base (:func:`yawq.signals.align`). Passthrough
-    columns are kept at the rows of the base channel; on a uniform grid they are dropped."""
+    columns are kept at the rows of the base channel; on a uniform grid they are dropped.
+    Also returns those rows (None on a uniform grid)."""
     t = tt.t
     bad = ~np.isfinite(t)
     if bad.any():
@@ -439,7 +447,8 @@ def _aligned_table(
     sig = align(series, source, a.rate_hz, base, a.max_gap_s)
     sig.time_origin += tt.origin
     sig.provenance["rates_hz"] = {k: _rate(s.t_ns) for k, s in series.items()}
-    if passthrough and a.rate_hz is None and base is not None:
+    rows_on_grid = None
+    if a.rate_hz is None and base is not None:
         idx = rows[base]
         stamps = t_ns[idx]
         order = np.argsort(stamps, kind="stable")
@@ -449,12 +458,24 @@ def _aligned_table(
         keep &= (stamps >= start) & (stamps <= end)
         idx = idx[keep]
         sig.passthrough = {k: take(v, idx) for k, v in passthrough.items()}
+        rows_on_grid = idx
     elif passthrough:
         sig.warnings.append(
             f"columns not mapped to a channel are left out of the annotated output "
             f"(the table is resampled at {a.rate_hz:g} Hz): {', '.join(passthrough)}"
         )
-    return sig
+    return sig, rows_on_grid
+
+
+def _aligned_clock(
+    table: pa.Table, field: str, unit: str, rows: np.ndarray | None, n: int
+) -> dict[str, Logged]:
+    """The table's own time column at the ``rows`` of the grid (``n`` samples), where the
+    grid is the stamps of one channel's rows (none on a uniform grid: the annotated
+    output then has the grid's stamps only)."""
+    if rows is None or field not in table.column_names or len(rows) != n:
+        return {}
+    return {field: Logged(take(table.column(field), rows), unit, "time")}
 
 
 def most_samples(series: dict[str, Series]) -> str:
@@ -526,6 +547,7 @@ def tables_to_signals(
         prov_time[path] = {"field": tspec.field, **tt.provenance()}
     series: dict[str, Series] = {}
     origin_of: dict[str, str] = {}
+    specs: dict[str, ChannelSpec] = {}
     for name in CHANNELS:
         if name == "time":
             continue
@@ -562,6 +584,7 @@ def tables_to_signals(
             raise InputError(f"column '{spec.field}' ({name}) has no finite value", path)
         series[name] = Series(spec.shift_ns(times[path][0][finite]), values[finite])
         origin_of[name] = path
+        specs[name] = spec
     if not series:
         raise InputError("no channel found in the tables", source)
     a = cmap.align
@@ -570,6 +593,14 @@ def tables_to_signals(
         base = most_samples(series)
     sig = align(series, source, a.rate_hz, base, a.max_gap_s)
     sig.warnings[:0] = warnings
+    # a column name in several tables is named with its file: "imu.csv: value"
+    where = {(s.field, origin_of[n]) for n, s in specs.items()}
+    twice = {f for f, _ in where if sum(g == f for g, _ in where) > 1}
+    sig.logged = logged_on_grid(sig.channels, {
+        n: (f"{Path(origin_of[n]).name}: {s.field}" if s.field in twice else s.field,
+            s.logged_unit, s.factor, s.offset)
+        for n, s in specs.items()
+    })  # fmt: skip
     sig.provenance.update({
         "reader": "tables",
         "map": cmap.to_dict(),
@@ -581,30 +612,13 @@ def tables_to_signals(
     return sig
 
 
-def free_name(name: str, taken: set[str] | frozenset[str]) -> str:
-    """``input_<name>`` (``input_input_<name>``, ...): the first that is not ``taken``."""
-    new = INPUT_PREFIX + name
+def free_name(name: str, taken: set[str] | frozenset[str], prefix: str = YAWQ_PREFIX) -> str:
+    """``<prefix><name>`` (``<prefix><prefix><name>``, ...): the first that is not ``taken``
+    (yawq's own columns beside input columns that keep their names)."""
+    new = prefix + name
     while new in taken:
-        new = INPUT_PREFIX + new
+        new = prefix + new
     return new
-
-
-def _passthrough(table: pa.Table, used: set[str]) -> tuple[dict[str, Any], dict[str, str]]:
-    """The unmapped columns as Arrow arrays (any type, carried through unchanged), with
-    those named like a yawq output column renamed: ``(columns, {new: old})``."""
-    taken = set(table.column_names) | RESERVED_COLUMNS
-    out: dict[str, Any] = {}
-    renamed: dict[str, str] = {}
-    for name in table.column_names:
-        if name in used:
-            continue
-        new = name
-        if name in RESERVED_COLUMNS:
-            new = free_name(name, taken)
-            taken.add(new)
-            renamed[new] = name
-        out[new] = table.column(name)
-    return out, renamed
 
 
 def _missing(col: str, channel: str, have: list[str]) -> str:

@@ -69,16 +69,21 @@ _CODE = {name: i for i, name in enumerate(STATES)}  # under 0, neutral 1, over 2
 # --- input normalisation ---------------------------------------------------
 
 
-def _arrow_column(table: Any, name: str) -> np.ndarray | None:
+def _arrow_column(table: Any, name: str, what: str) -> np.ndarray | None:
+    """Column ``name`` (holding ``what``: state, event, ...) as NumPy: nulls NaN, a null
+    event -1 (outside events)."""
     import pyarrow as pa
 
-    from ..arrowconv import to_bool, to_f64, to_numpy, values
+    from ..arrowconv import to_bool, to_f64, to_int64, to_numpy, values
 
     if name not in table.column_names:
         return None
     col = table.column(name)
-    if name == "state" and not pa.types.is_integer(col.type):
+    if what == "state" and not pa.types.is_integer(col.type):
         return _arrow_states(col)
+    if what == "event" and pa.types.is_integer(col.type):
+        ints, nulls = to_int64(col)
+        return np.where(nulls, -1, ints)
     if pa.types.is_boolean(col.type):
         return to_bool(col, null=False)
     if pa.types.is_timestamp(col.type):
@@ -151,9 +156,12 @@ def _columns(data: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         }
         meta = {"file": sig.source, "epsilon": data.options.epsilon, "vehicle": data.vehicle.name}
     elif hasattr(data, "column_names") and hasattr(data, "schema"):  # a pyarrow Table
+        from .annotated import yawq_columns
+
+        named = yawq_columns(data)
         for n in names:
-            cols[n] = _arrow_column(data, n)
-        if cols["state"] is not None and not _is_integer_arrow(data, "state"):
+            cols[n] = _arrow_column(data, named[n], n) if n in named else None
+        if cols["state"] is not None and not _is_integer_arrow(data, named["state"]):
             states = cols.pop("state")  # already STATES indices
         raw = data.schema.metadata or {}
         src = raw.get(b"yawq.source")
@@ -629,9 +637,12 @@ def load_annotated_figure(
     import pyarrow as pa
     import pyarrow.parquet as pq
 
+    from .annotated import yawq_columns
+
     with pa.OSFile(arrow_path(path)) as f:
         meta_table = pq.read_schema(f)
-    missing = [c for c in ("time", "state") if c not in table.column_names]
+    named = yawq_columns(meta_table)
+    missing = [c for c in ("time", "state") if c not in named]
     if missing:
         raise InputError(
             f"not an annotated yawq file: column(s) {', '.join(missing)} missing "
@@ -641,7 +652,9 @@ def load_annotated_figure(
     if start is not None or end is not None:
         from ..arrowconv import from_numpy, to_f64
 
-        t = to_f64(table.column("time"))  # null → NaN: outside every window, as Arrow drops it
+        t = to_f64(
+            table.column(named["time"])
+        )  # null → NaN: outside every window, as Arrow drops it
         keep = (t >= (-np.inf if start is None else start)) & (
             t <= (np.inf if end is None else end)
         )

@@ -36,7 +36,7 @@ import zlib
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import IO, Any
 
@@ -66,14 +66,14 @@ from mcap.summary import Summary as McapSummary
 from numpy.typing import NDArray
 
 from .. import __version__
-from ..arrowconv import from_numpy, from_strings, null, to_f64, values
+from ..arrowconv import from_numpy, from_strings, null, numpy_dtype, to_f64, values
 from ..arrowconv import text as as_text
 from ..errors import InputError
 from ..io.bulk.core import BulkUnavailableError
 from ..io.bulk.mcap_index import decompress_records, read_chunk_header
 from ..measures import STATES, State
 from ..pipeline import Result
-from .annotated import annotated_table, meta_text
+from .annotated import Clock, annotated_table, log_clock, meta_text, yawq_columns
 from .files import json_safe, summary_json_text
 
 VERDICT_TOPIC = "/yawq/verdict"
@@ -291,9 +291,23 @@ def _state_codes(state: pa.Array, prefix: str) -> pa.Array:
 
 
 def verdict_fields(table: pa.Table) -> list[VerdictField]:
-    """The :data:`VERDICT_FIELDS` whose column ``table`` has."""
-    names = set(table.column_names)
-    return [f for f in VERDICT_FIELDS if f.column in names]
+    """The :data:`VERDICT_FIELDS` whose column ``table`` has, each with the name of that
+    column (``yawq_q_s``: :func:`~yawq.outputs.annotated.yawq_columns`)."""
+    names = yawq_columns(table)
+    return [replace(f, column=names[f.column]) for f in VERDICT_FIELDS if f.column in names]
+
+
+#: what a message holds for a null of these fields (the annotated table's null
+#: convention; the messages keep theirs: -1 outside the events)
+_NULL_AS = {"event": -1}
+
+
+def _column(table: pa.Table, f: VerdictField) -> pa.Array:
+    col = table.column(f.column).combine_chunks()
+    if f.key in _NULL_AS and col.null_count:
+        fill = np.full(1, _NULL_AS[f.key], dtype=numpy_dtype(col.type))
+        col = pc.fill_null(col, from_numpy(fill)[0])
+    return col
 
 
 def _payload_pieces(table: pa.Table, fields: Sequence[VerdictField]) -> list[Any]:
@@ -301,7 +315,7 @@ def _payload_pieces(table: pa.Table, fields: Sequence[VerdictField]) -> list[Any
     field (``time``) is never left out, so every other key follows a comma."""
     pieces: list[Any] = [_scalar("{")]
     for i, f in enumerate(fields):
-        col = table.column(f.column).combine_chunks()
+        col = _column(table, f)
         prefix = ("" if i == 0 else ",") + json.dumps(f.key) + ":"
         if f.key == "state_code":
             pieces.append(_state_codes(col, prefix))
@@ -326,7 +340,7 @@ def verdict_payloads(table: pa.Table, fields: Sequence[VerdictField]) -> pa.Arra
 def _nullable(table: pa.Table, f: VerdictField) -> bool:
     """Whether the field can be left out of a message: a float column (NaN, ±inf) or
     one with nulls; never the first field, ``time``."""
-    if f.key in ("time", "state", "state_code"):
+    if f.key in ("time", "state", "state_code", *_NULL_AS):
         return False
     col = table.column(f.column)
     return pa.types.is_floating(col.type) or col.null_count > 0
@@ -471,35 +485,6 @@ def schema_of(value: Any) -> dict[str, Any]:
 
 
 # -- stamps -------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class Clock:
-    """How the messages are stamped: ``origin_ns`` + the sample's time."""
-
-    origin_ns: int
-    kind: str  # "log": the log's own clock | "relative": since the first sample
-
-    def stamps(self, time_s: NDArray[np.float64]) -> NDArray[np.uint64]:
-        """log_time = publish_time of each sample [ns]."""
-        rel = np.rint(np.asarray(time_s, dtype=np.float64) * 1e9).astype(np.int64)
-        return (rel + self.origin_ns).astype(np.uint64)
-
-
-def log_clock(time_origin_s: float, provenance: dict[str, Any]) -> Clock:
-    """The log's own clock: for a message log, the exact first instant of the aligned
-    span (``provenance.align.span_ns``, on the clock its messages had); else the time
-    origin in s (:attr:`yawq.signals.Signals.time_origin`, to float64 precision: about
-    0.2 µs for epoch stamps). A log whose clock starts before 0 (MCAP stores no
-    negative stamps) is stamped from 0 at its first sample instead."""
-    span = (provenance.get("align") or {}).get("span_ns")
-    origin = round(time_origin_s * 1e9)
-    start = span[0] if isinstance(span, list | tuple) and span else None
-    if isinstance(start, int) and abs(start - origin) <= 1000:  # not re-based since
-        origin = start
-    if origin < 0:
-        return Clock(0, "relative")
-    return Clock(origin, "log")
 
 
 # -- the file -----------------------------------------------------------------------------
@@ -1058,7 +1043,7 @@ def write_annotated_mcap(
     stamp), and with ``copy`` the input's records; ``meta`` goes into the
     ``yawq.output`` metadata record."""
     fields = verdict_fields(table)
-    time = to_f64(table.column("time"))
+    time = to_f64(table.column(yawq_columns(table)["time"]))
     stamps = clock.stamps(time)
     with open(path, "wb") as f:
         out = _Assembler(f)

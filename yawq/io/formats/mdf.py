@@ -36,7 +36,7 @@ from yawq.io.file_units import unit_in_force, yawq_unit
 from yawq.io.mapping import ChannelMap, ChannelSpec
 from yawq.io.protocol import Inventory, LoadedLog, Suggest
 from yawq.io.raw import LogInventory, TopicInfo
-from yawq.signals import Series, align
+from yawq.signals import Series, align, logged_on_grid
 
 #: what to install when asammdf is missing
 INSTALL = "pip install 'yawq[mdf]'"
@@ -563,6 +563,13 @@ def read_mdf(path: str, cmap: ChannelMap | None, sort_time: bool = False) -> Loa
     }
     a = cmap.align
     signals = align(series, path, a.rate_hz, a.base, a.max_gap_s)
+    names = {loc.channel: loc.name for loc in located}
+    twice = {n for n in names.values() if list(names.values()).count(n) > 1}
+    signals.logged = logged_on_grid(signals.channels, {
+        loc.channel: (f"{loc.name} (group {loc.group})" if loc.name in twice else loc.name,
+                      units[loc.channel], factors[loc.channel], cmap.spec(loc.channel).offset)
+        for loc in located
+    })  # fmt: skip
     signals.warnings[:0] = warn
     signals.provenance.update({
         "reader": "mdf",

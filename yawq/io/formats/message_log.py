@@ -14,11 +14,18 @@ from pathlib import Path
 from typing import Any
 
 from yawq.errors import InputError, UsageError
-from yawq.io.mapping import ChannelMap, embedded_channel_map
+from yawq.io.mapping import ChannelMap, ChannelSpec, embedded_channel_map
 from yawq.io.protocol import Inventory, LoadedLog, Suggest
 from yawq.io.raw import FieldRequest, LogInventory, RawSeries
 from yawq.io.tabular import embedded_json
-from yawq.signals import Series, align
+from yawq.signals import Series, align, logged_on_grid
+
+
+def logged_name(spec: ChannelSpec) -> str:
+    """The name of a topic field's column in the annotated output: ``topic.field``
+    (``/vehicle/twist.twist.linear.x``; a CAN message and signal: ``ABS.WheelSpeed``)."""
+    return f"{spec.topic}.{spec.field}"
+
 
 RawReader = Callable[..., dict[FieldRequest, RawSeries]]
 MetadataReader = Callable[[str], dict[str, Any]]
@@ -99,6 +106,9 @@ class MessageLogReader:
             clocks[name] = rs.clock_used
         a = cmap.align
         signals = align(series, path, a.rate_hz, a.base, a.max_gap_s)
+        signals.logged = logged_on_grid(signals.channels, {
+            n: (logged_name(s), s.logged_unit, s.factor, s.offset) for n, s in specs.items()
+        })  # fmt: skip
         signals.warnings[:0] = warnings
         signals.provenance["reader"] = self.name
         signals.provenance["map"] = cmap.to_dict()

@@ -12,6 +12,7 @@ from yawq.errors import InputError
 from yawq.io.mapping import ChannelMap, embedded_channel_map
 from yawq.io.protocol import Inventory, LoadedLog, Suggest, TableInventory
 from yawq.io.tabular import (
+    META_COLUMNS,
     META_MAP,
     META_VEHICLE,
     embedded_json,
@@ -64,11 +65,26 @@ class TableReader:
         vehicle = embedded_json(meta, META_VEHICLE, path)
         emb_map = embedded_json(meta, META_MAP, path)
         cmap = channel_map or embedded_channel_map(emb_map, path) or fallback_map or ChannelMap()
+        table = without_yawq_columns(table, meta, cmap, path)
         signals = table_to_signals(table, path, cmap, sort_time)
         return LoadedLog(signals, self.name, vehicle, emb_map, meta)
 
     def inventory(self, path: str) -> TableInventory:
         return TableInventory(path, self.name, self.table(path)[0])
+
+
+def without_yawq_columns(
+    table: pa.Table, meta: dict[str, Any], cmap: ChannelMap, path: str
+) -> pa.Table:
+    """An annotated Parquet file (yawq's output) analysed again: yawq's own columns
+    (``yawq.columns``) left out, so that the input columns are the table again, but for
+    those the map reads (the clock of a resampled log, ``yawq_clock_ns``)."""
+    own = embedded_json(meta, META_COLUMNS, path)
+    if not own:
+        return table
+    read = {s.field for s in cmap.channels.values()} | {s.nanosec for s in cmap.channels.values()}
+    drop = [c for c in own.values() if c in table.column_names and c not in read]
+    return table.drop_columns(drop)
 
 
 class CsvReader(TableReader):
