@@ -258,3 +258,18 @@ def test_a_message_log_has_its_fields_on_the_grid_and_the_stamps(tmp_path: Path)
     assert back.column(names["state"]).to_pylist() == table.column(names["state"]).to_pylist()
     assert np.array_equal(back.column(names["clock_ns"]).to_numpy(), stamps)
     assert lib.state.size == table.num_rows
+
+
+def test_the_benchmark_runs(tmp_path: Path) -> None:
+    """benchmarks/annotated_parquet.py at a tiny size: both layouts written and measured
+    (correctness only, no timing asserted)."""
+    import importlib.util
+
+    path = Path(__file__).parent.parent / "benchmarks" / "annotated_parquet.py"
+    spec = importlib.util.spec_from_file_location("annotated_parquet", path)
+    assert spec is not None and spec.loader is not None
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    r = bench.run(2000, 1, tmp_path)
+    assert r["rows"] == 2000 and r["after"]["columns"] == r["before"]["columns"] + 7
+    assert r["after"]["peak_mb"] > 0 and r["before"]["mb"] > 0

@@ -88,10 +88,10 @@ def log_clock(time_origin_s: float, provenance: dict[str, Any]) -> Clock:
 
 #: what each of yawq's verdict columns holds (its ``description``) and its unit
 VERDICT: dict[str, tuple[str, str]] = {
-    "eps_d": ("-", "dynamic normalised yaw impulse ε_d (eq. 1); null where undefined"),
-    "eps_n": ("-", "neutral kinematic yaw impulse ε_n (eq. 15); null where undefined"),
-    "q": ("-", "Q = ε_d / ε_n; null where undefined"),
-    "q_s": ("-", "Q_s: -1 under, 0 neutral, +1 over-steer; null where undefined"),
+    "eps_d": ("-", "dynamic normalised yaw impulse ε_d (eq. 1); null where it cannot be computed"),
+    "eps_n": ("-", "neutral kinematic yaw impulse ε_n (eq. 15); null where it cannot be computed"),
+    "q": ("-", "Q = ε_d / ε_n; null where ε_d or ε_n is"),
+    "q_s": ("-", "Q_s: -1 under, 0 neutral, +1 over-steer; null where the state is undefined"),
     "q_reliable": ("-", "false where |ε_n| is small or ε_d, ε_n differ in sign"),
     "confidence": ("-", "chance the noise did not flip the call (0.5-1); null where undefined"),
     "state": ("-", "under | neutral | over | undefined (after the minimum-segment rule)"),
@@ -294,14 +294,18 @@ def yawq_columns(table: pa.Table | pa.Schema) -> dict[str, str]:
     return {n: n for n in old if n in schema.names}
 
 
-#: Parquet writer settings: zstd, dictionary encoding only for text (state)
-#: columns: trying dictionaries on float columns costs time for nothing
+#: Parquet writer settings: zstd; dictionary encoding only for text (state) columns:
+#: trying dictionaries on float columns costs time for nothing; float columns byte-stream
+#: split (their bytes grouped by significance before zstd): at 1 M samples of a track
+#: log the annotated file is written in half the time and is a quarter smaller
+#: (benchmarks/annotated_parquet.py)
 def parquet_options(table: pa.Table) -> dict[str, Any]:
     """The ``pq.write_table`` keyword arguments yawq uses for ``table``."""
     text = [
         f.name for f in table.schema if pa.types.is_dictionary(f.type) or pa.types.is_string(f.type)
     ]
-    return {"compression": "zstd", "use_dictionary": text}
+    floats = [f.name for f in table.schema if pa.types.is_floating(f.type)]
+    return {"compression": "zstd", "use_dictionary": text, "use_byte_stream_split": floats}
 
 
 def write_parquet(table: pa.Table, path: Path) -> None:
