@@ -289,3 +289,67 @@ def test_a_motor_speed_in_erpm_is_not_proposed_as_the_speed(tmp_path: Path) -> N
     info = inspect_log(str(write_message_log(tmp_path / "kmh.mcap", "mcap-ros2", [kmh])))
     assert info["suggested_map"]["channels"]["u"] == {
         "topic": "/vehicle/speed", "field": "data", "unit": "km/h"}  # fmt: skip
+
+
+def _odometry_and_imu(tmp_path: Path, odom_r: np.ndarray, imu_r: np.ndarray) -> Path:
+    """A particle filter's odometry (its speed, angular.z as given) and an IMU (its yaw
+    rate as given, a_y on y) of one drive, as ROS 2 messages."""
+    t, ch = _drive(20.0, speed_range=(8.0, 14.0))
+    t_ns = 1_700_000_000_000_000_000 + np.round(t * 1e9).astype(np.int64)
+    odom = TopicData("/pf/pose/odom", "nav_msgs/msg/Odometry", t_ns, {
+        "twist.twist.linear.x": ch["u"], "twist.twist.angular.z": odom_r(ch)})  # fmt: skip
+    imu = TopicData("/sensors/imu/raw", "sensor_msgs/msg/Imu", t_ns, {
+        "angular_velocity.z": imu_r(ch), "linear_acceleration.y": ch["ay"]})  # fmt: skip
+    return write_message_log(tmp_path / "car.mcap", "mcap-ros2", [odom, imu])
+
+
+def test_an_all_zero_field_gives_way_to_the_next_proposed_for_its_channel(tmp_path: Path) -> None:
+    """An odometry whose twist.angular.z is never filled outranks the IMU's yaw rate by
+    its type; found all zero, the IMU's angular_velocity.z is proposed instead (with a
+    note), so the checks run; when that is zero too, no yaw rate is proposed."""
+    zero = lambda ch: np.zeros_like(ch["u"])  # noqa: E731
+    info = inspect_log(str(_odometry_and_imu(tmp_path, zero, lambda ch: ch["yaw_rate"])))
+    chans = info["suggested_map"]["channels"]
+    assert chans["yaw_rate"] == {"topic": "/sensors/imu/raw", "field": "angular_velocity.z"}
+    assert "yaw_rate: 'twist.twist.angular.z' is all zero throughout: not proposed " \
+        "(map a channel that varies)" in info["notes"]  # fmt: skip
+    assert "yaw_rate: proposed 'angular_velocity.z' of /sensors/imu/raw instead" in info["notes"]
+    assert not [n for n in info["notes"] if n.startswith("plausibility: not checked")]
+    assert info["warnings"] == []
+    info = inspect_log(str(_odometry_and_imu(tmp_path, zero, zero)))
+    assert "yaw_rate" not in info["suggested_map"]["channels"]
+    zeros = [n for n in info["notes"] if n.startswith("yaw_rate:") and "all zero throughout" in n]
+    assert len(zeros) == 2, info["notes"]
+
+
+@pytest.mark.parametrize(("unit", "scale"), [("g", 1 / 9.80665), (None, 1.0)])
+def test_an_imu_turned_by_90_degrees_gets_its_other_axis_named(
+    tmp_path: Path, unit: str | None, scale: float
+) -> None:
+    """A 1:10 car's IMU mounted turned by 90°: linear_acceleration.y holds the
+    longitudinal acceleration, x the lateral one. The warning names the field to map
+    instead (not 'the y axis', which is what is mapped), and unit = "g" when the values
+    read in g (a_y ≈ u̇/g)."""
+    d = random_drive(UNDER, seed=11, duration=60.0, noise=SensorNoise(), speed_range=(10.0, 30.0),
+                     steer="corners")  # fmt: skip
+    t, tr, ch = d.truth.time, d.truth.channels, d.logged.channels
+    ax = np.gradient(tr["u"], t) - tr["v"] * tr["yaw_rate"]
+    ax += 0.3 * np.random.default_rng(3).standard_normal(t.size)
+    t_ns = 1_700_000_000_000_000_000 + np.round(t * 1e9).astype(np.int64)
+    twist = TopicData("/vehicle/twist", "geometry_msgs/msg/TwistStamped", t_ns, {
+        "twist.linear.x": ch["u"], "twist.angular.z": ch["yaw_rate"]})  # fmt: skip
+    imu = TopicData("/imu", "sensor_msgs/msg/Imu", t_ns, {
+        "linear_acceleration.x": -scale * ch["ay"], "linear_acceleration.y": scale * ax})  # fmt: skip
+    steer = TopicData("/steer", "ackermann_msgs/msg/AckermannDriveStamped", t_ns,
+                      {"drive.steering_angle": ch["steer"]})  # fmt: skip
+    info = inspect_log(
+        str(write_message_log(tmp_path / "imu90.mcap", "mcap-ros2", [twist, imu, steer]))
+    )
+    assert info["suggested_map"]["channels"]["ay"]["field"] == "linear_acceleration.y"
+    (w,) = info["warnings"]
+    assert w.startswith("plausibility: ay is the longitudinal acceleration"), w
+    tail = ' with unit = "g" (it reads in g: a_y ≈ u̇/g)' if unit else ""
+    assert w.endswith(
+        "'linear_acceleration.y' is the IMU's longitudinal axis here: map its other horizontal "
+        f"axis 'linear_acceleration.x' as ay in [channels.ay]{tail}, and check its sign"
+    ), w

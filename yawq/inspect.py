@@ -31,7 +31,7 @@ from .filters import smooth
 from .io.logger_csv import column_unit, logger_metadata
 from .io.mapping import ChannelSpec, parse_channel_map
 from .io.memory import OutOfMemoryError, out_of_memory
-from .io.raw import LogInventory
+from .io.raw import LogInventory, TopicInfo
 from .io.readers import REGISTRY, TableInventory, detect_format, get_reader, read_log
 from .io.tabular import column_f64
 from .io.timebase import table_time
@@ -170,6 +170,26 @@ def range_unit(channel: str, values: np.ndarray) -> tuple[str, str] | None:
     return unit, f"|values| up to {p:.3g} (99.9th percentile): {why}"
 
 
+def _topic_picks(t: TopicInfo) -> list[_Pick]:
+    """What the fields of one topic are proposed as (none for yawq's own output topics)."""
+    picks = []
+    for f in [] if t.yawq_output else t.numeric_fields:
+        hit = suggest_topic_field(t.topic, t.msgtype, f)
+        if hit:
+            spec = _with_name_unit(hit[1], f, {"topic": t.topic, "field": f})
+            picks.append(_Pick(hit[0], hit[1], spec))
+    return picks
+
+
+def _ranked(inv: LogInventory) -> dict[str, list[dict[str, Any]]]:
+    """Per channel every field proposed for it, best first (ties in log order)."""
+    picks = sorted((p for t in inv.topics for p in _topic_picks(t)), key=lambda p: p.rank)
+    out: dict[str, list[dict[str, Any]]] = {}
+    for p in picks:
+        out.setdefault(p.channel, []).append(p.spec)
+    return out
+
+
 def inspect_messages(inv: LogInventory) -> dict[str, Any]:
     """The inspect report of a message log."""
     topics = []
@@ -177,13 +197,9 @@ def inspect_messages(inv: LogInventory) -> dict[str, Any]:
     for t in inv.topics:
         span = None if t.start_ns is None or t.end_ns is None else (t.end_ns - t.start_ns) * 1e-9
         rate = (t.count - 1) / span if span and t.count > 1 else None
-        found = {}
-        for f in [] if t.yawq_output else t.numeric_fields:
-            hit = suggest_topic_field(t.topic, t.msgtype, f)
-            if hit:
-                found[f] = hit[1]
-                spec = _with_name_unit(hit[1], f, {"topic": t.topic, "field": f})
-                pairs.append(_Pick(hit[0], hit[1], spec))
+        picks = _topic_picks(t)
+        pairs += picks
+        found = {p.spec["field"]: p.channel for p in picks}
         custom = not STANDARD_TYPES.match(t.msgtype)
         topics.append({
             "topic": t.topic, "type": t.msgtype, "encoding": t.encoding, "count": t.count,
@@ -367,10 +383,10 @@ def _constant_columns(table: Any, path: str, cols: list[dict[str, Any]]) -> dict
 _DEAD = ("all zero", "no finite value")
 
 
-def _drop_constant(sig: Signals, info: dict[str, Any]) -> Signals:
+def _drop_constant(sig: Signals, info: dict[str, Any]) -> tuple[Signals, list[str]]:
     """``sig`` without the channels of the suggested map that are all zero (read as the
-    map reads them: message fields, MDF channels), taken out of the map with a note; a
-    channel of another constant value is kept, with a note."""
+    map reads them: message fields, MDF channels), taken out of the map with a note, and
+    those channels; a channel of another constant value is kept, with a note."""
     chans = info["suggested_map"]["channels"]
     flat = []
     for ch, x in sig.channels.items():
@@ -390,8 +406,41 @@ def _drop_constant(sig: Signals, info: dict[str, Any]) -> Signals:
         )
         del chans[ch]
     if not flat:
-        return sig
-    return replace(sig, channels={k: x for k, x in sig.channels.items() if k not in flat})
+        return sig, flat
+    return replace(sig, channels={k: x for k, x in sig.channels.items() if k not in flat}), flat
+
+
+def _read_varying(
+    path: str,
+    fmt: str,
+    info: dict[str, Any],
+    ranked: dict[str, list[dict[str, Any]]],
+    dbc: str | None,
+) -> Signals | None:
+    """The log read with the suggested map; a message field found all zero is replaced
+    by the next field proposed for its channel (an odometry's unused ``twist.angular.z``
+    by the IMU's yaw rate) and the log read again, until none is left to try."""
+    chans = info["suggested_map"]["channels"]
+    used = dict.fromkeys(ranked, 1)  # candidates of each channel tried so far
+    last: Signals | None = None
+    swapped: list[str] = []
+    while True:
+        sig = _read_suggested(path, fmt, info["suggested_map"], True, dbc)
+        if sig is None:  # the next candidates cannot be read: the last reading stands
+            for ch in swapped:
+                del chans[ch]
+            return last
+        info["notes"] += [
+            f"{ch}: proposed '{chans[ch]['field']}' of {chans[ch]['topic']} instead"
+            for ch in swapped
+        ]
+        last, flat = _drop_constant(sig, info)
+        swapped = [ch for ch in flat if used.get(ch, 1) < len(ranked.get(ch, []))]
+        if not swapped:
+            return last
+        for ch in swapped:
+            chans[ch] = ranked[ch][used[ch]]
+            used[ch] += 1
 
 
 def inspect_log(path: str, dbc: str | None = None) -> dict[str, Any]:
@@ -405,15 +454,18 @@ def inspect_log(path: str, dbc: str | None = None) -> dict[str, Any]:
     with out_of_memory(path):
         inv = reader.inventory(path, dbc) if takes_database else reader.inventory(path)  # type: ignore[call-arg]
     messages = isinstance(inv, LogInventory)
-    info = reader.report(inv, suggest_name)  # a format's own (MDF: channel groups)
+    info = own = reader.report(inv, suggest_name)  # a format's own (MDF: channel groups)
     if info is None:
         info = inspect_messages(inv) if isinstance(inv, LogInventory) else inspect_table(inv)
-    sig = _read_suggested(path, fmt, info["suggested_map"], messages, dbc)
     info["unit_notes"] = {}
     info["suggestions"] = []
     info.setdefault("notes", [])
+    if own is None and isinstance(inv, LogInventory):
+        sig = _read_varying(path, fmt, info, _ranked(inv), dbc)
+    else:
+        sig = _read_suggested(path, fmt, info["suggested_map"], messages, dbc)
+        sig = None if sig is None else _drop_constant(sig, info)[0]
     if sig is not None:
-        sig = _drop_constant(sig, info)
         sig = _range_units(sig, info)
         found = review(_derived(sig))
         info["warnings"] += found.warnings

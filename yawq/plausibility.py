@@ -52,6 +52,7 @@ run, and why; :func:`check` only the warnings.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field, replace
 from typing import Literal
 
@@ -93,6 +94,11 @@ CORNERING_AY = 1.0  # m/s², the notes count the seconds with |a_y| beyond this
 
 DEG = math.pi / 180.0
 G = 9.80665
+#: a_y ≈ c·U̇ with 1/|c| in this range [m/s²]: the axis mapped as a_y reads in g
+G_READ = (0.85 * G, 1.15 * G)
+#: an accelerometer field named for its y axis (``linear_acceleration.y``, ``acc_y``,
+#: ``ay``, ``AccY``): the head, then the axis letter
+_Y_AXIS = re.compile(r"^(.*(?:[._ -]|\ba|acc|accel))(y)$", re.IGNORECASE)
 
 State = Literal["value", "uncorrelated", "skip"]
 
@@ -737,8 +743,31 @@ def _fix(
     if m.channel == "steer" and m.kind == "ratio":
         return _steer_parts(sig, fitted, facts, vehicle)[1]
     if m.channel == "ay" and m.kind == "axis":
-        return f"map the accelerometer's lateral (y) axis as ay in {where}"
+        return _axis_fix(sig, fitted, where)
     return m.fix.format(where=where)
+
+
+def _axis_fix(sig: Signals, fitted: list[Fit], where: str) -> str:
+    """The fix of a longitudinal axis mapped as a_y. When the field mapped is named for
+    the y axis (an IMU mounted turned by 90°, as the F1/10 corpus car's VESC is), the other
+    horizontal axis is named, with unit = "g" when a_y ≈ U̇/g says the axis reads in g."""
+    spec = _spec(sig, "ay")
+    hit = None if spec is None or not spec.field else _Y_AXIS.match(spec.field)
+    if spec is None or hit is None:
+        return f"map the accelerometer's lateral (y) axis as ay in {where}"
+    other = hit.group(1) + ("x" if hit.group(2) == "y" else "X")
+    udot = next((f for f in fitted if f.key == "ay_udot"), None)
+    in_g = (
+        udot is not None
+        and spec.unit in (None, "m/s^2")
+        and udot.value != 0
+        and G_READ[0] <= 1.0 / abs(udot.value) <= G_READ[1]
+    )
+    unit = ' with unit = "g" (it reads in g: a_y ≈ u̇/g)' if in_g else ""
+    return (
+        f"'{spec.field}' is the IMU's longitudinal axis here: map its other horizontal axis "
+        f"'{other}' as ay in {where}{unit}, and check its sign"
+    )
 
 
 def _message(
