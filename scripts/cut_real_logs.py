@@ -10,9 +10,11 @@ commit is explicit::
     python scripts/cut_real_logs.py f1tenth   /path/to/FrictionMaps.git
     python scripts/cut_real_logs.py comma2k19 /path/to/comma2k19.git
     python scripts/cut_real_logs.py aim       "/path/to/CMD_SFJ_Fuji GP Sh_Generic testing_a_0101.csv"
+    python scripts/cut_real_logs.py f1tenth-bags tests/real_logs
 
-The AiM export is one file of libxrk's test data (over 4 MiB); the last form takes
-that file itself.
+The AiM export is one file of libxrk's test data (over 4 MiB); that form takes the
+file itself. The last form reads no public source: it writes the committed F1/10 CSV
+excerpts back as the ROS messages the car logged (:func:`write_frictionmaps_bags`).
 """
 
 from __future__ import annotations
@@ -53,6 +55,56 @@ FRICTIONMAPS_COLUMNS = {
 }
 #: excerpt name -> (data set, start, end) in seconds after the first command stamp
 FRICTIONMAPS_CUTS = {"f1tenth_ds1": ("DS1", 2.0, 32.0), "f1tenth_ds2": ("DS2", 88.0, 113.0)}
+
+#: the CSV excerpts written back as ROS bags: bag excerpt -> (CSV excerpt, the
+#: yawq.samples.msgwrite format, chunk compression). The car ran ROS 2 (FrictionMaps'
+#: stateLogger.py is an rclpy node); the ROS 1 bag is the same messages as a ROS 1
+#: recorder writes them, so that both bag kinds hold a real log.
+FRICTIONMAPS_BAGS = {
+    "f1tenth_ds1_ros2": ("f1tenth_ds1", "ros2bag-mcap", "zstd"),
+    "f1tenth_ds2_ros1": ("f1tenth_ds2", "ros1bag", "lz4"),
+}
+#: per topic: (topic, CSV file, message type, header.frame_id, field path -> CSV column).
+#: The topics and types are the ones stateLogger.py subscribes to, except the IMU: the
+#: logger read the VESC driver's vesc_msgs/VescImuStamped on /sensors/imu; the same
+#: driver (f1tenth/vesc, foxy) publishes the same values, unconverted (g, deg/s) and in
+#: the same axes, as sensor_msgs/Imu on /sensors/imu/raw, which is what is written.
+#: The frame ids are the publishers' (the particle filter's '/map'; the VESC driver and
+#: the controller set none).
+FRICTIONMAPS_TOPICS: tuple[tuple[str, str, str, str, dict[str, str]], ...] = (
+    (
+        "/sensors/imu/raw",
+        "imuData.csv",
+        "sensor_msgs/msg/Imu",
+        "",
+        {
+            "linear_acceleration.x": "ax",
+            "linear_acceleration.y": "ay",
+            "linear_acceleration.z": "az",
+            "angular_velocity.x": "wx",
+            "angular_velocity.y": "wy",
+            "angular_velocity.z": "wz",
+        },
+    ),
+    (
+        "/pf/pose/odom",
+        "pfOdomData.csv",
+        "nav_msgs/msg/Odometry",
+        "/map",
+        {"twist.twist.linear.x": "vx", "twist.twist.linear.y": "vy"},
+    ),
+    (
+        "/ackermann_cmd",
+        "commandData.csv",
+        "ackermann_msgs/msg/AckermannDriveStamped",
+        "",
+        {"drive.speed": "V", "drive.steering_angle": "delta"},
+    ),
+)
+#: the bag's receive (record) time is the header stamp plus this: not measured (the CSV
+#: export kept only the header stamps), a typical same-host transport delay, so that a
+#: reader taking the receive time for the header stamp is seen to differ
+FRICTIONMAPS_BAG_LATENCY_NS = 1_000_000
 
 COMMA_COMMIT = "4c7f1a6e1957745beadc1def0e7225f559b09a2a"
 COMMA_SEGMENT = "Example_1/b0c9d2329ad1606b|2018-08-02--08-34-47/40/processed_log"
@@ -116,6 +168,43 @@ def cut_frictionmaps(gitdir: str) -> None:
             dest = OUT / name / name / fname
             dest.parent.mkdir(parents=True, exist_ok=True)
             dest.write_text(out.getvalue())
+
+
+def write_frictionmaps_bags(corpus: str, out: Path = OUT) -> None:
+    """Write the F1/10 CSV excerpts under ``corpus`` (tests/real_logs) into ``out`` as the ROS
+    messages the car logged (:data:`FRICTIONMAPS_TOPICS`): header stamps = the CSV's
+    ``stamp_ns``, every value the CSV's text parsed as a double (exact; the Ackermann
+    command's float32 fields hold the logged float32 values exactly), every field the
+    CSV lacks at its default (zero). yawq's message writer builds the messages with
+    the message definitions stored in the bag (ackermann_msgs from its public .msg
+    text, yawq.io.messages.EXTRA_DEFINITIONS)."""
+    import csv
+
+    from yawq.samples.msgwrite import TopicData, write_message_log
+
+    for name, (excerpt, fmt, compression) in FRICTIONMAPS_BAGS.items():
+        topics = []
+        for topic, fname, msgtype, frame, columns in FRICTIONMAPS_TOPICS:
+            text = (Path(corpus) / excerpt / excerpt / fname).read_text()
+            rows = list(csv.DictReader(io.StringIO(text)))
+            stamps = np.array([int(r["stamp_ns"]) for r in rows], dtype=np.int64)
+            fields = {
+                path: np.array([float(r[col]) for r in rows], dtype=np.float64)
+                for path, col in columns.items()
+            }
+            topics.append(
+                TopicData(
+                    topic,
+                    msgtype,
+                    stamps,
+                    fields,
+                    log_offset_ns=np.full(len(rows), FRICTIONMAPS_BAG_LATENCY_NS),
+                    frame_ids=[frame] * len(rows),
+                )
+            )
+        dest = out / name / (f"{name}.bag" if fmt == "ros1bag" else name)
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        write_message_log(dest, fmt, topics, compression=compression)
 
 
 def cut_comma2k19(gitdir: str) -> None:
@@ -201,6 +290,7 @@ CUTS = {
     "f1tenth": cut_frictionmaps,
     "comma2k19": cut_comma2k19,
     "aim": cut_aim,
+    "f1tenth-bags": write_frictionmaps_bags,
 }
 
 if __name__ == "__main__":

@@ -8,15 +8,20 @@ itself is scripts/real_logs.py (its Markdown is tests/real_logs/RESULTS.md).
 
 from __future__ import annotations
 
+import csv
 import tomllib
 from functools import cache
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
+from yawq.io.formats.rosbag.bag import read_bag
+from yawq.io.raw import FieldRequest
+
 from .conftest import ROOT
-from .real_log_support import harness
+from .real_log_support import harness, recipe
 
 CORPUS = ROOT / "tests" / "real_logs"
 #: an excerpt is small: the whole module runs in seconds
@@ -25,6 +30,8 @@ MAX_LOG_BYTES = 300_000
 
 H = harness()
 LOGS: list[dict[str, Any]] = H.load_manifest()
+#: the logs converted from another entry's excerpt (a bag written from a CSV export)
+CONVERTED = [x for x in LOGS if "same_data_as" in x]
 
 
 @cache
@@ -115,3 +122,78 @@ def test_harness_reads_the_summary_fields() -> None:
     assert abs(sum(r.totals_s.values()) - r.duration_s) < 1e-3
     assert 0 < r.excitation_s[2.0] <= r.excitation_s[0.5] <= r.duration_s + 1e-3
     assert "| stanford_corners |" in H.markdown([(dict(LOGS[0], mistake=[]), r, [])])
+
+
+@pytest.mark.parametrize("log", CONVERTED, ids=[x["name"] for x in CONVERTED])
+def test_converted_log_gives_its_sources_outcome(log: dict[str, Any]) -> None:
+    """A log converted from another entry's excerpt holds the same data: the same
+    verdict, and each state's seconds within 1 % of the log's duration of the source's."""
+    r, src = correct(log["name"]), correct(log["same_data_as"])
+    assert r.exit_code == src.exit_code == 0, (r.error, src.error)
+    assert r.verdict == src.verdict == log["verdict"]
+    tol = 0.01 * src.duration_s
+    assert abs(r.duration_s - src.duration_s) <= tol
+    for state in ("under", "neutral", "over", "undefined"):
+        assert abs(r.totals_s[state] - src.totals_s[state]) <= tol, (state, r.totals_s)
+
+
+def _csv_columns(path: Path) -> dict[str, list[str]]:
+    with path.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    return {k: [r[k] for r in rows] for k in rows[0]}
+
+
+@pytest.mark.parametrize("decoder", ["bulk", "library"])
+@pytest.mark.parametrize("log", CONVERTED, ids=[x["name"] for x in CONVERTED])
+def test_bag_holds_the_csv_values_on_the_csv_stamps(log: dict[str, Any], decoder: str) -> None:
+    """Each field the recipe wrote reads back bit for bit as the CSV text parsed as a
+    double, on header stamps equal to the CSV's stamp_ns; the receive time (clock
+    'log') is those stamps plus the recipe's stated latency, so a reader that took it
+    for the header stamp would fail here."""
+    cut = recipe()
+    src = log["same_data_as"]
+    bag = CORPUS / log["name"] / log["log"]
+    for topic, fname, _type, _frame, columns in cut.FRICTIONMAPS_TOPICS:
+        table = _csv_columns(CORPUS / src / src / fname)
+        stamps = np.array([int(s) for s in table["stamp_ns"]], dtype=np.int64)
+        reqs = [FieldRequest(topic, path) for path in columns]
+        log_clock = FieldRequest(topic, next(iter(columns)), clock="log")
+        got = read_bag(bag, [*reqs, log_clock], warnings=[], decoder=decoder)
+        for req in reqs:
+            series = got[req]
+            assert series.clock_used == "header"
+            assert np.array_equal(series.t_ns, stamps), (topic, req.field)
+            want = np.array([float(x) for x in table[columns[req.field]]])
+            assert np.array_equal(series.values, want), (topic, req.field)
+        late = got[log_clock].t_ns - stamps
+        assert np.all(late == cut.FRICTIONMAPS_BAG_LATENCY_NS), topic
+
+
+def _files(path: Path) -> list[Path]:
+    """The files of a bag folder (relative), or [Path()] for a bag file."""
+    return sorted(p.relative_to(path) for p in path.rglob("*")) if path.is_dir() else [Path()]
+
+
+def test_bags_are_reproduced_by_their_recipe(tmp_path: Path) -> None:
+    """scripts/cut_real_logs.py writes the committed bags again byte for byte from the
+    committed CSV excerpts, message definitions included: an Ackermann command reads
+    back with rosbags from the bag alone (an empty typestore)."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    cut = recipe()
+    cut.write_frictionmaps_bags(str(CORPUS), tmp_path)
+    for name in cut.FRICTIONMAPS_BAGS:
+        log = next(x for x in CONVERTED if x["name"] == name)
+        ours, theirs = tmp_path / name / log["log"], CORPUS / name / log["log"]
+        files = _files(ours)
+        assert files and files == _files(theirs)
+        for rel in files:
+            assert (ours / rel).read_bytes() == (theirs / rel).read_bytes(), (name, rel)
+        with AnyReader([theirs], default_typestore=get_typestore(Stores.EMPTY)) as reader:
+            conn = next(c for c in reader.connections if c.topic == "/ackermann_cmd")
+            _, _, raw = next(reader.messages([conn]))
+            msg = reader.deserialize(raw, conn.msgtype)
+        first = _csv_columns(CORPUS / log["same_data_as"] / log["same_data_as"] / "commandData.csv")
+        assert msg.drive.steering_angle == float(first["delta"][0])
+        assert msg.drive.speed == float(first["V"][0])
