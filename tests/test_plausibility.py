@@ -270,6 +270,24 @@ def test_derived_channels_name_what_the_map_maps(noisy: Signals) -> None:
     assert "set sign = -1 in [channels.steering_wheel]" in w
 
 
+def test_a_road_wheel_angle_mapped_as_steering_wheel_is_named(noisy: Signals) -> None:
+    """A road-wheel angle (an Ackermann command's steering_angle) mapped as the
+    steering wheel: the steer the checks see is 1/ratio of the Ackermann angle, and the
+    fix is to map it as steer, not a ratio of ≈ 1."""
+    car = replace(UNDER, steering_ratio=15.0)
+    ch = dict(edited(noisy).channels)
+    ch["steering_wheel"] = ch.pop("steer")
+    res = analyse(replace(noisy, channels=ch), car, Options(classic=False))
+    (w,) = [x for x in res.warnings if x.startswith("plausibility:")]
+    assert w.startswith(
+        "plausibility: steer (steering-wheel angle / ratio 15) is 1/15 of the Ackermann angle"
+    ), w
+    assert w.endswith(
+        "a road-wheel angle mapped as steering_wheel? (without the ratio 15 it is ≈ 1× the "
+        "Ackermann angle: map it as steer in [channels], not steering_wheel)"
+    ), w
+
+
 def test_hostile_inputs_do_not_break_the_checks(noisy: Signals) -> None:
     t = noisy.time
     holes = edited(noisy, yaw_rate=lambda ch: np.where((t > 20) & (t < 25), np.nan, ch["yaw_rate"]))

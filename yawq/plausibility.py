@@ -162,6 +162,7 @@ _UPSIDE_DOWN = "flipped together, as by an IMU mounted upside down (z down)"
 MISTAKES: tuple[Mistake, ...] = (
     Mistake("steer", "sign", -1.0, -1.0, "flipped (opposite sign to the yaw rate)", _SIGN),
     Mistake("steer", "ratio", 6.0, 5000.0, "", 'set unit = "deg" or a steering ratio in {where}'),
+    Mistake("steer", "ratio", 1 / 100, 1 / 4, "", ""),  # too small: a ratio applied twice, rad as deg
     Mistake("u", "unit", 3.6, 3.6, "logged in km/h but read as m/s", 'set unit = "km/h" in {where}'),
     Mistake("v", "sign", -1.0, -1.0, "flipped (V̇ opposite to a_y − u·r)", _SIGN),
     Mistake("yaw_rate", "sign", -1.0, -1.0, "flipped", _SIGN),
@@ -675,6 +676,8 @@ def _steer_parts(
         )
     k = fit.value
     ev = f"{fit.text}, expected ≈ 1-2; 99th percentile {p99:.2f} rad"
+    if abs(k) < 1:
+        return _small_steer(label, where, k, ev, wheel, unit, ratio)
     as_wheel = (
         f"map it as steering_wheel in [channels] (the field as it is; steering_ratio = "
         f"{ratio:g} in [vehicle] then applies)"
@@ -717,6 +720,23 @@ def _steer_parts(
             f"{k / 57.3:.0f} in [vehicle])"
         )
     return f"plausibility: {label} is {k:.0f}× the Ackermann angle ({ev})", diag
+
+
+def _small_steer(
+    label: str, where: str, k: float, ev: str, wheel: bool, unit: str | None, ratio: float | None
+) -> tuple[str, str]:
+    """The steer is 1/n of the Ackermann angle: a road-wheel angle divided by a steering
+    ratio (mapped as steering_wheel), radians read as degrees, or a wrong scale."""
+    head = f"plausibility: {label} is 1/{1 / k:.0f} of the Ackermann angle ({ev})"
+    if wheel and ratio and 0.5 <= k * ratio <= 2.0:
+        return head, (
+            f"a road-wheel angle mapped as steering_wheel? (without the ratio {ratio:g} it is "
+            f"≈ {k * ratio:.2g}× the Ackermann angle: map it as steer in [channels], not "
+            "steering_wheel)"
+        )
+    if unit == "deg" and 30.0 <= 1 / k <= 100.0:
+        return head, f'radians read as degrees? (remove unit = "deg" from {where})'
+    return head, f"check the unit, scale and steering ratio of {where}"
 
 
 def _what(sig: Signals, m: Mistake, facts: dict[str, float]) -> str:
