@@ -52,6 +52,7 @@ run, and why; :func:`check` only the warnings.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field, replace
 from typing import Literal
 
@@ -93,6 +94,11 @@ CORNERING_AY = 1.0  # m/s², the notes count the seconds with |a_y| beyond this
 
 DEG = math.pi / 180.0
 G = 9.80665
+#: a_y ≈ c·U̇ with 1/|c| in this range [m/s²]: the axis mapped as a_y reads in g
+G_READ = (0.85 * G, 1.15 * G)
+#: an accelerometer field named for its y axis (``linear_acceleration.y``, ``acc_y``,
+#: ``ay``, ``AccY``): the head, then the axis letter
+_Y_AXIS = re.compile(r"^(.*(?:[._ -]|\ba|acc|accel))(y)$", re.IGNORECASE)
 
 State = Literal["value", "uncorrelated", "skip"]
 
@@ -156,6 +162,7 @@ _UPSIDE_DOWN = "flipped together, as by an IMU mounted upside down (z down)"
 MISTAKES: tuple[Mistake, ...] = (
     Mistake("steer", "sign", -1.0, -1.0, "flipped (opposite sign to the yaw rate)", _SIGN),
     Mistake("steer", "ratio", 6.0, 5000.0, "", 'set unit = "deg" or a steering ratio in {where}'),
+    Mistake("steer", "ratio", 1 / 100, 1 / 4, "", ""),  # too small: a ratio applied twice, rad as deg
     Mistake("u", "unit", 3.6, 3.6, "logged in km/h but read as m/s", 'set unit = "km/h" in {where}'),
     Mistake("v", "sign", -1.0, -1.0, "flipped (V̇ opposite to a_y − u·r)", _SIGN),
     Mistake("yaw_rate", "sign", -1.0, -1.0, "flipped", _SIGN),
@@ -669,6 +676,8 @@ def _steer_parts(
         )
     k = fit.value
     ev = f"{fit.text}, expected ≈ 1-2; 99th percentile {p99:.2f} rad"
+    if abs(k) < 1:
+        return _small_steer(label, where, k, ev, wheel, unit, ratio)
     as_wheel = (
         f"map it as steering_wheel in [channels] (the field as it is; steering_ratio = "
         f"{ratio:g} in [vehicle] then applies)"
@@ -713,6 +722,23 @@ def _steer_parts(
     return f"plausibility: {label} is {k:.0f}× the Ackermann angle ({ev})", diag
 
 
+def _small_steer(
+    label: str, where: str, k: float, ev: str, wheel: bool, unit: str | None, ratio: float | None
+) -> tuple[str, str]:
+    """The steer is 1/n of the Ackermann angle: a road-wheel angle divided by a steering
+    ratio (mapped as steering_wheel), radians read as degrees, or a wrong scale."""
+    head = f"plausibility: {label} is 1/{1 / k:.0f} of the Ackermann angle ({ev})"
+    if wheel and ratio and 0.5 <= k * ratio <= 2.0:
+        return head, (
+            f"a road-wheel angle mapped as steering_wheel? (without the ratio {ratio:g} it is "
+            f"≈ {k * ratio:.2g}× the Ackermann angle: map it as steer in [channels], not "
+            "steering_wheel)"
+        )
+    if unit == "deg" and 30.0 <= 1 / k <= 100.0:
+        return head, f'radians read as degrees? (remove unit = "deg" from {where})'
+    return head, f"check the unit, scale and steering ratio of {where}"
+
+
 def _what(sig: Signals, m: Mistake, facts: dict[str, float]) -> str:
     """The mistake as the warning names it: ``yaw_rate flipped``."""
     label = " and ".join(_label(sig, c)[0] for c in m.channels)
@@ -737,8 +763,31 @@ def _fix(
     if m.channel == "steer" and m.kind == "ratio":
         return _steer_parts(sig, fitted, facts, vehicle)[1]
     if m.channel == "ay" and m.kind == "axis":
-        return f"map the accelerometer's lateral (y) axis as ay in {where}"
+        return _axis_fix(sig, fitted, where)
     return m.fix.format(where=where)
+
+
+def _axis_fix(sig: Signals, fitted: list[Fit], where: str) -> str:
+    """The fix of a longitudinal axis mapped as a_y. When the field mapped is named for
+    the y axis (an IMU mounted turned by 90°, as the F1/10 corpus car's VESC is), the other
+    horizontal axis is named, with unit = "g" when a_y ≈ U̇/g says the axis reads in g."""
+    spec = _spec(sig, "ay")
+    hit = None if spec is None or not spec.field else _Y_AXIS.match(spec.field)
+    if spec is None or hit is None:
+        return f"map the accelerometer's lateral (y) axis as ay in {where}"
+    other = hit.group(1) + ("x" if hit.group(2) == "y" else "X")
+    udot = next((f for f in fitted if f.key == "ay_udot"), None)
+    in_g = (
+        udot is not None
+        and spec.unit in (None, "m/s^2")
+        and udot.value != 0
+        and G_READ[0] <= 1.0 / abs(udot.value) <= G_READ[1]
+    )
+    unit = ' with unit = "g" (it reads in g: a_y ≈ u̇/g)' if in_g else ""
+    return (
+        f"'{spec.field}' is the IMU's longitudinal axis here: map its other horizontal axis "
+        f"'{other}' as ay in {where}{unit}, and check its sign"
+    )
 
 
 def _message(
