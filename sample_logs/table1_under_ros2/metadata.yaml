@@ -5,14 +5,15 @@ rosbag2_bagfile_information:
     yawq: '{"vehicle": "{\"mass\": 1300.0, \"yaw_inertia\": 2000.0, \"a\": 1.2, \"b\":
       1.4, \"cf\": 52500.0, \"cr\": 60000.0, \"name\": \"Mavros 2007 Table 1, under-steer,
       I_zz = 2000 kg m^2\", \"tolerances\": {\"steer_offset\": 0.0, \"yaw_rate_bias\":
-      0.0, \"sideslip\": 0.0, \"ay_bias\": 0.0, \"yaw_inertia\": 0.0}}", "channels":
-      "{\"channels\": {\"u\": {\"topic\": \"/vehicle/twist\", \"field\": \"twist.linear.x\"},
-      \"v\": {\"topic\": \"/vehicle/twist\", \"field\": \"twist.linear.y\"}, \"yaw_rate\":
-      {\"topic\": \"/vehicle/twist\", \"field\": \"twist.angular.z\"}, \"steer\":
-      {\"topic\": \"/vehicle/steering_angle\", \"field\": \"data\"}, \"fy_front\":
-      {\"topic\": \"/axle/front/wrench\", \"field\": \"wrench.force.y\"}, \"fy_rear\":
-      {\"topic\": \"/axle/rear/wrench\", \"field\": \"wrench.force.y\"}, \"ay\": {\"topic\":
-      \"/imu\", \"field\": \"linear_acceleration.y\"}}, \"align\": {\"rate_hz\": 100.0}}"}'
+      0.0, \"sideslip\": 0.0, \"ay_bias\": 0.0, \"yaw_inertia\": 0.0, \"cg_position\":
+      0.0}}", "channels": "{\"channels\": {\"u\": {\"topic\": \"/vehicle/twist\",
+      \"field\": \"twist.linear.x\"}, \"v\": {\"topic\": \"/vehicle/twist\", \"field\":
+      \"twist.linear.y\"}, \"yaw_rate\": {\"topic\": \"/vehicle/twist\", \"field\":
+      \"twist.angular.z\"}, \"steer\": {\"topic\": \"/vehicle/steering_angle\", \"field\":
+      \"data\"}, \"fy_front\": {\"topic\": \"/axle/front/wrench\", \"field\": \"wrench.force.y\"},
+      \"fy_rear\": {\"topic\": \"/axle/rear/wrench\", \"field\": \"wrench.force.y\"},
+      \"ay\": {\"topic\": \"/imu\", \"field\": \"linear_acceleration.y\"}}, \"align\":
+      {\"rate_hz\": 100.0}}"}'
   duration:
     nanoseconds: 3000000000
   files:
