@@ -518,4 +518,5 @@ def test_the_verdict_schema_says_event_is_minus_1_outside_events() -> None:
     assert "-1 outside events" in event.description and "null" not in event.description
     from .readme_run import DOCS
 
-    assert "null outside events" not in DOCS and "−1 outside\n  events" in DOCS
+    mcap = DOCS[DOCS.index("## Annotated MCAP") :]
+    assert "null outside events" not in mcap and "−1 outside\n  events" in mcap
