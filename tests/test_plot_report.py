@@ -130,6 +130,7 @@ def test_inputs_table_result_dict_and_parquet_agree(sine: Result, tmp_path: Path
         "q_reliable": sine.q_reliable,
         "confidence": sine.confidence,
         "event": None if sine.events is None else sine.events.sample_event,
+        "ay": (sine.forces.front + sine.forces.rear) / sine.vehicle.mass,  # as the events
         "state": np.array(
             [{-1: "under", 0: "neutral", 1: "over", 2: "undefined"}[c] for c in sine.state]
         ),

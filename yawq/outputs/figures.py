@@ -2,12 +2,20 @@
 
 Four panels share the time axis:
 
-1. steer angle δ [rad] and yaw rate r [rad/s] (twin y axes);
+1. steer angle δ [rad] and yaw rate r [rad/s] (twin y axes), the events shaded
+   in two alternating tints and numbered (labels that would overlap are thinned);
 2. ε_d and ε_n [-];
 3. Q = ε_d/ε_n [-], clipped to a readable range, with Q = 1, the neutral band
    1 ± ε, and where Q is unreliable or undefined shaded;
 4. the state as coloured bands (under blue, neutral green, over red,
    undefined grey) with Q_s drawn over them.
+
+On a long log (more state runs than :data:`QS_MAX_RUNS`) panels 2 and 3 show the
+median of each of :data:`COLUMNS` time columns instead of every sample, with a
+marker at the axis edge over every column that has values beyond the axis, and
+the state band is drawn taller: it is the decided verdict, the primary view.
+:func:`zoom_figure` draws one event (steer, yaw rate, a_y, ε, Q, state) for the
+HTML report and the overview's zooms.
 
 Headless: the figure is a plain :class:`matplotlib.figure.Figure` rendered by
 the Agg canvas, so no display, no pyplot state and no global backend switch
@@ -26,7 +34,7 @@ import contextlib
 import io
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -52,7 +60,10 @@ Q_RANGE = (-1.0, 3.0)
 
 COLORS = {"under": "#1f77b4", "neutral": "#2ca02c", "over": "#d62728", "undefined": "#9e9e9e"}
 STEER_C, YAW_C, ED_C, EN_C = "#333333", "#ff7f0e", "#9467bd", "#17becf"
-EVENT_C = "#fff3c4"  # events, shaded behind the overview's first panel and the zooms
+#: events, shaded behind the overview's first panel in two alternating tints (adjacent
+#: events stay apart); lavender, so neither is the uncertain yellow nor a state colour
+EVENT_CS = ("#e9e2f5", "#d3c6ec")
+EVENT_EDGE = "#8e7cc3"  # a thin line at each event's start and end
 GREY: dict[str, Any] = {"facecolor": COLORS["undefined"], "alpha": 0.35, "lw": 0}
 UNCERTAIN: dict[str, Any] = {"facecolor": "#f2c14e", "alpha": 0.45, "lw": 0}
 #: at most this many zooms on events; only on logs at least ZOOM_MIN_LOG_S long
@@ -61,8 +72,11 @@ ZOOM_MIN_LOG_S = 30.0
 ZOOM_PAD_S = 1.0  # s shown before and after a zoomed event
 #: above this many state runs the band has no Q_s line (it would be a solid block)
 QS_MAX_RUNS = 200
-#: above this many events only the zoomed ones are numbered
-MAX_EVENT_LABELS = 30
+#: rows of event numbers over the first panel; a number that would overlap the one
+#: before it in every row is left out (the legend says how many are shown)
+LABEL_ROWS = 3
+#: on a long log ε and Q are drawn as the median of each of this many time columns
+COLUMNS = 700
 _CODE = {name: i for i, name in enumerate(STATES)}  # under 0, neutral 1, over 2, undefined 3
 
 
@@ -148,11 +162,13 @@ def _columns(data: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
             "state": data.state,
             "confidence": data.confidence,
             "event": None if data.events is None else data.events.sample_event,
+            "ay": _lateral_acc(data.forces.front, data.forces.rear, data.vehicle.mass),
         }
         meta = {"file": sig.source, "epsilon": data.options.epsilon, "vehicle": data.vehicle.name}
     elif hasattr(data, "column_names") and hasattr(data, "schema"):  # a pyarrow Table
         for n in names:
             cols[n] = _arrow_column(data, n)
+        cols["ay"] = _table_lateral_acc(data)
         if cols["state"] is not None and not _is_integer_arrow(data, "state"):
             states = cols.pop("state")  # already STATES indices
         raw = data.schema.metadata or {}
@@ -166,7 +182,7 @@ def _columns(data: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         with contextlib.suppress(KeyError, ValueError, TypeError, AttributeError):
             meta["vehicle"] = json.loads(raw[b"yawq.settings"])["vehicle"]["name"]
     elif isinstance(data, Mapping):
-        cols = {n: data.get(n) for n in names}
+        cols = {n: data.get(n) for n in (*names, "ay")}
     else:
         raise TypeError("figure() takes a pyarrow Table, a yawq Result or a dict of arrays")
 
@@ -175,7 +191,7 @@ def _columns(data: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     out: dict[str, np.ndarray] = {"time": np.asarray(cols["time"], dtype=np.float64)}
     size = out["time"].size
     out["state"] = states if states is not None else _state_codes(cols["state"])
-    for c in ("steer", "yaw_rate", "eps_d", "eps_n", "q"):
+    for c in ("steer", "yaw_rate", "ay", "eps_d", "eps_n", "q"):
         v = cols.get(c)
         out[c] = np.full(size, np.nan) if v is None else np.asarray(v, dtype=np.float64)
     qs = cols.get("q_s")
@@ -192,6 +208,26 @@ def _columns(data: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         if v.shape != (size,):
             raise ValueError(f"column '{c}' has {v.size} values, 'time' has {size}")
     return out, meta
+
+
+def _lateral_acc(front: Any, rear: Any, mass: Any) -> np.ndarray | None:
+    """a_y = (F_yf + F_yr)/m, the lateral acceleration the events are found on."""
+    if front is None or rear is None or not isinstance(mass, int | float) or mass <= 0:
+        return None
+    with np.errstate(invalid="ignore"):
+        return (np.asarray(front, np.float64) + np.asarray(rear, np.float64)) / float(mass)
+
+
+def _table_lateral_acc(table: Any) -> np.ndarray | None:
+    """An annotated table's a_y: from its axle forces and the vehicle's mass in its
+    metadata (as the analysis had it), else its logged ``ay`` channel."""
+    from ..io.tabular import META_VEHICLE
+
+    mass = None
+    with contextlib.suppress(KeyError, ValueError, TypeError, AttributeError):
+        mass = json.loads((table.schema.metadata or {})[META_VEHICLE.encode()])["mass"]
+    ay = _lateral_acc(_arrow_column(table, "fy_front"), _arrow_column(table, "fy_rear"), mass)
+    return ay if ay is not None else _arrow_column(table, "ay")
 
 
 # --- vectorised helpers ----------------------------------------------------
@@ -348,21 +384,27 @@ def _legend(ax: Axes, handles: list[Any]) -> None:
 def _event_table(
     t: np.ndarray, state: np.ndarray, event: np.ndarray
 ) -> list[tuple[int, float, float, float]]:
-    """(event, start, end, over-steer seconds) of every event, from the per-sample columns."""
+    """(event, start, end, over-steer seconds) of every event, from the per-sample columns.
+
+    The over-steer time is the summary's (:mod:`yawq.events`): Σ time[i+1] − time[i]
+    over the event's over-steer samples but its last one (a sample lasts until the
+    next; the event ends at its last sample)."""
     inside = event >= 0
     if t.size < 2 or not inside.any():
         return []
     dur = np.concatenate((np.diff(t), [0.0]))
     ids = event[inside]
     k = int(ids.max()) + 1
-    over = np.bincount(
-        ids, weights=np.where(state[inside] == _CODE["over"], dur[inside], 0.0), minlength=k
-    )
     idx = np.flatnonzero(inside)
     first = np.full(k, -1, np.int64)
     last = np.full(k, -1, np.int64)
     first[ids[::-1]] = idx[::-1]
     last[ids] = idx
+    step = dur[inside]
+    step[np.searchsorted(idx, last[last >= 0])] = 0.0  # the event's last sample lasts 0
+    over = np.bincount(
+        ids, weights=np.where(state[inside] == _CODE["over"], step, 0.0), minlength=k
+    )
     return [
         (e, float(t[first[e]]), float(t[last[e]]), float(over[e]))
         for e in range(k)
@@ -374,29 +416,128 @@ def _masked(y: np.ndarray, keep: np.ndarray) -> np.ndarray:
     return np.where(keep, y, np.nan)
 
 
+def column_stats(
+    t: np.ndarray, y: np.ndarray, columns: int = COLUMNS, min_share: float = 0.0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(column centre, median, minimum, maximum) of the finite values of ``y`` in each
+    of ``columns`` equal time columns (NaN where a column has none), vectorised: one
+    sort by (column, value). The median only of columns whose finite values are at
+    least ``min_share`` of their samples: a column a defined stretch only grazes at its
+    edge (ε_n fading through 0) keeps its minimum and maximum, not a median."""
+    if t.size < 2 or not t[-1] > t[0]:
+        e = np.zeros(0)
+        return e, e, e, e
+    t0, t1 = float(t[0]), float(t[-1])
+    col = np.minimum(((t - t0) / (t1 - t0) * columns).astype(np.int64), columns - 1)
+    ok = np.isfinite(y)
+    c, v = col[ok], y[ok]
+    order = np.lexsort((v, c))
+    v = v[order]
+    cnt = np.bincount(c, minlength=columns)
+    start = np.cumsum(cnt) - cnt
+    has = cnt > 0
+    med, lo, hi = (np.full(columns, np.nan) for _ in range(3))
+    s, k = start[has], cnt[has]
+    lo[has] = v[s]
+    hi[has] = v[s + k - 1]
+    full = has & (cnt >= min_share * np.bincount(col, minlength=columns))
+    s, k = start[full], cnt[full]
+    med[full] = 0.5 * (v[s + (k - 1) // 2] + v[s + k // 2])
+    centre = t0 + (np.arange(columns) + 0.5) * (t1 - t0) / columns
+    return centre, med, lo, hi
+
+
+#: on a long log, a column's median is drawn when at least this share of its samples has
+#: a value (ε where the state is defined, Q where reliable)
+COLUMN_MIN_SHARE = 0.25
+
+
+def _run_starts(m: np.ndarray) -> np.ndarray:
+    """Indices where a run of True in ``m`` starts."""
+    return np.flatnonzero(m & ~np.concatenate(([False], m[:-1])))
+
+
+def _clip_marks(
+    ax: Axes, t: np.ndarray, lo_v: np.ndarray, hi_v: np.ndarray, lim: tuple[float, float],
+    color: str, every: bool = False,
+) -> None:  # fmt: skip
+    """▲ on the upper edge where values go above the axis, ▼ on the lower where below:
+    at every column (``every``) or at the start of each such run of samples."""
+    lo, hi = lim
+    with np.errstate(invalid="ignore"):
+        up, down = hi_v > hi, lo_v < lo
+    for m, y, mk in ((up, hi, "^"), (down, lo, "v")):
+        at = np.flatnonzero(m) if every else _run_starts(m)
+        if at.size:
+            ax.plot(t[at], np.full(at.size, y), ls="none", marker=mk, ms=3.5, color=color,
+                    clip_on=False, zorder=5)  # fmt: skip
+
+
+def _interior_limits(
+    *series: np.ndarray, share: float = 0.96, pad: float = 0.15
+) -> tuple[float, float] | None:
+    """y limits covering the central ``share`` of the values (and 0), padded: a few
+    spikes at an event's edges (ε_n through 0 as the slip sum fades) do not set them."""
+    vals = np.concatenate([s[np.isfinite(s)] for s in series])
+    if vals.size == 0:
+        return None
+    tail = 50.0 * (1.0 - share)
+    lo, hi = (float(x) for x in np.percentile(vals, (tail, 100.0 - tail)))
+    lo, hi = min(lo, 0.0), max(hi, 0.0)
+    if hi - lo <= 0:
+        lo, hi = lo - 1.0, hi + 1.0
+    m = pad * (hi - lo)
+    return lo - m, hi + m
+
+
 def _draw_eps(
-    ax: Axes, t: np.ndarray, cols: dict[str, np.ndarray], defined: np.ndarray, share: float
-) -> bool:
+    ax: Axes, t: np.ndarray, cols: dict[str, np.ndarray], defined: np.ndarray, share: float,
+    columns: bool = False, lim: tuple[float, float] | None = None,
+) -> str:  # fmt: skip
     """ε_d and ε_n where the state is defined, on a robust scale (the central
-    ``share`` of the values when spikes dominate); True if trimmed."""
+    ``share`` of the values when spikes dominate, or ``lim``); with ``columns`` the
+    median of each time column. Returns what the axis label should add ("" if every
+    value is on the axis)."""
     ed, en = _masked(cols["eps_d"], defined), _masked(cols["eps_n"], defined)
     ax.axhline(0.0, color="0.6", lw=0.6)
-    lim, trimmed = _robust_limits(ed, en, share=share)
+    if columns:
+        stats = [column_stats(t, y, min_share=COLUMN_MIN_SHARE) for y in (ed, en)]
+        if lim is None:
+            lim = _interior_limits(*(s[1] for s in stats), share=share, pad=0.08)
+        for (tc, med, lo, hi), ls in zip(stats, ("-", "--"), strict=True):
+            color = ED_C if ls == "-" else EN_C
+            if lim is not None:
+                ax.plot(tc, np.clip(med, *lim), color=color, lw=1.1, ls=ls)
+                _clip_marks(ax, tc, lo, hi, lim, color, every=True)
+        if lim is not None:
+            ax.set_ylim(*lim)
+        step = (t[-1] - t[0]) / COLUMNS if t.size > 1 else 0.0
+        return f"\n(median per {step:.2g} s; ▲▼ beyond)"
+    given = lim is not None
+    trimmed = False
+    if lim is None:
+        lim, trimmed = _robust_limits(ed, en, share=share)
     for y, ls in ((ed, "-"), (en, "--")):
+        color = ED_C if ls == "-" else EN_C
         ty, yy = decimate(t, y)
         if lim is not None:  # no walls where ε_n passes through its pole
             ty, yy = _break_poles(ty, yy, *lim)
-        ax.plot(ty, yy, color=ED_C if ls == "-" else EN_C, lw=1.1, ls=ls)
+            _clip_marks(ax, t, y, y, lim, color)
+        ax.plot(ty, yy, color=color, lw=1.1, ls=ls)
     if lim is not None:
         ax.set_ylim(*lim)
-    return trimmed
+    if given:
+        return "\n(scaled to the event; ▲▼ beyond)"
+    return f"\n(central {100 * share:.0f} %; ▲▼ beyond)" if trimmed else ""
 
 
 def _draw_q(
-    ax: Axes, t: np.ndarray, cols: dict[str, np.ndarray], eps: float | None, unreliable: bool
-) -> None:
+    ax: Axes, t: np.ndarray, cols: dict[str, np.ndarray], eps: float | None, unreliable: bool,
+    columns: bool = False,
+) -> None:  # fmt: skip
     """Q where defined (and, if ``unreliable``, in grey where unreliable), the
-    neutral band, undefined and uncertain time shaded."""
+    neutral band, undefined and uncertain time shaded; with ``columns`` the median
+    of the reliable Q of each time column, ▲▼ where a column has Q beyond the range."""
     state = cols["state"]
     undefined = state == _CODE["undefined"]
     uncertain = undefined & np.isfinite(cols["confidence"])
@@ -410,11 +551,16 @@ def _draw_q(
     ax.axhline(1.0, color=COLORS["neutral"], lw=1.0, ls="--")
     q = _masked(cols["q"], ~undefined)
     rel = cols["q_reliable"]
-    for keep, color in ((~rel, "0.65"), (rel, "black")):
-        if color != "black" and not unreliable:
-            continue
-        tq, qq = decimate(t, _masked(q, keep))
-        ax.plot(*_break_poles(tq, qq, qlo, qhi), color=color, lw=1.1)
+    if columns:
+        tc, med, lo, hi = column_stats(t, _masked(q, rel), min_share=COLUMN_MIN_SHARE)
+        ax.plot(tc, np.clip(med, qlo, qhi), color="black", lw=1.1)
+        _clip_marks(ax, tc, lo, hi, Q_RANGE, "black", every=True)
+    else:
+        for keep, color in ((~rel, "0.65"), (rel, "black")):
+            if color != "black" and not unreliable:
+                continue
+            tq, qq = decimate(t, _masked(q, keep))
+            ax.plot(*_break_poles(tq, qq, qlo, qhi), color=color, lw=1.1)
     ax.set_ylim(qlo - 0.1, qhi + 0.1)
 
 
@@ -432,20 +578,57 @@ def _draw_band(ax: Axes, t: np.ndarray, state: np.ndarray, q_s: np.ndarray | Non
         ax.set_yticks([])
 
 
-def figure(data: Any, title: str | None = None, epsilon: float | None = None) -> Figure:
+def label_rows(
+    events: list[tuple[int, float, float]], t0: float, t1: float, width_px: float,
+    rows: int = LABEL_ROWS, char_px: float = 5.5, gap_px: float = 3.0,
+) -> list[int | None]:  # fmt: skip
+    """The row (0 at the top) of each event's number over an axis ``width_px`` wide,
+    first fit: the number goes into the first row where it clears the one before it;
+    None where it fits in no row (thinned)."""
+    s_per_px = (t1 - t0) / width_px if width_px > 0 and t1 > t0 else 0.0
+    end = [-math.inf] * rows
+    out: list[int | None] = []
+    for e, a, b in events:
+        c = 0.5 * (a + b)
+        half = 0.5 * (len(str(e)) * char_px + gap_px) * s_per_px
+        row = next((r for r in range(rows) if c - half >= end[r]), None)
+        if row is not None:
+            end[row] = c + half
+        out.append(row)
+    return out
+
+
+def _shade_events(ax: Axes, events: list[tuple[int, float, float, float]]) -> None:
+    """Events in two alternating tints, a thin line at each start and end."""
+    for k, tint in enumerate(EVENT_CS):
+        _shade(ax, [(a, b - a) for i, (_, a, b, _) in enumerate(events) if i % 2 == k],
+               facecolor=tint, lw=0)  # fmt: skip
+    if events:
+        edges = np.array([(a, b) for _, a, b, _ in events]).ravel()
+        ax.vlines(edges, 0, 1, transform=ax.get_xaxis_transform(), color=EVENT_EDGE, lw=0.5)
+
+
+ROW_STEP = 0.085  # axes fraction between two rows of event numbers
+
+
+def figure(
+    data: Any, title: str | None = None, epsilon: float | None = None, zooms: bool = True
+) -> Figure:
     """The figure of one analysed log: an overview of the whole log and, for a long
-    log with events, zooms on the (up to :data:`ZOOMS`) events with the most over-steer.
+    log with events (and ``zooms``), zooms on the (up to :data:`ZOOMS`) events with the
+    most over-steer.
 
     The overview's four panels share the time axis: steer and yaw rate (events
-    shaded and numbered); ε_d and ε_n where defined, on a robust scale; Q where
-    defined (grey where unreliable), clipped, with the neutral band 1 ± ε and
-    undefined time shaded — in yellow where the verdict was within the noise
-    (uncertain); the state as a coloured band under the time axis (with Q_s
-    over it on a short log).
+    shaded in alternating tints and numbered); ε_d and ε_n where defined, on a robust
+    scale; Q where defined (grey where unreliable), clipped, with the neutral band
+    1 ± ε and undefined time shaded — in yellow where the verdict was within the
+    noise (uncertain); the state as a coloured band under the time axis (with Q_s
+    over it on a short log). On a long log ε and Q are the median of each time
+    column, with ▲▼ on the axis edge where a column has values beyond it.
 
     ``data``: the annotated table (:func:`yawq.outputs.annotated.annotated_table`, or
     the ``*.yawq.parquet`` read back), a :class:`yawq.pipeline.Result`, or a
-    dict of arrays with the columns time, steer, yaw_rate, eps_d, eps_n, q,
+    dict of arrays with the columns time, steer, yaw_rate, ay, eps_d, eps_n, q,
     q_s, q_reliable, state (names ``under``/``neutral``/``over``/
     ``undefined``, or the integer codes of :mod:`yawq.measures`), confidence
     and event. Only time and state are required. ``title`` defaults to the
@@ -465,18 +648,19 @@ def figure(data: Any, title: str | None = None, epsilon: float | None = None) ->
     defined = state != _CODE["undefined"]
     duration = float(t[-1] - t[0]) if n > 1 else 0.0
     events = _event_table(t, state, cols["event"])
-    zooms = sorted((e for e in events if e[3] > 0), key=lambda e: -e[3])[:ZOOMS]
-    zooms = sorted(zooms) if duration >= ZOOM_MIN_LOG_S else []
+    chosen = sorted((e for e in events if e[3] > 0), key=lambda e: -e[3])[:ZOOMS]
+    chosen = sorted(chosen) if zooms and duration >= ZOOM_MIN_LOG_S else []
     long_log = runs(state)[0].size > QS_MAX_RUNS
+    columns = long_log and n > 2 * COLUMNS
 
-    fig = Figure(figsize=(11, 13.5 if zooms else 10.5), dpi=100, layout="constrained")
+    fig = Figure(figsize=(11, 16 if chosen else 10.5), dpi=100, layout="constrained")
     top: Any = fig
     bottom: Any = None
-    if zooms:
-        parts: Any = fig.subfigures(2, 1, height_ratios=[2.6, 1])
+    if chosen:
+        parts: Any = fig.subfigures(2, 1, height_ratios=[2.6, 1.45])
         top, bottom = parts[0], parts[1]
     ax1, ax2, ax3, ax4 = top.subplots(
-        4, 1, sharex=True, gridspec_kw={"height_ratios": [1, 1, 1.1, 0.25 if long_log else 0.55]}
+        4, 1, sharex=True, gridspec_kw={"height_ratios": [1, 1, 1.1, 0.45 if long_log else 0.55]}
     )
     sub = [f"{n:,} samples"]
     if meta.get("vehicle"):
@@ -489,20 +673,23 @@ def figure(data: Any, title: str | None = None, epsilon: float | None = None) ->
         sub.append(f"{len(events)} event(s)")
     fig.suptitle(f"{name}\n{', '.join(sub)}", fontsize=11)
 
-    # (1) steer and yaw rate, zero lines aligned, events shaded
+    # (1) steer and yaw rate, zero lines aligned, events shaded and numbered
     ax1b = ax1.twinx()
-    _shade(ax1, [(a, b - a) for _, a, b, _ in events], facecolor=EVENT_C, lw=0)
-    label_all = len(events) <= MAX_EVENT_LABELS
-    for e, a, b, _over in events:
-        if label_all or any(z[0] == e for z in zooms):
-            ax1.text((a + b) / 2, 0.98, str(e), transform=ax1.get_xaxis_transform(),
-                     ha="center", va="top", fontsize=7, color="0.35")  # fmt: skip
+    _shade_events(ax1, events)
+    t0, t1 = (float(t[0]), float(t[-1])) if n else (0.0, 1.0)
+    rows = label_rows([(e, a, b) for e, a, b, _ in events], t0, t1, 0.8 * 11 * 100)
+    for (e, a, b, _over), r in zip(events, rows, strict=True):
+        if r is not None:
+            ax1.text((a + b) / 2, 0.985 - r * ROW_STEP, str(e), transform=ax1.get_xaxis_transform(),
+                     ha="center", va="top", fontsize=7, color="0.2")  # fmt: skip
+    used = max((r for r in rows if r is not None), default=-1) + 1
     ax1.axhline(0.0, color="0.6", lw=0.6)
     ax1.plot(*decimate(t, cols["steer"]), color=STEER_C, lw=1.2)
     ax1b.plot(*decimate(t, cols["yaw_rate"]), color=YAW_C, lw=1.2)
-    lim1, lim1b = _zero_aligned(cols["steer"], cols["yaw_rate"])
-    ax1.set_ylim(*lim1)
-    ax1b.set_ylim(*lim1b)
+    head = 1.0 - (used * ROW_STEP + 0.02 if used else 0.0)  # the numbers' rows stay clear
+    for ax, (lo, hi) in zip((ax1, ax1b), _zero_aligned(cols["steer"], cols["yaw_rate"]),
+                            strict=True):  # fmt: skip
+        ax.set_ylim(lo, lo + (hi - lo) / head)
     ax1.set_ylabel(r"steer $\delta$ [rad]")
     ax1b.set_ylabel(r"yaw rate $r$ [rad/s]", color=YAW_C)
     ax1b.tick_params(axis="y", colors=YAW_C)
@@ -511,26 +698,34 @@ def figure(data: Any, title: str | None = None, epsilon: float | None = None) ->
         Line2D([], [], color=YAW_C, lw=1.2, label=r"yaw rate $r$ (right)"),
     ]
     if events:
-        handles1.append(Patch(facecolor=EVENT_C, label="event (number above)"))
+        shown = sum(r is not None for r in rows)
+        thinned = "" if shown == len(events) else f", {shown} of {len(events)} numbers shown"
+        handles1.append(
+            Patch(facecolor=EVENT_CS[0], edgecolor=EVENT_EDGE, label=f"event (numbered{thinned})")
+        )
     _legend(ax1, handles1)
 
     # (2) eps_d and eps_n where defined
     share = 0.95 if long_log else 0.99
-    trimmed = _draw_eps(ax2, t, cols, defined, share)
-    central = f"\n(central {100 * share:.0f} % shown)" if trimmed else ""
-    ax2.set_ylabel(r"$\varepsilon$ [-]" + central)
+    how = _draw_eps(ax2, t, cols, defined, share, columns=columns)
+    ax2.set_ylabel(r"$\varepsilon$ [-]" + how)
     eps_handles: list[Artist] = [
         Line2D([], [], color=ED_C, lw=1.3, label=r"$\varepsilon_d$ dynamic (eq. 1)"),
         Line2D([], [], color=EN_C, lw=1.3, ls="--", label=r"$\varepsilon_n$ neutral (eq. 15)"),
     ]
+    if how:
+        eps_handles.append(_beyond())
     _legend(ax2, eps_handles)
 
     # (3) Q
-    _draw_q(ax3, t, cols, eps, unreliable=not long_log)
+    _draw_q(ax3, t, cols, eps, unreliable=not long_log, columns=columns)
     qlo, qhi = Q_RANGE
-    ax3.set_ylabel(r"$Q = \varepsilon_d/\varepsilon_n$ [-]" + f"\n(clipped to {qlo:g}…{qhi:g})")
+    per = f"median per {duration / COLUMNS:.2g} s, " if columns else ""
+    ax3.set_ylabel(
+        r"$Q = \varepsilon_d/\varepsilon_n$ [-]" + f"\n({per}clipped to {qlo:g}…{qhi:g})"
+    )
     handles3: list[Artist] = [
-        Line2D([], [], color="black", lw=1.2, label="Q"),
+        Line2D([], [], color="black", lw=1.2, label="Q (reliable)" if long_log else "Q"),
         Line2D(
             [],
             [],
@@ -561,48 +756,184 @@ def figure(data: Any, title: str | None = None, epsilon: float | None = None) ->
         ax.grid(True, color="0.9", lw=0.6)
         ax.set_axisbelow(True)
     if n:
-        t0, t1 = float(t[0]), float(t[-1])
         ax4.set_xlim(t0, t1 if t1 > t0 else t0 + 1.0)
     if bottom is not None:
-        _zoom_panels(bottom, t, cols, eps, zooms)
+        bottom.suptitle("the events with the most over-steer", fontsize=10)
+        axes = bottom.subplots(len(ZOOM_RATIOS), len(chosen), squeeze=False, sharex="col",
+                               gridspec_kw={"height_ratios": ZOOM_RATIOS})  # fmt: skip
+        for j, (e, a, b, over) in enumerate(chosen):
+            _draw_zoom(list(axes[:, j]), _zoom_axes(list(axes[:, j]), left=j == 0,
+                       right=j == len(chosen) - 1), t, cols, eps, a, b)  # fmt: skip
+            axes[0, j].set_title(
+                f"event {e}: {a:.2f}–{b:.2f} s\nover-steer total in the event {over:.2f} s",
+                fontsize=9,
+            )
     return fig
 
 
-def _zoom_panels(
-    sub: Any, t: np.ndarray, cols: dict[str, np.ndarray], eps: float | None,
-    zooms: list[tuple[int, float, float, float]],
+def _beyond() -> Any:
+    """The legend entry of the ▲▼ marks."""
+    from matplotlib.lines import Line2D
+
+    return Line2D([], [], ls="none", marker="^", ms=4, color="0.3", label="▲▼ beyond the axis")
+
+
+#: the rows of a zoom: steer and yaw rate, a_y, ε, Q, state
+ZOOM_RATIOS = [1.0, 0.75, 1.0, 1.0, 0.3]
+AY_C = "#8c564b"
+
+
+def _zoom_axes(axs: list[Axes], *, left: bool = True, right: bool = True) -> Axes:
+    """Set up a column of five zoom axes (labels, ticks, grid); returns the yaw-rate
+    twin of the first. The data go in with :func:`_draw_zoom`. Plain text, no
+    mathtext: a zoom is drawn once per event, and mathtext is parsed at every draw."""
+    a1, a2, a3, a4, a5 = axs
+    a1b = a1.twinx()
+    a1b.tick_params(axis="y", colors=YAW_C, labelsize=8)
+    from matplotlib.ticker import MaxNLocator
+
+    for ax in (*axs[:4], a1b):  # few y ticks: each is text drawn again for every event
+        ax.yaxis.set_major_locator(MaxNLocator(nbins=4))
+    for ax in axs:
+        ax.tick_params(labelsize=8)
+    for ax in axs[:4]:
+        ax.grid(True, color="0.9", lw=0.6)
+        ax.set_axisbelow(True)
+    a5.set_xlabel("t [s]", fontsize=9)
+    if left:
+        a1.set_ylabel("δ [rad]", fontsize=9)
+        a2.set_ylabel("a_y [m/s²]", fontsize=9)
+        a3.set_ylabel("ε [-]", fontsize=9)
+        a4.set_ylabel("Q [-]", fontsize=9)
+    if right:
+        a1b.set_ylabel("r [rad/s]", color=YAW_C, fontsize=9)
+    return a1b
+
+
+def _draw_zoom(
+    axs: list[Axes], a1b: Axes, t: np.ndarray, cols: dict[str, np.ndarray],
+    eps: float | None, a: float, b: float,
 ) -> None:  # fmt: skip
-    """One column per event: ε, Q and the state band over the event ± ZOOM_PAD_S."""
-    sub.suptitle("the events with the most over-steer", fontsize=10)
-    axes = sub.subplots(3, len(zooms), squeeze=False, sharex="col",
-                        gridspec_kw={"height_ratios": [1, 1, 0.3]})  # fmt: skip
-    for j, (e, a, b, over) in enumerate(zooms):
-        lo = int(np.searchsorted(t, a - ZOOM_PAD_S))
-        hi = int(np.searchsorted(t, b + ZOOM_PAD_S, side="right"))
-        w = slice(lo, hi)
-        tw = t[w]
-        cw = {k: v[w] for k, v in cols.items()}
-        defined = cw["state"] != _CODE["undefined"]
-        ae, aq, ab = axes[0, j], axes[1, j], axes[2, j]
-        _draw_eps(ae, tw, cw, defined, 0.99)
-        _draw_q(aq, tw, cw, eps, unreliable=True)
-        _draw_band(ab, tw, cw["state"], None)
-        for ax in (ae, aq):
-            ax.axvspan(a, b, facecolor=EVENT_C, lw=0, zorder=0)
-            ax.grid(True, color="0.9", lw=0.6)
-        ae.set_title(f"event {e}: {a:.1f}–{b:.1f} s, over-steer {over:.2f} s", fontsize=9)
-        ab.set_xlabel(r"$t$ [s]")
-        if j == 0:
-            ae.set_ylabel(r"$\varepsilon$ [-]")
-            aq.set_ylabel("Q [-]")
-        if tw.size > 1:
-            ab.set_xlim(float(tw[0]), float(tw[-1]))
+    """One event [a, b] ± ZOOM_PAD_S down a column of five axes (:func:`_zoom_axes`):
+    steer and yaw rate, a_y, ε (scaled to the event's own values, ▲▼ beyond), Q,
+    the state band. Every limit is set here, so the axes can be cleared of their
+    data and drawn again for the next event."""
+    lo = int(np.searchsorted(t, a - ZOOM_PAD_S))
+    hi = int(np.searchsorted(t, b + ZOOM_PAD_S, side="right"))
+    tw = t[lo:hi]
+    cw = {k: v[lo:hi] for k, v in cols.items()}
+    defined = cw["state"] != _CODE["undefined"]
+    a1, a2, a3, a4, a5 = axs
+    for ax in (a1, a2, a3):
+        ax.axvspan(a, b, facecolor=EVENT_CS[0], lw=0, zorder=0)
+    for ax in (a1, a2):
+        ax.axhline(0.0, color="0.6", lw=0.6)
+    a1.plot(tw, cw["steer"], color=STEER_C, lw=1.1)
+    a1b.plot(tw, cw["yaw_rate"], color=YAW_C, lw=1.1)
+    for ax, lim in zip((a1, a1b), _zero_aligned(cw["steer"], cw["yaw_rate"]), strict=True):
+        ax.set_ylim(*lim)
+    a2.plot(tw, cw["ay"], color=AY_C, lw=1.1)
+    a2.set_ylim(*_zero_aligned(cw["ay"])[0])
+    inside = (tw >= a) & (tw <= b) & defined
+    lim = _interior_limits(cw["eps_d"][inside], cw["eps_n"][inside])
+    _draw_eps(a3, tw, cw, defined, 0.99, lim=lim)
+    if lim is None:
+        a3.set_ylim(-1.0, 1.0)
+    _draw_q(a4, tw, cw, eps, unreliable=True)
+    _draw_band(a5, tw, cw["state"], None)
+    a5.set_ylim(0.0, 1.0)
+    for ax in axs:
+        ax.axvline(a, color=EVENT_EDGE, lw=0.8)
+        ax.axvline(b, color=EVENT_EDGE, lw=0.8)
+    if tw.size > 1:
+        a5.set_xlim(float(tw[0]), float(tw[-1]))
 
 
-def png_bytes(fig: Figure, dpi: int | None = None) -> bytes:
-    """The figure as PNG (Agg, no display needed)."""
+def _clear_data(ax: Axes) -> None:
+    """Remove the lines, collections and patches of an axes, keep its set-up."""
+    for artist in [*ax.lines, *ax.collections, *ax.patches]:
+        artist.remove()
+
+
+def _rgba(color: str, alpha: float = 1.0) -> str:
+    """A matplotlib colour as CSS ``rgba(…)``."""
+    from matplotlib.colors import to_rgba
+
+    r, g, b, a = to_rgba(color, alpha)
+    return f"rgba({round(255 * r)}, {round(255 * g)}, {round(255 * b)}, {a:.2f})"
+
+
+def zoom_legend() -> list[tuple[str, str, str]]:
+    """What the zooms of :func:`zoom_pngs` draw, as (label, kind, CSS colour) with kind
+    ``line``, ``dashed``, ``marker`` or ``patch``: the HTML report shows it once over
+    all zooms (a legend in every PNG costs a third of its drawing time)."""
+    return [
+        ("steer δ", "line", _rgba(STEER_C)),
+        ("yaw rate r (right axis)", "line", _rgba(YAW_C)),
+        ("a_y = (F_yf + F_yr)/m", "line", _rgba(AY_C)),
+        ("ε_d", "line", _rgba(ED_C)),
+        ("ε_n", "dashed", _rgba(EN_C)),
+        ("▲▼ beyond the axis", "marker", _rgba("0.3")),
+        ("the event", "patch", _rgba(EVENT_CS[0])),
+        ("Q", "line", _rgba("black")),
+        ("Q unreliable", "line", _rgba("0.65")),
+        ("1 ± ε", "patch", _rgba(COLORS["neutral"], 0.2)),
+        (
+            "uncertain (within the noise)",
+            "patch",
+            _rgba(UNCERTAIN["facecolor"], UNCERTAIN["alpha"]),
+        ),
+        ("undefined", "patch", _rgba(GREY["facecolor"], GREY["alpha"])),
+        *((s, "patch", _rgba(COLORS[s], 0.6)) for s in STATES[:3]),
+    ]
+
+
+def zoom_pngs(
+    data: Any, spans: Sequence[tuple[int, float, float, str]], epsilon: float | None = None,
+    dpi: int = 80,
+) -> dict[int, bytes]:  # fmt: skip
+    """One PNG per event: ``spans`` are (event number, start, end, title); each figure
+    shows the event ± :data:`ZOOM_PAD_S` as the overview's zooms do (steer and yaw rate,
+    a_y, ε scaled to the event, Q, state) under ``title`` and a legend. ``data`` as
+    for :func:`figure`."""
+    from matplotlib.figure import Figure
+
+    cols, meta = _columns(data)
+    eps = epsilon if epsilon is not None else meta.get("epsilon")
+    out: dict[int, bytes] = {}
+    if not spans:
+        return out
+    # one figure, drawn again for each event: set-up (axes, ticks, legend) costs more
+    # than the data; fixed margins, as a layout engine costs more still
+    fig = Figure(figsize=(11, 5.0), dpi=dpi)
+    axes = list(fig.subplots(len(ZOOM_RATIOS), 1, sharex=True,
+                             gridspec_kw={"height_ratios": ZOOM_RATIOS, "hspace": 0.12,
+                                          "left": 0.075, "right": 0.93, "top": 0.93,
+                                          "bottom": 0.09}))  # fmt: skip
+    twin = _zoom_axes(axes)
+    for e, a, b, title in spans:
+        for ax in (*axes, twin):
+            _clear_data(ax)
+        _draw_zoom(axes, twin, cols["time"], cols, eps, a, b)
+        fig.suptitle(display_text(title), fontsize=10)
+        out[e] = png_bytes(fig, palette=True)
+    return out
+
+
+def png_bytes(fig: Figure, dpi: int | None = None, palette: bool = False) -> bytes:
+    """The figure as PNG (Agg, no display needed); ``palette``: 256 colours by octree
+    (a third of the bytes of a line figure; flat colours exact, the anti-aliased
+    edges a little coarser)."""
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi or fig.dpi)
+    if not palette:
+        return buf.getvalue()
+    from PIL import Image
+
+    img = Image.open(io.BytesIO(buf.getvalue())).convert("RGB")
+    img = img.quantize(colors=256, method=Image.Quantize.FASTOCTREE)
+    buf = io.BytesIO()
+    img.save(buf, format="png", optimize=True)
     return buf.getvalue()
 
 
