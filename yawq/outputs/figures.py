@@ -830,8 +830,8 @@ def _draw_zoom(
         ax.axhline(0.0, color="0.6", lw=0.6)
     a1.plot(tw, cw["steer"], color=STEER_C, lw=1.1)
     a1b.plot(tw, cw["yaw_rate"], color=YAW_C, lw=1.1)
-    for ax, lim in zip((a1, a1b), _zero_aligned(cw["steer"], cw["yaw_rate"]), strict=True):
-        ax.set_ylim(*lim)
+    for ax, yl in zip((a1, a1b), _zero_aligned(cw["steer"], cw["yaw_rate"]), strict=True):
+        ax.set_ylim(*yl)
     a2.plot(tw, cw["ay"], color=AY_C, lw=1.1)
     a2.set_ylim(*_zero_aligned(cw["ay"])[0])
     inside = (tw >= a) & (tw <= b) & defined
