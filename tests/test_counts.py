@@ -128,4 +128,6 @@ def test_event_shares_have_one_base_the_defined_time() -> None:
     assert '<span class="under" style="width:66.7%"></span>' in page
     assert '<span class="over" style="width:33.3%"></span>' in page
     assert '<span class="undefined"' not in page.split("<h2>Events")[1]
-    assert "<td class=num>1.50 s</td>" in page and "<td class=num>66.7 %</td>" in page
+    # the Markdown's texts, the exact share to sort by
+    assert '<td class=num data-v="1.5">1.50 s</td>' in page
+    assert f'<td class=num data-v="{2 / 3!r}">67 %</td>' in page

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import base64
 import io
+import json
 import os
+import re
 import subprocess
 import sys
 import time
@@ -16,7 +18,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from tests.conftest import sim
+from tests.conftest import ROOT, invoke, sim
 from yawq.criteria import Check, Criteria
 from yawq.criteria import evaluate as _evaluate
 from yawq.measures import STATES
@@ -26,15 +28,20 @@ from yawq.outputs.figures import (
     MAX_POINTS,
     MAX_RUNS,
     _columns,
+    _event_table,
+    _interior_limits,
     _spans,
+    column_stats,
     decimate,
     figure,
+    label_rows,
     png_bytes,
     save_png,
+    zoom_pngs,
 )
-from yawq.outputs.html import html_report, write_html
+from yawq.outputs.html import ZOOM_IMAGES, html_report, write_html, zoom_choice
 from yawq.pipeline import Options, Result, analyse
-from yawq.report import summary, summary_from_json
+from yawq.report import EVENT_COLUMNS, summary, summary_from_json
 
 
 def evaluate(criteria: Criteria, summ: dict[str, Any]) -> list[Check]:
@@ -256,32 +263,58 @@ def test_long_log_plots_fast() -> None:
 
 
 class _Rows(HTMLParser):
-    """Collects segment-table rows, img sources and text."""
+    """Collects the rows and cell texts of each table (by id), every id, link, source
+    and data-href, and the text."""
 
     def __init__(self) -> None:
         super().__init__()
-        self.in_segments = False
-        self.rows = 0
+        self.table: str | None = None
+        self.tables: dict[str, list[list[str]]] = {}
+        self.cell: list[str] | None = None
+        self.ids: list[str] = []
+        self.hrefs: list[str] = []
+        self.data_hrefs: list[str] = []
         self.imgs: list[str] = []
+        self.srcs: list[str] = []
         self.text: list[str] = []
         self.tags: list[str] = []
+
+    @property
+    def rows(self) -> int:
+        """Rows of the segment table, its header row included."""
+        return len(self.tables.get("segments", []))
 
     def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
         a = dict(attrs)
         self.tags.append(tag)
+        if a.get("id"):
+            self.ids.append(a["id"] or "")
+        for k in ("src", "href"):
+            if a.get(k) is not None:
+                (self.srcs if k == "src" else self.hrefs).append(a[k] or "")
+        if a.get("data-href"):
+            self.data_hrefs.append(a["data-href"] or "")
         if tag == "table":
-            self.in_segments = a.get("class") == "segments"
-        if tag == "tr" and self.in_segments:
-            self.rows += 1
+            self.table = a.get("id") or ""
+            self.tables[self.table] = []
+        if tag == "tr" and self.table is not None:
+            self.tables[self.table].append([])
+        if tag in ("td", "th") and self.table is not None:
+            self.cell = []
         if tag == "img":
             self.imgs.append(a.get("src") or "")
 
     def handle_endtag(self, tag: str) -> None:
         if tag == "table":
-            self.in_segments = False
+            self.table = None
+        if tag in ("td", "th") and self.cell is not None and self.table is not None:
+            self.tables[self.table][-1].append("".join(self.cell).strip())
+            self.cell = None
 
     def handle_data(self, data: str) -> None:
         self.text.append(data)
+        if self.cell is not None:
+            self.cell.append(data)
 
 
 def parse_html(text: str) -> _Rows:
@@ -289,6 +322,13 @@ def parse_html(text: str) -> _Rows:
     p.feed(text)
     p.close()
     return p
+
+
+def no_external_resources(page: str, p: _Rows) -> None:
+    """Inline only: every link a fragment of the page, every source a data: URI."""
+    assert "http://" not in page and "https://" not in page and "<link" not in page
+    assert all(h.startswith("#") for h in p.hrefs), p.hrefs
+    assert all(s.startswith("data:") for s in p.srcs), [s[:40] for s in p.srcs]
 
 
 def test_html_report_content(sine: Result) -> None:
@@ -314,9 +354,8 @@ def test_html_report_content(sine: Result) -> None:
         "76.8 %",  # under-steer share of defined time
     ):
         assert needle in body, needle
-    # inline only: no external resources
-    assert "http://" not in text and "https://" not in text and "<link" not in text
-    assert "<script" not in text
+    no_external_resources(text, p)
+    assert text.count("<script>") == 1  # one inline script, no src
 
 
 def test_html_without_figure_or_checks(sine: Result) -> None:
@@ -334,7 +373,8 @@ def test_html_escapes_everything() -> None:
     summ["vehicle"]["name"] = "<b>car</b>"
     checks = evaluate(Criteria(max_over=0.1), summ)
     text = html_report(summ, b"\x89PNG fake", checks)
-    assert "<script>" not in text and "<b>car</b>" not in text and "<img src=x" not in text
+    assert text.count("<script>") == 1  # the page's own script only
+    assert "<b>car</b>" not in text and "<img src=x" not in text
     assert "&lt;script&gt;alert(&#x27;x&#x27;)&lt;/script&gt;&amp;.csv" in text
     body = "".join(parse_html(text).text)
     assert "<script>alert('x')</script>&.csv" in body  # shown literally
@@ -362,3 +402,183 @@ def test_write_html_atomic(sine: Result, tmp_path: Path) -> None:
     write_html(out, text)
     assert out.read_text("utf-8") == text
     assert [p.name for p in tmp_path.iterdir()] == ["run.report.html"]
+
+
+# --- the report of a real track log, to investigate --------------------------------
+
+REAL = ROOT / "tests" / "real_logs" / "stanford_corners"
+
+
+@pytest.fixture(scope="module")
+def real_report(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, Path]:
+    """``yawq analyse --report html`` of the real track excerpt, two criteria failing."""
+    out = tmp_path_factory.mktemp("real")
+    res = invoke("analyse", REAL / "stanford_corners.parquet", "-V", REAL / "vehicle.toml",
+                 "--max-over", "0.3", "--max-event-over", "0.3", "--report", "html",
+                 "--out", out, "-q")  # fmt: skip
+    assert res.exit_code == 1, res.output  # the criteria fail
+    return (out / "stanford_corners.report.html").read_text("utf-8"), out
+
+
+def test_html_every_event_has_an_anchor_and_every_link_a_target(
+    real_report: tuple[str, Path],
+) -> None:
+    page, out = real_report
+    p = parse_html(page)
+    events = json.loads((out / "stanford_corners.summary.json").read_text())["events"]
+    assert len(events) >= 3
+    assert len(set(p.ids)) == len(p.ids)  # ids are unique
+    assert {f"event-{i}" for i in range(len(events))} <= set(p.ids)
+    targets = p.hrefs + p.data_hrefs
+    assert targets and all(t[1:] in p.ids for t in targets), set(targets) - set(p.ids)
+    rows = p.tables["events"][1:]
+    assert [r[0] for r in rows] == [str(i) for i in range(len(events))]
+    assert p.data_hrefs == [f"#event-{i}" for i in range(len(events))]  # one per row
+    no_external_resources(page, p)
+    # the overview and a zoom per event (fewer than ZOOM_IMAGES here), each a PNG
+    assert len(p.imgs) == 1 + min(len(events), ZOOM_IMAGES)
+    for src in p.imgs:
+        assert base64.b64decode(src.split(",", 1)[1]).startswith(PNG_MAGIC)
+
+
+def test_html_failing_criteria_link_to_the_event_of_their_span(
+    real_report: tuple[str, Path],
+) -> None:
+    page, out = real_report
+    summ = json.loads((out / "stanford_corners.summary.json").read_text())
+    failed = [c for c in summ["checks"] if not c["passed"]]
+    assert len(failed) == 2
+    links = re.findall(r'<a href="#event-(\d+)" class="zoom-link">([\d.]+)–([\d.]+) s', page)
+    assert len(links) == len(failed)
+    for (n, a, b), c in zip(links, failed, strict=True):
+        ev = summ["events"][int(n)]
+        assert (float(a), float(b)) == pytest.approx(c["span"], abs=5e-4)  # as printed
+        assert ev["start_s"] < c["span"][1] and c["span"][0] < ev["end_s"]  # overlaps
+
+
+def test_html_events_table_shows_the_markdown_texts(real_report: tuple[str, Path]) -> None:
+    """One source for each number: every cell of the Markdown events table is the HTML
+    table's (which adds a bar of the shares and the over-steer total, and names the
+    longest over-steer segment in full)."""
+    page, out = real_report
+    md = (out / "stanford_corners.summary.md").read_text("utf-8").splitlines()
+    head = next(i for i, line in enumerate(md) if line.startswith("| event |"))
+    end = md.index("", head)  # the table ends at the first empty line
+    md_rows = [line[2:-2].split(" | ") for line in md[head:end] if line.startswith("| ")]
+    assert [md for md, _ in EVENT_COLUMNS if md is not None] == md_rows[0]
+    table = parse_html(page).tables["events"]
+    heads = table[0]
+    shared = [heads.index(h) for md, h in EVENT_COLUMNS if md is not None]
+    assert [[r[i] for i in shared] for r in table[1:]] == md_rows[1:] and len(md_rows) > 3
+    assert "over-steer total in the event" in heads and "longest over-steer segment" in heads
+    # the total is the summary's, and the zoom titles say the same
+    summ = json.loads((out / "stanford_corners.summary.json").read_text())
+    col = heads.index("over-steer total in the event")
+    totals = [r[col] for r in table[1:]]
+    assert totals == [f"{e['totals_s']['over']:.2f} s" for e in summ["events"]]
+    for total in totals:
+        assert f"over-steer total in the event {total}" in page
+
+
+def test_html_zoom_commands_are_exact(real_report: tuple[str, Path]) -> None:
+    """Each zoom names the ``yawq plot`` command for the event ± 1 s; run in the report's
+    folder it draws that window."""
+    page, out = real_report
+    summ = json.loads((out / "stanford_corners.summary.json").read_text())
+    cmds = re.findall(r'<code class="cmd">(yawq plot [^<]+)</code>', page)
+    assert len(cmds) == len(summ["events"])
+    ev = summ["events"][-1]
+    want = (
+        f"yawq plot stanford_corners.yawq.parquet -o stanford_corners.event-{ev['index']}.png "
+        f"--start {np.floor((ev['start_s'] - 1) * 100) / 100:.2f} "
+        f"--end {np.ceil((ev['end_s'] + 1) * 100) / 100:.2f}"
+    )
+    assert cmds[-1] == want
+    args = cmds[-1].split()[2:]
+    args[0], args[2] = str(out / args[0]), str(out / args[2])
+    res = invoke("plot", *args)
+    assert res.exit_code == 0, res.output
+    assert (out / f"stanford_corners.event-{ev['index']}.png").read_bytes().startswith(PNG_MAGIC)
+
+
+def test_zoom_choice_puts_the_failing_criteria_first() -> None:
+    from yawq.events import Episode, Event
+
+    def ev(i: int, over: float, dev: float | None) -> Event:
+        return Event(i, "corner", "left", 10.0 * i, 10.0 * i + 5, 5.0,
+                     {"under": 4.0 - over, "neutral": 0.0, "over": over, "undefined": 1.0},
+                     Episode(10.0 * i, 10.0 * i + over, "entry") if over else None, dev)  # fmt: skip
+
+    events = [ev(0, 0.0, 0.5), ev(1, 0.2, 2.0), ev(2, 0.9, 1.0), ev(3, 0.0, 3.0)]
+    assert zoom_choice(events, None, 2) == [1, 2]  # the most over-steer
+    assert zoom_choice(events, None, 3) == [1, 2, 3]  # then the largest |Q − 1|
+    fail = Check("max_over", False, 0.3, 0.2, "s", "run.csv: …", (31.0, 31.3))
+    assert zoom_choice(events, [fail], 1) == [3]  # the failing criterion's event first
+    passed = Check("max_over", True, 0.1, 0.2, "s", "run.csv: …", (31.0, 31.1))
+    assert zoom_choice(events, [passed], 1) == [2]
+    assert zoom_choice(events, None, 0) == []
+
+
+def test_zoom_pngs_one_per_event_and_the_over_steer_of_the_summary(over_step: Result) -> None:
+    table = annotated_table(over_step)
+    cols, _ = _columns(table)
+    got = _event_table(cols["time"], cols["state"], cols["event"])
+    assert over_step.events is not None and over_step.events.events
+    want = [(e.index, e.start_s, e.end_s, e.totals_s["over"]) for e in over_step.events.events]
+    assert [g[:3] for g in got] == [w[:3] for w in want]
+    # the figure's over-steer seconds are the summary's, to rounding of the summation
+    np.testing.assert_allclose([g[3] for g in got], [w[3] for w in want], rtol=1e-12, atol=1e-12)
+    pngs = zoom_pngs(table, [(e, a, b, "") for e, a, b, _ in got])
+    assert sorted(pngs) == [e for e, *_ in got]
+    for png in pngs.values():
+        img = pixels(png)
+        assert img.shape[:2] == (450, 1100)  # 11 × 4.5 in at 100 dpi
+
+
+def test_label_rows_never_overlap_and_thin_only_when_crowded() -> None:
+    rng = np.random.default_rng(3)
+    starts = np.sort(rng.uniform(0, 550, 200))
+    events = [(i, a, a + 0.5) for i, a in enumerate(starts)]
+    width, char, gap = 900.0, 5.5, 3.0
+    rows = label_rows(events, 0.0, 550.0, width, char_px=char, gap_px=gap)
+    s_per_px = 550.0 / width
+    for r in range(3):
+        placed = [(a + b) / 2 for (e, a, b), row in zip(events, rows, strict=True) if row == r]
+        halves = [0.5 * (len(str(e)) * char + gap) * s_per_px
+                  for (e, _, _), row in zip(events, rows, strict=True) if row == r]  # fmt: skip
+        for k in range(1, len(placed)):  # each clears the one before it in its row
+            assert placed[k] - halves[k] >= placed[k - 1] + halves[k - 1] - 1e-9
+    assert any(r is None for r in rows)  # 200 numbers do not fit in 900 px
+    sparse = [(i, 10.0 * i, 10.0 * i + 5) for i in range(50)]
+    assert all(r == 0 for r in label_rows(sparse, 0.0, 500.0, 900.0))  # all in one row
+
+
+def test_column_stats_against_a_per_column_oracle() -> None:
+    rng = np.random.default_rng(4)
+    t = np.sort(rng.uniform(0, 10, 5000))
+    y = rng.normal(size=t.size)
+    y[rng.random(t.size) < 0.3] = np.nan
+    y[(t > 4) & (t < 5)] = np.nan  # empty columns
+    cols = 37
+    centre, med, lo, hi = column_stats(t, y, cols, min_share=0.5)
+    idx = np.minimum(((t - t[0]) / (t[-1] - t[0]) * cols).astype(int), cols - 1)
+    for c in range(cols):
+        v = y[idx == c]
+        f = v[np.isfinite(v)]
+        if f.size == 0:
+            assert np.isnan(med[c]) and np.isnan(lo[c]) and np.isnan(hi[c])
+            continue
+        assert (lo[c], hi[c]) == (f.min(), f.max())
+        if f.size >= 0.5 * v.size:
+            assert med[c] == pytest.approx(np.median(f), abs=1e-15)
+        else:
+            assert np.isnan(med[c])
+    assert centre[0] == pytest.approx(t[0] + (t[-1] - t[0]) / cols / 2)
+
+
+def test_interior_limits_ignore_edge_spikes() -> None:
+    y = np.sin(np.linspace(0, 6, 1000)) * 0.3
+    y[:10] = -50.0  # ε_n through 0 at the event's start: 1 % of the samples
+    lo, hi = _interior_limits(y)
+    assert -0.5 < lo < -0.3 and 0.3 < hi < 0.5
+    assert _interior_limits(np.full(5, np.nan)) is None

@@ -430,30 +430,56 @@ def _pct(x: float | None) -> str:
     return "–" if x is None else f"{100 * x:.0f} %"
 
 
+#: the events table's columns as (Markdown header, HTML header); the two reports show
+#: the same text in each (:func:`event_cells`); None: a column of the HTML only
+EVENT_COLUMNS: tuple[tuple[str | None, str], ...] = (
+    ("event", "event"), ("kind", "kind"), ("start", "start"), ("duration", "duration"),
+    ("peak a_y", "peak a_y"), ("defined", "defined"),
+    ("under, % of defined", "under, % of defined"),
+    ("neutral, % of defined", "neutral, % of defined"),
+    ("over, % of defined", "over, % of defined"),
+    (None, "over-steer total in the event"),
+    ("longest over", "longest over-steer segment"), ("where", "where"),
+    ("peak abs(Q−1)", "peak abs(Q−1)"),
+)  # fmt: skip
+
+
+def event_cells(e: Event) -> list[tuple[str, float | None]]:
+    """One event's row of the events table: per column of :data:`EVENT_COLUMNS`, the
+    text and the number it shows (None for text; the HTML sorts by it)."""
+    ep = e.longest_over
+    dev = e.peak_q_deviation
+    defined = max(e.defined_s, 0.0)
+    shares = [(_pct(f), f) for f in (e.fraction(s) for s in ("under", "neutral", "over"))]
+    over = e.totals_s.get("over", 0.0)
+    return [
+        (str(e.index), float(e.index)),
+        (f"{e.kind} {e.direction}{'' if event_assessable(e) else ', not assessable'}", None),
+        (f"{e.start_s:.2f} s", e.start_s),
+        (f"{e.duration_s:.2f} s", e.duration_s),
+        (f"{e.peak_ay:.1f} m/s²", e.peak_ay),
+        (f"{defined:.2f} s", defined),
+        *shares,
+        (f"{over:.2f} s", over),
+        ("–" if ep is None else f"{ep.duration_s:.2f} s at {ep.start_s:.2f} s",
+         0.0 if ep is None else ep.duration_s),
+        ("–" if ep is None else ep.phase, None),
+        ("–" if dev is None else f"{dev:.2f}", dev),
+    ]  # fmt: skip
+
+
 def _event_lines(events: list[Event]) -> list[str]:
     """The events table: one row per manoeuvre, its defined time and the share of it in
     each state (one base: the event's defined time, as for the log and the criteria),
-    its over-steer episode."""
+    its longest over-steer episode."""
     if not events:
         return []
-    lines = [
-        "",
-        "| event | kind | start | duration | peak a_y | defined | under, % of defined "
-        "| neutral, % of defined | over, % of defined | longest over | where | peak abs(Q−1) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
+    keep = [md is not None for md, _ in EVENT_COLUMNS]
+    heads = [md for md, _ in EVENT_COLUMNS if md is not None]
+    lines = ["", "| " + " | ".join(heads) + " |", "|" + "---|" * len(heads)]
     for e in events[:MAX_EVENT_ROWS]:
-        ep = e.longest_over
-        over = "–" if ep is None else f"{ep.duration_s:.2f} s at {ep.start_s:.2f} s"
-        dev = "–" if e.peak_q_deviation is None else f"{e.peak_q_deviation:.2f}"
-        lines.append(
-            f"| {e.index} | {e.kind} {e.direction}{'' if event_assessable(e) else ', not assessable'} "
-            f"| {e.start_s:.2f} s | {e.duration_s:.2f} s "
-            f"| {e.peak_ay:.1f} m/s² | {max(e.defined_s, 0.0):.2f} s "
-            f"| {_pct(e.fraction('under'))} | {_pct(e.fraction('neutral'))} "
-            f"| {_pct(e.fraction('over'))} | {over} "
-            f"| {'–' if ep is None else ep.phase} | {dev} |"
-        )
+        cells = [text for (text, _), k in zip(event_cells(e), keep, strict=True) if k]
+        lines.append("| " + " | ".join(cells) + " |")
     if len(events) > MAX_EVENT_ROWS:
         lines.append(f"\n… and {len(events) - MAX_EVENT_ROWS} more event(s) in the summary JSON.")
     return lines

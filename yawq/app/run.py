@@ -32,19 +32,23 @@ class Outcome:
     log: LoadedLog
 
 
-def _extras(result: Result, summ: Summary, cfg: RunConfig) -> dict[str, bytes | str]:
-    if not (cfg.plot or cfg.report):
-        return {}
-    from ..outputs.figures import figure, png_bytes
-
-    png = png_bytes(figure(result, title=summ.file, epsilon=result.options.epsilon))
+def _extras(
+    result: Result, summ: Summary, cfg: RunConfig, stem: str | None = None
+) -> dict[str, bytes | str]:
+    """The figure (``--plot``) and the HTML page (``--report html``: its own overview,
+    without the zooms the page draws per event)."""
     extra: dict[str, bytes | str] = {}
     if cfg.plot:
-        extra[".png"] = png
-    if cfg.report == "html":
-        from ..outputs.html import html_report
+        from ..outputs.figures import figure, png_bytes
 
-        extra[".report.html"] = html_report(summ, png)
+        extra[".png"] = png_bytes(figure(result, title=summ.file, epsilon=result.options.epsilon))
+    if cfg.report == "html":
+        from ..outputs.files import output_stem
+        from ..outputs.html import report_page
+
+        name = f"{stem or output_stem(result.signals.source)}.yawq.parquet"
+        annotated = name if "parquet" in cfg.formats_out else None
+        extra[".report.html"] = report_page(result, summ, annotated=annotated)
     return extra
 
 
@@ -99,7 +103,7 @@ def run_one(
         extra: dict[str, bytes | str | Writer] = {}
         if "mcap" in cfg.formats_out:  # first: it may add a warning to the summary
             extra[".yawq.mcap"] = _mcap_output(result, summ, cfg, log, path)
-        extra.update(_extras(result, summ, cfg))
+        extra.update(_extras(result, summ, cfg, stem))
         parquet = "parquet" in cfg.formats_out
         outputs = write_results(result, summ, Path(cfg.out_dir), [path], stem, extra, parquet)
     return Outcome(path, result, summ, outputs, log)

@@ -890,7 +890,7 @@ def zoom_legend() -> list[tuple[str, str, str]]:
 
 def zoom_pngs(
     data: Any, spans: Sequence[tuple[int, float, float, str]], epsilon: float | None = None,
-    dpi: int = 80,
+    dpi: int = 100,
 ) -> dict[int, bytes]:  # fmt: skip
     """One PNG per event: ``spans`` are (event number, start, end, title); each figure
     shows the event ± :data:`ZOOM_PAD_S` as the overview's zooms do (steer and yaw rate,
@@ -905,17 +905,19 @@ def zoom_pngs(
         return out
     # one figure, drawn again for each event: set-up (axes, ticks, legend) costs more
     # than the data; fixed margins, as a layout engine costs more still
-    fig = Figure(figsize=(11, 5.0), dpi=dpi)
+    titled = any(title for *_, title in spans)
+    fig = Figure(figsize=(11, 4.8 if titled else 4.5), dpi=dpi)
     axes = list(fig.subplots(len(ZOOM_RATIOS), 1, sharex=True,
                              gridspec_kw={"height_ratios": ZOOM_RATIOS, "hspace": 0.12,
-                                          "left": 0.075, "right": 0.93, "top": 0.93,
+                                          "left": 0.075, "right": 0.93,
+                                          "top": 0.93 if titled else 0.98,
                                           "bottom": 0.09}))  # fmt: skip
     twin = _zoom_axes(axes)
     for e, a, b, title in spans:
         for ax in (*axes, twin):
             _clear_data(ax)
         _draw_zoom(axes, twin, cols["time"], cols, eps, a, b)
-        fig.suptitle(display_text(title), fontsize=10)
+        fig.suptitle(display_text(title), fontsize=10)  # "" leaves the room empty
         out[e] = png_bytes(fig, palette=True)
     return out
 

@@ -1,15 +1,27 @@
-"""A self-contained HTML page for one analysed log.
+"""A self-contained HTML page for one analysed log, to investigate it in a browser.
 
-Everything is inline (CSS, the figure as a ``data:image/png;base64`` URI),
-so the page can be archived as a CI artefact or mailed as one file. All text
-from the summary is escaped.
+Everything is inline (CSS, a small script, the figures as ``data:image/png;base64``
+URIs): no network, so the page can be archived as a CI artefact or mailed as one
+file. All text from the summary is escaped. What the page offers:
+
+- every table sorts by a click on a column header (by the number a cell shows);
+- the segment table pages (:data:`PAGE_ROWS` rows) and filters by state and minimum
+  duration; cells never wrap, a wide table scrolls sideways;
+- every event row, and every criterion whose worst span lies in an event, links to
+  that event's zoom (``#event-N``): steer, yaw rate, a_y, ε (scaled to the event), Q
+  and the state, drawn for up to :data:`ZOOM_IMAGES` events (those a failing
+  criterion points to, then the most over-steer), with the ``yawq plot`` command that
+  draws any event, or any span, at full size.
+
+Without a script the page still reads: every row is shown and the links still jump.
 """
 
 from __future__ import annotations
 
 import base64
 import math
-from collections.abc import Sequence
+import shlex
+from collections.abc import Mapping, Sequence
 from html import escape
 from pathlib import Path
 from typing import Any
@@ -18,21 +30,34 @@ from ..criteria import Check
 from ..errors import display_path
 from ..events import Event
 from ..measures import STATES
-from ..report import assessment_line
+from ..report import EVENT_COLUMNS, assessment_line, event_cells
 from ..summary import SegmentSummary, Summary
 
 #: At most this many segment rows are written (the JSON summary has them all).
 MAX_SEGMENT_ROWS = 5_000
+#: segment rows per page (the script pages the table; all rows are in the file)
+PAGE_ROWS = 50
+#: at most this many events get a zoom image (each costs about 0.2 s to draw and
+#: 15 kB); every event has its section, numbers and ``yawq plot`` command
+ZOOM_IMAGES = 30
 
 _CSS = """
-body { font-family: system-ui, -apple-system, "Segoe UI", Roboto, sans-serif; margin: 2em auto;
-       max-width: 1150px; padding: 0 1em; color: #222; line-height: 1.4; }
+body { font-family: system-ui, -apple-system, "Segoe UI", Roboto, sans-serif; margin: 1.5em auto;
+       max-width: 1500px; padding: 0 1em; color: #222; line-height: 1.4; }
 h1 { font-size: 1.4em; word-break: break-all; }
 h2 { font-size: 1.15em; margin-top: 1.6em; border-bottom: 1px solid #ddd; }
-table { border-collapse: collapse; margin: 0.5em 0; }
-th, td { border: 1px solid #ddd; padding: 0.25em 0.7em; text-align: left; }
+.scroll { overflow-x: auto; max-width: 100%; }
+table { border-collapse: collapse; margin: 0.5em 0; font-size: 0.92em; }
+th, td { border: 1px solid #ddd; padding: 0.25em 0.55em; text-align: left; white-space: nowrap; }
 td.num, th.num { text-align: right; font-variant-numeric: tabular-nums; }
-th { background: #f4f4f4; }
+th { background: #f4f4f4; vertical-align: bottom; }
+thead th { white-space: normal; max-width: 7.5em; }  /* headers may wrap, cells never */
+table.sortable th { cursor: pointer; user-select: none; }
+table.sortable th:hover { background: #e8e8e8; }
+th[aria-sort="ascending"]::after { content: " ▲"; font-size: 0.75em; }
+th[aria-sort="descending"]::after { content: " ▼"; font-size: 0.75em; }
+tr[data-href] { cursor: pointer; }
+tr[data-href]:hover td { background: #f3f0fa; }
 dl { display: grid; grid-template-columns: max-content auto; gap: 0.2em 1.2em; }
 dt { font-weight: 600; } dd { margin: 0; }
 img { max-width: 100%; height: auto; border: 1px solid #eee; }
@@ -43,12 +68,113 @@ img { max-width: 100%; height: auto; border: 1px solid #eee; }
 .pass { color: #1a7f37; font-weight: 600; } .fail { color: #c62828; font-weight: 600; }
 .warn { background: #fff8e1; border-left: 4px solid #f9a825; padding: 0.4em 0.8em; }
 .note { color: #666; font-size: 0.9em; }
-.bar { display: flex; width: 12em; height: 0.9em; border: 1px solid #ccc; }
+.bar { display: flex; width: 7em; height: 0.9em; border: 1px solid #ccc; }
 .bar span { display: block; height: 100%; }
+.controls { margin: 0.4em 0; display: flex; gap: 1.2em; align-items: center; flex-wrap: wrap; }
+.controls label { white-space: nowrap; }
+details.zoom { border: 1px solid #ddd; border-radius: 4px; margin: 0.4em 0; padding: 0 0.6em; }
+details.zoom > summary { cursor: pointer; padding: 0.35em 0; white-space: nowrap;
+                         overflow-x: auto; }
+details.zoom:target { border-color: #8e7cc3; box-shadow: 0 0 0 2px #d3c6ec; }
+code.cmd { display: block; background: #f6f6f6; padding: 0.4em 0.6em; overflow-x: auto;
+           white-space: pre; }
+.legend { display: flex; flex-wrap: wrap; gap: 0.3em 1.2em; font-size: 0.9em; margin: 0.4em 0; }
+.legend span.k { display: inline-block; width: 1.6em; margin-right: 0.35em; vertical-align: middle; }
+.legend span.line { height: 0; border-top: 2px solid; }
+.legend span.dashed { height: 0; border-top: 2px dashed; }
+.legend span.patch { height: 0.9em; }
+.legend span.marker { width: auto; font-size: 0.8em; }
 """
 
-#: segments are folded away (a <details> element) when there are more than this
-FOLD_SEGMENTS = 200
+#: sorting, the segment pager and filter, opening a zoom on a link to it
+_JS = """
+(function () {
+  "use strict";
+  function val(td) {
+    var v = td.getAttribute("data-v");
+    return v === null || v === "" ? NaN : parseFloat(v);
+  }
+  function sortBy(table, i, th) {
+    var asc = th.getAttribute("aria-sort") !== "ascending";
+    Array.prototype.forEach.call(table.tHead.rows[0].cells, function (h) {
+      h.removeAttribute("aria-sort");
+    });
+    th.setAttribute("aria-sort", asc ? "ascending" : "descending");
+    var body = table.tBodies[0];
+    var rows = Array.prototype.slice.call(body.rows);
+    rows.sort(function (r1, r2) {
+      var c1 = r1.cells[i], c2 = r2.cells[i];
+      var x = val(c1), y = val(c2);
+      if (c1.hasAttribute("data-v") || c2.hasAttribute("data-v")) {
+        if (isNaN(x) || isNaN(y)) { return isNaN(x) - isNaN(y); }  // missing: last
+        return asc ? x - y : y - x;
+      }
+      var d = c1.textContent.localeCompare(c2.textContent);
+      return asc ? d : -d;
+    });
+    rows.forEach(function (r) { body.appendChild(r); });
+    if (table.yawqPage) { table.yawqPage(0); }
+  }
+  document.querySelectorAll("table.sortable").forEach(function (table) {
+    Array.prototype.forEach.call(table.tHead.rows[0].cells, function (th, i) {
+      th.title = "sort";
+      th.addEventListener("click", function () { sortBy(table, i, th); });
+    });
+  });
+  var seg = document.getElementById("segments");
+  if (seg) {
+    var box = document.getElementById("segment-controls");
+    var state = document.getElementById("seg-state");
+    var min = document.getElementById("seg-min");
+    var size = document.getElementById("seg-size");
+    var info = document.getElementById("seg-info");
+    var page = 0;
+    box.hidden = false;
+    seg.yawqPage = function (p) {
+      var rows = Array.prototype.slice.call(seg.tBodies[0].rows);
+      var want = state.value, least = parseFloat(min.value) || 0;
+      var n = size.value === "all" ? Infinity : parseInt(size.value, 10);
+      var hits = rows.filter(function (r) {
+        return (!want || r.getAttribute("data-state") === want) &&
+          parseFloat(r.cells[4].getAttribute("data-v")) >= least;
+      });
+      var pages = Math.max(1, Math.ceil(hits.length / n));
+      page = Math.min(Math.max(p, 0), pages - 1);
+      rows.forEach(function (r) { r.hidden = true; });
+      hits.slice(page * n, (page + 1) * n).forEach(function (r) { r.hidden = false; });
+      info.textContent = hits.length + " of " + rows.length + " segments, page " +
+        (page + 1) + " of " + pages;
+    };
+    [state, min, size].forEach(function (el) {
+      el.addEventListener("input", function () { seg.yawqPage(0); });
+    });
+    document.getElementById("seg-prev").addEventListener("click", function () {
+      seg.yawqPage(page - 1);
+    });
+    document.getElementById("seg-next").addEventListener("click", function () {
+      seg.yawqPage(page + 1);
+    });
+    seg.yawqPage(0);
+  }
+  function reveal() {
+    var id = decodeURIComponent(location.hash.slice(1));
+    var el = id && document.getElementById(id);
+    if (el && el.tagName === "DETAILS") { el.open = true; el.scrollIntoView(); }
+  }
+  document.querySelectorAll("tr[data-href]").forEach(function (tr) {
+    tr.addEventListener("click", function (ev) {
+      if (ev.target.closest("a")) { return; }
+      location.hash = tr.getAttribute("data-href");
+      reveal();
+    });
+  });
+  document.querySelectorAll('a[href^="#event-"]').forEach(function (a) {
+    a.addEventListener("click", function () { setTimeout(reveal, 0); });
+  });
+  window.addEventListener("hashchange", reveal);
+  reveal();
+})();
+"""
 
 
 def _e(x: Any) -> str:
@@ -98,7 +224,32 @@ def _check_value(c: Check, x: float | None) -> str:
     return _s(x) if c.unit == "s" else _pct(x)
 
 
-def _checks_html(checks: Sequence[Check]) -> list[str]:
+def _v(x: Any) -> str:
+    """A ``data-v`` attribute: the number a cell shows, for sorting ("" if none)."""
+    if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
+        return ' data-v=""'
+    return f' data-v="{x!r}"'
+
+
+def _td(text: str, x: Any) -> str:
+    """A numeric cell: its text, and the number for sorting."""
+    return f"<td class=num{_v(x)}>{_e(text)}</td>"
+
+
+def event_of(span: tuple[float, float] | None, events: Sequence[Event]) -> Event | None:
+    """The event that holds most of ``span`` (None: none overlaps it)."""
+    if span is None:
+        return None
+    a, b = span
+    best, most = None, -1.0
+    for e in events:
+        lap = min(b, e.end_s) - max(a, e.start_s)
+        if lap > most and (lap > 0 or e.start_s <= a <= e.end_s):
+            best, most = e, lap
+    return best
+
+
+def _checks_html(checks: Sequence[Check], events: Sequence[Event]) -> list[str]:
     n_fail = sum(not c.passed for c in checks)
     verdict = (
         '<span class="pass">all passed</span>'
@@ -107,19 +258,27 @@ def _checks_html(checks: Sequence[Check]) -> list[str]:
     )
     out = [
         f"<h2>Criteria: {verdict}</h2>",
-        "<table><thead><tr><th>criterion</th><th>result</th><th class=num>measured</th>"
-        "<th class=num>limit</th><th>where</th><th>message</th></tr></thead><tbody>",
+        '<div class="scroll"><table class="sortable" id="criteria"><thead><tr><th>criterion</th>'
+        "<th>result</th><th class=num>measured</th><th class=num>limit</th><th>where</th>"
+        "<th>message</th></tr></thead><tbody>",
     ]
     for c in checks:
         res = '<span class="pass">pass</span>' if c.passed else '<span class="fail">FAIL</span>'
         where = "–" if c.span is None else f"{c.span[0]:.3f}–{c.span[1]:.3f} s"
+        ev = event_of(c.span, events)
+        if ev is not None:  # the worst span lies in an event: its zoom
+            where = (
+                f'<a href="#event-{ev.index}" class="zoom-link">{_e(where)}, event {ev.index}</a>'
+            )
+        else:
+            where = _e(where if c.span is None else f"{where}, outside every event")
         out.append(
             f"<tr><td>{_e(c.name)}</td><td>{res}</td>"
-            f"<td class=num>{_e(_check_value(c, c.measured))}</td>"
-            f"<td class=num>{_e(_check_value(c, c.limit))}</td>"
-            f"<td>{_e(where)}</td><td>{_e(c.message)}</td></tr>"
+            f"{_td(_check_value(c, c.measured), c.measured)}"
+            f"{_td(_check_value(c, c.limit), c.limit)}"
+            f"<td>{where}</td><td>{_e(c.message)}</td></tr>"
         )
-    out.append("</tbody></table>")
+    out.append("</tbody></table></div>")
     return out
 
 
@@ -136,15 +295,117 @@ def _assessment_html(s: Summary) -> list[str]:
     ]
 
 
+def plot_command(annotated: str, start: float, end: float, out: str) -> str:
+    """The ``yawq plot`` command that draws [start, end] s of an annotated file."""
+    return (
+        f"yawq plot {shlex.quote(annotated)} -o {shlex.quote(out)} "
+        f"--start {math.floor(start * 100) / 100:.2f} --end {math.ceil(end * 100) / 100:.2f}"
+    )
+
+
+def event_title(e: Event) -> str:
+    """An event's zoom title: what and when, over-steer total and longest segment
+    (the texts of the events table)."""
+    cells = dict(zip(_HEADS, (t for t, _ in event_cells(e)), strict=True))
+    return (
+        f"event {e.index} ({cells['kind']}), {e.start_s:.2f}–{e.end_s:.2f} s: "
+        f"over-steer total in the event {cells['over-steer total in the event']}, "
+        f"longest over-steer segment {cells['longest over-steer segment']}"
+    )
+
+
+def zoom_choice(
+    events: Sequence[Event], checks: Sequence[Check] | None = None, limit: int = ZOOM_IMAGES
+) -> list[int]:
+    """The events that get a zoom image, at most ``limit``: those a failing criterion
+    points to, then the most over-steer, then the largest peak |Q − 1| (in event order)."""
+    pointed = {
+        ev.index
+        for c in checks or ()
+        if not c.passed and (ev := event_of(c.span, events)) is not None
+    }
+
+    def rank(e: Event) -> tuple[bool, float, float, int]:
+        dev = e.peak_q_deviation
+        return (e.index not in pointed, -e.totals_s.get("over", 0.0),
+                -(dev if dev is not None else -1.0), e.index)  # fmt: skip
+
+    return sorted(e.index for e in sorted(events, key=rank)[: max(limit, 0)])
+
+
+#: how a legend key of each kind of :func:`yawq.outputs.figures.zoom_legend` is coloured
+_KEY_STYLE = {"line": "border-color", "dashed": "border-color", "patch": "background",
+              "marker": "color"}  # fmt: skip
+
+
+def _legend_html() -> str:
+    """The zooms' legend, once over all of them (their PNGs have none)."""
+    from .figures import zoom_legend
+
+    items = "".join(
+        f'<span><span class="k {kind}" style="{_KEY_STYLE[kind]}:{color}">'
+        f"{'▲▼' if kind == 'marker' else ''}</span>{_e(label.removeprefix('▲▼ '))}</span>"
+        for label, kind, color in zoom_legend()
+    )
+    return f'<div class="legend">{items}</div>'
+
+
+def _zooms_html(
+    events: Sequence[Event], zooms: Mapping[int, bytes], annotated: str | None, stem: str
+) -> list[str]:
+    """One folded section per event (``id="event-N"``): its title, its zoom image if
+    drawn, the command for a full-size zoom."""
+    from .figures import ZOOM_PAD_S
+
+    if not events:
+        return []
+    out = [
+        f"<h2>Event zooms ({len(zooms)} of {len(events)} drawn)</h2>",
+        '<p class="note">Each event ± '
+        f"{ZOOM_PAD_S:g} s. Drawn: the events a failing criterion points to, then the most "
+        f"over-steer (at most {ZOOM_IMAGES}); the command under each draws it, or any span, "
+        "at full size with every panel of the overview.</p>",
+    ]
+    if zooms:
+        out.append(_legend_html())
+    name = annotated or f"{stem}.yawq.parquet"
+    for e in events:
+        png = zooms.get(e.index)
+        cmd = plot_command(name, e.start_s - ZOOM_PAD_S, e.end_s + ZOOM_PAD_S,
+                           f"{stem}.event-{e.index}.png")  # fmt: skip
+        body = (
+            f'<img src="data:image/png;base64,{base64.b64encode(png).decode("ascii")}" '
+            f'alt="{_e(event_title(e))}" loading="lazy">'
+            if png
+            else '<p class="note">Not drawn here (see above); the command draws it.</p>'
+        )
+        where = (
+            "" if annotated else " (it needs the annotated Parquet, which this run did not write)"
+        )
+        out += [
+            f'<details class="zoom" id="event-{e.index}"><summary>{_e(event_title(e))}</summary>',
+            body,
+            f'<p class="note">A full-size zoom, in the folder of this report{where}:</p>',
+            f'<code class="cmd">{_e(cmd)}</code>',
+            "</details>",
+        ]
+    return out
+
+
 def html_report(
     summary: Summary | dict[str, Any],
     png: bytes | None = None,
     checks: Sequence[Check] | None = None,
     max_segments: int = MAX_SEGMENT_ROWS,
+    zooms: Mapping[int, bytes] | None = None,
+    annotated: str | None = None,
 ) -> str:
     """The HTML page: summary, criteria (``checks``, default the summary's gate),
-    warnings, figure, segments."""
+    warnings, figure (``png``), events and their zooms (``zooms``: PNG per event
+    number, :func:`yawq.outputs.figures.zoom_pngs`), segments. ``annotated``: the
+    annotated Parquet's name beside the page, for the ``yawq plot`` commands."""
     from ..report import reason_counts, summary_from_json
+    from .files import output_stem
 
     if not isinstance(summary, Summary):
         summary = summary_from_json(summary)
@@ -185,7 +446,7 @@ def html_report(
     ]
 
     if checks:
-        out += _checks_html(checks)
+        out += _checks_html(checks, s.events)
 
     if warnings:
         out.append("<h2>Warnings</h2>")
@@ -193,21 +454,21 @@ def html_report(
 
     out += [
         "<h2>Time per state</h2>",
-        "<table><thead><tr><th>state</th><th class=num>total</th>"
-        "<th class=num>share of defined time</th><th class=num>longest segment</th>"
-        "<th>when</th></tr></thead><tbody>",
+        '<div class="scroll"><table class="sortable" id="states"><thead><tr><th>state</th>'
+        "<th class=num>total</th><th class=num>share of defined time</th>"
+        "<th class=num>longest segment</th><th>when</th></tr></thead><tbody>",
     ]
     for state in STATES:
         seg = s.longest.get(state)
-        frac = "" if state == "undefined" else _pct(s.fraction(state))
+        frac = None if state == "undefined" else s.fraction(state)
         out.append(
             f'<tr><td><span class="swatch {state}"></span>{state}</td>'
-            f"<td class=num>{_s(s.totals_s.get(state))}</td>"
-            f"<td class=num>{frac}</td>"
-            f"<td class=num>{_s(seg.duration_s) if seg else '–'}</td>"
+            f"{_td(_s(s.totals_s.get(state)), s.totals_s.get(state))}"
+            f"{_td('' if state == 'undefined' else _pct(frac), frac)}"
+            f"{_td(_s(seg.duration_s) if seg else '–', seg.duration_s if seg else None)}"
             f"<td>{_when(seg)}</td></tr>"
         )
-    out.append("</tbody></table>")
+    out.append("</tbody></table></div>")
 
     if png:
         data = base64.b64encode(png).decode("ascii")
@@ -217,33 +478,42 @@ def html_report(
             f'alt="steer, yaw rate, ε_d, ε_n, Q and state of {_e(file)}">',
         ]
 
+    stem = annotated.removesuffix(".yawq.parquet") if annotated else output_stem(s.file)
     out += _events_html(s.events)
-    fold = len(segments) > FOLD_SEGMENTS
+    out += _zooms_html(s.events, zooms or {}, annotated, stem)
+    shown = segments[: max(max_segments, 0)]
+    options = "".join(f'<option value="{st_}">{st_}</option>' for st_ in STATES)
     out += [
         f"<h2>Segments ({len(segments)})</h2>",
-        *(["<details><summary>show the segments</summary>"] if fold else []),
-        '<table class="segments"><thead><tr><th class=num>#</th><th>state</th>'
-        "<th class=num>start</th><th class=num>end</th><th class=num>duration</th>"
-        "<th class=num>samples</th></tr></thead><tbody>",
+        '<div class="controls" id="segment-controls" hidden>'
+        f'<label>state <select id="seg-state"><option value="">all</option>{options}</select>'
+        '</label><label>minimum duration [s] <input id="seg-min" type="number" min="0" '
+        'step="0.01" value="0" size="6"></label>'
+        '<label>rows per page <select id="seg-size">'
+        + "".join(f'<option value="{n}">{n}</option>' for n in (PAGE_ROWS, 200, 1000))
+        + '<option value="all">all</option></select></label>'
+        '<button type="button" id="seg-prev">‹ previous</button>'
+        '<button type="button" id="seg-next">next ›</button>'
+        '<span id="seg-info"></span></div>',
+        '<div class="scroll"><table class="segments sortable" id="segments"><thead><tr>'
+        "<th class=num>#</th><th>state</th><th class=num>start</th><th class=num>end</th>"
+        "<th class=num>duration</th><th class=num>samples</th></tr></thead><tbody>",
     ]
-    for seg in segments[: max(max_segments, 0)]:
+    for seg in shown:
         cls = seg.state if seg.state in STATES else "undefined"
         out.append(
-            f"<tr><td class=num>{_e(seg.index)}</td>"
+            f'<tr data-state="{_e(cls)}">{_td(str(seg.index), seg.index)}'
             f'<td><span class="swatch {cls}"></span>{_e(seg.state)}</td>'
-            f"<td class=num>{_s(seg.start_s)}</td><td class=num>{_s(seg.end_s)}</td>"
-            f"<td class=num>{_s(seg.duration_s)}</td>"
-            f"<td class=num>{_e(seg.samples)}</td></tr>"
+            f"{_td(_s(seg.start_s), seg.start_s)}{_td(_s(seg.end_s), seg.end_s)}"
+            f"{_td(_s(seg.duration_s), seg.duration_s)}{_td(str(seg.samples), seg.samples)}</tr>"
         )
-    out.append("</tbody></table>")
-    if fold:
-        out.append("</details>")
+    out.append("</tbody></table></div>")
     if len(segments) > max_segments:
         out.append(
             f'<p class="note">{len(segments) - max_segments} more segment(s) not shown; '
             "the summary JSON lists them all.</p>"
         )
-    out += ["</body></html>", ""]
+    out += [f"<script>{_JS}</script>", "</body></html>", ""]
     return "\n".join(out)
 
 
@@ -261,39 +531,61 @@ def _share_bar(e: Event) -> str:
     return f'<div class="bar">{parts}</div>'
 
 
+#: the events table's columns that hold text, not numbers
+_TEXT_COLUMNS = {"kind", "where"}
+#: the events table's HTML headers
+_HEADS = [html for _, html in EVENT_COLUMNS]
+
+
 def _events_html(events: Sequence[Event]) -> list[str]:
-    """The events table: kind, span, peak a_y, the defined time and the share of it in
-    each state (a bar and numbers: one base), the longest over-steer episode and where it
-    lies."""
+    """The events table: the Markdown report's columns and texts (:func:`event_cells`),
+    the states' shares also as a bar; a click on a row opens its zoom."""
     if not events:
         return []
+    heads = "".join(
+        f"<th{'' if c in _TEXT_COLUMNS else ' class=num'}>{_e(c)}</th>"
+        + ("<th>states, of defined time</th>" if c == "defined" else "")
+        for c in _HEADS
+    )
     out = [
         f"<h2>Events ({len(events)})</h2>",
-        '<table class="events"><thead><tr><th class=num>#</th><th>kind</th>'
-        "<th class=num>start</th><th class=num>duration</th><th class=num>peak a_y</th>"
-        "<th class=num>defined</th><th>states, of defined time</th>"
-        "<th class=num>under, % of defined</th><th class=num>neutral, % of defined</th>"
-        "<th class=num>over, % of defined</th>"
-        "<th class=num>longest over</th><th>where</th><th class=num>peak |Q − 1|</th>"
+        '<p class="note">A click on a row opens its zoom.</p>',
+        f'<div class="scroll"><table class="events sortable" id="events"><thead><tr>{heads}'
         "</tr></thead><tbody>",
     ]
     for e in events:
-        ep = e.longest_over
-        out.append(
-            f"<tr><td class=num>{e.index}</td><td>{_e(e.kind)} {_e(e.direction)}</td>"
-            f"<td class=num>{_s(e.start_s, 2)}</td><td class=num>{_s(e.duration_s, 2)}</td>"
-            f"<td class=num>{e.peak_ay:.1f} m/s²</td>"
-            f"<td class=num>{_s(max(e.defined_s, 0.0), 2)}</td><td>{_share_bar(e)}</td>"
-            f"<td class=num>{_pct(e.fraction('under'))}</td>"
-            f"<td class=num>{_pct(e.fraction('neutral'))}</td>"
-            f"<td class=num>{_pct(e.fraction('over'))}</td>"
-            f"<td class=num>{'–' if ep is None else _s(ep.duration_s, 2)}</td>"
-            f"<td>{'–' if ep is None else _e(ep.phase)}</td>"
-            f"<td class=num>{'–' if e.peak_q_deviation is None else f'{e.peak_q_deviation:.2f}'}"
-            "</td></tr>"
-        )
-    out.append("</tbody></table>")
+        cells = []
+        for c, (text, x) in zip(_HEADS, event_cells(e), strict=True):
+            if c == "event":
+                cells.append(f'<td class=num{_v(x)}><a href="#event-{e.index}">{_e(text)}</a></td>')
+            elif c in _TEXT_COLUMNS:
+                cells.append(f"<td>{_e(text)}</td>")
+            else:
+                cells.append(_td(text, x))
+            if c == "defined":
+                cells.append(f"<td>{_share_bar(e)}</td>")
+        out.append(f'<tr data-href="#event-{e.index}">{"".join(cells)}</tr>')
+    out.append("</tbody></table></div>")
     return out
+
+
+def report_page(
+    result: Any, summary: Summary, checks: Sequence[Check] | None = None,
+    annotated: str | None = None, zoom_images: int = ZOOM_IMAGES,
+) -> str:  # fmt: skip
+    """The page of an analysed log (a :class:`yawq.pipeline.Result` and its summary):
+    the overview figure without zooms, a zoom image for each event of
+    :func:`zoom_choice`, everything else from the summary."""
+    from .figures import figure, png_bytes, zoom_pngs
+
+    if checks is None and summary.gate is not None:
+        checks = summary.gate.checks
+    eps = result.options.epsilon
+    png = png_bytes(figure(result, title=summary.file, epsilon=eps, zooms=False))
+    chosen = set(zoom_choice(summary.events, checks, zoom_images))
+    spans = [(e.index, e.start_s, e.end_s, "") for e in summary.events if e.index in chosen]
+    zooms = zoom_pngs(result, spans, eps)
+    return html_report(summary, png, checks, zooms=zooms, annotated=annotated)
 
 
 def write_html(path: str | Path, text: str, inputs: Sequence[str] = ()) -> Path:
