@@ -163,3 +163,18 @@ def big_sine_log(d: Path, seconds: float) -> tuple[Path, Path]:
     car = d / "car.toml"
     car.write_text(vehicle_toml(table1_vehicle("under")))
     return log, car
+
+
+REAL_TRACK = ROOT / "tests" / "real_logs" / "stanford_corners"
+
+
+@pytest.fixture(scope="module")
+def real_report(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, Path]:
+    """``yawq analyse --report html`` of the real track excerpt with two criteria failing:
+    (the page's text, the output folder)."""
+    out = tmp_path_factory.mktemp("real")
+    res = invoke("analyse", REAL_TRACK / "stanford_corners.parquet", "-V",
+                 REAL_TRACK / "vehicle.toml", "--max-over", "0.3", "--max-event-over", "0.3",
+                 "--report", "html", "--out", out, "-q")  # fmt: skip
+    assert res.exit_code == 1, res.output  # the criteria fail
+    return (out / "stanford_corners.report.html").read_text("utf-8"), out

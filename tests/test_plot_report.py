@@ -18,7 +18,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from tests.conftest import ROOT, invoke, sim
+from tests.conftest import invoke, sim
 from yawq.criteria import Check, Criteria
 from yawq.criteria import evaluate as _evaluate
 from yawq.measures import STATES
@@ -405,20 +405,6 @@ def test_write_html_atomic(sine: Result, tmp_path: Path) -> None:
 
 
 # --- the report of a real track log, to investigate --------------------------------
-
-REAL = ROOT / "tests" / "real_logs" / "stanford_corners"
-
-
-@pytest.fixture(scope="module")
-def real_report(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, Path]:
-    """``yawq analyse --report html`` of the real track excerpt, two criteria failing."""
-    out = tmp_path_factory.mktemp("real")
-    res = invoke("analyse", REAL / "stanford_corners.parquet", "-V", REAL / "vehicle.toml",
-                 "--max-over", "0.3", "--max-event-over", "0.3", "--report", "html",
-                 "--out", out, "-q")  # fmt: skip
-    assert res.exit_code == 1, res.output  # the criteria fail
-    return (out / "stanford_corners.report.html").read_text("utf-8"), out
-
 
 def test_html_every_event_has_an_anchor_and_every_link_a_target(
     real_report: tuple[str, Path],

@@ -146,7 +146,9 @@ _JS = """
         (page + 1) + " of " + pages;
     };
     [state, min, size].forEach(function (el) {
-      el.addEventListener("input", function () { seg.yawqPage(0); });
+      ["input", "change"].forEach(function (kind) {
+        el.addEventListener(kind, function () { seg.yawqPage(0); });
+      });
     });
     document.getElementById("seg-prev").addEventListener("click", function () {
       seg.yawqPage(page - 1);
