@@ -406,6 +406,7 @@ def test_write_html_atomic(sine: Result, tmp_path: Path) -> None:
 
 # --- the report of a real track log, to investigate --------------------------------
 
+
 def test_html_every_event_has_an_anchor_and_every_link_a_target(
     real_report: tuple[str, Path],
 ) -> None:

@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from ..criteria import Check
-from ..errors import display_path
+from ..errors import display_path, display_text
 from ..events import Event
 from ..measures import STATES
 from ..report import EVENT_COLUMNS, assessment_line, event_cells
@@ -375,6 +375,7 @@ def _zooms_html(
         png = zooms.get(e.index)
         cmd = plot_command(name, e.start_s - ZOOM_PAD_S, e.end_s + ZOOM_PAD_S,
                            f"{stem}.event-{e.index}.png")  # fmt: skip
+        cmd = display_text(cmd)  # a name that is not UTF-8 printed escaped, as everywhere
         body = (
             f'<img src="data:image/png;base64,{base64.b64encode(png).decode("ascii")}" '
             f'alt="{_e(event_title(e))}" loading="lazy">'
