@@ -48,7 +48,7 @@ h1 { font-size: 1.4em; word-break: break-all; }
 h2 { font-size: 1.15em; margin-top: 1.6em; border-bottom: 1px solid #ddd; }
 .scroll { overflow-x: auto; max-width: 100%; }
 table { border-collapse: collapse; margin: 0.5em 0; font-size: 0.92em; }
-th, td { border: 1px solid #ddd; padding: 0.25em 0.55em; text-align: left; white-space: nowrap; }
+th, td { border: 1px solid #ddd; padding: 0.25em 0.45em; text-align: left; white-space: nowrap; }
 td.num, th.num { text-align: right; font-variant-numeric: tabular-nums; }
 th { background: #f4f4f4; vertical-align: bottom; }
 thead th { white-space: normal; max-width: 7.5em; }  /* headers may wrap, cells never */
@@ -68,7 +68,7 @@ img { max-width: 100%; height: auto; border: 1px solid #eee; }
 .pass { color: #1a7f37; font-weight: 600; } .fail { color: #c62828; font-weight: 600; }
 .warn { background: #fff8e1; border-left: 4px solid #f9a825; padding: 0.4em 0.8em; }
 .note { color: #666; font-size: 0.9em; }
-.bar { display: flex; width: 7em; height: 0.9em; border: 1px solid #ccc; }
+.bar { display: flex; width: 6em; height: 0.9em; border: 1px solid #ccc; }
 .bar span { display: block; height: 100%; }
 .controls { margin: 0.4em 0; display: flex; gap: 1.2em; align-items: center; flex-wrap: wrap; }
 .controls label { white-space: nowrap; }
