@@ -925,17 +925,23 @@ def zoom_pngs(
 def png_bytes(fig: Figure, dpi: int | None = None, palette: bool = False) -> bytes:
     """The figure as PNG (Agg, no display needed); ``palette``: 256 colours by octree
     (a third of the bytes of a line figure; flat colours exact, the anti-aliased
-    edges a little coarser)."""
+    edges a little coarser), from the Agg canvas's pixels: no PNG is made and read
+    back in between."""
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi or fig.dpi)
     if not palette:
+        fig.savefig(buf, format="png", dpi=dpi or fig.dpi)
         return buf.getvalue()
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from PIL import Image
 
-    img = Image.open(io.BytesIO(buf.getvalue())).convert("RGB")
-    img = img.quantize(colors=256, method=Image.Quantize.FASTOCTREE)
-    buf = io.BytesIO()
-    img.save(buf, format="png", optimize=True)
+    if dpi is not None:
+        fig.set_dpi(dpi)
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    rgba = canvas.buffer_rgba()
+    img = Image.frombuffer("RGBA", (rgba.shape[1], rgba.shape[0]), rgba, "raw", "RGBA", 0, 1)
+    img = img.convert("RGB").quantize(colors=256, method=Image.Quantize.FASTOCTREE)
+    img.save(buf, format="png", compress_level=6)
     return buf.getvalue()
 
 
