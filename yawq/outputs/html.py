@@ -37,8 +37,8 @@ from ..summary import SegmentSummary, Summary
 MAX_SEGMENT_ROWS = 5_000
 #: segment rows per page (the script pages the table; all rows are in the file)
 PAGE_ROWS = 50
-#: at most this many events get a zoom image (each costs about 0.2 s to draw and
-#: 15 kB); every event has its section, numbers and ``yawq plot`` command
+#: at most this many events get a zoom image (each costs about 0.15 s to draw and
+#: 21 kB); every event has its section, numbers and ``yawq plot`` command
 ZOOM_IMAGES = 30
 
 _CSS = """
