@@ -382,9 +382,7 @@ def _zooms_html(
             if png
             else '<p class="note">Not drawn here (see above); the command draws it.</p>'
         )
-        where = (
-            "" if annotated else " (it needs the annotated Parquet, which this run did not write)"
-        )
+        where = "" if annotated else f" (it needs the annotated {name} of yawq analyse)"
         out += [
             f'<details class="zoom" id="event-{e.index}"><summary>{_e(event_title(e))}</summary>',
             body,
