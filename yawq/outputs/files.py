@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from ..criteria import Gate
+from ..criteria import Check, Gate
 from ..io.protocol import LoadedLog
 from ..pipeline import Result
 from ..report import markdown, summary_json
@@ -138,16 +138,15 @@ class Product:
         """Recorded in the annotated files, linking them to the summary beside them."""
         return hashlib.sha256(self.summary_bytes).hexdigest()
 
-    @functools.cached_property
-    def png(self) -> bytes:
-        """The figure (shared by ``--plot`` and the HTML page)."""
-        from .figures import figure, png_bytes
-
-        r = self.result
-        return png_bytes(figure(r, title=self.summary.file, epsilon=r.options.epsilon))
+    @property
+    def checks(self) -> list[Check]:
+        """The outcomes of the criteria (none without criteria)."""
+        return [] if self.gate is None else self.gate.checks
 
 
 Content = bytes | str | Writer
+#: where each chosen output goes (key → path), for outputs that name their siblings
+Paths = dict[str, Path]
 
 
 def _copies_input(p: Product, c: OutputChoice) -> bool:
@@ -164,25 +163,39 @@ def _mcap_warnings(p: Product, c: OutputChoice) -> list[str]:
     ]
 
 
-def _parquet(p: Product, c: OutputChoice) -> Content:
+def _parquet(p: Product, c: OutputChoice, paths: Paths) -> Content:
     table = annotated_table(p.result, p.summary_sha256)
     return lambda path: write_parquet(table, path)
 
 
-def _mcap(p: Product, c: OutputChoice) -> Content:
+def _mcap(p: Product, c: OutputChoice, paths: Paths) -> Content:
     from .mcap_out import result_mcap_writer
 
     source = p.path if _copies_input(p, c) else None
     return result_mcap_writer(p.result, p.summary_obj, source)
 
 
-def _html(p: Product, c: OutputChoice) -> Content:
-    from .html import html_report
+def _png(p: Product, c: OutputChoice, paths: Paths) -> Content:
+    from .figures import figure, png_bytes
 
-    return html_report(p.summary, p.png, [] if p.gate is None else p.gate.checks)
+    r = p.result
+    return png_bytes(figure(r, title=p.summary.file, epsilon=r.options.epsilon))
 
 
-def _json(p: Product, c: OutputChoice) -> Content:
+def _html(p: Product, c: OutputChoice, paths: Paths) -> Content:
+    """The page (its own overview, a zoom per event); its ``yawq plot`` commands name
+    the annotated Parquet written beside it."""
+    from .html import report_page
+
+    annotated = paths["parquet"].name if "parquet" in paths else None
+    return report_page(p.result, p.summary, p.checks, annotated=annotated)
+
+
+def _markdown(p: Product, c: OutputChoice, paths: Paths) -> Content:
+    return markdown(p.summary, p.gate)
+
+
+def _json(p: Product, c: OutputChoice, paths: Paths) -> Content:
     data = p.summary_bytes
     return lambda path: write_json(data, path)
 
@@ -200,7 +213,7 @@ class Output:
     key: str
     suffix: str
     wanted: Callable[[OutputChoice], bool]
-    render: Callable[[Product, OutputChoice], Content]
+    render: Callable[[Product, OutputChoice, Paths], Content]
     warnings: Callable[[Product, OutputChoice], list[str]] = _none
 
 
@@ -208,11 +221,11 @@ class Output:
 #: renamed into place last (see :func:`write_outputs`)
 OUTPUTS: tuple[Output, ...] = (
     Output("parquet", ANNOTATED["parquet"], lambda c: "parquet" in c.formats_out, _parquet),
-    Output("markdown", ".summary.md", lambda c: True, lambda p, c: markdown(p.summary, p.gate)),
+    Output("markdown", ".summary.md", lambda c: True, _markdown),
     Output(
         "yawq.mcap", ANNOTATED["mcap"], lambda c: "mcap" in c.formats_out, _mcap, _mcap_warnings
     ),
-    Output("png", ".png", lambda c: c.plot, lambda p, c: p.png),
+    Output("png", ".png", lambda c: c.plot, _png),
     Output("report.html", REPORTS["html"], lambda c: c.report == "html", _html),
     Output("json", ".summary.json", lambda c: True, _json),
 )
@@ -233,11 +246,12 @@ def write_outputs(
     files it did replace no longer match the summary beside them, and
     :func:`yawq.outputs.annotated.summary_matches` says so."""
     chosen = [(o, out_dir / f"{stem}{o.suffix}") for o in OUTPUTS if o.wanted(choice)]
-    contents = [o.render(product, choice) for o, _ in chosen]  # errors before any file
+    paths = {o.key: path for o, path in chosen}
+    contents = [o.render(product, choice, paths) for o, _ in chosen]  # errors before any file
     with atomic_outputs(inputs) as add:
         for (_, path), content in zip(chosen, contents, strict=True):
             add(path, functools.partial(_write_to, content=content))
-    return {o.key: path for o, path in chosen}
+    return paths
 
 
 def write_results(
