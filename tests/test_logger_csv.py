@@ -169,3 +169,43 @@ def test_a_column_named_format_is_not_an_export(tmp_path: Path) -> None:
     log.write_text("Format,u,time\n" + "".join(f"1,2,{i / 10}\n" for i in range(300)))
     table = read_csv_table(log)
     assert table.column_names == ["Format", "u", "time"] and table.num_rows == 300
+
+
+def test_the_bundled_aim_sample_gives_the_canonical_verdict() -> None:
+    """sample_logs/table1_under_aim.csv (an AiM export of the under-steer sine: units
+    row, AiM's signs, beacon markers) against the canonical CSV of the same drive:
+    each state within 1 % of the duration, two laps from the two markers."""
+    samples = ROOT / "sample_logs"
+    got = summary(str(samples / "table1_under_aim.csv"))
+    want = summary(
+        str(samples / "table1_under_sine.csv"), "--vehicle", str(samples / "table1_under_sine.toml")
+    )
+    for state in ("under", "neutral", "over", "undefined"):
+        assert got["totals_s"][state] == pytest.approx(
+            want["totals_s"][state], abs=0.01 * want["duration_s"]
+        )
+    assert [lap["duration_s"] for lap in got["laps"]] == pytest.approx([2.0, 2.0])
+    assert got["provenance"]["logger"]["Format"] == "AiM CSV File"
+    assert got["warnings"] == []
+
+
+def test_the_bundled_aim_sample_is_what_yawq_samples_writes() -> None:
+    """The metadata block and the names and units rows exactly; the numbers to one
+    unit of the last of their 9 printed digits (another numpy may round it the other
+    way)."""
+    import numpy as np
+
+    from yawq.samples import SINE, table1_vehicle
+    from yawq.samples.aimwrite import aim_text
+    from yawq.sim import simulate
+
+    text = aim_text(simulate(table1_vehicle("under"), SINE))
+    bundled = (ROOT / "sample_logs" / "table1_under_aim.csv").read_text("utf-8")
+    head, rows = bundled.split("\n\n", 2)[:2], bundled.split("\n\n", 2)[2]
+    assert text.split("\n\n", 2)[:2] == head
+
+    def numbers(body: str) -> np.ndarray:
+        return np.array([[float(x) for x in ln.strip('"').split('","')] for ln in body.split()])
+
+    want, got = numbers(rows), numbers(text.split("\n\n", 2)[2])
+    np.testing.assert_allclose(got, want, rtol=2e-9, atol=1e-300)

@@ -30,6 +30,7 @@ from ..outputs.logs import write_csv, write_log
 from ..signals import Signals
 from ..sim import Manoeuvre, simulate
 from ..vehicle import TOLERANCE_UNITS, Tolerances, Vehicle
+from .aimwrite import AIM_MAP, write_aim
 from .canwrite import CAN_MAP, write_can_sample
 from .mdfwrite import MDF_MAP, mdf_groups, write_mdf
 from .mdfwrite import map_toml as mdf_map_toml
@@ -201,6 +202,10 @@ def make_samples(out: Path) -> list[Path]:
     written.append(side)
     written.append(write_message_sample(sig, v, out / "table1_under_ros2", "ros2bag-sqlite3"))
     written.append(write_vbo(sig, out / "table1_under.vbo"))  # its car: table1_under.toml
+    aim = write_aim(simulate(v, SINE, source="table1_under_aim"), out / "table1_under_aim.csv")
+    side = out / "table1_under_aim.toml"  # a logger export: the car and its map beside it
+    side.write_text(vehicle_toml(v) + "\n" + map_toml(AIM_MAP), "utf-8")
+    written += [aim, side]
     joined = out / "table1_under_joined.csv"  # a multi-rate table: aligned, with a warning
     write_csv(joined_table(sig), joined)
     (out / "table1_under_joined.toml").write_text(vehicle_toml(v), "utf-8")
