@@ -28,7 +28,7 @@ from .channels import FILTERED, LATERAL
 from .errors import InputError
 from .filters import lowpass, uniform_step
 from .options import CONVENTIONS
-from .signals import Signals
+from .signals import Provenance, Signals
 
 if TYPE_CHECKING:
     from .noise import NoiseEstimate
@@ -83,7 +83,8 @@ def derive(
     if "v" not in ch and "beta" in ch and "u" in ch:
         ch["v"] = ch["u"] * np.tan(ch["beta"])
         notes["v"] = "u * tan(beta)"
-    return replace(signals, channels=ch, provenance={**signals.provenance, "derive": notes})
+    prov: Provenance = {**signals.provenance, "derive": notes}
+    return replace(signals, channels=ch, provenance=prov)
 
 
 def condition(signals: Signals, lowpass_hz: float | None) -> tuple[Signals, NoiseEstimate]:
@@ -95,7 +96,7 @@ def condition(signals: Signals, lowpass_hz: float | None) -> tuple[Signals, Nois
 
     signals, held = unhold(signals)
     est = estimate(signals, held)
-    prov = {**signals.provenance, "noise": est.to_dict()}
+    prov: Provenance = {**signals.provenance, "noise": est.to_dict()}
     cutoff = est.cutoff_hz if lowpass_hz is None else (lowpass_hz or None)
     out = replace(signals, provenance=prov, warnings=[*signals.warnings, *est.warnings])
     if cutoff is None:
@@ -119,7 +120,8 @@ def lowpass_inputs(signals: Signals, cutoff_hz: float, chosen: str | None = None
     notes["lowpass"] = {"cutoff_hz": cutoff_hz, "filter": "Butterworth order 2, filtfilt"}
     if chosen:
         notes["lowpass"]["chosen"] = chosen
-    return replace(signals, channels=ch, provenance={**signals.provenance, "derive": notes})
+    prov: Provenance = {**signals.provenance, "derive": notes}
+    return replace(signals, channels=ch, provenance=prov)
 
 
 def _named(fn: Any, source: str, *args: Any) -> F64:

@@ -37,7 +37,7 @@ from .io.tabular import column_f64
 from .io.timebase import table_time
 from .naming import PREFER_FILTERED, channel_of, split_name, unit_of
 from .plausibility import review
-from .signals import Signals
+from .signals import Provenance, Signals
 
 #: (message-type pattern, field path) → channel
 TYPE_FIELDS: list[tuple[str, str, str]] = [
@@ -534,7 +534,7 @@ def _derived(sig: Signals) -> Signals:
     if "v" not in ch and "beta" in ch and "u" in ch:
         ch["v"] = ch["u"] * np.tan(ch["beta"])
         notes["v"] = "u * tan(beta)"
-    prov = {**sig.provenance, "derive": {**sig.provenance.get("derive", {}), **notes}}
+    prov: Provenance = {**sig.provenance, "derive": {**sig.provenance.get("derive", {}), **notes}}
     return replace(sig, channels=ch, provenance=prov)
 
 

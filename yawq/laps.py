@@ -19,6 +19,7 @@ from .measures import STATES, State
 
 if TYPE_CHECKING:
     from .pipeline import Result
+    from .signals import Provenance
 
 
 @dataclass(frozen=True)
@@ -40,7 +41,7 @@ class Lap:
                 "duration_s": self.duration_s, "totals_s": self.totals_s}  # fmt: skip
 
 
-def beacon_markers(provenance: dict[str, Any]) -> list[float]:
+def beacon_markers(provenance: Provenance) -> list[float]:
     """The beacon markers [s, the log's own clock] a logger export gave, if any."""
     logger = provenance.get("logger")
     markers = logger.get("Beacon Markers") if isinstance(logger, dict) else None

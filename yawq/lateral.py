@@ -49,7 +49,7 @@ from .channels import G
 from .errors import InputError
 from .filters import uniform_step
 from .forces import axle_forces
-from .signals import Signals
+from .signals import Provenance, Signals
 from .vehicle import Vehicle
 
 #: Hz, the crossover of the blend: the tyre model below it, the kinematics above
@@ -556,7 +556,7 @@ def with_lateral_velocity(
     missing yaw rate is reported as before.
     """
     logged = signals.has("v")
-    prov = dict(signals.provenance)
+    prov = Provenance(**signals.provenance)
     if logged and not force:
         prov["v_source"] = "beta" if "v" in (prov.get("derive") or {}) else "logged"
         return replace(signals, provenance=prov)

@@ -19,6 +19,7 @@ from .metrics.classic import ClassicMetrics, GradientReport
 from .metrics.step import StepInfo, StepMetrics
 from .metrics.understeer import GradientOptions
 from .pipeline import Result
+from .signals import Provenance
 from .summary import (
     SCHEMA_VERSION,
     SegmentSummary,
@@ -506,7 +507,7 @@ def _threshold_line(th: dict[str, Any] | None) -> list[str]:
     ]
 
 
-def _filter_line(provenance: dict[str, Any]) -> list[str]:
+def _filter_line(provenance: Provenance) -> list[str]:
     """How the inputs were filtered, when they were."""
     lp = (provenance.get("derive") or {}).get("lowpass")
     if not lp:
@@ -515,7 +516,7 @@ def _filter_line(provenance: dict[str, Any]) -> list[str]:
     return [f"- inputs low-passed at {lp['cutoff_hz']:.2f} Hz ({how})"]
 
 
-def _v_line(provenance: dict[str, Any]) -> list[str]:
+def _v_line(provenance: Provenance) -> list[str]:
     """Says so when the verdict uses an estimated lateral velocity (yawq.lateral)."""
     if provenance.get("v_source") != "estimated":
         return []

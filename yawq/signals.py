@@ -11,13 +11,45 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .arrays import F64
 from .errors import InputError
+
+
+class Provenance(TypedDict, total=False):
+    """How a log's signals were produced, for the summary and the outputs' metadata
+    (JSON as it is): each key is written by one stage, and every reader of a key
+    names it here, so a misspelt key is a type error, not a silent ``None``."""
+
+    reader: str  # table | tables | mdf | can | a message-log format
+    map: dict[str, Any]  # the channel map in force (ChannelMap.to_dict())
+    columns: list[str]  # the input's columns or fields (for messages naming them)
+    files: dict[str, str]  # a run of tables: each channel's file
+    time: dict[str, Any]  # the time column(s): field, unit, how it was decided
+    logger: dict[str, Any]  # a logger export's metadata block (yawq.io.logger_csv)
+    multirate: str  # a multi-rate table: why it was aligned
+    rates_hz: dict[str, float]  # each channel's own rate
+    align: dict[str, Any]  # the alignment of series onto one grid (base, span_ns, ...)
+    clocks: dict[str, str]  # message logs: the clock of each channel (header, log time)
+    mdf_version: str
+    channels: dict[str, Any]  # MDF: each channel's name, group and unit
+    can_database: str  # raw CAN: the database the frames were decoded with
+    derive: dict[str, Any]  # yawq.derive: conventions, derived channels, the low-pass
+    noise: dict[str, Any]  # yawq.noise: the noise estimate (NoiseEstimate.to_dict())
+    v_source: str  # logged | beta | estimated (yawq.lateral)
+    lateral: dict[str, Any]  # yawq.lateral: how V was estimated
+    simulated: dict[str, Any]  # yawq.sim / yawq.testing: the manoeuvre
+
+
+def lowpass_cutoff(provenance: Provenance) -> float | None:
+    """The cut-off of the low-pass the conditioning applied [Hz], None for none."""
+    lp = (provenance.get("derive") or {}).get("lowpass") or {}
+    cutoff = lp.get("cutoff_hz")
+    return None if cutoff is None else float(cutoff)
 
 
 @dataclass(frozen=True)
@@ -83,7 +115,7 @@ class Signals:
     units: dict[str, str] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     #: how the signals were produced (reader, mapping, alignment), for metadata
-    provenance: dict[str, Any] = field(default_factory=dict)
+    provenance: Provenance = field(default_factory=lambda: Provenance())
 
     def __len__(self) -> int:
         return int(self.time.shape[0])
@@ -132,7 +164,7 @@ class Signals:
             logged={k: v.take(index) for k, v in self.logged.items()},
             units=dict(self.units),
             warnings=list(self.warnings),
-            provenance=dict(self.provenance),
+            provenance=Provenance(**self.provenance),
         )
 
 

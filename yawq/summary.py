@@ -20,6 +20,7 @@ from .events import Event
 from .laps import Lap, laps_of
 from .measures import STATES
 from .segments import Segment, longest
+from .signals import Provenance
 
 if TYPE_CHECKING:
     from .metrics.classic import ClassicMetrics
@@ -63,7 +64,7 @@ class Settings:
     forces: dict[str, Any]  # method and its details
     gap_threshold_s: float | None
     time_origin_s: float
-    provenance: dict[str, Any]
+    provenance: Provenance
     thresholds: dict[str, Any] | None = None  # Thresholds.to_dict(): the floors used
 
 

@@ -37,7 +37,7 @@ import numpy as np
 from .arrays import F64
 from .blocks import BLOCK, SAMPLE_BLOCKS, median
 from .noise import BANDWIDTH_FACTOR, MIN_CUTOFF_HZ, NoiseEstimate
-from .signals import Signals
+from .signals import Signals, lowpass_cutoff
 from .uncertainty import noise_gain
 from .vehicle import Vehicle
 
@@ -106,8 +106,7 @@ def resolve(
         else:
             ay = MIN_AY_NOISY if noise.noisy else MIN_AY_CLEAN
         moment = per_ay * ay
-    lp = (signals.provenance.get("derive") or {}).get("lowpass") or {}
-    cutoff = lp.get("cutoff_hz")
+    cutoff = lowpass_cutoff(signals.provenance)
     slip = MIN_SLIP if min_slip is None else min_slip
     if min_slip is None and noise.noisy and noise.rate_hz > 0 and signals.has("u"):
         slip = max(slip, SLIP_NOISE_K * _sigma_slip(signals, vehicle, noise, cutoff,
@@ -169,8 +168,7 @@ def gap_bridge_s(min_segment_s: float, noise: NoiseEstimate, signals: Signals) -
     """
     if min_segment_s > 0:
         return min(float(min_segment_s), MAX_GAP_BRIDGE_S)
-    lp = (signals.provenance.get("derive") or {}).get("lowpass") or {}
-    cutoff = lp.get("cutoff_hz")
+    cutoff = lowpass_cutoff(signals.provenance)
     if not cutoff:
         bw = noise.bandwidth_hz
         cutoff = MIN_CUTOFF_HZ if bw is None else BANDWIDTH_FACTOR * bw

@@ -41,7 +41,7 @@ from .blocks import BLOCK, SAMPLE_BLOCKS, blockwise, median
 from .filters import sg_coeffs
 from .forces import AxleForces
 from .noise import NoiseEstimate
-from .signals import Signals
+from .signals import Signals, lowpass_cutoff
 from .vehicle import Vehicle
 
 _C0 = 3.0 * math.pi / (8.0 * math.sqrt(2.0))
@@ -363,8 +363,7 @@ def _sigma_kernel(
         return None
     gain = NoiseGain(0.0, 0.0)
     if noisy:
-        lp = (signals.provenance.get("derive") or {}).get("lowpass") or {}
-        gain = noise_gain(noise.rate_hz, lp.get("cutoff_hz"), derivative_window_s)
+        gain = noise_gain(noise.rate_hz, lowpass_cutoff(signals.provenance), derivative_window_s)
 
     def sd(name: str, deriv: bool = False) -> float:
         c = noise.channels.get(name)

@@ -29,7 +29,7 @@ import math
 import sys
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -39,6 +39,9 @@ from ..channels import REGISTRY, UNITS
 from ..errors import InputError, check_keys
 from ..vehicle import read_toml
 from .raw import CLOCKS
+
+if TYPE_CHECKING:
+    from ..signals import Provenance
 
 #: canonical channel → its registry row (:mod:`yawq.channels`); ``time`` is special
 CHANNELS = REGISTRY
@@ -317,7 +320,7 @@ def embedded_channel_map(d: dict[str, Any] | None, source: str) -> ChannelMap | 
     return parse_channel_map(d.get("channels", {}), d.get("align"), f"{source} (embedded map)")
 
 
-def spec_in_force(provenance: dict[str, Any], name: str) -> ChannelSpec | None:
+def spec_in_force(provenance: Provenance, name: str) -> ChannelSpec | None:
     """The map entry a log was read with for channel ``name`` (from the ``map`` its
     reader recorded in the provenance), or None when the log records none for it (a
     canonical column read as SI, or a map that does not parse)."""

@@ -20,7 +20,7 @@ import pyarrow.parquet as pq
 
 from ..arrowconv import from_strings, null_mask, take, to_bool, to_f64
 from ..errors import InputError
-from ..signals import Logged, Series, Signals, align, check_time, logged_on_grid
+from ..signals import Logged, Provenance, Series, Signals, align, check_time, logged_on_grid
 from .clock_columns import split_seconds_hint, table_clock
 from .logger_csv import column_unit, find_export, logger_metadata, read_export, with_file_unit
 from .mapping import CHANNELS, ChannelMap, ChannelSpec
@@ -289,7 +289,7 @@ def table_to_signals(
     logged = {c: logged[c] for c in have if c in logged}  # in the table's order
     passthrough = {c: table.column(c) for c in table.column_names if c not in used}
     units = {c: u for c in passthrough if (u := column_unit(table, c)) is not None}
-    provenance: dict[str, Any] = {"reader": "table", "map": cmap.to_dict(), "columns": have}
+    provenance: Provenance = {"reader": "table", "map": cmap.to_dict(), "columns": have}
     provenance["time"] = {"field": tspec.field, **tt.provenance()}
     if (logger := logger_metadata(table)) is not None:
         provenance["logger"] = logger

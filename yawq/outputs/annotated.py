@@ -31,7 +31,7 @@ from ..io.tabular import META_COLUMNS, META_MAP, META_VEHICLE, arrow_path, free_
 from ..measures import STATES, state_index
 from ..pipeline import Result
 from ..report import settings
-from ..signals import Logged, Signals
+from ..signals import Logged, Provenance, Signals
 
 
 def meta_text(text: str) -> str:
@@ -70,7 +70,7 @@ class Clock:
         return (rel + self.origin_ns).astype(np.uint64)
 
 
-def log_clock(time_origin_s: float, provenance: dict[str, Any]) -> Clock:
+def log_clock(time_origin_s: float, provenance: Provenance) -> Clock:
     """The log's own clock: for a message log, the exact first instant of the aligned
     span (``provenance.align.span_ns``, on the clock its messages had); else the time
     origin in s (:attr:`yawq.signals.Signals.time_origin`, to float64 precision: about
