@@ -48,7 +48,7 @@ from .arrays import F64, Mask
 from .channels import G
 from .errors import InputError
 from .filters import uniform_step
-from .forces import axle_forces
+from .forces import AxleForces, axle_forces
 from .signals import Provenance, Signals
 from .vehicle import Vehicle
 
@@ -386,6 +386,99 @@ def _block_means(x: F64, weight: F64 | None, q: int) -> tuple[F64, F64]:
     return mean, w_sum / counts
 
 
+def _inputs(
+    signals: Signals, vehicle: Vehicle, forces: str, derivative_window_s: float, why: str
+) -> tuple[AxleForces, dict[str, F64], Mask]:
+    """The axle forces, the inputs of the estimate (u, r, a_y, F_yr, the rear steer) and
+    where any of them is not finite; an error when fewer than 2 samples have them all."""
+    src = signals.source
+    if not all(signals.has(c) for c in ("u", "yaw_rate")):
+        signals.require(("u", "yaw_rate"))
+    try:
+        fo = axle_forces(signals, vehicle, forces, derivative_window_s)
+    except InputError as exc:
+        raise InputError(f"{why}: {exc.problem}", src) from None
+    if fo.accelerations is not None:
+        ay_raw = fo.accelerations[0]
+    else:
+        ay_raw = signals.get("ay") if signals.has("ay") else (fo.front + fo.rear) / vehicle.mass
+    raw = {"u": signals.get("u"), "r": signals.get("yaw_rate"), "ay": ay_raw, "f_yr": fo.rear,
+           "steer_rear": signals.get("steer_rear", 0.0)}  # fmt: skip
+    n = len(signals)
+    bad = np.zeros(n, dtype=bool)
+    for x in raw.values():
+        bad |= ~np.isfinite(x)
+    if bad.sum() > n - 2:
+        raise InputError(
+            f"{why}: fewer than 2 samples have u, yaw_rate, ay and the rear axle force all finite",
+            src,
+        )
+    return fo, raw, bad
+
+
+def _tyre_curve(
+    vehicle: Vehicle, fit: Identification | None, f_zr: float, why: str, src: str
+) -> tuple[TyreCurve, list[str]]:
+    """The rear axle's tyre curve: the vehicle file's C_r (with a warning when a good fit
+    of the log disagrees), else the one identified from the log when it is usable, else
+    an error saying what to give."""
+    warnings: list[str] = []
+    if vehicle.cr is not None:
+        tyre = TyreCurve(vehicle.cr, fit.k if fit else 0.0, f_zr, "from the vehicle file")
+        # the log's own C_r is worth a word only when its fit is good: a poor one suggests nothing
+        free = fit.c_r_free if fit and fit.problem(f_zr) is None else None
+        if free is not None and abs(free / vehicle.cr - 1.0) > CR_MISMATCH:
+            warnings.append(
+                f"the log's rear-axle response suggests C_r ≈ {free:.0f} N/rad, the vehicle "
+                f"file has cr = {vehicle.cr:.0f} N/rad: the estimated v uses the file's"
+            )
+    elif fit is None:
+        raise InputError(
+            f"{why}: the rear cornering stiffness cannot be identified from this log (too "
+            f"little transient cornering above {id_min_speed(vehicle.wheelbase):.2g} m/s); "
+            "give cr in [vehicle] or map v",
+            src,
+        )
+    elif (problem := fit.problem(f_zr)) is not None:
+        raise InputError(
+            f"{why}: the rear cornering stiffness identified from this log is not usable: "
+            f"{problem}; give cr in [vehicle] (N/rad: from a tyre test, or 10-20 per rad of "
+            f"the rear axle load m·g·a/l = {f_zr:.0f} N, i.e. {10 * f_zr:.0f}-{20 * f_zr:.0f}) "
+            "or map v",
+            src,
+        )
+    else:
+        tyre = TyreCurve(fit.c_r, fit.k, f_zr, "identified from the log")
+
+    return tyre, warnings
+
+
+def _details(
+    tyre: TyreCurve, fit: Identification | None, rear_force: str, crossover_hz: float,
+    dt_work: float, resampled_dt: float | None,
+) -> dict[str, Any]:  # fmt: skip
+    """How V was estimated, for ``provenance.lateral`` (JSON)."""
+    details: dict[str, Any] = {
+        "method": "kinematics (dV/dt = ay - u*r) above the crossover, rear-axle tyre model "
+        "V = b*r + u*(steer_rear - alpha_r(F_yr)) below it (fixed-gain RTS smoother)",
+        "crossover_hz": crossover_hz,
+        "tyre": {
+            "c_r_n_per_rad": round(tyre.c_r, 1),
+            "c_r_source": tyre.source,
+            "k": round(tyre.k, 4),
+            "f_zr_n": round(tyre.f_zr, 1),
+            "curve": "alpha_r = F_yr/c_r * (1 + k*(F_yr/f_zr)^2)",
+        },
+        "rear_force": rear_force,
+        "work_rate_hz": round(1.0 / dt_work, 6),
+    }
+    if fit is not None:
+        details["identified"] = fit.to_dict()
+    if resampled_dt is not None:
+        details["resampled_dt_s"] = resampled_dt
+    return details
+
+
 def estimate_lateral_velocity(
     signals: Signals,
     vehicle: Vehicle,
@@ -412,28 +505,9 @@ def estimate_lateral_velocity(
     why = (
         "--estimate-v: v cannot be estimated" if forced else "v not logged and cannot be estimated"
     )
-    if not all(signals.has(c) for c in ("u", "yaw_rate")):
-        signals.require(("u", "yaw_rate"))
-    try:
-        fo = axle_forces(signals, vehicle, forces, derivative_window_s)
-    except InputError as exc:
-        raise InputError(f"{why}: {exc.problem}", src) from None
-    m, a, b = vehicle.mass, vehicle.a, vehicle.b
-    if fo.accelerations is not None:
-        ay_raw = fo.accelerations[0]
-    else:
-        ay_raw = signals.get("ay") if signals.has("ay") else (fo.front + fo.rear) / m
+    fo, raw, bad = _inputs(signals, vehicle, forces, derivative_window_s, why)
     time = signals.time
-    raw = {"u": signals.get("u"), "r": signals.get("yaw_rate"), "ay": ay_raw, "f_yr": fo.rear,
-           "steer_rear": signals.get("steer_rear", 0.0)}  # fmt: skip
-    bad = np.zeros(time.size, dtype=bool)
-    for x in raw.values():
-        bad |= ~np.isfinite(x)
-    if bad.sum() > time.size - 2:
-        raise InputError(
-            f"{why}: fewer than 2 samples have u, yaw_rate, ay and the rear axle force all finite",
-            src,
-        )
+    m, a, b = vehicle.mass, vehicle.a, vehicle.b
     grid, dt, resampled = _grid(time)
     if resampled or bad.any():
         ch = {k: np.interp(grid, time[~bad], x[~bad]) for k, x in raw.items()}
@@ -479,34 +553,7 @@ def estimate_lateral_velocity(
         )  # fmt: skip
     except np.linalg.LinAlgError:  # finite inputs whose products overflow inside the fit
         fit = None
-    warnings: list[str] = []
-    if vehicle.cr is not None:
-        tyre = TyreCurve(vehicle.cr, fit.k if fit else 0.0, f_zr, "from the vehicle file")
-        # the log's own C_r is worth a word only when its fit is good: a poor one suggests nothing
-        free = fit.c_r_free if fit and fit.problem(f_zr) is None else None
-        if free is not None and abs(free / vehicle.cr - 1.0) > CR_MISMATCH:
-            warnings.append(
-                f"the log's rear-axle response suggests C_r ≈ {free:.0f} N/rad, the vehicle "
-                f"file has cr = {vehicle.cr:.0f} N/rad: the estimated v uses the file's"
-            )
-    elif fit is None:
-        raise InputError(
-            f"{why}: the rear cornering stiffness cannot be identified from this log (too "
-            f"little transient cornering above {id_min_speed(vehicle.wheelbase):.2g} m/s); "
-            "give cr in [vehicle] or map v",
-            src,
-        )
-    elif (problem := fit.problem(f_zr)) is not None:
-        raise InputError(
-            f"{why}: the rear cornering stiffness identified from this log is not usable: "
-            f"{problem}; give cr in [vehicle] (N/rad: from a tyre test, or 10-20 per rad of "
-            f"the rear axle load m·g·a/l = {f_zr:.0f} N, i.e. {10 * f_zr:.0f}-{20 * f_zr:.0f}) "
-            "or map v",
-            src,
-        )
-    else:
-        tyre = TyreCurve(fit.c_r, fit.k, f_zr, "identified from the log")
-
+    tyre, warnings = _tyre_curve(vehicle, fit, f_zr, why, src)
     v_model = v_zero - u * tyre.slip(f_yr)
     v_kin = integral(v_model)
     t_work = _block_means(grid, None, q)[0]  # the blocks' mid times (all samples count)
@@ -515,24 +562,7 @@ def estimate_lateral_velocity(
     v = np.interp(time, grid, v_grid) if resampled else v_grid
     v = np.where(bad, np.nan, v)
 
-    details: dict[str, Any] = {
-        "method": "kinematics (dV/dt = ay - u*r) above the crossover, rear-axle tyre model "
-        "V = b*r + u*(steer_rear - alpha_r(F_yr)) below it (fixed-gain RTS smoother)",
-        "crossover_hz": crossover_hz,
-        "tyre": {
-            "c_r_n_per_rad": round(tyre.c_r, 1),
-            "c_r_source": tyre.source,
-            "k": round(tyre.k, 4),
-            "f_zr_n": round(f_zr, 1),
-            "curve": "alpha_r = F_yr/c_r * (1 + k*(F_yr/f_zr)^2)",
-        },
-        "rear_force": fo.method,
-        "work_rate_hz": round(1.0 / dt_work, 6),
-    }
-    if fit is not None:
-        details["identified"] = fit.to_dict()
-    if resampled:
-        details["resampled_dt_s"] = dt
+    details = _details(tyre, fit, fo.method, crossover_hz, dt_work, dt if resampled else None)
     return LateralEstimate(v, tyre, details, fit, warnings)
 
 
