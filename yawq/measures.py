@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import IntEnum
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -317,6 +318,109 @@ class Measures:
         return value
 
 
+#: one block of :func:`evaluate`'s outputs, by name (views into the full arrays)
+Block = dict[str, NDArray[Any]]
+
+
+def _eps_block(
+    d: F64, uu: F64, vv: F64, r: F64, ff: F64, fr: F64, steer_rear: F64 | None,
+    a: float, b: float, exact: bool, en: F64, ed: F64, tf: F64, tr: F64, t3: F64,
+) -> None:  # fmt: skip
+    """ε_n and ε_d of one block into ``en``, ``ed``; leaves α_f + α_r in ``t3`` and
+    a·F_yf + b·F_yr in ``tf`` (scratch: ``tr``)."""
+    # slip angles, eqs. (4)-(5): tf = α_f, tr = α_r
+    np.multiply(r, a, out=tf)
+    tf += vv
+    np.multiply(r, b, out=tr)
+    np.subtract(vv, tr, out=tr)
+    if exact:
+        np.arctan2(tf, uu, out=tf)
+        np.arctan2(tr, uu, out=tr)
+    else:
+        tf /= uu
+        tr /= uu
+    np.subtract(d, tf, out=tf)
+    if steer_rear is None:
+        np.negative(tr, out=tr)
+    else:
+        np.subtract(steer_rear, tr, out=tr)
+    np.subtract(tf, tr, out=en)
+    np.add(tf, tr, out=t3)  # α_f + α_r
+    en /= t3
+    # ε_d, eq. (1): tf = a·F_yf, tr = b·F_yr
+    np.multiply(ff, a, out=tf)
+    np.multiply(fr, b, out=tr)
+    np.subtract(tf, tr, out=ed)
+    tf += tr  # a·F_yf + b·F_yr
+    ed /= tf
+
+
+def _validity_block(
+    blk: Block, uu: F64, tf: F64, t3: F64, f1: Mask, f2: Mask,
+    min_speed: float, min_slip: float, min_moment: float,
+) -> None:  # fmt: skip
+    """The undefined reasons of one block (``missing`` already set; ``t3`` = α_f + α_r,
+    ``tf`` = a·F_yf + b·F_yr, both overwritten by their magnitudes); ε_d, ε_n NaN
+    where undefined."""
+    ed, en, missing = blk["eps_d"], blk["eps_n"], blk["missing"]
+    np.logical_not(missing, out=f2)  # f2: inputs finite
+    low = blk["low_speed"]
+    np.greater_equal(uu, min_speed, out=low)
+    np.greater(uu, 0.0, out=f1)  # U ≤ 0 (or NaN) is never assessed
+    low &= f1
+    np.logical_not(low, out=low)
+    low &= f2
+    no_slip = blk["no_slip"]
+    np.abs(t3, out=t3)
+    np.greater_equal(t3, min_slip, out=no_slip)
+    np.logical_not(no_slip, out=no_slip)  # NaN counts as no slip, like 0/0
+    no_slip &= f2
+    no_slip &= ~low
+    no_mom = blk["no_moment"]
+    np.abs(tf, out=tf)
+    np.greater_equal(tf, min_moment, out=no_mom)
+    np.logical_not(no_mom, out=no_mom)
+    no_mom &= f2
+    und = blk["undefined"]
+    np.logical_or(missing, low, out=und)
+    und |= no_slip
+    und |= no_mom
+    over = blk["overflow"]  # finite inputs, non-finite terms (t3, tf: |denominators|)
+    np.isfinite(ed, out=over)
+    for term in (en, t3, tf):
+        np.isfinite(term, out=f1)
+        over &= f1
+    over |= und
+    np.logical_not(over, out=over)
+    und |= over
+    np.copyto(ed, np.nan, where=und)
+    np.copyto(en, np.nan, where=und)
+
+
+def _q_block(
+    blk: Block, t3: F64, t4: F64, f1: Mask, epsilon: float, floor: float,
+    q_min_eps_n: float,
+) -> None:  # fmt: skip
+    """Q, Q_s and Q's reliability of one block, eqs. (16)-(19)."""
+    ed, en, und = blk["eps_d"], blk["eps_n"], blk["undefined"]
+    q = blk["q"]
+    np.divide(ed, en, out=q)
+    np.subtract(ed, en, out=t3)  # ε_d − ε_n
+    qs = blk["q_s"]
+    np.sign(t3, out=qs)
+    np.abs(t3, out=t3)
+    np.abs(en, out=t4)
+    rel = blk["q_reliable"]
+    np.greater_equal(t4, q_min_eps_n, out=rel)
+    t4 *= epsilon
+    np.maximum(t4, floor, out=t4)
+    np.greater(t3, t4, out=f1)  # outside the neutral margin
+    qs *= f1
+    np.copyto(qs, np.nan, where=und)
+    np.greater(q, 0.0, out=f1)  # ε_d, ε_n of one sign (ε_n ≠ 0 here)
+    rel &= f1
+
+
 def evaluate(
     steer: F64,
     u: F64,
@@ -362,91 +466,18 @@ def evaluate(
             k = sl.stop - sl.start
             tf, tr, t3, t4 = (x[:k] for x in scratch)
             f1, f2 = (x[:k] for x in flags)
-            d, uu, vv, r = steer[sl], u[sl], v[sl], yaw_rate[sl]
-            ff, fr = fy_front[sl], fy_rear[sl]
-            missing = out["missing"][sl]
-            np.isfinite(d, out=missing)
+            blk: Block = {name: x[sl] for name, x in {**val, **out}.items()}
+            missing = blk["missing"]
+            np.isfinite(steer[sl], out=missing)
             for x in inputs[1:]:
                 np.isfinite(x[sl], out=f1)
                 missing &= f1
             np.logical_not(missing, out=missing)
-            # slip angles, eqs. (4)-(5): tf = α_f, tr = α_r
-            np.multiply(r, a, out=tf)
-            tf += vv
-            np.multiply(r, b, out=tr)
-            np.subtract(vv, tr, out=tr)
-            if exact:
-                np.arctan2(tf, uu, out=tf)
-                np.arctan2(tr, uu, out=tr)
-            else:
-                tf /= uu
-                tr /= uu
-            np.subtract(d, tf, out=tf)
-            if steer_rear is None:
-                np.negative(tr, out=tr)
-            else:
-                np.subtract(steer_rear[sl], tr, out=tr)
-            en = val["eps_n"][sl]
-            np.subtract(tf, tr, out=en)
-            np.add(tf, tr, out=t3)  # α_f + α_r
-            en /= t3
-            # ε_d, eq. (1): tf = a·F_yf, tr = b·F_yr
-            np.multiply(ff, a, out=tf)
-            np.multiply(fr, b, out=tr)
-            ed = val["eps_d"][sl]
-            np.subtract(tf, tr, out=ed)
-            tf += tr  # a·F_yf + b·F_yr
-            ed /= tf
-            # validity
-            np.logical_not(missing, out=f2)  # f2: inputs finite
-            low = out["low_speed"][sl]
-            np.greater_equal(uu, min_speed, out=low)
-            np.greater(uu, 0.0, out=f1)  # U ≤ 0 (or NaN) is never assessed
-            low &= f1
-            np.logical_not(low, out=low)
-            low &= f2
-            no_slip = out["no_slip"][sl]
-            np.abs(t3, out=t3)
-            np.greater_equal(t3, min_slip, out=no_slip)
-            np.logical_not(no_slip, out=no_slip)  # NaN counts as no slip, like 0/0
-            no_slip &= f2
-            no_slip &= ~low
-            no_mom = out["no_moment"][sl]
-            np.abs(tf, out=tf)
-            np.greater_equal(tf, min_moment, out=no_mom)
-            np.logical_not(no_mom, out=no_mom)
-            no_mom &= f2
-            und = out["undefined"][sl]
-            np.logical_or(missing, low, out=und)
-            und |= no_slip
-            und |= no_mom
-            over = out["overflow"][sl]  # finite inputs, non-finite terms (t3, tf: |denominators|)
-            np.isfinite(ed, out=over)
-            for term in (en, t3, tf):
-                np.isfinite(term, out=f1)
-                over &= f1
-            over |= und
-            np.logical_not(over, out=over)
-            und |= over
-            np.copyto(ed, np.nan, where=und)
-            np.copyto(en, np.nan, where=und)
-            # Q, Q_s and reliability, eqs. (16)-(19)
-            q = val["q"][sl]
-            np.divide(ed, en, out=q)
-            np.subtract(ed, en, out=t3)  # ε_d − ε_n
-            qs = val["q_s"][sl]
-            np.sign(t3, out=qs)
-            np.abs(t3, out=t3)
-            np.abs(en, out=t4)
-            rel = out["q_reliable"][sl]
-            np.greater_equal(t4, q_min_eps_n, out=rel)
-            t4 *= epsilon
-            np.maximum(t4, floor, out=t4)
-            np.greater(t3, t4, out=f1)  # outside the neutral margin
-            qs *= f1
-            np.copyto(qs, np.nan, where=und)
-            np.greater(q, 0.0, out=f1)  # ε_d, ε_n of one sign (ε_n ≠ 0 here)
-            rel &= f1
+            sr = None if steer_rear is None else steer_rear[sl]
+            _eps_block(steer[sl], u[sl], v[sl], yaw_rate[sl], fy_front[sl], fy_rear[sl], sr,
+                       a, b, exact, val["eps_n"][sl], val["eps_d"][sl], tf, tr, t3)  # fmt: skip
+            _validity_block(blk, u[sl], tf, t3, f1, f2, min_speed, min_slip, min_moment)
+            _q_block(blk, t3, t4, f1, epsilon, floor, q_min_eps_n)
     return Measures(
         **val, q_reliable=out.pop("q_reliable"), undefined=out.pop("undefined"), reasons=out
     )
