@@ -648,8 +648,6 @@ def figure(
     the recorded ε.
     """
     from matplotlib.figure import Figure
-    from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch
 
     cols, meta = _columns(data)
     t = cols["time"]
@@ -685,10 +683,30 @@ def figure(
         sub.append(f"{len(events)} event(s)")
     fig.suptitle(f"{name}\n{', '.join(sub)}", fontsize=11)
 
-    # (1) steer and yaw rate, zero lines aligned, events shaded and numbered
+    t0, t1 = (float(t[0]), float(t[-1])) if n else (0.0, 1.0)
+    _panel_steer(ax1, t, cols, events, t0, t1)
+    _panel_eps(ax2, t, cols, defined, long_log, columns)
+    _panel_q(ax3, t, cols, eps, long_log, columns, duration)
+    _panel_state(ax4, t, state, cols, long_log)
+    for ax in (ax1, ax2, ax3, ax4):
+        ax.grid(True, color="0.9", lw=0.6)
+        ax.set_axisbelow(True)
+    if n:
+        ax4.set_xlim(t0, t1 if t1 > t0 else t0 + 1.0)
+    if bottom is not None:
+        _zooms(bottom, chosen, t, cols, eps)
+    return fig
+
+
+def _panel_steer(
+    ax1: Any, t: np.ndarray, cols: dict[str, Any], events: list[Any], t0: float, t1: float
+) -> None:
+    """Panel 1: steer and yaw rate, zero lines aligned, events shaded and numbered."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
     ax1b = ax1.twinx()
     _shade_events(ax1, events)
-    t0, t1 = (float(t[0]), float(t[-1])) if n else (0.0, 1.0)
     rows = label_rows([(e, a, b) for e, a, b, _ in events], t0, t1, 0.8 * 11 * 100)
     for (e, a, b, _over), r in zip(events, rows, strict=True):
         if r is not None:
@@ -717,7 +735,14 @@ def figure(
         )
     _legend(ax1, handles1)
 
-    # (2) eps_d and eps_n where defined
+
+def _panel_eps(
+    ax2: Any, t: np.ndarray, cols: dict[str, Any], defined: np.ndarray, long_log: bool,
+    columns: bool,
+) -> None:  # fmt: skip
+    """Panel 2: ε_d and ε_n where defined."""
+    from matplotlib.lines import Line2D
+
     share = 0.95 if long_log else 0.99
     how = _draw_eps(ax2, t, cols, defined, share, columns=columns)
     ax2.set_ylabel(r"$\varepsilon$ [-]" + how)
@@ -729,7 +754,15 @@ def figure(
         eps_handles.append(_beyond())
     _legend(ax2, eps_handles)
 
-    # (3) Q
+
+def _panel_q(
+    ax3: Any, t: np.ndarray, cols: dict[str, Any], eps: float | None, long_log: bool,
+    columns: bool, duration: float,
+) -> None:  # fmt: skip
+    """Panel 3: Q, the neutral band, undefined and uncertain time."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
     _draw_q(ax3, t, cols, eps, unreliable=not long_log, columns=columns)
     qlo, qhi = Q_RANGE
     per = f"median per {duration / COLUMNS:.2g} s, " if columns else ""
@@ -754,7 +787,14 @@ def figure(
         handles3.insert(3, Patch(facecolor=COLORS["neutral"], alpha=0.2, label="1 ± ε"))
     _legend(ax3, handles3)
 
-    # (4) the state band under the time axis
+
+def _panel_state(
+    ax4: Any, t: np.ndarray, state: np.ndarray, cols: dict[str, Any], long_log: bool
+) -> None:
+    """Panel 4: the state band under the time axis (Q_s over it on a short log)."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
     _draw_band(ax4, t, state, None if long_log else cols["q_s"])
     ax4.set_ylabel("state" if long_log else r"state, $Q_s$ [-]", rotation=0 if long_log else 90,
                    ha="right" if long_log else "center", va="center")  # fmt: skip
@@ -764,23 +804,21 @@ def figure(
         handles4.append(Line2D([], [], color="black", lw=1.2, label=r"$Q_s$"))
     _legend(ax4, handles4)
 
-    for ax in (ax1, ax2, ax3, ax4):
-        ax.grid(True, color="0.9", lw=0.6)
-        ax.set_axisbelow(True)
-    if n:
-        ax4.set_xlim(t0, t1 if t1 > t0 else t0 + 1.0)
-    if bottom is not None:
-        bottom.suptitle("the events with the most over-steer", fontsize=10)
-        axes = bottom.subplots(len(ZOOM_RATIOS), len(chosen), squeeze=False, sharex="col",
-                               gridspec_kw={"height_ratios": ZOOM_RATIOS})  # fmt: skip
-        for j, (e, a, b, over) in enumerate(chosen):
-            _draw_zoom(list(axes[:, j]), _zoom_axes(list(axes[:, j]), left=j == 0,
-                       right=j == len(chosen) - 1), t, cols, eps, a, b)  # fmt: skip
-            axes[0, j].set_title(
-                f"event {e}: {a:.2f}–{b:.2f} s\nover-steer total in the event {over:.2f} s",
-                fontsize=9,
-            )
-    return fig
+
+def _zooms(
+    bottom: Any, chosen: list[Any], t: np.ndarray, cols: dict[str, Any], eps: float | None
+) -> None:
+    """The zooms under the overview, one column per chosen event."""
+    bottom.suptitle("the events with the most over-steer", fontsize=10)
+    axes = bottom.subplots(len(ZOOM_RATIOS), len(chosen), squeeze=False, sharex="col",
+                           gridspec_kw={"height_ratios": ZOOM_RATIOS})  # fmt: skip
+    for j, (e, a, b, over) in enumerate(chosen):
+        _draw_zoom(list(axes[:, j]), _zoom_axes(list(axes[:, j]), left=j == 0,
+                   right=j == len(chosen) - 1), t, cols, eps, a, b)  # fmt: skip
+        axes[0, j].set_title(
+            f"event {e}: {a:.2f}–{b:.2f} s\nover-steer total in the event {over:.2f} s",
+            fontsize=9,
+        )
 
 
 def _beyond() -> Any:
