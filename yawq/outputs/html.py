@@ -393,30 +393,12 @@ def _zooms_html(
     return out
 
 
-def html_report(
-    summary: Summary | dict[str, Any],
-    png: bytes | None = None,
-    checks: Sequence[Check] | None = None,
-    max_segments: int = MAX_SEGMENT_ROWS,
-    zooms: Mapping[int, bytes] | None = None,
-    annotated: str | None = None,
-) -> str:
-    """The HTML page: summary, criteria (``checks``; of a summary JSON object, by
-    default those it records), warnings, figure (``png``), events and their zooms
-    (``zooms``: PNG per event number, :func:`yawq.outputs.figures.zoom_pngs`),
-    segments. ``annotated``: the annotated Parquet's name beside the page, for the
-    ``yawq plot`` commands."""
-    from ..report import gate_from_json, reason_counts, summary_from_json
-    from .files import output_stem
+def _facts(s: Summary) -> list[tuple[str, Any]]:
+    """The page's head: what was analysed, with what, and where the samples went."""
+    from ..report import reason_counts
 
-    if not isinstance(summary, Summary):
-        gate = gate_from_json(summary)
-        if checks is None and gate is not None:
-            checks = gate.checks
-        summary = summary_from_json(summary)
-    s = summary
     file = display_path(s.file)  # one line, encodable: as in every report
-    segments, warnings, st = s.segments, s.warnings, s.settings
+    st = s.settings
     share = f" ({_pct(s.defined_s / s.duration_s)} of the duration)" if s.duration_s > 0 else ""
     facts = [
         ("file", file),
@@ -435,26 +417,12 @@ def html_report(
     if any(s.undefined_samples.values()):
         facts.append(("undefined samples, by primary reason", reason_counts(s)))
 
-    out = [
-        "<!DOCTYPE html>",
-        '<html lang="en"><head><meta charset="utf-8">',
-        '<meta name="viewport" content="width=device-width, initial-scale=1">',
-        f"<title>yawq: {_e(file)}</title>",
-        f"<style>{_CSS}</style></head><body>",
-        f"<h1>yawq report: {_e(file)}</h1>",
-        *_assessment_html(s),
-        "<dl>",
-        *(f"<dt>{_e(k)}</dt><dd>{_e(v)}</dd>" for k, v in facts),
-        "</dl>",
-    ]
+    return facts
 
-    if checks:
-        out += _checks_html(checks, s.events)
 
-    if warnings:
-        out.append("<h2>Warnings</h2>")
-        out += [f'<p class="warn">{_e(w)}</p>' for w in warnings]
-
+def _states_html(s: Summary) -> list[str]:
+    """The time per state table."""
+    out: list[str] = []
     out += [
         "<h2>Time per state</h2>",
         '<div class="scroll"><table class="sortable" id="states"><thead><tr><th>state</th>'
@@ -473,17 +441,13 @@ def html_report(
         )
     out.append("</tbody></table></div>")
 
-    if png:
-        data = base64.b64encode(png).decode("ascii")
-        out += [
-            "<h2>Time histories</h2>",
-            f'<img src="data:image/png;base64,{data}" '
-            f'alt="steer, yaw rate, ε_d, ε_n, Q and state of {_e(file)}">',
-        ]
+    return out
 
-    stem = annotated.removesuffix(".yawq.parquet") if annotated else output_stem(s.file)
-    out += _events_html(s.events)
-    out += _zooms_html(s.events, zooms or {}, annotated, stem)
+
+def _segments_html(segments: Sequence[SegmentSummary], max_segments: int) -> list[str]:
+    """The segment table (paged and filtered by the page's script), at most
+    ``max_segments`` rows."""
+    out: list[str] = []
     shown = segments[: max(max_segments, 0)]
     options = "".join(f'<option value="{st_}">{st_}</option>' for st_ in STATES)
     out += [
@@ -516,6 +480,66 @@ def html_report(
             f'<p class="note">{len(segments) - max_segments} more segment(s) not shown; '
             "the summary JSON lists them all.</p>"
         )
+    return out
+
+
+def html_report(
+    summary: Summary | dict[str, Any],
+    png: bytes | None = None,
+    checks: Sequence[Check] | None = None,
+    max_segments: int = MAX_SEGMENT_ROWS,
+    zooms: Mapping[int, bytes] | None = None,
+    annotated: str | None = None,
+) -> str:
+    """The HTML page: summary, criteria (``checks``; of a summary JSON object, by
+    default those it records), warnings, figure (``png``), events and their zooms
+    (``zooms``: PNG per event number, :func:`yawq.outputs.figures.zoom_pngs`),
+    segments. ``annotated``: the annotated Parquet's name beside the page, for the
+    ``yawq plot`` commands."""
+    from ..report import gate_from_json, summary_from_json
+    from .files import output_stem
+
+    if not isinstance(summary, Summary):
+        gate = gate_from_json(summary)
+        if checks is None and gate is not None:
+            checks = gate.checks
+        summary = summary_from_json(summary)
+    s = summary
+    file = display_path(s.file)  # one line, encodable: as in every report
+    warnings = s.warnings
+    out = [
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
+        '<meta name="viewport" content="width=device-width, initial-scale=1">',
+        f"<title>yawq: {_e(file)}</title>",
+        f"<style>{_CSS}</style></head><body>",
+        f"<h1>yawq report: {_e(file)}</h1>",
+        *_assessment_html(s),
+        "<dl>",
+        *(f"<dt>{_e(k)}</dt><dd>{_e(v)}</dd>" for k, v in _facts(s)),
+        "</dl>",
+    ]
+
+    if checks:
+        out += _checks_html(checks, s.events)
+
+    if warnings:
+        out.append("<h2>Warnings</h2>")
+        out += [f'<p class="warn">{_e(w)}</p>' for w in warnings]
+
+    out += _states_html(s)
+    if png:
+        data = base64.b64encode(png).decode("ascii")
+        out += [
+            "<h2>Time histories</h2>",
+            f'<img src="data:image/png;base64,{data}" '
+            f'alt="steer, yaw rate, ε_d, ε_n, Q and state of {_e(file)}">',
+        ]
+
+    stem = annotated.removesuffix(".yawq.parquet") if annotated else output_stem(s.file)
+    out += _events_html(s.events)
+    out += _zooms_html(s.events, zooms or {}, annotated, stem)
+    out += _segments_html(s.segments, max_segments)
     out += [f"<script>{_JS}</script>", "</body></html>", ""]
     return "\n".join(out)
 
