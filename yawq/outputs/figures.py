@@ -987,8 +987,8 @@ def png_bytes(fig: Figure, dpi: int | None = None, palette: bool = False) -> byt
     if dpi is not None:
         fig.set_dpi(dpi)
     canvas = FigureCanvasAgg(fig)
-    canvas.draw()
-    rgba = canvas.buffer_rgba()
+    canvas.draw()  # type: ignore[no-untyped-call]  # matplotlib: the Agg canvas is untyped
+    rgba = canvas.buffer_rgba()  # type: ignore[no-untyped-call]
     img = Image.frombuffer("RGBA", (rgba.shape[1], rgba.shape[0]), rgba, "raw", "RGBA", 0, 1)
     img = img.convert("RGB").quantize(colors=256, method=Image.Quantize.FASTOCTREE)
     img.save(buf, format="png", compress_level=6)

@@ -233,7 +233,7 @@ def make_samples(out: Path) -> list[Path]:
     return written
 
 
-def map_toml(cmap: dict) -> str:
+def map_toml(cmap: dict[str, Any]) -> str:
     """A channel-map dict as TOML text."""
     lines = []
     for name, spec in cmap["channels"].items():

@@ -674,7 +674,7 @@ def _write_mcap(
             seq[k] += 1
         for name, data in (metadata or {}).items():
             writer.add_metadata(name, {str(k): str(v) for k, v in data.items()})
-        writer.finish()
+        writer.finish()  # type: ignore[no-untyped-call]  # mcap-ros1-support is untyped
 
 
 def _write_ros1bag(
