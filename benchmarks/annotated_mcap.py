@@ -9,7 +9,8 @@ One analysis of N samples (the Table 1 under-steer vehicle on a 0.5 Hz sine at
 (:func:`yawq.outputs.annotated.write_parquet` of the annotated table) and
 ``<stem>.yawq.mcap`` (:func:`yawq.outputs.mcap_out.result_mcap_writer`: the
 annotated table, the JSON text of every sample, zstd chunks and indexes, built by
-``mcap_out.THREADS`` threads). Wall and CPU times are reported. Also
+``mcap_out.THREADS`` threads). Wall and CPU times are reported,
+the two writes called in turn (best of ``--repeat`` each). Also
 timed, for scale: the ``mcap`` library's own ``Writer.add_message`` loop over
 the same payloads (no formatting). Prints seconds, MB and the ratios.
 """
@@ -29,16 +30,33 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
 
+def timed(fn: Callable[[], Any]) -> tuple[float, float]:
+    """Wall time and CPU time (all threads) of one call [s]."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    fn()
+    return time.perf_counter() - t0, time.process_time() - c0
+
+
 def best(fn: Callable[[], Any], repeat: int) -> tuple[float, float]:
     """Best wall time and best CPU time (all threads) of ``repeat`` calls [s]: on a
     shared machine the CPU time says more about the cost than the wall time."""
-    walls, cpus = [], []
-    for _ in range(repeat):
-        t0, c0 = time.perf_counter(), time.process_time()
-        fn()
-        walls.append(time.perf_counter() - t0)
-        cpus.append(time.process_time() - c0)
+    walls, cpus = zip(*(timed(fn) for _ in range(repeat)), strict=True)
     return min(walls), min(cpus)
+
+
+def best_of_both(
+    a: Callable[[], Any], b: Callable[[], Any], repeat: int
+) -> tuple[tuple[float, float], tuple[float, float]]:
+    """:func:`best` of ``a`` and of ``b``, called in turn (a, b, a, b, ...) so that a
+    change in the machine's load falls on both."""
+    ta, tb = [], []
+    for _ in range(repeat):
+        ta.append(timed(a))
+        tb.append(timed(b))
+    return (min(t[0] for t in ta), min(t[1] for t in ta)), (
+        min(t[0] for t in tb),
+        min(t[1] for t in tb),
+    )
 
 
 def library_writer_loop(payloads: list[bytes], stamps: list[int], path: Path) -> None:
@@ -69,8 +87,11 @@ def run(rows: int, repeat: int, workdir: Path) -> dict[str, Any]:
     result = analyse(sig, v)
     obj = summary_json(summarise(result))
     pq_path, mcap_path, lib_path = (workdir / n for n in ("a.parquet", "a.mcap", "lib.mcap"))
-    t_parquet, c_parquet = best(lambda: write_parquet(annotated_table(result), pq_path), repeat)
-    t_mcap, c_mcap = best(lambda: mcap_out.result_mcap_writer(result, obj)(mcap_path), repeat)
+    (t_parquet, c_parquet), (t_mcap, c_mcap) = best_of_both(
+        lambda: write_parquet(annotated_table(result), pq_path),
+        lambda: mcap_out.result_mcap_writer(result, obj)(mcap_path),
+        repeat,
+    )
     table = annotated_table(result)
     payloads = mcap_out.verdict_payloads(table, mcap_out.verdict_fields(table))
     stamps = mcap_out.log_clock(sig.time_origin, sig.provenance).stamps(sig.time).tolist()
@@ -85,6 +106,7 @@ def run(rows: int, repeat: int, workdir: Path) -> dict[str, Any]:
         "mcap_cpu_s": c_mcap,
         "mcap_mb": mcap_path.stat().st_size / 1e6,
         "mcap_over_parquet": t_mcap / t_parquet,
+        "mcap_cpu_over_parquet_cpu": c_mcap / c_parquet,
         "library_add_message_loop_s": t_lib,
     }
 
@@ -101,7 +123,8 @@ def main(argv: list[str] | None = None) -> int:
         f"{r['rows']} samples: annotated Parquet {r['parquet_s']:.3f} s "
         f"(CPU {r['parquet_cpu_s']:.3f} s, {r['parquet_mb']:.1f} MB), annotated MCAP "
         f"{r['mcap_s']:.3f} s (CPU {r['mcap_cpu_s']:.3f} s, {r['mcap_mb']:.1f} MB): "
-        f"{r['mcap_over_parquet']:.2f}x the Parquet's time; the mcap library's add_message "
+        f"{r['mcap_over_parquet']:.2f}x the Parquet's time (CPU {r['mcap_cpu_over_parquet_cpu']:.2f}x); "
+        f"the mcap library's add_message "
         f"loop over the same payloads alone: {r['library_add_message_loop_s']:.3f} s"
     )
     if args.json:

@@ -11,6 +11,7 @@ import io
 import json
 import math
 import struct
+import zlib
 from pathlib import Path
 from typing import Any
 
@@ -720,3 +721,94 @@ def test_undefined_values_leave_their_key_out_in_every_chunk_shape(start: int) -
         got.append(json.loads(msg.data))
         at += 9 + length
     assert got == rows
+
+
+def reference_message(table: pa.Table, fields: list[mcap_out.VerdictField], i: int) -> str:
+    """Row ``i`` as ``json.dumps`` writes it, the straightforward way: each field's Python
+    value, left out where null, NaN or infinite; ``state_code`` from the state label."""
+    codes = {"under": -1, "neutral": 0, "over": 1}
+    msg: dict[str, Any] = {}
+    for f in fields:
+        v = table.column(f.column)[i].as_py()
+        if f.key == "state_code":
+            v = codes.get(v, 2)
+        if v is None or (isinstance(v, float) and not math.isfinite(v)):
+            continue
+        msg[f.key] = v
+    return json.dumps(msg, ensure_ascii=False)
+
+
+@pytest.mark.parametrize(("n", "step"), [(5, 2), (600, 1), (600, 50), (3000, 8)])
+def test_fast_messages_equal_json_dumps_of_each_row(n: int, step: int) -> None:
+    """The column-wise encoder (orjson numbers split at their commas, coded words, one
+    join) gives, row by row, the very message ``json.dumps`` gives: keys in field order,
+    floats exactly (both are shortest round-trip), undefined values left out, ±0.0,
+    huge and tiny floats, non-ASCII and escaped text; for short chunks (nothing coded)
+    and long ones (few values coded, neighbours merged), segment numbers coded or
+    (one per row) formatted, merged with their neighbours or (375 of them among 3000
+    rows, times the words before them) more than one coded piece takes."""
+    rng = np.random.default_rng(n)
+    special = [0.0, -0.0, 5e-324, -2.2250738585072014e-308, 1.7976931348623157e308,
+               -1e300, 1e-7, 123456789012345678.0, 1 / 3, np.nan, np.inf, -np.inf]  # fmt: skip
+    x = rng.standard_normal(n) * 10.0 ** rng.integers(-300, 300, n)
+    x[: min(n, len(special))] = special[:n]
+    labels = ["under", "neutral", "over", "undefined", "über ✓", 'say "hi"\n']
+    state = pa.DictionaryArray.from_arrays(
+        pa.array(rng.integers(0, len(labels), n).astype(np.int8), mask=rng.random(n) < 0.1),
+        pa.array(labels),
+    )
+    q_s = rng.choice([-1.0, 0.0, 1.0, np.nan], n)
+    table = pa.table(
+        {
+            "time": np.arange(n) * 0.001,
+            "state": state,
+            "q_s": pa.array(q_s, mask=np.isnan(q_s)),
+            "q": rng.permutation(x),
+            "eps_d": x,
+            "eps_n": -x[::-1],
+            "q_reliable": pa.array(rng.random(n) < 0.5, mask=rng.random(n) < 0.2),
+            "confidence": rng.choice([1.0, 0.75, np.nan], n),
+            "bridged": rng.random(n) < 0.3,
+            "segment": pa.array(np.arange(n, dtype=np.int32) // step),
+            "event": pa.array(rng.integers(-1, 3, n).astype(np.int32), mask=rng.random(n) < 0.1),
+        }
+    )
+    fields = mcap_out.verdict_fields(table)
+    assert fields == list(mcap_out.VERDICT_FIELDS)  # every field
+    got = mcap_out.verdict_payloads(table, fields).to_pylist()
+    want = [reference_message(table, fields, i) for i in range(n)]
+    assert [json.loads(g) for g in got] == [json.loads(w) for w in want]
+    assert [list(json.loads(g)) for g in got] == [list(json.loads(w)) for w in want]
+    assert mcap_out.verdict_payloads(table, fields).to_pylist() == got  # deterministic
+    # the same messages from the chunk records, split over several chunks
+    stamps = np.arange(n, dtype=np.uint64)
+    chunks = mcap_out.build_chunks(1, stamps, mcap_out._payload_pieces(table, fields), 0, 256)
+    assert [c.messages for c in chunks] == [min(256, n - lo) for lo in range(0, n, 256)]
+    back = []
+    for c in chunks:
+        raw = zstandard.decompress(c.chunk.data, max_output_size=c.chunk.uncompressed_size)
+        assert zlib.crc32(raw) == c.chunk.uncompressed_crc
+        at = 0
+        while at < len(raw):
+            (length,) = struct.unpack_from("<Q", raw, at + 1)
+            msg = Message.read(ReadDataStream(io.BytesIO(raw[at + 9 : at + 9 + length])), length)
+            back.append(msg.data.decode())
+            at += 9 + length
+    assert back == got
+
+
+def test_the_file_is_the_same_byte_for_byte(
+    csv_run, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Equal input, equal file: built by several threads (chunks of several blocks) or
+    by one."""
+    log, car = csv_run
+    monkeypatch.setattr(mcap_out, "MESSAGES_PER_CHUNK", 97)
+    files = []
+    for threads in (3, 1):
+        monkeypatch.setattr(mcap_out, "THREADS", threads)
+        out = tmp_path / f"out{threads}"
+        assert invoke("analyse", log, "-V", car, "-o", out, "--format-out", "mcap").exit_code == 0
+        files.append((out / "run.yawq.mcap").read_bytes())
+    assert files[0] == files[1]
+    assert len(read_back(tmp_path / "out1" / "run.yawq.mcap")["summary"].chunk_indexes) > 3

@@ -14,11 +14,14 @@ is undefined (NaN, infinity, null) is left out of the message, its key not
 
 The file is assembled here from :mod:`mcap`'s records and opcodes rather than
 through ``mcap.writer.Writer``, whose ``add_message`` is a Python call per
-message: the JSON text of a whole chunk of samples is formatted column by
-column with Arrow, the 31-byte message record headers are one numpy structured
-array, and the two are joined by Arrow into the chunk's records (no Python loop
-over samples). Chunks are zstd-compressed and indexed (chunk and message
-indexes, statistics, summary offsets, CRCs), like the library writer's.
+message: the JSON text of a block of samples is formatted column by column
+(numbers by orjson, one call per column, in their shortest round-trip form, so
+``float(text)`` is the very value; fields of few values as words taken by code),
+the 31-byte message record headers are one numpy structured array, and the two
+are joined by Arrow into the records of a few chunks (no Python loop over
+samples). Chunks are zstd-compressed and indexed (chunk and message indexes,
+statistics, summary offsets, CRCs), like the library writer's. The file is the
+same, byte for byte, for the same input.
 Copied input chunks are copied byte for byte, compressed as they are, with
 their message indexes; only the file offsets in their chunk indexes change.
 """
@@ -38,9 +41,10 @@ from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, TypeVar
 
 import numpy as np
+import orjson
 import pyarrow as pa
 import pyarrow.compute as pc
 import zstandard
@@ -66,7 +70,7 @@ from mcap.summary import Summary as McapSummary
 from numpy.typing import NDArray
 
 from .. import __version__
-from ..arrowconv import from_numpy, from_strings, null, to_f64, values
+from ..arrowconv import from_numpy, from_strings, null, null_mask, to_f64, values
 from ..arrowconv import text as as_text
 from ..errors import InputError
 from ..io.bulk.core import BulkUnavailableError
@@ -85,6 +89,9 @@ METADATA_NAME = "yawq.output"
 #: verdict messages per chunk (about 3.4 MB of JSON before compression, 0.4 MB after:
 #: fewer, larger chunks cost less per message to format and join)
 MESSAGES_PER_CHUNK = 16384
+#: chunks whose messages are formatted and joined together (the Python work per call
+#: is spread over 64 Ki messages); each is compressed on its own
+CHUNKS_PER_BLOCK = 4
 #: threads that build chunks (format, join, compress) while the file is written
 THREADS = min(4, os.cpu_count() or 1)
 #: zstd level of the verdict chunks: level 1 compresses the JSON text within a few %
@@ -100,6 +107,7 @@ _MESSAGE_HEAD = np.dtype(
 )  # fmt: skip
 _MESSAGE_FIXED = _MESSAGE_HEAD.itemsize - 9  # the record length counts what follows opcode+length
 _INDEX_ENTRY = np.dtype([("log_time", "<u8"), ("offset", "<u8")])
+_T = TypeVar("_T")
 
 
 @dataclass(frozen=True)
@@ -149,13 +157,10 @@ def _json_type(typ: pa.DataType) -> str:
     raise TypeError(f"no JSON form for a column of type {typ}")
 
 
-def _words(values: list[Any], prefix: str = "") -> pa.Array:
-    """``prefix`` + the JSON text of each (distinct) value, null for None (binary)."""
+def _words(values: list[Any]) -> pa.Array:
+    """The JSON text of each (distinct) value, null for None (binary)."""
     return from_strings(
-        [
-            None if v is None else (prefix + json.dumps(v, ensure_ascii=False)).encode()
-            for v in values
-        ],
+        [None if v is None else json.dumps(v, ensure_ascii=False).encode() for v in values],
         pa.binary(),
     )
 
@@ -163,131 +168,188 @@ def _words(values: list[Any], prefix: str = "") -> pa.Array:
 def _float_text(col: pa.Array) -> pa.Array:
     """Shortest round-trip text of each float (``float(text)`` gives the very value),
     null for nulls, NaN and ±inf (binary)."""
-    if col.null_count == 0 and np.isfinite(values(col)).all():
-        return pc.cast(pc.cast(col, pa.string()), pa.binary())
     finite = pc.is_finite(col)
     return pc.cast(pc.cast(pc.if_else(finite, col, null(col.type)), pa.string()), pa.binary())
 
 
-def _value_text(col: pa.Array, prefix: str = "", few: bool = True) -> pa.Array | None:
-    """``prefix`` + the JSON text of every value of ``col`` (null where the value is
-    null, NaN or infinite) when the column has few distinct values (text, or, with
-    ``few``, floats), formatted once each and taken by Arrow; None when it has many
-    (format them with :func:`_text`)."""
-    typ = col.type
-    if pa.types.is_string(typ) or pa.types.is_large_string(typ):
-        col = pc.dictionary_encode(col)
-        typ = col.type
-    if pa.types.is_dictionary(typ):
-        _json_type(typ.value_type)  # a supported value type
-        dictionary = col.dictionary
-        indices = col.indices
-    elif pa.types.is_boolean(typ):
-        dictionary, indices = _BOOLS, pc.cast(col, pa.int8())
-    elif (few or pa.types.is_integer(typ)) and len(col) >= 64:
-        enc = pc.dictionary_encode(col)  # integers: segment and event numbers, few per chunk
-        if len(enc.dictionary) * 8 > len(col):
-            return None  # many distinct values: each formatted in place
-        dictionary, indices = enc.dictionary, enc.indices
-    else:
-        return None
-    if pa.types.is_floating(dictionary.type):
-        texts = _float_text(dictionary).to_pylist()
-        words = from_strings([None if t is None else prefix.encode() + t for t in texts])
-    else:
-        words = _words(dictionary.to_pylist(), prefix)
-    return pc.take(words, indices)
-
-
-_BOOLS = from_numpy(np.array([False, True]))  # not pa.array: that imports pandas
-
-
-def _text(col: pa.Array) -> pa.Array:
-    """The JSON text of every value of a column without a dictionary (binary; null for
-    nulls, NaN and ±inf)."""
-    if pa.types.is_floating(col.type):
-        return _float_text(col)
-    _json_type(col.type)
-    return pc.cast(pc.cast(col, pa.string()), pa.binary())
-
-
-#: verdict fields whose floats take few distinct values (Q_s: -1, 0, 1; confidence: 1
-#: on a clean log), formatted once per distinct value
-_FEW_VALUES = frozenset({"q_s", "confidence"})
-
-
-def _pieces(col: pa.Array, prefix: str, few: bool) -> list[Any]:
-    """What joins into ``prefix`` + value for each row — nothing where the value is
-    null, NaN or infinite (the key is left out): binary arrays and scalars for
-    ``binary_join_element_wise(..., null_handling="skip")``."""
-    words = _value_text(col, prefix, few)
-    if words is not None:
-        return [words]
-    if pa.types.is_floating(col.type) and col.null_count == 0:
-        finite = pc.is_finite(col)
-        text = pc.cast(pc.cast(col, pa.string()), pa.binary())
-        if finite.false_count == 0:
-            return [_scalar(prefix), text]
-        # NaN and ±inf: the text and the key both null there (the same validity
-        # bitmap on the same buffers), so the join skips the pair
-        valid = finite.buffers()[1]
-        n, nulls = len(col), finite.false_count
-        keys = _repeated(prefix, n, finite.offset)
-        return [
-            pa.Array.from_buffers(
-                pa.binary(), n, [valid, *keys.buffers()[1:]], nulls, finite.offset
-            ),
-            pa.Array.from_buffers(pa.binary(), n, [valid, *text.buffers()[1:]], nulls, text.offset),
-        ]
-    text = _text(col)
-    key = _scalar(prefix)
-    if text.null_count == 0:
-        return [key, text]
-    return [pc.binary_join_element_wise(key, text, _scalar(""))]
-
-
-@functools.lru_cache(maxsize=64)
-def _repeated(text: str, n: int, offset: int) -> pa.Array:
-    """``text`` ``n`` times (binary), its slots starting at ``offset`` (made once per
-    chunk size: the verdict chunks share them)."""
-    b = text.encode()
-    offsets = np.arange(offset + n + 1, dtype=np.int32) * len(b)
-    return pa.Array.from_buffers(
-        pa.binary(), offset + n, [None, pa.py_buffer(offsets), pa.py_buffer(b * (offset + n))]
-    ).slice(offset)
-
-
-@functools.lru_cache(maxsize=256)
-def _scalar(text: str) -> pa.Scalar:
-    """A binary scalar (made once: chunks are built from the same few)."""
-    return as_text(text.encode())
-
-
 def json_values(col: pa.Array | pa.ChunkedArray) -> pa.Array:
     """The JSON text of every value of a column (``null`` for nulls, NaN and ±inf),
-    as a string array, computed by Arrow on the whole column.
-
-    Floats are written in their shortest round-trip form, so ``float(text)`` gives
-    back the very value; text is JSON-escaped once per distinct value.
-    """
+    as a string array, computed by Arrow on the whole column (Arrow's float text:
+    shortest round-trip, ``0`` for 0.0). The verdict messages are formatted by
+    :func:`_payload_pieces` instead, which is faster for whole chunks."""
     if isinstance(col, pa.ChunkedArray):
         col = col.combine_chunks()
-    few = _value_text(col)
-    text = _text(col) if few is None else few
+    typ = col.type
+    if pa.types.is_floating(typ):
+        text = _float_text(col)
+    elif pa.types.is_boolean(typ):
+        text = pc.take(_words([False, True]), pc.cast(col, pa.int8()))
+    elif pa.types.is_integer(typ):
+        text = pc.cast(pc.cast(col, pa.string()), pa.binary())
+    else:
+        _json_type(typ)  # a supported value type
+        enc = col if pa.types.is_dictionary(typ) else pc.dictionary_encode(col)
+        text = pc.take(_words(enc.dictionary.to_pylist()), enc.indices)
     return pc.fill_null(text.cast(pa.string()), as_text("null"))
 
 
-def _state_codes(state: pa.Array, prefix: str) -> pa.Array:
-    """``prefix`` + the ``state_code`` (:class:`~yawq.measures.State` value) of each
-    row of the annotated table's ``state`` column (dictionary indices in
-    :data:`~yawq.measures.STATES` order; a null state is undefined)."""
+# -- the verdict messages of a chunk ---------------------------------------------------------
+#
+# A message is the join of a few pieces per row (Arrow's binary_join_element_wise, null
+# slots skipped), each field's text ending in a comma: ``{"time":`` (in the record header),
+# the time, then ``"key":value,`` for each field present; the last comma of each message
+# becomes its closing brace once joined. Numbers are formatted by orjson, a whole column
+# per call (shortest round-trip floats), and split at its commas; fields of few values
+# (state, Q_s, booleans, segment and event numbers within a chunk) are words taken by
+# code, and neighbouring ones are one piece (every combination of their words), so that
+# a message of the 12 fields is joined from 9 pieces.
+
+#: the most words one coded piece has (neighbouring fields are merged up to it)
+MAX_WORDS = 4096
+_COMMA, _BRACE = ord(","), ord("}")
+
+
+def _listed(x: NDArray[Any]) -> pa.Array:
+    """``"v,"`` for each element of a 1-D numeric array (binary, no nulls): orjson's
+    text of the whole array (floats shortest round-trip, NaN and ±inf ``null``) split
+    at its commas, the closing bracket made the last value's comma."""
+    n = len(x)
+    if n == 0:
+        return pa.array([], pa.binary())
+    data = bytearray(orjson.dumps(np.ascontiguousarray(x), option=orjson.OPT_SERIALIZE_NUMPY))
+    data[-1] = _COMMA
+    commas = np.flatnonzero(np.frombuffer(data, np.uint8) == _COMMA)
+    if len(commas) != n:  # numbers hold no comma: one per value
+        raise AssertionError(f"orjson wrote {len(commas)} values for {n}")
+    offsets = np.empty(n + 1, np.int32)
+    offsets[0] = 1  # after the [
+    offsets[1:] = commas + 1
+    return pa.Array.from_buffers(pa.binary(), n, [None, pa.py_buffer(offsets), pa.py_buffer(data)])
+
+
+def _masked(arr: pa.Array, valid: NDArray[np.bool_]) -> pa.Array:
+    """``arr`` (binary, no nulls, offset 0) null where not ``valid``."""
+    buffers = arr.buffers()
+    return pa.Array.from_buffers(
+        pa.binary(), len(arr), [_bits(valid), buffers[1], buffers[2]], int((~valid).sum())
+    )
+
+
+def _bits(valid: NDArray[np.bool_]) -> pa.Buffer:
+    return pa.py_buffer(np.packbits(valid, bitorder="little"))
+
+
+@dataclass(frozen=True)
+class _Coded:
+    """A piece of few words: row ``i`` is ``words[codes[i]]`` (binary, no nulls; ``""``
+    where the field is left out)."""
+
+    words: pa.Array
+    codes: NDArray[np.int32]
+
+
+def _coded(words: pa.Array, codes: NDArray[Any], prefix: bytes = b"") -> _Coded:
+    """``prefix`` + each word (a null word: ``""``, the field left out)."""
+    if prefix:
+        words = pc.binary_join_element_wise(_scalar(prefix), words, _scalar(b""))
+    return _Coded(pc.fill_null(words, _scalar(b"")), codes.astype(np.int32, copy=False))
+
+
+def _then(a: _Coded, b: _Coded) -> _Coded | None:
+    """One piece for ``a`` followed by ``b`` (each pair of their words), None when it
+    would have more than :data:`MAX_WORDS` words."""
+    na, nb = len(a.words), len(b.words)
+    if na * nb > MAX_WORDS:
+        return None
+    left = pc.take(a.words, from_numpy(np.repeat(np.arange(na, dtype=np.int32), nb)))
+    right = pc.take(b.words, from_numpy(np.tile(np.arange(nb, dtype=np.int32), na)))
+    words = pc.binary_join_element_wise(left, right, _scalar(b""))
+    return _Coded(words, a.codes * np.int32(nb) + b.codes)
+
+
+@functools.lru_cache(maxsize=256)
+def _scalar(text: bytes) -> pa.Scalar:
+    """A binary scalar (made once: chunks are built from the same few)."""
+    return as_text(text)
+
+
+def _with_null(words: pa.Array, codes: NDArray[Any], col: pa.Array) -> tuple[pa.Array, Any]:
+    """``words`` and one more, null (the field left out), coded where ``col`` is null."""
+    if col.null_count == 0:
+        return words, codes
+    codes = np.where(null_mask(col), len(words), codes)
+    return pa.concat_arrays([words, pa.nulls(1, pa.binary())]), codes
+
+
+def _comma(words: pa.Array) -> pa.Array:
+    """Each word followed by a comma (null stays null)."""
+    return pc.binary_join_element_wise(words, _scalar(b","), _scalar(b""))
+
+
+def _state_codes(state: pa.Array, key: bytes) -> _Coded:
+    """``"state_code":`` + the :class:`~yawq.measures.State` value of each row of the
+    annotated table's ``state`` column (a null state is undefined)."""
     codes = {s.label: int(s) for s in State}
     if not pa.types.is_dictionary(state.type):
         state = pc.dictionary_encode(state)
     undefined = int(State.UNDEFINED)
-    words = _words([codes.get(v, undefined) for v in state.dictionary.to_pylist()], prefix)
-    taken = pc.take(words, state.indices)
-    return pc.fill_null(taken, as_text(f"{prefix}{undefined}".encode()))
+    labels = [*state.dictionary.to_pylist(), None]
+    words = _comma(_words([codes.get(v or "", undefined) for v in labels]))
+    index = values(state.indices).astype(np.int32)
+    if state.null_count:
+        index = np.where(null_mask(state), len(labels) - 1, index)
+    return _coded(words, index, key)
+
+
+def _field(col: pa.Array, f: VerdictField) -> _Coded | pa.Array:
+    """One field of every message of a chunk: coded words, or (many values) the text of
+    each value, ``"key":`` not included, null where left out."""
+    key = json.dumps(f.key).encode() + b":"
+    n, typ = len(col), col.type
+    if f.key == "state_code":
+        return _state_codes(col, key)
+    if pa.types.is_floating(typ):
+        x = to_f64(col)
+        if f.key in _FEW_VALUES and n >= 64:
+            enc = pc.dictionary_encode(from_numpy(x))
+            if len(enc.dictionary) * 8 <= n:
+                words = _comma(_float_text(enc.dictionary))  # as json_values writes them
+                return _coded(words, values(enc.indices), key)
+        valid = np.isfinite(x)
+        text = _listed(x)
+        return text if valid.all() else _masked(text, valid)
+    if pa.types.is_boolean(typ):
+        words, codes = _with_null(_comma(_words([False, True])), values(col).astype(np.int8), col)
+        return _coded(words, codes, key)
+    if pa.types.is_integer(typ):
+        x = values(col).astype(np.int64)
+        valid = ~null_mask(col)
+        if valid.any():
+            lo, hi = int(x[valid].min()), int(x[valid].max())
+            if hi - lo < min(MAX_WORDS, max(64, n // 8)):
+                words = _listed(np.arange(lo, hi + 1, dtype=np.int64))
+                words, codes = _with_null(words, np.where(valid, x - lo, 0), col)
+                return _coded(words, codes, key)
+        text = _listed(x)
+        return text if valid.all() else _masked(text, valid)
+    _json_type(typ)  # text: the distinct values JSON-escaped once each
+    enc = col if pa.types.is_dictionary(typ) else pc.dictionary_encode(col)
+    words, codes = _with_null(_comma(_words(enc.dictionary.to_pylist())), values(enc.indices), enc)
+    return _coded(words, codes, key)
+
+
+#: verdict fields whose floats take few distinct values (Q_s: -1, 0, 1; confidence: 1
+#: on a clean log), coded when a chunk has few
+_FEW_VALUES = frozenset({"q_s", "confidence"})
+
+
+@functools.lru_cache(maxsize=64)
+def _repeated(text: bytes, n: int) -> pa.Array:
+    """``text`` ``n`` times (binary; made once per chunk size: the chunks share it)."""
+    offsets = np.arange(n + 1, dtype=np.int32) * len(text)
+    return pa.Array.from_buffers(
+        pa.binary(), n, [None, pa.py_buffer(offsets), pa.py_buffer(text * n)]
+    )
 
 
 def verdict_fields(table: pa.Table) -> list[VerdictField]:
@@ -296,31 +358,88 @@ def verdict_fields(table: pa.Table) -> list[VerdictField]:
     return [f for f in VERDICT_FIELDS if f.column in names]
 
 
-def _payload_pieces(table: pa.Table, fields: Sequence[VerdictField]) -> list[Any]:
-    """The pieces whose join (nulls skipped) is one JSON object per row. The first
-    field (``time``) is never left out, so every other key follows a comma."""
-    pieces: list[Any] = [_scalar("{")]
+@dataclass(frozen=True)
+class Payloads:
+    """The messages of a chunk as :func:`_payload_pieces` makes them: each is ``lead``
+    followed by the join of ``pieces`` (binary arrays and scalars, null slots skipped),
+    whose last byte, a comma, is to become the closing brace."""
+
+    lead: bytes
+    pieces: list[Any]
+
+
+def _payload_pieces(table: pa.Table, fields: Sequence[VerdictField]) -> Payloads:
+    """The pieces of one JSON object per row of ``table``; a key whose value is null,
+    NaN or infinite is left out. The first field (``time``) must be in every row."""
+    n = table.num_rows
+    parts: list[_Coded | pa.Array] = [_Coded(from_strings([b"{"]), np.zeros(n, np.int32))]
+
+    def add(part: _Coded | pa.Array) -> None:
+        last = parts[-1]
+        if isinstance(part, _Coded) and isinstance(last, _Coded):
+            merged = _then(last, part)
+            if merged is not None:
+                parts[-1] = merged
+                return
+        parts.append(part)
+
     for i, f in enumerate(fields):
-        col = table.column(f.column).combine_chunks()
-        prefix = ("" if i == 0 else ",") + json.dumps(f.key) + ":"
-        if f.key == "state_code":
-            pieces.append(_state_codes(col, prefix))
+        got = _field(table.column(f.column).combine_chunks(), f)
+        if isinstance(got, _Coded):
+            add(got)
             continue
-        got = _pieces(col, prefix, f.key in _FEW_VALUES)
-        if i == 0 and any(isinstance(p, pa.Array) and p.null_count for p in got):
+        if i == 0 and got.null_count:
             raise ValueError(f"the first verdict field {f.key!r} must be finite in every row")
-        pieces.extend(got)
-    pieces.append(_scalar("}"))
-    return pieces
+        key = json.dumps(f.key).encode() + b":"
+        if isinstance(parts[-1], _Coded):  # the key joins the words before it
+            valid = np.ones(n, bool) if got.null_count == 0 else _valid(got)
+            add(_coded(from_strings([None, key]), valid.astype(np.int32)))
+        elif got.null_count == 0:
+            parts.append(_scalar(key))
+        else:  # the key null where the value is: the same validity bitmap
+            keys = _repeated(key, n).buffers()
+            parts.append(
+                pa.Array.from_buffers(pa.binary(), n, [got.buffers()[0], *keys[1:]], got.null_count)
+            )
+        parts.append(got)
+    lead = b""
+    first = parts[0]
+    if isinstance(first, _Coded) and len(first.words) == 1:
+        lead = first.words[0].as_py()
+        parts = parts[1:]
+    return Payloads(lead, [_taken(p) if isinstance(p, _Coded) else p for p in parts])
+
+
+def _taken(p: _Coded) -> pa.Array | pa.Scalar:
+    """The words of each row (a scalar when there is one word)."""
+    if len(p.words) == 1:
+        return _scalar(p.words[0].as_py())
+    return pc.take(p.words, from_numpy(p.codes))
+
+
+def _closed(records: pa.Array) -> pa.Array:
+    """``records`` (a kernel's new binary array, each ending in a comma) with the last
+    byte of each made a closing brace, in place."""
+    offsets = np.frombuffer(records.buffers()[1], np.int32, len(records) + 1, records.offset * 4)
+    data = records.buffers()[2]
+    if not data.is_mutable:
+        raise AssertionError("the joined messages are not writable")
+    ends = np.frombuffer(data, np.uint8)
+    last = offsets[1:] - 1
+    if not (ends[last] == _COMMA).all():
+        raise AssertionError("a joined message does not end in a comma")
+    ends[last] = _BRACE
+    return records
 
 
 def verdict_payloads(table: pa.Table, fields: Sequence[VerdictField]) -> pa.Array:
     """One JSON object per row of ``table`` (a string array); a key whose value is
     null, NaN or infinite is left out of that row's object."""
+    p = _payload_pieces(table, fields)
     joined = pc.binary_join_element_wise(
-        *_payload_pieces(table, fields), as_text(b""), null_handling="skip"
+        _scalar(p.lead), *p.pieces, _scalar(b""), null_handling="skip"
     )
-    return joined.cast(pa.string())
+    return _closed(joined).cast(pa.string())
 
 
 def _nullable(table: pa.Table, f: VerdictField) -> bool:
@@ -516,22 +635,39 @@ class BuiltChunk:
 
 
 def build_chunk(
-    channel: int, stamps: NDArray[np.uint64], payloads: pa.Array | Sequence[Any], seq0: int
+    channel: int, stamps: NDArray[np.uint64], payloads: pa.Array | Payloads, seq0: int
 ) -> BuiltChunk:
-    """One chunk holding one message per payload (stamps: log time = publish time,
-    sequence numbers from ``seq0``), zstd-compressed, with its message index. The
-    payloads are a string or binary array, or the pieces that join into them (binary
-    arrays and scalars, nulls skipped, as :func:`_payload_pieces` makes them): the
-    31-byte record headers are joined in front of them in the same pass. Pure:
-    chunks are built in parallel threads (Arrow, numpy, zlib and zstd release the GIL)."""
+    """One chunk holding one message per payload (:func:`build_chunks`)."""
+    (built,) = build_chunks(channel, stamps, payloads, seq0, max(len(stamps), 1))
+    return built
+
+
+def build_chunks(
+    channel: int,
+    stamps: NDArray[np.uint64],
+    payloads: pa.Array | Payloads,
+    seq0: int,
+    per_chunk: int,
+) -> list[BuiltChunk]:
+    """Chunks of ``per_chunk`` messages holding one message per payload (stamps: log
+    time = publish time, sequence numbers from ``seq0``), each zstd-compressed, with its
+    message index. The payloads are a string or binary array, or the pieces that join
+    into them (:func:`_payload_pieces`): the 31-byte record headers, followed by the
+    pieces' lead, are joined in front of them in the same pass. Pure: chunks are
+    built in parallel threads (Arrow, numpy, zlib and zstd release the GIL)."""
     if isinstance(payloads, pa.Array):
-        pieces: list[Any] = [payloads.cast(pa.binary())]
+        lead, pieces, close = b"", [payloads.cast(pa.binary())], False
     else:
-        pieces = list(payloads)
+        lead, pieces, close = payloads.lead, list(payloads.pieces), True
     n = len(stamps)
-    head = np.zeros(n, _MESSAGE_HEAD)
+    dtype = _MESSAGE_HEAD
+    if lead:
+        dtype = np.dtype([*_MESSAGE_HEAD.descr, ("lead", f"S{len(lead)}")])
+    head = np.zeros(n, dtype)
+    if lead:
+        head["lead"] = lead
     head["op"] = Opcode.MESSAGE
-    head["length"] = _MESSAGE_FIXED + _joined_sizes(pieces, n)
+    head["length"] = _MESSAGE_FIXED + len(lead) + _joined_sizes(pieces, n)
     head["channel"] = channel
     head["sequence"] = (np.arange(n, dtype=np.int64) + seq0) % (1 << 32)
     head["log_time"] = stamps
@@ -542,23 +678,30 @@ def build_chunk(
         # a null piece held bytes after all: the headers again, from the joined sizes
         head["length"] = _MESSAGE_FIXED + sizes
         records, offsets = _records(head, pieces)
-    raw = memoryview(records.buffers()[2])[offsets[0] : offsets[-1]]
-    index = np.empty(n, _INDEX_ENTRY)
-    index["log_time"] = stamps
-    index["offset"] = offsets[:-1] - offsets[0]
-    entries = index.tobytes()
-    chunk = Chunk(
-        compression="zstd",
-        data=zstandard.ZstdCompressor(level=ZSTD_LEVEL).compress(raw),
-        message_start_time=int(stamps.min()),
-        message_end_time=int(stamps.max()),
-        uncompressed_crc=zlib.crc32(raw),
-        uncompressed_size=len(raw),
-    )
-    head_mi = struct.pack(
-        "<BQHI", Opcode.MESSAGE_INDEX, 2 + 4 + len(entries), channel, len(entries)
-    )
-    return BuiltChunk(channel, n, chunk, head_mi + entries)
+    if close:
+        _closed(records)
+    data = memoryview(records.buffers()[2])
+    out = []
+    for lo in range(0, n, per_chunk):
+        hi = min(lo + per_chunk, n)
+        raw = data[offsets[lo] : offsets[hi]]
+        index = np.empty(hi - lo, _INDEX_ENTRY)
+        index["log_time"] = stamps[lo:hi]
+        index["offset"] = offsets[lo:hi] - offsets[lo]
+        entries = index.tobytes()
+        chunk = Chunk(
+            compression="zstd",
+            data=zstandard.ZstdCompressor(level=ZSTD_LEVEL).compress(raw),
+            message_start_time=int(stamps[lo:hi].min()),
+            message_end_time=int(stamps[lo:hi].max()),
+            uncompressed_crc=zlib.crc32(raw),
+            uncompressed_size=len(raw),
+        )
+        head_mi = struct.pack(
+            "<BQHI", Opcode.MESSAGE_INDEX, 2 + 4 + len(entries), channel, len(entries)
+        )
+        out.append(BuiltChunk(channel, hi - lo, chunk, head_mi + entries))
+    return out
 
 
 def _joined_sizes(pieces: Sequence[Any], n: int) -> NDArray[np.int64]:
@@ -589,10 +732,10 @@ def _records(head: NDArray[Any], pieces: Sequence[Any]) -> tuple[pa.Array, NDArr
     binary array), and its offsets."""
     n = len(head)
     heads = pa.FixedSizeBinaryArray.from_buffers(
-        pa.binary(_MESSAGE_HEAD.itemsize), n, [None, pa.py_buffer(head)]
+        pa.binary(head.dtype.itemsize), n, [None, pa.py_buffer(head)]
     )
     records = pc.binary_join_element_wise(
-        heads.cast(pa.binary()), *pieces, _scalar(""), null_handling="skip"
+        heads.cast(pa.binary()), *pieces, _scalar(b""), null_handling="skip"
     )
     return records, np.frombuffer(records.buffers()[1], np.int32, n + 1, records.offset * 4)
 
@@ -795,14 +938,14 @@ def _json_channel(cid: int, topic: str, sid: int) -> Channel:
     return Channel(id=cid, topic=topic, message_encoding="json", schema_id=sid, metadata={})
 
 
-def _in_order(fn: Callable[[int], BuiltChunk], starts: range) -> Iterator[BuiltChunk]:
+def _in_order(fn: Callable[[int], _T], starts: range) -> Iterator[_T]:
     """``fn`` of each start, computed by :data:`THREADS` threads a few ahead, in order
-    (memory stays bounded: at most ``2 * THREADS`` chunks in flight)."""
+    (memory stays bounded: at most ``2 * THREADS`` results in flight)."""
     if THREADS <= 1 or len(starts) <= 1:
         yield from map(fn, starts)
         return
     with ThreadPoolExecutor(max_workers=THREADS) as pool:
-        pending: deque[Future[BuiltChunk]] = deque()
+        pending: deque[Future[_T]] = deque()
         for lo in starts:
             pending.append(pool.submit(fn, lo))
             if len(pending) >= 2 * THREADS:
@@ -1086,13 +1229,17 @@ def write_annotated_mcap(
             text = json_safe(json.dumps(summary_value, ensure_ascii=False, allow_nan=False))
             out.add_chunk(build_chunk(cid2, first, from_strings([text]), 0))
 
-            def verdict_chunk(lo: int) -> BuiltChunk:
-                part = table.slice(lo, MESSAGES_PER_CHUNK)
-                pieces = _payload_pieces(part, fields)
-                return build_chunk(cid, stamps[lo : lo + part.num_rows], pieces, lo)
+            block = MESSAGES_PER_CHUNK * CHUNKS_PER_BLOCK
 
-            for built in _in_order(verdict_chunk, range(0, table.num_rows, MESSAGES_PER_CHUNK)):
-                out.add_chunk(built)
+            def verdict_chunks(lo: int) -> list[BuiltChunk]:
+                part = table.slice(lo, block)
+                pieces = _payload_pieces(part, fields)
+                got = stamps[lo : lo + part.num_rows]
+                return build_chunks(cid, got, pieces, lo, MESSAGES_PER_CHUNK)
+
+            for built in _in_order(verdict_chunks, range(0, table.num_rows, block)):
+                for one in built:
+                    out.add_chunk(one)
             if copy is not None and src is not None:
                 for ci in sorted(copy.summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
                     out.copy_chunk(src, ci)
