@@ -2,6 +2,7 @@
 
     python benchmarks/stages.py LOG [--repeat 3] [--vehicle CAR.toml]
     python benchmarks/stages.py --noisy 1000000          # the bench.py floor log
+    python benchmarks/stages.py --noisy 10000000 --progress --repeat 2   # stage reports' cost
 
 Each stage below is timed by wrapping the function where the pipeline looks
 it up (inclusive times: a stage's time contains that of the stages it calls,
@@ -14,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 import tempfile
 import time
@@ -75,20 +77,43 @@ def install(times: dict[str, float]) -> None:
             setattr(mod, attr, _wrap(times, f"{mod_name}.{attr}", getattr(mod, attr)))
 
 
-def run_once(log: str, out: Path, vehicle_file: str | None) -> float:
-    """One read → analyse → summarise → write, as ``yawq analyse`` does it."""
+def run_once(
+    log: str, out: Path, vehicle_file: str | None, progress: Callable[[str], None] | None = None
+) -> float:
+    """One read → analyse → summarise → write, as ``yawq analyse`` does it (``progress``
+    told each stage, as ``yawq analyse`` tells its status line)."""
     from yawq import analyse, read_log, summarise
     from yawq.app.settings import Prepared, RunConfig, resolve_vehicle
     from yawq.criteria import Criteria
     from yawq.outputs.files import write_results
 
+    say = progress or (lambda stage: None)
     t0 = time.perf_counter()
+    say("reading")
     loaded = read_log(log)
     vehicle = resolve_vehicle(Prepared(RunConfig(), None, None, Criteria()), loaded, log,
                               Path(vehicle_file) if vehicle_file else None)  # fmt: skip
-    result = analyse(loaded.signals, vehicle)
-    write_results(result, summarise(result), out, [log])
+    result = analyse(loaded.signals, vehicle, progress=progress)
+    say("summary")
+    write_results(result, summarise(result), out, [log], progress=progress)
     return time.perf_counter() - t0
+
+
+def with_and_without_progress(log: str, out: Path, vehicle_file: str | None, repeat: int) -> None:
+    """The run with the stage reports drawn on a status line (to /dev/null: every
+    draw written) against the run without, in turn; prints both and the ratio."""
+    from yawq.status_line import StatusLine
+
+    with open(os.devnull, "w") as sink:
+        line = StatusLine(sink)
+        without, with_line = float("inf"), float("inf")
+        for _ in range(repeat):
+            without = min(without, run_once(log, out, vehicle_file))
+            with_line = min(with_line, run_once(log, out, vehicle_file,
+                                                lambda stage: line.stage(0, log, stage)))  # fmt: skip
+        line.close()
+    print(f"{log}: best of {repeat}: without progress {without:.3f} s, with the status line "
+          f"{with_line:.3f} s: {with_line / without:.3f}x")  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -98,6 +123,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--noisy", type=int, help="make (and cache) the bench.py floor log of N rows")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--workdir", default=tempfile.gettempdir())
+    ap.add_argument("--progress", action="store_true",
+                    help="time the run with and without the stage reports, in turn")  # fmt: skip
     args = ap.parse_args(argv)
     sys.path.insert(0, str(Path(__file__).parent))
     from yawq.entry import single_threaded_blas
@@ -113,6 +140,11 @@ def main(argv: list[str] | None = None) -> int:
         log = str(bench._make_noisy_parquet(args.noisy, Path(args.workdir)))
     if not log:
         ap.error("give a LOG or --noisy N")
+    if args.progress:
+        with tempfile.TemporaryDirectory(prefix="yawq-stages-") as tmp:
+            run_once(log, Path(tmp), args.vehicle)  # the lazy imports
+            with_and_without_progress(log, Path(tmp), args.vehicle, args.repeat)
+        return 0
     times: dict[str, float] = defaultdict(float)
     install(times)
     best: dict[str, float] = {}

@@ -9,7 +9,7 @@ from __future__ import annotations
 import sys
 import traceback
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import AbstractContextManager, contextmanager, nullcontext
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
@@ -42,6 +42,7 @@ from .options import Overrides
 
 if TYPE_CHECKING:
     from .app.run import LogReport
+    from .status_line import StatusLine
 
 #: --dbc's help (analyse and inspect)
 DBC_HELP = "Raw CAN logs: the CAN database (DBC, KCD, ARXML); else <log>.dbc beside the log."
@@ -220,6 +221,7 @@ def analyse(
     from .app.analyse import analyse_logs
     from .app.parallel import Runner
     from .app.settings import RunConfig
+    from .status_line import status_line
 
     with _errors():
         runner = Runner(jobs, scheduler)  # --jobs checked first
@@ -229,21 +231,53 @@ def analyse(
             salvage=salvage, write=outputs.write, plot=outputs.plot, report=outputs.report,
             debug=_debug, formats_out=outputs.formats_out, mcap_copy_input=outputs.mcap_copy_input,
         )  # fmt: skip
-        warn = None if quiet else lambda w: _err(f"yawq: warning: {w}")
-        n, reports = analyse_logs(config, logs, runner, outputs.junit, warn)
-        code = _print_reports(reports, n, json_out, quiet, outputs.junit)
+        status = status_line(sys.stderr, quiet)  # None: not a terminal, or -q
+
+        def warn(w: str) -> None:
+            with _paused(status):
+                _err(f"yawq: warning: {w}")
+
+        try:
+            n, reports = analyse_logs(
+                config, logs, runner, outputs.junit, None if quiet else warn,
+                None if status is None else status.stage,
+            )  # fmt: skip
+            code = _print_reports(reports, n, json_out, quiet, outputs.junit, status)
+        finally:
+            if status is not None:
+                status.close()  # before an error is printed
     raise typer.Exit(code)
 
 
+def _paused(status: StatusLine | None) -> AbstractContextManager[None]:
+    """The status line erased (if there is one) while lines are printed."""
+    return nullcontext() if status is None else status.paused()
+
+
 def _print_reports(
-    reports: Iterator[LogReport], n: int, json_out: bool, quiet: bool, junit: str | None
+    reports: Iterator[LogReport],
+    n: int,
+    json_out: bool,
+    quiet: bool,
+    junit: str | None,
+    status: StatusLine | None = None,
 ) -> int:
-    """Every log's lines as its report comes (a progress bar on a terminal), the table
-    of many logs, the JUnit file; the exit code."""
+    """Every log's lines as its report comes (the status line, on a terminal, erased
+    while they are printed and for good after the last), the table of many logs, the
+    JUnit file; the exit code."""
     from .criteria import exit_code
     from .outputs.junit import junit_xml, write_junit
 
-    collected = [_print_report(r, json_out, n == 1, quiet) for r in _progress(reports, n, quiet)]
+    if status is not None:
+        status.total = n
+    collected = []
+    for rep in reports:
+        if status is not None:
+            status.finished()
+        with _paused(status):
+            collected.append(_print_report(rep, json_out, n == 1, quiet))
+    if status is not None:
+        status.close()
     if n > 1 and not json_out:
         from .report import combined_table
 
@@ -281,21 +315,6 @@ def _print_report(rep: LogReport, json_out: bool, single: bool, quiet: bool) -> 
         if not c.passed:
             _err(f"yawq: FAIL {display_text(c.message)}")
     return rep
-
-
-def _progress(reports: Any, total: int, quiet: bool) -> Any:
-    """A rich progress bar on stderr when it is a terminal and there are many logs."""
-    if quiet or total < 2 or not sys.stderr.isatty():
-        yield from reports
-        return
-    from rich.console import Console
-    from rich.progress import Progress
-
-    with Progress(console=Console(stderr=True), transient=True) as bar:
-        task = bar.add_task("analysing", total=total)
-        for rep in reports:
-            bar.advance(task)
-            yield rep
 
 
 # -- compare -----------------------------------------------------------------------------

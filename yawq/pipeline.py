@@ -24,6 +24,7 @@ from .lateral import with_lateral_velocity
 from .measures import NEUTRAL, OVER, UNDEFINED, UNDER
 from .noise import median_step
 from .options import Options
+from .progress import Progress, quiet
 from .segments import Segment, debounce, find_segments, segment_ids, totals
 from .signals import Signals, rounded
 from .thresholds import Thresholds
@@ -233,13 +234,20 @@ def _qs_bridged(codes: NDArray[np.int8], bits: NDArray[np.uint8]) -> tuple[F64, 
     return qs, (codes != UNDEFINED) & (bits != 0)
 
 
-def analyse(signals: Signals, vehicle: Vehicle, options: Options | None = None) -> Result:
+def analyse(
+    signals: Signals,
+    vehicle: Vehicle,
+    options: Options | None = None,
+    progress: Progress | None = None,
+) -> Result:
     """Compute the Mavros measures of one log (see ``docs/method.md``).
 
     Any finite or non-finite input is accepted: NaN / inf / overflowing
     samples become ``undefined`` (floating-point warnings are silenced, the
     masks say where values are unusable). A log needs at least two samples,
-    else it has no duration to assess.
+    else it has no duration to assess. ``progress`` is called with the name of
+    each stage as it starts: ``conditioning``, ``measures``, ``segments``,
+    ``events`` (:mod:`yawq.progress`).
     """
     opt = options or Options()
     if len(signals) < 2:
@@ -250,7 +258,7 @@ def analyse(signals: Signals, vehicle: Vehicle, options: Options | None = None) 
             signals.source,
         )
     with np.errstate(all="ignore"):
-        return _analyse(signals, vehicle, opt)
+        return _analyse(signals, vehicle, opt, progress or quiet)
 
 
 #: the low-pass's settling time, about 1 / cut-off (the order-2 Butterworth step
@@ -281,8 +289,9 @@ def check_lowpass(signals: Signals, lowpass_hz: float | None) -> None:
         )
 
 
-def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
+def _analyse(signals: Signals, vehicle: Vehicle, opt: Options, progress: Progress) -> Result:
     check_lowpass(signals, opt.lowpass_hz)
+    progress("conditioning")
     # V estimated when it is not logged (or --estimate-v), docs/method.md § 15
     derived = derive(signals, vehicle, opt.convention)
     try:
@@ -297,6 +306,7 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
         raise InputError(f"{hints[0]}; so {e.problem}", e.path) from e
     signals, noise = condition(signals, opt.lowpass_hz)
     signals.require(("steer", "u", "v", "yaw_rate"))
+    progress("measures")
     forces = axle_forces(signals, vehicle, opt.forces, opt.derivative_window_s)
     a, b = vehicle.a, vehicle.b
     steer, u, v, r = (signals.get(c) for c in ("steer", "u", "v", "yaw_rate"))
@@ -337,6 +347,7 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
             np.copyto(qs, np.nan, where=uncertain)  # qs and reliable are this run's own
             reliable &= ~uncertain
     reasons["uncertain"] = uncertain
+    progress("segments")
     bits = reason_bits(reasons)
     codes = state_codes(qs)
     bridged = np.zeros(codes.size, dtype=bool)
@@ -383,6 +394,7 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options) -> Result:
                 "step steer at the log start: the steer is constant and the yaw rate starts "
                 "from zero, as in a simulated step (declare another with --step-time)"
             )
+    progress("events")
     step_t = None
     if classic is not None and classic.step is not None:
         step_t = classic.step.info.t0

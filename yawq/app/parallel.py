@@ -8,10 +8,15 @@ remove their temporary files on SIGTERM.
 from __future__ import annotations
 
 import contextlib
+import functools
+import math
+import multiprocessing
 import os
 import signal
 import sys
-from collections.abc import Iterator
+import threading
+import time
+from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from types import FrameType
@@ -38,9 +43,11 @@ class Runner:
             raise UsageError("--jobs must be at least 1")
         tune_allocators()
 
-    def reports(self, paths: list[str], prep: Prepared) -> Iterator[LogReport]:
+    def reports(
+        self, paths: list[str], prep: Prepared, progress: LogProgress | None = None
+    ) -> Iterator[LogReport]:
         """:func:`run_many` of ``paths`` with this runner's processes or cluster."""
-        return run_many(paths, prep, self.jobs, self.scheduler)
+        return run_many(paths, prep, self.jobs, self.scheduler, progress)
 
 
 def prefer_jemalloc() -> None:
@@ -109,18 +116,30 @@ def tune_allocators() -> None:
     keep_freed_memory()
 
 
-def _process_star(args: tuple[str, Prepared, str]) -> LogReport:
-    return process(*args)
+#: ``progress(worker, path, stage)`` in the main process: ``worker`` (0 in process, else
+#: the worker's process id) started ``stage`` of the log at ``path``; (worker, None,
+#: None): that worker finished its log
+LogProgress = Callable[[int, str | None, str | None], None]
+
+#: a worker sends a stage to the main process at most this often [s] (a stage that
+#: comes sooner after the last one sent is not sent: small logs report little)
+SEND_INTERVAL_S = 0.2
 
 
 def run_many(
-    paths: list[str], prep: Prepared, jobs: int = 1, scheduler: str | None = None
+    paths: list[str],
+    prep: Prepared,
+    jobs: int = 1,
+    scheduler: str | None = None,
+    progress: LogProgress | None = None,
 ) -> Iterator[LogReport]:
     """Reports for ``paths`` in input order; ``jobs > 1`` uses that many local
     processes, ``scheduler`` a Dask distributed cluster (its address).
 
     Each log is analysed independently and deterministically, so results do
     not depend on ``jobs`` or the cluster. One bad log does not stop the others.
+    ``progress`` hears the stage of each log (:data:`LogProgress`; worker processes
+    send theirs through a queue, throttled; not from a Dask cluster).
     """
     stems = output_stems(paths)
     work = [(p, prep, stems[p]) for p in paths]
@@ -128,17 +147,43 @@ def run_many(
         yield from _run_dask(work, scheduler)
         return
     if jobs <= 1 or len(paths) <= 1:
-        for item in work:
-            yield _process_star(item)
+        for path, p, stem in work:
+            say = None if progress is None else functools.partial(progress, 0, path)
+            rep = process(path, p, stem, None, say)
+            if progress is not None:
+                progress(0, None, None)  # idle before the caller prints the report
+            yield rep
         return
-    pool = ProcessPoolExecutor(max_workers=jobs, initializer=_worker_init)
+    queue: Any = None
+    listener = None
+    if progress is not None:
+        queue = multiprocessing.get_context().Queue()
+        listener = threading.Thread(target=_listen, args=(queue, progress), daemon=True)
+        listener.start()
+    pool = ProcessPoolExecutor(max_workers=jobs, initializer=_worker_init, initargs=(queue,))
     try:
         for reports in pool.map(_worker_chunk, task_chunks(work, jobs)):
             yield from reports
     except BaseException:  # a signal (or the caller stopped): stop the workers now
         stop_workers(pool)
         raise
+    finally:
+        if listener is not None:
+            queue.put(None)
+            listener.join(1.0)
     pool.shutdown()
+
+
+def _listen(queue: Any, progress: LogProgress) -> None:
+    """The main process's end of the workers' stage queue (until a None)."""
+    while True:
+        try:
+            msg = queue.get()
+        except (OSError, EOFError, ValueError):  # the queue broke with a stopped worker
+            return
+        if msg is None:
+            return
+        progress(*msg)
 
 
 #: per-task overhead against load balance: a task takes consecutive logs up to this
@@ -187,14 +232,41 @@ def stop_workers(pool: ProcessPoolExecutor) -> None:
 
 
 _IN_TASK = False
+#: a worker's queue of stages to the main process (None: nobody listens)
+_STAGES: Any = None
 
 
-def _worker_init() -> None:
+def _worker_init(stages: Any = None) -> None:
     """A worker process: the main process alone handles SIGINT (it stops the
-    workers); SIGTERM ends the current log with its temporary files removed."""
+    workers); SIGTERM ends the current log with its temporary files removed;
+    ``stages``: the queue its stages go to."""
+    global _STAGES
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _worker_signal)
     tune_allocators()  # spawned workers do not inherit the settings
+    _STAGES = stages
+
+
+class _Sender:
+    """A worker's progress callback for one log: each stage put on the queue unless
+    one was sent less than :data:`SEND_INTERVAL_S` ago (in this worker); :meth:`idle`
+    tells the main process the log is done, if it heard of it."""
+
+    last = -math.inf  # when this worker last sent
+
+    def __init__(self, queue: Any, path: str) -> None:
+        self.queue, self.path, self.sent = queue, path, False
+
+    def __call__(self, stage: str) -> None:
+        now = time.monotonic()
+        if now - _Sender.last >= SEND_INTERVAL_S:
+            _Sender.last = now
+            self.sent = True
+            self.queue.put((os.getpid(), self.path, stage))
+
+    def idle(self) -> None:
+        if self.sent:
+            self.queue.put((os.getpid(), None, None))
 
 
 def _worker_signal(signum: int, frame: FrameType | None) -> None:
@@ -214,13 +286,17 @@ def _process_chunk(items: list[Work]) -> list[LogReport]:
 def _worker_task(args: tuple[str, Prepared, str]) -> LogReport:
     global _IN_TASK
     _IN_TASK = True
+    path, prep, stem = args
+    sender = None if _STAGES is None else _Sender(_STAGES, path)
     try:
-        return process(*args)
+        return process(path, prep, stem, None, sender)
     except Interrupted as exc:
         remove_own_temporaries()
         os._exit(exc.exit_code)
     finally:
         _IN_TASK = False
+        if sender is not None:
+            sender.idle()
 
 
 def _run_dask(work: list[tuple[str, Prepared, str]], scheduler: str) -> Iterator[LogReport]:

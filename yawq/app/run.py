@@ -16,6 +16,7 @@ from ..io.readers import LoadedLog, detect_format, read_log
 from ..outputs.atomic import Writer
 from ..outputs.files import write_results
 from ..pipeline import Result, analyse
+from ..progress import Progress, quiet
 from ..summary import Gate, Summary, summarise
 from .inputs import check_readable
 from .settings import Prepared, RunConfig, resolve_options, resolve_vehicle, sidecar
@@ -76,11 +77,18 @@ def with_database(
 
 
 def run_one(
-    path: str, prep: Prepared, data: bytes | None = None, stem: str | None = None
+    path: str,
+    prep: Prepared,
+    data: bytes | None = None,
+    stem: str | None = None,
+    progress: Progress | None = None,
 ) -> Outcome:
-    """Read, analyse, judge and (unless ``config.write`` is false) write one log."""
+    """Read, analyse, judge and (unless ``config.write`` is false) write one log;
+    ``progress`` is called with each stage's name as it starts (:mod:`yawq.progress`)."""
     cfg = prep.config
+    say = progress or quiet
     check_readable(path)
+    say("reading")
     side = None if prep.vehicle_file is not None and prep.channel_map is not None else sidecar(path)
     side_map = None
     if side is not None and (side.channels or side.align):
@@ -90,7 +98,8 @@ def run_one(
         cmap = with_database(cmap, cfg.dbc, path, cfg.fmt)
     log = read_log(path, cfg.fmt, cmap, cfg.sort_time, data, side_map, salvage=cfg.salvage)
     vehicle = resolve_vehicle(prep, log, path, side)
-    result = analyse(log.signals, vehicle, resolve_options(prep))
+    result = analyse(log.signals, vehicle, resolve_options(prep), say)
+    say("summary")
     summ = summarise(result)
     if not prep.criteria.is_empty:
         summ.gate = Gate(prep.criteria, evaluate(prep.criteria, summ))
@@ -99,9 +108,11 @@ def run_one(
         extra: dict[str, bytes | str | Writer] = {}
         if "mcap" in cfg.formats_out:  # first: it may add a warning to the summary
             extra[".yawq.mcap"] = _mcap_output(result, summ, cfg, log, path)
+        if cfg.plot or cfg.report:
+            say("figure")
         extra.update(_extras(result, summ, cfg))
         parquet = "parquet" in cfg.formats_out
-        outputs = write_results(result, summ, Path(cfg.out_dir), [path], stem, extra, parquet)
+        outputs = write_results(result, summ, Path(cfg.out_dir), [path], stem, extra, parquet, say)
     return Outcome(path, result, summ, outputs, log)
 
 
@@ -135,13 +146,17 @@ class LogReport:
 
 
 def process(
-    path: str, prep: Prepared, stem: str | None = None, data: bytes | None = None
+    path: str,
+    prep: Prepared,
+    stem: str | None = None,
+    data: bytes | None = None,
+    progress: Progress | None = None,
 ) -> LogReport:
     """:func:`run_one` with every :class:`YawqError` caught into the report."""
     raise_if_interrupted()
     t0 = time.perf_counter()
     try:
-        out = run_one(path, prep, data, stem)
+        out = run_one(path, prep, data, stem, progress)
     except YawqError as exc:
         raise_if_interrupted()  # the error may come from an interrupted import
         msg = str(exc) if exc.path else f"{display_path(path)}: {exc}"

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from ..pipeline import Result
+from ..progress import Progress, quiet
 from ..report import markdown, summary_json
 from ..summary import Summary
 from .annotated import annotated_table, write_parquet
@@ -114,11 +115,13 @@ def write_results(
     stem: str | None = None,
     extra: dict[str, bytes | str | Writer] | None = None,
     parquet: bool = True,
+    progress: Progress | None = None,
 ) -> dict[str, Path]:
     """``<stem>.yawq.parquet``, ``<stem>.summary.json``, ``<stem>.summary.md`` and any
     ``extra`` outputs (suffix → content, e.g. ``{".png": b"..."}``, or a writer
     called with the temporary path) in ``out_dir``, all or none; ``parquet=False``:
-    no annotated Parquet.
+    no annotated Parquet. ``progress`` is called with ``writing <file name>`` as each
+    file is written.
 
     The summary JSON is renamed into place last, and the annotated Parquet
     records its SHA-256 (``yawq.summary_sha256``): if a run is killed between
@@ -137,7 +140,13 @@ def write_results(
     data = summary_json_text(obj).encode("utf-8")
     table = annotated_table(result, hashlib.sha256(data).hexdigest()) if parquet else None
     text = markdown(summ)
-    with atomic_outputs(inputs) as add:
+    say = progress or quiet
+    with atomic_outputs(inputs) as stage:
+
+        def add(target: Path, writer: Writer) -> None:
+            say(f"writing {target.name}")
+            stage(target, writer)
+
         if table is not None:
             add(paths["parquet"], lambda p: write_parquet(table, p))
         add(paths["markdown"], lambda p: p.write_text(text, "utf-8"))
