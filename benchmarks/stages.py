@@ -101,17 +101,29 @@ def run_once(
 
 def with_and_without_progress(log: str, out: Path, vehicle_file: str | None, repeat: int) -> None:
     """The run with the stage reports drawn on a status line (to /dev/null: every
-    draw written) against the run without, in turn; prints both and the ratio."""
+    draw written) against the run without, in turn (without, with, with, without,
+    ...: neither always runs first); prints the best of each and the ratio."""
     from yawq.status_line import StatusLine
 
     with open(os.devnull, "w") as sink:
         line = StatusLine(sink)
-        without, with_line = float("inf"), float("inf")
-        for _ in range(repeat):
-            without = min(without, run_once(log, out, vehicle_file))
-            with_line = min(with_line, run_once(log, out, vehicle_file,
-                                                lambda stage: line.stage(0, log, stage)))  # fmt: skip
+        times: dict[bool, float] = {False: float("inf"), True: float("inf")}
+        inside = [0.0, 0]  # time in the callback [s], calls
+
+        def say(stage: str) -> None:
+            t0 = time.perf_counter()
+            line.stage(0, log, stage)
+            inside[0] += time.perf_counter() - t0
+            inside[1] += 1
+
+        for i in range(repeat):
+            for shown in (False, True) if i % 2 == 0 else (True, False):
+                took = run_once(log, out, vehicle_file, say if shown else None)
+                times[shown] = min(times[shown], took)
         line.close()
+    without, with_line = times[False], times[True]
+    print(f"the callback itself: {inside[1]} calls in {repeat} runs, {1e3 * inside[0]:.3f} ms "
+          f"in all")  # fmt: skip
     print(f"{log}: best of {repeat}: without progress {without:.3f} s, with the status line "
           f"{with_line:.3f} s: {with_line / without:.3f}x")  # fmt: skip
 
