@@ -23,6 +23,14 @@ from typing import TextIO
 RATE = 4.0
 ERASE = "\r\x1b[K"
 
+#: held while the line is written: a fork (a ``--jobs`` worker starting) waits for the
+#: write to end, so no child starts with the stream's buffer locked mid-write
+_WRITING = threading.Lock()
+if hasattr(os, "register_at_fork"):  # POSIX (Windows does not fork)
+    os.register_at_fork(
+        before=_WRITING.acquire, after_in_parent=_WRITING.release, after_in_child=_WRITING.release
+    )
+
 
 class StatusLine:
     """The status line of a run of ``total`` logs on ``stream`` (a terminal)."""
@@ -118,8 +126,9 @@ class StatusLine:
 
     def _write(self, text: str) -> None:
         try:
-            self.stream.write(text)
-            self.stream.flush()
+            with _WRITING:
+                self.stream.write(text)
+                self.stream.flush()
         except (OSError, ValueError):  # the terminal has gone: stop drawing
             self._closed = True
 

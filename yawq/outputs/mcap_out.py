@@ -215,7 +215,7 @@ def _listed(x: NDArray[Any]) -> pa.Array:
     at its commas, the closing bracket made the last value's comma."""
     n = len(x)
     if n == 0:
-        return pa.array([], pa.binary())
+        return from_strings([], pa.binary())
     data = bytearray(orjson.dumps(np.ascontiguousarray(x), option=orjson.OPT_SERIALIZE_NUMPY))
     data[-1] = _COMMA
     commas = np.flatnonzero(np.frombuffer(data, np.uint8) == _COMMA)
@@ -392,8 +392,10 @@ def _payload_pieces(table: pa.Table, fields: Sequence[VerdictField]) -> Payloads
             raise ValueError(f"the first verdict field {f.key!r} must be finite in every row")
         key = json.dumps(f.key).encode() + b":"
         if isinstance(parts[-1], _Coded):  # the key joins the words before it
-            valid = np.ones(n, bool) if got.null_count == 0 else _valid(got)
-            add(_coded(from_strings([None, key]), valid.astype(np.int32)))
+            if got.null_count == 0:
+                add(_Coded(from_strings([key]), np.zeros(n, np.int32)))
+            else:
+                add(_coded(from_strings([None, key]), _valid(got).astype(np.int32)))
         elif got.null_count == 0:
             parts.append(_scalar(key))
         else:  # the key null where the value is: the same validity bitmap
