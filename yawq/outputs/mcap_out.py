@@ -28,6 +28,7 @@ their message indexes; only the file offsets in their chunk indexes change.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import io
@@ -940,20 +941,37 @@ def _json_channel(cid: int, topic: str, sid: int) -> Channel:
     return Channel(id=cid, topic=topic, message_encoding="json", schema_id=sid, metadata={})
 
 
-def _in_order(fn: Callable[[int], _T], starts: range) -> Iterator[_T]:
-    """``fn`` of each start, computed by :data:`THREADS` threads a few ahead, in order
-    (memory stays bounded: at most ``2 * THREADS`` results in flight)."""
+@contextlib.contextmanager
+def _ahead(fn: Callable[[int], _T], starts: range) -> Iterator[Iterator[_T]]:
+    """``fn`` of each start, in order, computed by :data:`THREADS` threads from the
+    start of the ``with`` block, a few ahead of the caller (memory stays bounded: at
+    most ``2 * THREADS`` results in flight); on leaving, what has not started is
+    cancelled."""
     if THREADS <= 1 or len(starts) <= 1:
-        yield from map(fn, starts)
+        yield map(fn, starts)
         return
+    todo = iter(starts)
+    pending: deque[Future[_T]] = deque()
     with ThreadPoolExecutor(max_workers=THREADS) as pool:
-        pending: deque[Future[_T]] = deque()
-        for lo in starts:
-            pending.append(pool.submit(fn, lo))
-            if len(pending) >= 2 * THREADS:
-                yield pending.popleft().result()
-        while pending:
-            yield pending.popleft().result()
+
+        def fill() -> None:
+            for lo in todo:
+                pending.append(pool.submit(fn, lo))
+                if len(pending) >= 2 * THREADS:
+                    return
+
+        def results() -> Iterator[_T]:
+            while pending:
+                got = pending.popleft().result()
+                fill()
+                yield got
+
+        fill()
+        try:
+            yield results()
+        finally:
+            for fut in pending:
+                fut.cancel()
 
 
 def _index_counts(region: bytes) -> dict[int, int]:
@@ -1204,8 +1222,17 @@ def write_annotated_mcap(
     ``yawq.output`` metadata record."""
     fields = verdict_fields(table)
     time = to_f64(table.column("time"))
-    stamps = clock.stamps(time)
-    with open(path, "wb") as f:
+    block = MESSAGES_PER_CHUNK * CHUNKS_PER_BLOCK
+    cid = 1 if copy is None else copy.yawq_channel_ids[0]
+
+    def verdict_chunks(lo: int) -> list[BuiltChunk]:
+        part = table.slice(lo, block)
+        pieces = _payload_pieces(part, fields)
+        got = clock.stamps(time[lo : lo + part.num_rows])
+        return build_chunks(cid, got, pieces, lo, MESSAGES_PER_CHUNK)
+
+    # the threads format the first blocks while the file's start is written here
+    with _ahead(verdict_chunks, range(0, table.num_rows, block)) as blocks, open(path, "wb") as f:
         out = _Assembler(f)
         out.start("" if copy is None else copy.profile)
         extra_counts: dict[int, int] = {}
@@ -1217,9 +1244,9 @@ def write_annotated_mcap(
                     out.add_schema(s)
                 for _, c in sorted(copy.channels.items()):
                     out.add_channel(c)
-                (sid, sid2), (cid, cid2) = copy.yawq_schema_ids, copy.yawq_channel_ids
+                (sid, sid2), (_, cid2) = copy.yawq_schema_ids, copy.yawq_channel_ids
             else:
-                sid, sid2, cid, cid2 = 1, 2, 1, 2
+                sid, sid2, cid2 = 1, 2, 2
             vschema = json.dumps(verdict_schema(table, fields), ensure_ascii=False)
             out.add_schema(_json_schema(sid, VERDICT_SCHEMA_NAME, vschema))
             summary_value, summary_schema = foxglove_form(summary_json)
@@ -1227,19 +1254,10 @@ def write_annotated_mcap(
             out.add_schema(_json_schema(sid2, SUMMARY_SCHEMA_NAME, sschema))
             out.add_channel(_json_channel(cid, VERDICT_TOPIC, sid))
             out.add_channel(_json_channel(cid2, SUMMARY_TOPIC, sid2))
-            first = stamps[:1] if len(stamps) else np.zeros(1, np.uint64)
+            first = clock.stamps(time[:1]) if len(time) else np.zeros(1, np.uint64)
             text = json_safe(json.dumps(summary_value, ensure_ascii=False, allow_nan=False))
             out.add_chunk(build_chunk(cid2, first, from_strings([text]), 0))
-
-            block = MESSAGES_PER_CHUNK * CHUNKS_PER_BLOCK
-
-            def verdict_chunks(lo: int) -> list[BuiltChunk]:
-                part = table.slice(lo, block)
-                pieces = _payload_pieces(part, fields)
-                got = stamps[lo : lo + part.num_rows]
-                return build_chunks(cid, got, pieces, lo, MESSAGES_PER_CHUNK)
-
-            for built in _in_order(verdict_chunks, range(0, table.num_rows, block)):
+            for built in blocks:
                 for one in built:
                     out.add_chunk(one)
             if copy is not None and src is not None:
