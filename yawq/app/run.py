@@ -15,6 +15,7 @@ from ..io.mapping import ChannelMap, parse_channel_map
 from ..io.readers import LoadedLog, detect_format, get_reader, read_log
 from ..outputs.files import Product, output_stem, output_warnings, write_outputs
 from ..pipeline import Result, analyse
+from ..progress import Progress, quiet
 from ..summary import Summary, summarise
 from .inputs import check_readable
 from .settings import Prepared, resolve_options, resolve_vehicle, sidecar
@@ -43,11 +44,18 @@ def with_database(
 
 
 def run_one(
-    path: str, prep: Prepared, data: bytes | None = None, stem: str | None = None
+    path: str,
+    prep: Prepared,
+    data: bytes | None = None,
+    stem: str | None = None,
+    progress: Progress | None = None,
 ) -> Outcome:
-    """Read, analyse, judge and (unless ``config.write`` is false) write one log."""
+    """Read, analyse, judge and (unless ``config.write`` is false) write one log;
+    ``progress`` is called with each stage's name as it starts (:mod:`yawq.progress`)."""
     cfg = prep.config
+    say = progress or quiet
     check_readable(path)
+    say("reading")
     side = None if prep.vehicle_file is not None and prep.channel_map is not None else sidecar(path)
     side_map = None
     if side is not None and (side.channels or side.align):
@@ -57,7 +65,8 @@ def run_one(
         cmap = with_database(cmap, cfg.dbc, path, cfg.fmt)
     log = read_log(path, cfg.fmt, cmap, cfg.sort_time, data, side_map, salvage=cfg.salvage)
     vehicle = resolve_vehicle(prep, log, path, side)
-    result = analyse(log.signals, vehicle, resolve_options(prep))
+    result = analyse(log.signals, vehicle, resolve_options(prep), say)
+    say("summary")
     summ = summarise(result)
     product = Product(result, summ, None, log, path)
     choice = cfg.output_choice
@@ -68,7 +77,7 @@ def run_one(
     outputs: dict[str, Path] = {}
     if cfg.write:
         stem = stem or output_stem(result.signals.source)
-        outputs = write_outputs(product, choice, Path(cfg.out_dir), [path], stem)
+        outputs = write_outputs(product, choice, Path(cfg.out_dir), [path], stem, say)
     return Outcome(path, result, summ, product.gate, outputs, log)
 
 
@@ -102,13 +111,17 @@ class LogReport:
 
 
 def process(
-    path: str, prep: Prepared, stem: str | None = None, data: bytes | None = None
+    path: str,
+    prep: Prepared,
+    stem: str | None = None,
+    data: bytes | None = None,
+    progress: Progress | None = None,
 ) -> LogReport:
     """:func:`run_one` with every :class:`YawqError` caught into the report."""
     raise_if_interrupted()
     t0 = time.perf_counter()
     try:
-        out = run_one(path, prep, data, stem)
+        out = run_one(path, prep, data, stem, progress)
     except YawqError as exc:
         raise_if_interrupted()  # the error may come from an interrupted import
         msg = str(exc) if exc.path else f"{display_path(path)}: {exc}"

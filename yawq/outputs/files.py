@@ -17,6 +17,7 @@ import numpy as np
 from ..criteria import Check, Gate
 from ..io.protocol import LoadedLog
 from ..pipeline import Result
+from ..progress import Progress, quiet
 from ..report import markdown, summary_json
 from ..summary import Summary
 from .annotated import annotated_table, write_parquet
@@ -236,20 +237,35 @@ def output_warnings(product: Product, choice: OutputChoice) -> list[str]:
     return [w for o in OUTPUTS if o.wanted(choice) for w in o.warnings(product, choice)]
 
 
+#: the outputs whose rendering is drawing (the ``figure`` stage of the progress)
+FIGURES = ("png", "report.html")
+
+
 def write_outputs(
-    product: Product, choice: OutputChoice, out_dir: Path, inputs: list[str], stem: str
+    product: Product,
+    choice: OutputChoice,
+    out_dir: Path,
+    inputs: list[str],
+    stem: str,
+    progress: Progress | None = None,
 ) -> dict[str, Path]:
-    """Every output ``choice`` asks for in ``out_dir``, all or none (:mod:`.atomic`).
+    """Every output ``choice`` asks for in ``out_dir``, all or none (:mod:`.atomic`);
+    ``progress`` hears ``figure`` before anything is drawn and ``writing <file name>``
+    as each file is written.
 
     The summary JSON is renamed into place last, and the annotated files record its
     SHA-256 (``yawq.summary_sha256``): if a run is killed between the renames, the
     files it did replace no longer match the summary beside them, and
     :func:`yawq.outputs.annotated.summary_matches` says so."""
+    say = progress or quiet
     chosen = [(o, out_dir / f"{stem}{o.suffix}") for o in OUTPUTS if o.wanted(choice)]
     paths = {o.key: path for o, path in chosen}
+    if any(o.key in FIGURES for o, _ in chosen):
+        say("figure")
     contents = [o.render(product, choice, paths) for o, _ in chosen]  # errors before any file
     with atomic_outputs(inputs) as add:
         for (_, path), content in zip(chosen, contents, strict=True):
+            say(f"writing {path.name}")
             add(path, functools.partial(_write_to, content=content))
     return paths
 
