@@ -955,10 +955,10 @@ def test_a_bug_on_one_log_is_one_error_line_naming_it_and_the_others_still_run(
 
     real = run.analyse
 
-    def flaky(signals, vehicle, options=None):  # type: ignore[no-untyped-def]
+    def flaky(signals, vehicle, options=None, progress=None):  # type: ignore[no-untyped-def]
         if signals.source.endswith("bad.csv"):
             raise ZeroDivisionError("float division by zero")
-        return real(signals, vehicle, options)
+        return real(signals, vehicle, options, progress)
 
     monkeypatch.setattr(run, "analyse", flaky)
     good, bad = write_csv(tmp_path, "good.csv"), write_csv(tmp_path, "bad.csv")

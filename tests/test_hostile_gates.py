@@ -343,10 +343,10 @@ def test_memory_error_in_one_log_of_a_batch(tmp_path: Path, monkeypatch) -> None
     shutil.copy(log, other)
     real = yawq.app.run.analyse
 
-    def analyse_or_fail(signals, vehicle, options=None):  # type: ignore[no-untyped-def]
+    def analyse_or_fail(signals, vehicle, options=None, progress=None):  # type: ignore[no-untyped-def]
         if signals.source == str(log):
             raise MemoryError
-        return real(signals, vehicle, options)
+        return real(signals, vehicle, options, progress)
 
     monkeypatch.setattr(yawq.app.run, "analyse", analyse_or_fail)
     res = invoke_clean("analyse", log, other, "-V", car, "--no-write", "--json", "-q")

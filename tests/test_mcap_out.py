@@ -742,13 +742,16 @@ def test_undefined_values_leave_their_key_out_in_every_chunk_shape(start: int) -
 
 def reference_message(table: pa.Table, fields: list[mcap_out.VerdictField], i: int) -> str:
     """Row ``i`` as ``json.dumps`` writes it, the straightforward way: each field's Python
-    value, left out where null, NaN or infinite; ``state_code`` from the state label."""
+    value, left out where null, NaN or infinite; ``state_code`` from the state label; a
+    null event −1, the messages' "outside every event" (the table's is null)."""
     codes = {"under": -1, "neutral": 0, "over": 1}
     msg: dict[str, Any] = {}
     for f in fields:
         v = table.column(f.column)[i].as_py()
         if f.key == "state_code":
             v = codes.get(v, 2)
+        if f.key == "event" and v is None:
+            v = -1
         if v is None or (isinstance(v, float) and not math.isfinite(v)):
             continue
         msg[f.key] = v
