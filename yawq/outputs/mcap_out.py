@@ -465,7 +465,7 @@ def _nullable(table: pa.Table, f: VerdictField) -> bool:
     if f.key in ("time", "state", "state_code", *_NULL_AS):
         return False
     col = table.column(f.column)
-    return pa.types.is_floating(col.type) or col.null_count > 0
+    return bool(pa.types.is_floating(col.type)) or col.null_count > 0
 
 
 def verdict_schema(table: pa.Table, fields: Sequence[VerdictField]) -> dict[str, Any]:
@@ -757,7 +757,7 @@ class _Assembler:
         b = RecordBuilder()
         rec.write(b)
         at = self.pos
-        self.write(b.end())
+        self.write(b.end())  # type: ignore[no-untyped-call]  # mcap's RecordBuilder is untyped
         return at
 
     def start(self, profile: str = "") -> None:
@@ -903,7 +903,7 @@ class _Assembler:
         offsets_start = summary_start + b.count
         for g in groups:
             g.write(b)
-        summary = b.end()
+        summary = b.end()  # type: ignore[no-untyped-call]
         footer_head = struct.pack("<BQQQ", Opcode.FOOTER, 8 + 8 + 4, summary_start, offsets_start)
         summary_crc = zlib.crc32(footer_head, zlib.crc32(summary))
         self.f.write(summary)
