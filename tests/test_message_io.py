@@ -18,6 +18,7 @@ from yawq.io.formats.rosbag.bag import bag_metadata, inventory_bag, read_bag
 from yawq.io.raw import FieldRequest, RawSeries
 from yawq.samples.msgwrite import TopicData, write_message_log
 
+from .conftest import SAMPLES, invoke, one_error_line
 from .message_topics import (
     BAG_FORMATS,
     FORMATS,
@@ -731,3 +732,17 @@ def test_bag_inventory_by_bulk_equals_walk(
     key = [(t.topic, t.count, t.start_ns, t.end_ns, t.numeric_fields) for t in fast.topics]
     assert key == [(t.topic, t.count, t.start_ns, t.end_ns, t.numeric_fields) for t in slow.topics]
     assert sum(t.count for t in fast.topics) == 201 + 101 + 401 + 401 + 201
+
+
+def test_a_table_map_given_for_a_message_log_is_named_in_the_error(tmp_path: Path) -> None:
+    """A vehicle file whose [channels] name a table's columns, given with an MCAP (one
+    vehicle file for a mixed batch): the error says whose map it is and what it names."""
+    car = tmp_path / "car.toml"
+    car.write_text(
+        (SAMPLES / "table1_under.toml").read_text() + '\n[channels]\ntime = "t"\nsteer = "delta"\n'
+    )
+    res = invoke("analyse", SAMPLES / "table1_under.mcap", "-V", car, "--no-write")
+    assert res.exit_code == 2
+    line = one_error_line(res)
+    assert "car.toml names columns (delta, t), not topics" in line
+    assert "table1_under.mcap" in line

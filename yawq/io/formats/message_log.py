@@ -13,7 +13,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from yawq.errors import InputError, UsageError
+from yawq.errors import InputError, UsageError, display_path
 from yawq.io.mapping import ChannelMap, ChannelSpec, embedded_channel_map
 from yawq.io.protocol import Inventory, LoadedLog, Suggest
 from yawq.io.raw import FieldRequest, LogInventory, RawSeries
@@ -80,8 +80,12 @@ class MessageLogReader:
         emb_map = embedded_json(emb, "channels", path)
         cmap = channel_map or embedded_channel_map(emb_map, path) or fallback_map
         if cmap is None or not cmap.is_message_map:
+            given = ""
+            if cmap is not None:  # a table's map (a vehicle file given for other logs too)
+                fields = ", ".join(sorted({s.field for s in cmap.channels.values()})[:6])
+                given = f"the channel map of {display_path(str(cmap.source))} names columns ({fields}), not topics; "
             raise InputError(
-                "a message log needs a channel map naming topics and fields "
+                f"{given}a message log needs a channel map naming topics and fields "
                 "(--map FILE, [channels] in the vehicle file or in a <log>.toml beside the log; "
                 "`yawq inspect` suggests one)",
                 path,
