@@ -337,8 +337,7 @@ def markdown(summ: Summary | dict[str, Any], gate: Gate | None = None) -> str:
     if s.settings is not None:
         v, st = s.settings.vehicle, s.settings
         lines += [
-            f"- vehicle: {v.get('name') or 'unnamed'} (m = {v['mass']:g} kg, "
-            f"I_zz = {v['yaw_inertia']:g} kg m², a = {v['a']:g} m, b = {v['b']:g} m)",
+            f"- vehicle: {vehicle_text(v)}",
             f"- duration: {_fmt_s(s.duration_s)}, {s.samples} samples, "
             f"ε = {st.epsilon:g}, axle forces: {st.forces['method']}",
             *_filter_line(st.provenance),
@@ -505,6 +504,28 @@ def _threshold_line(th: dict[str, Any] | None) -> list[str]:
         f"a_y of {th['min_lateral_acc']:.3g} m/s²) and |α_f + α_r| ≥ {th['min_slip']:.3g} rad; "
         + (f"minimum segment {seg:.3g} s" if seg > 0 else "no minimum segment")
     ]
+
+
+#: the vehicle's data a report shows: key, symbol, unit (the stiffnesses on request)
+_VEHICLE_SHOWN = (("mass", "m", "kg"), ("yaw_inertia", "I_zz", "kg m²"), ("a", "a", "m"),
+                  ("b", "b", "m"))  # fmt: skip
+_STIFFNESS_SHOWN = (("cf", "C_f", "N/rad"), ("cr", "C_r", "N/rad"))
+
+
+def vehicle_text(v: dict[str, Any] | None, stiffness: bool = False) -> str:
+    """``name (m = 1300 kg, I_zz = 2000 kg m², a = 1.2 m, b = 1.4 m)`` of a vehicle's
+    JSON form (the Markdown and the HTML report; ``stiffness``: C_f and C_r too);
+    keys a summary read back lacks, or holds as no number, are left out."""
+    if not isinstance(v, dict):
+        return "–"
+    shown = _VEHICLE_SHOWN + (_STIFFNESS_SHOWN if stiffness else ())
+    parts = [
+        f"{sym} = {v[k]:g} {unit}"
+        for k, sym, unit in shown
+        if isinstance(v.get(k), int | float) and not isinstance(v.get(k), bool)
+    ]
+    name = v.get("name") or "unnamed"
+    return f"{name} ({', '.join(parts)})" if parts else str(name)
 
 
 def _filter_line(provenance: Provenance) -> list[str]:

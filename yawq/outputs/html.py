@@ -201,25 +201,6 @@ def _when(seg: SegmentSummary | None) -> str:
     return "–" if seg is None else f"{seg.start_s:.3f}–{seg.end_s:.3f} s"
 
 
-def _vehicle(v: Any) -> str:
-    if not isinstance(v, dict):
-        return "–"
-    name = v.get("name") or "unnamed"
-    parts = [
-        f"{k} = {v[k]:g} {u}"
-        for k, u in (
-            ("mass", "kg"),
-            ("yaw_inertia", "kg m²"),
-            ("a", "m"),
-            ("b", "m"),
-            ("cf", "N/rad"),
-            ("cr", "N/rad"),
-        )
-        if isinstance(v.get(k), int | float)
-    ]
-    return f"{name} ({', '.join(parts)})" if parts else str(name)
-
-
 def _check_value(c: Check, x: float | None) -> str:
     if x is None:
         return "not assessed"
@@ -395,14 +376,14 @@ def _zooms_html(
 
 def _facts(s: Summary) -> list[tuple[str, Any]]:
     """The page's head: what was analysed, with what, and where the samples went."""
-    from ..report import reason_counts
+    from ..report import reason_counts, vehicle_text
 
     file = display_path(s.file)  # one line, encodable: as in every report
     st = s.settings
     share = f" ({_pct(s.defined_s / s.duration_s)} of the duration)" if s.duration_s > 0 else ""
     facts = [
         ("file", file),
-        ("vehicle", _vehicle(None if st is None else st.vehicle)),
+        ("vehicle", vehicle_text(None if st is None else st.vehicle, stiffness=True)),
         ("ε (neutral margin)", "–" if st is None else st.epsilon),
         ("duration", _s(s.duration_s)),
         (
