@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import measures, plausibility, thresholds
-from .arrays import F64
+from .arrays import F64, Mask
 from .blocks import BLOCK, blockwise
 from .derive import condition, derive
 from .errors import InputError
@@ -22,7 +22,7 @@ from .events import Events, find_events
 from .forces import AxleForces, axle_forces
 from .lateral import with_lateral_velocity
 from .measures import NEUTRAL, OVER, UNDEFINED, UNDER
-from .noise import median_step
+from .noise import NoiseEstimate, median_step
 from .options import Options
 from .progress import Progress, quiet
 from .segments import Segment, debounce, find_segments, segment_ids, totals
@@ -289,10 +289,10 @@ def check_lowpass(signals: Signals, lowpass_hz: float | None) -> None:
         )
 
 
-def _analyse(signals: Signals, vehicle: Vehicle, opt: Options, progress: Progress) -> Result:
-    check_lowpass(signals, opt.lowpass_hz)
-    progress("conditioning")
-    # V estimated when it is not logged (or --estimate-v), docs/method.md § 15
+def _conditioned(signals: Signals, vehicle: Vehicle, opt: Options) -> tuple[Signals, NoiseEstimate]:
+    """The signals the measures take: conventions and derived channels, V estimated
+    when it is not logged (or ``--estimate-v``, ``docs/method.md`` § 15), the noise
+    estimated and the low-pass it calls for applied."""
     derived = derive(signals, vehicle, opt.convention)
     try:
         signals = with_lateral_velocity(
@@ -306,6 +306,56 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options, progress: Progres
         raise InputError(f"{hints[0]}; so {e.problem}", e.path) from e
     signals, noise = condition(signals, opt.lowpass_hz)
     signals.require(("steer", "u", "v", "yaw_rate"))
+    return signals, noise
+
+
+def _warnings(
+    signals: Signals, forces: AxleForces, reasons: dict[str, Mask], undefined: Mask,
+    gap_warning: list[str], review: plausibility.Review | None,
+) -> list[str]:  # fmt: skip
+    """What the analysis assumed or found wrong: the reader's and the gaps' warnings, a
+    lone axle force, the plausibility review's, missing and overflowing samples."""
+    warnings = list(signals.warnings) + gap_warning
+    half = [c for c in ("fy_front", "fy_rear") if signals.has(c)]
+    if len(half) == 1 and forces.method != "logged":
+        other = "fy_rear" if half == ["fy_front"] else "fy_front"
+        warnings.append(
+            f"only {half[0]} is logged (no {other}): it is ignored and the axle forces come "
+            f"from '{forces.method}'"
+        )
+    warnings += review.warnings if review is not None else []
+    n_missing, n_overflow = int(reasons["missing"].sum()), int(reasons["overflow"].sum())
+    if n_missing:
+        warnings.append(f"{n_missing} sample(s) with missing or non-finite inputs are undefined")
+    if n_overflow:
+        warnings.append(
+            f"{n_overflow} sample(s) are undefined because ε_d or ε_n overflowed "
+            "(finite but absurdly large inputs: check units and scales)"
+        )
+    if undefined.all():
+        warnings.append("no sample could be assessed: every sample is undefined")
+    return warnings
+
+
+def _classic(signals: Signals, vehicle: Vehicle, opt: Options) -> ClassicMetrics:
+    """The classic metrics beside Mavros' (``docs/method.md`` § 8); a step at the log's
+    start (a simulated step) is found when nothing else is declared."""
+    from .metrics import assess_classic
+
+    classic = assess_classic(signals, vehicle, opt.step_time)
+    if classic.step is None and opt.step_time is None and _starts_at_step(signals):
+        classic = assess_classic(signals, vehicle, float(signals.time[0]))
+        classic.notes.append(
+            "step steer at the log start: the steer is constant and the yaw rate starts "
+            "from zero, as in a simulated step (declare another with --step-time)"
+        )
+    return classic
+
+
+def _analyse(signals: Signals, vehicle: Vehicle, opt: Options, progress: Progress) -> Result:
+    check_lowpass(signals, opt.lowpass_hz)
+    progress("conditioning")
+    signals, noise = _conditioned(signals, vehicle, opt)
     progress("measures")
     forces = axle_forces(signals, vehicle, opt.forces, opt.derivative_window_s)
     a, b = vehicle.a, vehicle.b
@@ -363,37 +413,9 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options, progress: Progres
                 m &= kept
     segs = find_segments(signals.time, codes)
     counts = primary_counts(bits)
-    warnings = list(signals.warnings) + gap_warning
-    half = [c for c in ("fy_front", "fy_rear") if signals.has(c)]
-    if len(half) == 1 and forces.method != "logged":
-        other = "fy_rear" if half == ["fy_front"] else "fy_front"
-        warnings.append(
-            f"only {half[0]} is logged (no {other}): it is ignored and the axle forces come "
-            f"from '{forces.method}'"
-        )
     review = plausibility.review(signals, vehicle) if opt.plausibility else None
-    warnings += review.warnings if review is not None else []
-    n_missing, n_overflow = int(reasons["missing"].sum()), int(reasons["overflow"].sum())
-    if n_missing:
-        warnings.append(f"{n_missing} sample(s) with missing or non-finite inputs are undefined")
-    if n_overflow:
-        warnings.append(
-            f"{n_overflow} sample(s) are undefined because ε_d or ε_n overflowed "
-            "(finite but absurdly large inputs: check units and scales)"
-        )
-    if core.undefined.all():
-        warnings.append("no sample could be assessed: every sample is undefined")
-    classic = None
-    if opt.classic:
-        from .metrics import assess_classic
-
-        classic = assess_classic(signals, vehicle, opt.step_time)
-        if classic.step is None and opt.step_time is None and _starts_at_step(signals):
-            classic = assess_classic(signals, vehicle, float(signals.time[0]))
-            classic.notes.append(
-                "step steer at the log start: the steer is constant and the yaw rate starts "
-                "from zero, as in a simulated step (declare another with --step-time)"
-            )
+    warnings = _warnings(signals, forces, reasons, core.undefined, gap_warning, review)
+    classic = _classic(signals, vehicle, opt) if opt.classic else None
     progress("events")
     step_t = None
     if classic is not None and classic.step is not None:
