@@ -17,6 +17,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
+from numpy.typing import NDArray
 
 from ..arrowconv import from_strings, null_mask, take, to_bool, to_f64
 from ..errors import InputError
@@ -230,13 +231,8 @@ def _row_desc(source: str, row: int) -> str:
     return f"row {row + 1}"
 
 
-def table_to_signals(
-    table: pa.Table,
-    source: str,
-    cmap: ChannelMap,
-    sort_time: bool = False,
-) -> Signals:
-    """Map a table's columns onto canonical channels (units, scale, sign), check time."""
+def _check_table_map(cmap: ChannelMap, source: str) -> None:
+    """A map of topics or of several files is not one table's: an error saying so."""
     if cmap.is_message_map:
         topics = sorted({s.topic for s in cmap.channels.values() if s.topic})
         raise InputError(
@@ -250,6 +246,62 @@ def table_to_signals(
             "give the folder that holds them, not one table",
             source,
         )
+
+
+def _multirate_signals(
+    table: pa.Table, tt: TableTime, tspec: ChannelSpec, channels: dict[str, np.ndarray],
+    passthrough: dict[str, Any], units: dict[str, str], source: str, cmap: ChannelMap,
+    sort_time: bool, read: set[str], warnings: list[str], provenance: Provenance,
+    multirate: str,
+) -> Signals:  # fmt: skip
+    """A table holding sensors at several rates: each channel aligned onto one grid,
+    the columns as logged on it, the reason in the warnings and the provenance."""
+    sig, rows = _aligned_table(tt, channels, passthrough, source, cmap, sort_time)
+    sig.units = {c: u for c, u in units.items() if c in sig.passthrough}
+    specs = {n: with_file_unit(cmap.spec(n), table, [], source) for n in channels}
+    sig.logged = {
+        **_aligned_clock(
+            table, tspec.field if tspec.field in read else "", tt.unit, rows, len(sig)
+        ),
+        **logged_on_grid(
+            sig.channels,
+            {n: (s.field, s.logged_unit, s.factor, s.offset) for n, s in specs.items()},
+        ),
+    }
+    sig.warnings[:0] = warnings
+    if not cmap.align.given:
+        sig.warnings.append(_multirate_warning(multirate, sig))
+    sig.provenance = {**provenance, **sig.provenance, "multirate": multirate}
+    return sig
+
+
+def _checked_time(
+    t: np.ndarray, field: str, have: list[str], source: str, sort_time: bool
+) -> tuple[NDArray[np.intp] | None, list[str]]:
+    """:func:`~yawq.signals.check_time`, the error of whole seconds that repeat pointing
+    to the nanoseconds column beside them (join the two, do not sort)."""
+    try:
+        index, time_warnings = check_time(t, source, sort_time)
+    except InputError as e:  # whole seconds beside their nanoseconds: join, don't sort
+        hint = split_seconds_hint(field, have)
+        if hint is None or "repeated" not in e.problem:
+            raise
+        raise InputError(
+            f"{e.problem.split('; rejected')[0]}: '{field}' holds whole seconds; "
+            f"join it with its nanoseconds by mapping {hint} in [channels]",
+            e.path,
+        ) from None
+    return index, time_warnings
+
+
+def table_to_signals(
+    table: pa.Table,
+    source: str,
+    cmap: ChannelMap,
+    sort_time: bool = False,
+) -> Signals:
+    """Map a table's columns onto canonical channels (units, scale, sign), check time."""
+    _check_table_map(cmap, source)
     have = table.column_names
     if table.num_rows == 0:
         raise InputError(f"no data rows (columns: {', '.join(have) or 'none'})", source)
@@ -296,23 +348,10 @@ def table_to_signals(
     warnings = list(tt.warnings) + unit_notes
     multirate = "map [align]" if cmap.align.given else multirate_reason(tt.t, channels)
     if multirate is not None:
-        sig, rows = _aligned_table(tt, channels, passthrough, source, cmap, sort_time)
-        sig.units = {c: u for c, u in units.items() if c in sig.passthrough}
-        specs = {n: with_file_unit(cmap.spec(n), table, [], source) for n in channels}
-        sig.logged = {
-            **_aligned_clock(
-                table, tspec.field if tspec.field in read else "", tt.unit, rows, len(sig)
-            ),
-            **logged_on_grid(
-                sig.channels,
-                {n: (s.field, s.logged_unit, s.factor, s.offset) for n, s in specs.items()},
-            ),
-        }
-        sig.warnings[:0] = warnings
-        if not cmap.align.given:
-            sig.warnings.append(_multirate_warning(multirate, sig))
-        sig.provenance = {**provenance, **sig.provenance, "multirate": multirate}
-        return sig
+        return _multirate_signals(
+            table, tt, tspec, channels, passthrough, units, source, cmap, sort_time,
+            read, warnings, provenance, multirate,
+        )  # fmt: skip
     sig = Signals(
         time=tt.t,
         channels=channels,
@@ -324,17 +363,7 @@ def table_to_signals(
         warnings=warnings,
         provenance=provenance,
     )
-    try:
-        index, time_warnings = check_time(tt.t, source, sort_time)
-    except InputError as e:  # whole seconds beside their nanoseconds: join, don't sort
-        hint = split_seconds_hint(tspec.field, have)
-        if hint is None or "repeated" not in e.problem:
-            raise
-        raise InputError(
-            f"{e.problem.split('; rejected')[0]}: '{tspec.field}' holds whole seconds; "
-            f"join it with its nanoseconds by mapping {hint} in [channels]",
-            e.path,
-        ) from None
+    index, time_warnings = _checked_time(tt.t, tspec.field, have, source, sort_time)
     if index is not None:
         sig = sig.take(index)
     sig.warnings.extend(time_warnings)
