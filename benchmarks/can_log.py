@@ -18,7 +18,9 @@ import argparse
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -31,8 +33,9 @@ from yawq.samples import map_toml, table1_vehicle, vehicle_toml  # noqa: E402
 from yawq.samples.canwrite import CAN_MAP, DBC, EPOCH_S  # noqa: E402
 
 
-def write_log(path: Path, minutes: float) -> int:
-    """A BLF of ``minutes`` of a 1 kHz bus; returns the frame count."""
+def bus_messages(minutes: float) -> Iterator[Any]:
+    """``minutes`` of a 1 kHz bus as python-can messages: every 10 ms one VEHICLE_DYN,
+    both STEERING pages, one AXLE_FORCES (extended ID) and 6 frames no database knows."""
     import can
     import cantools
 
@@ -40,31 +43,31 @@ def write_log(path: Path, minutes: float) -> int:
     dyn, steer, axle = (
         db.get_message_by_name(n) for n in ("VEHICLE_DYN", "STEERING", "AXLE_FORCES")
     )
-    rng = np.random.default_rng(0)
+    known = [
+        (dyn.frame_id, dyn.encode({"Speed": 36.0, "YawRate": 5.0, "LatAcc": 0.1, "LatVel": 0.1}),
+         False),
+        (steer.frame_id, steer.encode({"Page": 0, "SteerAngle": 1.0}), False),
+        (steer.frame_id, steer.encode({"Page": 1, "SteerRate": 0.0}), False),
+        (axle.frame_id, axle.encode({"FyFront": 1500.0, "FyRear": 1700.0}), True),
+    ]  # fmt: skip
+    noise = np.random.default_rng(0).integers(0, 256, (64, 8), dtype=np.uint8)
+    for k in range(round(minutes * 60 * 100)):
+        ts = EPOCH_S + k * 0.01
+        period = known + [(0x400 + j, bytes(noise[(k + j) % 64]), False) for j in range(6)]
+        for i, (fid, data, ext) in enumerate(period):
+            yield can.Message(timestamp=ts + i * 1e-3, arbitration_id=fid, is_extended_id=ext,
+                              data=data)  # fmt: skip
+
+
+def write_log(path: Path, minutes: float) -> int:
+    """A BLF of ``minutes`` of a 1 kHz bus (:func:`bus_messages`); returns the frame count."""
+    import can
+
     w = can.BLFWriter(str(path))
     n = 0
-    t_end = minutes * 60.0
-    # one period of 10 ms: 1 VEHICLE_DYN, 2 STEERING, 1 AXLE_FORCES, 6 unknown frames
-    payload_dyn = dyn.encode({"Speed": 36.0, "YawRate": 5.0, "LatAcc": 0.1, "LatVel": 0.1})
-    pages = [
-        steer.encode({"Page": 0, "SteerAngle": 1.0}),
-        steer.encode({"Page": 1, "SteerRate": 0.0}),
-    ]
-    payload_axle = axle.encode({"FyFront": 1500.0, "FyRear": 1700.0})
-    noise = rng.integers(0, 256, (64, 8), dtype=np.uint8)
-    k = 0
-    t = 0.0
-    while t < t_end:
-        ts = EPOCH_S + t
-        frames = [(dyn.frame_id, payload_dyn, False), (steer.frame_id, pages[0], False),
-                  (steer.frame_id, pages[1], False), (axle.frame_id, payload_axle, True)]  # fmt: skip
-        frames += [(0x400 + j, bytes(noise[(k + j) % 64]), False) for j in range(6)]
-        for i, (fid, data, ext) in enumerate(frames):
-            w.on_message_received(can.Message(timestamp=ts + i * 1e-3, arbitration_id=fid,
-                                              is_extended_id=ext, data=data))  # fmt: skip
-        n += len(frames)
-        k += 1
-        t += 0.01
+    for msg in bus_messages(minutes):
+        w.on_message_received(msg)
+        n += 1
     w.stop()
     return n
 

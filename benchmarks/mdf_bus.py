@@ -21,39 +21,19 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
+from benchmarks.can_log import bus_messages  # noqa: E402
 from yawq.io.readers import read_log  # noqa: E402
 from yawq.samples.canwrite import CAN_MAP, DBC, EPOCH_S  # noqa: E402
 from yawq.samples.mdfwrite import write_bus_mdf  # noqa: E402
 
 
 def write_log(path: Path, minutes: float) -> int:
-    """An MF4 of ``minutes`` of a 1 kHz bus; returns the frame count."""
-    import can
-    import cantools
-
-    db = cantools.database.load_string(DBC, strict=False)
-    dyn, steer, axle = (
-        db.get_message_by_name(n) for n in ("VEHICLE_DYN", "STEERING", "AXLE_FORCES")
-    )
-    payloads = [
-        (dyn.frame_id, dyn.encode({"Speed": 36.0, "YawRate": 5.0, "LatAcc": 0.1, "LatVel": 0.1}),
-         False),
-        (steer.frame_id, steer.encode({"Page": 0, "SteerAngle": 1.0}), False),
-        (steer.frame_id, steer.encode({"Page": 1, "SteerRate": 0.0}), False),
-        (axle.frame_id, axle.encode({"FyFront": 1500.0, "FyRear": 1700.0}), True),
-    ]  # fmt: skip
-    noise = np.random.default_rng(0).integers(0, 256, (64, 8), dtype=np.uint8)
-    frames = []
-    for k in range(int(minutes * 60 * 100)):
-        ts = EPOCH_S + k * 0.01
-        period = payloads + [(0x400 + j, bytes(noise[(k + j) % 64]), False) for j in range(6)]
-        frames += [can.Message(timestamp=ts + i * 1e-3, arbitration_id=fid, is_extended_id=ext,
-                               data=data) for i, (fid, data, ext) in enumerate(period)]  # fmt: skip
+    """An MF4 of ``minutes`` of a 1 kHz bus, the frames of the BLF benchmark
+    (:func:`benchmarks.can_log.bus_messages`); returns the frame count."""
+    frames = list(bus_messages(minutes))
     write_bus_mdf(path, frames, round(EPOCH_S * 1e9))
     return len(frames)
 
