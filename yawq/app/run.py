@@ -68,17 +68,16 @@ def run_one(
     result = analyse(log.signals, vehicle, resolve_options(prep), say)
     say("summary")
     summ = summarise(result)
-    product = Product(result, summ, None, log, path)
     choice = cfg.output_choice
     if cfg.write:  # what the outputs will say is part of the summary the criteria judge
-        summ.warnings += output_warnings(product, choice)
-    if not prep.criteria.is_empty:
-        product.gate = Gate(prep.criteria, evaluate(prep.criteria, summ))
+        summ.warnings += output_warnings(log, choice)
+    gate = None if prep.criteria.is_empty else Gate(prep.criteria, evaluate(prep.criteria, summ))
+    product = Product(result, summ, gate, log, path)
     outputs: dict[str, Path] = {}
     if cfg.write:
         stem = stem or output_stem(result.signals.source)
         outputs = write_outputs(product, choice, Path(cfg.out_dir), [path], stem, say)
-    return Outcome(path, result, summ, product.gate, outputs, log)
+    return Outcome(path, result, summ, gate, outputs, log)
 
 
 @dataclass

@@ -112,11 +112,12 @@ def json_text(obj: dict[str, Any]) -> str:
     return json_safe(text)
 
 
-@dataclass
+@dataclass(frozen=True)
 class Product:
-    """What one log's outputs are made of: the analysis, its summary, the criteria
-    judged on it, the log as read and its path (None for a library caller's own
-    Signals)."""
+    """What one log's outputs are made of, settled before any is rendered: the
+    analysis, its summary (with the outputs' own warnings, :func:`output_warnings`),
+    the criteria judged on it, the log as read and its path (None for a library
+    caller's own Signals). Frozen: no output changes what another one shows."""
 
     result: Result
     summary: Summary
@@ -150,14 +151,14 @@ Content = bytes | str | Writer
 Paths = dict[str, Path]
 
 
-def _copies_input(p: Product, c: OutputChoice) -> bool:
-    return c.mcap_copy_input and p.log is not None and p.log.format == "mcap"
+def _copies_input(log: LoadedLog | None, c: OutputChoice) -> bool:
+    return c.mcap_copy_input and log is not None and log.format == "mcap"
 
 
-def _mcap_warnings(p: Product, c: OutputChoice) -> list[str]:
-    if not c.mcap_copy_input or _copies_input(p, c):
+def _mcap_warnings(log: LoadedLog | None, c: OutputChoice) -> list[str]:
+    if not c.mcap_copy_input or _copies_input(log, c):
         return []
-    fmt = "a library caller's signals" if p.log is None else p.log.format
+    fmt = "a library caller's signals" if log is None else log.format
     return [
         f"--mcap-copy-input: the log is not an MCAP file ({fmt}); "
         "its annotated MCAP holds the verdict only"
@@ -172,7 +173,7 @@ def _parquet(p: Product, c: OutputChoice, paths: Paths) -> Content:
 def _mcap(p: Product, c: OutputChoice, paths: Paths) -> Content:
     from .mcap_out import result_mcap_writer
 
-    source = p.path if _copies_input(p, c) else None
+    source = p.path if _copies_input(p.log, c) else None
     return result_mcap_writer(p.result, p.summary_obj, source)
 
 
@@ -201,7 +202,7 @@ def _json(p: Product, c: OutputChoice, paths: Paths) -> Content:
     return lambda path: write_json(data, path)
 
 
-def _none(p: Product, c: OutputChoice) -> list[str]:
+def _none(log: LoadedLog | None, c: OutputChoice) -> list[str]:
     return []
 
 
@@ -215,7 +216,7 @@ class Output:
     suffix: str
     wanted: Callable[[OutputChoice], bool]
     render: Callable[[Product, OutputChoice, Paths], Content]
-    warnings: Callable[[Product, OutputChoice], list[str]] = _none
+    warnings: Callable[[LoadedLog | None, OutputChoice], list[str]] = _none
 
 
 #: every output, in the order they are staged; the summary JSON last, so it is
@@ -232,9 +233,10 @@ OUTPUTS: tuple[Output, ...] = (
 )
 
 
-def output_warnings(product: Product, choice: OutputChoice) -> list[str]:
-    """What the chosen outputs will say about this log (before it is judged)."""
-    return [w for o in OUTPUTS if o.wanted(choice) for w in o.warnings(product, choice)]
+def output_warnings(log: LoadedLog | None, choice: OutputChoice) -> list[str]:
+    """What the chosen outputs will say about this log (added to its summary before
+    it is judged and the :class:`Product` is made)."""
+    return [w for o in OUTPUTS if o.wanted(choice) for w in o.warnings(log, choice)]
 
 
 #: the outputs whose rendering is drawing (the ``figure`` stage of the progress)
