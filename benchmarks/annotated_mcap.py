@@ -9,7 +9,7 @@ One analysis of N samples (the Table 1 under-steer vehicle on a 0.5 Hz sine at
 (:func:`yawq.outputs.annotated.write_parquet` of the annotated table) and
 ``<stem>.yawq.mcap`` (:func:`yawq.outputs.mcap_out.result_mcap_writer`: the
 annotated table, the JSON text of every sample, zstd chunks and indexes, built by
-``mcap_out.THREADS`` threads). Wall and CPU times are reported,
+``mcap_out.writer.THREADS`` threads). Wall and CPU times are reported,
 the two writes called in turn (best of ``--repeat`` each). Also
 timed, for scale: the ``mcap`` library's own ``Writer.add_message`` loop over
 the same payloads (no formatting). Prints seconds, MB and the ratios.
@@ -75,7 +75,7 @@ def library_writer_loop(payloads: list[bytes], stamps: list[int], path: Path) ->
 
 def run(rows: int, repeat: int, workdir: Path) -> dict[str, Any]:
     from yawq.outputs import mcap_out
-    from yawq.outputs.annotated import annotated_table, write_parquet
+    from yawq.outputs.annotated import annotated_table, log_clock, write_parquet
     from yawq.pipeline import analyse
     from yawq.report import summary_json
     from yawq.samples import table1_vehicle
@@ -94,7 +94,7 @@ def run(rows: int, repeat: int, workdir: Path) -> dict[str, Any]:
     )
     table = annotated_table(result)
     payloads = mcap_out.verdict_payloads(table, mcap_out.verdict_fields(table))
-    stamps = mcap_out.log_clock(sig.time_origin, sig.provenance).stamps(sig.time).tolist()
+    stamps = log_clock(sig.time_origin, sig.provenance).stamps(sig.time).tolist()
     data = [s.encode() for s in payloads.to_pylist()]
     t_lib, _ = best(lambda: library_writer_loop(data, stamps, lib_path), 1)
     return {

@@ -24,6 +24,7 @@ from mcap.data_stream import ReadDataStream
 from mcap.reader import make_reader
 from mcap.records import Chunk, Message, MessageIndex
 
+from yawq import __version__
 from yawq.app.inputs import expand_inputs
 from yawq.io.readers import read_log
 from yawq.outputs import mcap_out
@@ -214,7 +215,7 @@ def test_parquet_and_mcap_together_agree(csv_run, tmp_path: Path) -> None:
 def test_chunks_and_message_indexes_point_at_their_messages(
     csv_run, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setattr(mcap_out, "MESSAGES_PER_CHUNK", 97)
+    monkeypatch.setattr(mcap_out.writer, "MESSAGES_PER_CHUNK", 97)
     log, car = csv_run
     out = tmp_path / "out"
     assert invoke("analyse", log, "-V", car, "-o", out, "--format-out", "mcap").exit_code == 0
@@ -380,7 +381,7 @@ def test_a_failed_mcap_write_leaves_nothing(
     def full(self: Any, extra_counts: dict[int, int]) -> None:
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(mcap_out._Assembler, "finish", full)
+    monkeypatch.setattr(mcap_out.assembler._Assembler, "finish", full)
     log, car = csv_run
     out = tmp_path / "out"
     args = ("-V", car, "-o", out, "--format-out", "parquet", "--format-out", "mcap")
@@ -668,7 +669,7 @@ def test_copy_keeps_the_input_profile_and_its_groups(tmp_path: Path) -> None:
     with src.open("rb") as f, p.open("rb") as g:
         assert make_reader(f).get_header().profile == "ros2"
         header = make_reader(g).get_header()
-    assert (header.profile, header.library) == ("ros2", f"yawq {mcap_out.__version__}")
+    assert (header.profile, header.library) == ("ros2", f"yawq {__version__}")
     summary_groups(p.read_bytes())
     csv = invoke("analyse", SAMPLES / "table1_over.csv", "-o", out, "--format-out", "mcap",
                  "-V", SAMPLES / "table1_over.toml")  # fmt: skip
@@ -729,7 +730,7 @@ def test_undefined_values_leave_their_key_out_in_every_chunk_shape(start: int) -
     np.testing.assert_array_equal(column(rows, "eps_d"), np.where(np.isfinite(want), want, np.nan))
     assert all(set(r) >= {"time", "state", "state_code", "eps_n", "segment"} for r in rows)
     stamps = np.arange(300, dtype=np.uint64) * 10
-    built = mcap_out.build_chunk(1, stamps, mcap_out._payload_pieces(table, fields), 0)
+    built = mcap_out.build_chunk(1, stamps, mcap_out.encode._payload_pieces(table, fields), 0)
     records = zstandard.decompress(built.chunk.data, max_output_size=built.chunk.uncompressed_size)
     at, got = 0, []
     while at < len(records):
@@ -802,7 +803,9 @@ def test_fast_messages_equal_json_dumps_of_each_row(n: int, step: int) -> None:
     assert mcap_out.verdict_payloads(table, fields).to_pylist() == got  # deterministic
     # the same messages from the chunk records, split over several chunks
     stamps = np.arange(n, dtype=np.uint64)
-    chunks = mcap_out.build_chunks(1, stamps, mcap_out._payload_pieces(table, fields), 0, 256)
+    chunks = mcap_out.build_chunks(
+        1, stamps, mcap_out.encode._payload_pieces(table, fields), 0, 256
+    )
     assert [c.messages for c in chunks] == [min(256, n - lo) for lo in range(0, n, 256)]
     back = []
     for c in chunks:
@@ -823,10 +826,10 @@ def test_the_file_is_the_same_byte_for_byte(
     """Equal input, equal file: built by several threads (chunks of several blocks) or
     by one."""
     log, car = csv_run
-    monkeypatch.setattr(mcap_out, "MESSAGES_PER_CHUNK", 97)
+    monkeypatch.setattr(mcap_out.writer, "MESSAGES_PER_CHUNK", 97)
     files = []
     for threads in (3, 1):
-        monkeypatch.setattr(mcap_out, "THREADS", threads)
+        monkeypatch.setattr(mcap_out.writer, "THREADS", threads)
         out = tmp_path / f"out{threads}"
         assert invoke("analyse", log, "-V", car, "-o", out, "--format-out", "mcap").exit_code == 0
         files.append((out / "run.yawq.mcap").read_bytes())
