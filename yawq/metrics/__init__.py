@@ -13,7 +13,7 @@ already know, so that a yawq result can be put next to them
   acceleration over quasi-steady samples;
 
 and :func:`assess_classic` (:mod:`yawq.metrics.classic`), both for one log
-as a typed :class:`ClassicMetrics` (its JSON: :func:`yawq.report.classic_json`).
+as a typed :class:`ClassicMetrics` (its JSON: :func:`yawq.report_classic.classic_json`).
 
 For the linear bicycle model (``yawq.sim``) the steady state obeys exactly
 

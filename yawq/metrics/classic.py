@@ -1,4 +1,4 @@
-"""The classic metrics of one log (typed; :func:`yawq.report.classic_json` is their JSON).
+"""The classic metrics of one log (typed; :func:`yawq.report_classic.classic_json` is their JSON).
 
 Combines the ISO 7401 step metrics (:mod:`yawq.metrics.step`) and the SAE
 J266 / ISO 4138 under-steer gradient (:mod:`yawq.metrics.understeer`) of a
