@@ -214,20 +214,10 @@ def _steer_calibration(
             f"|a_y| ≤ {CAL_AY:g} m/s²; needs 0.004)"
         )
         return []
-    one = np.ones(n)
-    if k_us is not None:
-        pred = ack + (k_us / G) * ur
-        what = "l·r/u + K·u·r"
-        fit = _lsq(steer[sel], [pred[sel], one], n * per)
-    else:
-        fit = _lsq(steer[sel], [ack[sel], ur[sel], one], n * per)
-        if fit is None:
-            fit = _lsq(steer[sel], [ack[sel], one], n * per)
-        pred = ack if fit is None or fit[0].size == 2 else ack + float(fit[0][1]) * ur
-        what = "l·r/u + K·u·r (K fitted)" if fit is not None and fit[0].size == 3 else "l·r/u"
-    if fit is None:
+    fitted = _ackermann_fit(steer, ack, ur, sel, k_us, n * per)
+    if fitted is None:
         return []
-    coef, se = fit
+    coef, se, pred, what = fitted
     scale, offset = float(coef[0]), float(coef[-1])
     col = abs(float(np.corrcoef(ack[sel], ur[sel])[0, 1])) if k_us is None else 0.0
     if col > STEER_SEPARABLE:
@@ -237,6 +227,38 @@ def _steer_calibration(
             f"to tell l·r/u from the under-steer term K·u·r (correlation {col:.2f}, above "
             f"{STEER_SEPARABLE:g}); give cf and cr in [vehicle] to check it"
         )
+    out = _scale_offset_warnings(sig, vehicle, scale, offset, se, what)
+    lag = _lag_warning(sig, g, vehicle, pred, sel, wheelbase, k_us)
+    return out if lag is None else [*out, lag]
+
+
+def _ackermann_fit(
+    steer: F64, ack: F64, ur: F64, sel: Mask, k_us: float | None, n_eff: float
+) -> tuple[F64, F64, F64, str] | None:
+    """δ = s·(l·r/u + K·u·r) + δ₀ over ``sel``, with the vehicle's K, else K fitted too
+    (l·r/u alone when the two are dependent): (coefficients, standard errors, the
+    Ackermann angle predicted, what it is); None when no fit can be made."""
+    one = np.ones(int(sel.sum()))
+    if k_us is not None:
+        pred = ack + (k_us / G) * ur
+        what = "l·r/u + K·u·r"
+        fit = _lsq(steer[sel], [pred[sel], one], n_eff)
+    else:
+        fit = _lsq(steer[sel], [ack[sel], ur[sel], one], n_eff)
+        if fit is None:
+            fit = _lsq(steer[sel], [ack[sel], one], n_eff)
+        pred = ack if fit is None or fit[0].size == 2 else ack + float(fit[0][1]) * ur
+        what = "l·r/u + K·u·r (K fitted)" if fit is not None and fit[0].size == 3 else "l·r/u"
+    if fit is None:
+        return None
+    return fit[0], fit[1], pred, what
+
+
+def _scale_offset_warnings(
+    sig: Signals, vehicle: Vehicle | None, scale: float, offset: float, se: F64, what: str
+) -> list[str]:
+    """The warnings of a steer scale out of :data:`STEER_SCALE_BAND` and of a steer
+    offset beyond :data:`STEER_OFFSET_MAX` (each also beyond its standard errors)."""
     label, where = channel_label(sig, "steer")
     out: list[str] = []
     lo, hi = STEER_SCALE_BAND
@@ -264,9 +286,20 @@ def _steer_calibration(
             f"(more than {STEER_OFFSET_MAX / DEG:g}° moves the verdict): calibrate the steer's "
             f"zero, or set offset = {zero:.4g} in {where}"
         )
+    return out
+
+
+def _lag_warning(
+    sig: Signals, g: Grid, vehicle: Vehicle | None, pred: F64, sel: Mask,
+    wheelbase: float, k_us: float | None,
+) -> str | None:  # fmt: skip
+    """The warning of a lag between the steer and the Ackermann angle ``pred`` beyond
+    :data:`LAG_MAX_S` and beyond the bicycle model's own (with cf and cr), or of a yaw
+    rate that leads the steer; None if there is none."""
+    u, steer = g.ch["u"], g.ch["steer"]
     lag = _lag(steer, pred, g.dt)
     if lag is None:
-        return out
+        return None
     speed = float(np.median(u[sel]))
     expect = None
     if vehicle is not None and k_us is not None:  # the same correlation on the model's r
@@ -278,16 +311,16 @@ def _steer_calibration(
     late = min(lag, 0.0)  # the yaw rate cannot lead the steer
     if expect is not None and abs(lag - expect) > max(limit, LAG_MODEL_SHARE * abs(expect)):
         late = lag - expect
-    if abs(late) > limit:
-        model = (
-            f"the bicycle model at {speed:.0f} m/s: {expect:+.2f} s" if expect is not None
-            else "it cannot lead the steer"
-        )  # fmt: skip
-        who = "steer" if late < 0 else "yaw_rate"
-        out.append(
-            f"plausibility: the yaw rate follows the steer by {lag:+.2f} s ({model}): the "
-            f"{who} stamps are ≈ {abs(late):.2f} s late against the other's (sensors on "
-            f"different clocks or files?): set time_offset = {-abs(late):.2f} in "
-            f"[channels.{who}] and in every channel of the same file or topic"
-        )
-    return out
+    if not abs(late) > limit:
+        return None
+    model = (
+        f"the bicycle model at {speed:.0f} m/s: {expect:+.2f} s" if expect is not None
+        else "it cannot lead the steer"
+    )  # fmt: skip
+    who = "steer" if late < 0 else "yaw_rate"
+    return (
+        f"plausibility: the yaw rate follows the steer by {lag:+.2f} s ({model}): the "
+        f"{who} stamps are ≈ {abs(late):.2f} s late against the other's (sensors on "
+        f"different clocks or files?): set time_offset = {-abs(late):.2f} in "
+        f"[channels.{who}] and in every channel of the same file or topic"
+    )
