@@ -19,14 +19,8 @@ import pytest
 
 from yawq.channels import G
 from yawq.errors import InputError
-from yawq.lateral import (
-    CROSSOVER_HZ,
-    alpha_for,
-    estimate_lateral_velocity,
-    first_order,
-    smooth,
-    with_lateral_velocity,
-)
+from yawq.filters import alpha_for, first_order, rts_smooth
+from yawq.lateral import CROSSOVER_HZ, estimate_lateral_velocity, with_lateral_velocity
 from yawq.measures import OVER as OVER_S
 from yawq.measures import UNDER as UNDER_S
 from yawq.outputs.logs import write_log
@@ -88,7 +82,7 @@ def test_smoother_gain_is_one_half_at_the_crossover_and_zero_phase() -> None:
         w = 2 * math.pi * f * dt
         want = (1 - alpha) ** 2 / (1 - 2 * alpha * math.cos(w) + alpha**2) if gain is None else gain
         x = np.sin(2 * math.pi * f * t)
-        y = smooth(x, np.ones_like(x), alpha)
+        y = rts_smooth(x, np.ones_like(x), alpha)
         mid = slice(20_000, 80_000)
         np.testing.assert_allclose(y[mid], want * x[mid], rtol=0, atol=1e-9)
 
@@ -99,13 +93,13 @@ def test_smoother_keeps_constants_and_ramps_and_skips_zero_weights() -> None:
     n = 20_000
     alpha = alpha_for(0.3, 0.01)
     w = np.ones(n)
-    np.testing.assert_allclose(smooth(np.full(n, 3.5), w, alpha), 3.5, rtol=1e-12)
+    np.testing.assert_allclose(rts_smooth(np.full(n, 3.5), w, alpha), 3.5, rtol=1e-12)
     ramp = np.arange(n) * 1e-3
-    np.testing.assert_allclose(smooth(ramp, w, alpha)[5000:15000], ramp[5000:15000], atol=1e-9)
+    np.testing.assert_allclose(rts_smooth(ramp, w, alpha)[5000:15000], ramp[5000:15000], atol=1e-9)
     junk = np.full(n, 2.0)
     junk[7000:9000] = 1e6
     w[7000:9000] = 0.0
-    np.testing.assert_allclose(smooth(junk, w, alpha), 2.0, rtol=1e-12)
+    np.testing.assert_allclose(rts_smooth(junk, w, alpha), 2.0, rtol=1e-12)
 
 
 # -- the estimate on simulated drives (known V) -----------------------------------------

@@ -18,7 +18,10 @@ here:
   a non-uniform time base, a window longer than the log;
 - :func:`lowpass`: zero-phase Butterworth low-pass (:class:`Butterworth2`,
   :func:`filtfilt2`: scipy's ``sosfiltfilt`` in numpy, block-parallel);
-- :func:`noise_sigma`: white-noise σ of a smooth signal.
+- :func:`noise_sigma`: white-noise σ of a smooth signal;
+- :func:`first_order`, :func:`alpha_for`, :func:`rts_smooth`: the first-order
+  recursion without a per-sample loop and the zero-phase steady-state RTS
+  smoother built on it (``yawq.lateral``'s blend of kinematics and tyre model).
 
 A module of its own rather than part of ``yawq.derive``: ``derive`` turns
 logged channels into the channels the measures need (sign convention,
@@ -489,4 +492,71 @@ def smooth(x: F64, dt: float, cutoff_hz: float) -> F64 | None:
     if w > 1:
         y = sg_filter(sg_filter(y, w, 0), w, 0)
     out: F64 = np.where(bad, np.nan, y)
+    return out
+
+
+# --- the zero-phase smoother of a random walk (yawq.lateral's blend) ------------
+
+#: the block length of the first-order recursion keeps α^(−j) below e^BLOCK_LOG
+BLOCK_LOG = 100.0
+
+
+def first_order(x: F64, a: float) -> F64:
+    """y[k] = a·y[k−1] + x[k], y[−1] = 0, for 0 ≤ a < 1, without a per-sample loop.
+
+    In blocks of B samples (a^(−B) ≤ e^:data:`BLOCK_LOG`) the recursion has
+    the closed form y[j] = a^j·Σ_{i≤j} a^(−i)·x[i] + a^(j+1)·y_in. A block's
+    y_in is the previous block's last value, in which the block before that
+    has decayed by a^B ≤ e^−100: the previous block's own sum is y_in to
+    double precision.
+    """
+    n = x.size
+    if n == 0 or a <= 0.0:
+        return x.astype(np.float64, copy=True)
+    if not a < 1.0:
+        raise ValueError(f"first_order needs 0 <= a < 1, got {a!r}")
+    lna = math.log(a)
+    block = max(1, min(n, int(BLOCK_LOG / -lna)))
+    nb = -(-n // block)
+    flat = np.zeros(nb * block)
+    flat[:n] = x
+    j = np.arange(block, dtype=np.float64)
+    local = np.cumsum(flat.reshape(nb, block) * np.exp(-lna * j), axis=1) * np.exp(lna * j)
+    if nb > 1:
+        carry = np.concatenate(([0.0], local[:-1, -1]))  # y_in of each block
+        local += carry[:, None] * np.exp(lna * (j + 1.0))
+    out: F64 = local.reshape(-1)[:n]
+    return out
+
+
+def alpha_for(crossover_hz: float, dt: float) -> float:
+    """α of the kernel α^|k| whose normalised gain is 1/2 at ``crossover_hz``.
+
+    The gain is (1 − α)²/(1 − 2α·cos ω + α²), ω = 2π·f·dt; it is 1/2 where
+    2α(1 − cos ω) = (1 − α)², i.e. α = 1 + c − √((1 + c)² − 1) with
+    c = 1 − cos ω.
+    """
+    c = 1.0 - math.cos(2.0 * math.pi * crossover_hz * dt)
+    return 1.0 + c - math.sqrt((1.0 + c) ** 2 - 1.0)
+
+
+def two_sided(y: F64, alpha: float) -> F64:
+    """Σ_j α^|k−j|·y_j."""
+    out: F64 = first_order(y, alpha) + first_order(y[::-1], alpha)[::-1] - y
+    return out
+
+
+def rts_smooth(x: F64, weight: F64, alpha: float, norm: F64 | None = None) -> F64:
+    """Σ_j α^|k−j|·w_j·x_j / Σ_j α^|k−j|·w_j: in the interior of a log with equal
+    weights, the steady-state RTS smoother of a random walk observed with white
+    noise (zero phase; gain 1/2 at the crossover of :func:`alpha_for`).
+
+    ``weight`` 0 drops a sample (``x`` must still be finite there); ``norm``:
+    the denominator if the caller has it (the same weights and α). NaN where
+    no weight is within reach.
+    """
+    den = two_sided(weight, alpha) if norm is None else norm
+    num = two_sided(weight * x, alpha)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out: F64 = np.where(den > 1e-300, num / den, np.nan)
     return out

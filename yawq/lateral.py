@@ -18,12 +18,12 @@ They are blended by the fixed-gain (steady-state) Rauch–Tung–Striebel
 smoother of the model "V = V_kin + d, d a random walk (the drift); the
 tyre model measures V with white error": V = V_kin + S(V_model − V_kin),
 where S is the zero-phase smoother whose impulse response is α^|k| (a
-first-order filter run forward and backward; :func:`smooth`). Its gain is
+first-order filter run forward and backward; :func:`~yawq.filters.rts_smooth`). Its gain is
 1/2 at the crossover :data:`CROSSOVER_HZ`: below it V follows the tyre
 model, above it the kinematics. S is a normalised convolution, so
 missing samples (weight 0) and the log's ends need no special case, and
 each first-order pass is a closed form with cumulative sums in blocks
-(:func:`first_order`), no per-sample loop. S, and the identification
+(:func:`~yawq.filters.first_order`), no per-sample loop. S, and the identification
 below, run on block means at about :data:`WORK_RATE_HZ` (everything they
 pass is below 2 Hz); the kinematic integral is kept at the log's rate.
 
@@ -47,7 +47,7 @@ import numpy as np
 from .arrays import F64, Mask
 from .channels import G
 from .errors import InputError
-from .filters import uniform_step
+from .filters import alpha_for, rts_smooth, two_sided, uniform_step
 from .forces import AxleForces, axle_forces
 from .signals import Provenance, Signals
 from .vehicle import Vehicle
@@ -75,8 +75,6 @@ K_MIN_T = 3.0
 K_MAX = 5.0
 #: Hz, the smoother and the identification run on block means at about this rate
 WORK_RATE_HZ = 25.0
-#: the block length of the first-order recursion keeps α^(−j) below e^BLOCK_LOG
-BLOCK_LOG = 100.0
 #: a vehicle-file C_r further than this (relative) from the log's is worth a warning
 CR_MISMATCH = 0.3
 #: -, an identified C_r is used only when its fit explains at least this share of the
@@ -168,71 +166,6 @@ class LateralEstimate:
     warnings: list[str] = field(default_factory=list)
 
 
-# ---------------------------------------------------------------------------
-# the smoother
-
-
-def first_order(x: F64, a: float) -> F64:
-    """y[k] = a·y[k−1] + x[k], y[−1] = 0, for 0 ≤ a < 1, without a per-sample loop.
-
-    In blocks of B samples (a^(−B) ≤ e^:data:`BLOCK_LOG`) the recursion has
-    the closed form y[j] = a^j·Σ_{i≤j} a^(−i)·x[i] + a^(j+1)·y_in. A block's
-    y_in is the previous block's last value, in which the block before that
-    has decayed by a^B ≤ e^−100: the previous block's own sum is y_in to
-    double precision.
-    """
-    n = x.size
-    if n == 0 or a <= 0.0:
-        return x.astype(np.float64, copy=True)
-    if not a < 1.0:
-        raise ValueError(f"first_order needs 0 <= a < 1, got {a!r}")
-    lna = math.log(a)
-    block = max(1, min(n, int(BLOCK_LOG / -lna)))
-    nb = -(-n // block)
-    flat = np.zeros(nb * block)
-    flat[:n] = x
-    j = np.arange(block, dtype=np.float64)
-    local = np.cumsum(flat.reshape(nb, block) * np.exp(-lna * j), axis=1) * np.exp(lna * j)
-    if nb > 1:
-        carry = np.concatenate(([0.0], local[:-1, -1]))  # y_in of each block
-        local += carry[:, None] * np.exp(lna * (j + 1.0))
-    out: F64 = local.reshape(-1)[:n]
-    return out
-
-
-def alpha_for(crossover_hz: float, dt: float) -> float:
-    """α of the kernel α^|k| whose normalised gain is 1/2 at ``crossover_hz``.
-
-    The gain is (1 − α)²/(1 − 2α·cos ω + α²), ω = 2π·f·dt; it is 1/2 where
-    2α(1 − cos ω) = (1 − α)², i.e. α = 1 + c − √((1 + c)² − 1) with
-    c = 1 − cos ω.
-    """
-    c = 1.0 - math.cos(2.0 * math.pi * crossover_hz * dt)
-    return 1.0 + c - math.sqrt((1.0 + c) ** 2 - 1.0)
-
-
-def _two_sided(y: F64, alpha: float) -> F64:
-    """Σ_j α^|k−j|·y_j."""
-    out: F64 = first_order(y, alpha) + first_order(y[::-1], alpha)[::-1] - y
-    return out
-
-
-def smooth(x: F64, weight: F64, alpha: float, norm: F64 | None = None) -> F64:
-    """Σ_j α^|k−j|·w_j·x_j / Σ_j α^|k−j|·w_j: in the interior of a log with equal
-    weights, the steady-state RTS smoother of a random walk observed with white
-    noise (zero phase; gain 1/2 at the crossover of :func:`alpha_for`).
-
-    ``weight`` 0 drops a sample (``x`` must still be finite there); ``norm``:
-    the denominator if the caller has it (the same weights and α). NaN where
-    no weight is within reach.
-    """
-    den = _two_sided(weight, alpha) if norm is None else norm
-    num = _two_sided(weight * x, alpha)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        out: F64 = np.where(den > 1e-300, num / den, np.nan)
-    return out
-
-
 class _Band:
     """A band-pass on one set of weights: smooth at the upper edge minus smooth at
     the lower edge (gain 0 at DC and on ramps, about 1 inside the band), applied
@@ -242,11 +175,11 @@ class _Band:
     def __init__(self, weight: F64, band_hz: tuple[float, float], dt: float) -> None:
         self.weight = weight
         self.alphas = [alpha_for(f, dt) for f in band_hz]
-        self.norms = [_two_sided(weight, a) for a in self.alphas]
+        self.norms = [two_sided(weight, a) for a in self.alphas]
 
     def once(self, x: F64) -> F64:
         (a_lo, a_hi), (n_lo, n_hi) = self.alphas, self.norms
-        out: F64 = smooth(x, self.weight, a_hi, n_hi) - smooth(x, self.weight, a_lo, n_lo)
+        out: F64 = rts_smooth(x, self.weight, a_hi, n_hi) - rts_smooth(x, self.weight, a_lo, n_lo)
         return out
 
     def __call__(self, x: F64) -> F64:
@@ -557,7 +490,7 @@ def estimate_lateral_velocity(
     v_model = v_zero - u * tyre.slip(f_yr)
     v_kin = integral(v_model)
     t_work = _block_means(grid, None, q)[0]  # the blocks' mid times (all samples count)
-    drift = smooth(work(v_model - v_kin), w_work, alpha_for(crossover_hz, dt_work))
+    drift = rts_smooth(work(v_model - v_kin), w_work, alpha_for(crossover_hz, dt_work))
     v_grid = v_kin + np.interp(grid, t_work, drift)
     v = np.interp(time, grid, v_grid) if resampled else v_grid
     v = np.where(bad, np.nan, v)
