@@ -22,8 +22,8 @@ import pytest
 from yawq import Options, analyse
 from yawq.errors import InputError
 from yawq.io.mapping import load_channel_map
+from yawq.io.multirate import multirate_reason
 from yawq.io.readers import read_log
-from yawq.io.tabular import multirate_reason
 from yawq.samples import MESSAGE_MAP, map_toml, write_message_sample
 
 from .conftest import SAMPLES, assert_same_csv, invoke, sim, vehicle_toml

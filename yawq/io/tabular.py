@@ -19,13 +19,15 @@ import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 from numpy.typing import NDArray
 
-from ..arrowconv import from_strings, null_mask, take, to_bool, to_f64
+from ..arrowconv import from_strings, null_mask, to_bool, to_f64
+from ..blocks import all_finite
 from ..errors import InputError
 from ..signals import Logged, Provenance, Series, Signals, align, check_time, logged_on_grid
 from .clock_columns import split_seconds_hint, table_clock
 from .logger_csv import column_unit, find_export, logger_metadata, read_export, with_file_unit
 from .mapping import CHANNELS, ChannelMap, ChannelSpec
-from .timebase import TableTime, median_step, origin_ns, table_time
+from .multirate import most_samples, multirate_reason, multirate_signals, rate_hz
+from .timebase import origin_ns, row_desc, table_time
 
 #: Parquet key-value metadata keys yawq reads and writes
 META_VEHICLE = "yawq.vehicle"
@@ -207,7 +209,7 @@ def column_f64(table: pa.Table, col: str, source: str, what: str) -> np.ndarray:
             row = int(np.argmax(bad))
             text = stripped[row].as_py()
             raise InputError(
-                f"column '{col}' ({what}) is not numeric: {text!r} at {_row_desc(source, row)}",
+                f"column '{col}' ({what}) is not numeric: {text!r} at {row_desc(source, row)}",
                 source,
             )
         return values
@@ -225,12 +227,6 @@ def pd_to_numeric(arr: pa.ChunkedArray) -> np.ndarray:
     return out
 
 
-def _row_desc(source: str, row: int) -> str:
-    if source.lower().endswith(".csv") or source == "-":
-        return f"row {row + 1} (line {row + 2})"
-    return f"row {row + 1}"
-
-
 def _check_table_map(cmap: ChannelMap, source: str) -> None:
     """A map of topics or of several files is not one table's: an error saying so."""
     if cmap.is_message_map:
@@ -246,33 +242,6 @@ def _check_table_map(cmap: ChannelMap, source: str) -> None:
             "give the folder that holds them, not one table",
             source,
         )
-
-
-def _multirate_signals(
-    table: pa.Table, tt: TableTime, tspec: ChannelSpec, channels: dict[str, np.ndarray],
-    passthrough: dict[str, Any], units: dict[str, str], source: str, cmap: ChannelMap,
-    sort_time: bool, read: set[str], warnings: list[str], provenance: Provenance,
-    multirate: str,
-) -> Signals:  # fmt: skip
-    """A table holding sensors at several rates: each channel aligned onto one grid,
-    the columns as logged on it, the reason in the warnings and the provenance."""
-    sig, rows = _aligned_table(tt, channels, passthrough, source, cmap, sort_time)
-    sig.units = {c: u for c, u in units.items() if c in sig.passthrough}
-    specs = {n: with_file_unit(cmap.spec(n), table, [], source) for n in channels}
-    sig.logged = {
-        **_aligned_clock(
-            table, tspec.field if tspec.field in read else "", tt.unit, rows, len(sig)
-        ),
-        **logged_on_grid(
-            sig.channels,
-            {n: (s.field, s.logged_unit, s.factor, s.offset) for n, s in specs.items()},
-        ),
-    }
-    sig.warnings[:0] = warnings
-    if not cmap.align.given:
-        sig.warnings.append(_multirate_warning(multirate, sig))
-    sig.provenance = {**provenance, **sig.provenance, "multirate": multirate}
-    return sig
 
 
 def _checked_time(
@@ -348,7 +317,7 @@ def table_to_signals(
     warnings = list(tt.warnings) + unit_notes
     multirate = "map [align]" if cmap.align.given else multirate_reason(tt.t, channels)
     if multirate is not None:
-        return _multirate_signals(
+        return multirate_signals(
             table, tt, tspec, channels, passthrough, units, source, cmap, sort_time,
             read, warnings, provenance, multirate,
         )  # fmt: skip
@@ -368,159 +337,6 @@ def table_to_signals(
         sig = sig.take(index)
     sig.warnings.extend(time_warnings)
     return sig
-
-
-#: a channel whose samples are spaced this many times wider than the rows is sampled at a
-#: lower rate than the table: the table is an outer join of sensors (NaN between samples)
-SPARSE_STEP_RATIO = 1.5
-
-
-def multirate_reason(t: np.ndarray, channels: dict[str, np.ndarray]) -> str | None:
-    """Why a table holds sensors at different rates, or None for an ordinary table.
-
-    Multi-rate: a channel's finite samples are spaced more than
-    :data:`SPARSE_STEP_RATIO` times wider than the rows (an outer join: NaN where
-    the sensor had no sample), or rows repeat a stamp to hold different channels
-    (a stack of sensors: no channel has two values at one stamp). A channel with
-    only isolated NaN keeps the ordinary handling (those samples are undefined).
-    """
-    if not _all_finite(t):
-        return None  # missing stamps: check_time reports them
-    holed = [n for n, v in channels.items() if not _all_finite(v)]
-    if not holed:
-        return None
-    row_step = median_step(t)
-    if row_step <= 0:
-        return None
-    sparse = []
-    for name in holed:
-        finite = np.isfinite(channels[name])
-        tf = t[finite]
-        if tf.size >= 2 and median_step(tf) > SPARSE_STEP_RATIO * row_step:
-            sparse.append(name)
-    if sparse:
-        return f"{', '.join(sparse)} sampled more sparsely than the rows"
-    dt = np.diff(t)
-    repeat = dt == 0
-    if repeat.any() and not (dt < 0).any():
-        group = np.concatenate(([0], np.cumsum(~repeat)))
-        if all(np.bincount(group, weights=np.isfinite(v)).max() <= 1 for v in channels.values()):
-            return f"{int(repeat.sum())} repeated stamp(s) holding different channels"
-    return None
-
-
-def _all_finite(x: np.ndarray) -> bool:
-    """Whether every value is finite, in one summing pass (a finite sum has no NaN or inf;
-    a sum that overflows falls back to the element test)."""
-    with np.errstate(over="ignore", invalid="ignore"):
-        if np.isfinite(np.sum(x)):
-            return True
-    return bool(np.isfinite(x).all())
-
-
-def _multirate_warning(reason: str, sig: Signals) -> str:
-    by_rate: dict[str, list[str]] = {}
-    for name, rate in sig.provenance.get("rates_hz", {}).items():
-        by_rate.setdefault(f"{rate:.4g} Hz", []).append(name)
-    listed = "; ".join(f"{', '.join(names)} {rate}" for rate, names in by_rate.items())
-    how = sig.provenance["align"]["base"]
-    return (
-        f"multi-rate table ({reason}): each channel interpolated from its own samples "
-        f"onto the {how} ({listed}); set [align] in the map to choose the time base"
-    )
-
-
-def _aligned_table(
-    tt: TableTime,
-    channels: dict[str, np.ndarray],
-    passthrough: dict[str, Any],
-    source: str,
-    cmap: ChannelMap,
-    sort_time: bool,
-) -> tuple[Signals, np.ndarray | None]:
-    """A multi-rate table aligned like a message log: each channel's finite samples are a
-    series of its own, put on one time base (:func:`yawq.signals.align`). Passthrough
-    columns are kept at the rows of the base channel; on a uniform grid they are dropped.
-    Also returns those rows (None on a uniform grid)."""
-    t = tt.t
-    bad = ~np.isfinite(t)
-    if bad.any():
-        raise InputError(
-            f"{int(bad.sum())} time stamp(s) are missing or not finite, "
-            f"first at {_row_desc(source, int(np.argmax(bad)))}",
-            source,
-        )
-    back = np.diff(t) < 0
-    if back.any() and not sort_time:
-        row = int(np.argmax(back)) + 1
-        raise InputError(
-            f"time stamps go backward: {int(back.sum())} backward step(s), first at "
-            f"{_row_desc(source, row)} (t = {t[row]:.9g}); rejected (use --sort-time to sort them)",
-            source,
-        )
-    t_ns = np.round(t * 1e9).astype(np.int64)
-    series: dict[str, Series] = {}
-    rows: dict[str, np.ndarray] = {}
-    for name, values in channels.items():
-        idx = np.flatnonzero(np.isfinite(values))
-        if idx.size == 0:
-            raise InputError(
-                f"column '{cmap.spec(name).field}' ({name}) has no finite value", source
-            )
-        series[name] = Series(t_ns[idx], values[idx])
-        rows[name] = idx
-    a = cmap.align
-    base = a.base
-    if a.rate_hz is None and base is None:
-        base = most_samples(series)
-    sig = align(series, source, a.rate_hz, base, a.max_gap_s)
-    sig.time_origin += tt.origin
-    sig.provenance["rates_hz"] = {k: _rate(s.t_ns) for k, s in series.items()}
-    rows_on_grid = None
-    if a.rate_hz is None and base is not None:
-        idx = rows[base]
-        stamps = t_ns[idx]
-        order = np.argsort(stamps, kind="stable")
-        idx, stamps = idx[order], stamps[order]
-        keep = np.concatenate(([True], np.diff(stamps) > 0))
-        start, end = sig.provenance["align"]["span_ns"]
-        keep &= (stamps >= start) & (stamps <= end)
-        idx = idx[keep]
-        sig.passthrough = {k: take(v, idx) for k, v in passthrough.items()}
-        rows_on_grid = idx
-    elif passthrough:
-        sig.warnings.append(
-            f"columns not mapped to a channel are left out of the annotated output "
-            f"(the table is resampled at {a.rate_hz:g} Hz): {', '.join(passthrough)}"
-        )
-    return sig, rows_on_grid
-
-
-def _aligned_clock(
-    table: pa.Table, field: str, unit: str, rows: np.ndarray | None, n: int
-) -> dict[str, Logged]:
-    """The table's own time column at the ``rows`` of the grid (``n`` samples), where the
-    grid is the stamps of one channel's rows (none on a uniform grid: the annotated
-    output then has the grid's stamps only)."""
-    if rows is None or field not in table.column_names or len(rows) != n:
-        return {}
-    return {field: Logged(take(table.column(field), rows), unit, "time")}
-
-
-def most_samples(series: dict[str, Series]) -> str:
-    """The channel with the most samples in the span all of them cover (the default
-    time base of :func:`yawq.signals.align`)."""
-    start = max(int(s.t_ns.min()) for s in series.values())
-    end = min(int(s.t_ns.max()) for s in series.values())
-    return max(
-        series,
-        key=lambda k: int(np.count_nonzero((series[k].t_ns >= start) & (series[k].t_ns <= end))),
-    )
-
-
-def _rate(t_ns: np.ndarray) -> float:
-    step = median_step(np.sort(t_ns).astype(np.float64) * 1e-9)
-    return 1.0 / step if step > 0 else 0.0
 
 
 def tables_to_signals(
@@ -554,11 +370,11 @@ def tables_to_signals(
         if tspec.field not in table.column_names:
             raise InputError(_missing(tspec.field, "time", have), path)
         tt = table_time(table, tspec, path, column_f64)
-        if not _all_finite(tt.t):
+        if not all_finite(tt.t):
             bad = ~np.isfinite(tt.t)
             raise InputError(
                 f"{int(bad.sum())} time stamp(s) are missing or not finite, "
-                f"first at {_row_desc(path, int(np.argmax(bad)))}",
+                f"first at {row_desc(path, int(np.argmax(bad)))}",
                 path,
             )
         back = np.diff(tt.t) < 0
@@ -566,7 +382,7 @@ def tables_to_signals(
             row = int(np.argmax(back)) + 1
             raise InputError(
                 f"time stamps go backward: {int(back.sum())} backward step(s), first at "
-                f"{_row_desc(path, row)} (t = {tt.t[row]:.9g}); rejected "
+                f"{row_desc(path, row)} (t = {tt.t[row]:.9g}); rejected "
                 "(use --sort-time to sort them)",
                 path,
             )
@@ -635,7 +451,7 @@ def tables_to_signals(
         "map": cmap.to_dict(),
         "files": origin_of,
         "time": prov_time,
-        "rates_hz": {k: _rate(s.t_ns) for k, s in series.items()},
+        "rates_hz": {k: rate_hz(s.t_ns) for k, s in series.items()},
         "columns": [f"{Path(p).name}: {c}" for p, tb in tables.items() for c in tb.column_names],
     })  # fmt: skip
     return sig

@@ -377,3 +377,10 @@ def origin_ns(table: pa.Table, spec: ChannelSpec, tt: TableTime) -> int:
         if isinstance(value, int) or (isinstance(value, float) and value.is_integer()):
             return int(value) * round(per)
     return round(tt.origin * 1e9)
+
+
+def row_desc(source: str, row: int) -> str:
+    """Row ``row`` (0-based) of a table as an error names it: its line too in a CSV."""
+    if source.lower().endswith(".csv") or source == "-":
+        return f"row {row + 1} (line {row + 2})"
+    return f"row {row + 1}"
