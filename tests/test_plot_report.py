@@ -27,10 +27,6 @@ from yawq.outputs.figures import (
     BUCKETS,
     MAX_POINTS,
     MAX_RUNS,
-    _columns,
-    _event_table,
-    _interior_limits,
-    _spans,
     column_stats,
     decimate,
     figure,
@@ -39,6 +35,9 @@ from yawq.outputs.figures import (
     save_png,
     zoom_pngs,
 )
+from yawq.outputs.figures.columns import _columns
+from yawq.outputs.figures.draw import _interior_limits
+from yawq.outputs.figures.reduce import _event_table, _spans
 from yawq.outputs.html import ZOOM_IMAGES, html_report, write_html, zoom_choice
 from yawq.pipeline import Options, Result, analyse
 from yawq.report import EVENT_COLUMNS, summary, summary_from_json
