@@ -28,7 +28,7 @@ from yawq.errors import InputError
 from yawq.io.formats.can import CanLogReader, Frames
 
 if TYPE_CHECKING:
-    from yawq.io.formats.mdf import _File
+    from yawq.io.formats.mdf.file import _File
 
 #: the structure channel of a CAN data frame and the members yawq reads
 FRAME = "CAN_DataFrame"
@@ -85,7 +85,8 @@ def _payloads(samples: np.ndarray, what: str, path: str) -> np.ndarray:
 
 def _group_frames(f: _File, g: int, start: int) -> tuple[np.ndarray, ...]:
     """(t_ns since the epoch, IDs, payloads, buses) of group ``g``'s frames."""
-    from yawq.io.formats.mdf import _damaged, _quiet, stamps_ns
+    from yawq.io.formats.mdf.channels import stamps_ns
+    from yawq.io.formats.mdf.file import _damaged, _quiet
 
     idx = {k: member_index(f, g, k) for k in (ID, DATA, BUS)}
     n = f.check_records(g)
@@ -124,7 +125,7 @@ def read_bus_frames(
 ) -> Frames:
     """The frames of the wanted IDs from every CAN_DataFrame group, in time order; a
     wanted ID on more than one bus channel is an error (two streams would interleave)."""
-    from yawq.io.formats.mdf import _damage_is_input_error, _File
+    from yawq.io.formats.mdf.file import _damage_is_input_error, _File
 
     with _damage_is_input_error(path), _File(path) as f:
         groups = bus_groups(f)
