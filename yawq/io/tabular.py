@@ -339,26 +339,13 @@ def table_to_signals(
     return sig
 
 
-def tables_to_signals(
-    tables: dict[str, pa.Table],
-    named: dict[str, str],
-    source: str,
-    cmap: ChannelMap,
-    sort_time: bool = False,
-) -> Signals:
-    """One run from several tables (one per sensor, ``{path: table}``), each with its own
-    time column (the map's ``time`` field) and rate: every mapped column becomes a series
-    on the tables' common clock, aligned like message topics.
-
-    A channel comes from the table its ``file`` entry names (``named``: entry → path of
-    ``tables``), else from the one table that has its column; a column in several
-    tables is an error.
-    """
-    if cmap.is_message_map:
-        raise InputError("a run of tables takes no topics in its map; give file and field", source)
-    tables = dict(tables)  # a table may gain its joined sec + nanosec clock column
+def _table_clocks(
+    tables: dict[str, pa.Table], cmap: ChannelMap, sort_time: bool, warnings: list[str]
+) -> tuple[dict[str, tuple[np.ndarray, int]], dict[str, Any]]:
+    """Each table's time stamps (int64 ns from its origin, and the origin) and their
+    provenance; a table that gains its joined sec + nanosec clock column is replaced in
+    ``tables``, the time base's warnings are added to ``warnings``."""
     times: dict[str, tuple[np.ndarray, int]] = {}
-    warnings: list[str] = []
     prov_time: dict[str, Any] = {}
     for path, table in list(tables.items()):
         have = table.column_names
@@ -390,6 +377,66 @@ def tables_to_signals(
         times[path] = (np.round(tt.t * 1e9).astype(np.int64) + zero, zero)
         warnings += [f"{Path(path).name}: {w}" for w in tt.warnings]
         prov_time[path] = {"field": tspec.field, **tt.provenance()}
+    return times, prov_time
+
+
+def _holder(
+    name: str,
+    spec: ChannelSpec,
+    tables: dict[str, pa.Table],
+    named: dict[str, str],
+    cmap: ChannelMap,
+    source: str,
+) -> str | None:
+    """The table (its path) a channel's column comes from: the one its ``file`` entry
+    names, else the one table that has the column (None: a channel the map does not name
+    whose default column is in no table)."""
+    if spec.file is not None:
+        path = named[spec.file]
+        if spec.field not in tables[path].column_names:
+            raise InputError(_missing(spec.field, name, tables[path].column_names), path)
+        return path
+    holders = [p for p, tb in tables.items() if spec.field in tb.column_names]
+    if not holders:
+        if name in cmap.channels:
+            listing = "; ".join(
+                f"{Path(p).name}: {', '.join(tb.column_names[:20])}" for p, tb in tables.items()
+            )
+            raise InputError(
+                f"column '{spec.field}' ({name}) is in none of the tables ({listing})",
+                source,
+            )
+        return None
+    if len(holders) > 1:
+        which = ", ".join(Path(p).name for p in holders)
+        raise InputError(
+            f"column '{spec.field}' ({name}) is in several tables ({which}); "
+            f'pick one with file = "..." in [channels.{name}]',
+            source,
+        )
+    return holders[0]
+
+
+def tables_to_signals(
+    tables: dict[str, pa.Table],
+    named: dict[str, str],
+    source: str,
+    cmap: ChannelMap,
+    sort_time: bool = False,
+) -> Signals:
+    """One run from several tables (one per sensor, ``{path: table}``), each with its own
+    time column (the map's ``time`` field) and rate: every mapped column becomes a series
+    on the tables' common clock, aligned like message topics.
+
+    A channel comes from the table its ``file`` entry names (``named``: entry → path of
+    ``tables``), else from the one table that has its column; a column in several
+    tables is an error.
+    """
+    if cmap.is_message_map:
+        raise InputError("a run of tables takes no topics in its map; give file and field", source)
+    tables = dict(tables)  # a table may gain its joined sec + nanosec clock column
+    warnings: list[str] = []
+    times, prov_time = _table_clocks(tables, cmap, sort_time, warnings)
     series: dict[str, Series] = {}
     origin_of: dict[str, str] = {}
     specs: dict[str, ChannelSpec] = {}
@@ -397,31 +444,9 @@ def tables_to_signals(
         if name == "time":
             continue
         spec = cmap.spec(name)
-        if spec.file is not None:
-            path = named[spec.file]
-            if spec.field not in tables[path].column_names:
-                raise InputError(_missing(spec.field, name, tables[path].column_names), path)
-        else:
-            holders = [p for p, tb in tables.items() if spec.field in tb.column_names]
-            if not holders:
-                if name in cmap.channels:
-                    listing = "; ".join(
-                        f"{Path(p).name}: {', '.join(tb.column_names[:20])}"
-                        for p, tb in tables.items()
-                    )
-                    raise InputError(
-                        f"column '{spec.field}' ({name}) is in none of the tables ({listing})",
-                        source,
-                    )
-                continue
-            if len(holders) > 1:
-                which = ", ".join(Path(p).name for p in holders)
-                raise InputError(
-                    f"column '{spec.field}' ({name}) is in several tables ({which}); "
-                    f'pick one with file = "..." in [channels.{name}]',
-                    source,
-                )
-            path = holders[0]
+        path = _holder(name, spec, tables, named, cmap, source)
+        if path is None:
+            continue
         spec = with_file_unit(spec, tables[path], warnings, path)
         values = spec.convert(column_f64(tables[path], spec.field, path, name))
         finite = np.isfinite(values)
