@@ -1,6 +1,7 @@
 """The MCAP format: :data:`MCAP`, its :class:`~yawq.io.protocol.LogReader`; the file
 is read by :mod:`.log` (imported when a file is read), its records scanned and CRCs
-checked by :mod:`.scan`, its messages decoded by :mod:`.decoders`."""
+checked by :mod:`.scan`, its messages decoded by :mod:`.decoders` (in bulk by
+:mod:`.bulk`)."""
 
 from __future__ import annotations
 
