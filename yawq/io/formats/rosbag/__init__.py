@@ -1,8 +1,8 @@
 """The ROS bag formats: ROS 1 ``.bag`` files (:data:`ROS1_BAG`) and ROS 2 bags
-(:data:`ROS2_BAG`), read by :mod:`.bag` (imported when a bag is read; ROS 2 sqlite3
-storage directly by :mod:`.ros2_direct` where it can, message types in
-:mod:`.bag_types`). rosbags checks the bags' own integrity, so there is no
-``salvage``."""
+(:data:`ROS2_BAG`), read by :mod:`.bag` (imported when a bag is read; the bag located
+and opened by :mod:`.file`, ROS 2 sqlite3 storage read directly by :mod:`.ros2_direct`
+where it can, message types in :mod:`.bag_types`). rosbags checks the bags' own
+integrity, so there is no ``salvage``."""
 
 from __future__ import annotations
 
