@@ -17,30 +17,18 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
-from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
+from benchmarks.bench import best  # noqa: E402
 from benchmarks.drives import CARS  # noqa: E402
 from yawq.outputs.figures import figure, png_bytes  # noqa: E402
 from yawq.outputs.html import report_page  # noqa: E402
 from yawq.pipeline import analyse  # noqa: E402
 from yawq.summary import summarise  # noqa: E402
 from yawq.testing import random_drive  # noqa: E402
-
-
-def best(fn: Callable[[], Any], repeat: int) -> tuple[float, Any]:
-    """(the shortest wall time of ``repeat`` calls [s], the last result)."""
-    times, out = [], None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return min(times), out
 
 
 def main() -> None:
