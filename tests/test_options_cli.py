@@ -139,3 +139,16 @@ def test_a_new_flag_reaches_the_analysis(tmp_path: Any) -> None:
     assert one_error_line(res) == (
         "yawq: error: command line: --compare-floor must be in [0, 0.01] (-), got 0.5"
     )
+
+
+@pytest.mark.parametrize("command", ["analyse", "inspect", "compare", "plot", "simulate"])
+def test_file_and_folder_options_say_so_in_help(command: str) -> None:
+    """A path option shows FILE or DIR as its value, never the type's ``<str>``."""
+    text = invoke(command, "--help").stdout
+    assert "<str>" not in text
+    expect = {"analyse": ["--vehicle FILE", "--out DIR", "--junit FILE", "--criteria FILE"],
+              "inspect": ["--dbc FILE"], "compare": ["--vs-vehicle FILE"],
+              "plot": ["--output FILE"], "simulate": ["--trace FILE"]}[command]  # fmt: skip
+    flat = " ".join(text.split())
+    for entry in expect:
+        assert entry in flat, entry

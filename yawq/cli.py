@@ -160,11 +160,18 @@ def analyse(
     ],
     vehicle: Annotated[
         str | None,
-        typer.Option("--vehicle", "-V", help="Vehicle TOML (else the log's embedded vehicle)."),
+        typer.Option(
+            "--vehicle",
+            "-V",
+            metavar="FILE",
+            help="Vehicle TOML (else the log's embedded vehicle).",
+        ),
     ] = None,
-    map_file: Annotated[str | None, typer.Option("--map", help="Channel map TOML.")] = None,
-    dbc: Annotated[str | None, typer.Option("--dbc", help=DBC_HELP)] = None,
-    out: Annotated[str, typer.Option("--out", "-o", help="Output folder.")] = ".",
+    map_file: Annotated[
+        str | None, typer.Option("--map", metavar="FILE", help="Channel map TOML.")
+    ] = None,
+    dbc: Annotated[str | None, typer.Option("--dbc", metavar="FILE", help=DBC_HELP)] = None,
+    out: Annotated[str, typer.Option("--out", "-o", metavar="DIR", help="Output folder.")] = ".",
     json_out: Annotated[
         bool,
         typer.Option(
@@ -179,7 +186,12 @@ def analyse(
     options: Overrides = Overrides(),
     criteria: Annotated[
         str | None,
-        typer.Option("--criteria", rich_help_panel=CRITERIA, help="TOML with a [criteria] table."),
+        typer.Option(
+            "--criteria",
+            metavar="FILE",
+            rich_help_panel=CRITERIA,
+            help="TOML with a [criteria] table.",
+        ),
     ] = None,
     limits: Criteria = Criteria(),
     outputs: OutputRequest = OutputRequest(),
@@ -190,6 +202,7 @@ def analyse(
         str | None,
         typer.Option(
             "--scheduler",
+            metavar="ADDRESS",
             help="Dask scheduler address (tcp://host:8786): run the logs on a cluster "
             "(needs yawq[dask]).",
         ),
@@ -337,15 +350,22 @@ def compare(
     ],
     vehicle: Annotated[
         str | None,
-        typer.Option("--vehicle", "-V", help="Vehicle TOML for the logs (else embedded)."),
+        typer.Option(
+            "--vehicle", "-V", metavar="FILE", help="Vehicle TOML for the logs (else embedded)."
+        ),
     ] = None,
-    map_file: Annotated[str | None, typer.Option("--map", help="Channel map TOML.")] = None,
+    map_file: Annotated[
+        str | None, typer.Option("--map", metavar="FILE", help="Channel map TOML.")
+    ] = None,
     vs_vehicle: Annotated[
         str | None,
-        typer.Option("--vs-vehicle", help="Vehicle TOML for B's logs (default: --vehicle)."),
+        typer.Option(
+            "--vs-vehicle", metavar="FILE", help="Vehicle TOML for B's logs (default: --vehicle)."
+        ),
     ] = None,
     vs_map: Annotated[
-        str | None, typer.Option("--vs-map", help="Channel map for B's logs (default: --map).")
+        str | None,
+        typer.Option("--vs-map", metavar="FILE", help="Channel map for B's logs (default: --map)."),
     ] = None,
     json_out: Annotated[bool, typer.Option("--json", help="Print the comparison as JSON.")] = False,
     max_over_increase: Annotated[
@@ -419,7 +439,7 @@ def compare(
 def inspect(
     log: Annotated[str, typer.Argument(help="A log file or ROS 2 bag folder.")],
     json_out: Annotated[bool, typer.Option("--json", help="JSON on stdout, for scripts.")] = False,
-    dbc: Annotated[str | None, typer.Option("--dbc", help=DBC_HELP)] = None,
+    dbc: Annotated[str | None, typer.Option("--dbc", metavar="FILE", help=DBC_HELP)] = None,
 ) -> None:
     """Show topics / columns, types, counts, rates and spans, and suggest a channel map."""
     from .inspect import inspect_log, render_text
@@ -438,7 +458,9 @@ def plot(
     annotated: Annotated[
         str, typer.Argument(help="An annotated <stem>.yawq.parquet from yawq analyse.")
     ],
-    output: Annotated[str, typer.Option("--output", "-o", help="PNG file to write.")],
+    output: Annotated[
+        str, typer.Option("--output", "-o", metavar="FILE", help="PNG file to write.")
+    ],
     start: Annotated[float | None, typer.Option(help="Only from this time [s].")] = None,
     end: Annotated[float | None, typer.Option(help="Only up to this time [s].")] = None,
 ) -> None:
@@ -456,9 +478,14 @@ def plot(
 
 @app.command()
 def simulate(
-    vehicle: Annotated[str, typer.Option("--vehicle", "-V", help="Vehicle TOML (needs cf, cr).")],
+    vehicle: Annotated[
+        str, typer.Option("--vehicle", "-V", metavar="FILE", help="Vehicle TOML (needs cf, cr).")
+    ],
     out: Annotated[
-        str, typer.Option("--out", "-o", help="Output log, .parquet (vehicle embedded) or .csv.")
+        str,
+        typer.Option(
+            "--out", "-o", metavar="FILE", help="Output log, .parquet (vehicle embedded) or .csv."
+        ),
     ],
     speed: Annotated[float, typer.Option(help="Forward speed U [m/s].")] = 10.0,
     steer: Annotated[SteerInput, typer.Option(help="The steer input.")] = SteerInput.step,
@@ -469,7 +496,10 @@ def simulate(
     ramp_time: Annotated[float, typer.Option(help="Ramp: time to reach the amplitude [s].")] = 0.5,
     rear_ratio: Annotated[float, typer.Option(help="Rear steer δ_r = ratio·δ.")] = 0.0,
     trace: Annotated[
-        str | None, typer.Option(help="CSV with columns time [s], steer [rad], for --steer trace.")
+        str | None,
+        typer.Option(
+            metavar="FILE", help="CSV with columns time [s], steer [rad], for --steer trace."
+        ),
     ] = None,
 ) -> None:
     """Simulate the linear bicycle model (eqs. 2-5) and write a canonical log."""

@@ -117,8 +117,11 @@ def outputs_of(
     return OutputRequest(junit, plot, value_of(report), formats, mcap_copy_input, not no_write)
 
 
-def _output(name: str, annotation: Any, flag: str, help: str, default: Any = False) -> Parameter:
-    opt = typer.Option(flag, rich_help_panel=OUTPUTS, help=help)
+def _output(
+    name: str, annotation: Any, flag: str, help: str, default: Any = False,
+    metavar: str | None = None,
+) -> Parameter:  # fmt: skip
+    opt = typer.Option(flag, rich_help_panel=OUTPUTS, help=help, metavar=metavar)
     return option(name, Annotated[annotation, opt], default)
 
 
@@ -130,6 +133,7 @@ OUTPUT_OPTIONS = [
         "--junit",
         "Write a JUnit XML report (one test case per log and criterion).",
         None,
+        "FILE",
     ),
     _output("plot", bool, "--plot", "Also write <stem>.png with the paper's panels."),
     _output(
