@@ -45,15 +45,16 @@ YAWQ_PREFIX = "yawq_"
 TEXT_PREFIX = 64 << 10
 
 
-def refuse_binary(head: bytes, name: str) -> None:
-    """An input error when ``head`` (a CSV file's first :data:`TEXT_PREFIX` bytes) holds
+def refuse_binary(head: bytes, name: str, kind: str = "CSV") -> None:
+    """An input error when ``head`` (a text file's first :data:`TEXT_PREFIX` bytes) holds
     a NUL byte, which text never does."""
     if b"\x00" in head:
-        raise InputError("not a CSV file (binary data)", name)
+        raise InputError(f"not a {kind} file (binary data)", name)
 
 
-def read_csv_table(source: str | Path, data: bytes | None = None) -> pa.Table:
-    """Read a CSV file (or ``data`` bytes, e.g. stdin) into an Arrow table; binary data is
+def read_text_file(source: str | Path, data: bytes | None = None, kind: str = "CSV") -> bytes:
+    """A text log's bytes (or ``data``, e.g. stdin): a missing, unreadable, empty or
+    binary file is a one-line error naming the ``kind`` of file expected; binary data is
     refused from the file's first bytes, before the rest is read."""
     name = str(source)
     try:
@@ -61,18 +62,26 @@ def read_csv_table(source: str | Path, data: bytes | None = None) -> pa.Table:
             raw = data
         else:
             with Path(source).open("rb") as fh:
-                refuse_binary(fh.read(TEXT_PREFIX), name)
+                refuse_binary(fh.read(TEXT_PREFIX), name, kind)
                 fh.seek(0)
                 raw = fh.read()
     except FileNotFoundError:
         raise InputError("file not found", name) from None
     except IsADirectoryError:
-        raise InputError("is a directory, not a CSV file", name) from None
+        raise InputError(f"is a directory, not a {kind} file", name) from None
     except OSError as exc:
         raise InputError(f"cannot read ({exc.strerror})", name) from None
     if not raw.strip():
         raise InputError("file is empty", name)
-    refuse_binary(raw[:TEXT_PREFIX], name)
+    refuse_binary(raw[:TEXT_PREFIX], name, kind)
+    return raw
+
+
+def read_csv_table(source: str | Path, data: bytes | None = None) -> pa.Table:
+    """Read a CSV file (or ``data`` bytes, e.g. stdin) into an Arrow table; binary data is
+    refused from the file's first bytes, before the rest is read."""
+    name = str(source)
+    raw = read_text_file(source, data)
     layout = find_export(raw)
     if layout is not None:  # a logger's export: metadata block, names and units rows
         return read_export(raw, layout, name)

@@ -36,7 +36,6 @@ import io
 import json
 import re
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -47,7 +46,7 @@ from yawq.io.formats.table import TableReader
 from yawq.io.logger_csv import FIELD_UNIT, META_LOGGER
 from yawq.io.mapping import ChannelMap, ChannelSpec
 from yawq.io.protocol import LoadedLog
-from yawq.io.tabular import TEXT_PREFIX, table_to_signals
+from yawq.io.tabular import read_text_file, table_to_signals
 
 #: how a VBO file starts: its creation line, or (some exports) the header section
 MAGIC = (b"File created on", b"[header]")
@@ -223,28 +222,10 @@ def _rows(body: bytes, layout: VboLayout, source: str) -> Any:
     return frame
 
 
-def _read_bytes(source: str, data: bytes | None) -> bytes:
-    """The file's bytes (``data``: given, e.g. stdin); binary data and an empty file are
-    refused."""
-    try:
-        raw = data if data is not None else Path(source).read_bytes()
-    except FileNotFoundError:
-        raise InputError("file not found", source) from None
-    except IsADirectoryError:
-        raise InputError("is a directory, not a VBO file", source) from None
-    except OSError as exc:
-        raise InputError(f"cannot read ({exc.strerror})", source) from None
-    if not raw.strip():
-        raise InputError("file is empty", source)
-    if b"\x00" in raw[:TEXT_PREFIX]:
-        raise InputError("not a VBO file (binary data)", source)
-    return raw
-
-
 def read_vbo_table(source: str, data: bytes | None = None) -> pa.Table:
     """A VBO file as a table: float64 columns with their units (field metadata ``unit``),
     ``time`` in s since UTC midnight, the header's metadata in ``yawq.logger``."""
-    raw = _read_bytes(source, data)
+    raw = read_text_file(source, data, "VBO")
     layout = find_layout(raw, source)
     frame = _rows(raw[layout.data_start :], layout, source)
     cols = {c: frame[c].to_numpy(np.float64) for c in layout.columns}
