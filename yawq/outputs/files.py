@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pyarrow as pa
 
 from ..criteria import Check, Gate
 from ..io.protocol import LoadedLog
@@ -140,6 +141,11 @@ class Product:
         """Recorded in the annotated files, linking them to the summary beside them."""
         return hashlib.sha256(self.summary_bytes).hexdigest()
 
+    @functools.cached_property
+    def annotated(self) -> pa.Table:
+        """The annotated table (one for the Parquet and the MCAP written beside it)."""
+        return annotated_table(self.result, self.summary_sha256)
+
     @property
     def checks(self) -> list[Check]:
         """The outcomes of the criteria (none without criteria)."""
@@ -166,7 +172,7 @@ def _mcap_warnings(log: LoadedLog | None, c: OutputChoice) -> list[str]:
 
 
 def _parquet(p: Product, c: OutputChoice, paths: Paths) -> Content:
-    table = annotated_table(p.result, p.summary_sha256)
+    table = p.annotated
     return lambda path: write_parquet(table, path)
 
 
@@ -174,7 +180,7 @@ def _mcap(p: Product, c: OutputChoice, paths: Paths) -> Content:
     from .mcap_out import result_mcap_writer
 
     source = p.path if _copies_input(p.log, c) else None
-    return result_mcap_writer(p.result, p.summary_obj, source)
+    return result_mcap_writer(p.result, p.summary_obj, source, p.annotated)
 
 
 def _png(p: Product, c: OutputChoice, paths: Paths) -> Content:

@@ -182,16 +182,20 @@ def mcap_writer(
 
 
 def result_mcap_writer(
-    result: Result, summary_json: dict[str, Any], copy_from: str | None = None
+    result: Result,
+    summary_json: dict[str, Any],
+    copy_from: str | None = None,
+    table: pa.Table | None = None,
 ) -> Callable[[Path], None]:
     """The ``<stem>.yawq.mcap`` writer of one analysis: the annotated table's verdict
     columns on the log's clock, the summary, and with ``copy_from`` (an MCAP input)
     its records. The input's index is read now, so that a problem with it is an
     error before anything is written. The ``yawq.output`` metadata records the
-    source and the SHA-256 of the summary JSON file written beside it."""
+    source and the SHA-256 of the summary JSON file written beside it. ``table``: the
+    annotated table if the caller has it (made with that SHA-256), else it is made."""
     data = summary_json_text(summary_json).encode("utf-8")
     sha = hashlib.sha256(data).hexdigest()
-    table = annotated_table(result, sha)
+    table = annotated_table(result, sha) if table is None else table
     sig = result.signals
     clock = log_clock(sig.time_origin, sig.provenance)
     copy = None if copy_from is None else open_input(copy_from)
