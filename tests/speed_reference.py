@@ -284,7 +284,6 @@ def debounce(
     firm: NDArray[np.bool_] | None = None,
 ) -> NDArray[np.int8]:
     from yawq.measures import UNDEFINED as UNDEFINED_CODE
-    from yawq.segments import _any_in_run
 
     codes8: NDArray[np.int8] = np.asarray(codes, dtype=np.int8)
     codes = codes8
@@ -295,18 +294,25 @@ def debounce(
     ends = np.concatenate((starts[1:], [n - 1]))
     dur = time[ends] - time[starts]
     run_code = codes[starts]
-    undefined = run_code == UNDEFINED_CODE
-    short = dur < min_s
-    movable = short & ~undefined
-    if firm is not None:
-        movable &= ~_any_in_run(firm, starts)
-    if bridgeable is not None:
-        movable |= short & undefined & ~_any_in_run(~bridgeable, starts)
-    k = np.arange(starts.size)
-    src = np.maximum.accumulate(np.where(~movable, k, -1))
-    take = movable & (src >= 0)
-    take[take] &= run_code[src[take]] != UNDEFINED_CODE
-    new = np.where(take, run_code[np.maximum(src, 0)], run_code)
+    # the rule written as a loop over runs: each short movable run takes the code of the
+    # last run that is not movable, if that one is defined; an undecided (within-the-noise)
+    # undefined run is taken only by short calls
+    bounds = list(zip(starts, [*starts[1:], n], strict=True))
+    undecided = [
+        run_code[i] == UNDEFINED_CODE and bridgeable is not None and bool(bridgeable[lo:hi].all())
+        for i, (lo, hi) in enumerate(bounds)
+    ]
+    new = run_code.copy()
+    last = -1  # the last run that is not movable
+    for i, (lo, hi) in enumerate(bounds):
+        undefined = run_code[i] == UNDEFINED_CODE
+        is_firm = firm is not None and bool(firm[lo:hi].any())
+        if not (dur[i] < min_s and ((not undefined and not is_firm) or undecided[i])):
+            last = i
+        elif last >= 0 and (
+            run_code[last] != UNDEFINED_CODE or (undecided[last] and not undefined)
+        ):
+            new[i] = run_code[last]
     run_of_sample = np.cumsum(np.concatenate(([0], (codes[1:] != codes[:-1]).astype(np.int64))))
     merged: NDArray[np.int8] = new[run_of_sample].astype(np.int8)
     return merged

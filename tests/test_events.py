@@ -274,6 +274,43 @@ def test_debounce_keeps_firm_runs_and_bridges_transient_holes() -> None:
     assert (debounce(t, neutral, 0.05, bridgeable=bridge) == NEUTRAL).all()
 
 
+def test_debounce_leaves_a_brief_call_inside_an_undecided_stretch_uncalled() -> None:
+    t = np.arange(30) * 0.01
+    u, o, x = UNDER, OVER, UNDEFINED
+    # 0.1 s undecided, a 0.03 s over-steer call, 0.1 s undecided, then under-steer
+    codes = np.array([x] * 10 + [o] * 3 + [x] * 10 + [u] * 7, np.int8)
+    bridge = np.ones(30, bool)  # every undefined sample within the noise
+    got = debounce(t, codes, 0.05, bridgeable=bridge)
+    assert (got[:23] == x).all() and (got[23:] == u).all()
+    firm = np.zeros(30, bool)
+    firm[11] = True  # called beyond 2 σ_D: kept however short
+    assert (debounce(t, codes, 0.05, bridgeable=bridge, firm=firm)[10:13] == o).all()
+    gap = bridge.copy()
+    gap[5] = False  # the stretch before is undefined for another reason (a gap)
+    assert (debounce(t, codes, 0.05, bridgeable=gap)[10:13] == o).all()
+    assert (debounce(t, codes, 0.05)[10:13] == o).all()  # no bridgeable mask: old rule
+
+
+def test_uncalled_samples_count_as_uncertain_everywhere() -> None:
+    """A brief call inside an undecided stretch is undefined with reason `uncertain` in
+    the counts, the reasons and the reliable mask alike."""
+    car = table1_vehicle("under")
+    drive = random_drive(car, duration=60.0, seed=0)
+    res = analyse(drive.logged, car)
+    assert res.thresholds is not None and res.thresholds.min_segment_s > 0
+    plain = analyse(drive.logged, car, Options(min_segment_s=0.0))
+    # the other rules never take a call's state away: these are the brief calls left out
+    uncalled = (plain.state != UNDEFINED) & (res.state == UNDEFINED)
+    assert uncalled.sum() >= 5
+    assert (res.reason_bits[uncalled] & (1 << UNDEFINED_REASONS.index("uncertain"))).all()
+    undefined = res.state == UNDEFINED
+    # every undefined sample has a reason, and the counts add up to them
+    assert (res.reason_bits[undefined] != 0).all()
+    assert sum(res.undefined_counts.values()) == int(undefined.sum())
+    assert not res.q_reliable[undefined].any()
+    assert not res.bridged[uncalled].any()
+
+
 def test_a_clean_log_is_not_debounced_or_bridged_by_default() -> None:
     v, s = sim("under", "sine", duration=4.0, rate=500.0)
     res = analyse(s, v)

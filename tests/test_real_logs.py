@@ -197,3 +197,29 @@ def test_bags_are_reproduced_by_their_recipe(tmp_path: Path) -> None:
         first = _csv_columns(CORPUS / log["same_data_as"] / log["same_data_as"] / "commandData.csv")
         assert msg.drive.steering_angle == float(first["delta"][0])
         assert msg.drive.speed == float(first["V"][0])
+
+
+def _readme_corpus_rows() -> dict[str, list[str]]:
+    """The README's corpus table: log name → its cells."""
+    rows = {}
+    for line in (ROOT / "README.md").read_text("utf-8").splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 7 and cells[0] in {x["name"] for x in LOGS}:
+            rows[cells[0]] = cells
+    return rows
+
+
+def test_readme_corpus_table_is_todays_result() -> None:
+    """The README lists every log of the corpus with what yawq says of it now: its
+    under / over / undefined seconds (to the table's 0.1 s, ±0.05 s for rounding) and
+    its verdict or 'not assessable'."""
+    rows = _readme_corpus_rows()
+    assert set(rows) == {x["name"] for x in LOGS}
+    for log in LOGS:
+        r, cells = correct(log["name"]), rows[log["name"]]
+        shown = [float(x) for x in cells[4].split(" / ")]
+        for state, value in zip(("under", "over", "undefined"), shown, strict=True):
+            assert abs(r.totals_s[state] - value) <= 0.05 + 1e-9, (log["name"], state)
+        assert cells[5] == (r.verdict if r.assessable else "not assessable"), log["name"]
+        expected = log["verdict"] if log["assessable"] else "not assessable"
+        assert cells[6] == expected, log["name"]

@@ -403,7 +403,14 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options, progress: Progres
     bridged = np.zeros(codes.size, dtype=bool)
     if th.min_segment_s > 0:
         transient = bits & ~np.uint8(TRANSIENT_BITS) == 0  # within noise / a zero crossing
+        called = codes != UNDEFINED
         codes = debounce(signals.time, codes, th.min_segment_s, transient, firm)
+        # a brief call inside a stretch within the noise is not resolved: uncertain too
+        uncalled = called & (codes == UNDEFINED)
+        if uncalled.any():  # the masks, bits and reliable are ours
+            uncertain |= uncalled
+            reliable &= ~uncalled
+            bits |= uncalled.astype(np.uint8) << np.uint8(UNDEFINED_REASONS.index("uncertain"))
         # qs is rewritten in place: it is ours
         blockwise(_qs_bridged, codes, bits, out=(qs, bridged))
         if bridged.any():  # a short transient hole taken by the state around it

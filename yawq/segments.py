@@ -106,10 +106,14 @@ def debounce(
     A short under / neutral / over run takes the state of the last run that
     is at least ``min_s`` long (or kept), if that run is defined — unless one
     of its samples is ``firm`` (called well beyond the noise): such a run is
-    kept however short. Undefined runs are never spread, and are kept unless
-    every sample of a short one is ``bridgeable`` (undefined only because the
-    verdict was within the noise or a yaw moment / slip sum crossed zero):
-    such a run takes the preceding state like a short defined one.
+    kept however short. Undefined runs are kept unless every sample of a
+    short one is ``bridgeable`` (undefined only because the verdict was within
+    the noise or a yaw moment / slip sum crossed zero): such a run takes the
+    preceding state like a short defined one. The same rule the other way: a
+    short, not firm call after an undefined run whose samples are all
+    ``bridgeable`` (a stretch where the verdict cannot be decided) becomes
+    undefined too — a call briefer than ``min_s`` inside it is not resolved.
+    Undefined runs of any other reason (a gap, missing data) are never spread.
     Vectorised over runs.
     """
     codes8: NDArray[np.int8] = np.asarray(codes, dtype=np.int8)
@@ -126,13 +130,17 @@ def debounce(
     movable = short & ~undefined
     if firm is not None:
         movable &= ~_any_in_run(firm, starts)
+    undecided = np.zeros(starts.size, dtype=bool)  # undefined runs within the noise
     if bridgeable is not None:
-        movable |= short & undefined & ~_any_in_run(~bridgeable, starts)
+        undecided = undefined & ~_any_in_run(~bridgeable, starts)
+        movable |= short & undecided
     k = np.arange(starts.size)
     src = np.maximum.accumulate(np.where(~movable, k, -1))
     take = movable & (src >= 0)
-    take[take] &= run_code[src[take]] != UNDEFINED_CODE
-    new = np.where(take, run_code[np.maximum(src, 0)], run_code)
+    from_src = np.maximum(src, 0)
+    # a defined state spreads over short runs; an undecided stretch over short calls only
+    take &= (run_code[from_src] != UNDEFINED_CODE) | (undecided[from_src] & ~undefined)
+    new = np.where(take, run_code[from_src], run_code)
     lengths = np.diff(np.append(starts, n))
     merged: NDArray[np.int8] = np.repeat(new.astype(np.int8), lengths)
     return merged
