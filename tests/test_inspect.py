@@ -34,7 +34,8 @@ UNDER = table1_vehicle("under")
      ("SWA_deg", "steering_wheel"), ("delta", "steer"), ("steer_deg", "steer"),
      ("deltaFL", "steer_fl"), ("vy_mps", "v"), ("yawAngAccFilt", "yaw_acc"),
      ("Time_ms", "time"), ("t", "time"), ("timestamp", "time"), ("beta_true", "beta"),
-     ("axCG", None), ("gear", None), ("rpm", None)],
+     ("speedo_obd", "u"), ("Correvit_slip_angle_COG", "beta"), ("body_slip_deg", "beta"),
+     ("slip_angle_fl", None), ("axCG", None), ("gear", None), ("rpm", None)],
 )  # fmt: skip
 def test_names_real_loggers_use(name: str, channel: str | None) -> None:
     hit = channel_of(name)

@@ -101,11 +101,11 @@ PATTERNS: list[tuple[str, str]] = [
     (r"yaw_?rate|gyro_z", "yaw_rate"),
     (r"yaw_?(ang_?)?acc", "yaw_acc"),
     (r"(^|_)(ay|lat_?acc|accel_?y|acc_?y)(_|$)", "ay"),
-    (r"(^|_)(vx|speed|velocity_x)(_|$)", "u"),
+    (r"(^|_)(vx|speed|speedo|velocity_x)(_|$)", "u"),
     (r"(^|_)vy(_|$)", "v"),
     (r"(fy|force_y).*front|front.*(fy|force_y)", "fy_front"),
     (r"(fy|force_y).*rear|rear.*(fy|force_y)", "fy_rear"),
-    (r"(^|_)beta(_|$)|side_?slip", "beta"),
+    (r"(^|_)beta(_|$)|side_?slip|slip_angle_(cog|cg)(_|$)|(cog|cg|body|vehicle)_slip", "beta"),
 ]  # fmt: skip
 _COMPILED = [(re.compile(p), ch) for p, ch in PATTERNS]
 _BRACKET = re.compile(r"\s*[\[(]\s*([^\])]+?)\s*[\])]\s*$")

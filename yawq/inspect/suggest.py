@@ -136,6 +136,8 @@ def range_unit(channel: str, values: np.ndarray) -> tuple[str, str] | None:
     if dim not in RANGE_UNITS or p <= RANGE_UNITS[dim][0]:
         return None
     _, unit, why = RANGE_UNITS[dim]
+    if channel == "beta":  # an angle, but no road wheel's
+        why = "a side-slip angle beyond 1 rad is degrees"
     return unit, f"|values| up to {p:.3g} (99.9th percentile): {why}"
 
 
