@@ -22,6 +22,7 @@ import pytest
 
 from yawq.io.mapping import load_channel_map
 from yawq.io.readers import read_log
+from yawq.measures import UNDEFINED
 from yawq.pipeline import Options, Result, analyse
 from yawq.samples import table1_vehicle
 from yawq.signals import Signals
@@ -193,3 +194,33 @@ def test_the_stated_tolerances_keep_a_yaw_rate_bias_from_flipping_most_calls(
     assert bare > 0.1
     assert wrong(drive.truth, res) < 0.6 * bare
     assert [w for w in plausibility(res) if "yaw_rate: bias" in w]
+
+
+@pytest.mark.parametrize(
+    ("channel", "fault", "tolerance"),
+    [("yaw_rate", 0.01, "yaw_rate_bias"), ("steer", 0.5 * DEG, "steer_offset")],
+)
+def test_an_offset_the_log_shows_widens_its_tolerance(
+    drive: Drive, channel: str, fault: float, tolerance: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """An offset beyond the stated tolerance, measured and warned about, is what σ_D
+    counts for that input: a note says so, and fewer calls are wrong than with the
+    stated tolerance alone; a tolerance stated as 0 (an exact input) stays 0."""
+    from yawq import plausibility as plaus
+    from yawq.testing import SensorNoise
+
+    log = with_channels(drive.logged, **{channel: drive.logged.get(channel) + fault})
+    stated = replace(UNDER, tolerances=SensorNoise().tolerances())
+    assert getattr(stated.tolerances, tolerance) < abs(fault)
+    res = analyse(log, stated, OPT)
+    (note,) = [n for n in res.notes if n.startswith("uncertainty:")]
+    assert f"the log's own {channel} offset" in note and f"tolerance {tolerance} = " in note
+    counted = float(note.split("counts ")[1].split(" ")[0])
+    assert counted == pytest.approx(abs(fault), rel=0.3)
+    with monkeypatch.context() as m:
+        m.setattr(plaus, "widened", lambda vehicle, offsets: (vehicle, []))
+        unwidened = analyse(log, stated, OPT)
+    assert wrong(drive.truth, res) < wrong(drive.truth, unwidened)
+    assert (res.state == UNDEFINED).sum() > (unwidened.state == UNDEFINED).sum()
+    exact = analyse(log, UNDER, OPT)  # the simulation's own vehicle: tolerances 0
+    assert [n for n in exact.notes if n.startswith("uncertainty:")] == []

@@ -384,8 +384,13 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options, progress: Progres
     reasons["gap"] = gap
     if opt.hysteresis > 0:
         qs = measures.q_s_hysteresis(ed, en, opt.epsilon, opt.hysteresis, opt.compare_floor)
+    # the map's review first: the offsets it measures widen the tolerances they exceed
+    review = plausibility.review(signals, vehicle) if opt.plausibility else None
+    judged, widened_notes = vehicle, list[str]()
+    if review is not None:
+        judged, widened_notes = plausibility.widened(vehicle, review.offsets)
     # σ_D of the noise and what it does to the calls, in one pass (uncertainty.verdict)
-    calls = verdict(signals, forces, vehicle, noise, opt.derivative_window_s, ed, en, qs,
+    calls = verdict(signals, forces, judged, noise, opt.derivative_window_s, ed, en, qs,
                     opt.epsilon, thresholds.FIRM_K, opt.uncertain_k)  # fmt: skip
     uncertain = np.zeros(len(signals), dtype=bool)
     firm = None  # where a call stands beyond the noise, however short its run
@@ -420,7 +425,6 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options, progress: Progres
                 m &= kept
     segs = find_segments(signals.time, codes)
     counts = primary_counts(bits)
-    review = plausibility.review(signals, vehicle) if opt.plausibility else None
     warnings = _warnings(signals, forces, reasons, core.undefined, gap_warning, review)
     classic = _classic(signals, vehicle, opt) if opt.classic else None
     progress("events")
@@ -453,6 +457,6 @@ def _analyse(signals: Signals, vehicle: Vehicle, opt: Options, progress: Progres
         bridged=bridged,
         thresholds=th,
         warnings=warnings,
-        notes=review.notes if review is not None else [],
+        notes=(review.notes if review is not None else []) + widened_notes,
         gap_threshold_s=gap_s,
     )

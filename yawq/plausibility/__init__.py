@@ -51,8 +51,9 @@ run, and why; :func:`check` only the warnings.
 
 from __future__ import annotations
 
+from .calibration import Offsets, widened
 from .checks import Review, check, review
 from .faults import channel_faults
 from .relations import Fit, fits
 
-__all__ = ["Fit", "Review", "channel_faults", "check", "fits", "review"]
+__all__ = ["Fit", "Offsets", "Review", "channel_faults", "check", "fits", "review", "widened"]

@@ -5,6 +5,7 @@ bicycle model's own delay allowed for)."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -122,29 +123,46 @@ def _deg(x: float) -> str:
     return f"{x / DEG:+.2f}°"
 
 
+@dataclass(frozen=True)
+class Offsets:
+    """The constant errors the log itself shows, each only where it is warned about
+    (beyond its band and :data:`CAL_SIGNIFICANT` standard errors; None: not found)."""
+
+    yaw_rate_bias: float | None = None  # rad/s, r − a_y/u
+    steer_offset: float | None = None  # rad, road wheel, against the Ackermann angle
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """What :func:`calibration` found: its warnings and the offsets measured."""
+
+    warnings: list[str] = field(default_factory=list)
+    offsets: Offsets = field(default_factory=Offsets)
+
+
 def calibration(
     sig: Signals, vehicle: Vehicle | None = None, notes: list[str] | None = None
-) -> list[str]:
+) -> Calibration:
     """Warnings about a yaw-rate bias, a steer scale or offset and a time lag
     between the steer and the yaw rate on a map whose signs and units are
-    consistent (see the comment at the head of this module); empty if none. ``notes`` gets a line
-    per calibration check that could not run."""
+    consistent (see the comment at the head of this module), and the offsets
+    measured. ``notes`` gets a line per calibration check that could not run."""
     notes = [] if notes is None else notes
     have = [c for c in ("steer", "u", "v", "yaw_rate", "ay") if sig.has(c)]
     if sig.provenance.get("v_source") == "estimated" and "v" in have:
         have.remove("v")
     if not {"u", "yaw_rate"} <= set(have) or not ({"steer", "ay"} & set(have)):
-        return []
+        return Calibration()
     with np.errstate(all="ignore"):
         g = on_grid(sig, have)
         if g is None:
-            return []
+            return Calibration()
         return _calibration(sig, g, vehicle, set(have), notes)
 
 
 def _calibration(
     sig: Signals, g: Grid, vehicle: Vehicle | None, have: set[str], notes: list[str]
-) -> list[str]:
+) -> Calibration:
     u, r = g.ch["u"], g.ch["yaw_rate"]
     moving = np.isfinite(u) & (u > MIN_SPEED) & np.isfinite(r)
     per = 2.0 * g.cutoff_hz * g.dt  # independent samples per grid sample
@@ -161,7 +179,7 @@ def _calibration(
             e = r[sel] - ay[sel] / u[sel]
             one = _lsq(e, [np.ones(n)], n * per)
             if one is None:
-                return []
+                return Calibration()
             b, se_b = float(one[0][0]), float(one[1][0])
             mean_u = float(np.mean(u[sel]))
             if abs(b) * mean_u <= AY_OFFSET_MAX:
@@ -172,14 +190,17 @@ def _calibration(
             )
             bias = (b, se_b, text)
     steer: list[str] = []
+    steer_offset = None
     if "steer" in have:
-        steer = _steer_calibration(sig, g, vehicle, moving, bias, min_n, notes)
+        steer, steer_offset = _steer_calibration(sig, g, vehicle, moving, bias, min_n, notes)
     out: list[str] = []
-    if (
+    warned = (
         bias is not None
         and abs(bias[0]) > YAW_BIAS_MAX
         and abs(bias[0]) > CAL_SIGNIFICANT * bias[1]
-    ):
+    )
+    offsets = Offsets(bias[0] if bias is not None and warned else None, steer_offset)
+    if bias is not None and warned:
         b, se_b, text = bias
         label, where = channel_label(sig, "yaw_rate")
         out.append(
@@ -187,15 +208,16 @@ def _calibration(
             f"|a_y| ≤ {CAL_AY:g} m/s², ± {se_b:.4f}; more than {YAW_BIAS_MAX:g} rad/s moves "
             f"the verdict): calibrate the gyro's zero, or set offset = {-b:.4g} in {where}"
         )
-    return out + steer
+    return Calibration(out + steer, offsets)
 
 
 def _steer_calibration(
     sig: Signals, g: Grid, vehicle: Vehicle | None, moving: Mask,
     bias: tuple[float, float, str] | None, min_n: int, notes: list[str],
-) -> list[str]:  # fmt: skip
+) -> tuple[list[str], float | None]:  # fmt: skip
     """The steer's scale, offset and lag (warnings): δ = s·(l·r/u + K·u·r) + δ₀ with
-    r corrected by the yaw-rate bias the accelerometer tells."""
+    r corrected by the yaw-rate bias the accelerometer tells; and δ₀ where it is
+    warned (else None)."""
     u, steer = g.ch["u"], g.ch["steer"]
     r = g.ch["yaw_rate"] - (bias[0] if bias is not None else 0.0)
     # the steer's residual is mostly the model's error (transients, the tyres),
@@ -213,10 +235,10 @@ def _steer_calibration(
             f"lag (l·r/u varies by {float(np.std(ack[sel])) if n else 0.0:.4f} rad rms at "
             f"|a_y| ≤ {CAL_AY:g} m/s²; needs 0.004)"
         )
-        return []
+        return [], None
     fitted = _ackermann_fit(steer, ack, ur, sel, k_us, n * per)
     if fitted is None:
-        return []
+        return [], None
     coef, se, pred, what = fitted
     scale, offset = float(coef[0]), float(coef[-1])
     col = abs(float(np.corrcoef(ack[sel], ur[sel])[0, 1])) if k_us is None else 0.0
@@ -229,7 +251,8 @@ def _steer_calibration(
         )
     out = _scale_offset_warnings(sig, vehicle, scale, offset, se, what)
     lag = _lag_warning(sig, g, vehicle, pred, sel, wheelbase, k_us)
-    return out if lag is None else [*out, lag]
+    measured = offset if _offset_warned(offset, se) else None
+    return (out if lag is None else [*out, lag]), measured
 
 
 def _ackermann_fit(
@@ -277,7 +300,7 @@ def _scale_offset_warnings(
             f"plausibility: {label} reads {scale:.2f}× the Ackermann angle {what} at "
             f"|a_y| ≤ {CAL_AY:g} m/s² (a calibrated steer: {lo:g}-{hi:g}): {fix}"
         )
-    if abs(offset) > STEER_OFFSET_MAX and abs(offset) > CAL_SIGNIFICANT * float(se[-1]):
+    if _offset_warned(offset, se):
         sw_ratio = vehicle.steering_ratio if vehicle is not None else None
         zero = -offset * (sw_ratio if "steering-wheel" in label and sw_ratio else 1.0)
         out.append(
@@ -287,6 +310,12 @@ def _scale_offset_warnings(
             f"zero, or set offset = {zero:.4g} in {where}"
         )
     return out
+
+
+def _offset_warned(offset: float, se: F64) -> bool:
+    """Whether a steer offset is warned: beyond :data:`STEER_OFFSET_MAX` and beyond its
+    standard errors."""
+    return abs(offset) > STEER_OFFSET_MAX and abs(offset) > CAL_SIGNIFICANT * float(se[-1])
 
 
 def _lag_warning(
@@ -324,3 +353,29 @@ def _lag_warning(
         f"different clocks or files?): set time_offset = {-abs(late):.2f} in "
         f"[channels.{who}] and in every channel of the same file or topic"
     )
+
+
+def widened(vehicle: Vehicle, offsets: Offsets) -> tuple[Vehicle, list[str]]:
+    """``vehicle`` with each tolerance the log shows to be too small raised to the
+    offset measured (a log is not better calibrated than it shows), and a note per
+    tolerance raised; ``vehicle`` itself when none is. A tolerance stated as 0 (an
+    exact, simulated input) is taken at its word."""
+    tol = vehicle.tolerances
+    raised: dict[str, float] = {}
+    notes = []
+    for name, found, unit, channel in (
+        ("yaw_rate_bias", offsets.yaw_rate_bias, "rad/s", "yaw_rate"),
+        ("steer_offset", offsets.steer_offset, "rad", "steer"),
+    ):
+        stated = float(getattr(tol, name))
+        if found is None or stated == 0 or abs(found) <= stated:
+            continue
+        raised[name] = abs(found)
+        notes.append(
+            f"uncertainty: the log's own {channel} offset ({found:+.4g} {unit}) is beyond the "
+            f"tolerance {name} = {stated:g} {unit}: the verdict's uncertainty counts "
+            f"{abs(found):.4g} {unit} (correcting the zero as the warning says removes it)"
+        )
+    if not raised:
+        return vehicle, []
+    return replace(vehicle, tolerances=replace(tol, **raised)), notes

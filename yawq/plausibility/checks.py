@@ -10,7 +10,7 @@ import numpy as np
 
 from ..signals import Signals
 from ..vehicle import Vehicle
-from .calibration import calibration
+from .calibration import Offsets, calibration
 from .faults import channel_faults
 from .messages import mistake_messages
 from .mistakes import explain
@@ -26,6 +26,8 @@ class Review:
 
     warnings: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    #: the constant errors the calibration measured on a consistent map
+    offsets: Offsets = field(default_factory=Offsets)
 
 
 def check(sig: Signals, vehicle: Vehicle | None = None, calibrate: bool = True) -> list[str]:
@@ -56,7 +58,9 @@ def review(sig: Signals, vehicle: Vehicle | None = None, calibrate: bool = True)
         if found == []:
             if calibrate:
                 notes: list[str] = []
-                out.warnings += calibration(sig, vehicle, notes)
+                cal = calibration(sig, vehicle, notes)
+                out.warnings += cal.warnings
+                out.offsets = cal.offsets
                 if not any(n.startswith("plausibility: not checked") for n in out.notes):
                     out.notes += notes
             return out
