@@ -5,11 +5,14 @@
     python benchmarks/annotated_mcap.py --rows 2000 --repeat 1   # a smoke run (the tests)
 
 One analysis of N samples (the Table 1 under-steer vehicle on a 0.5 Hz sine at
-1 kHz) is written both ways from the same Result: ``<stem>.yawq.parquet``
+1 kHz) is written both ways from the same Result, each write making its own
+annotated table: ``<stem>.yawq.parquet``
 (:func:`yawq.outputs.annotated.write_parquet` of the annotated table) and
-``<stem>.yawq.mcap`` (:func:`yawq.outputs.mcap_out.result_mcap_writer`: the
-annotated table, the JSON text of every sample, zstd chunks and indexes, built by
-``mcap_out.writer.THREADS`` threads). Wall and CPU times are reported,
+``<stem>.yawq.mcap`` (:func:`yawq.outputs.mcap_out.result_mcap_writer` given the
+annotated table: the JSON text of every sample, zstd chunks and indexes, built by
+``mcap_out.writer.THREADS`` threads). The summary JSON's SHA-256, which both
+files record, is computed once beforehand, as ``yawq analyse`` computes it once
+for the summary file. Wall and CPU times are reported,
 the two writes called in turn (best of ``--repeat`` each). Also
 timed, for scale: the ``mcap`` library's own ``Writer.add_message`` loop over
 the same payloads (no formatting). Prints seconds, MB and the ratios.
@@ -18,6 +21,7 @@ the same payloads (no formatting). Prints seconds, MB and the ratios.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import sys
 import tempfile
@@ -76,6 +80,7 @@ def library_writer_loop(payloads: list[bytes], stamps: list[int], path: Path) ->
 def run(rows: int, repeat: int, workdir: Path) -> dict[str, Any]:
     from yawq.outputs import mcap_out
     from yawq.outputs.annotated import annotated_table, log_clock, write_parquet
+    from yawq.outputs.files import summary_json_text
     from yawq.pipeline import analyse
     from yawq.report import summary_json
     from yawq.samples import table1_vehicle
@@ -86,13 +91,18 @@ def run(rows: int, repeat: int, workdir: Path) -> dict[str, Any]:
     sig = simulate(v, Manoeuvre(steer="sine", duration=(rows - 1) / 1000.0, rate=1000.0))
     result = analyse(sig, v)
     obj = summary_json(summarise(result))
+    # the summary file's SHA-256, made once per log for the summary file (as yawq
+    # analyse does) and recorded in both annotated files
+    sha = hashlib.sha256(summary_json_text(obj).encode("utf-8")).hexdigest()
     pq_path, mcap_path, lib_path = (workdir / n for n in ("a.parquet", "a.mcap", "lib.mcap"))
     (t_parquet, c_parquet), (t_mcap, c_mcap) = best_of_both(
-        lambda: write_parquet(annotated_table(result), pq_path),
-        lambda: mcap_out.result_mcap_writer(result, obj)(mcap_path),
+        lambda: write_parquet(annotated_table(result, sha), pq_path),
+        lambda: mcap_out.result_mcap_writer(result, obj, table=annotated_table(result, sha))(
+            mcap_path
+        ),
         repeat,
     )
-    table = annotated_table(result)
+    table = annotated_table(result, sha)
     payloads = mcap_out.verdict_payloads(table, mcap_out.verdict_fields(table))
     stamps = log_clock(sig.time_origin, sig.provenance).stamps(sig.time).tolist()
     data = [s.encode() for s in payloads.to_pylist()]

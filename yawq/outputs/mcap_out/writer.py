@@ -25,7 +25,7 @@ from ... import __version__
 from ...arrowconv import from_strings, to_f64
 from ...errors import InputError
 from ...pipeline import Result
-from ..annotated import Clock, annotated_table, log_clock, yawq_columns
+from ..annotated import META_SUMMARY_SHA256, Clock, annotated_table, log_clock, yawq_columns
 from ..files import json_safe, summary_json_text
 from .assembler import _Assembler, _json_channel, _json_schema
 from .chunks import BuiltChunk, build_chunk, build_chunks
@@ -52,6 +52,7 @@ CHUNKS_PER_BLOCK = 4
 #: threads that build chunks (format, join, compress) while the file is written
 THREADS = min(4, os.cpu_count() or 1)
 _T = TypeVar("_T")
+_SHA_KEY = META_SUMMARY_SHA256.encode()
 
 
 @contextlib.contextmanager
@@ -192,9 +193,13 @@ def result_mcap_writer(
     its records. The input's index is read now, so that a problem with it is an
     error before anything is written. The ``yawq.output`` metadata records the
     source and the SHA-256 of the summary JSON file written beside it. ``table``: the
-    annotated table if the caller has it (made with that SHA-256), else it is made."""
-    data = summary_json_text(summary_json).encode("utf-8")
-    sha = hashlib.sha256(data).hexdigest()
+    annotated table if the caller has it (made with that SHA-256, which is then taken
+    from its metadata rather than the summary text made again), else it is made."""
+    recorded = None if table is None else (table.schema.metadata or {}).get(_SHA_KEY)
+    if recorded is not None:
+        sha = recorded.decode()
+    else:
+        sha = hashlib.sha256(summary_json_text(summary_json).encode("utf-8")).hexdigest()
     table = annotated_table(result, sha) if table is None else table
     sig = result.signals
     clock = log_clock(sig.time_origin, sig.provenance)
