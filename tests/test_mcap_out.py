@@ -125,8 +125,9 @@ def test_csv_log_verdict_topic_equals_the_analysis(csv_run, tmp_path: Path) -> N
     np.testing.assert_array_equal(stamps, np.rint(lib.signals.time * 1e9).astype(np.int64))
     assert all(m.publish_time == m.log_time for m in msgs)
     assert [m.sequence for m in msgs] == list(range(n))
+    # no time field: the log time is the sample's instant, to the ns
+    assert not any("time" in r for r in rows)
     # values: exactly the analysis's (shortest round-trip text), absent where undefined
-    assert [r["time"] for r in rows] == lib.signals.time.tolist()
     np.testing.assert_array_equal(column(rows, "eps_d"), lib.eps_d)
     np.testing.assert_array_equal(column(rows, "eps_n"), lib.eps_n)
     np.testing.assert_array_equal(column(rows, "q"), lib.q)
@@ -177,9 +178,10 @@ def test_schemas_are_json_schemas_foxglove_and_plotjuggler_decode(csv_run, tmp_p
     verdict_schema = json.loads(summary.schemas[by_topic[mcap_out.VERDICT_TOPIC].schema_id].data)
     props = verdict_schema["properties"]
     assert list(props) == [
-        "time", "state", "state_code", "q_s", "q", "eps_d", "eps_n", "q_reliable",
+        "state", "state_code", "q_s", "q", "eps_d", "eps_n", "q_reliable",
         "confidence", "bridged", "segment", "event",
     ]  # fmt: skip
+    assert "log_time" in verdict_schema["description"]  # where the time is
     assert props["state"]["enum"] == ["under", "neutral", "over", "undefined"]
     assert (props["segment"]["type"], props["q_reliable"]["type"]) == ("integer", "boolean")
     assert props["bridged"]["type"] == "boolean"
@@ -190,7 +192,7 @@ def test_schemas_are_json_schemas_foxglove_and_plotjuggler_decode(csv_run, tmp_p
     for row in verdicts(back):  # undefined values are left out, not null (Foxglove types one type)
         validator.validate(row)
     assert verdict_schema["required"] == [
-        "time", "state", "state_code", "q_reliable", "bridged", "segment", "event"
+        "state", "state_code", "q_reliable", "bridged", "segment", "event"
     ]  # fmt: skip
 
 
@@ -210,6 +212,29 @@ def test_parquet_and_mcap_together_agree(csv_run, tmp_path: Path) -> None:
     )
     events = table.column("yawq_event")  # null outside events; -1 in the messages
     assert [r["event"] for r in rows] == events.fill_null(-1).to_pylist()
+
+
+@pytest.mark.parametrize("sample", ["table1_under_sine.csv", "table1_over.mcap"])
+def test_the_log_time_carries_the_time_the_messages_leave_out(tmp_path: Path, sample: str) -> None:
+    """The verdict messages have no time field: (log_time - time_origin_ns) / 1e9, the
+    origin from the yawq.output metadata, is the annotated Parquet's yawq_time to the
+    nanosecond, on a table's clock and a message log's (its input copied beside it)."""
+    out = tmp_path / "out"
+    args = ["analyse", SAMPLES / sample, "-o", out, "--format-out", "parquet", "--format-out", "mcap"]
+    if sample.endswith(".mcap"):
+        args.append("--mcap-copy-input")
+    else:
+        args += ["-V", SAMPLES / sample.replace(".csv", ".toml")]
+    assert invoke(*args).exit_code == 0
+    (p,) = out.glob("*.yawq.mcap")
+    back = read_back(p)
+    msgs = back["messages"][mcap_out.VERDICT_TOPIC]
+    assert not any("time" in json.loads(m.data) for m in msgs)
+    origin = int(back["metadata"][mcap_out.METADATA_NAME]["time_origin_ns"])
+    stamps = np.array([m.log_time for m in msgs], dtype=np.int64)
+    want = pq.read_table(next(out.glob("*.yawq.parquet"))).column("yawq_time").to_numpy()
+    assert stamps[0] == origin and want[0] == 0.0
+    np.testing.assert_allclose((stamps - origin) / 1e9, want, rtol=0, atol=0.5e-9 + 1e-15)
 
 
 def test_chunks_and_message_indexes_point_at_their_messages(
@@ -452,16 +477,16 @@ def test_an_event_column_is_carried_by_its_type() -> None:
         }
     )
     fields = mcap_out.verdict_fields(table)
-    assert [f.key for f in fields] == ["time", "state", "state_code", "q_s", "event"]
+    assert [f.key for f in fields] == ["state", "state_code", "q_s", "event"]
     rows = [json.loads(s) for s in mcap_out.verdict_payloads(table, fields).to_pylist()]
     assert rows == [
-        {"time": 0.0, "state": "under", "state_code": -1, "q_s": -1, "event": 0},
-        {"time": 0.01, "state": "undefined", "state_code": 2, "event": -1},  # q_s left out
-        {"time": 0.02, "state": "over", "state_code": 1, "q_s": 1, "event": 1},
+        {"state": "under", "state_code": -1, "q_s": -1, "event": 0},
+        {"state": "undefined", "state_code": 2, "event": -1},  # q_s left out
+        {"state": "over", "state_code": 1, "q_s": 1, "event": 1},
     ]
     schema = mcap_out.verdict_schema(table, fields)
     assert schema["properties"]["event"]["type"] == "integer"
-    assert schema["required"] == ["time", "state", "state_code", "event"]
+    assert schema["required"] == ["state", "state_code", "event"]
     foxglove_accepts(schema)
 
 
@@ -728,7 +753,7 @@ def test_undefined_values_leave_their_key_out_in_every_chunk_shape(start: int) -
     rows = [json.loads(s) for s in mcap_out.verdict_payloads(table, fields).to_pylist()]
     want = x[start : start + 300]
     np.testing.assert_array_equal(column(rows, "eps_d"), np.where(np.isfinite(want), want, np.nan))
-    assert all(set(r) >= {"time", "state", "state_code", "eps_n", "segment"} for r in rows)
+    assert all(set(r) >= {"state", "state_code", "eps_n", "segment"} for r in rows)
     stamps = np.arange(300, dtype=np.uint64) * 10
     built = mcap_out.build_chunk(1, stamps, mcap_out.encode._payload_pieces(table, fields), 0)
     records = zstandard.decompress(built.chunk.data, max_output_size=built.chunk.uncompressed_size)

@@ -64,9 +64,10 @@ def json_values(col: pa.Array | pa.ChunkedArray) -> pa.Array:
 # -- the verdict messages of a chunk ---------------------------------------------------------
 #
 # A message is the join of a few pieces per row (Arrow's binary_join_element_wise, null
-# slots skipped), each field's text ending in a comma: ``{"time":`` (in the record header),
-# the time, then ``"key":value,`` for each field present; the last comma of each message
-# becomes its closing brace once joined. Numbers are formatted by orjson, a whole column
+# slots skipped), each field's text ending in a comma: ``{`` and then ``"key":value,`` for
+# each field present (the first piece of one word, e.g. ``{"state":`` where it is coded
+# apart, in the record header); the last comma of each message becomes its closing brace
+# once joined. Numbers are formatted by orjson, a whole column
 # per call (shortest round-trip floats), and split at its commas; fields of few values
 # (state, Q_s, booleans, segment and event numbers within a chunk) are words taken by
 # code, and neighbouring ones are one piece (every combination of their words), so that
@@ -240,7 +241,9 @@ class Payloads:
 
 def _payload_pieces(table: pa.Table, fields: Sequence[VerdictField]) -> Payloads:
     """The pieces of one JSON object per row of ``table``; a key whose value is null,
-    NaN or infinite is left out. The first field (``time``) must be in every row."""
+    NaN or infinite is left out. The first field must be in every row where it is
+    formatted per row (the messages' fields, led by ``state``, are never all left out:
+    ``state_code`` is always there)."""
     n = table.num_rows
     parts: list[_Coded | pa.Array] = [_Coded(from_strings([b"{"]), np.zeros(n, np.int32))]
 

@@ -34,10 +34,9 @@ class VerdictField:
 
 #: the candidate fields, in message order; a message carries those whose column the
 #: annotated table has (so a column added to the table, e.g. ``event``, is picked up here
-#: by adding it to this list; its JSON type follows the column's Arrow type)
+#: by adding it to this list; its JSON type follows the column's Arrow type). The
+#: sample's time is no field: it is the message's log_time (:data:`TIME_NOTE`)
 VERDICT_FIELDS = (
-    VerdictField("time", "time", "s since the log's first sample; the message's log_time and "
-                 "publish_time are the same instant in ns on the log's own clock"),
     VerdictField("state", "state", "under | neutral | over | undefined"),
     VerdictField("state", "state_code", "-1 under, 0 neutral, 1 over, 2 undefined"),
     VerdictField("q_s", "q_s", "Q_s: -1 under, 0 neutral, +1 over; absent where the sample is undefined"),
@@ -74,6 +73,13 @@ def verdict_fields(table: pa.Table) -> list[VerdictField]:
     return [replace(f, column=names[f.column]) for f in VERDICT_FIELDS if f.column in names]
 
 
+#: where a verdict message's time is (it has no time field)
+TIME_NOTE = (
+    "The sample's instant is the message's log_time (= publish_time), in ns on the log's "
+    "own clock; its time in s since the log's first sample is (log_time - time_origin_ns) "
+    "/ 1e9, time_origin_ns being in the file's yawq.output metadata record"
+)
+
 #: what a message holds for a null of these fields (the annotated table's null
 #: convention; the messages keep theirs: -1 outside the events)
 _NULL_AS = {"event": -1}
@@ -81,8 +87,8 @@ _NULL_AS = {"event": -1}
 
 def _nullable(table: pa.Table, f: VerdictField) -> bool:
     """Whether the field can be left out of a message: a float column (NaN, ±inf) or
-    one with nulls; never the first field, ``time``."""
-    if f.key in ("time", "state", "state_code", *_NULL_AS):
+    one with nulls; never ``state`` nor ``state_code``."""
+    if f.key in ("state", "state_code", *_NULL_AS):
         return False
     col = table.column(f.column)
     return bool(pa.types.is_floating(col.type)) or col.null_count > 0
@@ -101,7 +107,8 @@ def verdict_schema(table: pa.Table, fields: Sequence[VerdictField]) -> dict[str,
     return {
         "title": VERDICT_SCHEMA_NAME,
         "description": "yawq: Mavros' transient under/over-steer verdict of one sample; a "
-        "field that is undefined for the sample (NaN) is absent from its message",
+        "field that is undefined for the sample (NaN) is absent from its message. "
+        + TIME_NOTE,
         "type": "object",
         "properties": props,
         "required": [f.key for f in fields if not _nullable(table, f)],
