@@ -11,7 +11,6 @@ import io
 import json
 import math
 import struct
-import zlib
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +28,7 @@ from yawq.app.inputs import expand_inputs
 from yawq.io.readers import read_log
 from yawq.outputs import mcap_out
 from yawq.outputs.logs import write_log
+from yawq.outputs.mcap_out.schema import SINGLE_KEYS
 from yawq.pipeline import analyse
 from yawq.samples import MESSAGE_MAP, message_topics
 from yawq.samples.msgwrite import write_message_log
@@ -60,6 +60,12 @@ def verdicts(back: dict[str, Any]) -> list[dict[str, Any]]:
 def column(rows: list[dict[str, Any]], key: str) -> np.ndarray:
     """The values of ``key``, NaN where the message leaves it out (undefined)."""
     return np.array([r.get(key, np.nan) for r in rows], dtype=np.float64)
+
+
+def single(x: Any) -> np.ndarray:
+    """``x`` at float32 precision, as the messages write q, ε_d, ε_n and the confidence
+    (values within float32's normal range)."""
+    return np.asarray(x, dtype=np.float64).astype(np.float32)
 
 
 def foxglove_accepts(schema: dict[str, Any], path: str = "") -> None:
@@ -127,12 +133,12 @@ def test_csv_log_verdict_topic_equals_the_analysis(csv_run, tmp_path: Path) -> N
     assert [m.sequence for m in msgs] == list(range(n))
     # no time field: the log time is the sample's instant, to the ns
     assert not any("time" in r for r in rows)
-    # values: exactly the analysis's (shortest round-trip text), absent where undefined
-    np.testing.assert_array_equal(column(rows, "eps_d"), lib.eps_d)
-    np.testing.assert_array_equal(column(rows, "eps_n"), lib.eps_n)
-    np.testing.assert_array_equal(column(rows, "q"), lib.q)
+    # values: the analysis's (the measured ones read back as the very float32 nearest
+    # it; Q_s exactly), absent where undefined
+    for key in ("eps_d", "eps_n", "q", "confidence"):
+        np.testing.assert_array_equal(single(column(rows, key)), single(getattr(lib, key)))
+        np.testing.assert_allclose(column(rows, key), getattr(lib, key), rtol=2.0**-23)
     np.testing.assert_array_equal(column(rows, "q_s"), lib.q_s)
-    np.testing.assert_array_equal(column(rows, "confidence"), lib.confidence)
     assert [r["segment"] for r in rows] == lib.segment.tolist()
     assert [r["q_reliable"] for r in rows] == lib.q_reliable.tolist()
     assert [r["bridged"] for r in rows] == lib.bridged.tolist()
@@ -206,7 +212,9 @@ def test_parquet_and_mcap_together_agree(csv_run, tmp_path: Path) -> None:
     table = pq.read_table(out / "run.yawq.parquet")
     rows = verdicts(read_back(out / "run.yawq.mcap"))
     assert [r["state"] for r in rows] == table.column("yawq_state").to_pylist()
-    np.testing.assert_array_equal(column(rows, "eps_d"), table.column("yawq_eps_d").to_numpy())
+    np.testing.assert_array_equal(
+        single(column(rows, "eps_d")), single(table.column("yawq_eps_d").to_numpy())
+    )
     np.testing.assert_array_equal(
         column(rows, "q_s"), table.column("yawq_q_s").to_numpy(zero_copy_only=False)
     )
@@ -220,7 +228,16 @@ def test_the_log_time_carries_the_time_the_messages_leave_out(tmp_path: Path, sa
     origin from the yawq.output metadata, is the annotated Parquet's yawq_time to the
     nanosecond, on a table's clock and a message log's (its input copied beside it)."""
     out = tmp_path / "out"
-    args = ["analyse", SAMPLES / sample, "-o", out, "--format-out", "parquet", "--format-out", "mcap"]
+    args = [
+        "analyse",
+        SAMPLES / sample,
+        "-o",
+        out,
+        "--format-out",
+        "parquet",
+        "--format-out",
+        "mcap",
+    ]
     if sample.endswith(".mcap"):
         args.append("--mcap-copy-input")
     else:
@@ -752,7 +769,9 @@ def test_undefined_values_leave_their_key_out_in_every_chunk_shape(start: int) -
     fields = mcap_out.verdict_fields(table)
     rows = [json.loads(s) for s in mcap_out.verdict_payloads(table, fields).to_pylist()]
     want = x[start : start + 300]
-    np.testing.assert_array_equal(column(rows, "eps_d"), np.where(np.isfinite(want), want, np.nan))
+    np.testing.assert_array_equal(
+        single(column(rows, "eps_d")), single(np.where(np.isfinite(want), want, np.nan))
+    )
     assert all(set(r) >= {"state", "state_code", "eps_n", "segment"} for r in rows)
     stamps = np.arange(300, dtype=np.uint64) * 10
     built = mcap_out.build_chunk(1, stamps, mcap_out.encode._payload_pieces(table, fields), 0)
@@ -764,6 +783,16 @@ def test_undefined_values_leave_their_key_out_in_every_chunk_shape(start: int) -
         got.append(json.loads(msg.data))
         at += 9 + length
     assert got == rows
+
+
+def at_single(v: float) -> float:
+    """What a message holds for a measured value (``SINGLE_NOTE``): the float32 nearest
+    it, written as its shortest text (numpy's repr of the float32), read as a float; a
+    value float32 cannot hold (beyond its range, or non-zero below 2^-126) exactly."""
+    s = np.float32(v) if abs(v) <= float(np.finfo(np.float32).max) else np.float32(np.inf)
+    if not np.isfinite(s) or (v != 0 and abs(v) < float(np.finfo(np.float32).tiny)):
+        return v
+    return float(str(s))
 
 
 def reference_message(table: pa.Table, fields: list[mcap_out.VerdictField], i: int) -> str:
@@ -780,6 +809,8 @@ def reference_message(table: pa.Table, fields: list[mcap_out.VerdictField], i: i
             v = -1
         if v is None or (isinstance(v, float) and not math.isfinite(v)):
             continue
+        if f.key in SINGLE_KEYS:
+            v = at_single(v)
         msg[f.key] = v
     return json.dumps(msg, ensure_ascii=False)
 
@@ -835,7 +866,13 @@ def test_fast_messages_equal_json_dumps_of_each_row(n: int, step: int) -> None:
     back = []
     for c in chunks:
         raw = zstandard.decompress(c.chunk.data, max_output_size=c.chunk.uncompressed_size)
-        assert zlib.crc32(raw) == c.chunk.uncompressed_crc
+        # integrity: zstd's content checksum of the records, not the Chunk's CRC-32
+        assert c.chunk.uncompressed_crc == 0
+        assert zstandard.get_frame_parameters(c.chunk.data).has_checksum
+        spoilt = bytearray(c.chunk.data)
+        spoilt[-1] ^= 0xFF
+        with pytest.raises(zstandard.ZstdError):
+            zstandard.decompress(bytes(spoilt), max_output_size=c.chunk.uncompressed_size)
         at = 0
         while at < len(raw):
             (length,) = struct.unpack_from("<Q", raw, at + 1)

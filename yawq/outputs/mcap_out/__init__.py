@@ -15,12 +15,15 @@ is undefined (NaN, infinity, null) is left out of the message, its key not
 The file is assembled here from :mod:`mcap`'s records and opcodes rather than
 through ``mcap.writer.Writer``, whose ``add_message`` is a Python call per
 message: the JSON text of a block of samples is formatted column by column
-(numbers by orjson, one call per column, in their shortest round-trip form, so
-``float(text)`` is the very value; fields of few values as words taken by code),
+(numbers by orjson, one call per column, in their shortest round-trip form, the
+measured quantities as float32 (``schema.SINGLE_NOTE``); fields of few values as
+words taken by code),
 the 31-byte message record headers are one numpy structured array, and the two
 are joined by Arrow into the records of a few chunks (no Python loop over
 samples). Chunks are zstd-compressed and indexed (chunk and message indexes,
-statistics, summary offsets, CRCs), like the library writer's. The file is the
+statistics, summary offsets, the data and summary sections' CRCs), like the
+library writer's; a chunk's integrity is zstd's content checksum
+(``chunks._ZSTD_PARAMS``). The file is the
 same, byte for byte, for the same input.
 Copied input chunks are copied byte for byte, compressed as they are, with
 their message indexes; only the file offsets in their chunk indexes change.

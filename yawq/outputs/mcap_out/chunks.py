@@ -6,7 +6,6 @@ zstd-compressed Chunk records, each with its MessageIndex record (:func:`build_c
 from __future__ import annotations
 
 import struct
-import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -23,9 +22,16 @@ from numpy.typing import NDArray
 
 from .encode import Payloads, _closed, _scalar, _valid
 
-#: zstd level of the verdict chunks: level 1 compresses the JSON text within a few %
-#: of level 3 (the library's default) in half the time
-ZSTD_LEVEL = 1
+#: zstd settings of the verdict chunks: level 1 compresses the JSON text within a few %
+#: of level 3 (the library's default) in half the time, and a 4 KiB hash table (2^12
+#: entries) takes 15 % less time again for 2 % more bytes. Each frame carries zstd's
+#: content checksum (XXH64 of the records), which every zstd decoder verifies; it takes
+#: the place of the Chunk record's CRC-32 of the records (0: "not to be validated", as
+#: the MCAP specification allows), which costs 3-4 times as much to compute. The data
+#: section's CRC-32 (over the bytes on disk) is written as before.
+_ZSTD_PARAMS = zstandard.ZstdCompressionParameters.from_level(
+    1, window_log=20, hash_log=12, write_checksum=True
+)
 #: a Message record's fixed part: opcode, record length, channel id, sequence,
 #: log time, publish time (31 bytes, packed), then the data
 _MESSAGE_HEAD = np.dtype(
@@ -66,7 +72,7 @@ def build_chunks(
     message index. The payloads are a string or binary array, or the pieces that join
     into them (:func:`_payload_pieces`): the 31-byte record headers, followed by the
     pieces' lead, are joined in front of them in the same pass. Pure: chunks are
-    built in parallel threads (Arrow, numpy, zlib and zstd release the GIL)."""
+    built in parallel threads (Arrow, numpy and zstd release the GIL)."""
     if isinstance(payloads, pa.Array):
         lead, pieces, close = b"", [payloads.cast(pa.binary())], False
     else:
@@ -103,10 +109,10 @@ def build_chunks(
         entries = index.tobytes()
         chunk = Chunk(
             compression="zstd",
-            data=zstandard.ZstdCompressor(level=ZSTD_LEVEL).compress(raw),
+            data=zstandard.ZstdCompressor(compression_params=_ZSTD_PARAMS).compress(raw),
             message_start_time=int(stamps[lo:hi].min()),
             message_end_time=int(stamps[lo:hi].max()),
-            uncompressed_crc=zlib.crc32(raw),
+            uncompressed_crc=0,  # zstd's content checksum instead (_ZSTD_PARAMS)
             uncompressed_size=len(raw),
         )
         head_mi = struct.pack(

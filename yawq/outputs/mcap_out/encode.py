@@ -1,6 +1,7 @@
 """The JSON text of the verdict messages, column by column: :func:`json_values` of a
 whole column, and the pieces one message per row is joined from (numbers formatted by
-orjson, a column per call; fields of few values as coded words), which
+orjson, a column per call, the measured quantities at float32 precision; fields of
+few values as coded words), which
 :func:`verdict_payloads` joins and :mod:`~yawq.outputs.mcap_out.chunks` joins straight
 into message records.
 """
@@ -22,7 +23,7 @@ from numpy.typing import NDArray
 from ...arrowconv import from_numpy, from_strings, null, null_mask, numpy_dtype, to_f64, values
 from ...arrowconv import text as as_text
 from ...measures import State
-from .schema import _NULL_AS, VerdictField, _json_type
+from .schema import _NULL_AS, SINGLE_KEYS, VerdictField, _json_type
 
 
 def _words(values: list[Any]) -> pa.Array:
@@ -94,6 +95,40 @@ def _listed(x: NDArray[Any]) -> pa.Array:
     offsets[0] = 1  # after the [
     offsets[1:] = commas + 1
     return pa.Array.from_buffers(pa.binary(), n, [None, pa.py_buffer(offsets), pa.py_buffer(data)])
+
+
+#: float32's smallest normal magnitude, 2^-126: below it a float32 has fewer digits
+_SINGLE_TINY = float(np.finfo(np.float32).tiny)
+
+
+def _single(x: NDArray[np.float64]) -> tuple[NDArray[np.float32], NDArray[np.bool_]]:
+    """The float32 nearest each value (IEEE rounding), and where it does not hold the
+    value to float32 precision: a finite value beyond float32's range (made ±inf) or
+    a non-zero one below its normal range (:data:`_SINGLE_TINY`); those are written
+    as float64 (:mod:`~yawq.outputs.mcap_out.schema`'s ``SINGLE_NOTE``)."""
+    with np.errstate(over="ignore"):
+        s = x.astype(np.float32)
+    ax = np.abs(x)
+    return s, (np.isinf(s) & np.isfinite(x)) | ((ax < _SINGLE_TINY) & (ax > 0))
+
+
+def _listed_single(x: NDArray[np.float64]) -> pa.Array:
+    """:func:`_listed` of each value at float32 precision (:func:`_single`): the
+    shortest text of its float32, the float64's where that does not hold it."""
+    s, beyond = _single(x)
+    text = _listed(s)
+    if beyond.any():
+        text = pc.if_else(from_numpy(beyond), _listed(x), text)
+    return text
+
+
+def _float_words(words: pa.Array, single: bool) -> pa.Array:
+    """:func:`_float_text` of a few float values (a dictionary), at float32 precision
+    where ``single`` (:func:`_single`)."""
+    if not single:
+        return _float_text(words)
+    s, beyond = _single(to_f64(words))
+    return pc.if_else(from_numpy(beyond), _float_text(words), _float_text(from_numpy(s)))
 
 
 def _masked(arr: pa.Array, valid: NDArray[np.bool_]) -> pa.Array:
@@ -179,13 +214,14 @@ def _field(col: pa.Array, f: VerdictField) -> _Coded | pa.Array:
         return _state_codes(col, key)
     if pa.types.is_floating(typ):
         x = to_f64(col)
+        single = f.key in SINGLE_KEYS
         if f.key in _FEW_VALUES and n >= 64:
             enc = pc.dictionary_encode(from_numpy(x))
-            if len(enc.dictionary) * 8 <= n:
-                words = _comma(_float_text(enc.dictionary))  # as json_values writes them
+            if len(enc.dictionary) * 8 <= n:  # as json_values writes them (Arrow's text)
+                words = _comma(_float_words(enc.dictionary, single))
                 return _coded(words, values(enc.indices), key)
         valid = np.isfinite(x)
-        text = _listed(x)
+        text = _listed_single(x) if single else _listed(x)
         return text if valid.all() else _masked(text, valid)
     if pa.types.is_boolean(typ):
         words, codes = _with_null(_comma(_words([False, True])), values(col).astype(np.int8), col)

@@ -80,6 +80,18 @@ TIME_NOTE = (
     "/ 1e9, time_origin_ns being in the file's yawq.output metadata record"
 )
 
+#: the measured quantities, written at float32 precision (:data:`SINGLE_NOTE`): the
+#: messages are for viewing, the annotated Parquet holds their float64 values
+SINGLE_KEYS = frozenset({"q", "eps_d", "eps_n", "confidence"})
+#: how the :data:`SINGLE_KEYS` are written (in their schema descriptions)
+SINGLE_NOTE = (
+    "float32 precision: the shortest text that reads back as the float32 nearest the "
+    "value (at most 9 significant digits; read as a float64, within 2^-23, about 1.2e-7, "
+    "of the value, relative); a value float32 cannot hold to that precision (too large "
+    "for it, or non-zero below 2^-126) is written exactly; the annotated Parquet holds "
+    "the float64 values"
+)
+
 #: what a message holds for a null of these fields (the annotated table's null
 #: convention; the messages keep theirs: -1 outside the events)
 _NULL_AS = {"event": -1}
@@ -101,14 +113,14 @@ def verdict_schema(table: pa.Table, fields: Sequence[VerdictField]) -> dict[str,
     props: dict[str, Any] = {}
     for f in fields:
         typ = "integer" if f.key == "state_code" else _json_type(table.schema.field(f.column).type)
-        props[f.key] = {"type": typ, "description": f.description}
+        text = f"{f.description}; {SINGLE_NOTE}" if f.key in SINGLE_KEYS else f.description
+        props[f.key] = {"type": typ, "description": text}
         if f.key == "state":
             props[f.key]["enum"] = list(STATES)
     return {
         "title": VERDICT_SCHEMA_NAME,
         "description": "yawq: Mavros' transient under/over-steer verdict of one sample; a "
-        "field that is undefined for the sample (NaN) is absent from its message. "
-        + TIME_NOTE,
+        "field that is undefined for the sample (NaN) is absent from its message. " + TIME_NOTE,
         "type": "object",
         "properties": props,
         "required": [f.key for f in fields if not _nullable(table, f)],
