@@ -126,15 +126,23 @@ JS = """
     var el = id && document.getElementById(id);
     if (el && el.tagName === "DETAILS") { el.open = true; el.scrollIntoView(); }
   }
+  // Opened in the click's own handler, not after it: the same link clicked again
+  // (no hashchange) opens a folded zoom, and nothing waits on a timer.
+  function go(hash) {
+    location.hash = hash;
+    reveal();
+  }
   document.querySelectorAll("tr[data-href]").forEach(function (tr) {
     tr.addEventListener("click", function (ev) {
       if (ev.target.closest("a")) { return; }
-      location.hash = tr.getAttribute("data-href");
-      reveal();
+      go(tr.getAttribute("data-href"));
     });
   });
   document.querySelectorAll('a[href^="#event-"]').forEach(function (a) {
-    a.addEventListener("click", function () { setTimeout(reveal, 0); });
+    a.addEventListener("click", function (ev) {
+      ev.preventDefault();
+      go(a.getAttribute("href"));
+    });
   });
   window.addEventListener("hashchange", reveal);
   reveal();
