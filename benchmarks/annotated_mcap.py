@@ -9,7 +9,7 @@ One analysis of N samples (the Table 1 under-steer vehicle on a 0.5 Hz sine at
 annotated table: ``<stem>.yawq.parquet``
 (:func:`yawq.outputs.annotated.write_parquet` of the annotated table) and
 ``<stem>.yawq.mcap`` (:func:`yawq.outputs.mcap_out.result_mcap_writer` given the
-annotated table: the JSON text of every sample, zstd chunks and indexes, built by
+annotated table: the CDR message of every sample, zstd chunks and indexes, built by
 ``mcap_out.writer.THREADS`` threads). The summary JSON's SHA-256, which both
 files record, is computed once beforehand, as ``yawq analyse`` computes it once
 for the summary file. Wall and CPU times are reported,
@@ -63,15 +63,17 @@ def best_of_both(
     )
 
 
-def library_writer_loop(payloads: list[bytes], stamps: list[int], path: Path) -> None:
+def library_writer_loop(
+    payloads: list[bytes], stamps: list[int], definition: bytes, path: Path
+) -> None:
     """What one message per ``Writer.add_message`` call costs (the payloads given)."""
     from mcap.writer import CompressionType, Writer
 
     with path.open("wb") as f:
         w = Writer(f, compression=CompressionType.ZSTD)
         w.start()
-        sid = w.register_schema("yawq.Verdict", "jsonschema", b"{}")
-        cid = w.register_channel("/yawq/verdict", "json", sid)
+        sid = w.register_schema("yawq/msg/Verdict", "ros2msg", definition)
+        cid = w.register_channel("/yawq/verdict", "cdr", sid)
         for t, p in zip(stamps, payloads, strict=True):
             w.add_message(cid, t, p, t)
         w.finish()
@@ -103,10 +105,13 @@ def run(rows: int, repeat: int, workdir: Path) -> dict[str, Any]:
         repeat,
     )
     table = annotated_table(result, sha)
-    payloads = mcap_out.verdict_payloads(table, mcap_out.verdict_fields(table))
+    layout = mcap_out.verdict_layout(table, mcap_out.verdict_fields(table))
+    bodies = mcap_out.verdict_bodies(table, layout)
     stamps = log_clock(sig.time_origin, sig.provenance).stamps(sig.time).tolist()
-    data = [s.encode() for s in payloads.to_pylist()]
-    t_lib, _ = best(lambda: library_writer_loop(data, stamps, lib_path), 1)
+    tails = [b""] * len(stamps) if bodies.tail is None else bodies.tail.to_pylist()
+    data = [f.tobytes() + t for f, t in zip(bodies.fixed, tails, strict=True)]
+    definition = mcap_out.message_definition(layout).encode()
+    t_lib, _ = best(lambda: library_writer_loop(data, stamps, definition, lib_path), 1)
     return {
         "rows": len(sig),
         "parquet_s": t_parquet,

@@ -1,8 +1,9 @@
 """The annotated MCAP (``--format-out mcap``), read back with the ``mcap`` library:
 message counts, stamps on the log's own clock, values equal to the analysis, the
-schemas (JSON messages, jsonschema schemas in the form Foxglove's parser takes),
-chunk and message indexes, ``--mcap-copy-input``, and the output contract
-(atomic, one-line errors, not read back from a folder)."""
+schemas (CDR verdict messages read by an independent reader of their ros2msg
+definition and by ``mcap_ros2``; the JSON summary against its jsonschema, in the
+form Foxglove's parser takes), chunk and message indexes, ``--mcap-copy-input``,
+and the output contract (atomic, one-line errors, not read back from a folder)."""
 
 from __future__ import annotations
 
@@ -28,7 +29,6 @@ from yawq.app.inputs import expand_inputs
 from yawq.io.readers import read_log
 from yawq.outputs import mcap_out
 from yawq.outputs.logs import write_log
-from yawq.outputs.mcap_out.schema import SINGLE_KEYS
 from yawq.pipeline import analyse
 from yawq.samples import MESSAGE_MAP, message_topics
 from yawq.samples.msgwrite import write_message_log
@@ -53,19 +53,94 @@ def read_back(p: Path) -> dict[str, Any]:
     return {"summary": summary, "messages": msgs, "metadata": meta}
 
 
+#: struct format and size of each fixed-size ros2msg type
+CDR_TYPES = {
+    "bool": "?", "int8": "b", "uint8": "B", "int16": "h", "uint16": "H", "int32": "i",
+    "uint32": "I", "int64": "q", "uint64": "Q", "float32": "f", "float64": "d",
+}  # fmt: skip
+
+
+def definition_fields(text: str) -> list[tuple[str, str]]:
+    """The (type, name) of each field of a ros2msg definition (comments and constants
+    left out)."""
+    fields = []
+    for line in text.splitlines():
+        line = line.split("#", 1)[0].strip()
+        if line and "=" not in line:
+            typ, name = line.split()
+            fields.append((typ, name))
+    return fields
+
+
+def cdr_decode(fields: list[tuple[str, str]], data: bytes) -> dict[str, Any]:
+    """A message of these fields read as ROS 2 writes it (XCDR1, little-endian: the
+    header 00 01 00 00, then each field aligned to its size from the header's end; a
+    string as its uint32 byte count with the NUL, the bytes, the NUL), checking that
+    every byte is used."""
+    assert data[:4] == b"\x00\x01\x00\x00", data[:4]
+    at, out = 4, {}
+    for typ, name in fields:
+        size = 4 if typ == "string" else struct.calcsize(CDR_TYPES[typ])
+        at += -(at - 4) % size
+        if typ == "string":
+            (n,) = struct.unpack_from("<I", data, at)
+            raw = data[at + 4 : at + 4 + n]
+            assert len(raw) == n and raw[-1:] == b"\0", name
+            out[name], at = raw[:-1].decode(), at + 4 + n
+        else:
+            (out[name],) = struct.unpack_from("<" + CDR_TYPES[typ], data, at)
+            at += size
+    assert at == len(data), f"{len(data) - at} bytes after the last field"
+    return out
+
+
+def verdict_definition(back: dict[str, Any]) -> list[tuple[str, str]]:
+    """The fields of the ``/yawq/verdict`` messages, from their channel's schema."""
+    summary = back["summary"]
+    (ch,) = [c for c in summary.channels.values() if c.topic == mcap_out.VERDICT_TOPIC]
+    schema = summary.schemas[ch.schema_id]
+    assert (ch.message_encoding, schema.encoding) == ("cdr", "ros2msg")
+    assert schema.name == mcap_out.VERDICT_SCHEMA_NAME == "yawq/msg/Verdict"
+    return definition_fields(schema.data.decode())
+
+
 def verdicts(back: dict[str, Any]) -> list[dict[str, Any]]:
-    return [json.loads(m.data) for m in back["messages"][mcap_out.VERDICT_TOPIC]]
+    fields = verdict_definition(back)
+    return [cdr_decode(fields, m.data) for m in back["messages"][mcap_out.VERDICT_TOPIC]]
 
 
 def column(rows: list[dict[str, Any]], key: str) -> np.ndarray:
-    """The values of ``key``, NaN where the message leaves it out (undefined)."""
-    return np.array([r.get(key, np.nan) for r in rows], dtype=np.float64)
+    """The values of ``key`` in every message (as float64)."""
+    return np.array([r[key] for r in rows], dtype=np.float64)
 
 
 def single(x: Any) -> np.ndarray:
-    """``x`` at float32 precision, as the messages write q, ε_d, ε_n and the confidence
-    (values within float32's normal range)."""
-    return np.asarray(x, dtype=np.float64).astype(np.float32)
+    """``x`` as the messages write the measured quantities: the nearest float32 (IEEE
+    rounding, numpy's conversion), as float64."""
+    with np.errstate(over="ignore"):
+        return np.asarray(x, dtype=np.float64).astype(np.float32).astype(np.float64)
+
+
+def ros2_decoded(p: Path) -> list[dict[str, Any]]:
+    """The ``/yawq/verdict`` messages of ``p`` as ``mcap_ros2``'s decoder reads them."""
+    from mcap_ros2.decoder import DecoderFactory
+
+    with p.open("rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        got = reader.iter_decoded_messages(topics=[mcap_out.VERDICT_TOPIC])
+        return [{k: getattr(m, k) for k in m.__slots__} for _, _, _, m in got]
+
+
+def same_rows(a: list[dict[str, Any]], b: list[dict[str, Any]]) -> bool:
+    """Equal rows, NaN equal to NaN."""
+
+    def eq(x: Any, y: Any) -> bool:
+        return x == y or (isinstance(x, float) and isinstance(y, float) and x != x and y != y)
+
+    return len(a) == len(b) and all(
+        ra.keys() == rb.keys() and all(eq(ra[k], rb[k]) for k in ra)
+        for ra, rb in zip(a, b, strict=True)
+    )
 
 
 def foxglove_accepts(schema: dict[str, Any], path: str = "") -> None:
@@ -133,11 +208,11 @@ def test_csv_log_verdict_topic_equals_the_analysis(csv_run, tmp_path: Path) -> N
     assert [m.sequence for m in msgs] == list(range(n))
     # no time field: the log time is the sample's instant, to the ns
     assert not any("time" in r for r in rows)
-    # values: the analysis's (the measured ones read back as the very float32 nearest
-    # it; Q_s exactly), absent where undefined
+    # values: the analysis's (the measured ones as the very float32 nearest it; Q_s
+    # exactly), NaN where undefined
     for key in ("eps_d", "eps_n", "q", "confidence"):
-        np.testing.assert_array_equal(single(column(rows, key)), single(getattr(lib, key)))
-        np.testing.assert_allclose(column(rows, key), getattr(lib, key), rtol=2.0**-23)
+        np.testing.assert_array_equal(column(rows, key), single(getattr(lib, key)))
+        np.testing.assert_allclose(column(rows, key), getattr(lib, key), rtol=2.0**-24)
     np.testing.assert_array_equal(column(rows, "q_s"), lib.q_s)
     assert [r["segment"] for r in rows] == lib.segment.tolist()
     assert [r["q_reliable"] for r in rows] == lib.q_reliable.tolist()
@@ -145,7 +220,7 @@ def test_csv_log_verdict_topic_equals_the_analysis(csv_run, tmp_path: Path) -> N
     assert [CODES[r["state"]] for r in rows] == lib.state.tolist()
     assert [r["state_code"] for r in rows] == lib.state.tolist()
     undefined = [r for r in rows if r["state"] == "undefined"]
-    assert undefined and all("q_s" not in r and "q" not in r for r in undefined)
+    assert undefined and all(math.isnan(r["q_s"]) and math.isnan(r["q"]) for r in undefined)
     assert all(v is not None for r in rows for v in r.values())
     states = {r["state"] for r in rows}
     assert {"under", "over"} <= states
@@ -163,43 +238,35 @@ def test_csv_log_verdict_topic_equals_the_analysis(csv_run, tmp_path: Path) -> N
     assert stats.message_end_time == int(stamps[-1])
 
 
-def test_schemas_are_json_schemas_foxglove_and_plotjuggler_decode(csv_run, tmp_path) -> None:
+def test_the_verdict_is_ros2_cdr_and_the_summary_json(csv_run, tmp_path) -> None:
+    """The verdict: CDR messages of a ros2msg definition (fields by size, the label
+    last; the state codes as constants), which ``mcap_ros2`` decodes to the values the
+    independent reader reads; the summary: JSON with a jsonschema Foxglove accepts."""
     log, car = csv_run
     out = tmp_path / "out"
     assert invoke("analyse", log, "-V", car, "-o", out, "--format-out", "mcap").exit_code == 0
-    back = read_back(out / "run.yawq.mcap")
+    p = out / "run.yawq.mcap"
+    back = read_back(p)
     summary = back["summary"]
     by_topic = {c.topic: c for c in summary.channels.values()}
     assert set(by_topic) == {mcap_out.VERDICT_TOPIC, mcap_out.SUMMARY_TOPIC}
-    for topic, name in (
-        (mcap_out.VERDICT_TOPIC, "yawq.Verdict"),
-        (mcap_out.SUMMARY_TOPIC, "yawq.Summary"),
-    ):
-        ch = by_topic[topic]
-        schema = summary.schemas[ch.schema_id]
-        # PlotJuggler picks its parser by the channel's message encoding ("json")
-        assert ch.message_encoding == "json"
-        assert (schema.name, schema.encoding) == (name, "jsonschema")
-        foxglove_accepts(json.loads(schema.data))
-    verdict_schema = json.loads(summary.schemas[by_topic[mcap_out.VERDICT_TOPIC].schema_id].data)
-    props = verdict_schema["properties"]
-    assert list(props) == [
-        "state", "state_code", "q_s", "q", "eps_d", "eps_n", "q_reliable",
-        "confidence", "bridged", "segment", "event",
+    assert verdict_definition(back) == [
+        ("float32", "q_s"), ("float32", "q"), ("float32", "eps_d"), ("float32", "eps_n"),
+        ("float32", "confidence"), ("int32", "segment"), ("int32", "event"),
+        ("int8", "state_code"), ("bool", "q_reliable"), ("bool", "bridged"),
+        ("string", "state"),
     ]  # fmt: skip
-    assert "log_time" in verdict_schema["description"]  # where the time is
-    assert props["state"]["enum"] == ["under", "neutral", "over", "undefined"]
-    assert (props["segment"]["type"], props["q_reliable"]["type"]) == ("integer", "boolean")
-    assert props["bridged"]["type"] == "boolean"
-    import jsonschema  # in the test extra
-
-    jsonschema.Draft202012Validator.check_schema(verdict_schema)
-    validator = jsonschema.Draft202012Validator(verdict_schema)
-    for row in verdicts(back):  # undefined values are left out, not null (Foxglove types one type)
-        validator.validate(row)
-    assert verdict_schema["required"] == [
-        "state", "state_code", "q_reliable", "bridged", "segment", "event"
-    ]  # fmt: skip
+    text = summary.schemas[by_topic[mcap_out.VERDICT_TOPIC].schema_id].data.decode()
+    for line in ("int8 UNDER=-1", "int8 NEUTRAL=0", "int8 OVER=1", "int8 UNDEFINED=2"):
+        assert line in text.splitlines()
+    assert "log_time" in text and "float32" in text  # where the time is; the precision
+    rows = verdicts(back)
+    assert same_rows(ros2_decoded(p), rows)
+    ch = by_topic[mcap_out.SUMMARY_TOPIC]
+    schema = summary.schemas[ch.schema_id]
+    assert ch.message_encoding == "json"
+    assert (schema.name, schema.encoding) == ("yawq.Summary", "jsonschema")
+    foxglove_accepts(json.loads(schema.data))
 
 
 def test_parquet_and_mcap_together_agree(csv_run, tmp_path: Path) -> None:
@@ -213,7 +280,7 @@ def test_parquet_and_mcap_together_agree(csv_run, tmp_path: Path) -> None:
     rows = verdicts(read_back(out / "run.yawq.mcap"))
     assert [r["state"] for r in rows] == table.column("yawq_state").to_pylist()
     np.testing.assert_array_equal(
-        single(column(rows, "eps_d")), single(table.column("yawq_eps_d").to_numpy())
+        column(rows, "eps_d"), single(table.column("yawq_eps_d").to_numpy(zero_copy_only=False))
     )
     np.testing.assert_array_equal(
         column(rows, "q_s"), table.column("yawq_q_s").to_numpy(zero_copy_only=False)
@@ -246,7 +313,7 @@ def test_the_log_time_carries_the_time_the_messages_leave_out(tmp_path: Path, sa
     (p,) = out.glob("*.yawq.mcap")
     back = read_back(p)
     msgs = back["messages"][mcap_out.VERDICT_TOPIC]
-    assert not any("time" in json.loads(m.data) for m in msgs)
+    assert not any("time" in name for _, name in verdict_definition(back))
     origin = int(back["metadata"][mcap_out.METADATA_NAME]["time_origin_ns"])
     stamps = np.array([m.log_time for m in msgs], dtype=np.int64)
     want = pq.read_table(next(out.glob("*.yawq.parquet"))).column("yawq_time").to_numpy()
@@ -268,6 +335,7 @@ def test_chunks_and_message_indexes_point_at_their_messages(
     n_verdicts = len(back["messages"][mcap_out.VERDICT_TOPIC])
     assert len(summary.chunk_indexes) == 1 + math.ceil(n_verdicts / 97)  # + the summary's
     assert summary.statistics.chunk_count == len(summary.chunk_indexes)
+    fields = verdict_definition(back)
     seen = 0
     for ci in summary.chunk_indexes:
         assert data[ci.chunk_start_offset] == 0x06  # a Chunk record
@@ -286,7 +354,10 @@ def test_chunks_and_message_indexes_point_at_their_messages(
             (mlen,) = struct.unpack_from("<Q", records, off + 1)
             msg = Message.read(ReadDataStream(io.BytesIO(records[off + 9 : off + 9 + mlen])), mlen)
             assert (msg.channel_id, msg.log_time) == (cid, t)
-            json.loads(msg.data)
+            if summary.channels[cid].topic == mcap_out.VERDICT_TOPIC:
+                cdr_decode(fields, msg.data)
+            else:
+                json.loads(msg.data)
             seen += 1
         assert ci.message_start_time == index.records[0][0]
         assert ci.message_end_time == index.records[-1][0]
@@ -456,32 +527,49 @@ def test_negative_clock_is_stamped_from_the_first_sample(csv_run, tmp_path: Path
     assert back["messages"][mcap_out.VERDICT_TOPIC][0].log_time == 0
 
 
-# ------------------------------------------------------------------ JSON text
+# ------------------------------------------------------------------ CDR messages
 
 
-def test_json_values_are_exact_and_escaped() -> None:
+def messages_of(table: pa.Table) -> list[dict[str, Any]]:
+    """The verdict messages of ``table``'s rows, read by the independent reader."""
+    layout = mcap_out.verdict_layout(table, mcap_out.verdict_fields(table))
+    fields = definition_fields(mcap_out.message_definition(layout))
+    bodies = mcap_out.verdict_bodies(table, layout)
+    tails = bodies.tail.to_pylist() if bodies.tail is not None else [b""] * table.num_rows
+    return [cdr_decode(fields, f.tobytes() + t) for f, t in zip(bodies.fixed, tails, strict=True)]
+
+
+def test_measured_values_are_the_nearest_float32() -> None:
+    """Floats become the float32 nearest them (numpy's IEEE conversion is the oracle):
+    ±0.0 kept, NaN and nulls NaN, beyond float32's range ±inf, below it 0 or subnormal."""
     rng = np.random.default_rng(7)
     x = np.concatenate(
-        [rng.standard_normal(500) * 10.0 ** rng.integers(-300, 300, 500),
-         [0.0, -0.0, 5e-324, 1.7976931348623157e308, np.nan, np.inf, -np.inf, 1 / 3]]
+        [rng.standard_normal(500) * 10.0 ** rng.integers(-50, 50, 500),
+         [0.0, -0.0, 5e-324, 1e-40, 1.7976931348623157e308, -1e39, np.nan, np.inf, -np.inf,
+          1 / 3]]
     )  # fmt: skip
-    texts = mcap_out.json_values(pa.array(x)).to_pylist()
-    back = [json.loads(s) for s in texts]
-    fin = np.isfinite(x)
-    assert all(b is None for b, f in zip(back, fin, strict=True) if not f)
-    np.testing.assert_array_equal(np.array([b for b in back if b is not None]), x[fin])
-    assert texts[500:504] == ["0", "-0", "5e-324", "1.7976931348623157e+308"]
-    words = ["plain", 'say "hi"', "back\\slash", "new\nline", "tab\t", "\x01", "é ✓", None]
-    assert [json.loads(s) for s in mcap_out.json_values(pa.array(words)).to_pylist()] == words
-    ints = pa.array([3, None, -7], pa.int32())
-    assert mcap_out.json_values(ints).to_pylist() == ["3", "null", "-7"]
-    assert mcap_out.json_values(pa.array([True, None])).to_pylist() == ["true", "null"]
+    n = len(x)
+    table = pa.table(
+        {
+            "state": pa.DictionaryArray.from_arrays(
+                pa.array(np.zeros(n, np.int8)), pa.array(["under"])
+            ),
+            "eps_d": pa.array(x, mask=np.arange(n) == 3),
+        }
+    )
+    got = column(messages_of(table), "eps_d")
+    want = single(np.where(np.arange(n) == 3, np.nan, x))
+    np.testing.assert_array_equal(got, want)
+    assert np.signbit(got[501]) and not np.signbit(got[500])
+    tiny = float(single(1e-40))
+    assert list(got[502:506]) == [0.0, tiny, np.inf, -np.inf]
+    assert 0.0 < tiny < float(np.finfo(np.float32).tiny)  # a subnormal float32
 
 
 def test_an_event_column_is_carried_by_its_type() -> None:
     """A column of the annotated table named in VERDICT_FIELDS (``event``) joins the
-    messages with its own JSON type; columns not named there do not. A null event
-    (outside events) is -1 in the messages, as their schema says."""
+    messages with its own type (int32); columns not named there do not. A null event
+    (outside events) is -1 in the messages, as their definition says; a null float NaN."""
     table = pa.table(
         {
             "time": [0.0, 0.01, 0.02],
@@ -495,16 +583,31 @@ def test_an_event_column_is_carried_by_its_type() -> None:
     )
     fields = mcap_out.verdict_fields(table)
     assert [f.key for f in fields] == ["state", "state_code", "q_s", "event"]
-    rows = [json.loads(s) for s in mcap_out.verdict_payloads(table, fields).to_pylist()]
-    assert rows == [
-        {"state": "under", "state_code": -1, "q_s": -1, "event": 0},
-        {"state": "undefined", "state_code": 2, "event": -1},  # q_s left out
-        {"state": "over", "state_code": 1, "q_s": 1, "event": 1},
-    ]
-    schema = mcap_out.verdict_schema(table, fields)
-    assert schema["properties"]["event"]["type"] == "integer"
-    assert schema["required"] == ["state", "state_code", "event"]
-    foxglove_accepts(schema)
+    layout = mcap_out.verdict_layout(table, fields)
+    assert definition_fields(mcap_out.message_definition(layout)) == [
+        ("float32", "q_s"), ("int32", "event"), ("int8", "state_code"), ("string", "state")
+    ]  # fmt: skip
+    assert same_rows(
+        messages_of(table),
+        [
+            {"q_s": -1.0, "event": 0, "state_code": -1, "state": "under"},
+            {"q_s": math.nan, "event": -1, "state_code": 2, "state": "undefined"},
+            {"q_s": 1.0, "event": 1, "state_code": 1, "state": "over"},
+        ],
+    )
+
+
+def test_an_integer_with_nulls_and_no_stated_fill_is_refused() -> None:
+    table = pa.table(
+        {
+            "state": pa.DictionaryArray.from_arrays(
+                pa.array([0, 0], pa.int8()), pa.array(["over"])
+            ),
+            "segment": pa.array([0, None], pa.int32()),
+        }
+    )
+    with pytest.raises(ValueError, match="'segment' has nulls"):
+        messages_of(table)
 
 
 def test_summary_schema_describes_the_summary() -> None:
@@ -569,12 +672,18 @@ def test_readme_section_shows_real_output(tmp_path: Path) -> None:
         got, code = shell(command, tmp_path)
         want, _ = shown(command)
         assert code == 0 and matches(got.splitlines(), want), got
-    with (tmp_path / "results" / "table1_over.yawq.mcap").open("rb") as f:
+    p = tmp_path / "results" / "table1_over.yawq.mcap"
+    with p.open("rb") as f:
         msgs = [m for _, _, m in make_reader(f).iter_messages(topics=[mcap_out.VERDICT_TOPIC])]
-    m = msgs[150]
     from .readme_run import DOCS
 
-    assert f"`{m.data.decode()}`" in DOCS and f"(above: {m.log_time})" in DOCS
+    # the 151st message as the docs show it: mcap_ros2's decoding, floats as float32 text
+    decoded = ros2_decoded(p)[150]
+    shown_row = ", ".join(
+        f"{k}={np.float32(v)!s}" if isinstance(v, float) else f"{k}={v!r}"
+        for k, v in decoded.items()
+    )
+    assert f"`{shown_row}`" in DOCS and f"(above: {msgs[150].log_time})" in DOCS
 
 
 def test_copy_input_without_statistics_counts_from_message_indexes(tmp_path: Path) -> None:
@@ -648,8 +757,10 @@ def summary_groups(data: bytes) -> dict[int, list[int]]:
 
 
 def validate_messages(p: Path) -> int:
-    """Every JSON message of ``p`` against its channel's JSON schema (and each schema
-    against the metaschema, and against Foxglove's parser's rules); the count."""
+    """Every message of ``p`` against its channel's schema: a JSON one against its JSON
+    schema (and each schema against the metaschema, and against Foxglove's parser's
+    rules), a CDR one read by the independent reader of its ros2msg definition, every
+    byte used; the count."""
     jsonschema = pytest.importorskip(
         "jsonschema", reason="jsonschema (in the test extra) validates the messages"
     )
@@ -657,6 +768,11 @@ def validate_messages(p: Path) -> int:
     with p.open("rb") as f:
         validators: dict[int, Any] = {}
         for schema, channel, message in make_reader(f).iter_messages(log_time_order=False):
+            if channel.message_encoding == "cdr" and channel.topic.startswith("/yawq/"):
+                assert schema is not None and schema.encoding == "ros2msg"
+                cdr_decode(definition_fields(schema.data.decode()), message.data)
+                n += 1
+                continue
             if channel.message_encoding != "json":
                 continue
             if channel.id not in validators:
@@ -677,10 +793,10 @@ def validate_messages(p: Path) -> int:
 def test_every_message_of_an_annotated_sample_validates_against_its_schema(
     tmp_path: Path, sample: str
 ) -> None:
-    """The sine runs have undefined samples (no Q, Q_s, confidence) and summaries with
-    nulls (options left to the default, no step): those values are left out of their
-    messages, so every message validates, and the file's summary offsets point only
-    at groups it has."""
+    """The sine runs have undefined samples (Q, Q_s, confidence NaN) and summaries with
+    nulls (options left to the default, no step, left out of the summary message):
+    every message validates, and the file's summary offsets point only at groups it
+    has."""
     out = tmp_path / "out"
     args = ["analyse", SAMPLES / sample, "-o", out, "--format-out", "mcap"]
     if sample.endswith(".mcap"):
@@ -697,7 +813,7 @@ def test_every_message_of_an_annotated_sample_validates_against_its_schema(
     rows = verdicts(read_back(p))
     assert validate_messages(p) == len(rows) + 1 == summary["samples"] + 1
     if "sine" in sample:
-        assert any("q_s" not in r for r in rows) and summary["options"]["min_slip"] is None
+        assert any(math.isnan(r["q_s"]) for r in rows) and summary["options"]["min_slip"] is None
     groups = summary_groups(p.read_bytes())
     assert 0x0A not in groups  # no attachments, no AttachmentIndex group or offset to one
 
@@ -717,7 +833,8 @@ def test_copy_keeps_the_input_profile_and_its_groups(tmp_path: Path) -> None:
                  "-V", SAMPLES / "table1_over.toml")  # fmt: skip
     assert csv.exit_code == 0
     with (out / "table1_over.yawq.mcap").open("rb") as f:
-        assert make_reader(f).get_header().profile == ""  # JSON topics only: no profile
+        # a CDR verdict beside a JSON summary: no one profile (ros2's channels are CDR)
+        assert make_reader(f).get_header().profile == ""
 
 
 @pytest.mark.parametrize("name", ["table1_under.mcap", "table1_neutral.mcap", "table1_over.mcap"])
@@ -745,11 +862,25 @@ def test_inspect_of_an_annotated_mcap_maps_no_channel_to_yawq_topics(tmp_path: P
     assert len(yawq) == 2 and all(t["yawq_output"] and not t["suggested"] for t in yawq)
 
 
+def chunk_messages(chunks: list[mcap_out.BuiltChunk]) -> list[bytes]:
+    """The data of every message of ``chunks``, read by the mcap library's record
+    parser (so each record header's length is its record's)."""
+    got = []
+    for c in chunks:
+        raw = zstandard.decompress(c.chunk.data, max_output_size=c.chunk.uncompressed_size)
+        at = 0
+        while at < len(raw):
+            (length,) = struct.unpack_from("<Q", raw, at + 1)
+            msg = Message.read(ReadDataStream(io.BytesIO(raw[at + 9 : at + 9 + length])), length)
+            got.append(msg.data)
+            at += 9 + length
+    return got
+
+
 @pytest.mark.parametrize("start", [0, 3, 70])
-def test_undefined_values_leave_their_key_out_in_every_chunk_shape(start: int) -> None:
+def test_undefined_values_are_nan_in_every_chunk_shape(start: int) -> None:
     """NaN and ±inf in a float column (whole chunks, sliced ones, a column without any)
-    leave their key out; the record headers' lengths are the records' (read back by
-    the mcap library's record parser)."""
+    are written as they are; the record headers' lengths are the records'."""
     rng = np.random.default_rng(start)
     n = 400
     x = rng.standard_normal(n)
@@ -766,70 +897,58 @@ def test_undefined_values_leave_their_key_out_in_every_chunk_shape(start: int) -
             "segment": pa.array(np.arange(n) // 10, pa.int32()),
         }
     ).slice(start, 300)
-    fields = mcap_out.verdict_fields(table)
-    rows = [json.loads(s) for s in mcap_out.verdict_payloads(table, fields).to_pylist()]
-    want = x[start : start + 300]
-    np.testing.assert_array_equal(
-        single(column(rows, "eps_d")), single(np.where(np.isfinite(want), want, np.nan))
-    )
-    assert all(set(r) >= {"state", "state_code", "eps_n", "segment"} for r in rows)
+    rows = messages_of(table)
+    np.testing.assert_array_equal(column(rows, "eps_d"), single(x[start : start + 300]))
+    assert [r["segment"] for r in rows] == list(np.arange(start, start + 300) // 10)
+    layout = mcap_out.verdict_layout(table, mcap_out.verdict_fields(table))
     stamps = np.arange(300, dtype=np.uint64) * 10
-    built = mcap_out.build_chunk(1, stamps, mcap_out.encode._payload_pieces(table, fields), 0)
-    records = zstandard.decompress(built.chunk.data, max_output_size=built.chunk.uncompressed_size)
-    at, got = 0, []
-    while at < len(records):
-        (length,) = struct.unpack_from("<Q", records, at + 1)
-        msg = Message.read(ReadDataStream(io.BytesIO(records[at + 9 : at + 9 + length])), length)
-        got.append(json.loads(msg.data))
-        at += 9 + length
-    assert got == rows
+    built = mcap_out.build_chunk(1, stamps, mcap_out.verdict_bodies(table, layout), 0)
+    fields = definition_fields(mcap_out.message_definition(layout))
+    assert same_rows([cdr_decode(fields, d) for d in chunk_messages([built])], rows)
 
 
-def at_single(v: float) -> float:
-    """What a message holds for a measured value (``SINGLE_NOTE``): the float32 nearest
-    it, written as its shortest text (numpy's repr of the float32), read as a float; a
-    value float32 cannot hold (beyond its range, or non-zero below 2^-126) exactly."""
-    s = np.float32(v) if abs(v) <= float(np.finfo(np.float32).max) else np.float32(np.inf)
-    if not np.isfinite(s) or (v != 0 and abs(v) < float(np.finfo(np.float32).tiny)):
-        return v
-    return float(str(s))
-
-
-def reference_message(table: pa.Table, fields: list[mcap_out.VerdictField], i: int) -> str:
-    """Row ``i`` as ``json.dumps`` writes it, the straightforward way: each field's Python
-    value, left out where null, NaN or infinite; ``state_code`` from the state label; a
-    null event −1, the messages' "outside every event" (the table's is null)."""
-    codes = {"under": -1, "neutral": 0, "over": 1}
-    msg: dict[str, Any] = {}
-    for f in fields:
-        v = table.column(f.column)[i].as_py()
-        if f.key == "state_code":
-            v = codes.get(v, 2)
-        if f.key == "event" and v is None:
+def reference_message(table: pa.Table, fields: list[mcap_out.VerdictField], i: int) -> bytes:
+    """Row ``i`` packed the straightforward way, field by field with ``struct`` in the
+    order of the message definition, each aligned to its size: floats as float32 (null:
+    NaN), a null event −1 (the messages' "outside every event"), ``state_code`` from the
+    state label (null: undefined), the label as a CDR string."""
+    by_key = {f.key: f for f in fields}
+    layout = mcap_out.verdict_layout(table, fields)
+    out = bytearray(b"\x00\x01\x00\x00")
+    for typ, key in definition_fields(mcap_out.message_definition(layout)):
+        v = table.column(by_key[key].column)[i].as_py()
+        if key == "state":
+            v = v if v is not None else "undefined"
+        elif key == "state_code":
+            v = CODES.get(v, 2) if v is not None else 2
+        elif key == "event" and v is None:
             v = -1
-        if v is None or (isinstance(v, float) and not math.isfinite(v)):
-            continue
-        if f.key in SINGLE_KEYS:
-            v = at_single(v)
-        msg[f.key] = v
-    return json.dumps(msg, ensure_ascii=False)
+        elif typ == "float32" and v is None:
+            v = math.nan
+        size = 4 if typ == "string" else struct.calcsize(CDR_TYPES[typ])
+        out += b"\0" * (-(len(out) - 4) % size)
+        if typ == "string":
+            out += struct.pack("<I", len(v.encode()) + 1) + v.encode() + b"\0"
+        elif typ == "float32":
+            with np.errstate(over="ignore"):
+                out += np.float32(v).tobytes()  # the nearest float32; beyond: ±inf
+        else:
+            out += struct.pack("<" + CDR_TYPES[typ], v)
+    return bytes(out)
 
 
-@pytest.mark.parametrize(("n", "step"), [(5, 2), (600, 1), (600, 50), (3000, 8)])
-def test_fast_messages_equal_json_dumps_of_each_row(n: int, step: int) -> None:
-    """The column-wise encoder (orjson numbers split at their commas, coded words, one
-    join) gives, row by row, the very message ``json.dumps`` gives: keys in field order,
-    floats exactly (both are shortest round-trip), undefined values left out, ±0.0,
-    huge and tiny floats, non-ASCII and escaped text; for short chunks (nothing coded)
-    and long ones (few values coded, neighbours merged), segment numbers coded or
-    (one per row) formatted, merged with their neighbours or (375 of them among 3000
-    rows, times the words before them) more than one coded piece takes."""
+@pytest.mark.parametrize(("n", "step"), [(5, 2), (600, 1), (3000, 8)])
+def test_messages_equal_a_struct_pack_of_each_row(n: int, step: int) -> None:
+    """The vectorised encoder (one structured array per block, the labels joined by
+    Arrow) gives, row by row, the very bytes a field-by-field ``struct.pack`` gives:
+    every field, NaN, ±inf, nulls, ±0.0, huge and tiny floats, non-ASCII labels; the
+    same messages again from the records of several chunks, each checked by zstd."""
     rng = np.random.default_rng(n)
     special = [0.0, -0.0, 5e-324, -2.2250738585072014e-308, 1.7976931348623157e308,
                -1e300, 1e-7, 123456789012345678.0, 1 / 3, np.nan, np.inf, -np.inf]  # fmt: skip
-    x = rng.standard_normal(n) * 10.0 ** rng.integers(-300, 300, n)
+    x = rng.standard_normal(n) * 10.0 ** rng.integers(-50, 50, n)
     x[: min(n, len(special))] = special[:n]
-    labels = ["under", "neutral", "over", "undefined", "über ✓", 'say "hi"\n']
+    labels = ["under", "neutral", "over", "undefined", "über ✓"]
     state = pa.DictionaryArray.from_arrays(
         pa.array(rng.integers(0, len(labels), n).astype(np.int8), mask=rng.random(n) < 0.1),
         pa.array(labels),
@@ -843,7 +962,7 @@ def test_fast_messages_equal_json_dumps_of_each_row(n: int, step: int) -> None:
             "q": rng.permutation(x),
             "eps_d": x,
             "eps_n": -x[::-1],
-            "q_reliable": pa.array(rng.random(n) < 0.5, mask=rng.random(n) < 0.2),
+            "q_reliable": rng.random(n) < 0.5,
             "confidence": rng.choice([1.0, 0.75, np.nan], n),
             "bridged": rng.random(n) < 0.3,
             "segment": pa.array(np.arange(n, dtype=np.int32) // step),
@@ -852,20 +971,16 @@ def test_fast_messages_equal_json_dumps_of_each_row(n: int, step: int) -> None:
     )
     fields = mcap_out.verdict_fields(table)
     assert fields == list(mcap_out.VERDICT_FIELDS)  # every field
-    got = mcap_out.verdict_payloads(table, fields).to_pylist()
-    want = [reference_message(table, fields, i) for i in range(n)]
-    assert [json.loads(g) for g in got] == [json.loads(w) for w in want]
-    assert [list(json.loads(g)) for g in got] == [list(json.loads(w)) for w in want]
-    assert mcap_out.verdict_payloads(table, fields).to_pylist() == got  # deterministic
+    layout = mcap_out.verdict_layout(table, fields)
+    bodies = mcap_out.verdict_bodies(table, layout)
+    assert bodies.tail is not None
+    got = [f.tobytes() + t for f, t in zip(bodies.fixed, bodies.tail.to_pylist(), strict=True)]
+    assert got == [reference_message(table, fields, i) for i in range(n)]
     # the same messages from the chunk records, split over several chunks
     stamps = np.arange(n, dtype=np.uint64)
-    chunks = mcap_out.build_chunks(
-        1, stamps, mcap_out.encode._payload_pieces(table, fields), 0, 256
-    )
+    chunks = mcap_out.build_chunks(1, stamps, bodies, 0, 256)
     assert [c.messages for c in chunks] == [min(256, n - lo) for lo in range(0, n, 256)]
-    back = []
     for c in chunks:
-        raw = zstandard.decompress(c.chunk.data, max_output_size=c.chunk.uncompressed_size)
         # integrity: zstd's content checksum of the records, not the Chunk's CRC-32
         assert c.chunk.uncompressed_crc == 0
         assert zstandard.get_frame_parameters(c.chunk.data).has_checksum
@@ -873,13 +988,7 @@ def test_fast_messages_equal_json_dumps_of_each_row(n: int, step: int) -> None:
         spoilt[-1] ^= 0xFF
         with pytest.raises(zstandard.ZstdError):
             zstandard.decompress(bytes(spoilt), max_output_size=c.chunk.uncompressed_size)
-        at = 0
-        while at < len(raw):
-            (length,) = struct.unpack_from("<Q", raw, at + 1)
-            msg = Message.read(ReadDataStream(io.BytesIO(raw[at + 9 : at + 9 + length])), length)
-            back.append(msg.data.decode())
-            at += 9 + length
-    assert back == got
+    assert chunk_messages(chunks) == got
 
 
 def test_the_file_is_the_same_byte_for_byte(

@@ -148,7 +148,7 @@ OUTPUT_OPTIONS = [
         list[FormatOut] | None,
         "--format-out",
         "Annotated output, repeatable: parquet (<stem>.yawq.parquet, default) and/or "
-        "mcap (<stem>.yawq.mcap: the verdict as JSON topics for Foxglove / PlotJuggler).",
+        "mcap (<stem>.yawq.mcap: the verdict as ROS 2 CDR topics for Foxglove / PlotJuggler).",
         None,
     ),
     _output(

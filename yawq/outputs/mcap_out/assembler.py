@@ -225,14 +225,6 @@ class _Assembler:
         self.f.write(MAGIC)
 
 
-def _json_schema(sid: int, name: str, text: str) -> Schema:
-    return Schema(id=sid, name=name, encoding="jsonschema", data=text.encode())
-
-
-def _json_channel(cid: int, topic: str, sid: int) -> Channel:
-    return Channel(id=cid, topic=topic, message_encoding="json", schema_id=sid, metadata={})
-
-
 def _index_counts(region: bytes) -> dict[int, int]:
     """Messages per channel in a run of MessageIndex records (16 bytes per entry)."""
     counts: dict[int, int] = {}

@@ -1,14 +1,13 @@
 """The verdict and summary messages as MCAP records: the 31-byte Message record
-headers as one numpy structured array, joined by Arrow to the payloads, cut into
+headers (and the fixed part of each CDR message) as one numpy structured array,
+joined by Arrow to the rest of the payloads, cut into
 zstd-compressed Chunk records, each with its MessageIndex record (:func:`build_chunks`).
 """
 
 from __future__ import annotations
 
 import struct
-from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import pyarrow as pa
@@ -20,25 +19,22 @@ from mcap.records import (
 )
 from numpy.typing import NDArray
 
-from .encode import Payloads, _closed, _scalar, _valid
+from ...arrowconv import text
+from .cdr import Bodies
 
-#: zstd settings of the verdict chunks: level 1 compresses the JSON text within a few %
-#: of level 3 (the library's default) in half the time, and a 4 KiB hash table (2^12
-#: entries) takes 15 % less time again for 2 % more bytes. Each frame carries zstd's
+#: zstd settings of the verdict chunks: level 1 (the library's default is 3), for speed;
+#: the verdict messages compress to about 1.2 times the annotated Parquet's size. Each frame carries zstd's
 #: content checksum (XXH64 of the records), which every zstd decoder verifies; it takes
 #: the place of the Chunk record's CRC-32 of the records (0: "not to be validated", as
 #: the MCAP specification allows), which costs 3-4 times as much to compute. The data
 #: section's CRC-32 (over the bytes on disk) is written as before.
-_ZSTD_PARAMS = zstandard.ZstdCompressionParameters.from_level(
-    1, window_log=20, hash_log=12, write_checksum=True
-)
+_ZSTD_PARAMS = zstandard.ZstdCompressionParameters.from_level(1, window_log=20, write_checksum=True)
 #: a Message record's fixed part: opcode, record length, channel id, sequence,
 #: log time, publish time (31 bytes, packed), then the data
 _MESSAGE_HEAD = np.dtype(
     [("op", "u1"), ("length", "<u8"), ("channel", "<u2"), ("sequence", "<u4"),
      ("log_time", "<u8"), ("publish_time", "<u8")]
 )  # fmt: skip
-_MESSAGE_FIXED = _MESSAGE_HEAD.itemsize - 9  # the record length counts what follows opcode+length
 _INDEX_ENTRY = np.dtype([("log_time", "<u8"), ("offset", "<u8")])
 
 
@@ -53,7 +49,7 @@ class BuiltChunk:
 
 
 def build_chunk(
-    channel: int, stamps: NDArray[np.uint64], payloads: pa.Array | Payloads, seq0: int
+    channel: int, stamps: NDArray[np.uint64], payloads: pa.Array | Bodies, seq0: int
 ) -> BuiltChunk:
     """One chunk holding one message per payload (:func:`build_chunks`)."""
     (built,) = build_chunks(channel, stamps, payloads, seq0, max(len(stamps), 1))
@@ -63,41 +59,43 @@ def build_chunk(
 def build_chunks(
     channel: int,
     stamps: NDArray[np.uint64],
-    payloads: pa.Array | Payloads,
+    payloads: pa.Array | Bodies,
     seq0: int,
     per_chunk: int,
 ) -> list[BuiltChunk]:
     """Chunks of ``per_chunk`` messages holding one message per payload (stamps: log
     time = publish time, sequence numbers from ``seq0``), each zstd-compressed, with its
-    message index. The payloads are a string or binary array, or the pieces that join
-    into them (:func:`_payload_pieces`): the 31-byte record headers, followed by the
-    pieces' lead, are joined in front of them in the same pass. Pure: chunks are
-    built in parallel threads (Arrow, numpy and zstd release the GIL)."""
+    message index. The payloads are a string or binary array (no nulls), or the
+    :class:`~yawq.outputs.mcap_out.cdr.Bodies` of CDR messages, whose fixed part is
+    written with the 31-byte record headers (one structured array) and whose tail is
+    joined after them by Arrow. Pure: chunks are built in parallel threads (Arrow,
+    numpy and zstd release the GIL)."""
     if isinstance(payloads, pa.Array):
-        lead, pieces, close = b"", [payloads.cast(pa.binary())], False
+        fixed, tail = None, payloads.cast(pa.binary())
     else:
-        lead, pieces, close = payloads.lead, list(payloads.pieces), True
+        fixed, tail = payloads.fixed, payloads.tail
     n = len(stamps)
     dtype = _MESSAGE_HEAD
-    if lead:
-        dtype = np.dtype([*_MESSAGE_HEAD.descr, ("lead", f"S{len(lead)}")])
+    if fixed is not None:
+        dtype = np.dtype([*_MESSAGE_HEAD.descr, ("body", fixed.dtype)])
     head = np.zeros(n, dtype)
-    if lead:
-        head["lead"] = lead
+    if fixed is not None:
+        head["body"] = fixed
     head["op"] = Opcode.MESSAGE
-    head["length"] = _MESSAGE_FIXED + len(lead) + _joined_sizes(pieces, n)
+    head["length"] = dtype.itemsize - 9  # what follows the opcode and length
+    if tail is not None:
+        if tail.null_count:
+            raise ValueError("a message payload is null")
+        head["length"] += np.diff(_offsets(tail)).astype(np.uint64)
     head["channel"] = channel
     head["sequence"] = (np.arange(n, dtype=np.int64) + seq0) % (1 << 32)
     head["log_time"] = stamps
     head["publish_time"] = stamps
-    records, offsets = _records(head, pieces)
-    sizes = np.diff(offsets) - _MESSAGE_HEAD.itemsize
-    if not np.array_equal(head["length"], _MESSAGE_FIXED + sizes):
-        # a null piece held bytes after all: the headers again, from the joined sizes
-        head["length"] = _MESSAGE_FIXED + sizes
-        records, offsets = _records(head, pieces)
-    if close:
-        _closed(records)
+    heads = pa.FixedSizeBinaryArray.from_buffers(
+        pa.binary(dtype.itemsize), n, [None, pa.py_buffer(head)]
+    ).cast(pa.binary())
+    records = heads if tail is None else pc.binary_join_element_wise(heads, tail, text(b""))
+    offsets = _offsets(records)
     data = memoryview(records.buffers()[2])
     out = []
     for lo in range(0, n, per_chunk):
@@ -122,31 +120,6 @@ def build_chunks(
     return out
 
 
-def _joined_sizes(pieces: Sequence[Any], n: int) -> NDArray[np.int64]:
-    """The byte length of each row of the pieces' join with nulls skipped, from their
-    offsets (a null slot holds no bytes in the arrays Arrow's kernels make; the join
-    checks it)."""
-    size = np.zeros(n, np.int64)
-    for p in pieces:
-        if isinstance(p, pa.Scalar):
-            size += len(p.as_py())
-            continue
-        at = np.frombuffer(p.buffers()[1], np.int32, n + 1, p.offset * 4)
-        if p.null_count:  # a null slot may hold bytes (NaN's text): they are skipped
-            size += np.where(_valid(p), np.diff(at), 0)
-        else:
-            size += np.diff(at)
-    return size
-
-
-def _records(head: NDArray[Any], pieces: Sequence[Any]) -> tuple[pa.Array, NDArray[np.int32]]:
-    """Each message record, the header ``head`` joined to its payload's pieces (one
-    binary array), and its offsets."""
-    n = len(head)
-    heads = pa.FixedSizeBinaryArray.from_buffers(
-        pa.binary(head.dtype.itemsize), n, [None, pa.py_buffer(head)]
-    )
-    records = pc.binary_join_element_wise(
-        heads.cast(pa.binary()), *pieces, _scalar(b""), null_handling="skip"
-    )
-    return records, np.frombuffer(records.buffers()[1], np.int32, n + 1, records.offset * 4)
+def _offsets(arr: pa.Array) -> NDArray[np.int32]:
+    """The offsets of a binary array's values (``len(arr) + 1`` of them)."""
+    return np.frombuffer(arr.buffers()[1], np.int32, len(arr) + 1, arr.offset * 4)

@@ -1,6 +1,6 @@
-"""What the annotated MCAP's messages hold, and their JSON schemas: the topic and
-schema names, the ``/yawq/verdict`` fields (:data:`VERDICT_FIELDS`, one per
-annotated-table column) with the schema of their messages (:func:`verdict_schema`),
+"""What the annotated MCAP's messages hold: the topic and schema names, the
+``/yawq/verdict`` fields (:data:`VERDICT_FIELDS`, one per annotated-table column;
+their CDR layout and message definition are :mod:`~yawq.outputs.mcap_out.cdr`'s),
 and the summary JSON in the form Foxglove's JSON-schema parser can type
 (:func:`foxglove_form`).
 """
@@ -8,62 +8,47 @@ and the summary JSON in the form Foxglove's JSON-schema parser can type
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
 import pyarrow as pa
 
-from ...measures import STATES
 from ..annotated import yawq_columns
 
 VERDICT_TOPIC = "/yawq/verdict"
 SUMMARY_TOPIC = "/yawq/summary"
-VERDICT_SCHEMA_NAME = "yawq.Verdict"
+#: the verdict's message definition (ros2msg, ROS 2's package/msg/Type form)
+VERDICT_SCHEMA_NAME = "yawq/msg/Verdict"
 SUMMARY_SCHEMA_NAME = "yawq.Summary"
 
 
 @dataclass(frozen=True)
 class VerdictField:
-    """One key of a ``/yawq/verdict`` message, from one annotated-table column."""
+    """One field of a ``/yawq/verdict`` message, from one annotated-table column."""
 
     column: str  # in the annotated table
-    key: str  # in the JSON message
+    key: str  # in the message
     description: str
 
 
-#: the candidate fields, in message order; a message carries those whose column the
-#: annotated table has (so a column added to the table, e.g. ``event``, is picked up here
-#: by adding it to this list; its JSON type follows the column's Arrow type). The
-#: sample's time is no field: it is the message's log_time (:data:`TIME_NOTE`)
+#: the candidate fields; a message carries those whose column the annotated table has
+#: (so a column added to the table, e.g. ``event``, is picked up here by adding it to
+#: this list; its CDR type follows the column's Arrow type: float32 for floats, the
+#: same width for integers). The sample's time is no field: it is the message's
+#: log_time (:data:`TIME_NOTE`)
 VERDICT_FIELDS = (
     VerdictField("state", "state", "under | neutral | over | undefined"),
-    VerdictField("state", "state_code", "-1 under, 0 neutral, 1 over, 2 undefined"),
-    VerdictField("q_s", "q_s", "Q_s: -1 under, 0 neutral, +1 over; absent where the sample is undefined"),
-    VerdictField("q", "q", "Q = eps_d / eps_n; absent where undefined (NaN)"),
-    VerdictField("eps_d", "eps_d", "dynamic normalised yaw impulse eps_d (eq. 1); absent where not finite"),
-    VerdictField("eps_n", "eps_n", "neutral kinematic yaw impulse eps_n (eq. 15); absent where not finite"),
+    VerdictField("state", "state_code", "-1 under, 0 neutral, 1 over, 2 undefined (the constants above)"),
+    VerdictField("q_s", "q_s", "Q_s: -1 under, 0 neutral, +1 over; NaN where the sample is undefined"),
+    VerdictField("q", "q", "Q = eps_d / eps_n; NaN where undefined"),
+    VerdictField("eps_d", "eps_d", "dynamic normalised yaw impulse eps_d (eq. 1); NaN where undefined"),
+    VerdictField("eps_n", "eps_n", "neutral kinematic yaw impulse eps_n (eq. 15); NaN where undefined"),
     VerdictField("q_reliable", "q_reliable", "false where |eps_n| is small or eps_d, eps_n differ in sign"),
-    VerdictField("confidence", "confidence", "chance the noise did not flip the call (0.5-1); absent where undefined (NaN)"),
+    VerdictField("confidence", "confidence", "chance the noise did not flip the call (0.5-1); NaN where undefined"),
     VerdictField("bridged", "bridged", "true where the state comes from the minimum-segment rule: the sample itself was undefined (within the noise, or at a zero crossing of the yaw moment or slip sum) and takes the state around it"),
     VerdictField("segment", "segment", "index of the run of equal state the sample belongs to"),
     VerdictField("event", "event", "the event (manoeuvre: corner, reversal or step) the sample belongs to; -1 outside events"),
 )  # fmt: skip
-
-
-def _json_type(typ: pa.DataType) -> str:
-    """The JSON-schema type of an Arrow column's values."""
-    if pa.types.is_dictionary(typ):
-        return _json_type(typ.value_type)
-    if pa.types.is_boolean(typ):
-        return "boolean"
-    if pa.types.is_integer(typ):
-        return "integer"
-    if pa.types.is_floating(typ):
-        return "number"
-    if pa.types.is_string(typ) or pa.types.is_large_string(typ):
-        return "string"
-    raise TypeError(f"no JSON form for a column of type {typ}")
 
 
 def verdict_fields(table: pa.Table) -> list[VerdictField]:
@@ -80,51 +65,9 @@ TIME_NOTE = (
     "/ 1e9, time_origin_ns being in the file's yawq.output metadata record"
 )
 
-#: the measured quantities, written at float32 precision (:data:`SINGLE_NOTE`): the
-#: messages are for viewing, the annotated Parquet holds their float64 values
-SINGLE_KEYS = frozenset({"q", "eps_d", "eps_n", "confidence"})
-#: how the :data:`SINGLE_KEYS` are written (in their schema descriptions)
-SINGLE_NOTE = (
-    "float32 precision: the shortest text that reads back as the float32 nearest the "
-    "value (at most 9 significant digits; read as a float64, within 2^-23, about 1.2e-7, "
-    "of the value, relative); a value float32 cannot hold to that precision (too large "
-    "for it, or non-zero below 2^-126) is written exactly; the annotated Parquet holds "
-    "the float64 values"
-)
-
-#: what a message holds for a null of these fields (the annotated table's null
+#: what a message holds for a null of these integer fields (the annotated table's null
 #: convention; the messages keep theirs: -1 outside the events)
 _NULL_AS = {"event": -1}
-
-
-def _nullable(table: pa.Table, f: VerdictField) -> bool:
-    """Whether the field can be left out of a message: a float column (NaN, ±inf) or
-    one with nulls; never ``state`` nor ``state_code``."""
-    if f.key in ("state", "state_code", *_NULL_AS):
-        return False
-    col = table.column(f.column)
-    return bool(pa.types.is_floating(col.type)) or col.null_count > 0
-
-
-def verdict_schema(table: pa.Table, fields: Sequence[VerdictField]) -> dict[str, Any]:
-    """The JSON schema of the ``/yawq/verdict`` messages written from ``table``: every
-    field typed (one type each, as Foxglove's parser needs), those that are never
-    left out ``required``."""
-    props: dict[str, Any] = {}
-    for f in fields:
-        typ = "integer" if f.key == "state_code" else _json_type(table.schema.field(f.column).type)
-        text = f"{f.description}; {SINGLE_NOTE}" if f.key in SINGLE_KEYS else f.description
-        props[f.key] = {"type": typ, "description": text}
-        if f.key == "state":
-            props[f.key]["enum"] = list(STATES)
-    return {
-        "title": VERDICT_SCHEMA_NAME,
-        "description": "yawq: Mavros' transient under/over-steer verdict of one sample; a "
-        "field that is undefined for the sample (NaN) is absent from its message. " + TIME_NOTE,
-        "type": "object",
-        "properties": props,
-        "required": [f.key for f in fields if not _nullable(table, f)],
-    }
 
 
 def foxglove_form(value: Any) -> tuple[Any, dict[str, Any]]:

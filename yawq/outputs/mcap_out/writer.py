@@ -20,6 +20,7 @@ from typing import IO, Any, TypeVar
 import numpy as np
 import pyarrow as pa
 from mcap.exceptions import McapError
+from mcap.records import Channel, Schema
 
 from ... import __version__
 from ...arrowconv import from_strings, to_f64
@@ -27,10 +28,10 @@ from ...errors import InputError
 from ...pipeline import Result
 from ..annotated import META_SUMMARY_SHA256, Clock, annotated_table, log_clock, yawq_columns
 from ..files import json_safe, summary_json_text
-from .assembler import _Assembler, _json_channel, _json_schema
+from .assembler import _Assembler
+from .cdr import message_definition, verdict_bodies, verdict_layout
 from .chunks import BuiltChunk, build_chunk, build_chunks
 from .copy_input import McapInput, _copied_counts, _copy_metadata, open_input
-from .encode import _payload_pieces
 from .schema import (
     SUMMARY_SCHEMA_NAME,
     SUMMARY_TOPIC,
@@ -38,13 +39,11 @@ from .schema import (
     VERDICT_TOPIC,
     foxglove_form,
     verdict_fields,
-    verdict_schema,
 )
 
 #: the MCAP metadata record describing how the file was made
 METADATA_NAME = "yawq.output"
-#: verdict messages per chunk (about 3.4 MB of JSON before compression, 0.4 MB after:
-#: fewer, larger chunks cost less per message to format and join)
+#: verdict messages per chunk (about 0.8 MB before compression)
 MESSAGES_PER_CHUNK = 16384
 #: chunks whose messages are formatted and joined together (the Python work per call
 #: is spread over 64 Ki messages); each is compressed on its own
@@ -100,16 +99,15 @@ def write_annotated_mcap(
     ``table``), ``/yawq/summary`` (``summary_json`` once, at the first sample's
     stamp), and with ``copy`` the input's records; ``meta`` goes into the
     ``yawq.output`` metadata record."""
-    fields = verdict_fields(table)
+    layout = verdict_layout(table, verdict_fields(table))
     time = to_f64(table.column(yawq_columns(table)["time"]))
     block = MESSAGES_PER_CHUNK * CHUNKS_PER_BLOCK
     cid = 1 if copy is None else copy.yawq_channel_ids[0]
 
     def verdict_chunks(lo: int) -> list[BuiltChunk]:
         part = table.slice(lo, block)
-        pieces = _payload_pieces(part, fields)
         got = clock.stamps(time[lo : lo + part.num_rows])
-        return build_chunks(cid, got, pieces, lo, MESSAGES_PER_CHUNK)
+        return build_chunks(cid, got, verdict_bodies(part, layout), lo, MESSAGES_PER_CHUNK)
 
     # the threads format the first blocks while the file's start is written here
     with _ahead(verdict_chunks, range(0, table.num_rows, block)) as blocks, open(path, "wb") as f:
@@ -127,13 +125,29 @@ def write_annotated_mcap(
                 (sid, sid2), (_, cid2) = copy.yawq_schema_ids, copy.yawq_channel_ids
             else:
                 sid, sid2, cid2 = 1, 2, 2
-            vschema = json.dumps(verdict_schema(table, fields), ensure_ascii=False)
-            out.add_schema(_json_schema(sid, VERDICT_SCHEMA_NAME, vschema))
+            definition = message_definition(layout).encode()
+            out.add_schema(
+                Schema(id=sid, name=VERDICT_SCHEMA_NAME, encoding="ros2msg", data=definition)
+            )
             summary_value, summary_schema = foxglove_form(summary_json)
-            sschema = json.dumps(summary_schema, ensure_ascii=False)
-            out.add_schema(_json_schema(sid2, SUMMARY_SCHEMA_NAME, sschema))
-            out.add_channel(_json_channel(cid, VERDICT_TOPIC, sid))
-            out.add_channel(_json_channel(cid2, SUMMARY_TOPIC, sid2))
+            sschema = json.dumps(summary_schema, ensure_ascii=False).encode()
+            out.add_schema(
+                Schema(id=sid2, name=SUMMARY_SCHEMA_NAME, encoding="jsonschema", data=sschema)
+            )
+            out.add_channel(
+                Channel(
+                    id=cid, topic=VERDICT_TOPIC, message_encoding="cdr", metadata={}, schema_id=sid
+                )
+            )
+            out.add_channel(
+                Channel(
+                    id=cid2,
+                    topic=SUMMARY_TOPIC,
+                    message_encoding="json",
+                    metadata={},
+                    schema_id=sid2,
+                )
+            )
             first = clock.stamps(time[:1]) if len(time) else np.zeros(1, np.uint64)
             text = json_safe(json.dumps(summary_value, ensure_ascii=False, allow_nan=False))
             out.add_chunk(build_chunk(cid2, first, from_strings([text]), 0))
@@ -153,7 +167,7 @@ def write_annotated_mcap(
                     "yawq_version": __version__,
                     "clock": clock.kind,
                     "time_origin_ns": str(clock.origin_ns),
-                    "verdict_fields": json.dumps([f.key for f in fields]),
+                    "verdict_fields": json.dumps(layout.keys),
                     "copied_input": "" if copy is None else copy.path,
                     **(meta or {}),
                 },
