@@ -6,7 +6,7 @@ beside them.
 
 The verdict messages are ROS 2 CDR (``message_encoding = "cdr"``) with a
 ``ros2msg`` schema, ``yawq/msg/Verdict`` (:func:`message_definition`): fixed-size
-fields (float64 values, NaN where undefined, integers, booleans) and the state's
+fields (float32 values, NaN where undefined, integers, booleans) and the state's
 label, as Foxglove, PlotJuggler and ``mcap_ros2`` decode them. The summary message
 is the summary JSON (``message_encoding = "json"``) with a ``jsonschema`` schema in
 the form Foxglove's JSON-schema parser accepts (:func:`foxglove_form`), which it

@@ -23,11 +23,12 @@ from ...arrowconv import text
 from .cdr import Bodies
 
 #: zstd settings of the verdict chunks: level 1 (the library's default is 3), for speed;
-#: the verdict messages compress to about 1.2 times the annotated Parquet's size. Each frame carries zstd's
-#: content checksum (XXH64 of the records), which every zstd decoder verifies; it takes
-#: the place of the Chunk record's CRC-32 of the records (0: "not to be validated", as
-#: the MCAP specification allows), which costs 3-4 times as much to compute. The data
-#: section's CRC-32 (over the bytes on disk) is written as before.
+#: the verdict messages compress to about 1.2 times the annotated Parquet's size. Each
+#: frame carries zstd's content checksum (XXH64 of the records), which every zstd
+#: decoder verifies; it takes the place of the Chunk record's CRC-32 of the records (0:
+#: "not to be validated", as the MCAP specification allows), which costs 3-4 times as
+#: much to compute. The data section's CRC-32 (over the bytes on disk) is written as
+#: before.
 _ZSTD_PARAMS = zstandard.ZstdCompressionParameters.from_level(1, window_log=20, write_checksum=True)
 #: a Message record's fixed part: opcode, record length, channel id, sequence,
 #: log time, publish time (31 bytes, packed), then the data

@@ -45,7 +45,7 @@ from .schema import (
 METADATA_NAME = "yawq.output"
 #: verdict messages per chunk (about 0.8 MB before compression)
 MESSAGES_PER_CHUNK = 16384
-#: chunks whose messages are formatted and joined together (the Python work per call
+#: chunks whose messages are made and joined together (the Python work per call
 #: is spread over 64 Ki messages); each is compressed on its own
 CHUNKS_PER_BLOCK = 4
 #: threads that build chunks (format, join, compress) while the file is written
@@ -109,7 +109,7 @@ def write_annotated_mcap(
         got = clock.stamps(time[lo : lo + part.num_rows])
         return build_chunks(cid, got, verdict_bodies(part, layout), lo, MESSAGES_PER_CHUNK)
 
-    # the threads format the first blocks while the file's start is written here
+    # the threads make the first blocks while the file's start is written here
     with _ahead(verdict_chunks, range(0, table.num_rows, block)) as blocks, open(path, "wb") as f:
         out = _Assembler(f)
         out.start("" if copy is None else copy.profile)
