@@ -152,32 +152,32 @@ def message_definition(layout: Layout) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _state_index(state: pa.Array) -> tuple[list[str], NDArray[np.intp]]:
+    """The labels of the annotated table's ``state`` column (its dictionary, then
+    ``undefined``) and each row's index into them: a null state is that last one."""
+    enc = state if pa.types.is_dictionary(state.type) else pc.dictionary_encode(state)
+    labels = [v or State.UNDEFINED.label for v in enc.dictionary.to_pylist()]
+    index = values(enc.indices).astype(np.intp)
+    if enc.null_count:
+        index = np.where(null_mask(enc), len(labels), index)
+    return [*labels, State.UNDEFINED.label], index
+
+
 def _state_codes(state: pa.Array) -> NDArray[np.int8]:
     """The :class:`~yawq.measures.State` value of each row of the annotated table's
     ``state`` column (a null or unknown state is undefined)."""
-    enc = state if pa.types.is_dictionary(state.type) else pc.dictionary_encode(state)
+    labels, index = _state_index(state)
     codes = {s.label: int(s) for s in State}
-    lookup = np.array(
-        [codes.get(v or "", int(State.UNDEFINED)) for v in enc.dictionary.to_pylist()]
-        + [int(State.UNDEFINED)],
-        np.int8,
-    )
-    index = values(enc.indices).astype(np.intp)
-    if enc.null_count:
-        index = np.where(null_mask(enc), len(lookup) - 1, index)
+    lookup = np.array([codes.get(v, int(State.UNDEFINED)) for v in labels], np.int8)
     return lookup[index]
 
 
 def _labels(state: pa.Array) -> pa.Array:
     """The CDR string of each row's label (binary): its length with the NUL as a
     little-endian uint32, its UTF-8 bytes, the NUL; a null state is ``undefined``."""
-    enc = state if pa.types.is_dictionary(state.type) else pc.dictionary_encode(state)
-    texts = [*enc.dictionary.to_pylist(), State.UNDEFINED.label]
-    words = from_strings([_cdr_string(t or State.UNDEFINED.label) for t in texts], pa.binary())
-    index = values(enc.indices).astype(np.int32)
-    if enc.null_count:
-        index = np.where(null_mask(enc), len(texts) - 1, index)
-    return pc.take(words, from_numpy(index))
+    labels, index = _state_index(state)
+    words = from_strings([_cdr_string(t) for t in labels], pa.binary())
+    return pc.take(words, from_numpy(index.astype(np.int32)))
 
 
 def _cdr_string(text: str) -> bytes:
